@@ -1,0 +1,45 @@
+"""morseplan: topology-driven recovery path planning among moving obstacles.
+
+Build a roadmap once per static scene (Vietoris-Rips complex, UOBPRM obstacle samples, a
+discrete Morse function and its critical points and regions), then answer queries by
+validating topologically diverse paths against moving obstacles and deflecting the blocked
+segments locally. The heavy lifting happens in the Rust core (``morseplan._core``).
+"""
+
+from __future__ import annotations
+
+from . import scenes
+from ._core import __version__
+from .errors import ConfigError, InternalError, MorseplanError, ObstacleError, QueryError, RobotError, SceneError
+from .geometry import Box, Capsule, Cylinder, Mesh, Placed, Sphere, pose
+from .path import Path
+from .roadmap import Roadmap, Topology
+from .robot import Joint, Link, Robot
+from .scene import Obstacle, Scene
+
+__all__ = [
+    "__version__",
+    "Box",
+    "Capsule",
+    "ConfigError",
+    "Cylinder",
+    "InternalError",
+    "Joint",
+    "Link",
+    "Mesh",
+    "MorseplanError",
+    "Obstacle",
+    "ObstacleError",
+    "Path",
+    "Placed",
+    "QueryError",
+    "Roadmap",
+    "Robot",
+    "RobotError",
+    "Scene",
+    "SceneError",
+    "Sphere",
+    "Topology",
+    "pose",
+    "scenes",
+]

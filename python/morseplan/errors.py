@@ -1,0 +1,47 @@
+"""Exceptions raised by morseplan.
+
+Every error from bad input is a subclass of :class:`MorseplanError` (and of ``ValueError``),
+and carries the offending ``field`` and ``value`` so that callers can react programmatically.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Optional
+
+
+class MorseplanError(Exception):
+    """Base class of morseplan's errors."""
+
+    def __init__(self, message: str, field: Optional[str] = None, value: Any = None) -> None:
+        super().__init__(message)
+        self.field = field
+        self.value = value
+
+
+class SceneError(MorseplanError, ValueError):
+    """A scene (environment file, mesh, obstacle) is missing, malformed or degenerate."""
+
+
+class RobotError(MorseplanError, ValueError):
+    """A robot description (PMPL .robot, URDF, link geometry, joints) is invalid."""
+
+
+class QueryError(MorseplanError, ValueError):
+    """A start, goal or configuration is malformed, out of bounds or in collision."""
+
+
+class ConfigError(MorseplanError, ValueError):
+    """A parameter (samples, radius, k, planner name, ...) is out of its valid range."""
+
+
+class ObstacleError(MorseplanError, ValueError):
+    """A moving obstacle or its trajectory is invalid."""
+
+
+class InternalError(MorseplanError):
+    """A bug inside morseplan's core (a Rust panic caught before it reached Python)."""
+
+
+def field_error(cls: type, field: str, value: Any, reason: str) -> MorseplanError:
+    """Build an error whose message names the field and the value."""
+    return cls(f"{field} = {value!r}: {reason}", field, value)

@@ -1,0 +1,125 @@
+"""Shapes and poses.
+
+Poses are 4x4 homogeneous matrices. Rotations given as roll, pitch, yaw (radians) mean
+R = Rz(yaw) @ Ry(pitch) @ Rx(roll), the convention of the configuration space of free-flying
+bodies (see docs/conventions.md). Cylinders and capsules run along their local z axis.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence, Union
+
+import numpy as np
+
+from .errors import SceneError, field_error
+
+
+def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    cr, sr = np.cos(roll), np.sin(roll)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def pose(xyz: Sequence[float] = (0.0, 0.0, 0.0), rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+    """A 4x4 pose from a translation and roll, pitch, yaw angles (radians)."""
+    m = np.eye(4)
+    m[:3, :3] = rotation_rpy(*rpy)
+    m[:3, 3] = xyz
+    return m
+
+
+def as_pose(p: object, what: str = "pose") -> np.ndarray:
+    m = np.eye(4) if p is None else np.asarray(p, dtype=np.float64)
+    if m.shape != (4, 4):
+        raise field_error(SceneError, what, m.shape, "a pose must be a 4x4 homogeneous matrix")
+    return np.ascontiguousarray(m)
+
+
+@dataclass(frozen=True)
+class Box:
+    """Axis-aligned box of the given full size (x, y, z), centred at its frame origin."""
+
+    size: tuple
+
+
+@dataclass(frozen=True)
+class Sphere:
+    radius: float
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """Cylinder along local z, centred at the origin."""
+
+    radius: float
+    length: float
+
+
+@dataclass(frozen=True)
+class Capsule:
+    """Capsule along local z: a cylinder of the given length capped by hemispheres."""
+
+    radius: float
+    length: float
+
+
+@dataclass(frozen=True, eq=False)
+class Mesh:
+    """Triangle mesh; vertices (n, 3) float, faces (m, 3) int."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+
+    @staticmethod
+    def from_trimesh(m: object) -> "Mesh":
+        return Mesh(np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces, dtype=np.int64))  # type: ignore[attr-defined]
+
+
+Shape = Union[Box, Sphere, Cylinder, Capsule, Mesh]
+
+
+@dataclass(eq=False)
+class Placed:
+    """A shape placed in a body frame."""
+
+    shape: Shape
+    pose: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+
+def primitive_args(shape: Shape) -> tuple:
+    """(kind, dims) as the core's add_primitive expects them."""
+    if isinstance(shape, Box):
+        return "box", [float(x) for x in shape.size]
+    if isinstance(shape, Sphere):
+        return "sphere", [float(shape.radius)]
+    if isinstance(shape, Cylinder):
+        return "cylinder", [float(shape.radius), float(shape.length)]
+    if isinstance(shape, Capsule):
+        return "capsule", [float(shape.radius), float(shape.length)]
+    raise TypeError(f"not a primitive: {shape!r}")
+
+
+def mesh_arrays(shape: Mesh) -> tuple:
+    v = np.ascontiguousarray(shape.vertices, dtype=np.float64)
+    f = np.ascontiguousarray(shape.faces, dtype=np.int64)
+    return v, f
+
+
+def to_trimesh(shape: Shape):
+    """A triangle mesh of the shape (for drawing, export and independent checks)."""
+    import trimesh
+
+    if isinstance(shape, Box):
+        return trimesh.creation.box(extents=shape.size)
+    if isinstance(shape, Sphere):
+        return trimesh.creation.icosphere(subdivisions=2, radius=shape.radius)
+    if isinstance(shape, Cylinder):
+        return trimesh.creation.cylinder(radius=shape.radius, height=shape.length, sections=24)
+    if isinstance(shape, Capsule):
+        return trimesh.creation.capsule(height=shape.length, radius=shape.radius, count=[12, 12])
+    return trimesh.Trimesh(vertices=shape.vertices, faces=shape.faces, process=False)

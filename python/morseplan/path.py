@@ -1,0 +1,53 @@
+"""Paths returned by queries."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Dict, Optional, Tuple
+
+import numpy as np
+
+
+@dataclass(eq=False)
+class Path:
+    """A path through configuration space.
+
+    ``configs`` are the waypoints (n x dof); consecutive waypoints are joined by straight
+    C-space segments (angles the short way round). ``vertices`` holds the roadmap vertex id of
+    each waypoint (-1 for the query's start and goal). A failed query has ``success=False``,
+    no waypoints and a ``reason``.
+    """
+
+    configs: np.ndarray
+    length: float
+    vertices: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    success: bool = True
+    reason: str = ""
+    signature: Tuple[int, ...] = ()
+    rank_scores: Dict[str, float] = field(default_factory=dict)
+    times: Optional[np.ndarray] = None
+
+    @classmethod
+    def failed(cls, dof: int, reason: str) -> "Path":
+        return cls(np.zeros((0, dof)), float("inf"), success=False, reason=reason)
+
+    @classmethod
+    def from_core(cls, d: dict) -> "Path":
+        if not d.get("success", True):
+            return cls.failed(0, d.get("reason", ""))
+        return cls(
+            configs=np.asarray(d["configs"]),
+            length=float(d["length"]),
+            vertices=np.asarray(d["vertices"], dtype=np.int64),
+            signature=tuple(int(c) for c in d.get("signature", ())),
+            rank_scores=dict(d.get("rank_scores", {})),
+        )
+
+    def __len__(self) -> int:
+        return len(self.configs)
+
+    def __repr__(self) -> str:
+        if not self.success:
+            return f"Path(failed: {self.reason})"
+        sig = f", signature={self.signature}" if self.signature else ""
+        return f"Path({len(self.configs)} waypoints, length={self.length:.3f}{sig})"

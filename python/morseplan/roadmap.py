@@ -1,0 +1,229 @@
+"""Roadmaps: build once per static scene, query many times."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from . import _core
+from .errors import ConfigError, QueryError, field_error
+from .path import Path
+from .robot import Robot
+from .scene import Scene
+
+
+def as_config(q: object, field: str, dof: int) -> List[float]:
+    """A configuration as a list of floats, or a QueryError naming the field."""
+    try:
+        arr = np.asarray(q, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise field_error(QueryError, field, q, "must be a sequence of numbers") from None
+    if arr.shape[0] != dof:
+        raise field_error(QueryError, field, arr.tolist(), f"has {arr.shape[0]} values but the robot has {dof} DOF")
+    return arr.tolist()
+
+
+def _positive_int(name: str, v: object, allow_none: bool = False) -> Optional[int]:
+    if v is None and allow_none:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or int(v) <= 0:
+        raise field_error(ConfigError, name, v, "must be an integer > 0")
+    return int(v)
+
+
+def _positive_float(name: str, v: object) -> Optional[float]:
+    if v is None:
+        return None
+    try:
+        f = float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise field_error(ConfigError, name, v, "must be a number > 0") from None
+    if not np.isfinite(f) or f <= 0:
+        raise field_error(ConfigError, name, v, "must be a finite number > 0")
+    return f
+
+
+@dataclass(eq=False)
+class Topology:
+    """The discrete Morse topology of a roadmap (see docs/design.md for the definitions)."""
+
+    obstacle_points: np.ndarray
+    morse_values: np.ndarray
+    morse_distance: np.ndarray
+    morse_density: np.ndarray
+    critical_indices: np.ndarray
+    critical_points: np.ndarray
+    critical_kinds: List[str]
+    feasible: List[np.ndarray]
+    regions: np.ndarray
+    omega: float
+    critical_radius: float
+    uobprm_segments: int
+
+    @property
+    def num_critical(self) -> int:
+        return len(self.critical_indices)
+
+    @property
+    def num_regions(self) -> int:
+        r = self.regions[self.regions >= 0]
+        return int(len(np.unique(r)))
+
+
+class Roadmap:
+    """A Vietoris-Rips roadmap of a static scene, with its Morse topology."""
+
+    def __init__(self, core: _core.RoadmapCore, scene: Scene, robot: Robot, params: Dict[str, object]) -> None:
+        self._core = core
+        self.scene = scene
+        self.robot = robot
+        self.params = params
+        self._topology: Optional[Topology] = None
+
+    @classmethod
+    def build(
+        cls,
+        scene: Scene,
+        robot: Robot,
+        samples: int = 10_000,
+        seed: int = 0,
+        radius: Optional[float] = None,
+        *,
+        neighbours: Optional[int] = None,
+        resolution: Optional[Tuple[float, float]] = None,
+        weights: Optional[Sequence[float]] = None,
+        topology: bool = True,
+        omega: Optional[float] = None,
+        critical_radius: Optional[float] = None,
+        obstacle_points: Optional[int] = None,
+        segment_length: Optional[float] = None,
+    ) -> "Roadmap":
+        """Sample ``samples`` free configurations (seeded), join those within ``radius`` (chosen
+        from the data when None: the median distance to the PRM* k-th neighbour) by validated
+        straight edges, and compute the Morse topology unless ``topology=False``."""
+        samples = _positive_int("samples", samples)  # type: ignore[assignment]
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or int(seed) < 0:
+            raise field_error(ConfigError, "seed", seed, "must be an integer >= 0")
+        params = dict(samples=samples, seed=int(seed), radius=_positive_float("radius", radius), neighbours=_positive_int("neighbours", neighbours, True),
+                      omega=_positive_float("omega", omega), critical_radius=_positive_float("critical_radius", critical_radius),
+                      obstacle_points=_positive_int("obstacle_points", obstacle_points, True), segment_length=_positive_float("segment_length", segment_length),
+                      topology=bool(topology))
+        res = None
+        if resolution is not None:
+            if len(resolution) != 2:
+                raise field_error(ConfigError, "resolution", resolution, "must be (position step, angle step)")
+            res = (_positive_float("resolution[0]", resolution[0]), _positive_float("resolution[1]", resolution[1]))
+        w = None if weights is None else [float(x) for x in weights]
+        if w is not None and len(w) != robot.dof:
+            raise field_error(ConfigError, "weights", w, f"needs {robot.dof} values")
+        core = _core.RoadmapCore.build(scene.core(), robot.core(), samples, int(seed), params["radius"], params["neighbours"], res, w,
+                                       params["topology"], params["omega"], params["critical_radius"], params["obstacle_points"], params["segment_length"])
+        params["resolution"] = res
+        params["weights"] = w
+        return cls(core, scene, robot, params)
+
+    # -- size and timings
+    @property
+    def dof(self) -> int:
+        return self._core.dof
+
+    @property
+    def num_vertices(self) -> int:
+        return self._core.num_vertices
+
+    @property
+    def num_edges(self) -> int:
+        return self._core.num_edges
+
+    @property
+    def num_components(self) -> int:
+        return self._core.num_components
+
+    @property
+    def radius(self) -> float:
+        """The connection radius used (the automatic choice when none was given)."""
+        return self._core.radius
+
+    @property
+    def build_stats(self) -> Dict[str, float]:
+        """Timings (sampling, complex, obstacle points, Morse + critical points, regions, total)
+        and counts of the build."""
+        return dict(self._core.stats())
+
+    @property
+    def build_time_s(self) -> float:
+        return float(self._core.stats()["build_time_s"])
+
+    @property
+    def space(self) -> Dict[str, list]:
+        """The configuration space: DOF kinds, bounds, metric weights and resolution."""
+        return dict(self._core.space())
+
+    def num_triangles(self) -> int:
+        return self._core.num_triangles()
+
+    def vertices(self) -> np.ndarray:
+        return self._core.vertices()
+
+    def edges(self) -> np.ndarray:
+        return self._core.edges()
+
+    def edge_lengths(self) -> np.ndarray:
+        return self._core.edge_lengths()
+
+    def components(self) -> np.ndarray:
+        return self._core.components()
+
+    # -- checks
+    def is_valid(self, q: Sequence[float]) -> bool:
+        return self._core.is_valid(as_config(q, "q", self.dof))
+
+    def motion_valid(self, a: Sequence[float], b: Sequence[float]) -> bool:
+        return self._core.motion_valid(as_config(a, "a", self.dof), as_config(b, "b", self.dof))
+
+    def distance(self, a: Sequence[float], b: Sequence[float]) -> float:
+        return self._core.distance(as_config(a, "a", self.dof), as_config(b, "b", self.dof))
+
+    # -- queries
+    def query(self, start: Sequence[float], goal: Sequence[float]) -> Path:
+        """Shortest path in the roadmap (A*). A path that cannot be found is a Path with
+        ``success=False`` and a reason; a bad or colliding start/goal raises QueryError."""
+        d = self._core.query(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof))
+        return Path.from_core(d) if d["success"] else Path.failed(self.dof, d["reason"])
+
+    def diverse_paths(self, start: Sequence[float], goal: Sequence[float], k: int = 10, *, ranking: str = "paper", tolerance: float = 0.02, max_searches: Optional[int] = None) -> List[Path]:
+        """Up to k paths with distinct critical-point signatures, ranked (paper's ranking:
+        length, then node visibility, then edge expansiveness; or ``ranking="vertex_count"``).
+        An empty list when start and goal cannot be joined."""
+        k = _positive_int("k", k)  # type: ignore[assignment]
+        if max_searches is not None:
+            max_searches = _positive_int("max_searches", max_searches)
+        d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), k, ranking, float(tolerance), max_searches)
+        return [Path.from_core(p) for p in d["paths"]]
+
+    @property
+    def topology(self) -> Topology:
+        if self._topology is None:
+            c = self._core
+            obstacle_points = c.obstacle_points()
+            idx = c.critical_indices()
+            self._topology = Topology(
+                obstacle_points=obstacle_points,
+                morse_values=c.morse_values(),
+                morse_distance=c.morse_distance(),
+                morse_density=c.morse_density(),
+                critical_indices=idx,
+                critical_points=obstacle_points[idx] if len(idx) else np.zeros((0, self.dof)),
+                critical_kinds=list(c.critical_kinds()),
+                feasible=list(c.feasible()),
+                regions=c.regions(),
+                omega=c.omega,
+                critical_radius=c.critical_radius,
+                uobprm_segments=c.uobprm_segments,
+            )
+        return self._topology
+
+    def __repr__(self) -> str:
+        return f"Roadmap({self.num_vertices} vertices, {self.num_edges} edges, radius={self.radius:.3f})"

@@ -1,0 +1,248 @@
+"""Robots: a tree of links carried by a base (fixed, planar or free-flying).
+
+DOF order: base DOFs first (planar: x, y, theta; free: x, y, z, roll, pitch, yaw), then one DOF
+per movable joint in the order of ``joints``. Angles are radians. See docs/conventions.md.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from typing import List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _core, pmpl
+from .errors import RobotError, field_error
+from .geometry import Box, Cylinder, Mesh, Placed, Sphere, as_pose, mesh_arrays, primitive_args, to_trimesh
+
+BASES = {"fixed": 0, "planar2": 2, "planar": 3, "free": 6}
+JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
+
+
+@dataclass(eq=False)
+class Link:
+    name: str
+    geometry: List[Placed] = field(default_factory=list)
+
+
+@dataclass(eq=False)
+class Joint:
+    """child pose = parent pose @ origin @ motion(q) @ post; motion about/along ``axis``."""
+
+    name: str
+    parent: int
+    child: int
+    type: str
+    origin: np.ndarray = field(default_factory=lambda: np.eye(4))
+    axis: Tuple[float, float, float] = (0.0, 0.0, 1.0)
+    lower: float = -math.pi
+    upper: float = math.pi
+    post: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+
+class Robot:
+    def __init__(self, name: str, base: str, links: Sequence[Link], joints: Sequence[Joint] = (), *, base_pose: object = None, ignore_pairs: Sequence[Tuple[int, int]] = ()) -> None:
+        if base not in BASES:
+            raise field_error(RobotError, "base", base, f"unknown base (valid: {', '.join(BASES)})")
+        self.name = name
+        self.base = base
+        self.base_pose = as_pose(base_pose, "base_pose")
+        self.links = list(links)
+        self.joints = list(joints)
+        self.ignore_pairs = [tuple(p) for p in ignore_pairs]
+        for j in self.joints:
+            if j.type not in JOINT_TYPES:
+                raise field_error(RobotError, f"joint '{j.name}'.type", j.type, f"unsupported (valid: {', '.join(JOINT_TYPES)})")
+        self._core: Optional[_core.RobotCore] = None
+
+    # -- structure
+    @property
+    def dof(self) -> int:
+        return BASES[self.base] + sum(1 for j in self.joints if j.type != "fixed")
+
+    @property
+    def dof_names(self) -> List[str]:
+        base = {"fixed": [], "planar2": ["x", "y"], "planar": ["x", "y", "theta"], "free": ["x", "y", "z", "roll", "pitch", "yaw"]}[self.base]
+        return base + [j.name for j in self.joints if j.type != "fixed"]
+
+    @property
+    def angular_dofs(self) -> List[bool]:
+        base = {"fixed": [], "planar2": [False, False], "planar": [False, False, True], "free": [False] * 3 + [True] * 3}[self.base]
+        return base + [j.type in ("revolute", "continuous") for j in self.joints if j.type != "fixed"]
+
+    @property
+    def is_planar(self) -> bool:
+        return self.base in ("planar", "planar2") and not self.joints
+
+    def core(self) -> _core.RobotCore:
+        if self._core is None:
+            b = _core.RobotBuilder(self.name, self.base, self.base_pose)
+            for link in self.links:
+                idx = b.add_link(link.name)
+                for p in link.geometry:
+                    pose = as_pose(p.pose, f"link '{link.name}'.pose")
+                    if isinstance(p.shape, Mesh):
+                        v, f = mesh_arrays(p.shape)
+                        b.add_mesh(idx, v, f, pose)
+                    else:
+                        kind, dims = primitive_args(p.shape)
+                        b.add_primitive(idx, kind, dims, pose)
+            for j in self.joints:
+                b.add_joint(j.name, int(j.parent), int(j.child), j.type, as_pose(j.origin, f"joint '{j.name}'.origin"), [float(x) for x in j.axis], as_pose(j.post, f"joint '{j.name}'.post"), float(j.lower), float(j.upper))
+            for a, c in self.ignore_pairs:
+                b.ignore_pair(int(a), int(c))
+            self._core = b.build()
+        return self._core
+
+    def link_poses(self, q: Sequence[float]) -> np.ndarray:
+        """World pose (4x4) of every link at configuration q."""
+        return np.array(self.core().link_poses([float(x) for x in q]))
+
+    def link_meshes(self) -> List[list]:
+        """Triangle meshes of each link's geometry, in the link frame."""
+        out = []
+        for link in self.links:
+            ms = []
+            for p in link.geometry:
+                m = to_trimesh(p.shape)
+                m.apply_transform(p.pose)
+                ms.append(m)
+            out.append(ms)
+        return out
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, base={self.base}, {len(self.links)} links, {self.dof} DOF)"
+
+    # -- constructors
+    @classmethod
+    def planar_box(cls, size: Sequence[float], name: str = "box") -> "Robot":
+        """A rigid box moving in the plane (x, y, theta): the paper's 3-DOF base."""
+        return cls(name, "planar", [Link("body", [Placed(Box(tuple(float(s) for s in size)))])])
+
+    @classmethod
+    def free_box(cls, size: Sequence[float], name: str = "cube") -> "Robot":
+        """A rigid box flying freely (x, y, z, roll, pitch, yaw)."""
+        return cls(name, "free", [Link("body", [Placed(Box(tuple(float(s) for s in size)))])])
+
+    @classmethod
+    def free_chain(cls, links: int = 4, link_size: Sequence[float] = (1.6, 0.2, 0.2), limit: float = math.pi, name: str = "chain") -> "Robot":
+        """A free-flying chain of boxes joined end to end by revolute joints about z (the paper's
+        9-DOF four-link robot with the defaults). Link frames sit at the link centres."""
+        lx = float(link_size[0])
+        ls = [Link(f"link{i}", [Placed(Box(tuple(float(s) for s in link_size)))]) for i in range(links)]
+        js = []
+        for i in range(links - 1):
+            origin = np.eye(4)
+            origin[0, 3] = lx / 2
+            post = np.eye(4)
+            post[0, 3] = lx / 2
+            js.append(Joint(f"joint{i}", i, i + 1, "revolute", origin, (0.0, 0.0, 1.0), -limit, limit, post))
+        return cls(name, "free", ls, js)
+
+    @classmethod
+    def from_pmpl(cls, robot_path: Union[str, os.PathLike]) -> "Robot":
+        """Import a PMPL ``.robot`` file (rigid planar/volumetric bodies and revolute chains)."""
+        data = pmpl.read_robot(os.fspath(robot_path))
+        name = os.path.splitext(os.path.basename(data.path))[0]
+        roots = [i for i, b in enumerate(data.bodies) if b.kind != "joint"]
+        if len(roots) != 1:
+            raise field_error(RobotError, data.path, [b.kind for b in data.bodies], "exactly one body must be the base (Planar, Volumetric or Fixed); the others 'Joint'")
+        root = roots[0]
+        order = [root] + [i for i in range(len(data.bodies)) if i != root]
+        index = {b: k for k, b in enumerate(order)}
+        links = [Link(f"body{b}", [Placed(data.bodies[b].mesh)]) for b in order]
+        joints = []
+        for k, c in enumerate(data.connections):
+            origin, post = pmpl.dh_origin_and_post(c)
+            joints.append(Joint(f"joint{k}", index[c.parent], index[c.child], "revolute", origin, (0.0, 0.0, 1.0), c.lower, c.upper, post))
+        return cls(name, data.bodies[root].kind, links, joints)
+
+    @classmethod
+    def from_urdf(cls, path: Union[str, os.PathLike], *, base_pose: object = None, ignore_pairs: Sequence[Tuple[str, str]] = ()) -> "Robot":
+        """Load a URDF (with yourdfpy) as a fixed-base tree. Collision geometry is used (visual
+        geometry when a link has none); meshes are loaded with trimesh."""
+        path = os.fspath(path)
+        if not os.path.isfile(path):
+            raise field_error(RobotError, "urdf", path, "file not found")
+        try:
+            import yourdfpy
+
+            urdf = yourdfpy.URDF.load(path, build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False, load_collision_meshes=False)
+        except Exception as e:  # yourdfpy raises assorted types for malformed files
+            raise field_error(RobotError, "urdf", path, f"could not be parsed: {type(e).__name__}: {e}") from e
+        model = urdf.robot
+        if not model.links:
+            raise field_error(RobotError, "urdf", path, "has no links")
+        children = {j.child for j in model.joints}
+        roots = [l.name for l in model.links if l.name not in children]
+        if len(roots) != 1:
+            raise field_error(RobotError, "urdf", path, f"needs exactly one root link, found {roots}")
+        # Links in breadth-first order from the root, so parents come first.
+        order = [roots[0]]
+        by_parent: dict = {}
+        for j in model.joints:
+            by_parent.setdefault(j.parent, []).append(j)
+        k = 0
+        while k < len(order):
+            for j in by_parent.get(order[k], []):
+                order.append(j.child)
+            k += 1
+        index = {n: i for i, n in enumerate(order)}
+        link_by_name = {l.name: l for l in model.links}
+        missing = [n for n in link_by_name if n not in index]
+        if missing:
+            raise field_error(RobotError, "urdf", path, f"links not connected to the root: {missing}")
+        base_dir = os.path.dirname(os.path.abspath(path))
+        links = [Link(n, _urdf_geometry(link_by_name[n], base_dir, path)) for n in order]
+        joints = []
+        for j in model.joints:
+            jtype = j.type
+            if jtype not in JOINT_TYPES:
+                raise field_error(RobotError, f"urdf joint '{j.name}'.type", jtype, "unsupported (revolute, continuous, prismatic, fixed)")
+            lower, upper = -math.pi, math.pi
+            if jtype in ("revolute", "prismatic"):
+                if j.limit is None or j.limit.lower is None or j.limit.upper is None:
+                    raise field_error(RobotError, f"urdf joint '{j.name}'.limit", None, "revolute and prismatic joints need lower and upper limits")
+                lower, upper = float(j.limit.lower), float(j.limit.upper)
+            axis = tuple(float(a) for a in (j.axis if j.axis is not None else (1.0, 0.0, 0.0)))
+            origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=np.float64)
+            joints.append(Joint(j.name, index[j.parent], index[j.child], jtype, origin, axis, lower, upper))
+        # Keep the URDF's joint order for DOFs, but parents must be placed before children:
+        # the core sorts the tree itself.
+        ignore = []
+        for a, b in ignore_pairs:
+            if a not in index or b not in index:
+                raise field_error(RobotError, "ignore_pairs", (a, b), "unknown link name")
+            ignore.append((index[a], index[b]))
+        return cls(model.name or os.path.basename(path), "fixed", links, joints, base_pose=base_pose, ignore_pairs=ignore)
+
+
+def _urdf_geometry(link: object, base_dir: str, path: str) -> List[Placed]:
+    items = list(getattr(link, "collisions", []) or []) or list(getattr(link, "visuals", []) or [])
+    out = []
+    for c in items:
+        g = c.geometry
+        origin = np.eye(4) if c.origin is None else np.asarray(c.origin, dtype=np.float64)
+        if g is None:
+            continue
+        if g.box is not None:
+            out.append(Placed(Box(tuple(float(s) for s in g.box.size)), origin))
+        elif g.cylinder is not None:
+            out.append(Placed(Cylinder(float(g.cylinder.radius), float(g.cylinder.length)), origin))
+        elif g.sphere is not None:
+            out.append(Placed(Sphere(float(g.sphere.radius)), origin))
+        elif g.mesh is not None:
+            fname = g.mesh.filename
+            if fname.startswith("package://"):
+                fname = fname[len("package://"):].split("/", 1)[-1]
+            if fname.startswith("file://"):
+                fname = fname[len("file://"):]
+            full = fname if os.path.isabs(fname) else os.path.join(base_dir, fname)
+            mesh = pmpl.read_mesh(full, RobotError)
+            scale = g.mesh.scale
+            if scale is not None:
+                mesh = Mesh(mesh.vertices * np.broadcast_to(np.asarray(scale, dtype=np.float64), (3,)), mesh.faces)
+            out.append(Placed(mesh, origin))
+    return out

@@ -1,0 +1,88 @@
+"""Built-in scenes: the project's own re-creations of the paper's environments.
+
+``names()`` lists them; ``load(name)`` returns a :class:`BuiltinScene` with the scene, the
+robot, a default query (whose straight line is blocked and which has several homotopy classes
+of solutions) and the range of moving-obstacle counts the paper used.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Callable, Dict, List, Optional, Tuple
+
+import numpy as np
+
+from ..errors import ConfigError, field_error
+from ..robot import Robot
+from ..scene import Scene
+
+
+@dataclass(eq=False)
+class BuiltinScene:
+    name: str
+    scene: Scene
+    robot: Robot
+    start: np.ndarray
+    goal: np.ndarray
+    samples: int
+    obstacle_range: Tuple[int, int]
+    description: str
+    #: Builds the robot model of the moving obstacles (None: copies of the robot).
+    obstacle_robot: Optional[Robot] = None
+    extra: Dict[str, object] = field(default_factory=dict)
+
+    def __iter__(self):
+        # Allows: scene, robot, start, goal = morseplan.scenes.load("house")
+        return iter((self.scene, self.robot, self.start, self.goal))
+
+
+_REGISTRY: Dict[str, Callable[[], BuiltinScene]] = {}
+
+
+def register(name: str) -> Callable:
+    def deco(fn: Callable[[], BuiltinScene]) -> Callable[[], BuiltinScene]:
+        _REGISTRY[name] = fn
+        return fn
+
+    return deco
+
+
+def names() -> List[str]:
+    """Names of the built-in scenes."""
+    return list(_REGISTRY)
+
+
+def load(name: str) -> BuiltinScene:
+    """A built-in scene by name (see ``names()``)."""
+    if name not in _REGISTRY:
+        raise field_error(ConfigError, "scene", name, f"unknown built-in scene (valid: {', '.join(names())})")
+    return _REGISTRY[name]()
+
+
+DATA = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data")
+
+
+def _from_file(name: str) -> Callable[[], BuiltinScene]:
+    def load_file() -> BuiltinScene:
+        from .. import scenefile
+
+        scene, robot, doc = scenefile.load(os.path.join(DATA, f"{name}.json"))
+        q = doc["query"]
+        dflt = doc.get("defaults", {})
+        return BuiltinScene(
+            name=name,
+            scene=scene,
+            robot=robot,
+            start=np.asarray(q["start"], dtype=np.float64),
+            goal=np.asarray(q["goal"], dtype=np.float64),
+            samples=int(dflt.get("samples", 10_000)),
+            obstacle_range=tuple(dflt.get("obstacle_range", (2, 10))),
+            description=str(doc.get("description", "")),
+        )
+
+    return load_file
+
+
+for _name in ("house",):
+    register(_name)(_from_file(_name))

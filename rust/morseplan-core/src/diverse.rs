@@ -1,0 +1,295 @@
+//! Topologically diverse paths (paper, Definition 3) and their ranking (Definitions 4-6).
+//!
+//! The signature of a path is the sequence of critical points whose FC sets it visits
+//! (consecutive repeats collapsed). Candidates come from two sources and are taken cheapest
+//! first; a candidate is kept only if its signature is new:
+//!
+//! * *blocking* (DESIGN.md): for every path taken from the queue, one child search per critical
+//!   point of its signature with that point's FC vertices added to the blocked set (a vertex
+//!   mask). Children are queued lazily with their parent's cost as a lower bound and searched
+//!   only when they reach the front.
+//! * *routing through* critical points (the paper: "uses the cluster information to direct paths
+//!   through them"): with one shortest-path tree from the start and one from the goal, the
+//!   cheapest path through each FC set comes at once; loops (out and back) are erased. This is
+//!   what makes the set diverse when the shortest path meets no FC set at all, in which case
+//!   blocking alone has nothing to block. Recorded in docs/decisions.md.
+
+use crate::complex::Complex;
+use crate::morse::Topology;
+use crate::search::{shortest_path_guided, shortest_tree, BitSet, GraphPath, Mask, QueryGraph, SearchWs, Tree, NONE};
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashSet};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Ranking {
+    /// Length first; paths within `tolerance` (relative) of the shortest of their group are
+    /// ordered by node visibility (higher first), then edge expansiveness (lower first).
+    Paper { tolerance: f64 },
+    /// The authors' code: fewest vertices first (ties by length).
+    VertexCount,
+}
+
+#[derive(Clone, Debug)]
+pub struct DiverseParams {
+    pub k: usize,
+    pub max_searches: usize,
+    pub ranking: Ranking,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RankScores {
+    pub length: f64,
+    /// Mean of (m - degree) over the path's roadmap vertices (Definition 5; higher is better).
+    pub visibility: f64,
+    /// Mean of (D - h) over the path's roadmap edges (Definition 6; lower is better).
+    pub expansiveness: f64,
+    pub vertices: usize,
+}
+
+#[derive(Clone, Debug)]
+pub struct DiversePath {
+    pub path: GraphPath,
+    pub signature: Vec<u32>,
+    /// Critical points whose FC sets were blocked to produce this path.
+    pub blocked: Vec<u32>,
+    pub scores: RankScores,
+}
+
+/// Signature of a path: critical points of the FC sets it visits, in order.
+pub fn signature(nodes: &[u32], fc_of: &[u32]) -> Vec<u32> {
+    let mut sig: Vec<u32> = Vec::new();
+    for &v in nodes {
+        if let Some(&c) = fc_of.get(v as usize) {
+            if c != NONE && sig.last() != Some(&c) {
+                sig.push(c);
+            }
+        }
+    }
+    sig
+}
+
+/// Vertex mask of the FC sets of `cps` over the query graph's nodes.
+pub fn fc_mask(topo: &Topology, cps: &[u32], num_nodes: usize) -> BitSet {
+    let mut b = BitSet::new(num_nodes);
+    for &c in cps {
+        for &v in &topo.feasible[c as usize] {
+            b.insert(v as usize);
+        }
+    }
+    b
+}
+
+struct Entry {
+    /// Exact cost once searched, else the parent's cost (a lower bound).
+    cost: f64,
+    seq: u64,
+    blocked: Vec<u32>,
+    path: Option<GraphPath>,
+}
+
+pub fn diverse_paths(g: &QueryGraph, topo: &Topology, p: &DiverseParams, ws: &mut SearchWs) -> (Vec<DiversePath>, usize) {
+    let (s, t) = (g.ov.start_node(), g.ov.goal_node());
+    let nn = g.ov.num_nodes();
+    let mut searches = 0usize;
+    let mut entries: Vec<Entry> = Vec::new();
+    let mut heap: BinaryHeap<Reverse<(u64, u64, usize)>> = BinaryHeap::new();
+    let mut seen_blocks: HashSet<Vec<u32>> = HashSet::new();
+    let mut seen_sigs: HashSet<Vec<u32>> = HashSet::new();
+    let mut out = Vec::new();
+    seen_blocks.insert(Vec::new());
+    entries.push(Entry { cost: 0.0, seq: 0, blocked: Vec::new(), path: None });
+    heap.push(Reverse((0f64.to_bits(), 0, 0)));
+    let mut seq = 1u64;
+    let (via, to_goal) = paths_through_critical_points(g, topo, ws);
+    for path in via {
+        entries.push(Entry { cost: path.cost, seq, blocked: Vec::new(), path: Some(path) });
+        heap.push(Reverse((entries[entries.len() - 1].cost.to_bits(), seq, entries.len() - 1)));
+        seq += 1;
+    }
+    while let Some(Reverse((_, _, idx))) = heap.pop() {
+        if out.len() >= p.k {
+            break;
+        }
+        if entries[idx].path.is_none() {
+            if searches >= p.max_searches {
+                continue;
+            }
+            searches += 1;
+            let mask_bits = fc_mask(topo, &entries[idx].blocked, nn);
+            let mask = Mask { blocked: Some(&mask_bits), ..Default::default() };
+            if let Some(path) = shortest_path_guided(g, &mask, s, t, &to_goal.dist, ws) {
+                let e = &mut entries[idx];
+                e.cost = path.cost;
+                e.path = Some(path);
+                heap.push(Reverse((e.cost.to_bits(), e.seq, idx)));
+            }
+            continue;
+        }
+        let (cost, blocked) = (entries[idx].cost, entries[idx].blocked.clone());
+        let path = entries[idx].path.clone().unwrap();
+        let sig = signature(&path.nodes, &topo.fc_of);
+        let is_new = !seen_sigs.contains(&sig);
+        for &c in sig.iter().filter(|_| is_new) {
+            let mut child = blocked.clone();
+            if child.contains(&c) {
+                continue;
+            }
+            child.push(c);
+            child.sort_unstable();
+            if seen_blocks.insert(child.clone()) {
+                entries.push(Entry { cost, seq, blocked: child, path: None });
+                heap.push(Reverse((cost.to_bits(), seq, entries.len() - 1)));
+                seq += 1;
+            }
+        }
+        if seen_sigs.insert(sig.clone()) {
+            let scores = rank_scores(g.cx, &path);
+            out.push(DiversePath { path, signature: sig, blocked, scores });
+        }
+    }
+    rank(&mut out, p.ranking);
+    (out, searches)
+}
+
+/// For every critical point, the cheapest start-goal path through one of its FC vertices,
+/// with out-and-back loops erased; and the tree of distances to the goal (the heuristic of
+/// the blocking searches).
+fn paths_through_critical_points(g: &QueryGraph, topo: &Topology, ws: &mut SearchWs) -> (Vec<GraphPath>, Tree) {
+    let mask = Mask::default();
+    // The two trees are independent: grow them on both cores.
+    let mut other = SearchWs::default();
+    let (from_start, from_goal) = rayon::join(|| shortest_tree(g, &mask, g.ov.start_node(), ws), || shortest_tree(g, &mask, g.ov.goal_node(), &mut other));
+    let mut out = Vec::new();
+    for set in &topo.feasible {
+        let best = set
+            .iter()
+            .map(|&v| (from_start.dist[v as usize] + from_goal.dist[v as usize], v))
+            .filter(|x| x.0.is_finite())
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let Some((_, via)) = best else { continue };
+        let (Some((mut nodes, mut edges)), Some((back_nodes, back_edges))) = (from_start.path_to(via), from_goal.path_to(via)) else { continue };
+        nodes.extend(back_nodes.iter().rev().skip(1));
+        edges.extend(back_edges.iter().rev());
+        let (nodes, edges) = erase_loops(&nodes, &edges);
+        let cost = edges.iter().map(|&e| edge_length(g, e)).sum();
+        out.push(GraphPath { nodes, edges, cost });
+    }
+    (out, from_goal)
+}
+
+fn edge_length(g: &QueryGraph, e: u32) -> f64 {
+    let (a, b) = g.edge_ends(e);
+    g.cx.space.distance(g.config(a), g.config(b))
+}
+
+/// Remove cycles from a walk (chronological loop erasure), keeping edges aligned with nodes.
+pub fn erase_loops(nodes: &[u32], edges: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let mut out_n: Vec<u32> = Vec::with_capacity(nodes.len());
+    let mut out_e: Vec<u32> = Vec::with_capacity(edges.len());
+    let mut pos: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    for (i, &v) in nodes.iter().enumerate() {
+        if let Some(&p) = pos.get(&v) {
+            for w in out_n.drain(p + 1..) {
+                pos.remove(&w);
+            }
+            out_e.truncate(p);
+        } else {
+            if i > 0 {
+                out_e.push(edges[i - 1]);
+            }
+            pos.insert(v, out_n.len());
+            out_n.push(v);
+        }
+    }
+    (out_n, out_e)
+}
+
+pub fn rank_scores(cx: &Complex, path: &GraphPath) -> RankScores {
+    let n = cx.num_vertices();
+    let max_degree = (0..n).map(|v| cx.degree(v)).max().unwrap_or(0) as f64;
+    let inner: Vec<usize> = path.nodes.iter().map(|&v| v as usize).filter(|&v| v < n).collect();
+    let visibility = if inner.is_empty() { 0.0 } else { inner.iter().map(|&v| max_degree - cx.degree(v) as f64).sum::<f64>() / inner.len() as f64 };
+    let road_edges: Vec<usize> = path.edges.iter().map(|&e| e as usize).filter(|&e| e < cx.num_edges()).collect();
+    let expansiveness = if road_edges.is_empty() {
+        0.0
+    } else {
+        road_edges
+            .iter()
+            .map(|&e| {
+                let (a, b) = cx.edges[e];
+                let d = cx.shortest_rejected[a as usize].min(cx.shortest_rejected[b as usize]);
+                let d = if d.is_finite() { d } else { cx.radius };
+                d - cx.edge_len[e]
+            })
+            .sum::<f64>()
+            / road_edges.len() as f64
+    };
+    RankScores { length: path.cost, visibility, expansiveness, vertices: path.nodes.len() }
+}
+
+/// Order paths by the chosen ranking (stable and deterministic).
+pub fn rank(paths: &mut Vec<DiversePath>, ranking: Ranking) {
+    match ranking {
+        Ranking::VertexCount => paths.sort_by(|a, b| a.scores.vertices.cmp(&b.scores.vertices).then(a.scores.length.total_cmp(&b.scores.length))),
+        Ranking::Paper { tolerance } => {
+            paths.sort_by(|a, b| a.scores.length.total_cmp(&b.scores.length));
+            let mut ranked = Vec::with_capacity(paths.len());
+            let mut rest: Vec<DiversePath> = std::mem::take(paths);
+            rest.reverse();
+            while let Some(first) = rest.pop() {
+                let limit = first.scores.length * (1.0 + tolerance);
+                let mut group = vec![first];
+                while rest.last().is_some_and(|p| p.scores.length <= limit) {
+                    group.push(rest.pop().unwrap());
+                }
+                group.sort_by(|a, b| {
+                    b.scores.visibility
+                        .total_cmp(&a.scores.visibility)
+                        .then(a.scores.expansiveness.total_cmp(&b.scores.expansiveness))
+                        .then(a.scores.length.total_cmp(&b.scores.length))
+                });
+                ranked.extend(group);
+            }
+            *paths = ranked;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loop_erasure_removes_out_and_back_spikes() {
+        // 0 -a-> 1 -b-> 2 -c-> 3 -d-> 2 -e-> 4
+        let (n, e) = erase_loops(&[0, 1, 2, 3, 2, 4], &[10, 11, 12, 13, 14]);
+        assert_eq!(n, vec![0, 1, 2, 4]);
+        assert_eq!(e, vec![10, 11, 14]);
+    }
+
+    #[test]
+    fn signature_collapses_repeats_and_skips_free_vertices() {
+        let fc = vec![NONE, 3, 3, NONE, 1, NONE, 1, 2];
+        assert_eq!(signature(&[0, 1, 2, 3, 4, 5, 6, 7, 100], &fc), vec![3, 1, 2]);
+    }
+
+    fn dp(len: f64, vis: f64, exp: f64, verts: usize) -> DiversePath {
+        DiversePath {
+            path: GraphPath { nodes: vec![], edges: vec![], cost: len },
+            signature: vec![],
+            blocked: vec![],
+            scores: RankScores { length: len, visibility: vis, expansiveness: exp, vertices: verts },
+        }
+    }
+
+    #[test]
+    fn paper_ranking_breaks_near_ties_by_visibility_then_expansiveness() {
+        let mut p = vec![dp(10.0, 1.0, 0.0, 5), dp(10.1, 3.0, 0.0, 9), dp(10.05, 3.0, -1.0, 7), dp(20.0, 9.0, 0.0, 2)];
+        rank(&mut p, Ranking::Paper { tolerance: 0.02 });
+        let lens: Vec<f64> = p.iter().map(|x| x.scores.length).collect();
+        assert_eq!(lens, vec![10.05, 10.1, 10.0, 20.0]);
+        rank(&mut p, Ranking::VertexCount);
+        let verts: Vec<usize> = p.iter().map(|x| x.scores.vertices).collect();
+        assert_eq!(verts, vec![2, 5, 7, 9]);
+    }
+}

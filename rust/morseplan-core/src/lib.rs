@@ -1,0 +1,21 @@
+//! morseplan-core: topology-driven recovery path planning among moving obstacles.
+//!
+//! Pipeline (one direction of dependency):
+//! `space <- robot <- collision <- sampling/complex <- morse <- diverse <- dynamic <- recovery`.
+
+pub mod bvh;
+pub mod collision;
+pub mod complex;
+pub mod diverse;
+pub mod error;
+pub mod geometry;
+pub mod kdtree;
+pub mod morse;
+pub mod rng;
+pub mod roadmap;
+pub mod robot;
+pub mod sampling;
+pub mod search;
+pub mod space;
+
+pub use error::{CoreError, ErrorKind, Result};

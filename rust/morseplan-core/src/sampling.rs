@@ -1,0 +1,161 @@
+//! Seeded sampling: uniform free configurations, and UOBPRM obstacle-surface configurations.
+//!
+//! Work is cut into fixed blocks, each with its own random stream derived from the seed, and
+//! blocks are merged in order: the result depends only on the seed, never on the thread count.
+
+use crate::collision::{Checker, Scratch};
+use crate::error::{CoreError, Result};
+use crate::rng::Rng;
+use rayon::prelude::*;
+
+const BLOCK: usize = 512;
+/// Stream offsets keep the generators of different samplers apart for one seed.
+const STREAM_FREE: u64 = 0x1000_0000;
+const STREAM_UOBPRM: u64 = 0x2000_0000;
+
+/// `n` valid configurations drawn uniformly from the space (flat, n x dof).
+pub fn sample_free(checker: &Checker, n: usize, seed: u64, max_attempts: usize) -> Result<(Vec<f64>, usize)> {
+    let dof = checker.space.dof();
+    let mut out = Vec::with_capacity(n * dof);
+    let mut attempts = 0usize;
+    let mut block = 0u64;
+    while out.len() < n * dof && attempts < max_attempts {
+        // A few blocks at a time keeps both cores busy without overshooting much.
+        let blocks: Vec<u64> = (block..block + 4).collect();
+        block += 4;
+        let results: Vec<Vec<f64>> = blocks
+            .par_iter()
+            .map_init(
+                || checker.scratch(),
+                |s, &b| {
+                    let mut rng = Rng::new(seed, STREAM_FREE + b);
+                    let mut q = vec![0.0; dof];
+                    let mut found = Vec::new();
+                    for _ in 0..BLOCK {
+                        checker.space.sample_uniform(&mut rng, &mut q);
+                        if checker.is_valid(&q, s) {
+                            found.extend_from_slice(&q);
+                        }
+                    }
+                    found
+                },
+            )
+            .collect();
+        attempts += blocks.len() * BLOCK;
+        for r in results {
+            out.extend(r);
+        }
+    }
+    if out.is_empty() {
+        return Err(CoreError::scene("free space", format!("0 of {attempts} samples"), "no collision-free configuration found: check the robot's size, the bounds and the obstacles"));
+    }
+    out.truncate(n * dof);
+    Ok((out, attempts))
+}
+
+/// UOBPRM: random segments of fixed length (weighted metric); at every free/collision
+/// transition between consecutive resolution samples the colliding sample is kept.
+/// Returns up to `target` obstacle configurations (flat) and the number of segments drawn.
+pub fn sample_obstacle_surface(checker: &Checker, target: usize, segment_length: f64, seed: u64, max_segments: usize) -> (Vec<f64>, usize) {
+    let dof = checker.space.dof();
+    let mut out = Vec::with_capacity(target * dof);
+    let mut segments = 0usize;
+    let mut block = 0u64;
+    while out.len() < target * dof && segments < max_segments {
+        let blocks: Vec<u64> = (block..block + 4).collect();
+        block += 4;
+        let results: Vec<Vec<f64>> = blocks
+            .par_iter()
+            .map_init(
+                || checker.scratch(),
+                |s, &b| {
+                    let mut rng = Rng::new(seed, STREAM_UOBPRM + b);
+                    let mut found = Vec::new();
+                    for _ in 0..BLOCK / 4 {
+                        one_segment(checker, &mut rng, segment_length, s, &mut found);
+                    }
+                    found
+                },
+            )
+            .collect();
+        segments += blocks.len() * (BLOCK / 4);
+        for r in results {
+            out.extend(r);
+        }
+    }
+    out.truncate(target * dof);
+    (out, segments)
+}
+
+fn one_segment(checker: &Checker, rng: &mut Rng, length: f64, s: &mut Scratch, found: &mut Vec<f64>) {
+    let space = &checker.space;
+    let dof = space.dof();
+    let mut centre = vec![0.0; dof];
+    space.sample_uniform(rng, &mut centre);
+    // Random direction, uniform on the sphere of the weighted metric.
+    let mut dir: Vec<f64> = (0..dof).map(|_| rng.normal()).collect();
+    let norm = dir.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-300);
+    for (i, d) in dir.iter_mut().enumerate() {
+        *d = *d / norm * 0.5 * length / space.weights[i];
+    }
+    let a: Vec<f64> = (0..dof).map(|i| centre[i] - dir[i]).collect();
+    let b: Vec<f64> = (0..dof).map(|i| centre[i] + dir[i]).collect();
+    let n = space.steps(&a, &b);
+    let mut q = vec![0.0; dof];
+    let mut prev: Option<(bool, Vec<f64>)> = None;
+    for k in 0..=n {
+        space.interpolate(&a, &b, k as f64 / n as f64, &mut q);
+        if !in_bounds(space, &q) {
+            prev = None;
+            continue;
+        }
+        let free = checker.is_valid(&q, s);
+        if let Some((pfree, pq)) = &prev {
+            if *pfree != free {
+                found.extend_from_slice(if free { pq } else { &q });
+            }
+        }
+        prev = Some((free, q.clone()));
+    }
+}
+
+fn in_bounds(space: &crate::space::ConfigSpace, q: &[f64]) -> bool {
+    (0..q.len()).all(|i| space.kinds[i].wraps() || (q[i] >= space.lower[i] && q[i] <= space.upper[i]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collision::tests::room_checker;
+
+    #[test]
+    fn free_samples_are_valid_and_seeded() {
+        let c = room_checker();
+        let (a, _) = sample_free(&c, 500, 42, 1_000_000).unwrap();
+        let (b, _) = sample_free(&c, 500, 42, 1_000_000).unwrap();
+        let (d, _) = sample_free(&c, 500, 43, 1_000_000).unwrap();
+        assert_eq!(a.len(), 1500);
+        assert_eq!(a, b);
+        assert_ne!(a, d);
+        let mut s = c.scratch();
+        for q in a.chunks(3) {
+            assert!(c.is_valid(q, &mut s));
+        }
+    }
+
+    #[test]
+    fn obstacle_samples_collide_and_lie_near_free_space() {
+        let c = room_checker();
+        let (o, _) = sample_obstacle_surface(&c, 300, 2.0, 9, 1_000_000);
+        assert_eq!(o.len(), 900);
+        let mut s = c.scratch();
+        for q in o.chunks(3) {
+            assert!(!c.is_valid(q, &mut s), "kept samples are on the colliding side");
+        }
+        // Every kept sample has a free configuration one resolution step away (on its segment),
+        // so it is near the wall: |x| <= 0.5 + robot half length + step.
+        for q in o.chunks(3) {
+            assert!(q[0].abs() < 0.5 + 1.2 + 0.1, "{q:?}");
+        }
+    }
+}

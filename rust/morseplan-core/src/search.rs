@@ -1,0 +1,538 @@
+//! Shortest paths over the complex: Dijkstra and A* on CSR adjacency, with a query *overlay*
+//! (the start and goal joined to the roadmap by validated edges, as two extra nodes) and with
+//! vertex and edge masks, so that a sub-complex is a mask, never a copy of the graph.
+
+use crate::complex::Complex;
+use crate::space::ConfigSpace;
+use std::collections::HashMap;
+
+pub const NONE: u32 = u32::MAX;
+
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct BitSet {
+    words: Vec<u64>,
+    len: usize,
+}
+
+impl BitSet {
+    pub fn new(len: usize) -> Self {
+        BitSet { words: vec![0; len.div_ceil(64)], len }
+    }
+    pub fn full(len: usize) -> Self {
+        let mut b = Self::new(len);
+        for i in 0..len {
+            b.insert(i);
+        }
+        b
+    }
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    pub fn is_empty(&self) -> bool {
+        self.words.iter().all(|&w| w == 0)
+    }
+    #[inline]
+    pub fn contains(&self, i: usize) -> bool {
+        i < self.len && (self.words[i >> 6] >> (i & 63)) & 1 == 1
+    }
+    #[inline]
+    pub fn insert(&mut self, i: usize) {
+        if i < self.len {
+            self.words[i >> 6] |= 1 << (i & 63);
+        }
+    }
+    #[inline]
+    pub fn remove(&mut self, i: usize) {
+        if i < self.len {
+            self.words[i >> 6] &= !(1 << (i & 63));
+        }
+    }
+    pub fn count(&self) -> usize {
+        self.words.iter().map(|w| w.count_ones() as usize).sum()
+    }
+}
+
+/// A query's start and goal, joined to the roadmap. Node ids: roadmap vertices 0..n, then
+/// START = n and GOAL = n + 1. Edge ids: roadmap edges 0..m, then the start links, the goal
+/// links and the direct start-goal edge.
+#[derive(Clone, Debug)]
+pub struct Overlay {
+    pub n: usize,
+    pub m: usize,
+    pub start: Vec<f64>,
+    pub goal: Vec<f64>,
+    pub start_links: Vec<(u32, f64)>,
+    pub goal_links: Vec<(u32, f64)>,
+    pub direct: Option<f64>,
+    /// Dense lookups vertex -> index into start_links / goal_links (NONE if not linked).
+    start_of: Vec<u32>,
+    goal_of: Vec<u32>,
+}
+
+impl Overlay {
+    pub fn new(cx: &Complex, start: Vec<f64>, goal: Vec<f64>, start_links: Vec<(u32, f64)>, goal_links: Vec<(u32, f64)>, direct: Option<f64>) -> Self {
+        let n = cx.num_vertices();
+        let mut start_of = vec![NONE; n];
+        for (k, &(v, _)) in start_links.iter().enumerate() {
+            start_of[v as usize] = k as u32;
+        }
+        let mut goal_of = vec![NONE; n];
+        for (k, &(v, _)) in goal_links.iter().enumerate() {
+            goal_of[v as usize] = k as u32;
+        }
+        Overlay { n: cx.num_vertices(), m: cx.num_edges(), start, goal, start_links, goal_links, direct, start_of, goal_of }
+    }
+    pub fn start_node(&self) -> u32 {
+        self.n as u32
+    }
+    pub fn goal_node(&self) -> u32 {
+        self.n as u32 + 1
+    }
+    pub fn num_nodes(&self) -> usize {
+        self.n + 2
+    }
+    pub fn num_edge_ids(&self) -> usize {
+        self.m + self.start_links.len() + self.goal_links.len() + 1
+    }
+    pub fn direct_edge(&self) -> u32 {
+        (self.m + self.start_links.len() + self.goal_links.len()) as u32
+    }
+}
+
+/// The roadmap seen by one query.
+#[derive(Clone, Copy)]
+pub struct QueryGraph<'a> {
+    pub cx: &'a Complex,
+    pub ov: &'a Overlay,
+}
+
+impl<'a> QueryGraph<'a> {
+    pub fn new(cx: &'a Complex, ov: &'a Overlay) -> Self {
+        QueryGraph { cx, ov }
+    }
+
+    pub fn config(&self, v: u32) -> &'a [f64] {
+        let v = v as usize;
+        if v < self.ov.n {
+            self.cx.vertex(v)
+        } else if v == self.ov.n {
+            &self.ov.start
+        } else {
+            &self.ov.goal
+        }
+    }
+
+    /// Visit (neighbour, edge length, edge id) of node v.
+    #[inline]
+    pub fn for_each_neighbour(&self, v: u32, mut f: impl FnMut(u32, f64, u32)) {
+        let ov = self.ov;
+        let (s, g) = (ov.start_node(), ov.goal_node());
+        let base_s = ov.m as u32;
+        let base_g = (ov.m + ov.start_links.len()) as u32;
+        if v == s {
+            for (k, &(u, w)) in ov.start_links.iter().enumerate() {
+                f(u, w, base_s + k as u32);
+            }
+            if let Some(w) = ov.direct {
+                f(g, w, ov.direct_edge());
+            }
+        } else if v == g {
+            for (k, &(u, w)) in ov.goal_links.iter().enumerate() {
+                f(u, w, base_g + k as u32);
+            }
+            if let Some(w) = ov.direct {
+                f(s, w, ov.direct_edge());
+            }
+        } else {
+            let vi = v as usize;
+            let (lo, hi) = (self.cx.offsets[vi] as usize, self.cx.offsets[vi + 1] as usize);
+            let (t, e, w) = (&self.cx.targets[lo..hi], &self.cx.adj_edge[lo..hi], &self.cx.adj_len[lo..hi]);
+            for k in 0..t.len() {
+                f(t[k], w[k], e[k]);
+            }
+            let k = ov.start_of[vi];
+            if k != NONE {
+                f(s, ov.start_links[k as usize].1, base_s + k);
+            }
+            let k = ov.goal_of[vi];
+            if k != NONE {
+                f(g, ov.goal_links[k as usize].1, base_g + k);
+            }
+        }
+    }
+
+    /// The endpoints of an edge id.
+    pub fn edge_ends(&self, e: u32) -> (u32, u32) {
+        let ov = self.ov;
+        let e = e as usize;
+        if e < ov.m {
+            self.cx.edges[e]
+        } else if e < ov.m + ov.start_links.len() {
+            (ov.start_node(), ov.start_links[e - ov.m].0)
+        } else if e < ov.m + ov.start_links.len() + ov.goal_links.len() {
+            (ov.goal_links[e - ov.m - ov.start_links.len()].0, ov.goal_node())
+        } else {
+            (ov.start_node(), ov.goal_node())
+        }
+    }
+}
+
+/// Which nodes and edges a search may use.
+#[derive(Clone, Copy, Default)]
+pub struct Mask<'a> {
+    /// If set, only these nodes may be used.
+    pub allowed: Option<&'a BitSet>,
+    /// Nodes that may not be used.
+    pub blocked: Option<&'a BitSet>,
+    /// Edge ids that may not be used.
+    pub blocked_edges: Option<&'a BitSet>,
+}
+
+impl Mask<'_> {
+    #[inline]
+    fn node_ok(&self, v: u32) -> bool {
+        self.allowed.is_none_or(|a| a.contains(v as usize)) && !self.blocked.is_some_and(|b| b.contains(v as usize))
+    }
+    #[inline]
+    fn edge_ok(&self, e: u32) -> bool {
+        !self.blocked_edges.is_some_and(|b| b.contains(e as usize))
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct GraphPath {
+    pub nodes: Vec<u32>,
+    pub edges: Vec<u32>,
+    pub cost: f64,
+}
+
+/// Monotone priority queue (radix heap) over non-negative f64 keys: Dijkstra and A* with a
+/// consistent heuristic never push a key below the last one popped, which lets items move
+/// between 65 buckets by the highest bit in which their key differs from the last minimum.
+#[derive(Clone, Default)]
+struct RadixHeap {
+    buckets: Vec<Vec<(u64, u32)>>,
+    last: u64,
+    len: usize,
+}
+
+impl RadixHeap {
+    fn clear(&mut self) {
+        if self.buckets.is_empty() {
+            self.buckets = vec![Vec::new(); 65];
+        }
+        for b in &mut self.buckets {
+            b.clear();
+        }
+        self.last = 0;
+        self.len = 0;
+    }
+    #[inline]
+    fn bucket(&self, key: u64) -> usize {
+        (64 - (key ^ self.last).leading_zeros()) as usize
+    }
+    #[inline]
+    fn push(&mut self, key: f64, item: u32) {
+        // Rounding in g + h can undercut the last minimum by an ulp: clamp (order is kept).
+        let k = key.max(0.0).to_bits().max(self.last);
+        let b = self.bucket(k);
+        self.buckets[b].push((k, item));
+        self.len += 1;
+    }
+    fn pop(&mut self) -> Option<u32> {
+        if self.len == 0 {
+            return None;
+        }
+        if self.buckets[0].is_empty() {
+            let i = (1..65).find(|&i| !self.buckets[i].is_empty())?;
+            let items = std::mem::take(&mut self.buckets[i]);
+            self.last = items.iter().map(|x| x.0).min().unwrap();
+            for it in &items {
+                let b = self.bucket(it.0);
+                self.buckets[b].push(*it);
+            }
+            // Reuse the emptied bucket's allocation.
+            let mut items = items;
+            items.clear();
+            if self.buckets[i].is_empty() {
+                self.buckets[i] = items;
+            }
+        }
+        self.len -= 1;
+        self.buckets[0].pop().map(|x| x.1)
+    }
+}
+
+/// Per-node search state, kept together so a relaxation touches one cache line.
+#[derive(Clone, Copy, Default)]
+struct NodeState {
+    dist: f64,
+    parent: u32,
+    parent_edge: u32,
+    /// Generation in which the node was reached / settled.
+    seen: u32,
+    closed: u32,
+}
+
+/// Reusable search buffers: generation stamps avoid clearing O(n) arrays per search.
+#[derive(Clone, Default)]
+pub struct SearchWs {
+    nodes: Vec<NodeState>,
+    gen: u32,
+    heap: RadixHeap,
+    /// Nodes settled over the lifetime of the workspace (a cost measure).
+    pub expanded: u64,
+}
+
+impl SearchWs {
+    fn reset(&mut self, n: usize) {
+        if self.nodes.len() < n {
+            self.nodes.resize(n, NodeState::default());
+        }
+        self.gen = self.gen.wrapping_add(1);
+        if self.gen == 0 {
+            self.nodes.iter_mut().for_each(|x| *x = NodeState::default());
+            self.gen = 1;
+        }
+        self.heap.clear();
+    }
+
+    fn settled(&self, v: usize) -> bool {
+        self.nodes[v].closed == self.gen
+    }
+
+    fn path_to(&self, target: u32) -> GraphPath {
+        let mut nodes = vec![target];
+        let mut edges = Vec::new();
+        let mut v = target;
+        while self.nodes[v as usize].parent != NONE {
+            edges.push(self.nodes[v as usize].parent_edge);
+            v = self.nodes[v as usize].parent;
+            nodes.push(v);
+        }
+        nodes.reverse();
+        edges.reverse();
+        GraphPath { nodes, edges, cost: self.nodes[target as usize].dist }
+    }
+}
+
+/// A* from `source` to `target` (Dijkstra when `space` is None). The heuristic is the metric
+/// distance to the target, admissible and consistent because edge lengths are metric distances.
+pub fn shortest_path(g: &QueryGraph, mask: &Mask, source: u32, target: u32, space: Option<&ConfigSpace>, ws: &mut SearchWs) -> Option<GraphPath> {
+    if !mask.node_ok(source) || !mask.node_ok(target) {
+        return None;
+    }
+    let goal_cfg = g.config(target);
+    let h = |v: u32| space.map_or(0.0, |s| s.distance(g.config(v), goal_cfg));
+    run(g, mask, source, ws, h, |v| v == target)?;
+    Some(ws.path_to(target))
+}
+
+/// A* from `source` to `target` with a precomputed heuristic, e.g. the exact distances to the
+/// target in the unmasked graph (a shortest-path tree from the target): admissible and
+/// consistent for any mask, since masks only remove nodes and edges. With it, a search under a
+/// mask settles little more than the nodes of its answer.
+pub fn shortest_path_guided(g: &QueryGraph, mask: &Mask, source: u32, target: u32, h: &[f64], ws: &mut SearchWs) -> Option<GraphPath> {
+    if !mask.node_ok(source) || !mask.node_ok(target) || !h[source as usize].is_finite() {
+        return None;
+    }
+    run(g, mask, source, ws, |v| h[v as usize], |v| v == target)?;
+    Some(ws.path_to(target))
+}
+
+/// Dijkstra from `source` until every reachable target is settled: one search, many paths.
+/// Returns the reachable targets' paths, cheapest first.
+pub fn shortest_paths_to(g: &QueryGraph, mask: &Mask, source: u32, targets: &[u32], ws: &mut SearchWs) -> Vec<GraphPath> {
+    if !mask.node_ok(source) {
+        return Vec::new();
+    }
+    let mut remaining: HashMap<u32, ()> = targets.iter().filter(|&&t| mask.node_ok(t)).map(|&t| (t, ())).collect();
+    let mut reached = Vec::new();
+    let _ = run(g, mask, source, ws, |_| 0.0, |v| {
+        if remaining.remove(&v).is_some() {
+            reached.push(v);
+        }
+        remaining.is_empty()
+    });
+    reached.into_iter().map(|t| ws.path_to(t)).collect()
+}
+
+/// A full shortest-path tree from `source`: (distance, parent, parent edge) of every node
+/// (infinity / NONE where unreachable).
+pub struct Tree {
+    pub dist: Vec<f64>,
+    pub parent: Vec<u32>,
+    pub parent_edge: Vec<u32>,
+}
+
+impl Tree {
+    /// Nodes and edges from the tree's root to `v` (None if unreachable).
+    pub fn path_to(&self, v: u32) -> Option<(Vec<u32>, Vec<u32>)> {
+        if !self.dist[v as usize].is_finite() {
+            return None;
+        }
+        let mut nodes = vec![v];
+        let mut edges = Vec::new();
+        let mut cur = v;
+        while self.parent[cur as usize] != NONE {
+            edges.push(self.parent_edge[cur as usize]);
+            cur = self.parent[cur as usize];
+            nodes.push(cur);
+        }
+        nodes.reverse();
+        edges.reverse();
+        Some((nodes, edges))
+    }
+}
+
+pub fn shortest_tree(g: &QueryGraph, mask: &Mask, source: u32, ws: &mut SearchWs) -> Tree {
+    let n = g.ov.num_nodes();
+    let mut tree = Tree { dist: vec![f64::INFINITY; n], parent: vec![NONE; n], parent_edge: vec![NONE; n] };
+    if !mask.node_ok(source) {
+        return tree;
+    }
+    let _ = run(g, mask, source, ws, |_| 0.0, |_| false);
+    for v in 0..n {
+        if ws.settled(v) {
+            let st = ws.nodes[v];
+            tree.dist[v] = st.dist;
+            tree.parent[v] = st.parent;
+            tree.parent_edge[v] = st.parent_edge;
+        }
+    }
+    tree
+}
+
+/// Best-first search core; `stop(v)` is asked as each node is settled.
+fn run(g: &QueryGraph, mask: &Mask, source: u32, ws: &mut SearchWs, h: impl Fn(u32) -> f64, mut stop: impl FnMut(u32) -> bool) -> Option<()> {
+    ws.reset(g.ov.num_nodes());
+    let gen = ws.gen;
+    ws.nodes[source as usize] = NodeState { dist: 0.0, parent: NONE, parent_edge: NONE, seen: gen, closed: 0 };
+    ws.heap.push(h(source), source);
+    while let Some(v) = ws.heap.pop() {
+        let st = &mut ws.nodes[v as usize];
+        if st.closed == gen {
+            continue;
+        }
+        st.closed = gen;
+        let dv = st.dist;
+        ws.expanded += 1;
+        if stop(v) {
+            return Some(());
+        }
+        let (nodes, heap) = (&mut ws.nodes, &mut ws.heap);
+        g.for_each_neighbour(v, |u, w, e| {
+            let su = &mut nodes[u as usize];
+            if su.closed == gen || !mask.edge_ok(e) || !mask.node_ok(u) {
+                return;
+            }
+            let nd = dv + w;
+            if su.seen != gen || nd < su.dist {
+                let hu = h(u);
+                if hu.is_infinite() {
+                    return;
+                }
+                *su = NodeState { dist: nd, parent: v, parent_edge: e, seen: gen, closed: su.closed };
+                heap.push(nd + hu, u);
+            }
+        });
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collision::tests::room_checker;
+    use crate::sampling::sample_free;
+
+    fn setup() -> (crate::collision::Checker, Complex) {
+        let c = room_checker();
+        let (v, _) = sample_free(&c, 600, 4, 1_000_000).unwrap();
+        let cx = Complex::build(&c, v, 2.5);
+        (c, cx)
+    }
+
+    fn overlay(cx: &Complex, a: usize, b: usize) -> Overlay {
+        let s = cx.vertex(a).to_vec();
+        let t = cx.vertex(b).to_vec();
+        Overlay::new(cx, s, t, vec![(a as u32, 0.0)], vec![(b as u32, 0.0)], None)
+    }
+
+    #[test]
+    fn astar_equals_dijkstra_and_masks_are_respected() {
+        let (c, cx) = setup();
+        let mut ws = SearchWs::default();
+        let n = cx.num_vertices();
+        let mut checked = 0;
+        for k in 0..30 {
+            let (a, b) = ((k * 37) % n, (k * 91 + 5) % n);
+            if cx.component[a] != cx.component[b] {
+                continue;
+            }
+            let ov = overlay(&cx, a, b);
+            let g = QueryGraph::new(&cx, &ov);
+            let m = Mask::default();
+            let d = shortest_path(&g, &m, ov.start_node(), ov.goal_node(), None, &mut ws).unwrap();
+            let s = shortest_path(&g, &m, ov.start_node(), ov.goal_node(), Some(&c.space), &mut ws).unwrap();
+            assert!((d.cost - s.cost).abs() < 1e-9);
+            // Block the interior of the path: the new one avoids it and is not shorter.
+            let mut blocked = BitSet::new(ov.num_nodes());
+            for &v in &d.nodes[1..d.nodes.len() - 1] {
+                if v != a as u32 && v != b as u32 {
+                    blocked.insert(v as usize);
+                }
+            }
+            let m2 = Mask { blocked: Some(&blocked), ..Default::default() };
+            if let Some(p) = shortest_path(&g, &m2, ov.start_node(), ov.goal_node(), Some(&c.space), &mut ws) {
+                assert!(p.nodes.iter().all(|&v| !blocked.contains(v as usize)));
+                assert!(p.cost >= d.cost - 1e-9);
+            }
+            checked += 1;
+        }
+        assert!(checked > 10);
+    }
+
+    #[test]
+    fn radix_heap_pops_in_order() {
+        let mut h = RadixHeap::default();
+        h.clear();
+        let mut rng = crate::rng::Rng::new(1, 1);
+        let mut keys: Vec<f64> = (0..500).map(|_| rng.range(0.0, 100.0)).collect();
+        for (i, &k) in keys.iter().enumerate() {
+            h.push(k, i as u32);
+        }
+        // Monotone use: interleave pops with pushes above the last popped key.
+        let mut last = 0.0;
+        let mut popped = Vec::new();
+        while let Some(i) = h.pop() {
+            let k = keys[i as usize];
+            assert!(k >= last);
+            last = k;
+            popped.push(k);
+            if popped.len() % 50 == 0 && keys.len() < 600 {
+                keys.push(last + 1.0);
+                h.push(last + 1.0, (keys.len() - 1) as u32);
+            }
+        }
+        assert_eq!(popped.len(), keys.len());
+    }
+
+    #[test]
+    fn multi_target_returns_each_target_in_cost_order() {
+        let (_c, cx) = setup();
+        let mut ws = SearchWs::default();
+        let ov = overlay(&cx, 0, 1);
+        let g = QueryGraph::new(&cx, &ov);
+        let targets: Vec<u32> = (2..40).filter(|&t| cx.component[t as usize] == cx.component[0]).collect();
+        let paths = shortest_paths_to(&g, &Mask::default(), 0, &targets, &mut ws);
+        assert_eq!(paths.len(), targets.len());
+        for w in paths.windows(2) {
+            assert!(w[0].cost <= w[1].cost);
+        }
+        for p in &paths {
+            let single = shortest_path(&g, &Mask::default(), 0, *p.nodes.last().unwrap(), None, &mut ws).unwrap();
+            assert!((single.cost - p.cost).abs() < 1e-9);
+        }
+    }
+}

@@ -1,0 +1,20 @@
+//! Python bindings of morseplan (`morseplan._core`): conversions, errors and GIL handling only;
+//! all planning work lives in `morseplan-core`.
+
+mod convert;
+mod errors;
+mod roadmap;
+mod scene;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<scene::SceneBuilder>()?;
+    m.add_class::<scene::SceneCore>()?;
+    m.add_class::<scene::RobotBuilder>()?;
+    m.add_class::<scene::RobotCore>()?;
+    m.add_class::<roadmap::RoadmapCore>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

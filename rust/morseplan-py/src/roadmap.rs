@@ -1,0 +1,339 @@
+//! The roadmap and its topology, seen from Python. Long calls release the GIL.
+
+use crate::convert::{array2, array2_u32};
+use crate::errors::{field_error, guard, IntoPyResult};
+use crate::scene::{RobotCore, SceneCore};
+use morseplan_core::collision::Checker;
+use morseplan_core::diverse::{DiverseParams, Ranking};
+use morseplan_core::error::CoreError;
+use morseplan_core::roadmap::{BuildParams, Roadmap};
+use morseplan_core::robot::{default_position_resolution, DEFAULT_ANGULAR_RESOLUTION};
+use morseplan_core::search::{GraphPath, Overlay, SearchWs, NONE};
+use morseplan_core::space::DofKind;
+use morseplan_core::ErrorKind;
+use numpy::{PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::sync::{Arc, Mutex};
+
+#[pyclass(module = "morseplan._core", frozen)]
+pub struct RoadmapCore {
+    pub rm: Arc<Roadmap>,
+    /// Search workspaces reused across queries (one per concurrent caller).
+    pool: Mutex<Vec<SearchWs>>,
+}
+
+fn i64_ids(v: &[u32]) -> Vec<i64> {
+    v.iter().map(|&x| if x == NONE { -1 } else { x as i64 }).collect()
+}
+
+impl RoadmapCore {
+    pub fn new(rm: Arc<Roadmap>) -> Self {
+        RoadmapCore { rm, pool: Mutex::new(Vec::new()) }
+    }
+
+    /// Run `f` with a pooled search workspace (call without the GIL).
+    pub fn with_ws<T>(&self, f: impl FnOnce(&mut SearchWs) -> T) -> T {
+        let mut ws = self.pool.lock().unwrap_or_else(|e| e.into_inner()).pop().unwrap_or_default();
+        let out = f(&mut ws);
+        self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(ws);
+        out
+    }
+
+    pub fn path_dict<'py>(&self, py: Python<'py>, ov: &Overlay, path: &GraphPath) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let dof = self.rm.complex.dof;
+        d.set_item("configs", array2(py, self.rm.path_configs(ov, path), dof)?)?;
+        let nodes: Vec<i64> = path.nodes.iter().map(|&v| if (v as usize) < ov.n { v as i64 } else { -1 }).collect();
+        d.set_item("vertices", PyArray1::from_vec(py, nodes))?;
+        d.set_item("length", path.cost)?;
+        Ok(d)
+    }
+
+    pub fn topology(&self, py: Python<'_>) -> PyResult<&morseplan_core::morse::Topology> {
+        self.rm
+            .topology
+            .as_ref()
+            .ok_or_else(|| field_error(py, ErrorKind::Config, "topology", "None", "the roadmap was built with topology=False"))
+    }
+}
+
+#[pymethods]
+impl RoadmapCore {
+    /// Build the roadmap (and its topology). `resolution` = (position, angle) step; `weights`
+    /// overrides the metric weights.
+    #[staticmethod]
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (scene, robot, samples, seed, radius=None, neighbours=None, resolution=None, weights=None, topology=true, omega=None, critical_radius=None, obstacle_points=None, segment_length=None))]
+    fn build(
+        py: Python<'_>,
+        scene: &SceneCore,
+        robot: &RobotCore,
+        samples: i64,
+        seed: i64,
+        radius: Option<f64>,
+        neighbours: Option<i64>,
+        resolution: Option<(f64, f64)>,
+        weights: Option<Vec<f64>>,
+        topology: bool,
+        omega: Option<f64>,
+        critical_radius: Option<f64>,
+        obstacle_points: Option<i64>,
+        segment_length: Option<f64>,
+    ) -> PyResult<RoadmapCore> {
+        if samples <= 0 {
+            return Err(field_error(py, ErrorKind::Config, "samples", samples, "must be > 0"));
+        }
+        if seed < 0 {
+            return Err(field_error(py, ErrorKind::Config, "seed", seed, "must be >= 0"));
+        }
+        if let Some(k) = neighbours {
+            if k <= 0 {
+                return Err(field_error(py, ErrorKind::Config, "neighbours", k, "must be > 0"));
+            }
+        }
+        if let Some(m) = obstacle_points {
+            if m <= 0 {
+                return Err(field_error(py, ErrorKind::Config, "obstacle_points", m, "must be > 0"));
+            }
+        }
+        let world = scene.world.clone();
+        let model = robot.robot.clone();
+        let (pos_res, ang_res) = resolution.unwrap_or((default_position_resolution(&model), DEFAULT_ANGULAR_RESOLUTION));
+        for (name, v) in [("resolution[0]", pos_res), ("resolution[1]", ang_res)] {
+            morseplan_core::error::require_positive(name, v).py(py)?;
+        }
+        let mut space = model.space(&world.bounds, pos_res, ang_res);
+        if let Some(w) = weights {
+            space.weights = w;
+        }
+        space.validate().py(py)?;
+        let checker = Arc::new(Checker::new(world, model, space));
+        let mut p = BuildParams::new(samples as usize, seed as u64);
+        p.radius = radius;
+        p.neighbours = neighbours.map(|k| k as usize);
+        p.topology = topology;
+        p.omega = omega;
+        p.critical_radius = critical_radius;
+        p.obstacle_points = obstacle_points.map(|m| m as usize);
+        p.segment_length = segment_length;
+        let rm = guard(py, || py.detach(|| Roadmap::build(checker, &p)).py(py))?;
+        Ok(RoadmapCore::new(Arc::new(rm)))
+    }
+
+    #[getter]
+    fn dof(&self) -> usize {
+        self.rm.complex.dof
+    }
+    #[getter]
+    fn num_vertices(&self) -> usize {
+        self.rm.complex.num_vertices()
+    }
+    #[getter]
+    fn num_edges(&self) -> usize {
+        self.rm.complex.num_edges()
+    }
+    #[getter]
+    fn radius(&self) -> f64 {
+        self.rm.complex.radius
+    }
+    #[getter]
+    fn num_components(&self) -> usize {
+        self.rm.complex.num_components
+    }
+    fn num_triangles(&self, py: Python<'_>) -> usize {
+        py.detach(|| self.rm.complex.count_triangles())
+    }
+    fn vertices<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        array2(py, self.rm.complex.vertices.clone(), self.rm.complex.dof)
+    }
+    fn edges<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<u32>>> {
+        array2_u32(py, self.rm.complex.edges.iter().flat_map(|&(a, b)| [a, b]).collect(), 2)
+    }
+    fn edge_lengths<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.rm.complex.edge_len.clone())
+    }
+    fn components<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u32>> {
+        PyArray1::from_vec(py, self.rm.complex.component.clone())
+    }
+    /// Configuration space: kinds ("linear", "angle", "angle-wrap"), bounds, weights, resolution.
+    fn space<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = &self.rm.checker.space;
+        let d = PyDict::new(py);
+        let kinds: Vec<&str> = s
+            .kinds
+            .iter()
+            .map(|k| match k {
+                DofKind::Linear => "linear",
+                DofKind::Angular { wrap: false } => "angle",
+                DofKind::Angular { wrap: true } => "angle-wrap",
+            })
+            .collect();
+        d.set_item("kinds", kinds)?;
+        d.set_item("lower", s.lower.clone())?;
+        d.set_item("upper", s.upper.clone())?;
+        d.set_item("weights", s.weights.clone())?;
+        d.set_item("resolution", s.resolution.clone())?;
+        Ok(d)
+    }
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let st = &self.rm.stats;
+        let d = PyDict::new(py);
+        d.set_item("sampling_s", st.sampling_s)?;
+        d.set_item("complex_s", st.complex_s)?;
+        d.set_item("obstacle_points_s", st.obstacle_points_s)?;
+        d.set_item("morse_s", st.morse_s)?;
+        d.set_item("regions_s", st.regions_s)?;
+        d.set_item("build_time_s", st.total_s)?;
+        d.set_item("sample_attempts", st.attempts)?;
+        d.set_item("candidate_edges", st.candidates)?;
+        d.set_item("collision_checks", st.collision_checks)?;
+        d.set_item("radius", st.radius)?;
+        d.set_item("radius_auto", st.radius_auto)?;
+        Ok(d)
+    }
+
+    fn is_valid(&self, py: Python<'_>, q: Vec<f64>) -> PyResult<bool> {
+        self.rm.checker.space.check_config("q", &q).py(py)?;
+        let mut s = self.rm.checker.scratch();
+        Ok(self.rm.checker.is_valid(&q, &mut s))
+    }
+
+    fn motion_valid(&self, py: Python<'_>, a: Vec<f64>, b: Vec<f64>) -> PyResult<bool> {
+        self.rm.checker.space.check_config("a", &a).py(py)?;
+        self.rm.checker.space.check_config("b", &b).py(py)?;
+        let mut s = self.rm.checker.scratch();
+        Ok(py.detach(|| self.rm.checker.motion_valid(&a, &b, true, &mut s)))
+    }
+
+    fn distance(&self, py: Python<'_>, a: Vec<f64>, b: Vec<f64>) -> PyResult<f64> {
+        self.rm.checker.space.check_config("a", &a).py(py)?;
+        self.rm.checker.space.check_config("b", &b).py(py)?;
+        Ok(self.rm.checker.space.distance(&a, &b))
+    }
+
+    /// Shortest static path: {success, reason, configs, vertices, length}.
+    fn query<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
+        guard(py, || {
+            let rm = self.rm.clone();
+            let ov = py.detach(|| rm.overlay(&start, &goal)).py(py)?;
+            let found = py.detach(|| self.with_ws(|ws| rm.shortest(&ov, ws)));
+            match found {
+                Ok(path) => {
+                    let d = self.path_dict(py, &ov, &path)?;
+                    d.set_item("success", true)?;
+                    d.set_item("reason", "")?;
+                    Ok(d)
+                }
+                Err(why) => {
+                    let d = PyDict::new(py);
+                    d.set_item("success", false)?;
+                    d.set_item("reason", why.message())?;
+                    Ok(d)
+                }
+            }
+        })
+    }
+
+    /// Ranked diverse paths: a list of dicts with configs, vertices, length, signature,
+    /// rank_scores; plus the number of searches and the failure reason if none.
+    #[pyo3(signature = (start, goal, k=10, ranking="paper", tolerance=0.02, max_searches=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn diverse_paths<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>, k: i64, ranking: &str, tolerance: f64, max_searches: Option<i64>) -> PyResult<Bound<'py, PyDict>> {
+        guard(py, || {
+            if k <= 0 {
+                return Err(field_error(py, ErrorKind::Config, "k", k, "must be > 0"));
+            }
+            let ranking = parse_ranking(ranking, tolerance).py(py)?;
+            let p = DiverseParams { k: k as usize, max_searches: max_searches.map(|m| m.max(1) as usize).unwrap_or(25 * k as usize), ranking };
+            let rm = self.rm.clone();
+            let ov = py.detach(|| rm.overlay(&start, &goal)).py(py)?;
+            let out = PyDict::new(py);
+            let static_path = py.detach(|| self.with_ws(|ws| rm.shortest(&ov, ws)));
+            if let Err(why) = static_path {
+                out.set_item("paths", Vec::<Bound<PyDict>>::new())?;
+                out.set_item("searches", 0)?;
+                out.set_item("reason", why.message())?;
+                return Ok(out);
+            }
+            let (paths, searches) = py.detach(|| self.with_ws(|ws| rm.diverse(&ov, &p, ws))).py(py)?;
+            let mut list = Vec::new();
+            for dp in &paths {
+                let d = self.path_dict(py, &ov, &dp.path)?;
+                d.set_item("signature", dp.signature.clone())?;
+                d.set_item("blocked", dp.blocked.clone())?;
+                let s = PyDict::new(py);
+                s.set_item("length", dp.scores.length)?;
+                s.set_item("visibility", dp.scores.visibility)?;
+                s.set_item("expansiveness", dp.scores.expansiveness)?;
+                s.set_item("vertices", dp.scores.vertices)?;
+                d.set_item("rank_scores", s)?;
+                list.push(d);
+            }
+            out.set_item("paths", list)?;
+            out.set_item("searches", searches)?;
+            out.set_item("reason", "")?;
+            Ok(out)
+        })
+    }
+
+    // ----- topology -----
+    fn has_topology(&self) -> bool {
+        self.rm.topology.is_some()
+    }
+    fn obstacle_points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let t = self.topology(py)?;
+        array2(py, t.obstacle_points.clone(), t.dof)
+    }
+    fn morse_values<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_vec(py, self.topology(py)?.f.clone()))
+    }
+    fn morse_distance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_vec(py, self.topology(py)?.d.clone()))
+    }
+    fn morse_density<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<u32>>> {
+        Ok(PyArray1::from_vec(py, self.topology(py)?.gamma.clone()))
+    }
+    fn critical_indices<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<u32>>> {
+        Ok(PyArray1::from_vec(py, self.topology(py)?.critical.clone()))
+    }
+    fn critical_kinds(&self, py: Python<'_>) -> PyResult<Vec<&'static str>> {
+        use morseplan_core::morse::Extremum;
+        Ok(self.topology(py)?.kind.iter().map(|k| if *k == Extremum::Maximum { "max" } else { "min" }).collect())
+    }
+    fn feasible<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyArray1<u32>>>> {
+        Ok(self.topology(py)?.feasible.iter().map(|f| PyArray1::from_vec(py, f.clone())).collect())
+    }
+    fn regions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        Ok(PyArray1::from_vec(py, i64_ids(&self.topology(py)?.region)))
+    }
+    #[getter]
+    fn omega(&self, py: Python<'_>) -> PyResult<f64> {
+        Ok(self.topology(py)?.omega)
+    }
+    #[getter]
+    fn critical_radius(&self, py: Python<'_>) -> PyResult<f64> {
+        Ok(self.topology(py)?.critical_radius)
+    }
+    #[getter]
+    fn num_regions(&self, py: Python<'_>) -> PyResult<usize> {
+        Ok(self.topology(py)?.num_regions())
+    }
+    #[getter]
+    fn uobprm_segments(&self, py: Python<'_>) -> PyResult<usize> {
+        Ok(self.topology(py)?.segments)
+    }
+}
+
+pub fn parse_ranking(name: &str, tolerance: f64) -> Result<Ranking, CoreError> {
+    match name {
+        "paper" => {
+            if !(tolerance.is_finite() && tolerance >= 0.0) {
+                return Err(CoreError::config("tolerance", tolerance, "must be finite and >= 0"));
+            }
+            Ok(Ranking::Paper { tolerance })
+        }
+        "vertex_count" => Ok(Ranking::VertexCount),
+        _ => Err(CoreError::config("ranking", name, "unknown ranking (valid: paper, vertex_count)")),
+    }
+}

@@ -1,0 +1,298 @@
+//! Scene and robot construction from Python: builders that take shapes one at a time (numpy in)
+//! and freeze into immutable, shareable core objects.
+
+use crate::convert::{iso_from, iso_to_matrix, mesh_arrays, vec3};
+use crate::errors::{field_error, guard, IntoPyResult};
+use morseplan_core::collision::World;
+use morseplan_core::geometry::{Iso, Piece};
+use morseplan_core::robot::{BaseKind, Joint, JointKind, Link, RobotModel};
+use morseplan_core::ErrorKind;
+use nalgebra::{Point3, Unit};
+use numpy::PyReadonlyArray2;
+use parry3d_f64::bounding_volume::Aabb;
+use pyo3::prelude::*;
+use std::sync::Arc;
+
+fn primitive(py: Python<'_>, kind: ErrorKind, field: &str, shape: &str, dims: &[f64], pose: Iso) -> PyResult<Piece> {
+    let need = |n: usize| -> PyResult<()> {
+        if dims.len() != n {
+            return Err(field_error(py, kind, &format!("{field}.dims"), format!("{dims:?}"), &format!("a {shape} takes {n} dimensions")));
+        }
+        Ok(())
+    };
+    let piece = match shape {
+        "box" => {
+            need(3)?;
+            Piece::cuboid(vec3(py, kind, field, dims)? * 0.5, pose)
+        }
+        "sphere" => {
+            need(1)?;
+            Piece::ball(dims[0], pose)
+        }
+        "cylinder" => {
+            need(2)?;
+            Piece::cylinder(dims[0], dims[1] * 0.5, pose)
+        }
+        "capsule" => {
+            need(2)?;
+            Piece::capsule(dims[0], dims[1] * 0.5, pose)
+        }
+        _ => return Err(field_error(py, kind, &format!("{field}.shape"), shape, "unknown shape (valid: box, sphere, cylinder, capsule, mesh)")),
+    };
+    piece.map_err(|mut e| {
+        e.kind = kind;
+        e.field = format!("{field}.{}", e.field);
+        crate::errors::to_py(py, e)
+    })
+}
+
+/// Collects static obstacles; `build()` freezes them into a `SceneCore`.
+#[pyclass(module = "morseplan._core")]
+pub struct SceneBuilder {
+    bounds: Aabb,
+    obstacles: Vec<(String, Iso, Vec<Piece>)>,
+}
+
+#[pymethods]
+impl SceneBuilder {
+    #[new]
+    fn new(py: Python<'_>, lower: Vec<f64>, upper: Vec<f64>) -> PyResult<Self> {
+        let lo = vec3(py, ErrorKind::Scene, "bounds.lower", &lower)?;
+        let hi = vec3(py, ErrorKind::Scene, "bounds.upper", &upper)?;
+        if (0..3).any(|k| lo[k] > hi[k]) {
+            return Err(field_error(py, ErrorKind::Scene, "bounds", format!("{lower:?} .. {upper:?}"), "lower must be <= upper on every axis"));
+        }
+        Ok(SceneBuilder { bounds: Aabb::new(Point3::from(lo), Point3::from(hi)), obstacles: Vec::new() })
+    }
+
+    /// Add a primitive obstacle: shape in {box (size x, y, z), sphere (r), cylinder (r, length),
+    /// capsule (r, length)}; cylinders and capsules run along the local z axis.
+    fn add_primitive(&mut self, py: Python<'_>, name: String, shape: &str, dims: Vec<f64>, pose: PyReadonlyArray2<f64>) -> PyResult<()> {
+        let field = format!("obstacle '{name}'");
+        let pose = iso_from(py, ErrorKind::Scene, &format!("{field}.pose"), &pose)?;
+        let piece = primitive(py, ErrorKind::Scene, &field, shape, &dims, Iso::identity())?;
+        self.obstacles.push((name, pose, vec![piece]));
+        Ok(())
+    }
+
+    fn add_mesh(&mut self, py: Python<'_>, name: String, vertices: PyReadonlyArray2<f64>, faces: PyReadonlyArray2<i64>, pose: PyReadonlyArray2<f64>) -> PyResult<()> {
+        let field = format!("obstacle '{name}'");
+        let pose = iso_from(py, ErrorKind::Scene, &format!("{field}.pose"), &pose)?;
+        let (v, f) = mesh_arrays(py, ErrorKind::Scene, &field, &vertices, &faces)?;
+        let pieces = guard(py, || Piece::from_mesh(&field, &v, &f, Iso::identity()).py(py))?;
+        self.obstacles.push((name, pose, pieces));
+        Ok(())
+    }
+
+    fn build(&mut self) -> SceneCore {
+        let obstacles = std::mem::take(&mut self.obstacles);
+        let count = obstacles.len();
+        SceneCore { world: Arc::new(World::new(self.bounds, obstacles)), count }
+    }
+}
+
+#[pyclass(module = "morseplan._core", frozen)]
+pub struct SceneCore {
+    pub world: Arc<World>,
+    count: usize,
+}
+
+#[pymethods]
+impl SceneCore {
+    #[getter]
+    fn num_obstacles(&self) -> usize {
+        self.count
+    }
+    /// Solid pieces after mesh import (components, boxes, convex hulls, hollow-mesh solids).
+    #[getter]
+    fn num_pieces(&self) -> usize {
+        self.world.pieces.len()
+    }
+    /// Kinds of the pieces: "box", "sphere", "cylinder", "capsule", "convex" or "mesh".
+    fn piece_kinds(&self) -> Vec<&'static str> {
+        self.world.pieces.iter().map(|p| solid_kind(&p.solid)).collect()
+    }
+    #[getter]
+    fn bounds(&self) -> ([f64; 3], [f64; 3]) {
+        let b = &self.world.bounds;
+        ([b.mins.x, b.mins.y, b.mins.z], [b.maxs.x, b.maxs.y, b.maxs.z])
+    }
+}
+
+pub fn solid_kind(s: &morseplan_core::geometry::Solid) -> &'static str {
+    use morseplan_core::geometry::Solid::*;
+    match s {
+        Cuboid(_) => "box",
+        Ball(_) => "sphere",
+        Cylinder(_) => "cylinder",
+        Capsule(_) => "capsule",
+        Convex(_) => "convex",
+        Mesh(_) => "mesh",
+    }
+}
+
+struct PendingJoint {
+    name: String,
+    parent: usize,
+    child: usize,
+    kind: JointKind,
+    origin: Iso,
+    axis: Unit<nalgebra::Vector3<f64>>,
+    post: Iso,
+    lower: f64,
+    upper: f64,
+}
+
+/// Collects links, geometry and joints; `build()` checks the tree and freezes a `RobotCore`.
+#[pyclass(module = "morseplan._core")]
+pub struct RobotBuilder {
+    name: String,
+    base: BaseKind,
+    base_pose: Iso,
+    links: Vec<(String, Vec<Piece>)>,
+    joints: Vec<PendingJoint>,
+    ignore: Vec<(usize, usize)>,
+}
+
+#[pymethods]
+impl RobotBuilder {
+    #[new]
+    fn new(py: Python<'_>, name: String, base: &str, base_pose: PyReadonlyArray2<f64>) -> PyResult<Self> {
+        let base = BaseKind::parse(base).py(py)?;
+        let base_pose = iso_from(py, ErrorKind::Robot, "base_pose", &base_pose)?;
+        Ok(RobotBuilder { name, base, base_pose, links: Vec::new(), joints: Vec::new(), ignore: Vec::new() })
+    }
+
+    fn add_link(&mut self, name: String) -> usize {
+        self.links.push((name, Vec::new()));
+        self.links.len() - 1
+    }
+
+    fn add_primitive(&mut self, py: Python<'_>, link: usize, shape: &str, dims: Vec<f64>, pose: PyReadonlyArray2<f64>) -> PyResult<()> {
+        let field = self.link_field(py, link)?;
+        let pose = iso_from(py, ErrorKind::Robot, &format!("{field}.pose"), &pose)?;
+        let piece = primitive(py, ErrorKind::Robot, &field, shape, &dims, pose)?;
+        self.links[link].1.push(piece);
+        Ok(())
+    }
+
+    fn add_mesh(&mut self, py: Python<'_>, link: usize, vertices: PyReadonlyArray2<f64>, faces: PyReadonlyArray2<i64>, pose: PyReadonlyArray2<f64>) -> PyResult<()> {
+        let field = self.link_field(py, link)?;
+        let pose = iso_from(py, ErrorKind::Robot, &format!("{field}.pose"), &pose)?;
+        let (v, f) = mesh_arrays(py, ErrorKind::Robot, &field, &vertices, &faces)?;
+        let pieces = guard(py, || {
+            Piece::from_mesh(&field, &v, &f, pose).map_err(|mut e| {
+                e.kind = ErrorKind::Robot;
+                e
+            }).py(py)
+        })?;
+        self.links[link].1.extend(pieces);
+        Ok(())
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (name, parent, child, kind, origin, axis, post, lower, upper))]
+    fn add_joint(
+        &mut self,
+        py: Python<'_>,
+        name: String,
+        parent: usize,
+        child: usize,
+        kind: &str,
+        origin: PyReadonlyArray2<f64>,
+        axis: Vec<f64>,
+        post: PyReadonlyArray2<f64>,
+        lower: f64,
+        upper: f64,
+    ) -> PyResult<()> {
+        let field = format!("joint '{name}'");
+        let kind = JointKind::parse(kind).py(py)?;
+        let origin = iso_from(py, ErrorKind::Robot, &format!("{field}.origin"), &origin)?;
+        let post = iso_from(py, ErrorKind::Robot, &format!("{field}.post"), &post)?;
+        let a = vec3(py, ErrorKind::Robot, &format!("{field}.axis"), &axis)?;
+        if a.norm() < 1e-12 {
+            return Err(field_error(py, ErrorKind::Robot, &format!("{field}.axis"), format!("{axis:?}"), "axis must be a non-zero vector"));
+        }
+        self.joints.push(PendingJoint { name, parent, child, kind, origin, axis: Unit::new_normalize(a), post, lower, upper });
+        Ok(())
+    }
+
+    /// Exclude a pair of links from self-collision checks (as an SRDF would).
+    fn ignore_pair(&mut self, a: usize, b: usize) {
+        self.ignore.push((a, b));
+    }
+
+    fn build(&mut self, py: Python<'_>) -> PyResult<RobotCore> {
+        let links = std::mem::take(&mut self.links).into_iter().map(|(n, p)| Link::new(n, p)).collect();
+        let joints = std::mem::take(&mut self.joints)
+            .into_iter()
+            .map(|j| Joint { name: j.name, parent: j.parent, child: j.child, kind: j.kind, origin: j.origin, axis: j.axis, post: j.post, lower: j.lower, upper: j.upper })
+            .collect();
+        let robot = RobotModel::new(self.name.clone(), self.base, self.base_pose, links, joints, &self.ignore).py(py)?;
+        Ok(RobotCore { robot: Arc::new(robot) })
+    }
+}
+
+impl RobotBuilder {
+    fn link_field(&self, py: Python<'_>, link: usize) -> PyResult<String> {
+        match self.links.get(link) {
+            Some((name, _)) => Ok(format!("link '{name}'")),
+            None => Err(field_error(py, ErrorKind::Robot, "link", link, &format!("no such link (robot has {})", self.links.len()))),
+        }
+    }
+}
+
+#[pyclass(module = "morseplan._core", frozen)]
+pub struct RobotCore {
+    pub robot: Arc<RobotModel>,
+}
+
+#[pymethods]
+impl RobotCore {
+    #[getter]
+    fn dof(&self) -> usize {
+        self.robot.dof()
+    }
+    #[getter]
+    fn name(&self) -> String {
+        self.robot.name.clone()
+    }
+    #[getter]
+    fn base(&self) -> &'static str {
+        match self.robot.base {
+            BaseKind::Fixed => "fixed",
+            BaseKind::Planar2 => "planar2",
+            BaseKind::Planar3 => "planar",
+            BaseKind::Free6 => "free",
+        }
+    }
+    #[getter]
+    fn link_names(&self) -> Vec<String> {
+        self.robot.links.iter().map(|l| l.name.clone()).collect()
+    }
+    /// Link pairs checked for self-collision.
+    #[getter]
+    fn self_collision_pairs(&self) -> Vec<(usize, usize)> {
+        self.robot.self_pairs.clone()
+    }
+    /// Pieces of each link: (kind, pose in link frame) — for drawing and export.
+    fn link_piece_kinds(&self) -> Vec<Vec<&'static str>> {
+        self.robot.links.iter().map(|l| l.pieces.iter().map(|p| solid_kind(&p.solid)).collect()).collect()
+    }
+    /// World pose (4x4) of every link at configuration q.
+    fn link_poses(&self, py: Python<'_>, q: Vec<f64>) -> PyResult<Vec<[[f64; 4]; 4]>> {
+        if q.len() != self.robot.dof() {
+            return Err(field_error(py, ErrorKind::Query, "q", format!("{} values", q.len()), &format!("the robot has {} DOF", self.robot.dof())));
+        }
+        let mut poses = vec![Iso::identity(); self.robot.links.len()];
+        self.robot.link_poses(&q, &mut poses);
+        Ok(poses.iter().map(iso_to_matrix).collect())
+    }
+    /// Default metric weights of the configuration space.
+    fn default_weights(&self) -> Vec<f64> {
+        self.robot.default_weights()
+    }
+    fn default_position_resolution(&self) -> f64 {
+        morseplan_core::robot::default_position_resolution(&self.robot)
+    }
+}
