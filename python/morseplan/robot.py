@@ -112,6 +112,20 @@ class Robot:
             out.append(ms)
         return out
 
+    def simplified(self) -> "Robot":
+        """A copy whose every link is the convex hull of its geometry: conservative (anything
+        that misses the hull misses the link) and much faster to check for detailed meshes, at
+        the price of closing narrow gaps. Opt-in; never applied silently."""
+        links = []
+        for link, meshes in zip(self.links, self.link_meshes()):
+            if not meshes:
+                links.append(Link(link.name, []))
+                continue
+            pts = np.concatenate([m.vertices for m in meshes])
+            v, f = _core.convex_hull(np.ascontiguousarray(pts, dtype=np.float64))
+            links.append(Link(link.name, [Placed(Mesh(np.asarray(v), np.asarray(f, dtype=np.int64)))]))
+        return Robot(f"{self.name} (convex hulls)", self.base, links, self.joints, base_pose=self.base_pose, ignore_pairs=self.ignore_pairs)
+
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, base={self.base}, {len(self.links)} links, {self.dof} DOF)"
 
@@ -175,6 +189,11 @@ class Robot:
         model = urdf.robot
         if not model.links:
             raise field_error(RobotError, "urdf", path, "has no links")
+        names = {l.name for l in model.links}
+        for j in model.joints:
+            for role, link_name in (("parent", j.parent), ("child", j.child)):
+                if link_name not in names:
+                    raise field_error(RobotError, f"urdf joint '{j.name}'.{role}", link_name, "no link of that name")
         children = {j.child for j in model.joints}
         roots = [l.name for l in model.links if l.name not in children]
         if len(roots) != 1:

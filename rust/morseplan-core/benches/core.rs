@@ -6,7 +6,7 @@
 use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
 use morseplan_core::collision::{Checker, World};
-use morseplan_core::diverse::{DiverseParams, Ranking};
+use morseplan_core::diverse::DiverseParams;
 use morseplan_core::geometry::{Iso, Piece, V3};
 use morseplan_core::rng::Rng;
 use morseplan_core::roadmap::{BuildParams, Roadmap};
@@ -134,7 +134,7 @@ fn dijkstra_full_tree_house(bencher: Bencher) {
 fn diverse_paths_k10_house(bencher: Bencher) {
     let rm = house_roadmap();
     let ov = rm.overlay(&START, &GOAL).unwrap();
-    let p = DiverseParams { k: 10, max_searches: 250, ranking: Ranking::Paper { tolerance: 0.02 } };
+    let p = DiverseParams::new(10);
     let mut ws = SearchWs::default();
     bencher.bench_local(|| rm.diverse(&ov, &p, &mut ws).unwrap().0.len());
 }

@@ -11,7 +11,7 @@
 
 use crate::bvh::Bvh;
 use crate::geometry::{pieces_intersect, pieces_separated_by, Iso, Piece};
-use crate::robot::RobotModel;
+use crate::robot::{Link, RobotModel};
 use crate::space::ConfigSpace;
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use std::collections::VecDeque;
@@ -121,7 +121,7 @@ impl Checker {
     /// Validity of the robot with its links already placed at `poses`.
     pub fn posed_valid(&self, poses: &[Iso]) -> bool {
         for (l, link) in self.robot.links.iter().enumerate() {
-            if link_hits_world(&self.world, &link.pieces, &poses[l]) {
+            if link_hits_world(&self.world, link, &poses[l]) {
                 return false;
             }
         }
@@ -139,7 +139,7 @@ impl Checker {
         self.robot.link_poses(q, &mut s.poses);
         let mut result = Clearance::Clear;
         for (l, link) in self.robot.links.iter().enumerate() {
-            match link_world_clearance(&self.world, &link.pieces, &s.poses[l], margins[l]) {
+            match link_world_clearance(&self.world, link, &s.poses[l], margins[l]) {
                 Clearance::Colliding => return Clearance::Colliding,
                 Clearance::Near => result = Clearance::Near,
                 Clearance::Clear => {}
@@ -217,36 +217,60 @@ impl Checker {
     }
 }
 
-/// Does a link (its pieces placed at `pose`) hit any static obstacle?
-pub fn link_hits_world(world: &World, pieces: &[Piece], pose: &Iso) -> bool {
-    for p in pieces {
-        let wp = pose * p.pose;
-        let bb = p.aabb.transform_by(pose);
-        if world.bvh.any(&bb, |i| pieces_intersect(p, &wp, &world.pieces[i], &world.poses[i])) {
-            return true;
+/// World pieces whose boxes overlap the link's box (grown by `margin`) and that are not already
+/// ruled out by the link's hull.
+fn candidates(world: &World, link: &Link, pose: &Iso, margin: f64) -> Option<Vec<usize>> {
+    let bb = link.aabb?.transform_by(pose).loosened(margin);
+    let mut out = Vec::new();
+    world.bvh.any(&bb, |i| {
+        let keep = match &link.hull {
+            Some(h) => !pieces_separated_by(h, pose, &world.pieces[i], &world.poses[i], margin),
+            None => true,
+        };
+        if keep {
+            out.push(i);
         }
-    }
-    false
+        false
+    });
+    Some(out)
 }
 
-fn link_world_clearance(world: &World, pieces: &[Piece], pose: &Iso, margin: f64) -> Clearance {
+/// Does a link placed at `pose` hit any static obstacle?
+pub fn link_hits_world(world: &World, link: &Link, pose: &Iso) -> bool {
+    if link.hull.is_none() {
+        // A single convex piece: straight to the broad phase.
+        return link.pieces.iter().any(|p| {
+            let wp = pose * p.pose;
+            let bb = p.aabb.transform_by(pose);
+            world.bvh.any(&bb, |i| pieces_intersect(p, &wp, &world.pieces[i], &world.poses[i]))
+        });
+    }
+    let Some(cands) = candidates(world, link, pose, 0.0) else { return false };
+    link.pieces.iter().any(|p| {
+        let wp = pose * p.pose;
+        let bb = p.aabb.transform_by(pose);
+        cands.iter().any(|&i| world.aabbs[i].intersects(&bb) && pieces_intersect(p, &wp, &world.pieces[i], &world.poses[i]))
+    })
+}
+
+fn link_world_clearance(world: &World, link: &Link, pose: &Iso, margin: f64) -> Clearance {
+    let Some(cands) = candidates(world, link, pose, margin) else { return Clearance::Clear };
     let mut near = false;
-    for p in pieces {
+    for p in &link.pieces {
         let wp = pose * p.pose;
         let bb = p.aabb.transform_by(pose).loosened(margin);
-        let hit = world.bvh.any(&bb, |i| {
-            let (o, op) = (&world.pieces[i], &world.poses[i]);
-            if near {
-                return pieces_intersect(p, &wp, o, op);
+        for &i in &cands {
+            if !world.aabbs[i].intersects(&bb) {
+                continue;
             }
-            if pieces_separated_by(p, &wp, o, op, margin) {
-                return false;
+            let (o, op) = (&world.pieces[i], &world.poses[i]);
+            if !near && pieces_separated_by(p, &wp, o, op, margin) {
+                continue;
             }
             near = true;
-            pieces_intersect(p, &wp, o, op)
-        });
-        if hit {
-            return Clearance::Colliding;
+            if pieces_intersect(p, &wp, o, op) {
+                return Clearance::Colliding;
+            }
         }
     }
     if near { Clearance::Near } else { Clearance::Clear }

@@ -13,6 +13,14 @@
 //!   cheapest path through each FC set comes at once; loops (out and back) are erased. This is
 //!   what makes the set diverse when the shortest path meets no FC set at all, in which case
 //!   blocking alone has nothing to block. Recorded in docs/decisions.md.
+//!
+//! Among candidates with new signatures, a *variant* of a path already kept is deferred, and
+//! used only if fewer than k paths remain otherwise; this keeps the k slots for different
+//! corridors instead of near-copies of one. A candidate is a variant when it shares more than
+//! half of its critical points with a kept path (Jaccard index of the signature sets, a
+//! topological test) or when every one of its waypoints lies within `separation` of the kept
+//! path (default omega, the scale of the Morse density and the FC sets; a geometric test).
+//! `separation = 0` with `max_overlap = 1` gives the plain "new signature" rule.
 
 use crate::complex::Complex;
 use crate::morse::Topology;
@@ -34,6 +42,38 @@ pub struct DiverseParams {
     pub k: usize,
     pub max_searches: usize,
     pub ranking: Ranking,
+    /// A candidate within this distance of a kept path (every waypoint) is a variant of it;
+    /// None = the topology's omega, 0 = no geometric test.
+    pub separation: Option<f64>,
+    /// A candidate sharing more than this fraction of critical points with a kept path is a
+    /// variant of it (1 = no topological test).
+    pub max_overlap: f64,
+}
+
+impl DiverseParams {
+    pub fn new(k: usize) -> Self {
+        DiverseParams { k, max_searches: 25 * k, ranking: Ranking::Paper { tolerance: 0.02 }, separation: None, max_overlap: 0.5 }
+    }
+}
+
+/// Jaccard index of two signatures taken as sets (0 when both are empty).
+pub fn overlap(a: &[u32], b: &[u32]) -> f64 {
+    let sa: HashSet<u32> = a.iter().copied().collect();
+    let sb: HashSet<u32> = b.iter().copied().collect();
+    let union = sa.union(&sb).count();
+    if union == 0 {
+        return 0.0;
+    }
+    sa.intersection(&sb).count() as f64 / union as f64
+}
+
+/// Does every waypoint of `b` lie within `d` of some waypoint of `a`?
+pub fn within_tube(g: &QueryGraph, a: &[u32], b: &[u32], d: f64) -> bool {
+    let space = &g.cx.space;
+    b.iter().all(|&vb| {
+        let qb = g.config(vb);
+        a.iter().any(|&va| space.distance(g.config(va), qb) < d)
+    })
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -90,12 +130,14 @@ struct Entry {
 pub fn diverse_paths(g: &QueryGraph, topo: &Topology, p: &DiverseParams, ws: &mut SearchWs) -> (Vec<DiversePath>, usize) {
     let (s, t) = (g.ov.start_node(), g.ov.goal_node());
     let nn = g.ov.num_nodes();
+    let separation = p.separation.unwrap_or(topo.omega);
     let mut searches = 0usize;
     let mut entries: Vec<Entry> = Vec::new();
     let mut heap: BinaryHeap<Reverse<(u64, u64, usize)>> = BinaryHeap::new();
     let mut seen_blocks: HashSet<Vec<u32>> = HashSet::new();
     let mut seen_sigs: HashSet<Vec<u32>> = HashSet::new();
     let mut out = Vec::new();
+    let mut deferred: Vec<(GraphPath, Vec<u32>, Vec<u32>)> = Vec::new();
     seen_blocks.insert(Vec::new());
     entries.push(Entry { cost: 0.0, seq: 0, blocked: Vec::new(), path: None });
     heap.push(Reverse((0f64.to_bits(), 0, 0)));
@@ -128,8 +170,15 @@ pub fn diverse_paths(g: &QueryGraph, topo: &Topology, p: &DiverseParams, ws: &mu
         let (cost, blocked) = (entries[idx].cost, entries[idx].blocked.clone());
         let path = entries[idx].path.clone().unwrap();
         let sig = signature(&path.nodes, &topo.fc_of);
-        let is_new = !seen_sigs.contains(&sig);
-        for &c in sig.iter().filter(|_| is_new) {
+        if !seen_sigs.insert(sig.clone()) {
+            continue;
+        }
+        let variant = |k: &DiversePath| overlap(&k.signature, &sig) > p.max_overlap || (separation > 0.0 && within_tube(g, &k.path.nodes, &path.nodes, separation));
+        if out.iter().any(variant) {
+            deferred.push((path, sig, blocked));
+            continue;
+        }
+        for &c in &sig {
             let mut child = blocked.clone();
             if child.contains(&c) {
                 continue;
@@ -142,10 +191,13 @@ pub fn diverse_paths(g: &QueryGraph, topo: &Topology, p: &DiverseParams, ws: &mu
                 seq += 1;
             }
         }
-        if seen_sigs.insert(sig.clone()) {
-            let scores = rank_scores(g.cx, &path);
-            out.push(DiversePath { path, signature: sig, blocked, scores });
-        }
+        let scores = rank_scores(g.cx, &path);
+        out.push(DiversePath { path, signature: sig, blocked, scores });
+    }
+    // Not enough distinct corridors: fill up with the cheapest variants.
+    for (path, sig, blocked) in deferred.into_iter().take(p.k.saturating_sub(out.len())) {
+        let scores = rank_scores(g.cx, &path);
+        out.push(DiversePath { path, signature: sig, blocked, scores });
     }
     rank(&mut out, p.ranking);
     (out, searches)
@@ -265,6 +317,13 @@ mod tests {
         let (n, e) = erase_loops(&[0, 1, 2, 3, 2, 4], &[10, 11, 12, 13, 14]);
         assert_eq!(n, vec![0, 1, 2, 4]);
         assert_eq!(e, vec![10, 11, 14]);
+    }
+
+    #[test]
+    fn overlap_is_the_jaccard_index_of_signature_sets() {
+        assert_eq!(overlap(&[], &[]), 0.0);
+        assert_eq!(overlap(&[1, 2, 3], &[3, 4]), 0.25);
+        assert_eq!(overlap(&[1, 2], &[2, 1, 2]), 1.0);
     }
 
     #[test]

@@ -129,6 +129,29 @@ impl Piece {
     }
 }
 
+/// Points (in the body frame) whose convex hull contains the piece.
+fn hull_points(p: &Piece) -> Vec<P3> {
+    match &p.solid {
+        Solid::Convex(c) => c.points().iter().map(|v| p.pose * v).collect(),
+        Solid::Mesh(m) => m.mesh.vertices().iter().map(|v| p.pose * v).collect(),
+        _ => p.solid.shape().compute_local_aabb().vertices().iter().map(|v| p.pose * v).collect(),
+    }
+}
+
+/// A convex piece containing all of `pieces` (None for a single convex piece: nothing to gain).
+/// Used as a sound early reject: what misses the hull misses every piece inside it.
+pub fn enclosing_hull(pieces: &[Piece]) -> Option<Piece> {
+    let worth_it = pieces.len() > 1 || pieces.iter().any(|p| p.solid.mesh().is_some());
+    if !worth_it {
+        return None;
+    }
+    let pts: Vec<P3> = pieces.iter().flat_map(hull_points).collect();
+    let hull = ConvexPolyhedron::from_convex_hull(&pts)?;
+    let reach = pts.iter().map(|p| p.coords.norm()).fold(0.0, f64::max);
+    let c = centroid(&pts);
+    Some(Piece::new(Solid::Convex(hull), Iso::identity(), c, reach))
+}
+
 fn check_dims(field: &str, v: &[f64]) -> Result<()> {
     for &x in v {
         if !(x.is_finite() && x > 0.0) {
@@ -401,8 +424,9 @@ impl InsideGrid {
         let bb = mesh.local_aabb();
         let ext = bb.extents();
         let longest = ext.max().max(1e-300);
-        let per_axis = 32.0;
-        let dims = [0, 1, 2].map(|k| ((ext[k] / longest * per_axis).ceil() as usize).clamp(1, 32));
+        // Up to 128 cells along the longest side: fine cells keep exact parity tests rare.
+        let per_axis = 128.0;
+        let dims = [0, 1, 2].map(|k| ((ext[k] / longest * per_axis).ceil() as usize).clamp(1, 128));
         let cell = V3::new(ext[0] / dims[0] as f64, ext[1] / dims[1] as f64, ext[2] / dims[2] as f64);
         let mut cells = vec![Cell::Outside; dims[0] * dims[1] * dims[2]];
         let idx = |i: usize, j: usize, k: usize| (k * dims[1] + j) * dims[0] + i;
@@ -529,10 +553,25 @@ pub fn pieces_intersect(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso) -> bool {
     if let (Solid::Cuboid(ca), Solid::Cuboid(cb)) = (&a.solid, &b.solid) {
         return !boxes_separated(&ca.half_extents, &cb.half_extents, &pos12, 0.0);
     }
-    if parry3d_f64::query::DefaultQueryDispatcher.intersection_test(&pos12, a.solid.shape(), b.solid.shape()).unwrap_or(true) {
+    if surfaces_intersect(a, b, &pos12) {
         return true;
     }
     one_inside_other(a, b, &pos12)
+}
+
+/// parry walks the bounding-volume tree of the first composite shape and prunes it with the
+/// second shape's box: give it the shape with the larger box first, so that a small link meets
+/// only the few triangles of a large mesh near it.
+#[inline]
+fn surfaces_intersect(a: &Piece, b: &Piece, pos12: &Iso) -> bool {
+    let d = parry3d_f64::query::DefaultQueryDispatcher;
+    let a_larger = a.sphere_radius >= b.sphere_radius;
+    let result = if a_larger || (a.solid.mesh().is_none() && b.solid.mesh().is_none()) {
+        d.intersection_test(pos12, a.solid.shape(), b.solid.shape())
+    } else {
+        d.intersection_test(&pos12.inverse(), b.solid.shape(), a.solid.shape())
+    };
+    result.unwrap_or(true)
 }
 
 /// Surfaces are apart: the pieces overlap only if one lies wholly inside a hollow mesh.

@@ -93,13 +93,16 @@ pub struct Link {
     pub aabb: Option<Aabb>,
     /// Largest distance from the link origin to a point of its geometry.
     pub reach: f64,
+    /// Convex hull of all pieces, for links made of several pieces or of meshes.
+    pub hull: Option<Piece>,
 }
 
 impl Link {
     pub fn new(name: impl Into<String>, pieces: Vec<Piece>) -> Self {
         let aabb = pieces.iter().map(|p| p.aabb).reduce(|a, b| a.merged(&b));
         let reach = pieces.iter().map(|p| p.reach).fold(0.0, f64::max);
-        Link { name: name.into(), pieces, aabb, reach }
+        let hull = crate::geometry::enclosing_hull(&pieces);
+        Link { name: name.into(), pieces, aabb, reach, hull }
     }
 }
 

@@ -3,7 +3,7 @@
 //! Work is cut into fixed blocks, each with its own random stream derived from the seed, and
 //! blocks are merged in order: the result depends only on the seed, never on the thread count.
 
-use crate::collision::{Checker, Scratch};
+use crate::collision::{Checker, Clearance, Scratch};
 use crate::error::{CoreError, Result};
 use crate::rng::Rng;
 use rayon::prelude::*;
@@ -100,22 +100,65 @@ fn one_segment(checker: &Checker, rng: &mut Rng, length: f64, s: &mut Scratch, f
     }
     let a: Vec<f64> = (0..dof).map(|i| centre[i] - dir[i]).collect();
     let b: Vec<f64> = (0..dof).map(|i| centre[i] + dir[i]).collect();
+    // Keep the part of the segment inside the bounds (a convex box: one interval of samples).
     let n = space.steps(&a, &b);
     let mut q = vec![0.0; dof];
-    let mut prev: Option<(bool, Vec<f64>)> = None;
-    for k in 0..=n {
-        space.interpolate(&a, &b, k as f64 / n as f64, &mut q);
-        if !in_bounds(space, &q) {
-            prev = None;
-            continue;
+    let inside: Vec<usize> = (0..=n)
+        .filter(|&k| {
+            space.interpolate(&a, &b, k as f64 / n as f64, &mut q);
+            in_bounds(space, &q)
+        })
+        .collect();
+    let (Some(&lo), Some(&hi)) = (inside.first(), inside.last()) else { return };
+    let walk = SegmentWalk { checker, a: &a, b: &b, n };
+    let free_lo = walk.free(lo, s);
+    let free_hi = walk.free(hi, s);
+    walk.transitions(lo, free_lo, hi, free_hi, s, found);
+}
+
+/// Transitions between consecutive resolution samples k/n of the segment a -> b, found by
+/// bisection: an interval whose ends are free and whose middle clears the obstacles by more
+/// than the robot can move within it holds no transition; other intervals are split. The result
+/// is the same as walking every sample, in the same order.
+struct SegmentWalk<'a> {
+    checker: &'a Checker,
+    a: &'a [f64],
+    b: &'a [f64],
+    n: usize,
+}
+
+impl SegmentWalk<'_> {
+    fn config(&self, k: usize) -> Vec<f64> {
+        let mut q = vec![0.0; self.a.len()];
+        self.checker.space.interpolate(self.a, self.b, k as f64 / self.n as f64, &mut q);
+        q
+    }
+
+    fn free(&self, k: usize, s: &mut Scratch) -> bool {
+        self.checker.is_valid(&self.config(k), s)
+    }
+
+    fn transitions(&self, lo: usize, free_lo: bool, hi: usize, free_hi: bool, s: &mut Scratch, found: &mut Vec<f64>) {
+        if hi - lo == 1 {
+            if free_lo != free_hi {
+                found.extend(self.config(if free_lo { hi } else { lo }));
+            }
+            return;
         }
-        let free = checker.is_valid(&q, s);
-        if let Some((pfree, pq)) = &prev {
-            if *pfree != free {
-                found.extend_from_slice(if free { pq } else { &q });
+        let mid = (lo + hi) / 2;
+        if free_lo && free_hi {
+            let space = &self.checker.space;
+            let robot = &self.checker.robot;
+            let dq: Vec<f64> = (0..self.a.len()).map(|i| space.diff(i, self.a[i], self.b[i])).collect();
+            let half = (mid - lo).max(hi - mid) as f64 / self.n as f64;
+            let margins: Vec<f64> = (0..robot.links.len()).map(|l| robot.link_displacement(l, &dq) * half).collect();
+            if self.checker.clearance(&self.config(mid), &margins, s) == Clearance::Clear {
+                return;
             }
         }
-        prev = Some((free, q.clone()));
+        let free_mid = self.free(mid, s);
+        self.transitions(lo, free_lo, mid, free_mid, s, found);
+        self.transitions(mid, free_mid, hi, free_hi, s, found);
     }
 }
 
@@ -141,6 +184,38 @@ mod tests {
         for q in a.chunks(3) {
             assert!(c.is_valid(q, &mut s));
         }
+    }
+
+    /// Bisection finds exactly the transitions that walking every sample finds.
+    #[test]
+    fn bisection_matches_walking_every_sample() {
+        let c = room_checker();
+        let mut s = c.scratch();
+        let mut rng = Rng::new(21, 0);
+        let mut total = 0;
+        for _ in 0..300 {
+            let mut a = vec![0.0; 3];
+            let mut b = vec![0.0; 3];
+            c.space.sample_uniform(&mut rng, &mut a);
+            c.space.sample_uniform(&mut rng, &mut b);
+            a[0] = rng.range(-4.0, 4.0);
+            b[0] = rng.range(-4.0, 4.0);
+            let n = c.space.steps(&a, &b);
+            let walk = SegmentWalk { checker: &c, a: &a, b: &b, n };
+            let mut fast = Vec::new();
+            let (f0, f1) = (walk.free(0, &mut s), walk.free(n, &mut s));
+            walk.transitions(0, f0, n, f1, &mut s, &mut fast);
+            let states: Vec<bool> = (0..=n).map(|k| walk.free(k, &mut s)).collect();
+            let mut slow = Vec::new();
+            for k in 1..=n {
+                if states[k] != states[k - 1] {
+                    slow.extend(walk.config(if states[k - 1] { k } else { k - 1 }));
+                }
+            }
+            assert_eq!(fast, slow);
+            total += slow.len() / 3;
+        }
+        assert!(total > 100, "test needs transitions, got {total}");
     }
 
     #[test]

@@ -15,6 +15,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scene::RobotBuilder>()?;
     m.add_class::<scene::RobotCore>()?;
     m.add_class::<roadmap::RoadmapCore>()?;
+    m.add_function(wrap_pyfunction!(scene::convex_hull, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -8,7 +8,7 @@ use morseplan_core::geometry::{Iso, Piece};
 use morseplan_core::robot::{BaseKind, Joint, JointKind, Link, RobotModel};
 use morseplan_core::ErrorKind;
 use nalgebra::{Point3, Unit};
-use numpy::PyReadonlyArray2;
+use numpy::{PyReadonlyArray2, PyUntypedArrayMethods};
 use parry3d_f64::bounding_volume::Aabb;
 use pyo3::prelude::*;
 use std::sync::Arc;
@@ -295,4 +295,21 @@ impl RobotCore {
     fn default_position_resolution(&self) -> f64 {
         morseplan_core::robot::default_position_resolution(&self.robot)
     }
+}
+
+/// Convex hull of a point set (n, 3): (vertices, triangles). Used by Robot.simplified().
+#[pyfunction]
+pub fn convex_hull<'py>(py: Python<'py>, points: PyReadonlyArray2<f64>) -> PyResult<(Bound<'py, numpy::PyArray2<f64>>, Bound<'py, numpy::PyArray2<u32>>)> {
+    let a = points.as_array();
+    if a.ndim() != 2 || a.shape()[1] != 3 || a.shape()[0] < 4 || a.iter().any(|x| !x.is_finite()) {
+        return Err(field_error(py, ErrorKind::Robot, "points", format!("shape {:?}", a.shape()), "need at least 4 finite 3D points"));
+    }
+    let pts: Vec<Point3<f64>> = a.outer_iter().map(|r| Point3::new(r[0], r[1], r[2])).collect();
+    let (v, f) = guard(py, || Ok(py.detach(|| parry3d_f64::transformation::convex_hull(&pts))))?;
+    if f.is_empty() {
+        return Err(field_error(py, ErrorKind::Robot, "points", pts.len(), "points are flat: no 3D convex hull"));
+    }
+    let flat_v: Vec<f64> = v.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+    let flat_f: Vec<u32> = f.iter().flat_map(|t| *t).collect();
+    Ok((crate::convert::array2(py, flat_v, 3)?, crate::convert::array2_u32(py, flat_f, 3)?))
 }

@@ -1,0 +1,176 @@
+"""An independent checker for returned paths. It shares nothing with the planner's collision,
+kinematics or interpolation code: its own forward kinematics and interpolation in numpy, and
+collision tests by python-fcl in 3D (primitives are solid, meshes are surfaces). For planar
+scenes a body wholly inside a mesh obstacle is caught too: shapely tests whether the link's
+origin lies inside the obstacle's footprint."""
+
+from __future__ import annotations
+
+import math
+from typing import List, Sequence
+
+import numpy as np
+
+
+def wrap(d: np.ndarray) -> np.ndarray:
+    return (d + math.pi) % (2 * math.pi) - math.pi
+
+
+def densify(configs: np.ndarray, angular: Sequence[bool], resolution: Sequence[float], factor: float = 2.0) -> np.ndarray:
+    """Configurations along the straight segments between waypoints, at `factor` times the
+    given resolution (angles the short way round)."""
+    ang = np.asarray(angular, dtype=bool)
+    res = np.asarray(resolution, dtype=float) / factor
+    out = [configs[0]]
+    for a, b in zip(configs[:-1], configs[1:]):
+        d = b - a
+        d[ang] = wrap(d[ang])
+        n = max(1, int(math.ceil(np.max(np.abs(d) / res))))
+        t = np.arange(1, n + 1)[:, None] / n
+        out.append(a + t * d)
+    return np.vstack([np.atleast_2d(o) for o in out])
+
+
+def rot_z(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def rot_rpy(r: float, p: float, y: float) -> np.ndarray:
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def axis_angle(axis: Sequence[float], t: float) -> np.ndarray:
+    a = np.asarray(axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + math.sin(t) * k + (1 - math.cos(t)) * (k @ k)
+
+
+def forward_kinematics(robot, q: np.ndarray) -> List[np.ndarray]:
+    """World pose of each link (4x4), written from the robot description alone."""
+    base = np.eye(4)
+    if robot.base == "planar":
+        base[:3, :3] = rot_z(q[2])
+        base[:2, 3] = q[:2]
+        k = 3
+    elif robot.base == "planar2":
+        base[:2, 3] = q[:2]
+        k = 2
+    elif robot.base == "free":
+        base[:3, :3] = rot_rpy(q[3], q[4], q[5])
+        base[:3, 3] = q[:3]
+        k = 6
+    else:
+        k = 0
+    poses: List = [None] * len(robot.links)
+    poses[0] = robot.base_pose @ base
+    values = {}
+    for j in robot.joints:
+        if j.type != "fixed":
+            values[j.name] = q[k]
+            k += 1
+    pending = list(robot.joints)
+    while pending:
+        rest = []
+        for j in pending:
+            if poses[j.parent] is None:
+                rest.append(j)
+                continue
+            m = np.eye(4)
+            if j.type in ("revolute", "continuous"):
+                m[:3, :3] = axis_angle(j.axis, values[j.name])
+            elif j.type == "prismatic":
+                m[:3, 3] = np.asarray(j.axis, dtype=float) / np.linalg.norm(j.axis) * values[j.name]
+            poses[j.child] = poses[j.parent] @ j.origin @ m @ j.post
+        pending = rest
+    return poses
+
+
+class Footprints:
+    """Obstacle footprints of a planar scene as one shapely geometry (solid)."""
+
+    def __init__(self, scene):
+        import shapely
+        from shapely.geometry import Polygon
+        from shapely.ops import unary_union
+
+        polys = []
+        for _, m in scene.world_meshes():
+            for tri in m.vertices[m.faces][:, :, :2]:
+                p = Polygon(tri)
+                if p.area > 1e-12:
+                    polys.append(p)
+        self.union = unary_union(polys)
+        shapely.prepare(self.union)
+
+    def contains(self, x: float, y: float) -> bool:
+        from shapely.geometry import Point
+
+        return bool(self.union.contains(Point(x, y)))
+
+
+class FclChecker:
+    """3D test with python-fcl: boxes, spheres and cylinders as FCL primitives (solid), meshes
+    as BVH models (surfaces: scenes checked this way use primitive obstacles)."""
+
+    def __init__(self, scene, robot):
+        import fcl
+
+        from morseplan.geometry import Box, Cylinder, Mesh, Sphere, to_trimesh
+
+        def geom(shape):
+            if isinstance(shape, Box):
+                return fcl.Box(*shape.size)
+            if isinstance(shape, Sphere):
+                return fcl.Sphere(shape.radius)
+            if isinstance(shape, Cylinder):
+                return fcl.Cylinder(shape.radius, shape.length)
+            m = to_trimesh(shape)
+            bvh = fcl.BVHModel()
+            bvh.beginModel(len(m.vertices), len(m.faces))
+            bvh.addSubModel(np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int32))
+            bvh.endModel()
+            return bvh
+
+        self.fcl = fcl
+        self.obstacles = []
+        for o in scene.obstacles:
+            for p in o.shapes:
+                t = o.pose @ p.pose
+                self.obstacles.append(fcl.CollisionObject(geom(p.shape), fcl.Transform(t[:3, :3], t[:3, 3])))
+        self.manager = fcl.DynamicAABBTreeCollisionManager()
+        self.manager.registerObjects(self.obstacles)
+        self.manager.setup()
+        self.robot = robot
+        self.links = [[(geom(p.shape), p.pose) for p in link.geometry] for link in robot.links]
+        self.footprints = Footprints(scene) if scene.planar else None
+
+    def collides(self, q: np.ndarray) -> bool:
+        fcl = self.fcl
+        for pose, parts in zip(forward_kinematics(self.robot, q), self.links):
+            if self.footprints is not None and parts and self.footprints.contains(pose[0, 3], pose[1, 3]):
+                return True
+            for g, local in parts:
+                t = pose @ local
+                obj = fcl.CollisionObject(g, fcl.Transform(t[:3, :3], t[:3, 3]))
+                data = fcl.CollisionData(request=fcl.CollisionRequest())
+                self.manager.collide(obj, data, fcl.defaultCollisionCallback)
+                if data.result.is_collision:
+                    return True
+        return False
+
+
+def checker_for(scene, robot):
+    return FclChecker(scene, robot)
+
+
+def count_collisions(scene, robot, configs: np.ndarray, resolution: Sequence[float]) -> int:
+    """Number of colliding configurations along the path, densified finer than `resolution`."""
+    dense = densify(np.asarray(configs, dtype=float), robot.angular_dofs, resolution)
+    chk = checker_for(scene, robot)
+    return sum(1 for q in dense if chk.collides(q))
