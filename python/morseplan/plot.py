@@ -108,7 +108,7 @@ def topology_figure(roadmap, start=None, goal=None, paths: Sequence = (), title:
     return fig
 
 
-def save(fig, out: str, dpi: int = 110) -> None:
+def save(fig, out: str, dpi: int = 90) -> None:
     """Write a figure atomically (temporary file in the same folder, then rename)."""
     folder = os.path.dirname(os.path.abspath(out)) or "."
     if not os.path.isdir(folder):
@@ -118,6 +118,10 @@ def save(fig, out: str, dpi: int = 110) -> None:
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=dpi)
+        # mkstemp creates the file private; give it the permissions a plain open() would.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, out)
     finally:
         if os.path.exists(tmp):

@@ -193,17 +193,17 @@ class Roadmap:
         d = self._core.query(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof))
         return Path.from_core(d) if d["success"] else Path.failed(self.dof, d["reason"])
 
-    def diverse_paths(self, start: Sequence[float], goal: Sequence[float], k: int = 10, *, ranking: str = "paper", tolerance: float = 0.02, max_searches: Optional[int] = None, separation: Optional[float] = None, max_overlap: float = 0.5) -> List[Path]:
+    def diverse_paths(self, start: Sequence[float], goal: Sequence[float], k: int = 10, *, ranking: str = "paper", tolerance: float = 0.02, max_searches: Optional[int] = None, defer_variants: bool = True) -> List[Path]:
         """Up to k paths with distinct critical-point signatures, ranked (paper's ranking:
         length, then node visibility within ``tolerance``, then edge expansiveness; or
-        ``ranking="vertex_count"``, the authors' code). A *variant* of a kept path (sharing more than
-        ``max_overlap`` of its critical points with it, or lying within ``separation`` of it,
-        default omega) is used only to fill up; ``separation=0, max_overlap=1`` disables this.
+        ``ranking="vertex_count"``, the authors' code). A candidate that can be deformed into a kept path
+        (visibility deformation: a homotopic variant) is used only to fill up the k slots;
+        ``defer_variants=False`` keeps every new signature in cost order (the plain rule).
         An empty list when start and goal cannot be joined."""
         k = _positive_int("k", k)  # type: ignore[assignment]
         if max_searches is not None:
             max_searches = _positive_int("max_searches", max_searches)
-        d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), k, ranking, float(tolerance), max_searches, None if separation is None else float(separation), float(max_overlap))
+        d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), k, ranking, float(tolerance), max_searches, bool(defer_variants))
         return [Path.from_core(p) for p in d["paths"]]
 
     @property

@@ -16,17 +16,19 @@
 //!
 //! Among candidates with new signatures, a *variant* of a path already kept is deferred, and
 //! used only if fewer than k paths remain otherwise; this keeps the k slots for different
-//! corridors instead of near-copies of one. A candidate is a variant when it shares more than
-//! half of its critical points with a kept path (Jaccard index of the signature sets, a
-//! topological test) or when every one of its waypoints lies within `separation` of the kept
-//! path (default omega, the scale of the Morse density and the FC sets; a geometric test).
-//! `separation = 0` with `max_overlap = 1` gives the plain "new signature" rule.
+//! corridors and homotopy classes instead of near-copies of one path. A candidate B is a variant
+//! of a kept path A when B is *visibility-deformable* into A (Jaillet and Simeon, "Path
+//! deformation roadmaps", 2008): walking along B, every waypoint not on A sees, by a valid
+//! straight motion, a waypoint of A no earlier than the previous one it saw. Such paths are
+//! homotopic (up to the waypoint spacing), in any dimension; paths that go round an obstacle on
+//! different sides are not deformable. `defer_variants = false` gives the plain rule.
 
+use crate::collision::{Checker, Scratch};
 use crate::complex::Complex;
 use crate::morse::Topology;
 use crate::search::{shortest_path_guided, shortest_tree, BitSet, GraphPath, Mask, QueryGraph, SearchWs, Tree, NONE};
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashSet};
+use std::collections::{BinaryHeap, HashMap, HashSet};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Ranking {
@@ -42,17 +44,13 @@ pub struct DiverseParams {
     pub k: usize,
     pub max_searches: usize,
     pub ranking: Ranking,
-    /// A candidate within this distance of a kept path (every waypoint) is a variant of it;
-    /// None = the topology's omega, 0 = no geometric test.
-    pub separation: Option<f64>,
-    /// A candidate sharing more than this fraction of critical points with a kept path is a
-    /// variant of it (1 = no topological test).
-    pub max_overlap: f64,
+    /// Defer candidates that are visibility-deformable into a kept path.
+    pub defer_variants: bool,
 }
 
 impl DiverseParams {
     pub fn new(k: usize) -> Self {
-        DiverseParams { k, max_searches: 25 * k, ranking: Ranking::Paper { tolerance: 0.02 }, separation: None, max_overlap: 0.5 }
+        DiverseParams { k, max_searches: 25 * k, ranking: Ranking::Paper { tolerance: 0.02 }, defer_variants: true }
     }
 }
 
@@ -67,13 +65,35 @@ pub fn overlap(a: &[u32], b: &[u32]) -> f64 {
     sa.intersection(&sb).count() as f64 / union as f64
 }
 
-/// Does every waypoint of `b` lie within `d` of some waypoint of `a`?
-pub fn within_tube(g: &QueryGraph, a: &[u32], b: &[u32], d: f64) -> bool {
+/// Is path `b` visibility-deformable into path `a` (see the module notes)? Motion checks are
+/// cached in `seen` across calls of one generation.
+pub fn deformable(g: &QueryGraph, checker: &Checker, a: &[u32], b: &[u32], seen: &mut HashMap<(u32, u32), bool>, s: &mut Scratch) -> bool {
     let space = &g.cx.space;
-    b.iter().all(|&vb| {
+    let pos: HashMap<u32, usize> = a.iter().enumerate().map(|(i, &v)| (v, i)).collect();
+    let mut j = 0usize;
+    for &vb in b {
+        if let Some(&i) = pos.get(&vb) {
+            if i >= j {
+                j = i;
+                continue;
+            }
+        }
         let qb = g.config(vb);
-        a.iter().any(|&va| space.distance(g.config(va), qb) < d)
-    })
+        let (best, _) = a[j..]
+            .iter()
+            .enumerate()
+            .map(|(k, &va)| (j + k, space.distance(g.config(va), qb)))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .unwrap_or((j, 0.0));
+        j = best;
+        let va = a[best];
+        let key = (va.min(vb), va.max(vb));
+        let visible = *seen.entry(key).or_insert_with(|| checker.motion_valid(g.config(va), qb, false, s));
+        if !visible {
+            return false;
+        }
+    }
+    true
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -127,16 +147,17 @@ struct Entry {
     path: Option<GraphPath>,
 }
 
-pub fn diverse_paths(g: &QueryGraph, topo: &Topology, p: &DiverseParams, ws: &mut SearchWs) -> (Vec<DiversePath>, usize) {
+pub fn diverse_paths(g: &QueryGraph, topo: &Topology, checker: &Checker, p: &DiverseParams, ws: &mut SearchWs) -> (Vec<DiversePath>, usize) {
     let (s, t) = (g.ov.start_node(), g.ov.goal_node());
     let nn = g.ov.num_nodes();
-    let separation = p.separation.unwrap_or(topo.omega);
+    let mut visibility: HashMap<(u32, u32), bool> = HashMap::new();
+    let mut scratch = checker.scratch();
     let mut searches = 0usize;
     let mut entries: Vec<Entry> = Vec::new();
     let mut heap: BinaryHeap<Reverse<(u64, u64, usize)>> = BinaryHeap::new();
     let mut seen_blocks: HashSet<Vec<u32>> = HashSet::new();
     let mut seen_sigs: HashSet<Vec<u32>> = HashSet::new();
-    let mut out = Vec::new();
+    let mut out: Vec<DiversePath> = Vec::new();
     let mut deferred: Vec<(GraphPath, Vec<u32>, Vec<u32>)> = Vec::new();
     seen_blocks.insert(Vec::new());
     entries.push(Entry { cost: 0.0, seq: 0, blocked: Vec::new(), path: None });
@@ -173,8 +194,13 @@ pub fn diverse_paths(g: &QueryGraph, topo: &Topology, p: &DiverseParams, ws: &mu
         if !seen_sigs.insert(sig.clone()) {
             continue;
         }
-        let variant = |k: &DiversePath| overlap(&k.signature, &sig) > p.max_overlap || (separation > 0.0 && within_tube(g, &k.path.nodes, &path.nodes, separation));
-        if out.iter().any(variant) {
+        // Test against the most similar kept paths first: a variant is usually found at once.
+        let is_variant = p.defer_variants && {
+            let mut order: Vec<usize> = (0..out.len()).collect();
+            order.sort_by(|&x, &y| overlap(&out[y].signature, &sig).total_cmp(&overlap(&out[x].signature, &sig)));
+            order.into_iter().any(|k| deformable(g, checker, &out[k].path.nodes, &path.nodes, &mut visibility, &mut scratch))
+        };
+        if is_variant {
             deferred.push((path, sig, blocked));
             continue;
         }
@@ -222,23 +248,38 @@ fn paths_through_critical_points(g: &QueryGraph, topo: &Topology, ws: &mut Searc
         let (Some((mut nodes, mut edges)), Some((back_nodes, back_edges))) = (from_start.path_to(via), from_goal.path_to(via)) else { continue };
         nodes.extend(back_nodes.iter().rev().skip(1));
         edges.extend(back_edges.iter().rev());
-        let (nodes, edges) = erase_loops(&nodes, &edges);
-        let cost = edges.iter().map(|&e| edge_length(g, e)).sum();
-        out.push(GraphPath { nodes, edges, cost });
+        let (nodes, _) = erase_loops(&nodes, &edges);
+        out.push(shortcut(g, &nodes));
     }
     (out, from_goal)
 }
 
-fn edge_length(g: &QueryGraph, e: u32) -> f64 {
-    let (a, b) = g.edge_ends(e);
-    g.cx.space.distance(g.config(a), g.config(b))
+/// Replace every detour that returns within one edge of an earlier vertex by that edge
+/// (greedy, from the start). A shortest path has no such detour; a path forced through an FC
+/// set keeps its detour only when no edge cuts it off, i.e. when it really goes round something.
+pub fn shortcut(g: &QueryGraph, nodes: &[u32]) -> GraphPath {
+    let mut out_n = vec![nodes[0]];
+    let mut out_e = Vec::new();
+    let mut cost = 0.0;
+    let mut i = 0;
+    while i + 1 < nodes.len() {
+        let (j, e, w) = (i + 1..nodes.len())
+            .rev()
+            .find_map(|j| g.edge_between(nodes[i], nodes[j]).map(|(e, w)| (j, e, w)))
+            .expect("consecutive path nodes are joined by an edge");
+        out_n.push(nodes[j]);
+        out_e.push(e);
+        cost += w;
+        i = j;
+    }
+    GraphPath { nodes: out_n, edges: out_e, cost }
 }
 
 /// Remove cycles from a walk (chronological loop erasure), keeping edges aligned with nodes.
 pub fn erase_loops(nodes: &[u32], edges: &[u32]) -> (Vec<u32>, Vec<u32>) {
     let mut out_n: Vec<u32> = Vec::with_capacity(nodes.len());
     let mut out_e: Vec<u32> = Vec::with_capacity(edges.len());
-    let mut pos: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+    let mut pos: HashMap<u32, usize> = HashMap::new();
     for (i, &v) in nodes.iter().enumerate() {
         if let Some(&p) = pos.get(&v) {
             for w in out_n.drain(p + 1..) {
@@ -310,6 +351,32 @@ pub fn rank(paths: &mut Vec<DiversePath>, ranking: Ranking) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shortcuts_cut_detours_that_an_edge_can_skip() {
+        use crate::collision::tests::room_checker;
+        use crate::complex::Complex;
+        use crate::sampling::sample_free;
+        use crate::search::{shortest_path, Mask, Overlay};
+        let c = room_checker();
+        let (v, _) = sample_free(&c, 500, 7, 1_000_000).unwrap();
+        let cx = Complex::build(&c, v, 2.5);
+        let (a, b) = (0usize, 1usize);
+        let ov = Overlay::new(&cx, cx.vertex(a).to_vec(), cx.vertex(b).to_vec(), vec![(a as u32, 0.0)], vec![(b as u32, 0.0)], None);
+        let g = QueryGraph::new(&cx, &ov);
+        let mut ws = SearchWs::default();
+        let p = shortest_path(&g, &Mask::default(), ov.start_node(), ov.goal_node(), None, &mut ws).unwrap();
+        let again = shortcut(&g, &p.nodes);
+        assert!((again.cost - p.cost).abs() < 1e-9, "a shortest path has nothing to cut");
+        // A detour out along one neighbour and back: the shortcut removes it.
+        let u = p.nodes[1];
+        let w = cx.neighbours(u as usize)[0];
+        let mut detour = vec![p.nodes[0], u, w, u];
+        detour.extend_from_slice(&p.nodes[2..]);
+        let cut = shortcut(&g, &detour);
+        assert!(cut.cost <= p.cost + 1e-9);
+        assert!(!cut.nodes.contains(&w) || p.nodes.contains(&w));
+    }
 
     #[test]
     fn loop_erasure_removes_out_and_back_spikes() {

@@ -201,7 +201,7 @@ impl Roadmap {
         }
         let topo = self.topology.as_ref().ok_or_else(|| CoreError::config("topology", "None", "the roadmap was built without topology (topology=False)"))?;
         let g = QueryGraph::new(&self.complex, ov);
-        Ok(diverse_paths(&g, topo, p, ws))
+        Ok(diverse_paths(&g, topo, &self.checker, p, ws))
     }
 
     /// Configurations of a path's nodes (flat).

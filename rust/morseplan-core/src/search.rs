@@ -161,6 +161,25 @@ impl<'a> QueryGraph<'a> {
         }
     }
 
+    /// The edge joining u and v, if any: (edge id, length).
+    pub fn edge_between(&self, u: u32, v: u32) -> Option<(u32, f64)> {
+        let ov = self.ov;
+        let (s, g) = (ov.start_node(), ov.goal_node());
+        let (a, b) = if u == s || u == g { (u, v) } else { (v, u) };
+        if a == s || a == g {
+            if b == s || b == g {
+                return if a != b { ov.direct.map(|w| (ov.direct_edge(), w)) } else { None };
+            }
+            let (index, links, base) = if a == s { (&ov.start_of, &ov.start_links, ov.m) } else { (&ov.goal_of, &ov.goal_links, ov.m + ov.start_links.len()) };
+            let k = index[b as usize];
+            return (k != NONE).then(|| ((base + k as usize) as u32, links[k as usize].1));
+        }
+        let nb = self.cx.neighbours(a as usize);
+        let k = nb.binary_search(&b).ok()?;
+        let off = self.cx.offsets[a as usize] as usize + k;
+        Some((self.cx.adj_edge[off], self.cx.adj_len[off]))
+    }
+
     /// The endpoints of an edge id.
     pub fn edge_ends(&self, e: u32) -> (u32, u32) {
         let ov = self.ov;

@@ -237,23 +237,15 @@ impl RoadmapCore {
 
     /// Ranked diverse paths: a list of dicts with configs, vertices, length, signature,
     /// rank_scores; plus the number of searches and the failure reason if none.
-    #[pyo3(signature = (start, goal, k=10, ranking="paper", tolerance=0.02, max_searches=None, separation=None, max_overlap=0.5))]
+    #[pyo3(signature = (start, goal, k=10, ranking="paper", tolerance=0.02, max_searches=None, defer_variants=true))]
     #[allow(clippy::too_many_arguments)]
-    fn diverse_paths<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>, k: i64, ranking: &str, tolerance: f64, max_searches: Option<i64>, separation: Option<f64>, max_overlap: f64) -> PyResult<Bound<'py, PyDict>> {
+    fn diverse_paths<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>, k: i64, ranking: &str, tolerance: f64, max_searches: Option<i64>, defer_variants: bool) -> PyResult<Bound<'py, PyDict>> {
         guard(py, || {
             if k <= 0 {
                 return Err(field_error(py, ErrorKind::Config, "k", k, "must be > 0"));
             }
             let ranking = parse_ranking(ranking, tolerance).py(py)?;
-            if let Some(d) = separation {
-                if !(d.is_finite() && d >= 0.0) {
-                    return Err(field_error(py, ErrorKind::Config, "separation", d, "must be finite and >= 0"));
-                }
-            }
-            if !(0.0..=1.0).contains(&max_overlap) {
-                return Err(field_error(py, ErrorKind::Config, "max_overlap", max_overlap, "must be in [0, 1]"));
-            }
-            let p = DiverseParams { k: k as usize, max_searches: max_searches.map(|m| m.max(1) as usize).unwrap_or(25 * k as usize), ranking, separation, max_overlap };
+            let p = DiverseParams { k: k as usize, max_searches: max_searches.map(|m| m.max(1) as usize).unwrap_or(25 * k as usize), ranking, defer_variants };
             let rm = self.rm.clone();
             let ov = py.detach(|| rm.overlay(&start, &goal)).py(py)?;
             let out = PyDict::new(py);
