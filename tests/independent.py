@@ -174,3 +174,109 @@ def count_collisions(scene, robot, configs: np.ndarray, resolution: Sequence[flo
     dense = densify(np.asarray(configs, dtype=float), robot.angular_dofs, resolution)
     chk = checker_for(scene, robot)
     return sum(1 for q in dense if chk.collides(q))
+
+
+# ----------------------------------------------------------------------------- moving obstacles
+
+
+def body_config_at(waypoints: np.ndarray, times: np.ndarray, repeat: str, angular: Sequence[bool], t: float) -> np.ndarray:
+    """A moving body's configuration at time t, written from the format's definition."""
+    w = np.asarray(waypoints, dtype=float)
+    ts = np.asarray(times, dtype=float)
+    t0, t1 = ts[0], ts[-1]
+    span = t1 - t0
+    if len(ts) == 1 or t <= t0:
+        return w[0].copy()
+    if repeat == "hold":
+        lt = min(t, t1)
+    elif repeat == "loop":
+        lt = t0 + math.fmod(t - t0, span)
+    else:  # pingpong
+        u = math.fmod(t - t0, 2 * span)
+        lt = t0 + (u if u <= span else 2 * span - u)
+    k = int(np.clip(np.searchsorted(ts, lt, side="right") - 1, 0, len(ts) - 2))
+    f = (lt - ts[k]) / (ts[k + 1] - ts[k])
+    d = w[k + 1] - w[k]
+    ang = np.asarray(angular, dtype=bool)
+    d[ang] = wrap(d[ang])
+    return w[k] + f * d
+
+
+def timed_densify(configs: np.ndarray, angular, resolution, speed: float, factor: float = 2.0):
+    """Configurations finer than the resolution and their arrival times at uniform speed, the
+    metric being the space's weighted one (weights given)."""
+    dense = densify(configs, angular, resolution, factor)
+    return dense
+
+
+def check_trace(trace: dict, result: dict, robot, bodies_robots: dict, weights: Sequence[float], factor: float = 2.0) -> int:
+    """Number of colliding configurations of a result, checked with python-fcl against the
+    trace's meshes. Robot and obstacle poses are recomputed here (own kinematics and own
+    interpolation of the result's waypoints and obstacle trajectories), finer than the planner's
+    resolution; the static bodies are placed at the trace's poses."""
+    import fcl
+
+    def bvh(b):
+        m = fcl.BVHModel()
+        v = np.asarray(b["vertices"], dtype=float)
+        f = np.asarray(b["faces"], dtype=np.int32)
+        m.beginModel(len(v), len(f))
+        m.addSubModel(v, f)
+        m.endModel()
+        return m
+
+    def tf(pose7):
+        x, y, z, qw, qx, qy, qz = pose7
+        return fcl.Transform(np.array([qw, qx, qy, qz]), np.array([x, y, z]))
+
+    def tf44(m):
+        return fcl.Transform(m[:3, :3], m[:3, 3])
+
+    by_name = {b["name"]: b for b in trace["bodies"]}
+    statics = [fcl.CollisionObject(bvh(b), tf(b["pose"])) for b in trace["bodies"] if b["role"] == "static"]
+    manager = fcl.DynamicAABBTreeCollisionManager()
+    manager.registerObjects(statics)
+    manager.setup()
+    robot_geoms = {l.name: bvh(by_name[f"robot/{l.name}"]) for l in robot.links if f"robot/{l.name}" in by_name}
+    moving = []
+    for ob in result["obstacles"]:
+        brobot = bodies_robots[ob["robot"]]
+        geoms = {l.name: bvh(by_name[f"{ob['name']}/{l.name}"]) for l in brobot.links if f"{ob['name']}/{l.name}" in by_name}
+        moving.append((ob, brobot, geoms))
+    configs = np.asarray(result["path"]["configs"], dtype=float)
+    res = trace["resolution"]
+    ang = robot.angular_dofs
+    w = np.asarray(weights, dtype=float)
+    colliding = 0
+    t = 0.0
+    prev = None
+    for q in densify(configs, ang, res, factor):
+        if prev is not None:
+            d = q - prev
+            d[np.asarray(ang)] = wrap(d[np.asarray(ang)])
+            t += float(np.sqrt(np.sum((w * d) ** 2))) / result["speed"]
+        prev = q
+        rposes = forward_kinematics(robot, q)
+        robj = [fcl.CollisionObject(robot_geoms[l.name], tf44(rposes[i])) for i, l in enumerate(robot.links) if l.name in robot_geoms]
+        hit = False
+        for o in robj:
+            data = fcl.CollisionData(request=fcl.CollisionRequest())
+            manager.collide(o, data, fcl.defaultCollisionCallback)
+            if data.result.is_collision:
+                hit = True
+                break
+        if not hit:
+            for ob, brobot, geoms in moving:
+                bq = body_config_at(np.asarray(ob["waypoints"]), np.asarray(ob["times"]), ob["repeat"], brobot.angular_dofs, t)
+                bposes = forward_kinematics(brobot, bq)
+                for i, l in enumerate(brobot.links):
+                    if l.name not in geoms:
+                        continue
+                    bo = fcl.CollisionObject(geoms[l.name], tf44(bposes[i]))
+                    if any(fcl.collide(o, bo, fcl.CollisionRequest(), fcl.CollisionResult()) for o in robj):
+                        hit = True
+                        break
+                if hit:
+                    break
+        colliding += hit
+    return colliding

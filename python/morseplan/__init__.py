@@ -12,7 +12,10 @@ from . import scenes
 from ._core import __version__
 from .errors import ConfigError, InternalError, MorseplanError, ObstacleError, QueryError, RobotError, SceneError
 from .geometry import Box, Capsule, Cylinder, Mesh, Placed, Sphere, pose
+from .obstacles import MovingBody, MovingObstacles
 from .path import Path
+from .planner import RecoveryPlanner, plan
+from .result import Result
 from .roadmap import Roadmap, Topology
 from .robot import Joint, Link, Robot
 from .scene import Obstacle, Scene
@@ -27,12 +30,16 @@ __all__ = [
     "Joint",
     "Link",
     "Mesh",
+    "MovingBody",
+    "MovingObstacles",
     "MorseplanError",
     "Obstacle",
     "ObstacleError",
     "Path",
     "Placed",
     "QueryError",
+    "RecoveryPlanner",
+    "Result",
     "Roadmap",
     "Robot",
     "RobotError",
@@ -40,6 +47,7 @@ __all__ = [
     "SceneError",
     "Sphere",
     "Topology",
+    "plan",
     "pose",
     "scenes",
 ]

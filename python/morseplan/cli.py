@@ -52,31 +52,73 @@ def cmd_scenes(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_roadmap(args: argparse.Namespace, scene, robot, samples: int):
+def build_roadmap(args: argparse.Namespace, scene, robot, samples: int, progress: bool = False):
     from .roadmap import Roadmap
 
-    return Roadmap.build(scene, robot, samples=args.samples or samples, seed=args.seed)
+    return Roadmap.build(scene, robot, samples=args.samples or samples, seed=args.seed, progress=progress)
+
+
+def _builtin_obstacle_body(args: argparse.Namespace):
+    if args.scene.endswith(".env"):
+        return None, None
+    b = scenes.load(args.scene)
+    return b.obstacle_robot, b.max_obstacles
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from .errors import ObstacleError, field_error
+    from .obstacles import MovingObstacles
+    from .planner import RecoveryPlanner
+
     name, scene, robot, start, goal, samples = _scene_arg(args)
+    if args.obstacles < 0:
+        raise field_error(ObstacleError, "--obstacles", args.obstacles, "the number of moving obstacles must be >= 0")
+    body, capacity = _builtin_obstacle_body(args)
+    if capacity is not None and args.obstacles > capacity:
+        raise field_error(ObstacleError, "--obstacles", args.obstacles, f"the '{name}' scene holds at most {capacity} moving obstacles")
     t0 = time.perf_counter()
-    rm = build_roadmap(args, scene, robot, samples)
+    rm = build_roadmap(args, scene, robot, samples, progress=sys.stderr.isatty())
     st = rm.build_stats
     topo = rm.topology
-    path = rm.query(start, goal)
-    diverse = rm.diverse_paths(start, goal, k=args.k)
-    print(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static obstacles")
+    planner = RecoveryPlanner(rm, start, goal, k=args.k)
+    obstacles = MovingObstacles.random(rm, args.obstacles, seed=args.seed, speed=args.obstacle_speed or args.speed, body=body, avoid=start)
+    result = planner.plan(obstacles, args.planner, speed=args.speed)
+    m = result.metrics
+    print(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static and {len(obstacles)} moving obstacles, planner {args.planner}")
     rows = [
         ("roadmap", f"{rm.num_vertices} vertices, {rm.num_edges} edges, radius {rm.radius:.3f} ({'auto' if st['radius_auto'] else 'given'}), {rm.num_components} components"),
         ("topology", f"{len(topo.obstacle_points)} obstacle points, {topo.num_critical} critical points, {topo.num_regions} regions"),
-        ("build (DMT) time", f"{st['build_time_s']:.3f} s (sampling {st['sampling_s']:.3f}, complex {st['complex_s']:.3f}, obstacle points {st['obstacle_points_s']:.3f}, Morse {st['morse_s']:.3f}, regions {st['regions_s']:.3f})"),
-        ("shortest path", f"length {path.length:.3f}, {len(path)} waypoints" if path.success else f"none: {path.reason}"),
-        ("diverse paths", ", ".join(f"{p.length:.1f}" for p in diverse) or "none"),
+        ("build (DMT) time", f"{st['build_time_s']:.3f} s"),
+        ("diverse paths", f"{len(planner.diverse)} (" + ", ".join(f"{p.length:.1f}" for p in planner.diverse) + ")"),
+        ("result", f"{result.strategy}" + (f": {result.reason}" if result.reason else "")),
+    ]
+    if result.success:
+        rows += [
+            ("length", f"{m['length']:.3f} (original {m['original_length']:.3f})" if m["original_length"] == m["original_length"] else f"{m['length']:.3f}"),
+            ("max deflection", f"{m['max_deflection']:.3f}"),
+            ("arrival time", f"{result.path.times[-1]:.2f} s at speed {args.speed}"),
+        ]
+    rows += [
+        ("query time", f"{1000 * m['query_time_s']:.2f} ms (diverse paths {1000 * m['prepare_time_s']:.2f} ms, repair {1000 * m['repair_time_s']:.2f} ms)"),
+        ("paths tried", f"{m['paths_tried']}, {m['collision_checks']} collision checks"),
         ("wall time", f"{time.perf_counter() - t0:.2f} s"),
     ]
     print(_table(rows))
-    return 0 if path.success else 1
+    if args.json:
+        result.to_json(args.json)
+        print(f"wrote {args.json}")
+    if args.trace:
+        if result.success:
+            result.write_trace(args.trace)
+            print(f"wrote {args.trace}")
+        else:
+            print(f"no trace written: {result.reason}", file=sys.stderr)
+    if args.plot:
+        from . import plot
+
+        plot.result_figure(result, out=args.plot)
+        print(f"wrote {args.plot}")
+    return 0 if result.success else 1
 
 
 def cmd_show(args: argparse.Namespace) -> int:
@@ -106,8 +148,15 @@ def parser() -> argparse.ArgumentParser:
         sp.add_argument("--seed", type=int, default=1)
         sp.add_argument("-k", type=int, default=10, help="number of diverse paths")
 
-    run = sub.add_parser("run", help="build the roadmap and plan the scene's query (the main job)")
+    run = sub.add_parser("run", help="build the roadmap and plan the scene's query among moving obstacles (the main job)")
     common(run)
+    run.add_argument("--obstacles", type=int, default=0, help="number of moving obstacles (random walks, as in the paper)")
+    run.add_argument("--planner", choices=["t2", "t1", "replan"], default="t2", help="t2: the paper's recovery planner; t1: traffic-density baseline; replan: space-time search from scratch")
+    run.add_argument("--speed", type=float, default=1.0, help="robot speed (metric units per second)")
+    run.add_argument("--obstacle-speed", type=float, default=None, help="moving obstacles' speed (default: the robot's)")
+    run.add_argument("--json", metavar="FILE", help="write the result (docs/result-format.md)")
+    run.add_argument("--trace", metavar="FILE", help="write the motion trace (docs/result-format.md)")
+    run.add_argument("--plot", metavar="FILE", help="draw the scene, the paths and the obstacles' trajectories")
     run.set_defaults(func=cmd_run)
     show = sub.add_parser("show", help="draw a 2D scene with its roadmap, Morse topology and diverse paths")
     common(show)

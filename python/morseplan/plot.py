@@ -127,3 +127,33 @@ def save(fig, out: str, dpi: int = 90) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         _plt().close(fig)
+
+
+def result_figure(result, out: Optional[str] = None, size: float = 9.0):
+    """A planning result from above: static obstacles, the obstacles' trajectories (and their
+    bodies at t = 0), the original diverse path, and the solution."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(size, size * 0.92))
+    scene = result.scene
+    draw_scene(ax, scene)
+    palette = plt.get_cmap("tab10")
+    if result.obstacles is not None:
+        for i, b in enumerate(result.obstacles.bodies):
+            w = np.asarray(b.waypoints)
+            c = palette((i + 2) % 10)
+            ax.plot(w[:, 0], w[:, 1], color=c, lw=0.8, alpha=0.7, zorder=3)
+            draw_robot(ax, b.robot, w[0], color=c, alpha=0.55, zorder=4)
+    if result.original is not None:
+        draw_path(ax, result.original.configs, "tab:blue", label=f"original diverse path ({result.original.length:.1f})", lw=1.6, ls="--", zorder=6)
+    if result.success:
+        draw_path(ax, result.path.configs, "tab:red", label=f"solution, {result.strategy} ({result.metrics['length']:.1f})", lw=2.2, zorder=7)
+        q0, q1 = result.path.configs[0], result.path.configs[-1]
+        draw_robot(ax, result.robot, q0, color="red", alpha=0.9, zorder=8)
+        draw_robot(ax, result.robot, q1, color="blue", alpha=0.9, zorder=8)
+    m = result.metrics
+    ax.set_title(f"{scene.name}: {result.planner} {result.strategy}, {m.get('obstacles', 0)} moving obstacles, query {1000 * m['query_time_s']:.1f} ms")
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    fig.tight_layout()
+    if out:
+        save(fig, out)
+    return fig

@@ -45,6 +45,42 @@ def _positive_float(name: str, v: object) -> Optional[float]:
     return f
 
 
+def _build_with_progress(args: tuple) -> _core.RoadmapCore:
+    """Run the core build in a thread (it releases the GIL) and draw its progress."""
+    import threading
+
+    from tqdm import tqdm
+
+    prog = _core.ProgressCore()
+    box: dict = {}
+
+    def work() -> None:
+        try:
+            box["core"] = _core.RoadmapCore.build(*args, progress=prog)
+        except BaseException as e:  # re-raised in the caller's thread
+            box["error"] = e
+
+    th = threading.Thread(target=work, daemon=True)
+    th.start()
+    stage = -1
+    bar = None
+    while th.is_alive():
+        th.join(0.05)
+        idx, name, done, total = prog.read()
+        if idx != stage:
+            if bar is not None:
+                bar.close()
+            bar = tqdm(total=max(total, 1), desc=name, leave=False, unit="", dynamic_ncols=True)
+            stage = idx
+        bar.n = min(done, bar.total)
+        bar.refresh()
+    if bar is not None:
+        bar.close()
+    if "error" in box:
+        raise box["error"]
+    return box["core"]
+
+
 @dataclass(eq=False)
 class Topology:
     """The discrete Morse topology of a roadmap (see docs/design.md for the definitions)."""
@@ -99,10 +135,12 @@ class Roadmap:
         critical_radius: Optional[float] = None,
         obstacle_points: Optional[int] = None,
         segment_length: Optional[float] = None,
+        progress: bool = False,
     ) -> "Roadmap":
         """Sample ``samples`` free configurations (seeded), join those within ``radius`` (chosen
         from the data when None: the median distance to the PRM* k-th neighbour) by validated
-        straight edges, and compute the Morse topology unless ``topology=False``."""
+        straight edges, and compute the Morse topology unless ``topology=False``.
+        ``progress=True`` draws a progress bar on stderr while the core works."""
         samples = _positive_int("samples", samples)  # type: ignore[assignment]
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or int(seed) < 0:
             raise field_error(ConfigError, "seed", seed, "must be an integer >= 0")
@@ -118,8 +156,9 @@ class Roadmap:
         w = None if weights is None else [float(x) for x in weights]
         if w is not None and len(w) != robot.dof:
             raise field_error(ConfigError, "weights", w, f"needs {robot.dof} values")
-        core = _core.RoadmapCore.build(scene.core(), robot.core(), samples, int(seed), params["radius"], params["neighbours"], res, w,
-                                       params["topology"], params["omega"], params["critical_radius"], params["obstacle_points"], params["segment_length"])
+        args = (scene.core(), robot.core(), samples, int(seed), params["radius"], params["neighbours"], res, w,
+                params["topology"], params["omega"], params["critical_radius"], params["obstacle_points"], params["segment_length"])
+        core = _build_with_progress(args) if progress else _core.RoadmapCore.build(*args)
         params["resolution"] = res
         params["weights"] = w
         return cls(core, scene, robot, params)

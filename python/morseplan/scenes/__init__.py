@@ -28,8 +28,11 @@ class BuiltinScene:
     samples: int
     obstacle_range: Tuple[int, int]
     description: str
-    #: Builds the robot model of the moving obstacles (None: copies of the robot).
+    #: The moving obstacles' body (None: copies of the robot).
     obstacle_robot: Optional[Robot] = None
+    #: More moving obstacles than this is refused (a clear error rather than a crowd that cannot
+    #: be placed).
+    max_obstacles: int = 200
     extra: Dict[str, object] = field(default_factory=dict)
 
     def __iter__(self):

@@ -136,5 +136,5 @@ fn diverse_paths_k10_house(bencher: Bencher) {
     let ov = rm.overlay(&START, &GOAL).unwrap();
     let p = DiverseParams::new(10);
     let mut ws = SearchWs::default();
-    bencher.bench_local(|| rm.diverse(&ov, &p, &mut ws).unwrap().0.len());
+    bencher.bench_local(|| rm.diverse(&ov, &p, &mut ws).unwrap().paths.len());
 }

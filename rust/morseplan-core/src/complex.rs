@@ -5,6 +5,7 @@
 
 use crate::collision::Checker;
 use crate::kdtree::KdTree;
+use crate::progress::{report, Progress};
 use rayon::prelude::*;
 
 pub struct Complex {
@@ -37,6 +38,10 @@ pub struct Complex {
 
 impl Complex {
     pub fn build(checker: &Checker, vertices: Vec<f64>, radius: f64) -> Complex {
+        Self::build_reporting(checker, vertices, radius, None)
+    }
+
+    pub fn build_reporting(checker: &Checker, vertices: Vec<f64>, radius: f64, progress: Option<&Progress>) -> Complex {
         let dof = checker.space.dof();
         let n = vertices.len() / dof.max(1);
         let kdtree = KdTree::new(&checker.space, &vertices);
@@ -48,6 +53,7 @@ impl Complex {
                 kdtree.within(vert(i), radius).into_iter().filter(move |&(j, _)| (j as usize) > i).map(move |(j, d)| (i as u32, j, d))
             })
             .collect();
+        report(progress, |x| x.start(2, cands.len() as u64));
         let (valid, checks): (Vec<bool>, Vec<u64>) = cands
             .par_iter()
             .map_init(
@@ -55,6 +61,7 @@ impl Complex {
                 |s, &(i, j, _)| {
                     let before = s.collision_checks();
                     let ok = checker.motion_valid(vert(i as usize), vert(j as usize), false, s);
+                    report(progress, |x| x.add(1));
                     (ok, s.collision_checks() - before)
                 },
             )
@@ -235,7 +242,7 @@ mod tests {
     #[test]
     fn complex_edges_are_valid_and_symmetric() {
         let c = room_checker();
-        let (v, _) = sample_free(&c, 400, 1, 1_000_000).unwrap();
+        let (v, _) = sample_free(&c, 400, 1, 1_000_000, None).unwrap();
         let cx = Complex::build(&c, v, 3.0);
         assert!(cx.num_edges() > 400);
         let mut s = c.scratch();
@@ -256,7 +263,7 @@ mod tests {
     #[test]
     fn triangles_are_cliques() {
         let c = room_checker();
-        let (v, _) = sample_free(&c, 200, 2, 1_000_000).unwrap();
+        let (v, _) = sample_free(&c, 200, 2, 1_000_000, None).unwrap();
         let cx = Complex::build(&c, v, 3.0);
         let mut count = 0;
         cx.for_each_triangle(|a, b, w| {

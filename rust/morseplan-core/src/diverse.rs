@@ -68,10 +68,16 @@ pub fn overlap(a: &[u32], b: &[u32]) -> f64 {
 /// Is path `b` visibility-deformable into path `a` (see the module notes)? Motion checks are
 /// cached in `seen` across calls of one generation.
 pub fn deformable(g: &QueryGraph, checker: &Checker, a: &[u32], b: &[u32], seen: &mut HashMap<(u32, u32), bool>, s: &mut Scratch) -> bool {
+    first_undeformable(g, checker, a, b, seen, s).is_none()
+}
+
+/// The index of the first waypoint of `b` that sees no admissible waypoint of `a` (None when
+/// `b` is visibility-deformable into `a`).
+pub fn first_undeformable(g: &QueryGraph, checker: &Checker, a: &[u32], b: &[u32], seen: &mut HashMap<(u32, u32), bool>, s: &mut Scratch) -> Option<usize> {
     let space = &g.cx.space;
     let pos: HashMap<u32, usize> = a.iter().enumerate().map(|(i, &v)| (v, i)).collect();
     let mut j = 0usize;
-    for &vb in b {
+    for (ib, &vb) in b.iter().enumerate() {
         if let Some(&i) = pos.get(&vb) {
             if i >= j {
                 j = i;
@@ -90,10 +96,10 @@ pub fn deformable(g: &QueryGraph, checker: &Checker, a: &[u32], b: &[u32], seen:
         let key = (va.min(vb), va.max(vb));
         let visible = *seen.entry(key).or_insert_with(|| checker.motion_valid(g.config(va), qb, false, s));
         if !visible {
-            return false;
+            return Some(ib);
         }
     }
-    true
+    None
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -113,6 +119,12 @@ pub struct DiversePath {
     /// Critical points whose FC sets were blocked to produce this path.
     pub blocked: Vec<u32>,
     pub scores: RankScores,
+    /// A lower bound on the cost of any repair of this path by local deflection (which avoids
+    /// the blocked FC sets and passes through the FC set of every critical point of the
+    /// signature): the larger of the path's cost when it is the shortest path under its mask,
+    /// and the cheapest start-goal cost through each FC set of the signature. It makes the early
+    /// stop of Algorithm 1 exact.
+    pub lower_bound: f64,
 }
 
 /// Signature of a path: critical points of the FC sets it visits, in order.
@@ -147,7 +159,18 @@ struct Entry {
     path: Option<GraphPath>,
 }
 
-pub fn diverse_paths(g: &QueryGraph, topo: &Topology, checker: &Checker, p: &DiverseParams, ws: &mut SearchWs) -> (Vec<DiversePath>, usize) {
+/// The ranked diverse paths of a query, with what generating them learnt on the way.
+#[derive(Clone, Debug, Default)]
+pub struct DiverseSet {
+    pub paths: Vec<DiversePath>,
+    /// Shortest-path searches run.
+    pub searches: usize,
+    /// Exact distance from every node to the goal in the unmasked graph: an admissible,
+    /// consistent heuristic for any later search towards the goal.
+    pub to_goal: Vec<f64>,
+}
+
+pub fn diverse_paths(g: &QueryGraph, topo: &Topology, checker: &Checker, p: &DiverseParams, ws: &mut SearchWs) -> DiverseSet {
     let (s, t) = (g.ov.start_node(), g.ov.goal_node());
     let nn = g.ov.num_nodes();
     let mut visibility: HashMap<(u32, u32), bool> = HashMap::new();
@@ -163,7 +186,12 @@ pub fn diverse_paths(g: &QueryGraph, topo: &Topology, checker: &Checker, p: &Div
     entries.push(Entry { cost: 0.0, seq: 0, blocked: Vec::new(), path: None });
     heap.push(Reverse((0f64.to_bits(), 0, 0)));
     let mut seq = 1u64;
-    let (via, to_goal) = paths_through_critical_points(g, topo, ws);
+    let (via, to_goal, via_cost) = paths_through_critical_points(g, topo, ws);
+    let shortest_cost = via_cost.iter().copied().fold(f64::INFINITY, f64::min).min(to_goal.dist[s as usize]);
+    let bound = |sig: &[u32], blocked: &[u32], cost: f64| -> f64 {
+        let through = sig.iter().map(|&c| via_cost[c as usize]).fold(shortest_cost, f64::max);
+        if blocked.is_empty() { through } else { through.max(cost) }
+    };
     for path in via {
         entries.push(Entry { cost: path.cost, seq, blocked: Vec::new(), path: Some(path) });
         heap.push(Reverse((entries[entries.len() - 1].cost.to_bits(), seq, entries.len() - 1)));
@@ -218,40 +246,44 @@ pub fn diverse_paths(g: &QueryGraph, topo: &Topology, checker: &Checker, p: &Div
             }
         }
         let scores = rank_scores(g.cx, &path);
-        out.push(DiversePath { path, signature: sig, blocked, scores });
+        let lower_bound = bound(&sig, &blocked, path.cost);
+        out.push(DiversePath { path, signature: sig, blocked, scores, lower_bound });
     }
     // Not enough distinct corridors: fill up with the cheapest variants.
     for (path, sig, blocked) in deferred.into_iter().take(p.k.saturating_sub(out.len())) {
         let scores = rank_scores(g.cx, &path);
-        out.push(DiversePath { path, signature: sig, blocked, scores });
+        let lower_bound = bound(&sig, &blocked, path.cost);
+        out.push(DiversePath { path, signature: sig, blocked, scores, lower_bound });
     }
     rank(&mut out, p.ranking);
-    (out, searches)
+    DiverseSet { paths: out, searches, to_goal: to_goal.dist }
 }
 
 /// For every critical point, the cheapest start-goal path through one of its FC vertices,
-/// with out-and-back loops erased; and the tree of distances to the goal (the heuristic of
-/// the blocking searches).
-fn paths_through_critical_points(g: &QueryGraph, topo: &Topology, ws: &mut SearchWs) -> (Vec<GraphPath>, Tree) {
+/// with out-and-back loops erased; the tree of distances to the goal (the heuristic of the
+/// blocking searches); and, per critical point, the cost of the cheapest path through its FC set.
+fn paths_through_critical_points(g: &QueryGraph, topo: &Topology, ws: &mut SearchWs) -> (Vec<GraphPath>, Tree, Vec<f64>) {
     let mask = Mask::default();
     // The two trees are independent: grow them on both cores.
     let mut other = SearchWs::default();
     let (from_start, from_goal) = rayon::join(|| shortest_tree(g, &mask, g.ov.start_node(), ws), || shortest_tree(g, &mask, g.ov.goal_node(), &mut other));
     let mut out = Vec::new();
-    for set in &topo.feasible {
+    let mut via_cost = vec![f64::INFINITY; topo.feasible.len()];
+    for (c, set) in topo.feasible.iter().enumerate() {
         let best = set
             .iter()
             .map(|&v| (from_start.dist[v as usize] + from_goal.dist[v as usize], v))
             .filter(|x| x.0.is_finite())
             .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        let Some((_, via)) = best else { continue };
+        let Some((cost, via)) = best else { continue };
+        via_cost[c] = cost;
         let (Some((mut nodes, mut edges)), Some((back_nodes, back_edges))) = (from_start.path_to(via), from_goal.path_to(via)) else { continue };
         nodes.extend(back_nodes.iter().rev().skip(1));
         edges.extend(back_edges.iter().rev());
         let (nodes, _) = erase_loops(&nodes, &edges);
         out.push(shortcut(g, &nodes));
     }
-    (out, from_goal)
+    (out, from_goal, via_cost)
 }
 
 /// Replace every detour that returns within one edge of an earlier vertex by that edge
@@ -359,7 +391,7 @@ mod tests {
         use crate::sampling::sample_free;
         use crate::search::{shortest_path, Mask, Overlay};
         let c = room_checker();
-        let (v, _) = sample_free(&c, 500, 7, 1_000_000).unwrap();
+        let (v, _) = sample_free(&c, 500, 7, 1_000_000, None).unwrap();
         let cx = Complex::build(&c, v, 2.5);
         let (a, b) = (0usize, 1usize);
         let ov = Overlay::new(&cx, cx.vertex(a).to_vec(), cx.vertex(b).to_vec(), vec![(a as u32, 0.0)], vec![(b as u32, 0.0)], None);
@@ -405,6 +437,7 @@ mod tests {
             signature: vec![],
             blocked: vec![],
             scores: RankScores { length: len, visibility: vis, expansiveness: exp, vertices: verts },
+            lower_bound: len,
         }
     }
 

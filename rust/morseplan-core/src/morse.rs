@@ -16,6 +16,7 @@
 use crate::collision::Checker;
 use crate::complex::Complex;
 use crate::kdtree::KdTree;
+use crate::progress::{report, Progress};
 use crate::sampling::sample_obstacle_surface;
 use crate::search::NONE;
 use rayon::prelude::*;
@@ -67,10 +68,12 @@ pub struct Topology {
 }
 
 impl Topology {
-    pub fn build(checker: &Checker, cx: &Complex, p: &MorseParams) -> Topology {
+    pub fn build(checker: &Checker, cx: &Complex, p: &MorseParams, progress: Option<&Progress>) -> Topology {
         let t0 = Instant::now();
-        let (obstacle_points, segments) = sample_obstacle_surface(checker, p.obstacle_target, p.segment_length, p.seed, p.max_segments);
+        report(progress, |x| x.start(3, p.obstacle_target as u64));
+        let (obstacle_points, segments) = sample_obstacle_surface(checker, p.obstacle_target, p.segment_length, p.seed, p.max_segments, progress);
         let t1 = Instant::now();
+        report(progress, |x| x.start(4, 1));
         let mut topo = Self::from_obstacle_points(cx, obstacle_points, p.omega, p.critical_radius);
         topo.segments = segments;
         topo.timings.obstacle_points_s = (t1 - t0).as_secs_f64();
@@ -241,10 +244,10 @@ mod tests {
 
     fn topo() -> (Complex, Topology) {
         let c = room_checker();
-        let (v, _) = sample_free(&c, 1500, 3, 1_000_000).unwrap();
+        let (v, _) = sample_free(&c, 1500, 3, 1_000_000, None).unwrap();
         let cx = Complex::build(&c, v, 2.0);
         let p = MorseParams { omega: 2.0, critical_radius: 2.0, obstacle_target: 800, segment_length: 2.0, seed: 3, max_segments: 1_000_000 };
-        let t = Topology::build(&c, &cx, &p);
+        let t = Topology::build(&c, &cx, &p, None);
         (cx, t)
     }
 

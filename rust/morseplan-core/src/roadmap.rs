@@ -3,9 +3,10 @@
 
 use crate::collision::Checker;
 use crate::complex::{auto_radius, prm_star_k, Complex};
-use crate::diverse::{diverse_paths, DiverseParams, DiversePath};
+use crate::diverse::{diverse_paths, DiverseParams, DiverseSet};
 use crate::error::{fmt_config, require_positive, CoreError, Result};
 use crate::morse::{MorseParams, Topology};
+use crate::progress::{report, Progress};
 use crate::sampling::sample_free;
 use crate::search::{shortest_path, GraphPath, Mask, Overlay, QueryGraph, SearchWs};
 use rayon::prelude::*;
@@ -28,11 +29,13 @@ pub struct BuildParams {
     pub obstacle_points: Option<usize>,
     /// UOBPRM segment length; None = the connection radius.
     pub segment_length: Option<f64>,
+    /// Where to report progress (read by another thread).
+    pub progress: Option<Arc<Progress>>,
 }
 
 impl BuildParams {
     pub fn new(samples: usize, seed: u64) -> Self {
-        BuildParams { samples, seed, radius: None, neighbours: None, topology: true, omega: None, critical_radius: None, obstacle_points: None, segment_length: None }
+        BuildParams { samples, seed, radius: None, neighbours: None, topology: true, omega: None, critical_radius: None, obstacle_points: None, segment_length: None, progress: None }
     }
 
     fn validate(&self) -> Result<()> {
@@ -100,7 +103,9 @@ impl Roadmap {
         p.validate()?;
         let t0 = Instant::now();
         let dof = checker.space.dof();
-        let (vertices, attempts) = sample_free(&checker, p.samples, p.seed, p.samples.saturating_mul(200).max(100_000))?;
+        let progress = p.progress.as_deref();
+        report(progress, |x| x.start(1, p.samples as u64));
+        let (vertices, attempts) = sample_free(&checker, p.samples, p.seed, p.samples.saturating_mul(200).max(100_000), progress)?;
         let t1 = Instant::now();
         let radius = match p.radius {
             Some(r) => r,
@@ -110,7 +115,7 @@ impl Roadmap {
                 auto_radius(&tree, &vertices, dof, k)
             }
         };
-        let complex = Complex::build(&checker, vertices, radius);
+        let complex = Complex::build_reporting(&checker, vertices, radius, progress);
         let t2 = Instant::now();
         let topology = p.topology.then(|| {
             let mp = MorseParams {
@@ -121,7 +126,7 @@ impl Roadmap {
                 seed: p.seed,
                 max_segments: p.samples.saturating_mul(100).max(100_000),
             };
-            Topology::build(&checker, &complex, &mp)
+            Topology::build(&checker, &complex, &mp, progress)
         });
         let total = t0.elapsed().as_secs_f64();
         let tt = topology.as_ref().map(|t| t.timings.clone()).unwrap_or_default();
@@ -195,7 +200,7 @@ impl Roadmap {
     }
 
     /// Ranked diverse paths for a connected query (needs the topology).
-    pub fn diverse(&self, ov: &Overlay, p: &DiverseParams, ws: &mut SearchWs) -> Result<(Vec<DiversePath>, usize)> {
+    pub fn diverse(&self, ov: &Overlay, p: &DiverseParams, ws: &mut SearchWs) -> Result<DiverseSet> {
         if p.k == 0 {
             return Err(CoreError::config("k", 0, "must be > 0"));
         }

@@ -5,6 +5,7 @@
 
 use crate::collision::{Checker, Clearance, Scratch};
 use crate::error::{CoreError, Result};
+use crate::progress::{report, Progress};
 use crate::rng::Rng;
 use rayon::prelude::*;
 
@@ -14,7 +15,7 @@ const STREAM_FREE: u64 = 0x1000_0000;
 const STREAM_UOBPRM: u64 = 0x2000_0000;
 
 /// `n` valid configurations drawn uniformly from the space (flat, n x dof).
-pub fn sample_free(checker: &Checker, n: usize, seed: u64, max_attempts: usize) -> Result<(Vec<f64>, usize)> {
+pub fn sample_free(checker: &Checker, n: usize, seed: u64, max_attempts: usize, progress: Option<&Progress>) -> Result<(Vec<f64>, usize)> {
     let dof = checker.space.dof();
     let mut out = Vec::with_capacity(n * dof);
     let mut attempts = 0usize;
@@ -45,6 +46,7 @@ pub fn sample_free(checker: &Checker, n: usize, seed: u64, max_attempts: usize) 
         for r in results {
             out.extend(r);
         }
+        report(progress, |x| x.set((out.len() / dof.max(1)).min(n) as u64));
     }
     if out.is_empty() {
         return Err(CoreError::scene("free space", format!("0 of {attempts} samples"), "no collision-free configuration found: check the robot's size, the bounds and the obstacles"));
@@ -56,7 +58,7 @@ pub fn sample_free(checker: &Checker, n: usize, seed: u64, max_attempts: usize) 
 /// UOBPRM: random segments of fixed length (weighted metric); at every free/collision
 /// transition between consecutive resolution samples the colliding sample is kept.
 /// Returns up to `target` obstacle configurations (flat) and the number of segments drawn.
-pub fn sample_obstacle_surface(checker: &Checker, target: usize, segment_length: f64, seed: u64, max_segments: usize) -> (Vec<f64>, usize) {
+pub fn sample_obstacle_surface(checker: &Checker, target: usize, segment_length: f64, seed: u64, max_segments: usize, progress: Option<&Progress>) -> (Vec<f64>, usize) {
     let dof = checker.space.dof();
     let mut out = Vec::with_capacity(target * dof);
     let mut segments = 0usize;
@@ -82,6 +84,7 @@ pub fn sample_obstacle_surface(checker: &Checker, target: usize, segment_length:
         for r in results {
             out.extend(r);
         }
+        report(progress, |x| x.set((out.len() / dof.max(1)).min(target) as u64));
     }
     out.truncate(target * dof);
     (out, segments)
@@ -174,9 +177,9 @@ mod tests {
     #[test]
     fn free_samples_are_valid_and_seeded() {
         let c = room_checker();
-        let (a, _) = sample_free(&c, 500, 42, 1_000_000).unwrap();
-        let (b, _) = sample_free(&c, 500, 42, 1_000_000).unwrap();
-        let (d, _) = sample_free(&c, 500, 43, 1_000_000).unwrap();
+        let (a, _) = sample_free(&c, 500, 42, 1_000_000, None).unwrap();
+        let (b, _) = sample_free(&c, 500, 42, 1_000_000, None).unwrap();
+        let (d, _) = sample_free(&c, 500, 43, 1_000_000, None).unwrap();
         assert_eq!(a.len(), 1500);
         assert_eq!(a, b);
         assert_ne!(a, d);
@@ -221,7 +224,7 @@ mod tests {
     #[test]
     fn obstacle_samples_collide_and_lie_near_free_space() {
         let c = room_checker();
-        let (o, _) = sample_obstacle_surface(&c, 300, 2.0, 9, 1_000_000);
+        let (o, _) = sample_obstacle_surface(&c, 300, 2.0, 9, 1_000_000, None);
         assert_eq!(o.len(), 900);
         let mut s = c.scratch();
         for q in o.chunks(3) {

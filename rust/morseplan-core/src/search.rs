@@ -359,19 +359,24 @@ pub fn shortest_path_guided(g: &QueryGraph, mask: &Mask, source: u32, target: u3
     Some(ws.path_to(target))
 }
 
-/// Dijkstra from `source` until every reachable target is settled: one search, many paths.
-/// Returns the reachable targets' paths, cheapest first.
-pub fn shortest_paths_to(g: &QueryGraph, mask: &Mask, source: u32, targets: &[u32], ws: &mut SearchWs) -> Vec<GraphPath> {
+/// Dijkstra from `source` until every reachable target is settled, or `limit` of them: one
+/// search, many paths. Returns the reached targets' paths, cheapest first. A single target is
+/// searched by A* when `space` is given.
+pub fn shortest_paths_to(g: &QueryGraph, mask: &Mask, source: u32, targets: &[u32], limit: usize, space: Option<&ConfigSpace>, ws: &mut SearchWs) -> Vec<GraphPath> {
     if !mask.node_ok(source) {
         return Vec::new();
     }
+    if targets.len() == 1 {
+        return shortest_path(g, mask, source, targets[0], space, ws).into_iter().collect();
+    }
     let mut remaining: HashMap<u32, ()> = targets.iter().filter(|&&t| mask.node_ok(t)).map(|&t| (t, ())).collect();
+    let want = limit.min(remaining.len());
     let mut reached = Vec::new();
     let _ = run(g, mask, source, ws, |_| 0.0, |v| {
         if remaining.remove(&v).is_some() {
             reached.push(v);
         }
-        remaining.is_empty()
+        reached.len() >= want
     });
     reached.into_iter().map(|t| ws.path_to(t)).collect()
 }
@@ -467,7 +472,7 @@ mod tests {
 
     fn setup() -> (crate::collision::Checker, Complex) {
         let c = room_checker();
-        let (v, _) = sample_free(&c, 600, 4, 1_000_000).unwrap();
+        let (v, _) = sample_free(&c, 600, 4, 1_000_000, None).unwrap();
         let cx = Complex::build(&c, v, 2.5);
         (c, cx)
     }
@@ -544,7 +549,7 @@ mod tests {
         let ov = overlay(&cx, 0, 1);
         let g = QueryGraph::new(&cx, &ov);
         let targets: Vec<u32> = (2..40).filter(|&t| cx.component[t as usize] == cx.component[0]).collect();
-        let paths = shortest_paths_to(&g, &Mask::default(), 0, &targets, &mut ws);
+        let paths = shortest_paths_to(&g, &Mask::default(), 0, &targets, usize::MAX, None, &mut ws);
         assert_eq!(paths.len(), targets.len());
         for w in paths.windows(2) {
             assert!(w[0].cost <= w[1].cost);

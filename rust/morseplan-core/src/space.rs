@@ -128,6 +128,35 @@ impl ConfigSpace {
         Ok(())
     }
 
+    /// Every configuration at resolution along a path of waypoints (flat), waypoints included,
+    /// with the arc length at each.
+    pub fn densify(&self, waypoints: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let d = self.dof();
+        let n = waypoints.len() / d.max(1);
+        let mut out = Vec::new();
+        let mut arc = Vec::new();
+        if n == 0 {
+            return (out, arc);
+        }
+        out.extend_from_slice(&waypoints[..d]);
+        arc.push(0.0);
+        let mut q = vec![0.0; d];
+        let mut s0 = 0.0;
+        for k in 0..n - 1 {
+            let (a, b) = (&waypoints[k * d..(k + 1) * d], &waypoints[(k + 1) * d..(k + 2) * d]);
+            let steps = self.steps(a, b);
+            let len = self.distance(a, b);
+            for j in 1..=steps {
+                let f = j as f64 / steps as f64;
+                self.interpolate(a, b, f, &mut q);
+                out.extend_from_slice(&q);
+                arc.push(s0 + f * len);
+            }
+            s0 += len;
+        }
+        (out, arc)
+    }
+
     pub fn sample_uniform(&self, rng: &mut Rng, out: &mut [f64]) {
         for i in 0..self.dof() {
             out[i] = rng.range(self.lower[i], self.upper[i]);

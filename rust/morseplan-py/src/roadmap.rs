@@ -16,6 +16,25 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::{Arc, Mutex};
 
+/// Progress of a build running in another thread.
+#[pyclass(module = "morseplan._core", frozen)]
+pub struct ProgressCore {
+    pub inner: Arc<morseplan_core::progress::Progress>,
+}
+
+#[pymethods]
+impl ProgressCore {
+    #[new]
+    fn new() -> Self {
+        ProgressCore { inner: Arc::new(Default::default()) }
+    }
+    /// (stage index, stage name, done, total).
+    fn read(&self) -> (usize, &'static str, u64, u64) {
+        let (stage, done, total) = self.inner.read();
+        (stage, morseplan_core::progress::STAGES.get(stage).copied().unwrap_or("done"), done, total)
+    }
+}
+
 #[pyclass(module = "morseplan._core", frozen)]
 pub struct RoadmapCore {
     pub rm: Arc<Roadmap>,
@@ -64,7 +83,7 @@ impl RoadmapCore {
     /// overrides the metric weights.
     #[staticmethod]
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (scene, robot, samples, seed, radius=None, neighbours=None, resolution=None, weights=None, topology=true, omega=None, critical_radius=None, obstacle_points=None, segment_length=None))]
+    #[pyo3(signature = (scene, robot, samples, seed, radius=None, neighbours=None, resolution=None, weights=None, topology=true, omega=None, critical_radius=None, obstacle_points=None, segment_length=None, progress=None))]
     fn build(
         py: Python<'_>,
         scene: &SceneCore,
@@ -80,6 +99,7 @@ impl RoadmapCore {
         critical_radius: Option<f64>,
         obstacle_points: Option<i64>,
         segment_length: Option<f64>,
+        progress: Option<&ProgressCore>,
     ) -> PyResult<RoadmapCore> {
         if samples <= 0 {
             return Err(field_error(py, ErrorKind::Config, "samples", samples, "must be > 0"));
@@ -117,6 +137,7 @@ impl RoadmapCore {
         p.critical_radius = critical_radius;
         p.obstacle_points = obstacle_points.map(|m| m as usize);
         p.segment_length = segment_length;
+        p.progress = progress.map(|x| x.inner.clone());
         let rm = guard(py, || py.detach(|| Roadmap::build(checker, &p)).py(py))?;
         Ok(RoadmapCore::new(Arc::new(rm)))
     }
@@ -212,6 +233,19 @@ impl RoadmapCore {
         Ok(self.rm.checker.space.distance(&a, &b))
     }
 
+    /// Every configuration at the space's resolution along a path of waypoints (n, dof), with
+    /// the arc length at each: ((m, dof), (m,)).
+    fn densify<'py>(&self, py: Python<'py>, waypoints: numpy::PyReadonlyArray2<f64>) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
+        let w = waypoints.as_array();
+        let dof = self.rm.complex.dof;
+        if w.ndim() != 2 || w.shape()[1] != dof {
+            return Err(field_error(py, ErrorKind::Query, "waypoints", format!("shape {:?}", w.shape()), &format!("must be (n, {dof})")));
+        }
+        let flat: Vec<f64> = w.iter().copied().collect();
+        let (dense, arc) = self.rm.checker.space.densify(&flat);
+        Ok((array2(py, dense, dof)?, PyArray1::from_vec(py, arc)))
+    }
+
     /// Shortest static path: {success, reason, configs, vertices, length}.
     fn query<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
         guard(py, || {
@@ -256,7 +290,8 @@ impl RoadmapCore {
                 out.set_item("reason", why.message())?;
                 return Ok(out);
             }
-            let (paths, searches) = py.detach(|| self.with_ws(|ws| rm.diverse(&ov, &p, ws))).py(py)?;
+            let set = py.detach(|| self.with_ws(|ws| rm.diverse(&ov, &p, ws))).py(py)?;
+            let (paths, searches) = (set.paths, set.searches);
             let mut list = Vec::new();
             for dp in &paths {
                 let d = self.path_dict(py, &ov, &dp.path)?;
@@ -275,6 +310,18 @@ impl RoadmapCore {
             out.set_item("reason", "")?;
             Ok(out)
         })
+    }
+
+    /// Connect a query and compute its ranked diverse paths (the static part of planning).
+    #[pyo3(signature = (start, goal, k=10, ranking="paper", tolerance=0.02, defer_variants=true))]
+    fn prepare_query(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, k: i64, ranking: &str, tolerance: f64, defer_variants: bool) -> PyResult<crate::dynamic::QueryCore> {
+        if k <= 0 {
+            return Err(field_error(py, ErrorKind::Config, "k", k, "must be > 0"));
+        }
+        let mut p = DiverseParams::new(k as usize);
+        p.ranking = parse_ranking(ranking, tolerance).py(py)?;
+        p.defer_variants = defer_variants;
+        self.prepare(py, start, goal, p)
     }
 
     // ----- topology -----

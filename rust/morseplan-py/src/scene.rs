@@ -8,7 +8,7 @@ use morseplan_core::geometry::{Iso, Piece};
 use morseplan_core::robot::{BaseKind, Joint, JointKind, Link, RobotModel};
 use morseplan_core::ErrorKind;
 use nalgebra::{Point3, Unit};
-use numpy::{PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::PyReadonlyArray2;
 use parry3d_f64::bounding_volume::Aabb;
 use pyo3::prelude::*;
 use std::sync::Arc;

@@ -1,0 +1,94 @@
+"""Planning among moving obstacles: T2 (the paper's recovery planner), T1 (traffic density
+baseline) and full space-time replanning."""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+import numpy as np
+
+from .errors import ConfigError, field_error
+from .obstacles import MovingObstacles
+from .path import Path
+from .result import Result, obstacle_points_2d, winding
+from .roadmap import Roadmap, as_config
+
+PLANNERS = ("t2", "t1", "replan")
+
+
+class RecoveryPlanner:
+    """One query on a roadmap: connects start and goal and computes the ranked diverse paths
+    once (the static part), then plans against any number of obstacle situations."""
+
+    def __init__(self, roadmap: Roadmap, start: Sequence[float], goal: Sequence[float], k: int = 10, *, ranking: str = "paper", tolerance: float = 0.02, defer_variants: bool = True) -> None:
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k <= 0:
+            raise field_error(ConfigError, "k", k, "must be an integer > 0")
+        self.roadmap = roadmap
+        self.start = np.asarray(as_config(start, "start", roadmap.dof))
+        self.goal = np.asarray(as_config(goal, "goal", roadmap.dof))
+        self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), int(k), ranking, float(tolerance), bool(defer_variants))
+        info = self._q.diverse_info()
+        self.diverse = [Path(np.asarray(c), float(i["length"]), signature=tuple(i["signature"])) for c, i in zip(self._q.diverse_configs(), info)]
+
+    @property
+    def prepare_time_s(self) -> float:
+        """Time to connect the query and compute its diverse paths."""
+        return self._q.prepare_time_s
+
+    def plan(self, obstacles: MovingObstacles, planner: str = "t2", *, speed: float = 1.0, fallback: bool = True, max_candidates: int = 8, max_rounds: int = 24, labels_per_node: int = 3, max_expansions: int = 200_000, early_stop: bool = True) -> Result:
+        """Plan among `obstacles` with `planner` ("t2", "t1" or "replan"); the robot moves at
+        `speed` (metric units per second) without waiting. A failure is a Result with
+        ``success=False`` and a reason, never an exception.
+
+        Deflection validates up to `max_candidates` replacement segments per round and gives up
+        on a segment after `max_rounds` rounds; `fallback` calls the space-time search when no
+        diverse path works (it settles each node at most `labels_per_node` times and stops after
+        `max_expansions`); `early_stop=False` scans every diverse path (same cost, slower)."""
+        if planner not in PLANNERS:
+            raise field_error(ConfigError, "planner", planner, f"unknown planner (valid: {', '.join(PLANNERS)})")
+        d = self._q.plan(obstacles._core, planner, float(speed), bool(fallback), int(max_candidates), int(max_rounds), int(labels_per_node), int(max_expansions), bool(early_stop))
+        rm = self.roadmap
+        path = Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]))
+        original = self.diverse[d["original"]] if d["original"] is not None else None
+        metrics = {
+            "query_time_s": d["query_time_s"],
+            "prepare_time_s": d["prepare_time_s"],
+            "repair_time_s": d["repair_time_s"],
+            "build_time_s": rm.build_time_s,
+            "length": d["length"],
+            "original_length": d["original_length"] if d["original_length"] is not None else float("nan"),
+            "max_deflection": d["max_deflection"],
+            "collision_checks": d["collision_checks"],
+            "paths_tried": d["paths_tried"],
+            "expansions": d["expansions"],
+            "obstacles": len(obstacles),
+        }
+        if rm.scene.planar and d["success"]:
+            pts = obstacle_points_2d(rm.scene)
+            xy = path.configs[:, :2]
+            metrics["winding_numbers"] = {name: round(winding(xy, p), 6) for name, p in pts}
+            if original is not None:
+                oxy = original.configs[:, :2]
+                loop = np.vstack([xy, oxy[::-1]])
+                metrics["winding_change"] = {name: int(round(winding(np.vstack([loop, loop[:1]]), p))) for name, p in pts}
+        return Result(
+            success=bool(d["success"]),
+            strategy=d["strategy"],
+            planner=planner,
+            reason=d["reason"],
+            path=path,
+            original=original,
+            diverse=self.diverse,
+            tried=[dict(t) for t in d["tried"]],
+            metrics=metrics,
+            speed=float(speed),
+            scene=rm.scene,
+            robot=rm.robot,
+            obstacles=obstacles,
+            roadmap=rm,
+        )
+
+
+def plan(roadmap: Roadmap, start: Sequence[float], goal: Sequence[float], obstacles: MovingObstacles, planner: str = "t2", *, speed: float = 1.0, k: int = 10, **kwargs) -> Result:
+    """One-shot planning: RecoveryPlanner(roadmap, start, goal, k).plan(obstacles, planner)."""
+    return RecoveryPlanner(roadmap, start, goal, k).plan(obstacles, planner, speed=speed, **kwargs)

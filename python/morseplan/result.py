@@ -1,0 +1,228 @@
+"""Results of planning among moving obstacles, their JSON form and trace export
+(formats in docs/result-format.md)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+
+from .errors import ConfigError, field_error
+from .path import Path
+
+RESULT_FORMAT = "morseplan.result/1"
+TRACE_FORMAT = "morseplan.trace/1"
+
+
+def write_json_atomic(path: str, doc: Dict[str, Any]) -> None:
+    """Write JSON to a temporary file beside `path`, then rename it into place."""
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise field_error(ConfigError, "output", path, "folder does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(doc, fh, separators=(",", ":"), allow_nan=False, default=_jsonable)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+def _finite(x: Optional[float]) -> Optional[float]:
+    return None if x is None or not math.isfinite(float(x)) else float(x)
+
+
+def winding(path_xy: np.ndarray, p: np.ndarray) -> float:
+    """Signed turns of the path around point p (open path: a real number)."""
+    d = path_xy - p[None, :]
+    ang = np.arctan2(d[:, 1], d[:, 0])
+    steps = (np.diff(ang) + np.pi) % (2 * np.pi) - np.pi
+    return float(steps.sum() / (2 * np.pi))
+
+
+def obstacle_points_2d(scene) -> List[tuple]:
+    """(name, a point inside its footprint) for every static obstacle shape."""
+    from .geometry import Mesh
+
+    out = []
+    for o in scene.obstacles:
+        for p in o.shapes:
+            pose = o.pose @ p.pose
+            if isinstance(p.shape, Mesh):
+                v = (pose[:3, :3] @ p.shape.vertices.T).T + pose[:3, 3]
+                tri = v[p.shape.faces]
+                n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+                area = np.linalg.norm(n, axis=1)
+                flat = np.abs(n[:, 2]) > 0.9 * np.maximum(area, 1e-300)
+                if not flat.any():
+                    continue
+                k = int(np.argmax(np.where(flat, area, -1.0)))
+                out.append((o.name, tri[k].mean(axis=0)[:2]))
+            else:
+                out.append((o.name, pose[:2, 3].copy()))
+    return out
+
+
+@dataclass(eq=False)
+class Result:
+    """The outcome of planning one query among moving obstacles.
+
+    ``strategy`` is "direct" (a diverse path was valid), "deflected" (one was repaired
+    locally), "fallback" (the space-time search found the path) or "failed". ``path`` carries
+    the time of each waypoint (``path.times``); ``original`` is the diverse path the solution
+    comes from; ``diverse`` every ranked diverse path; ``tried`` what happened to each path
+    examined; ``metrics`` the figures of docs/result-format.md."""
+
+    success: bool
+    strategy: str
+    planner: str
+    reason: str
+    path: Path
+    original: Optional[Path]
+    diverse: List[Path]
+    tried: List[Dict[str, Any]]
+    metrics: Dict[str, Any]
+    speed: float
+    scene: Any = field(repr=False, default=None)
+    robot: Any = field(repr=False, default=None)
+    obstacles: Any = field(repr=False, default=None)
+    roadmap: Any = field(repr=False, default=None)
+
+    def __repr__(self) -> str:
+        m = self.metrics
+        if not self.success:
+            return f"Result(failed: {self.reason})"
+        return f"Result({self.strategy}, length={m['length']:.3f}, query {1000 * m['query_time_s']:.2f} ms, {m['paths_tried']} paths tried)"
+
+    def to_dict(self) -> Dict[str, Any]:
+        m = dict(self.metrics)
+        for k in ("length", "original_length"):
+            m[k] = _finite(m.get(k))
+        return {
+            "format": RESULT_FORMAT,
+            "success": bool(self.success),
+            "strategy": self.strategy,
+            "planner": self.planner,
+            "reason": self.reason,
+            "speed": self.speed,
+            "scene": getattr(self.scene, "name", None),
+            "robot": getattr(self.robot, "name", None),
+            "dof": int(self.path.configs.shape[1]) if self.path.configs.ndim == 2 and self.path.configs.size else (self.robot.dof if self.robot else None),
+            "path": {"configs": np.asarray(self.path.configs).tolist(), "times": [] if self.path.times is None else np.asarray(self.path.times).tolist()},
+            "original": None if self.original is None else {"configs": self.original.configs.tolist(), "length": self.original.length, "signature": list(self.original.signature)},
+            "diverse": [{"length": p.length, "signature": list(p.signature), "waypoints": len(p)} for p in self.diverse],
+            "tried": self.tried,
+            "metrics": m,
+            "obstacles": [] if self.obstacles is None else [
+                {"name": b.name, "robot": b.robot.name, "repeat": b.repeat, "waypoints": np.asarray(b.waypoints).tolist(), "times": np.asarray(b.times).tolist()}
+                for b in self.obstacles.bodies
+            ],
+        }
+
+    def to_json(self, path: str) -> None:
+        """Write the result as JSON (format "morseplan.result/1"), atomically."""
+        write_json_atomic(path, self.to_dict())
+
+    def trace(self, stride: int = 1) -> Dict[str, Any]:
+        """The motion as bodies (meshes in their own frames) and frames of world poses at the
+        validation resolution (see docs/result-format.md)."""
+        from .geometry import to_trimesh
+
+        if not self.success:
+            raise field_error(ConfigError, "trace", self.reason, "a failed result has no motion to trace")
+        rm = self.roadmap
+        bodies = []
+        for name, meshes in zip([l.name for l in self.robot.links], self.robot.link_meshes()):
+            if meshes:
+                bodies.append(_body(f"robot/{name}", "robot", meshes))
+        statics = []
+        for o in self.scene.obstacles:
+            ms = []
+            for p in o.shapes:
+                m = to_trimesh(p.shape)
+                m.apply_transform(p.pose)
+                ms.append(m)
+            b = _body(f"static/{o.name}", "static", ms)
+            b["pose"] = _xyzq(o.pose)
+            statics.append(b)
+        moving = []
+        if self.obstacles is not None:
+            for ob in self.obstacles.bodies:
+                for lname, meshes in zip([l.name for l in ob.robot.links], ob.robot.link_meshes()):
+                    if meshes:
+                        moving.append(_body(f"{ob.name}/{lname}", "moving", meshes))
+        # Robot configurations at the validation resolution and their times.
+        dense, arc = rm._core.densify(np.ascontiguousarray(self.path.configs, dtype=np.float64))
+        dense = np.asarray(dense)[::stride]
+        times = (np.asarray(arc) / self.speed)[::stride]
+        robot_links = [l.name for l, ms in zip(self.robot.links, self.robot.link_meshes()) if ms]
+        link_index = {l.name: i for i, l in enumerate(self.robot.links)}
+        obstacle_poses = self.obstacles._core.link_poses_at(times.tolist()) if self.obstacles is not None and len(self.obstacles) else [[] for _ in times]
+        frames = []
+        for q, t, obs in zip(dense, times, obstacle_poses):
+            poses = np.asarray(self.robot.core().link_poses(q.tolist()))
+            entry = {f"robot/{n}": _xyzq(poses[link_index[n]]) for n in robot_links}
+            for ob, ob_poses in zip(self.obstacles.bodies if self.obstacles is not None else [], obs):
+                for (lname, ms), pose in zip([(l.name, m) for l, m in zip(ob.robot.links, ob.robot.link_meshes())], ob_poses):
+                    if ms:
+                        entry[f"{ob.name}/{lname}"] = [float(x) for x in pose]
+            frames.append({"t": float(t), "poses": entry})
+        return {
+            "format": TRACE_FORMAT,
+            "scene": self.scene.name,
+            "speed": self.speed,
+            "resolution": rm.space["resolution"],
+            "bodies": bodies + statics + moving,
+            "frames": frames,
+        }
+
+    def write_trace(self, path: str, stride: int = 1) -> None:
+        """Write the trace JSON (format "morseplan.trace/1"), atomically."""
+        write_json_atomic(path, self.trace(stride))
+
+
+def _xyzq(m: np.ndarray) -> List[float]:
+    """[x, y, z, qw, qx, qy, qz] of a 4x4 pose."""
+    r = m[:3, :3]
+    tr = np.trace(r)
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        w, x, y, z = 0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s
+    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+        s = math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2]) * 2
+        w, x, y, z = (r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s
+    elif r[1, 1] > r[2, 2]:
+        s = math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2]) * 2
+        w, x, y, z = (r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s
+    else:
+        s = math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1]) * 2
+        w, x, y, z = (r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s
+    return [float(m[0, 3]), float(m[1, 3]), float(m[2, 3]), float(w), float(x), float(y), float(z)]
+
+
+def _body(name: str, role: str, meshes: list) -> Dict[str, Any]:
+    verts, faces, off = [], [], 0
+    for m in meshes:
+        verts.append(np.asarray(m.vertices, dtype=float))
+        faces.append(np.asarray(m.faces, dtype=int) + off)
+        off += len(m.vertices)
+    return {"name": name, "role": role, "vertices": np.vstack(verts).round(9).tolist(), "faces": np.vstack(faces).tolist()}

@@ -1,0 +1,371 @@
+//! Moving obstacles and recovery planning from Python.
+
+use crate::convert::{array2, iso_to_xyzq};
+use crate::errors::{field_error, guard, IntoPyResult};
+use crate::roadmap::RoadmapCore;
+use crate::scene::{RobotCore, SceneCore};
+use morseplan_core::collision::Checker;
+use morseplan_core::diverse::{DiverseParams, DiversePath};
+use morseplan_core::dynamic::{traffic, MovingBody, Obstacles, Repeat, Trajectory};
+use morseplan_core::geometry::Iso;
+use morseplan_core::recovery::{max_deflection, PlanParams, Problem, Strategy};
+use morseplan_core::roadmap::{BuildParams, NoPath, Roadmap};
+use morseplan_core::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
+use morseplan_core::search::{Overlay, SearchWs};
+use morseplan_core::ErrorKind;
+use numpy::{PyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// A set of moving bodies with their trajectories (immutable once built).
+#[pyclass(module = "morseplan._core", frozen)]
+pub struct ObstaclesCore {
+    pub obstacles: Arc<Obstacles>,
+}
+
+fn body_space(scene: &SceneCore, model: &RobotModel) -> morseplan_core::space::ConfigSpace {
+    model.space(&scene.world.bounds, default_position_resolution(model), DEFAULT_ANGULAR_RESOLUTION)
+}
+
+#[pymethods]
+impl ObstaclesCore {
+    /// Bodies from explicit timed waypoints: a list of (name, robot, waypoints (n, dof),
+    /// times (n,), repeat in {"hold", "pingpong", "loop"}).
+    #[staticmethod]
+    fn from_waypoints(py: Python<'_>, scene: &SceneCore, bodies: Vec<(String, PyRef<'_, RobotCore>, PyReadonlyArray2<f64>, Vec<f64>, String)>) -> PyResult<ObstaclesCore> {
+        let mut out = Vec::new();
+        for (name, robot, waypoints, times, repeat) in bodies {
+            let model = robot.robot.clone();
+            let field = format!("obstacle '{name}'");
+            let w = waypoints.as_array();
+            if w.ndim() != 2 || w.shape()[1] != model.dof() {
+                return Err(field_error(py, ErrorKind::Obstacle, &format!("{field}.waypoints"), format!("shape {:?}", w.shape()), &format!("must be (n, {}) for a {}-DOF body", model.dof(), model.dof())));
+            }
+            let configs: Vec<f64> = w.iter().copied().collect();
+            let repeat = Repeat::parse(&repeat).py(py)?;
+            let traj = Trajectory::new(model.dof(), configs, times, repeat, &field).py(py)?;
+            let space = body_space(scene, &model);
+            out.push(MovingBody::new(name, model, space, traj).py(py)?);
+        }
+        Ok(ObstaclesCore { obstacles: Arc::new(Obstacles { bodies: out }) })
+    }
+
+    /// The paper's generator: `count` copies of `body` each walking `steps` random edges of a
+    /// roadmap built for that body over the static scene (the robot's own roadmap when `prm`
+    /// is given), back and forth at `speed`. With `avoid`, walks whose body hits the robot at
+    /// `avoid` at t = 0 are redrawn.
+    #[staticmethod]
+    #[pyo3(signature = (scene, body, count, seed, speed, steps=30, prm=None, prm_samples=2000, avoid=None, robot=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn random(
+        py: Python<'_>,
+        scene: &SceneCore,
+        body: &RobotCore,
+        count: i64,
+        seed: i64,
+        speed: f64,
+        steps: i64,
+        prm: Option<&RoadmapCore>,
+        prm_samples: i64,
+        avoid: Option<Vec<f64>>,
+        robot: Option<&RoadmapCore>,
+    ) -> PyResult<ObstaclesCore> {
+        if count < 0 {
+            return Err(field_error(py, ErrorKind::Obstacle, "obstacles", count, "the number of moving obstacles must be >= 0"));
+        }
+        if !(speed.is_finite() && speed > 0.0) {
+            return Err(field_error(py, ErrorKind::Obstacle, "speed", speed, "must be a finite number > 0"));
+        }
+        if steps <= 0 || prm_samples <= 0 || seed < 0 {
+            return Err(field_error(py, ErrorKind::Obstacle, "steps/prm_samples/seed", format!("{steps}/{prm_samples}/{seed}"), "must be > 0 (seed >= 0)"));
+        }
+        let model = body.robot.clone();
+        let world = scene.world.clone();
+        guard(py, || {
+            let built;
+            let prm_rm: &Roadmap = match prm {
+                Some(r) => &r.rm,
+                None => {
+                    let space = body_space(scene, &model);
+                    let checker = Arc::new(Checker::new(world.clone(), model.clone(), space));
+                    let mut p = BuildParams::new(prm_samples as usize, seed as u64 ^ 0x0B57_AC1E);
+                    p.topology = false;
+                    built = py.detach(|| Roadmap::build(checker, &p)).map_err(|mut e| {
+                        e.kind = ErrorKind::Obstacle;
+                        e.reason = format!("the moving obstacle's body does not fit in the scene: {}", e.reason);
+                        e
+                    }).py(py)?;
+                    &built
+                }
+            };
+            let robot_check = robot.map(|r| r.rm.checker.clone());
+            let bodies = py.detach(|| -> Result<Vec<MovingBody>, morseplan_core::CoreError> {
+                let mut bodies = Vec::new();
+                for i in 0..count as u64 {
+                    let mut made = None;
+                    for attempt in 0..100u64 {
+                        let Some(traj) = traffic::walk_trajectory(&prm_rm.complex, seed as u64, i * 1000 + attempt, steps as usize, speed) else { break };
+                        let b = MovingBody::new(format!("obstacle{i}"), model.clone(), prm_rm.checker.space.clone(), traj)?;
+                        let clear = match (&robot_check, &avoid) {
+                            (Some(rc), Some(q)) => {
+                                let obs = Obstacles { bodies: vec![b] };
+                                let mut s = obs.scratch(rc);
+                                let hit = obs.hits(rc, q, 0.0, 0, &mut s);
+                                let b = obs.bodies.into_iter().next().unwrap();
+                                if hit { None } else { Some(b) }
+                            }
+                            _ => Some(b),
+                        };
+                        if let Some(b) = clear {
+                            made = Some(b);
+                            break;
+                        }
+                    }
+                    match made {
+                        Some(b) => bodies.push(b),
+                        None => return Err(morseplan_core::CoreError::obstacle("obstacles", count, format!("could not place moving obstacle {i}: its roadmap has no edge to walk on, or every walk starts on the robot"))),
+                    }
+                }
+                Ok(bodies)
+            }).py(py)?;
+            Ok(ObstaclesCore { obstacles: Arc::new(Obstacles { bodies }) })
+        })
+    }
+
+    #[getter]
+    fn num_bodies(&self) -> usize {
+        self.obstacles.bodies.len()
+    }
+    fn names(&self) -> Vec<String> {
+        self.obstacles.bodies.iter().map(|b| b.name.clone()).collect()
+    }
+    /// (waypoints (n, dof), times (n,), repeat) of each body.
+    fn trajectories<'py>(&self, py: Python<'py>) -> PyResult<Vec<(Bound<'py, numpy::PyArray2<f64>>, Bound<'py, PyArray1<f64>>, &'static str)>> {
+        self.obstacles
+            .bodies
+            .iter()
+            .map(|b| {
+                let rep = match b.traj.repeat {
+                    Repeat::Hold => "hold",
+                    Repeat::PingPong => "pingpong",
+                    Repeat::Loop => "loop",
+                };
+                Ok((array2(py, b.traj.configs.clone(), b.traj.dof)?, PyArray1::from_vec(py, b.traj.times.clone()), rep))
+            })
+            .collect()
+    }
+    /// Configuration of each body at each time: (len(times), bodies) list of lists.
+    fn configs_at(&self, times: Vec<f64>) -> Vec<Vec<Vec<f64>>> {
+        times
+            .iter()
+            .map(|&t| {
+                self.obstacles
+                    .bodies
+                    .iter()
+                    .map(|b| {
+                        let mut q = vec![0.0; b.model.dof()];
+                        b.traj.config_at(&b.space, t, &mut q);
+                        q
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+    /// World pose [x, y, z, qw, qx, qy, qz] of every link of every body at each time.
+    fn link_poses_at(&self, times: Vec<f64>) -> Vec<Vec<Vec<[f64; 7]>>> {
+        times
+            .iter()
+            .map(|&t| {
+                self.obstacles
+                    .bodies
+                    .iter()
+                    .map(|b| {
+                        let mut q = vec![0.0; b.model.dof()];
+                        let mut poses = vec![Iso::identity(); b.model.links.len()];
+                        b.poses_at(t, &mut q, &mut poses);
+                        poses.iter().map(iso_to_xyzq).collect()
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+}
+
+/// One query (start, goal) on a roadmap with its ranked diverse paths, prepared once and
+/// planned against any number of obstacle situations.
+#[pyclass(module = "morseplan._core", frozen)]
+pub struct QueryCore {
+    rm: Arc<Roadmap>,
+    ov: Overlay,
+    diverse: Vec<DiversePath>,
+    to_goal: Vec<f64>,
+    searches: usize,
+    prepare_s: f64,
+    no_path: Option<NoPath>,
+}
+
+impl RoadmapCore {
+    pub fn prepare(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, p: DiverseParams) -> PyResult<QueryCore> {
+        let rm = self.rm.clone();
+        guard(py, || {
+            let t0 = Instant::now();
+            let ov = py.detach(|| rm.overlay(&start, &goal)).py(py)?;
+            let mut ws = SearchWs::default();
+            let (set, no_path) = py.detach(|| match rm.shortest(&ov, &mut ws) {
+                Err(why) => Ok((Default::default(), Some(why))),
+                Ok(_) => rm.diverse(&ov, &p, &mut ws).map(|d| (d, None)),
+            }).py(py)?;
+            let morseplan_core::diverse::DiverseSet { paths, searches, to_goal } = set;
+            Ok(QueryCore { rm, ov, diverse: paths, to_goal, searches, prepare_s: t0.elapsed().as_secs_f64(), no_path })
+        })
+    }
+}
+
+fn strategy_of(planner: &str) -> Option<&'static str> {
+    match planner {
+        "t2" => Some("t2"),
+        "t1" => Some("t1"),
+        "replan" => Some("replan"),
+        _ => None,
+    }
+}
+
+#[pymethods]
+impl QueryCore {
+    #[getter]
+    fn prepare_time_s(&self) -> f64 {
+        self.prepare_s
+    }
+    #[getter]
+    fn searches(&self) -> usize {
+        self.searches
+    }
+    #[getter]
+    fn num_paths(&self) -> usize {
+        self.diverse.len()
+    }
+    /// Why no path exists in the static roadmap (empty when one does).
+    #[getter]
+    fn static_failure(&self) -> &'static str {
+        self.no_path.as_ref().map_or("", |w| w.message())
+    }
+    /// Waypoints (n, dof) of each ranked diverse path.
+    fn diverse_configs<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, numpy::PyArray2<f64>>>> {
+        let dof = self.rm.complex.dof;
+        self.diverse.iter().map(|d| array2(py, self.rm.path_configs(&self.ov, &d.path), dof)).collect()
+    }
+    fn diverse_info<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        self.diverse
+            .iter()
+            .map(|d| {
+                let x = PyDict::new(py);
+                x.set_item("length", d.path.cost)?;
+                x.set_item("signature", d.signature.clone())?;
+                x.set_item("lower_bound", d.lower_bound)?;
+                Ok(x)
+            })
+            .collect()
+    }
+
+    /// Plan among moving obstacles: planner "t2" (Algorithms 1 and 2), "t1" (traffic density
+    /// baseline) or "replan" (space-time search over the whole roadmap).
+    #[pyo3(signature = (obstacles, planner="t2", speed=1.0, fallback=true, max_candidates=8, max_rounds=24, labels_per_node=3, max_expansions=200_000, early_stop=true))]
+    #[allow(clippy::too_many_arguments)]
+    fn plan<'py>(&self, py: Python<'py>, obstacles: &ObstaclesCore, planner: &str, speed: f64, fallback: bool, max_candidates: i64, max_rounds: i64, labels_per_node: i64, max_expansions: i64, early_stop: bool) -> PyResult<Bound<'py, PyDict>> {
+        let Some(kind) = strategy_of(planner) else {
+            return Err(field_error(py, ErrorKind::Config, "planner", planner, "unknown planner (valid: t2, t1, replan)"));
+        };
+        if !(speed.is_finite() && speed > 0.0) {
+            return Err(field_error(py, ErrorKind::Config, "speed", speed, "must be a finite number > 0"));
+        }
+        for (name, v) in [("max_candidates", max_candidates), ("max_rounds", max_rounds), ("labels_per_node", labels_per_node), ("max_expansions", max_expansions)] {
+            if v <= 0 {
+                return Err(field_error(py, ErrorKind::Config, name, v, "must be > 0"));
+            }
+        }
+        let params = PlanParams { speed, max_candidates: max_candidates as usize, max_rounds: max_rounds as usize, fallback, labels_per_node: labels_per_node as usize, max_expansions: max_expansions as usize, early_stop };
+        let obs = obstacles.obstacles.clone();
+        guard(py, || {
+            let (plan, elapsed) = py.detach(|| {
+                // "Replan from scratch" computes its own heuristic: it does not get the goal tree
+                // that diverse-path generation left behind.
+                let to_goal = (!self.to_goal.is_empty() && kind != "replan").then_some(&self.to_goal[..]);
+                let problem = Problem { rm: &self.rm, ov: &self.ov, obstacles: &obs, params: &params, to_goal };
+                let mut ws = SearchWs::default();
+                let t0 = Instant::now();
+                let plan = if self.no_path.is_some() && kind != "replan" {
+                    morseplan_core::recovery::Plan { strategy: Strategy::Failed, reason: self.no_path.as_ref().unwrap().message().into(), nodes: vec![], cost: f64::INFINITY, original: None, tried: vec![], checks: 0, expansions: 0 }
+                } else {
+                    match kind {
+                        "t2" => problem.recover(&self.diverse, &mut ws),
+                        "t1" => problem.t1(&self.diverse, &mut ws),
+                        _ => {
+                            let mut s = obs.scratch(&self.rm.checker);
+                            match problem.start_hit(&mut s) {
+                                Some(b) => morseplan_core::recovery::Plan { strategy: Strategy::Failed, reason: format!("the start is hit by moving obstacle '{}' at t = 0", obs.bodies[b].name), nodes: vec![], cost: f64::INFINITY, original: None, tried: vec![], checks: s.checks, expansions: 0 },
+                                None => problem.space_time_search(&mut s, &mut ws),
+                            }
+                        }
+                    }
+                };
+                (plan, t0.elapsed().as_secs_f64())
+            });
+            self.plan_dict(py, &plan, elapsed, kind, speed)
+        })
+    }
+}
+
+impl QueryCore {
+    fn plan_dict<'py>(&self, py: Python<'py>, plan: &morseplan_core::recovery::Plan, elapsed: f64, kind: &str, speed: f64) -> PyResult<Bound<'py, PyDict>> {
+        let dof = self.rm.complex.dof;
+        let d = PyDict::new(py);
+        let success = plan.strategy != Strategy::Failed;
+        d.set_item("success", success)?;
+        d.set_item("strategy", plan.strategy.name())?;
+        d.set_item("planner", kind)?;
+        d.set_item("reason", plan.reason.clone())?;
+        let configs: Vec<f64> = if success { self.rm.path_configs(&self.ov, &morseplan_core::search::GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost }) } else { vec![] };
+        // Arrival time of every waypoint at uniform speed.
+        let mut times = Vec::with_capacity(plan.nodes.len());
+        let mut t = 0.0;
+        for (k, q) in configs.chunks(dof.max(1)).enumerate() {
+            if k > 0 {
+                t += self.rm.checker.space.distance(&configs[(k - 1) * dof..k * dof], q) / speed;
+            }
+            times.push(t);
+        }
+        d.set_item("configs", array2(py, configs.clone(), dof)?)?;
+        d.set_item("times", PyArray1::from_vec(py, times))?;
+        let vertices: Vec<i64> = plan.nodes.iter().map(|&v| if (v as usize) < self.ov.n { v as i64 } else { -1 }).collect();
+        d.set_item("vertices", PyArray1::from_vec(py, vertices))?;
+        d.set_item("length", if success { plan.cost } else { f64::NAN })?;
+        d.set_item("original", plan.original)?;
+        let original_configs = plan.original.map(|i| self.rm.path_configs(&self.ov, &self.diverse[i].path));
+        d.set_item("original_length", plan.original.map(|i| self.diverse[i].path.cost))?;
+        let deflection = match (&original_configs, plan.strategy) {
+            (Some(o), Strategy::Deflected) => max_deflection(&self.rm.checker.space, o, &configs),
+            _ => 0.0,
+        };
+        d.set_item("max_deflection", deflection)?;
+        let tried = PyList::empty(py);
+        for t in &plan.tried {
+            let x = PyDict::new(py);
+            x.set_item("index", t.index)?;
+            x.set_item("valid", t.valid)?;
+            x.set_item("deflected_length", t.deflected_cost)?;
+            x.set_item("density", t.density)?;
+            tried.append(x)?;
+        }
+        d.set_item("tried", tried)?;
+        d.set_item("paths_tried", plan.tried.len())?;
+        d.set_item("collision_checks", plan.checks)?;
+        d.set_item("expansions", plan.expansions)?;
+        d.set_item("repair_time_s", elapsed)?;
+        d.set_item("prepare_time_s", self.prepare_s)?;
+        // The paper's query time: diverse paths (not needed by the replanner) plus planning.
+        d.set_item("query_time_s", elapsed + if kind == "replan" { 0.0 } else { self.prepare_s })?;
+        Ok(d)
+    }
+}
