@@ -194,7 +194,7 @@ def body_config_at(waypoints: np.ndarray, times: np.ndarray, repeat: str, angula
     else:  # pingpong
         u = math.fmod(t - t0, 2 * span)
         lt = t0 + (u if u <= span else 2 * span - u)
-    k = int(np.clip(np.searchsorted(ts, lt, side="right") - 1, 0, len(ts) - 2))
+    k = min(max(int(np.searchsorted(ts, lt, side="right")) - 1, 0), len(ts) - 2)
     f = (lt - ts[k]) / (ts[k + 1] - ts[k])
     d = w[k + 1] - w[k]
     ang = np.asarray(angular, dtype=bool)
@@ -238,6 +238,7 @@ def check_trace(trace: dict, result: dict, robot, bodies_robots: dict, weights: 
     manager.registerObjects(statics)
     manager.setup()
     robot_geoms = {l.name: bvh(by_name[f"robot/{l.name}"]) for l in robot.links if f"robot/{l.name}" in by_name}
+    radius = {name: float(np.max(np.linalg.norm(np.asarray(b["vertices"], dtype=float), axis=1))) for name, b in by_name.items()}
     moving = []
     for ob in result["obstacles"]:
         brobot = bodies_robots[ob["robot"]]
@@ -245,19 +246,19 @@ def check_trace(trace: dict, result: dict, robot, bodies_robots: dict, weights: 
         moving.append((ob, brobot, geoms))
     configs = np.asarray(result["path"]["configs"], dtype=float)
     res = trace["resolution"]
-    ang = robot.angular_dofs
+    ang = np.asarray(robot.angular_dofs)
     w = np.asarray(weights, dtype=float)
+    dense = densify(configs, ang, res, factor)
+    steps = np.diff(dense, axis=0)
+    steps[:, ang] = wrap(steps[:, ang])
+    times = np.concatenate([[0.0], np.cumsum(np.sqrt(np.sum((w * steps) ** 2, axis=1)))]) / result["speed"]
+    body_configs = [np.array([body_config_at(np.asarray(ob["waypoints"]), np.asarray(ob["times"]), ob["repeat"], brobot.angular_dofs, t) for t in times]) for ob, brobot, _ in moving]
     colliding = 0
-    t = 0.0
-    prev = None
-    for q in densify(configs, ang, res, factor):
-        if prev is not None:
-            d = q - prev
-            d[np.asarray(ang)] = wrap(d[np.asarray(ang)])
-            t += float(np.sqrt(np.sum((w * d) ** 2))) / result["speed"]
-        prev = q
+    for f, q in enumerate(dense):
         rposes = forward_kinematics(robot, q)
-        robj = [fcl.CollisionObject(robot_geoms[l.name], tf44(rposes[i])) for i, l in enumerate(robot.links) if l.name in robot_geoms]
+        rlinks = [(i, l) for i, l in enumerate(robot.links) if l.name in robot_geoms]
+        robj = [fcl.CollisionObject(robot_geoms[l.name], tf44(rposes[i])) for i, l in rlinks]
+        rcentres = [(rposes[i][:3, 3], radius[f"robot/{l.name}"]) for i, l in rlinks]
         hit = False
         for o in robj:
             data = fcl.CollisionData(request=fcl.CollisionRequest())
@@ -266,14 +267,24 @@ def check_trace(trace: dict, result: dict, robot, bodies_robots: dict, weights: 
                 hit = True
                 break
         if not hit:
-            for ob, brobot, geoms in moving:
-                bq = body_config_at(np.asarray(ob["waypoints"]), np.asarray(ob["times"]), ob["repeat"], brobot.angular_dofs, t)
+            for (ob, brobot, geoms), bq_all in zip(moving, body_configs):
+                bq = bq_all[f]
+                # Cheap reject on the bodies' base positions before any kinematics.
+                if brobot.base in ("planar", "planar2", "free") and not brobot.joints:
+                    reach = max(radius[f"{ob['name']}/{l.name}"] for l in brobot.links if l.name in geoms)
+                    base = np.array([bq[0], bq[1], bq[2] if brobot.base == "free" else 0.0])
+                    if all(np.linalg.norm(rc - base) > rr + reach for rc, rr in rcentres):
+                        continue
                 bposes = forward_kinematics(brobot, bq)
                 for i, l in enumerate(brobot.links):
                     if l.name not in geoms:
                         continue
+                    c, r = bposes[i][:3, 3], radius[f"{ob['name']}/{l.name}"]
+                    near = [o for o, (rc, rr) in zip(robj, rcentres) if np.linalg.norm(rc - c) <= rr + r]
+                    if not near:
+                        continue  # bounding spheres apart: no contact possible
                     bo = fcl.CollisionObject(geoms[l.name], tf44(bposes[i]))
-                    if any(fcl.collide(o, bo, fcl.CollisionRequest(), fcl.CollisionResult()) for o in robj):
+                    if any(fcl.collide(o, bo, fcl.CollisionRequest(), fcl.CollisionResult()) for o in near):
                         hit = True
                         break
                 if hit:

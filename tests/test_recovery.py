@@ -80,7 +80,7 @@ def test_early_stop_returns_the_cost_of_a_full_scan(house, house_problem):
 def test_t1_t2_and_replanning_return_valid_paths_on_the_same_problems(tmp_path, house, house_problem):
     rm, planner = house_problem
     weights = rm.space["weights"]
-    for seed, obs in _problems(rm, house, 4, count=8):
+    for seed, obs in _problems(rm, house, 3, count=8):
         for name in ("t2", "t1", "replan"):
             r = planner.plan(obs, name)
             assert r.success, (seed, name, r.reason)
@@ -119,6 +119,14 @@ def test_explicit_waypoints_block_and_the_planner_goes_round(house, house_proble
     r = planner.plan(mp.MovingObstacles(house.scene, [parked]), "t2")
     assert r.success and r.strategy in ("deflected", "direct")
     assert r.tried[0]["valid"] is False
+    # The independent checker sees the collision the planner avoided: fed the blocked path
+    # instead of the solution, it counts colliding configurations.
+    doc = r.to_dict()
+    trace = r.trace()
+    weights = rm.space["weights"]
+    assert check_trace(trace, doc, house.robot, {house.robot.name: house.robot}, weights) == 0
+    doc["path"]["configs"] = shortest.configs.tolist()
+    assert check_trace(trace, doc, house.robot, {house.robot.name: house.robot}, weights) > 0
 
 
 def test_bad_obstacle_input(house, house_problem):

@@ -174,17 +174,21 @@ class Result:
         dense, arc = rm._core.densify(np.ascontiguousarray(self.path.configs, dtype=np.float64))
         dense = np.asarray(dense)[::stride]
         times = (np.asarray(arc) / self.speed)[::stride]
-        robot_links = [l.name for l, ms in zip(self.robot.links, self.robot.link_meshes()) if ms]
-        link_index = {l.name: i for i, l in enumerate(self.robot.links)}
-        obstacle_poses = self.obstacles._core.link_poses_at(times.tolist()) if self.obstacles is not None and len(self.obstacles) else [[] for _ in times]
-        frames = []
-        for q, t, obs in zip(dense, times, obstacle_poses):
-            poses = np.asarray(self.robot.core().link_poses(q.tolist()))
-            entry = {f"robot/{n}": _xyzq(poses[link_index[n]]) for n in robot_links}
-            for ob, ob_poses in zip(self.obstacles.bodies if self.obstacles is not None else [], obs):
-                for (lname, ms), pose in zip([(l.name, m) for l, m in zip(ob.robot.links, ob.robot.link_meshes())], ob_poses):
+        robot_meshes = self.robot.link_meshes()
+        robot_links = [(i, l.name) for i, (l, ms) in enumerate(zip(self.robot.links, robot_meshes)) if ms]
+        robot_poses = np.asarray(self.robot.core().link_poses_xyzq(np.ascontiguousarray(dense, dtype=np.float64)))
+        moving_links = []
+        if self.obstacles is not None:
+            for b, ob in enumerate(self.obstacles.bodies):
+                for k, (l, ms) in enumerate(zip(ob.robot.links, ob.robot.link_meshes())):
                     if ms:
-                        entry[f"{ob.name}/{lname}"] = [float(x) for x in pose]
+                        moving_links.append((b, k, f"{ob.name}/{l.name}"))
+        obstacle_poses = self.obstacles._core.link_poses_at(times.tolist()) if moving_links else [[] for _ in times]
+        frames = []
+        for f, t in enumerate(times):
+            entry = {f"robot/{name}": robot_poses[f, i].tolist() for i, name in robot_links}
+            for b, k, name in moving_links:
+                entry[name] = list(obstacle_poses[f][b][k])
             frames.append({"t": float(t), "poses": entry})
         return {
             "format": TRACE_FORMAT,

@@ -226,7 +226,9 @@ pub fn diverse_paths(g: &QueryGraph, topo: &Topology, checker: &Checker, p: &Div
         let is_variant = p.defer_variants && {
             let mut order: Vec<usize> = (0..out.len()).collect();
             order.sort_by(|&x, &y| overlap(&out[y].signature, &sig).total_cmp(&overlap(&out[x].signature, &sig)));
-            order.into_iter().any(|k| deformable(g, checker, &out[k].path.nodes, &path.nodes, &mut visibility, &mut scratch))
+            // A variant resembles its kept path in critical points too: the three most similar
+            // kept paths are enough to find it, and bound the cost of clearing a real newcomer.
+            order.into_iter().take(3).any(|k| deformable(g, checker, &out[k].path.nodes, &path.nodes, &mut visibility, &mut scratch))
         };
         if is_variant {
             deferred.push((path, sig, blocked));
@@ -294,10 +296,16 @@ pub fn shortcut(g: &QueryGraph, nodes: &[u32]) -> GraphPath {
     let mut out_e = Vec::new();
     let mut cost = 0.0;
     let mut i = 0;
+    let space = &g.cx.space;
+    // Roadmap edges are never longer than the radius; query links may be (nearest neighbours).
+    let reach = g.cx.radius * (1.0 + 1e-9);
     while i + 1 < nodes.len() {
-        let (j, e, w) = (i + 1..nodes.len())
+        let qi = g.config(nodes[i]);
+        let (j, e, w) = (i + 2..nodes.len())
             .rev()
+            .filter(|&j| nodes[j] >= g.ov.n as u32 || nodes[i] >= g.ov.n as u32 || space.distance(qi, g.config(nodes[j])) <= reach)
             .find_map(|j| g.edge_between(nodes[i], nodes[j]).map(|(e, w)| (j, e, w)))
+            .or_else(|| g.edge_between(nodes[i], nodes[i + 1]).map(|(e, w)| (i + 1, e, w)))
             .expect("consecutive path nodes are joined by an edge");
         out_n.push(nodes[j]);
         out_e.push(e);

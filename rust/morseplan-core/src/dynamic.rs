@@ -310,6 +310,87 @@ impl Obstacles {
         v
     }
 
+    /// Traffic over a path, independent of when the robot passes (T1's density): the number of
+    /// the path's configurations (at resolution) that some body hits at *any* time of its
+    /// trajectory, and the number of configurations. Each configuration is tested against the
+    /// trajectory segments whose swept boxes reach it, by bisection over the body's own
+    /// resolution with interval proofs (the robot stands still; the body moves).
+    pub fn traffic(&self, checker: &Checker, path: &[f64], s: &mut DynScratch) -> (usize, usize) {
+        let space = &checker.space;
+        let robot = &checker.robot;
+        let dof = space.dof();
+        let (dense, _) = space.densify(path);
+        let n = dense.len() / dof;
+        let mut hit = 0;
+        for k in 0..n {
+            let q = &dense[k * dof..(k + 1) * dof];
+            robot.link_poses(q, &mut s.robot.poses);
+            let Some(rbox) = (0..robot.links.len()).filter_map(|l| robot.links[l].aabb.map(|b| b.transform_by(&s.robot.poses[l]))).reduce(|a, b| a.merged(&b)) else { continue };
+            let poses = s.robot.poses.clone();
+            if (0..self.bodies.len()).any(|b| self.sweeps_over(checker, &poses, &rbox, b, s)) {
+                hit += 1;
+            }
+        }
+        (hit, n)
+    }
+
+    /// Does body `b` hit the robot (placed at `rposes`) at some time of its trajectory?
+    fn sweeps_over(&self, checker: &Checker, rposes: &[Iso], rbox: &Aabb, b: usize, s: &mut DynScratch) -> bool {
+        let body = &self.bodies[b];
+        let tr = &body.traj;
+        let zero = vec![0.0; checker.robot.links.len()];
+        // A parked body (one waypoint) has one "segment": its box.
+        let segments = tr.num_waypoints().saturating_sub(1).max(1);
+        for k in 0..segments {
+            if !body.seg_boxes[k].intersects(rbox) {
+                continue;
+            }
+            if tr.num_waypoints() == 1 {
+                s.checks += 1;
+                body.model.link_poses(tr.waypoint(0), &mut s.body_poses[b]);
+                return robot_vs_body(checker, body, rposes, &s.body_poses[b]);
+            }
+            let (wa, wb) = (tr.waypoint(k), tr.waypoint(k + 1));
+            let n = body.space.steps(wa, wb);
+            let dq: Vec<f64> = (0..wa.len()).map(|i| body.space.diff(i, wa[i], wb[i])).collect();
+            let full: Vec<f64> = (0..body.model.links.len()).map(|l| body.model.link_displacement(l, &dq)).collect();
+            let mut stack = vec![(0usize, n)];
+            let mut margins = vec![0.0; full.len()];
+            let at = |j: usize, s: &mut DynScratch| {
+                body.space.interpolate(wa, wb, j as f64 / n as f64, &mut s.body_q[b]);
+                body.model.link_poses(&s.body_q[b], &mut s.body_poses[b]);
+            };
+            for j in [0, n] {
+                at(j, s);
+                s.checks += 1;
+                if robot_vs_body(checker, body, rposes, &s.body_poses[b]) {
+                    return true;
+                }
+            }
+            while let Some((lo, hi)) = stack.pop() {
+                if hi - lo < 2 {
+                    continue;
+                }
+                let mid = (lo + hi) / 2;
+                let half = (mid - lo).max(hi - mid) as f64 / n as f64;
+                for (m, f) in margins.iter_mut().zip(&full) {
+                    *m = f * half;
+                }
+                at(mid, s);
+                s.checks += 1;
+                match robot_vs_body_clearance(checker, body, rposes, &s.body_poses[b], &zero, &margins) {
+                    Clearance::Clear => {}
+                    Clearance::Colliding => return true,
+                    Clearance::Near => {
+                        stack.push((lo, mid));
+                        stack.push((mid, hi));
+                    }
+                }
+            }
+        }
+        false
+    }
+
     /// One straight motion a -> b over [t, t + dur]: returns the earliest collision found (time,
     /// body). Sample k of n is at time t + dur k / n; sample 0 is checked only when asked.
     #[allow(clippy::too_many_arguments)]
@@ -581,6 +662,35 @@ mod tests {
             }
         }
         assert!(hits > 5, "the test needs collisions, got {hits}");
+    }
+
+    /// Traffic counts the configurations some body reaches at any time: compared with sampling
+    /// each body's trajectory densely.
+    #[test]
+    fn traffic_matches_dense_sampling_of_the_trajectories() {
+        let c = room_checker();
+        let obstacles = Obstacles { bodies: vec![zigzag(Repeat::PingPong)] };
+        let mut s = obstacles.scratch(&c);
+        let path = vec![-8.0, -8.0, 0.0, -3.0, 0.0, 1.0, -2.0, 8.0, 2.0];
+        let (hit, n) = obstacles.traffic(&c, &path, &mut s);
+        let (dense, _) = c.space.densify(&path);
+        let body = &obstacles.bodies[0];
+        let (traj_dense, _) = body.space.densify(&body.traj.configs);
+        let mut brute = 0;
+        let mut rp = vec![Iso::identity(); 1];
+        let mut bp = vec![Iso::identity(); 1];
+        for q in dense.chunks(3) {
+            c.robot.link_poses(q, &mut rp);
+            if traj_dense.chunks(3).any(|bq| {
+                body.model.link_poses(bq, &mut bp);
+                robot_vs_body(&c, body, &rp, &bp)
+            }) {
+                brute += 1;
+            }
+        }
+        assert_eq!(n, dense.len() / 3);
+        assert_eq!(hit, brute);
+        assert!(hit > 0);
     }
 }
 

@@ -8,21 +8,21 @@
 use crate::diverse::{fc_mask, DiversePath};
 use crate::dynamic::{DynScratch, Obstacles};
 use crate::roadmap::Roadmap;
-use crate::search::{shortest_path_guided, shortest_paths_to, BitSet, GraphPath, Mask, Overlay, QueryGraph, SearchWs, NONE};
+use crate::search::{BitSet, GraphPath, Overlay, QueryGraph, SearchWs, NONE};
 use std::collections::BinaryHeap;
 
 #[derive(Clone, Debug)]
 pub struct PlanParams {
     /// Robot speed (metric units per second).
     pub speed: f64,
-    /// Candidate segments validated per deflection round (cheapest first).
-    pub max_candidates: usize,
-    /// Replanning rounds per segment before the deflection gives up (congestion).
-    pub max_rounds: usize,
     /// Call the default planner when no diverse path can be used.
     pub fallback: bool,
-    /// Space-time search: labels settled per node, and a cap on expansions.
+    /// Arrival times kept per node by the default planner's space-time search, and a cap on
+    /// its expansions.
     pub labels_per_node: usize,
+    /// Arrival times kept per node by deflection's search (1: earliest arrival only, which
+    /// measured as fast and as good as more on the House and Office benchmarks).
+    pub deflect_labels: usize,
     pub max_expansions: usize,
     /// Algorithm 1's cost-based early stop (off: scan every diverse path; same cost, slower).
     pub early_stop: bool,
@@ -30,7 +30,7 @@ pub struct PlanParams {
 
 impl Default for PlanParams {
     fn default() -> Self {
-        PlanParams { speed: 1.0, max_candidates: 8, max_rounds: 24, fallback: true, labels_per_node: 3, max_expansions: 200_000, early_stop: true }
+        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, max_expansions: 200_000, early_stop: true }
     }
 }
 
@@ -143,7 +143,10 @@ impl<'a> Problem<'a> {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: None });
                 Some((dp.path.cost, dp.path.nodes.clone(), Strategy::Direct))
             } else {
-                let repaired = self.deflect(dp, &mut s, ws);
+                // Only a repair cheaper than the best so far matters: deflection gives up as soon
+                // as it cannot produce one (branch and bound; the result is unchanged).
+                let bound = best.as_ref().map_or(f64::INFINITY, |b| b.0);
+                let repaired = self.deflect(dp, bound, &mut s, ws);
                 tried.push(Tried { index: i, valid: false, deflected_cost: repaired.as_ref().map(|r| r.cost), density: None });
                 repaired.map(|r| (r.cost, r.nodes, Strategy::Deflected))
             };
@@ -184,7 +187,7 @@ impl<'a> Problem<'a> {
     /// when none is valid mask the edges found invalid and search again, until no path remains
     /// (congestion: the deflection fails). FC sets blocked to produce the path stay blocked, so a
     /// repair never costs less than the path's lower bound.
-    pub fn deflect(&self, dp: &DiversePath, s: &mut DynScratch, ws: &mut SearchWs) -> Option<GraphPath> {
+    pub fn deflect(&self, dp: &DiversePath, bound: f64, s: &mut DynScratch, ws: &mut SearchWs) -> Option<GraphPath> {
         let rm = self.rm;
         let topo = rm.topology.as_ref()?;
         let g = self.graph();
@@ -208,8 +211,14 @@ impl<'a> Problem<'a> {
         let mut out_edges = Vec::new();
         for w in keys.windows(2) {
             let (a, b) = (w[0], w[1]);
-            let targets: Vec<u32> = if b == nodes.len() - 1 { vec![nodes[b]] } else { topo.feasible[fc(nodes[b]) as usize].clone() };
+            let last = b == nodes.len() - 1;
+            let targets: Vec<u32> = if last { vec![nodes[b]] } else { topo.feasible[fc(nodes[b]) as usize].clone() };
+            let target_cp = (!last).then(|| topo.critical_config(fc(nodes[b]) as usize));
             // The original segment, when we are still on it and it is valid.
+            let remaining = |v: u32| self.to_goal.map_or(0.0, |h| h[v as usize]);
+            if cost + remaining(cur) >= bound {
+                return None;
+            }
             if cur == nodes[a] {
                 let seg = &nodes[a..=b];
                 if self.validate(seg, t, false, s).valid {
@@ -223,7 +232,8 @@ impl<'a> Problem<'a> {
                 }
             }
             let allowed = self.sub_complex(&nodes[a..=b], &targets, cur, &blocked);
-            let repl = self.replace_segment(&g, cur, &targets, &allowed, &nodes[a..=b], t, s, ws)?;
+            let budget = bound - cost;
+            let repl = self.replace_segment(&g, cur, &targets, target_cp, &allowed, &nodes[a..=b], t, budget, s, ws)?;
             out_nodes.extend_from_slice(&repl.nodes[1..]);
             out_edges.extend_from_slice(&repl.edges);
             cost += repl.cost;
@@ -256,44 +266,94 @@ impl<'a> Problem<'a> {
         allowed
     }
 
-    /// Lines 3-8 of Algorithm 2 for one segment. A replacement must also be deformable into the
-    /// original segment (see `deformation_block`): staying inside the segment's regions does not
-    /// by itself keep the homotopy class when a region wraps round a small obstacle, and the
-    /// paper's Theorem 1 promises the class is kept.
+    /// Lines 3-8 of Algorithm 2 for one segment: shortest paths from `from` to the targets in
+    /// the sub-complex, validated against the obstacles, invalid edges removed, until a valid
+    /// one is found or none remains. Done as one best-first search that validates each edge
+    /// lazily, when the search first wants to leave a node by it, at the time the robot would
+    /// leave: an edge found invalid is dropped for that arrival time (another arrival time may
+    /// still use it; each node keeps up to `deflect_labels` arrival times). The first target
+    /// settled is the cheapest path whose every edge is valid when it is traversed, which is
+    /// what the paper's plan / validate / remove loop converges to, without re-planning from
+    /// scratch after every invalid edge.
+    ///
+    /// A replacement must also be deformable into the original segment (`deformation_block`):
+    /// staying inside the segment's regions does not by itself keep the homotopy class when a
+    /// region wraps round a small obstacle, and the paper's Theorem 1 promises the class is
+    /// kept. Paths that cannot end below `budget` (cost so far plus the exact distance left) are
+    /// not explored.
     #[allow(clippy::too_many_arguments)]
-    fn replace_segment(&self, g: &QueryGraph, from: u32, targets: &[u32], allowed: &BitSet, original: &[u32], t: f64, s: &mut DynScratch, ws: &mut SearchWs) -> Option<GraphPath> {
-        let mut invalid = BitSet::new(self.ov.num_edge_ids());
+    fn replace_segment(&self, g: &QueryGraph, from: u32, targets: &[u32], target_cp: Option<&[f64]>, allowed: &BitSet, original: &[u32], t: f64, budget: f64, s: &mut DynScratch, _ws: &mut SearchWs) -> Option<GraphPath> {
+        let space = &self.rm.checker.space;
+        let omega = self.rm.topology.as_ref().map_or(0.0, |tp| tp.omega);
+        let goal = self.ov.goal_node();
+        let remaining = |v: u32| self.to_goal.map_or(0.0, |h| h[v as usize]);
+        let is_target: std::collections::HashSet<u32> = targets.iter().copied().collect();
+        // Lower bound on the distance to the targets (consistent).
+        let h = |v: u32| -> f64 {
+            match (targets, target_cp) {
+                ([t], _) if *t == goal => remaining(v),
+                (_, Some(cp)) => (space.distance(g.config(v), cp) - omega).max(0.0),
+                _ => 0.0,
+            }
+        };
+        struct Label {
+            node: u32,
+            cost: f64,
+            parent: usize,
+            edge: u32,
+        }
+        let mut labels = vec![Label { node: from, cost: 0.0, parent: usize::MAX, edge: NONE }];
+        let mut settled: std::collections::HashMap<u32, u8> = std::collections::HashMap::new();
+        let mut heap: BinaryHeap<std::cmp::Reverse<(u64, usize)>> = BinaryHeap::new();
+        heap.push(std::cmp::Reverse((h(from).to_bits(), 0)));
         let mut seen = std::collections::HashMap::new();
-        for _ in 0..self.params.max_rounds {
-            let mask = Mask { allowed: Some(allowed), blocked: None, blocked_edges: Some(&invalid) };
-            let cands = match (targets, self.to_goal) {
-                ([t], Some(h)) if *t == self.ov.goal_node() => shortest_path_guided(g, &mask, from, *t, h, ws).into_iter().collect(),
-                _ => shortest_paths_to(g, &mask, from, targets, self.params.max_candidates, Some(&self.rm.checker.space), ws),
-            };
-            if cands.is_empty() {
-                return None;
+        let speed = self.params.speed;
+        let limit = self.params.deflect_labels.clamp(1, 255) as u8;
+        while let Some(std::cmp::Reverse((_, li))) = heap.pop() {
+            let (v, cost, parent) = (labels[li].node, labels[li].cost, labels[li].parent);
+            if *settled.get(&v).unwrap_or(&0) >= limit {
+                continue;
             }
-            let mut found_invalid = false;
-            for c in cands {
-                if c.nodes.len() < 2 {
-                    return Some(c);
+            if parent != usize::MAX {
+                let u = labels[parent].node;
+                let tu = t + labels[parent].cost / speed;
+                if !self.validate(&[u, v], tu, false, s).valid {
+                    continue;
                 }
-                let v = self.validate(&c.nodes, t, false, s);
-                if v.valid {
-                    match self.deformation_block(g, original, &c.nodes, &mut seen, &mut s.robot) {
-                        None => return Some(c),
-                        Some(k) => {
-                            invalid.insert(c.edges[k] as usize);
-                            found_invalid = true;
-                        }
+            }
+            *settled.entry(v).or_insert(0) += 1;
+            if is_target.contains(&v) {
+                let mut nodes = vec![];
+                let mut edges = vec![];
+                let mut k = li;
+                while k != usize::MAX {
+                    nodes.push(labels[k].node);
+                    if labels[k].edge != NONE {
+                        edges.push(labels[k].edge);
                     }
-                } else if let Some(k) = v.segment {
-                    invalid.insert(c.edges[k] as usize);
-                    found_invalid = true;
+                    k = labels[k].parent;
                 }
+                nodes.reverse();
+                edges.reverse();
+                if self.deformation_block(g, original, &nodes, &mut seen, &mut s.robot).is_none() {
+                    return Some(GraphPath { nodes, edges, cost });
+                }
+                continue;
             }
-            if !found_invalid {
-                return None;
+            let mut next = Vec::new();
+            g.for_each_neighbour(v, |u, w, e| {
+                if allowed.contains(u as usize) && *settled.get(&u).unwrap_or(&0) < limit {
+                    next.push((u, w, e));
+                }
+            });
+            for (u, w, e) in next {
+                let c = cost + w;
+                let f = c + h(u);
+                if c + remaining(u) >= budget {
+                    continue;
+                }
+                labels.push(Label { node: u, cost: c, parent: li, edge: e });
+                heap.push(std::cmp::Reverse((f.to_bits(), labels.len() - 1)));
             }
         }
         None
@@ -340,14 +400,19 @@ impl<'a> Problem<'a> {
                 return None;
             }
             furthest = furthest.max(j);
-            // Pushed last, popped first: the diagonal step is tried before the others.
-            for (di, dj) in [(0usize, 1usize), (1, 0), (1, 1)] {
-                let (ni, nj) = (i + di, j + dj);
-                if ni < m && nj < n && !reached[ni * n + nj] {
-                    reached[ni * n + nj] = true;
-                    if visible(ni, nj, s) {
-                        stack.push((ni, nj));
-                    }
+            // Try the closest pair first (pushed last, popped first): the walk follows the
+            // natural correspondence and checks few, short segments.
+            let mut moves: Vec<(f64, usize, usize)> = [(0usize, 1usize), (1, 0), (1, 1)]
+                .iter()
+                .map(|&(di, dj)| (i + di, j + dj))
+                .filter(|&(ni, nj)| ni < m && nj < n && !reached[ni * n + nj])
+                .map(|(ni, nj)| (space.distance(&pa[ni], &pb[nj]), ni, nj))
+                .collect();
+            moves.sort_by(|x, y| y.0.total_cmp(&x.0));
+            for (_, ni, nj) in moves {
+                reached[ni * n + nj] = true;
+                if visible(ni, nj, s) {
+                    stack.push((ni, nj));
                 }
             }
         }
@@ -355,8 +420,9 @@ impl<'a> Problem<'a> {
     }
 
     /// T1: pre-validate every diverse path against every obstacle trajectory to estimate its
-    /// traffic density (colliding samples / samples), order by length x (1 + density), and
-    /// return the first path that is valid or validly deflected.
+    /// traffic density (the fraction of its configurations that some obstacle sweeps over at any
+    /// time: congestion, whatever the robot's timing), order by length x (1 + density), and
+    /// return the first path that is valid (in space and time) or validly deflected.
     pub fn t1(&self, diverse: &[DiversePath], ws: &mut SearchWs) -> Plan {
         let mut s = self.obstacles.scratch(&self.rm.checker);
         if let Some(b) = self.start_hit(&mut s) {
@@ -368,9 +434,10 @@ impl<'a> Problem<'a> {
             .iter()
             .enumerate()
             .map(|(i, dp)| {
-                let v = self.validate(&dp.path.nodes, 0.0, true, &mut s);
-                let density = v.colliding_samples as f64 / v.samples.max(1) as f64;
-                (i, density, v.valid)
+                let (hit, samples) = self.obstacles.traffic(&self.rm.checker, &self.configs(&dp.path.nodes), &mut s);
+                let density = hit as f64 / samples.max(1) as f64;
+                let valid = hit == 0 || self.validate(&dp.path.nodes, 0.0, false, &mut s).valid;
+                (i, density, valid)
             })
             .collect();
         let mut order = scored.clone();
@@ -382,7 +449,7 @@ impl<'a> Problem<'a> {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: Some(density) });
                 return Plan { strategy: crate::recovery::Strategy::Direct, reason: String::new(), nodes: dp.path.nodes.clone(), cost: dp.path.cost, original: Some(i), tried, checks: s.checks, expansions: 0 };
             }
-            let repaired = self.deflect(dp, &mut s, ws);
+            let repaired = self.deflect(dp, f64::INFINITY, &mut s, ws);
             tried.push(Tried { index: i, valid: false, deflected_cost: repaired.as_ref().map(|r| r.cost), density: Some(density) });
             if let Some(r) = repaired {
                 return Plan { strategy: Strategy::Deflected, reason: String::new(), nodes: r.nodes, cost: r.cost, original: Some(i), tried, checks: s.checks, expansions: 0 };

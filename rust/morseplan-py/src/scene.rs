@@ -8,7 +8,7 @@ use morseplan_core::geometry::{Iso, Piece};
 use morseplan_core::robot::{BaseKind, Joint, JointKind, Link, RobotModel};
 use morseplan_core::ErrorKind;
 use nalgebra::{Point3, Unit};
-use numpy::PyReadonlyArray2;
+use numpy::{PyArrayMethods, PyReadonlyArray2};
 use parry3d_f64::bounding_volume::Aabb;
 use pyo3::prelude::*;
 use std::sync::Arc;
@@ -288,6 +288,29 @@ impl RobotCore {
         self.robot.link_poses(&q, &mut poses);
         Ok(poses.iter().map(iso_to_matrix).collect())
     }
+    /// World poses [x, y, z, qw, qx, qy, qz] of every link for each configuration: (n, links, 7).
+    fn link_poses_xyzq<'py>(&self, py: Python<'py>, configs: PyReadonlyArray2<f64>) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
+        let a = configs.as_array();
+        let dof = self.robot.dof();
+        if a.ndim() != 2 || a.shape()[1] != dof {
+            return Err(field_error(py, ErrorKind::Query, "configs", format!("shape {:?}", a.shape()), &format!("must be (n, {dof})")));
+        }
+        let nl = self.robot.links.len();
+        let mut poses = vec![Iso::identity(); nl];
+        let mut out = Vec::with_capacity(a.shape()[0] * nl * 7);
+        let mut q = vec![0.0; dof];
+        for row in a.outer_iter() {
+            for (k, x) in row.iter().enumerate() {
+                q[k] = *x;
+            }
+            self.robot.link_poses(&q, &mut poses);
+            for p in &poses {
+                out.extend_from_slice(&crate::convert::iso_to_xyzq(p));
+            }
+        }
+        numpy::PyArray1::from_vec(py, out).reshape([a.shape()[0], nl, 7])
+    }
+
     /// Default metric weights of the configuration space.
     fn default_weights(&self) -> Vec<f64> {
         self.robot.default_weights()
