@@ -58,11 +58,12 @@ def build_roadmap(args: argparse.Namespace, scene, robot, samples: int, progress
     return Roadmap.build(scene, robot, samples=args.samples or samples, seed=args.seed, progress=progress)
 
 
-def _builtin_obstacle_body(args: argparse.Namespace):
+def _builtin_obstacles(args: argparse.Namespace):
+    """(body, bounds, capacity) of a built-in scene's moving obstacles (Nones for files)."""
     if args.scene.endswith(".env"):
-        return None, None
+        return None, None, None
     b = scenes.load(args.scene)
-    return b.obstacle_robot, b.max_obstacles
+    return b.obstacle_robot, b.obstacle_bounds, b.max_obstacles
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -73,7 +74,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     name, scene, robot, start, goal, samples = _scene_arg(args)
     if args.obstacles < 0:
         raise field_error(ObstacleError, "--obstacles", args.obstacles, "the number of moving obstacles must be >= 0")
-    body, capacity = _builtin_obstacle_body(args)
+    body, bounds, capacity = _builtin_obstacles(args)
     if capacity is not None and args.obstacles > capacity:
         raise field_error(ObstacleError, "--obstacles", args.obstacles, f"the '{name}' scene holds at most {capacity} moving obstacles")
     t0 = time.perf_counter()
@@ -81,7 +82,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     st = rm.build_stats
     topo = rm.topology
     planner = RecoveryPlanner(rm, start, goal, k=args.k)
-    obstacles = MovingObstacles.random(rm, args.obstacles, seed=args.seed, speed=args.obstacle_speed or args.speed, body=body, avoid=start)
+    obstacles = MovingObstacles.random(rm, args.obstacles, seed=args.seed, speed=args.obstacle_speed or args.speed, body=body, avoid=start, bounds=bounds)
     result = planner.plan(obstacles, args.planner, speed=args.speed)
     m = result.metrics
     print(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static and {len(obstacles)} moving obstacles, planner {args.planner}")

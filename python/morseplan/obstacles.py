@@ -58,18 +58,21 @@ class MovingObstacles:
         steps: int = 30,
         prm_samples: int = 2000,
         avoid: Optional[Sequence[float]] = None,
+        bounds: Optional[tuple] = None,
     ) -> "MovingObstacles":
         """``count`` bodies, each walking ``steps`` random edges of a roadmap built for it over
         the static scene and going back and forth along the walk at ``speed`` (the robot's speed
         by default, 1.0). ``body`` defaults to a copy of the roadmap's robot, whose roadmap is
         then the one walked on. With ``avoid`` (the robot's start), walks whose body touches the
-        robot there at t = 0 are redrawn."""
+        robot there at t = 0 are redrawn. ``bounds`` (lower, upper) limits where the bodies'
+        bases go (default: the scene's bounds)."""
         if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
             raise field_error(ObstacleError, "obstacles", count, "the number of moving obstacles must be an integer >= 0")
         body = body or roadmap.robot
-        prm = roadmap._core if body is roadmap.robot else None
+        prm = roadmap._core if body is roadmap.robot and bounds is None else None
         avoid_q = None if avoid is None else [float(x) for x in np.asarray(avoid, dtype=np.float64).reshape(-1)]
-        core = _core.ObstaclesCore.random(roadmap.scene.core(), body.core(), int(count), int(seed), float(speed), int(steps), prm, int(prm_samples), avoid_q, roadmap._core if avoid_q else None)
+        world = roadmap.scene if bounds is None else roadmap.scene.with_bounds(*bounds)
+        core = _core.ObstaclesCore.random(world.core(), body.core(), int(count), int(seed), float(speed), int(steps), prm, int(prm_samples), avoid_q, roadmap._core if avoid_q else None)
         bodies = [MovingBody(name, body, w, t, rep) for name, (w, t, rep) in zip(core.names(), core.trajectories())]
         return cls(roadmap.scene, bodies, _core_obj=core)
 

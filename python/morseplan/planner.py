@@ -35,18 +35,19 @@ class RecoveryPlanner:
         """Time to connect the query and compute its diverse paths."""
         return self._q.prepare_time_s
 
-    def plan(self, obstacles: MovingObstacles, planner: str = "t2", *, speed: float = 1.0, fallback: bool = True, labels_per_node: int = 3, max_expansions: int = 200_000, early_stop: bool = True, deflect_labels: int = 1) -> Result:
+    def plan(self, obstacles: MovingObstacles, planner: str = "t2", *, speed: float = 1.0, fallback: bool = True, labels_per_node: int = 3, max_expansions: int = 200_000, early_stop: bool = True, deflect_labels: int = 1, deflect_budget: int = 2000) -> Result:
         """Plan among `obstacles` with `planner` ("t2", "t1" or "replan"); the robot moves at
         `speed` (metric units per second) without waiting. A failure is a Result with
         ``success=False`` and a reason, never an exception.
 
-        Deflection's search keeps up to `deflect_labels` arrival times per roadmap vertex, the
+        Deflection's search keeps up to `deflect_labels` arrival times per roadmap vertex and
+        declares a segment congested after validating `deflect_budget` edges; the
         space-time search (`fallback`, called when no diverse path works, and the "replan"
         planner) up to `labels_per_node`, stopping after `max_expansions`; `early_stop=False`
         scans every diverse path (same cost, slower)."""
         if planner not in PLANNERS:
             raise field_error(ConfigError, "planner", planner, f"unknown planner (valid: {', '.join(PLANNERS)})")
-        d = self._q.plan(obstacles._core, planner, float(speed), bool(fallback), int(labels_per_node), int(max_expansions), bool(early_stop), int(deflect_labels))
+        d = self._q.plan(obstacles._core, planner, float(speed), bool(fallback), int(labels_per_node), int(max_expansions), bool(early_stop), int(deflect_labels), int(deflect_budget))
         rm = self.roadmap
         path = Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]))
         original = self.diverse[d["original"]] if d["original"] is not None else None

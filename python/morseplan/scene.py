@@ -103,6 +103,12 @@ class Scene:
             scene.add(Obstacle(b.name, [Placed(b.mesh)], b.pose))
         return scene
 
+    def with_bounds(self, lower: Sequence[float], upper: Sequence[float]) -> "Scene":
+        """The same obstacles inside other bounds (e.g. where a moving body may go)."""
+        s = Scene(lower, upper, name=self.name, planar=self.planar)
+        s.obstacles = list(self.obstacles)
+        return s
+
     # -- core
     def core(self) -> _core.SceneCore:
         """The frozen core scene (built once, rebuilt after changes)."""

@@ -7,7 +7,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from typing import Any, Dict, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
@@ -79,7 +79,8 @@ def robot_from_dict(r: Dict[str, Any], base_dir: str = ".") -> Robot:
     if kind == "free_chain":
         return Robot.free_chain(int(r.get("links", 4)), _vec(r.get("link_size", [1.6, 0.2, 0.2]), 3, "robot.link_size"), float(r.get("limit", math.pi)), name=name)
     if kind == "urdf":
-        return Robot.from_urdf(os.path.join(base_dir, str(_get(r, "file", "robot"))))
+        pairs = [tuple(p) for p in r.get("ignore_pairs", [])]
+        return Robot.from_urdf(os.path.join(base_dir, str(_get(r, "file", "robot"))), ignore_pairs=pairs)
     if kind == "pmpl":
         return Robot.from_pmpl(os.path.join(base_dir, str(_get(r, "file", "robot"))))
     raise field_error(SceneError, "robot.kind", kind, "unknown robot kind (planar_box, free_box, free_chain, urdf, pmpl)")
@@ -96,3 +97,13 @@ def load(path: str) -> Tuple[Scene, Robot, Dict[str, Any]]:
         raise field_error(SceneError, "scene file", path, f"malformed JSON: {e}") from e
     base = os.path.dirname(os.path.abspath(path))
     return scene_from_dict(d, base), robot_from_dict(_get(d, "robot", "scene"), base), d
+
+
+def moving_obstacles_from_dict(d: Optional[Dict[str, Any]]):
+    """(body robot or None, (lower, upper) bounds or None) of a scene's "moving_obstacles"."""
+    if not d:
+        return None, None
+    body = robot_from_dict(d)
+    b = d.get("bounds")
+    bounds = None if b is None else (_vec(_get(b, "lower", "moving_obstacles.bounds"), 3, "moving_obstacles.bounds.lower"), _vec(_get(b, "upper", "moving_obstacles.bounds"), 3, "moving_obstacles.bounds.upper"))
+    return body, bounds

@@ -30,6 +30,8 @@ class BuiltinScene:
     description: str
     #: The moving obstacles' body (None: copies of the robot).
     obstacle_robot: Optional[Robot] = None
+    #: Where the moving obstacles' bases may go (None: the scene's bounds).
+    obstacle_bounds: Optional[Tuple[np.ndarray, np.ndarray]] = None
     #: More moving obstacles than this is refused (a clear error rather than a crowd that cannot
     #: be placed).
     max_obstacles: int = 200
@@ -66,14 +68,15 @@ def load(name: str) -> BuiltinScene:
 DATA = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data")
 
 
-def _from_file(name: str) -> Callable[[], BuiltinScene]:
+def _from_file(name: str, file: Optional[str] = None, **override) -> Callable[[], BuiltinScene]:
     def load_file() -> BuiltinScene:
         from .. import scenefile
 
-        scene, robot, doc = scenefile.load(os.path.join(DATA, f"{name}.json"))
+        scene, robot, doc = scenefile.load(os.path.join(DATA, f"{file or name}.json"))
         q = doc["query"]
         dflt = doc.get("defaults", {})
-        return BuiltinScene(
+        body, bounds = scenefile.moving_obstacles_from_dict(doc.get("moving_obstacles"))
+        b = BuiltinScene(
             name=name,
             scene=scene,
             robot=robot,
@@ -82,10 +85,25 @@ def _from_file(name: str) -> Callable[[], BuiltinScene]:
             samples=int(dflt.get("samples", 10_000)),
             obstacle_range=tuple(dflt.get("obstacle_range", (2, 10))),
             description=str(doc.get("description", "")),
+            obstacle_robot=body,
+            obstacle_bounds=bounds,
         )
+        for k, v in override.items():
+            setattr(b, k, v() if callable(v) else v)
+        b.max_obstacles = 4 * b.obstacle_range[1]
+        return b
 
     return load_file
 
 
-for _name in ("house",):
+for _name in ("house", "office", "pipes", "tabletop"):
     register(_name)(_from_file(_name))
+register("pipes-hetero")(
+    _from_file(
+        "pipes-hetero",
+        "pipes",
+        obstacle_robot=lambda: Robot.free_box((2.0, 1.8, 2.0), name="block"),
+        obstacle_range=(5, 70),
+        description="The Pipes network with heterogeneous moving obstacles: 6-DOF rigid 2 x 1.8 x 2 blocks (the authors' boxyz agent size) around the 9-DOF chain robot.",
+    )
+)

@@ -125,12 +125,32 @@ impl Checker {
                 return false;
             }
         }
-        for &(a, b) in &self.robot.self_pairs {
-            if links_intersect(&self.robot.links[a].pieces, &poses[a], &self.robot.links[b].pieces, &poses[b]) {
-                return false;
+        if !self.robot.self_pairs.is_empty() {
+            let boxes = self.link_boxes(poses, None);
+            for &(a, b) in &self.robot.self_pairs {
+                if !boxes[a].intersects(&boxes[b]) {
+                    continue;
+                }
+                if links_intersect(&self.robot.links[a].pieces, &poses[a], &self.robot.links[b].pieces, &poses[b]) {
+                    return false;
+                }
             }
         }
         true
+    }
+
+    /// World box of every link (grown by its margin when given); an empty box for links
+    /// without geometry. Computed once per configuration for the self-collision pairs.
+    fn link_boxes(&self, poses: &[Iso], margins: Option<&[f64]>) -> Vec<Aabb> {
+        self.robot
+            .links
+            .iter()
+            .enumerate()
+            .map(|(l, link)| match link.aabb {
+                Some(b) => b.transform_by(&poses[l]).loosened(margins.map_or(0.0, |m| m[l])),
+                None => Aabb::new_invalid(),
+            })
+            .collect()
     }
 
     /// Classify q with a per-link margin (see `Clearance`). Uses s.poses.
@@ -145,7 +165,11 @@ impl Checker {
                 Clearance::Clear => {}
             }
         }
+        let boxes = if self.robot.self_pairs.is_empty() { Vec::new() } else { self.link_boxes(&s.poses, Some(margins)) };
         for &(a, b) in &self.robot.self_pairs {
+            if !boxes[a].intersects(&boxes[b]) {
+                continue;
+            }
             let la = &self.robot.links[a].pieces;
             let lb = &self.robot.links[b].pieces;
             match links_clearance(la, &s.poses[a], lb, &s.poses[b], margins[a] + margins[b]) {

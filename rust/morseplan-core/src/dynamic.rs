@@ -310,6 +310,105 @@ impl Obstacles {
         v
     }
 
+    /// Is the path valid among the moving bodies? Like `validate_path` without counting, but it
+    /// stops at the first collision it meets (not necessarily the earliest one) and examines all
+    /// bodies of an edge together, in bisection order: the fast form the planners use. Returns
+    /// the index of the first invalid segment, if any.
+    pub fn first_invalid_segment(&self, checker: &Checker, path: &[f64], t0: f64, speed: f64, s: &mut DynScratch) -> Option<usize> {
+        let dof = checker.space.dof();
+        let n = path.len() / dof;
+        let mut t = t0;
+        for k in 0..n.saturating_sub(1) {
+            let (a, b) = (&path[k * dof..(k + 1) * dof], &path[(k + 1) * dof..(k + 2) * dof]);
+            let dur = checker.space.distance(a, b) / speed;
+            if self.edge_hits_any(checker, a, b, t, dur, k == 0, s) {
+                return Some(k);
+            }
+            t += dur;
+        }
+        None
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn edge_hits_any(&self, checker: &Checker, a: &[f64], b: &[f64], t: f64, dur: f64, include_start: bool, s: &mut DynScratch) -> bool {
+        let space = &checker.space;
+        let robot = &checker.robot;
+        let n = space.steps(a, b);
+        let dq: Vec<f64> = (0..a.len()).map(|i| space.diff(i, a[i], b[i])).collect();
+        let full: Vec<f64> = (0..robot.links.len()).map(|l| robot.link_displacement(l, &dq)).collect();
+        let mut q = std::mem::take(&mut s.robot_q);
+        space.interpolate(a, b, 0.5, &mut q);
+        robot.link_poses(&q, &mut s.robot.poses);
+        let robot_box = (0..robot.links.len())
+            .filter_map(|l| robot.links[l].aabb.map(|bx| bx.transform_by(&s.robot.poses[l]).loosened(0.5 * full[l])))
+            .reduce(|x, y| x.merged(&y));
+        let Some(robot_box) = robot_box else {
+            s.robot_q = q;
+            return false;
+        };
+        let cands: Vec<usize> = (0..self.bodies.len()).filter(|&bi| self.bodies[bi].swept_box(t, t + dur).intersects(&robot_box)).collect();
+        if cands.is_empty() {
+            s.robot_q = q;
+            return false;
+        }
+        let at = |k: usize| t + dur * k as f64 / n as f64;
+        // The ends first: cheap, and often where a crowd is met.
+        let mut ends = vec![n];
+        if include_start {
+            ends.push(0);
+        }
+        for k in ends {
+            space.interpolate(a, b, k as f64 / n as f64, &mut q);
+            if cands.iter().any(|&bi| self.hits(checker, &q, at(k), bi, s)) {
+                s.robot_q = q;
+                return true;
+            }
+        }
+        let mut queue: std::collections::VecDeque<(usize, usize, Vec<usize>)> = std::collections::VecDeque::new();
+        queue.push_back((0, n, cands));
+        let mut margins_r = vec![0.0; full.len()];
+        let mut hit = false;
+        'outer: while let Some((lo, hi, near)) = queue.pop_front() {
+            if hi - lo < 2 {
+                continue;
+            }
+            let mid = (lo + hi) / 2;
+            let half = (mid - lo).max(hi - mid) as f64 / n as f64;
+            for (m, f) in margins_r.iter_mut().zip(&full) {
+                *m = f * half;
+            }
+            let (tm, t_lo, t_hi) = (at(mid), at(lo), at(hi));
+            space.interpolate(a, b, mid as f64 / n as f64, &mut q);
+            robot.link_poses(&q, &mut s.robot.poses);
+            let mut still = Vec::new();
+            for &bi in &near {
+                let body = &self.bodies[bi];
+                s.checks += 1;
+                body.poses_at(tm, &mut s.body_q[bi], &mut s.body_poses[bi]);
+                let c = if body.traj.jumps_within(t_lo, t_hi) {
+                    if robot_vs_body(checker, body, &s.robot.poses, &s.body_poses[bi]) { Clearance::Colliding } else { Clearance::Near }
+                } else {
+                    let mb: Vec<f64> = body.link_speed.iter().map(|sp| sp * dur * half).collect();
+                    robot_vs_body_clearance(checker, body, &s.robot.poses, &s.body_poses[bi], &margins_r, &mb)
+                };
+                match c {
+                    Clearance::Colliding => {
+                        hit = true;
+                        break 'outer;
+                    }
+                    Clearance::Near => still.push(bi),
+                    Clearance::Clear => {}
+                }
+            }
+            if !still.is_empty() {
+                queue.push_back((lo, mid, still.clone()));
+                queue.push_back((mid, hi, still));
+            }
+        }
+        s.robot_q = q;
+        hit
+    }
+
     /// Traffic over a path, independent of when the robot passes (T1's density): the number of
     /// the path's configurations (at resolution) that some body hits at *any* time of its
     /// trajectory, and the number of configurations. Each configuration is tested against the
@@ -655,6 +754,8 @@ mod tests {
             }
             assert_eq!(fast.valid, first.is_none());
             assert_eq!(counted.colliding_samples, colliding);
+            let quick = obstacles.first_invalid_segment(&c, &path, t0, speed, &mut s);
+            assert_eq!(quick, first.map(|f| f.0), "the fast check finds the same first invalid segment");
             if let Some((k, tj)) = first {
                 assert_eq!(fast.segment, Some(k));
                 assert!((fast.time.unwrap() - tj).abs() < 1e-9, "earliest {} vs {tj}", fast.time.unwrap());

@@ -7,6 +7,8 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 const LEAF: usize = 12;
+/// Above this many dimensions, radius queries scan instead of walking the tree.
+const BRUTE_FORCE_DIM: usize = 10;
 
 #[derive(Clone, Debug)]
 struct Node {
@@ -158,6 +160,9 @@ impl KdTree {
             return out;
         }
         let tq = self.to_tree_coords(q);
+        if self.dim > BRUTE_FORCE_DIM {
+            return self.within_scan(&tq, r);
+        }
         let imgs = self.images(&tq, r);
         for img in &imgs {
             self.within_rec(0, img, r * r, &mut out);
@@ -166,6 +171,32 @@ impl KdTree {
         if imgs.len() > 1 {
             out.dedup_by_key(|x| x.0);
         }
+        out
+    }
+
+    /// Linear scan with periodic distances: in many dimensions a kd-tree prunes almost nothing
+    /// and the seam images multiply its work.
+    fn within_scan(&self, tq: &[f64], r: f64) -> Vec<(u32, f64)> {
+        let r2 = r * r;
+        let mut out = Vec::new();
+        for slot in 0..self.ids.len() {
+            let p = &self.pts[slot * self.dim..(slot + 1) * self.dim];
+            let mut d2 = 0.0;
+            for k in 0..self.dim {
+                let mut d = (p[k] - tq[k]).abs();
+                if let Some((period, _)) = self.periodic[k] {
+                    d = d.min(period - d);
+                }
+                d2 += d * d;
+                if d2 > r2 {
+                    break;
+                }
+            }
+            if d2 <= r2 {
+                out.push((self.ids[slot], d2.sqrt()));
+            }
+        }
+        out.sort_by(|a, b| a.0.cmp(&b.0));
         out
     }
 
@@ -249,6 +280,32 @@ mod tests {
             upper: vec![10.0, 10.0, PI],
             weights: vec![1.0, 1.0, 1.5],
             resolution: vec![0.1, 0.1, 0.1],
+        }
+    }
+
+    #[test]
+    fn high_dimensional_radius_queries_scan_with_wrap() {
+        let dim = 12;
+        let s = ConfigSpace {
+            kinds: (0..dim).map(|i| if i % 3 == 0 { DofKind::Angular { wrap: true } } else { DofKind::Linear }).collect(),
+            lower: (0..dim).map(|i| if i % 3 == 0 { -PI } else { 0.0 }).collect(),
+            upper: (0..dim).map(|i| if i % 3 == 0 { PI } else { 1.0 }).collect(),
+            weights: vec![0.3; dim],
+            resolution: vec![0.1; dim],
+        };
+        let mut rng = Rng::new(6, 0);
+        let n = 3000;
+        let mut pts = vec![0.0; n * dim];
+        for i in 0..n {
+            s.sample_uniform(&mut rng, &mut pts[i * dim..(i + 1) * dim]);
+        }
+        let tree = KdTree::new(&s, &pts);
+        for _ in 0..20 {
+            let mut q = vec![0.0; dim];
+            s.sample_uniform(&mut rng, &mut q);
+            let r = 0.9;
+            let brute: Vec<u32> = (0..n).filter(|&i| s.distance(&q, &pts[i * dim..(i + 1) * dim]) <= r).map(|i| i as u32).collect();
+            assert_eq!(tree.within(&q, r).iter().map(|x| x.0).collect::<Vec<_>>(), brute);
         }
     }
 

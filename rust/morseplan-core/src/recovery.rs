@@ -23,6 +23,8 @@ pub struct PlanParams {
     /// Arrival times kept per node by deflection's search (1: earliest arrival only, which
     /// measured as fast and as good as more on the House and Office benchmarks).
     pub deflect_labels: usize,
+    /// Edges a segment's deflection may validate before it declares the segment congested.
+    pub deflect_budget: usize,
     pub max_expansions: usize,
     /// Algorithm 1's cost-based early stop (off: scan every diverse path; same cost, slower).
     pub early_stop: bool,
@@ -30,7 +32,7 @@ pub struct PlanParams {
 
 impl Default for PlanParams {
     fn default() -> Self {
-        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, max_expansions: 200_000, early_stop: true }
+        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true }
     }
 }
 
@@ -109,9 +111,14 @@ impl<'a> Problem<'a> {
         nodes.iter().flat_map(|&v| g.config(v).iter().copied()).collect()
     }
 
-    /// Space-time validation of a node sequence leaving its first node at time t0.
-    fn validate(&self, nodes: &[u32], t0: f64, count_all: bool, s: &mut DynScratch) -> crate::dynamic::Validation {
-        self.obstacles.validate_path(&self.rm.checker, &self.configs(nodes), t0, self.params.speed, count_all, None, s)
+    /// Space-time validation of a node sequence leaving its first node at time t0: the first
+    /// invalid segment, if any.
+    fn invalid_segment(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> Option<usize> {
+        self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.speed, s)
+    }
+
+    fn valid(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> bool {
+        self.invalid_segment(nodes, t0, s).is_none()
     }
 
     /// Is the robot's start hit by a moving body at t = 0?
@@ -138,8 +145,7 @@ impl<'a> Problem<'a> {
         let mut best: Option<(f64, Vec<u32>, usize, Strategy)> = None;
         let mut tried = Vec::new();
         for (i, dp) in diverse.iter().enumerate() {
-            let v = self.validate(&dp.path.nodes, 0.0, false, &mut s);
-            let candidate = if v.valid {
+            let candidate = if self.valid(&dp.path.nodes, 0.0, &mut s) {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: None });
                 Some((dp.path.cost, dp.path.nodes.clone(), Strategy::Direct))
             } else {
@@ -221,7 +227,7 @@ impl<'a> Problem<'a> {
             }
             if cur == nodes[a] {
                 let seg = &nodes[a..=b];
-                if self.validate(seg, t, false, s).valid {
+                if self.valid(seg, t, s) {
                     let c: f64 = dp.path.edges[a..b].iter().map(|&e| edge_len(&g, e)).sum();
                     out_nodes.extend_from_slice(&seg[1..]);
                     out_edges.extend_from_slice(&dp.path.edges[a..b]);
@@ -280,7 +286,8 @@ impl<'a> Problem<'a> {
     /// staying inside the segment's regions does not by itself keep the homotopy class when a
     /// region wraps round a small obstacle, and the paper's Theorem 1 promises the class is
     /// kept. Paths that cannot end below `budget` (cost so far plus the exact distance left) are
-    /// not explored.
+    /// not explored, and a segment whose search validates more than `deflect_budget` edges is
+    /// declared congested.
     #[allow(clippy::too_many_arguments)]
     fn replace_segment(&self, g: &QueryGraph, from: u32, targets: &[u32], target_cp: Option<&[f64]>, allowed: &BitSet, original: &[u32], t: f64, budget: f64, s: &mut DynScratch, _ws: &mut SearchWs) -> Option<GraphPath> {
         let space = &self.rm.checker.space;
@@ -309,15 +316,20 @@ impl<'a> Problem<'a> {
         let mut seen = std::collections::HashMap::new();
         let speed = self.params.speed;
         let limit = self.params.deflect_labels.clamp(1, 255) as u8;
+        let mut validated = 0usize;
         while let Some(std::cmp::Reverse((_, li))) = heap.pop() {
             let (v, cost, parent) = (labels[li].node, labels[li].cost, labels[li].parent);
             if *settled.get(&v).unwrap_or(&0) >= limit {
                 continue;
             }
             if parent != usize::MAX {
+                validated += 1;
+                if validated > self.params.deflect_budget {
+                    return None; // congested: give this segment up
+                }
                 let u = labels[parent].node;
                 let tu = t + labels[parent].cost / speed;
-                if !self.validate(&[u, v], tu, false, s).valid {
+                if !self.valid(&[u, v], tu, s) {
                     continue;
                 }
             }
@@ -436,7 +448,7 @@ impl<'a> Problem<'a> {
             .map(|(i, dp)| {
                 let (hit, samples) = self.obstacles.traffic(&self.rm.checker, &self.configs(&dp.path.nodes), &mut s);
                 let density = hit as f64 / samples.max(1) as f64;
-                let valid = hit == 0 || self.validate(&dp.path.nodes, 0.0, false, &mut s).valid;
+                let valid = hit == 0 || self.valid(&dp.path.nodes, 0.0, &mut s);
                 (i, density, valid)
             })
             .collect();
@@ -460,10 +472,11 @@ impl<'a> Problem<'a> {
 
     /// The default planner: best-first search over (node, arrival time) labels of the whole
     /// roadmap, each edge validated against the moving obstacles at the time it is traversed
-    /// (no waiting, uniform speed). A node may be settled up to `labels_per_node` times with
-    /// different arrival times, since arriving later can avoid an obstacle.
-    pub fn space_time_search(&self, s: &mut DynScratch, ws: &mut SearchWs) -> Plan {
-        let _ = ws;
+    /// (no waiting, uniform speed). Edges are validated lazily, when the label they lead to is
+    /// taken from the queue, so an edge costs a validation only if the search wants it. A node
+    /// may be settled up to `labels_per_node` times with different arrival times, since
+    /// arriving later can avoid an obstacle.
+    pub fn space_time_search(&self, s: &mut DynScratch, _ws: &mut SearchWs) -> Plan {
         let g = self.graph();
         let space = &self.rm.checker.space;
         let speed = self.params.speed;
@@ -482,11 +495,18 @@ impl<'a> Problem<'a> {
             None => space.distance(g.config(v), goal_cfg),
         };
         heap.push(std::cmp::Reverse((h(self.ov.start_node()).to_bits(), 0)));
+        let limit = self.params.labels_per_node.clamp(1, 255) as u8;
         let mut expansions = 0u64;
         while let Some(std::cmp::Reverse((_, li))) = heap.pop() {
-            let (v, cost) = (labels[li].node, labels[li].cost);
-            if settled[v as usize] as usize >= self.params.labels_per_node {
+            let (v, cost, parent) = (labels[li].node, labels[li].cost, labels[li].parent);
+            if settled[v as usize] >= limit {
                 continue;
+            }
+            if parent != usize::MAX {
+                let u = labels[parent].node;
+                if !self.valid(&[u, v], labels[parent].cost / speed, s) {
+                    continue;
+                }
             }
             settled[v as usize] += 1;
             if v == goal {
@@ -503,20 +523,12 @@ impl<'a> Problem<'a> {
             if expansions as usize > self.params.max_expansions {
                 break;
             }
-            let t = cost / speed;
-            let mut next = Vec::new();
             g.for_each_neighbour(v, |u, w, _| {
-                if (settled[u as usize] as usize) < self.params.labels_per_node {
-                    next.push((u, w));
-                }
-            });
-            for (u, w) in next {
-                let seg = [v, u];
-                if self.validate(&seg, t, false, s).valid {
+                if settled[u as usize] < limit {
                     labels.push(Label { node: u, cost: cost + w, parent: li });
                     heap.push(std::cmp::Reverse(((cost + w + h(u)).to_bits(), labels.len() - 1)));
                 }
-            }
+            });
         }
         let mut p = Plan::failed(if expansions as usize > self.params.max_expansions { "expansion budget exhausted" } else { "no space-time path exists in the roadmap" });
         p.checks = s.checks;

@@ -113,6 +113,9 @@ fn one_segment(checker: &Checker, rng: &mut Rng, length: f64, s: &mut Scratch, f
         })
         .collect();
     let (Some(&lo), Some(&hi)) = (inside.first(), inside.last()) else { return };
+    if hi == lo {
+        return;
+    }
     let walk = SegmentWalk { checker, a: &a, b: &b, n };
     let free_lo = walk.free(lo, s);
     let free_hi = walk.free(hi, s);
@@ -142,6 +145,9 @@ impl SegmentWalk<'_> {
     }
 
     fn transitions(&self, lo: usize, free_lo: bool, hi: usize, free_hi: bool, s: &mut Scratch, found: &mut Vec<f64>) {
+        if hi <= lo {
+            return; // a single sample inside the bounds: no pair, no transition
+        }
         if hi - lo == 1 {
             if free_lo != free_hi {
                 found.extend(self.config(if free_lo { hi } else { lo }));

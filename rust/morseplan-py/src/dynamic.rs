@@ -271,16 +271,16 @@ impl QueryCore {
 
     /// Plan among moving obstacles: planner "t2" (Algorithms 1 and 2), "t1" (traffic density
     /// baseline) or "replan" (space-time search over the whole roadmap).
-    #[pyo3(signature = (obstacles, planner="t2", speed=1.0, fallback=true, labels_per_node=3, max_expansions=200_000, early_stop=true, deflect_labels=1))]
+    #[pyo3(signature = (obstacles, planner="t2", speed=1.0, fallback=true, labels_per_node=3, max_expansions=200_000, early_stop=true, deflect_labels=1, deflect_budget=2000))]
     #[allow(clippy::too_many_arguments)]
-    fn plan<'py>(&self, py: Python<'py>, obstacles: &ObstaclesCore, planner: &str, speed: f64, fallback: bool, labels_per_node: i64, max_expansions: i64, early_stop: bool, deflect_labels: i64) -> PyResult<Bound<'py, PyDict>> {
+    fn plan<'py>(&self, py: Python<'py>, obstacles: &ObstaclesCore, planner: &str, speed: f64, fallback: bool, labels_per_node: i64, max_expansions: i64, early_stop: bool, deflect_labels: i64, deflect_budget: i64) -> PyResult<Bound<'py, PyDict>> {
         let Some(kind) = strategy_of(planner) else {
             return Err(field_error(py, ErrorKind::Config, "planner", planner, "unknown planner (valid: t2, t1, replan)"));
         };
         if !(speed.is_finite() && speed > 0.0) {
             return Err(field_error(py, ErrorKind::Config, "speed", speed, "must be a finite number > 0"));
         }
-        for (name, v) in [("labels_per_node", labels_per_node), ("max_expansions", max_expansions), ("deflect_labels", deflect_labels)] {
+        for (name, v) in [("labels_per_node", labels_per_node), ("max_expansions", max_expansions), ("deflect_labels", deflect_labels), ("deflect_budget", deflect_budget)] {
             if v <= 0 {
                 return Err(field_error(py, ErrorKind::Config, name, v, "must be > 0"));
             }
@@ -288,7 +288,7 @@ impl QueryCore {
         if labels_per_node > 255 || deflect_labels > 255 {
             return Err(field_error(py, ErrorKind::Config, "labels_per_node", labels_per_node.max(deflect_labels), "must be <= 255"));
         }
-        let params = PlanParams { speed, fallback, labels_per_node: labels_per_node as usize, deflect_labels: deflect_labels as usize, max_expansions: max_expansions as usize, early_stop };
+        let params = PlanParams { speed, fallback, labels_per_node: labels_per_node as usize, deflect_labels: deflect_labels as usize, deflect_budget: deflect_budget as usize, max_expansions: max_expansions as usize, early_stop };
         let obs = obstacles.obstacles.clone();
         guard(py, || {
             let (plan, elapsed) = py.detach(|| {
