@@ -135,6 +135,12 @@ def cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from . import experiments
+
+    return experiments.main(args.rest)
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="morseplan", description="Topology-driven recovery path planning among moving obstacles.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -163,6 +169,9 @@ def parser() -> argparse.ArgumentParser:
     common(show)
     show.add_argument("--topology", required=True, metavar="OUT.png", help="where to write the picture")
     show.set_defaults(func=cmd_show)
+    bench = sub.add_parser("bench", help="the paper's experiments: CSV, Figures 5-7, Table 1 (see 'morseplan bench -- --help')", add_help=False)
+    bench.add_argument("rest", nargs=argparse.REMAINDER)
+    bench.set_defaults(func=cmd_bench)
     return p
 
 

@@ -64,7 +64,7 @@ class MovingObstacles:
         the static scene and going back and forth along the walk at ``speed`` (the robot's speed
         by default, 1.0). ``body`` defaults to a copy of the roadmap's robot, whose roadmap is
         then the one walked on. With ``avoid`` (the robot's start), walks whose body touches the
-        robot there at t = 0 are redrawn. ``bounds`` (lower, upper) limits where the bodies'
+        robot there before it could cross one roadmap edge are redrawn. ``bounds`` (lower, upper) limits where the bodies'
         bases go (default: the scene's bounds)."""
         if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
             raise field_error(ObstacleError, "obstacles", count, "the number of moving obstacles must be an integer >= 0")

@@ -415,32 +415,86 @@ impl Obstacles {
     /// trajectory segments whose swept boxes reach it, by bisection over the body's own
     /// resolution with interval proofs (the robot stands still; the body moves).
     pub fn traffic(&self, checker: &Checker, path: &[f64], s: &mut DynScratch) -> (usize, usize) {
+        self.traffic_sampled(checker, path, usize::MAX, s)
+    }
+
+    /// `traffic` estimated on at most `max_samples` configurations spread evenly along the path
+    /// (every k-th resolution sample): the density estimate of the T1 baseline, whose exact form
+    /// is prohibitive for fine resolutions.
+    pub fn traffic_sampled(&self, checker: &Checker, path: &[f64], max_samples: usize, s: &mut DynScratch) -> (usize, usize) {
         let space = &checker.space;
         let robot = &checker.robot;
         let dof = space.dof();
-        let (dense, _) = space.densify(path);
-        let n = dense.len() / dof;
+        let n_way = path.len() / dof;
         let mut hit = 0;
-        for k in 0..n {
-            let q = &dense[k * dof..(k + 1) * dof];
-            robot.link_poses(q, &mut s.robot.poses);
-            let Some(rbox) = (0..robot.links.len()).filter_map(|l| robot.links[l].aabb.map(|b| b.transform_by(&s.robot.poses[l]))).reduce(|a, b| a.merged(&b)) else { continue };
-            let poses = s.robot.poses.clone();
-            if (0..self.bodies.len()).any(|b| self.sweeps_over(checker, &poses, &rbox, b, s)) {
-                hit += 1;
+        let mut total = 1;
+        let mut q = vec![0.0; dof];
+        if n_way == 0 {
+            return (0, 0);
+        }
+        // The first configuration, then each edge's samples after its start.
+        let first_hit = {
+            robot.link_poses(&path[..dof], &mut s.robot.poses);
+            self.swept_over(checker, None, s)
+        };
+        hit += first_hit as usize;
+        let all_steps: usize = (0..n_way - 1).map(|k| space.steps(&path[k * dof..(k + 1) * dof], &path[(k + 1) * dof..(k + 2) * dof])).sum();
+        let stride = all_steps.div_ceil(max_samples.max(1)).max(1);
+        let mut counter = 0usize;
+        for k in 0..n_way - 1 {
+            let (a, b) = (&path[k * dof..(k + 1) * dof], &path[(k + 1) * dof..(k + 2) * dof]);
+            let n = space.steps(a, b);
+            // Broad phase per edge: the trajectory segments that can reach the edge at all.
+            let dq: Vec<f64> = (0..dof).map(|i| space.diff(i, a[i], b[i])).collect();
+            space.interpolate(a, b, 0.5, &mut q);
+            robot.link_poses(&q, &mut s.robot.poses);
+            let Some(edge_box) = (0..robot.links.len())
+                .filter_map(|l| robot.links[l].aabb.map(|bx| bx.transform_by(&s.robot.poses[l]).loosened(0.5 * robot.link_displacement(l, &dq))))
+                .reduce(|x, y| x.merged(&y))
+            else {
+                continue;
+            };
+            let near: Vec<(usize, Vec<usize>)> = (0..self.bodies.len())
+                .map(|bi| (bi, (0..self.bodies[bi].seg_boxes.len()).filter(|&k| self.bodies[bi].seg_boxes[k].intersects(&edge_box)).collect::<Vec<_>>()))
+                .filter(|(_, segs)| !segs.is_empty())
+                .collect();
+            let picked: Vec<usize> = (1..=n).filter(|_| {
+                counter += 1;
+                counter % stride == 0
+            }).collect();
+            total += picked.len();
+            if near.is_empty() {
+                continue;
+            }
+            for j in picked {
+                space.interpolate(a, b, j as f64 / n as f64, &mut q);
+                robot.link_poses(&q, &mut s.robot.poses);
+                hit += self.swept_over(checker, Some(&near), s) as usize;
             }
         }
-        (hit, n)
+        (hit, total)
+    }
+
+    /// Does some body, at some time, hit the robot placed at s.robot.poses? `near` restricts the
+    /// search to (body, trajectory segments) pairs.
+    fn swept_over(&self, checker: &Checker, near: Option<&[(usize, Vec<usize>)]>, s: &mut DynScratch) -> bool {
+        let robot = &checker.robot;
+        let Some(rbox) = (0..robot.links.len()).filter_map(|l| robot.links[l].aabb.map(|b| b.transform_by(&s.robot.poses[l]))).reduce(|a, b| a.merged(&b)) else { return false };
+        let poses = s.robot.poses.clone();
+        match near {
+            Some(list) => list.iter().any(|(bi, segs)| self.sweeps_over(checker, &poses, &rbox, *bi, Some(segs), s)),
+            None => (0..self.bodies.len()).any(|bi| self.sweeps_over(checker, &poses, &rbox, bi, None, s)),
+        }
     }
 
     /// Does body `b` hit the robot (placed at `rposes`) at some time of its trajectory?
-    fn sweeps_over(&self, checker: &Checker, rposes: &[Iso], rbox: &Aabb, b: usize, s: &mut DynScratch) -> bool {
+    fn sweeps_over(&self, checker: &Checker, rposes: &[Iso], rbox: &Aabb, b: usize, segs: Option<&[usize]>, s: &mut DynScratch) -> bool {
         let body = &self.bodies[b];
         let tr = &body.traj;
         let zero = vec![0.0; checker.robot.links.len()];
         // A parked body (one waypoint) has one "segment": its box.
-        let segments = tr.num_waypoints().saturating_sub(1).max(1);
-        for k in 0..segments {
+        let all: Vec<usize> = (0..tr.num_waypoints().saturating_sub(1).max(1)).collect();
+        for &k in segs.unwrap_or(&all) {
             if !body.seg_boxes[k].intersects(rbox) {
                 continue;
             }

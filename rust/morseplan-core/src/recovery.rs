@@ -11,6 +11,9 @@ use crate::roadmap::Roadmap;
 use crate::search::{BitSet, GraphPath, Overlay, QueryGraph, SearchWs, NONE};
 use std::collections::BinaryHeap;
 
+/// Configurations per path on which T1 estimates traffic density.
+pub const TRAFFIC_SAMPLES: usize = 400;
+
 #[derive(Clone, Debug)]
 pub struct PlanParams {
     /// Robot speed (metric units per second).
@@ -433,8 +436,9 @@ impl<'a> Problem<'a> {
 
     /// T1: pre-validate every diverse path against every obstacle trajectory to estimate its
     /// traffic density (the fraction of its configurations that some obstacle sweeps over at any
-    /// time: congestion, whatever the robot's timing), order by length x (1 + density), and
-    /// return the first path that is valid (in space and time) or validly deflected.
+    /// time: congestion, whatever the robot's timing; estimated on `TRAFFIC_SAMPLES`
+    /// configurations spread along the path), order by length x (1 + density), and return the
+    /// first path that is valid (in space and time) or validly deflected.
     pub fn t1(&self, diverse: &[DiversePath], ws: &mut SearchWs) -> Plan {
         let mut s = self.obstacles.scratch(&self.rm.checker);
         if let Some(b) = self.start_hit(&mut s) {
@@ -446,7 +450,7 @@ impl<'a> Problem<'a> {
             .iter()
             .enumerate()
             .map(|(i, dp)| {
-                let (hit, samples) = self.obstacles.traffic(&self.rm.checker, &self.configs(&dp.path.nodes), &mut s);
+                let (hit, samples) = self.obstacles.traffic_sampled(&self.rm.checker, &self.configs(&dp.path.nodes), TRAFFIC_SAMPLES, &mut s);
                 let density = hit as f64 / samples.max(1) as f64;
                 let valid = hit == 0 || self.valid(&dp.path.nodes, 0.0, &mut s);
                 (i, density, valid)

@@ -55,7 +55,7 @@ impl ObstaclesCore {
     /// The paper's generator: `count` copies of `body` each walking `steps` random edges of a
     /// roadmap built for that body over the static scene (the robot's own roadmap when `prm`
     /// is given), back and forth at `speed`. With `avoid`, walks whose body hits the robot at
-    /// `avoid` at t = 0 are redrawn.
+    /// `avoid` while it could cross one roadmap edge (a radius at `speed`) are redrawn.
     #[staticmethod]
     #[pyo3(signature = (scene, body, count, seed, speed, steps=30, prm=None, prm_samples=2000, avoid=None, robot=None))]
     #[allow(clippy::too_many_arguments)]
@@ -101,6 +101,7 @@ impl ObstaclesCore {
                 }
             };
             let robot_check = robot.map(|r| r.rm.checker.clone());
+            let avoid_time = robot.map(|r| r.rm.complex.radius / speed);
             let bodies = py.detach(|| -> Result<Vec<MovingBody>, morseplan_core::CoreError> {
                 let mut bodies = Vec::new();
                 for i in 0..count as u64 {
@@ -110,9 +111,14 @@ impl ObstaclesCore {
                         let b = MovingBody::new(format!("obstacle{i}"), model.clone(), prm_rm.checker.space.clone(), traj)?;
                         let clear = match (&robot_check, &avoid) {
                             (Some(rc), Some(q)) => {
+                                // Keep the start clear while the robot crosses its first edge
+                                // (a radius at its speed): a body next to the start and heading
+                                // for it would leave no escape.
                                 let obs = Obstacles { bodies: vec![b] };
                                 let mut s = obs.scratch(rc);
-                                let hit = obs.hits(rc, q, 0.0, 0, &mut s);
+                                let horizon = avoid_time.unwrap_or(0.0);
+                                let steps = ((horizon / 0.02).ceil() as usize).clamp(1, 2000);
+                                let hit = (0..=steps).any(|k| obs.hits(rc, q, horizon * k as f64 / steps as f64, 0, &mut s));
                                 let b = obs.bodies.into_iter().next().unwrap();
                                 if hit { None } else { Some(b) }
                             }
