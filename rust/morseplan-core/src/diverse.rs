@@ -27,8 +27,12 @@ use crate::collision::{Checker, Scratch};
 use crate::complex::Complex;
 use crate::morse::Topology;
 use crate::search::{shortest_path_guided, shortest_tree, BitSet, GraphPath, Mask, QueryGraph, SearchWs, Tree, NONE};
+use rayon::prelude::*;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap, HashSet};
+
+/// Blocking searches run together (see `diverse_paths`).
+const SEARCH_BATCH: usize = 4;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Ranking {
@@ -187,6 +191,7 @@ pub fn diverse_paths(g: &QueryGraph, topo: &Topology, checker: &Checker, p: &Div
     heap.push(Reverse((0f64.to_bits(), 0, 0)));
     let mut seq = 1u64;
     let (via, to_goal, via_cost) = paths_through_critical_points(g, topo, ws);
+    let mut pool: Vec<SearchWs> = (0..SEARCH_BATCH).map(|_| SearchWs::default()).collect();
     let shortest_cost = via_cost.iter().copied().fold(f64::INFINITY, f64::min).min(to_goal.dist[s as usize]);
     let bound = |sig: &[u32], blocked: &[u32], cost: f64| -> f64 {
         let through = sig.iter().map(|&c| via_cost[c as usize]).fold(shortest_cost, f64::max);
@@ -202,17 +207,39 @@ pub fn diverse_paths(g: &QueryGraph, topo: &Topology, checker: &Checker, p: &Div
             break;
         }
         if entries[idx].path.is_none() {
-            if searches >= p.max_searches {
-                continue;
+            // The children of one kept path share its cost as their key and leave the queue one
+            // after the other: search them together. A searched child's exact cost is never
+            // below the key, so the queue's order, and the result, are those of searching them
+            // one by one (a fixed batch size keeps it independent of the core count).
+            let mut batch = vec![idx];
+            while batch.len() < SEARCH_BATCH {
+                match heap.peek() {
+                    Some(&Reverse((key, _, j))) if key == entries[idx].cost.to_bits() && entries[j].path.is_none() => {
+                        heap.pop();
+                        batch.push(j);
+                    }
+                    _ => break,
+                }
             }
-            searches += 1;
-            let mask_bits = fc_mask(topo, &entries[idx].blocked, nn);
-            let mask = Mask { blocked: Some(&mask_bits), ..Default::default() };
-            if let Some(path) = shortest_path_guided(g, &mask, s, t, &to_goal.dist, ws) {
-                let e = &mut entries[idx];
-                e.cost = path.cost;
-                e.path = Some(path);
-                heap.push(Reverse((e.cost.to_bits(), e.seq, idx)));
+            batch.truncate(p.max_searches.saturating_sub(searches));
+            searches += batch.len();
+            let search = |j: usize, w: &mut SearchWs| {
+                let mask_bits = fc_mask(topo, &entries[j].blocked, nn);
+                let mask = Mask { blocked: Some(&mask_bits), ..Default::default() };
+                shortest_path_guided(g, &mask, s, t, &to_goal.dist, w)
+            };
+            let found: Vec<Option<GraphPath>> = if batch.len() == 1 {
+                vec![search(batch[0], &mut *ws)]
+            } else {
+                batch.par_iter().zip(pool.par_iter_mut()).map(|(&j, w)| search(j, w)).collect()
+            };
+            for (j, path) in batch.into_iter().zip(found) {
+                if let Some(path) = path {
+                    let e = &mut entries[j];
+                    e.cost = path.cost;
+                    e.path = Some(path);
+                    heap.push(Reverse((e.cost.to_bits(), e.seq, j)));
+                }
             }
             continue;
         }
@@ -258,6 +285,7 @@ pub fn diverse_paths(g: &QueryGraph, topo: &Topology, checker: &Checker, p: &Div
         out.push(DiversePath { path, signature: sig, blocked, scores, lower_bound });
     }
     rank(&mut out, p.ranking);
+    ws.expanded += pool.iter().map(|w| w.expanded).sum::<u64>();
     DiverseSet { paths: out, searches, to_goal: to_goal.dist }
 }
 

@@ -120,11 +120,12 @@ impl Trajectory {
         space.interpolate(self.waypoint(k), self.waypoint(k + 1), s, out);
     }
 
-    /// Ranges of segment indices covering every local time visited during [t0, t1].
-    fn segments_in(&self, t0: f64, t1: f64) -> Vec<(usize, usize)> {
+    /// Ranges of segment indices covering every local time visited during [t0, t1] (at most
+    /// two; a fixed array so that the broad phase allocates nothing).
+    fn segment_ranges(&self, t0: f64, t1: f64) -> [Option<(usize, usize)>; 2] {
         let n = self.num_waypoints();
         if n < 2 {
-            return vec![];
+            return [None, None];
         }
         let last_seg = n - 2;
         let span = self.last() - self.first();
@@ -132,24 +133,24 @@ impl Trajectory {
         let (a, b) = (self.local_time(t0), self.local_time(t1));
         let (lo, hi) = (seg_of(a.min(b)), seg_of(a.max(b)));
         if self.repeat == Repeat::Hold || span <= 0.0 {
-            return vec![(lo, hi)];
+            return [Some((lo, hi)), None];
         }
         if t1 - t0 >= span {
-            return vec![(0, last_seg)];
+            return [Some((0, last_seg)), None];
         }
         // Shorter than one traversal: at most one turn (ping-pong) or one restart (loop).
         let cycle = |t: f64| ((t - self.first()).max(0.0) / span).floor() as i64;
         let (c0, c1) = (cycle(t0), cycle(t1));
         if c0 == c1 {
-            return vec![(lo, hi)];
+            return [Some((lo, hi)), None];
         }
         match self.repeat {
             // a -> end, then start -> b.
-            Repeat::Loop => vec![(seg_of(a), last_seg), (0, seg_of(b))],
+            Repeat::Loop => [Some((seg_of(a), last_seg)), Some((0, seg_of(b)))],
             // Forward leg turning at the end (a, b both before it), or backward leg turning at
             // the start (a, b both after it).
-            _ if c0 % 2 == 0 => vec![(lo, last_seg)],
-            _ => vec![(0, hi)],
+            _ if c0 % 2 == 0 => [Some((lo, last_seg)), None],
+            _ => [Some((0, hi)), None],
         }
     }
 }
@@ -164,6 +165,8 @@ pub struct MovingBody {
     pub link_speed: Vec<f64>,
     /// Per trajectory segment: a world box containing the body over the whole segment.
     seg_boxes: Vec<Aabb>,
+    /// Their union: the body never leaves it.
+    total_box: Aabb,
 }
 
 impl MovingBody {
@@ -198,7 +201,8 @@ impl MovingBody {
             let bx = (0..nl).filter_map(|l| model.links[l].aabb.map(|b| b.transform_by(&poses[l]))).reduce(|a, b| a.merged(&b));
             seg_boxes.push(bx.unwrap_or_else(Aabb::new_invalid));
         }
-        Ok(MovingBody { name, model, space, traj, link_speed, seg_boxes })
+        let total_box = seg_boxes.iter().skip(1).fold(seg_boxes[0], |a, b| a.merged(b));
+        Ok(MovingBody { name, model, space, traj, link_speed, seg_boxes, total_box })
     }
 
     pub fn poses_at(&self, t: f64, q: &mut [f64], out: &mut [Iso]) {
@@ -212,12 +216,22 @@ impl MovingBody {
             return self.seg_boxes[0];
         }
         let mut out: Option<Aabb> = None;
-        for (lo, hi) in self.traj.segments_in(t0, t1) {
+        for (lo, hi) in self.traj.segment_ranges(t0, t1).into_iter().flatten() {
             for b in &self.seg_boxes[lo..=hi] {
                 out = Some(out.map_or(*b, |x| x.merged(b)));
             }
         }
         out.unwrap_or(self.seg_boxes[0])
+    }
+
+    /// Can the body touch `bx` at some time in [t0, t1]? The broad phase of every edge
+    /// validation: tests the segment boxes one by one, without merging or allocating.
+    pub fn may_reach(&self, t0: f64, t1: f64, bx: &Aabb) -> bool {
+        if self.traj.num_waypoints() == 1 || !self.total_box.intersects(bx) {
+            return self.total_box.intersects(bx);
+        }
+        let [r0, r1] = self.traj.segment_ranges(t0, t1);
+        [r0, r1].into_iter().flatten().any(|(lo, hi)| self.seg_boxes[lo..=hi].iter().any(|b| b.intersects(bx)))
     }
 
     pub fn max_link_speed(&self) -> f64 {
@@ -251,6 +265,8 @@ pub struct DynScratch {
     body_q: Vec<Vec<f64>>,
     body_poses: Vec<Vec<Iso>>,
     robot_q: Vec<f64>,
+    /// World boxes of the robot's links at `robot.poses`.
+    robot_boxes: Vec<Option<Aabb>>,
     pub checks: u64,
 }
 
@@ -261,6 +277,7 @@ impl Obstacles {
             body_q: self.bodies.iter().map(|b| vec![0.0; b.model.dof()]).collect(),
             body_poses: self.bodies.iter().map(|b| vec![Iso::identity(); b.model.links.len()]).collect(),
             robot_q: vec![0.0; checker.space.dof()],
+            robot_boxes: Vec::new(),
             checks: 0,
         }
     }
@@ -270,8 +287,9 @@ impl Obstacles {
         s.checks += 1;
         let body = &self.bodies[b];
         checker.robot.link_poses(q, &mut s.robot.poses);
+        link_world_boxes(&checker.robot, &s.robot.poses, &mut s.robot_boxes);
         body.poses_at(t, &mut s.body_q[b], &mut s.body_poses[b]);
-        robot_vs_body(checker, body, &s.robot.poses, &s.body_poses[b])
+        robot_vs_body(checker, body, &s.robot.poses, &s.robot_boxes, &s.body_poses[b])
     }
 
     /// Bodies hitting the robot at q at time t (for reports).
@@ -346,7 +364,7 @@ impl Obstacles {
             s.robot_q = q;
             return false;
         };
-        let cands: Vec<usize> = (0..self.bodies.len()).filter(|&bi| self.bodies[bi].swept_box(t, t + dur).intersects(&robot_box)).collect();
+        let cands: Vec<usize> = (0..self.bodies.len()).filter(|&bi| self.bodies[bi].may_reach(t, t + dur, &robot_box)).collect();
         if cands.is_empty() {
             s.robot_q = q;
             return false;
@@ -367,6 +385,7 @@ impl Obstacles {
         let mut queue: std::collections::VecDeque<(usize, usize, Vec<usize>)> = std::collections::VecDeque::new();
         queue.push_back((0, n, cands));
         let mut margins_r = vec![0.0; full.len()];
+        let mut mb = Vec::new();
         let mut hit = false;
         'outer: while let Some((lo, hi, near)) = queue.pop_front() {
             if hi - lo < 2 {
@@ -380,16 +399,18 @@ impl Obstacles {
             let (tm, t_lo, t_hi) = (at(mid), at(lo), at(hi));
             space.interpolate(a, b, mid as f64 / n as f64, &mut q);
             robot.link_poses(&q, &mut s.robot.poses);
+            link_world_boxes(robot, &s.robot.poses, &mut s.robot_boxes);
             let mut still = Vec::new();
             for &bi in &near {
                 let body = &self.bodies[bi];
                 s.checks += 1;
                 body.poses_at(tm, &mut s.body_q[bi], &mut s.body_poses[bi]);
                 let c = if body.traj.jumps_within(t_lo, t_hi) {
-                    if robot_vs_body(checker, body, &s.robot.poses, &s.body_poses[bi]) { Clearance::Colliding } else { Clearance::Near }
+                    if robot_vs_body(checker, body, &s.robot.poses, &s.robot_boxes, &s.body_poses[bi]) { Clearance::Colliding } else { Clearance::Near }
                 } else {
-                    let mb: Vec<f64> = body.link_speed.iter().map(|sp| sp * dur * half).collect();
-                    robot_vs_body_clearance(checker, body, &s.robot.poses, &s.body_poses[bi], &margins_r, &mb)
+                    mb.clear();
+                    mb.extend(body.link_speed.iter().map(|sp| sp * dur * half));
+                    robot_vs_body_clearance(checker, body, &s.robot.poses, &s.robot_boxes, &s.body_poses[bi], &margins_r, &mb)
                 };
                 match c {
                     Clearance::Colliding => {
@@ -479,16 +500,24 @@ impl Obstacles {
     /// search to (body, trajectory segments) pairs.
     fn swept_over(&self, checker: &Checker, near: Option<&[(usize, Vec<usize>)]>, s: &mut DynScratch) -> bool {
         let robot = &checker.robot;
-        let Some(rbox) = (0..robot.links.len()).filter_map(|l| robot.links[l].aabb.map(|b| b.transform_by(&s.robot.poses[l]))).reduce(|a, b| a.merged(&b)) else { return false };
+        let mut boxes = std::mem::take(&mut s.robot_boxes);
+        link_world_boxes(robot, &s.robot.poses, &mut boxes);
+        let Some(rbox) = boxes.iter().flatten().copied().reduce(|a, b| a.merged(&b)) else {
+            s.robot_boxes = boxes;
+            return false;
+        };
         let poses = s.robot.poses.clone();
-        match near {
-            Some(list) => list.iter().any(|(bi, segs)| self.sweeps_over(checker, &poses, &rbox, *bi, Some(segs), s)),
-            None => (0..self.bodies.len()).any(|bi| self.sweeps_over(checker, &poses, &rbox, bi, None, s)),
-        }
+        let hit = match near {
+            Some(list) => list.iter().any(|(bi, segs)| self.sweeps_over(checker, &poses, &boxes, &rbox, *bi, Some(segs), s)),
+            None => (0..self.bodies.len()).any(|bi| self.sweeps_over(checker, &poses, &boxes, &rbox, bi, None, s)),
+        };
+        s.robot_boxes = boxes;
+        hit
     }
 
     /// Does body `b` hit the robot (placed at `rposes`) at some time of its trajectory?
-    fn sweeps_over(&self, checker: &Checker, rposes: &[Iso], rbox: &Aabb, b: usize, segs: Option<&[usize]>, s: &mut DynScratch) -> bool {
+    #[allow(clippy::too_many_arguments)]
+    fn sweeps_over(&self, checker: &Checker, rposes: &[Iso], rboxes: &[Option<Aabb>], rbox: &Aabb, b: usize, segs: Option<&[usize]>, s: &mut DynScratch) -> bool {
         let body = &self.bodies[b];
         let tr = &body.traj;
         let zero = vec![0.0; checker.robot.links.len()];
@@ -501,7 +530,7 @@ impl Obstacles {
             if tr.num_waypoints() == 1 {
                 s.checks += 1;
                 body.model.link_poses(tr.waypoint(0), &mut s.body_poses[b]);
-                return robot_vs_body(checker, body, rposes, &s.body_poses[b]);
+                return robot_vs_body(checker, body, rposes, rboxes, &s.body_poses[b]);
             }
             let (wa, wb) = (tr.waypoint(k), tr.waypoint(k + 1));
             let n = body.space.steps(wa, wb);
@@ -516,7 +545,7 @@ impl Obstacles {
             for j in [0, n] {
                 at(j, s);
                 s.checks += 1;
-                if robot_vs_body(checker, body, rposes, &s.body_poses[b]) {
+                if robot_vs_body(checker, body, rposes, rboxes, &s.body_poses[b]) {
                     return true;
                 }
             }
@@ -531,7 +560,7 @@ impl Obstacles {
                 }
                 at(mid, s);
                 s.checks += 1;
-                match robot_vs_body_clearance(checker, body, rposes, &s.body_poses[b], &zero, &margins) {
+                match robot_vs_body_clearance(checker, body, rposes, rboxes, &s.body_poses[b], &zero, &margins) {
                     Clearance::Clear => {}
                     Clearance::Colliding => return true,
                     Clearance::Near => {
@@ -565,7 +594,7 @@ impl Obstacles {
         let mut earliest: Option<(f64, usize)> = None;
         for &bi in bodies {
             let body = &self.bodies[bi];
-            if !body.swept_box(t, t + dur).intersects(&robot_box) {
+            if !body.may_reach(t, t + dur, &robot_box) {
                 continue;
             }
             let mut colliding = Vec::new();
@@ -626,11 +655,12 @@ impl Obstacles {
             space.interpolate(a, b, mid as f64 / n as f64, &mut q);
             s.checks += 1;
             checker.robot.link_poses(&q, &mut s.robot.poses);
+            link_world_boxes(&checker.robot, &s.robot.poses, &mut s.robot_boxes);
             body.poses_at(tm, &mut s.body_q[bi], &mut s.body_poses[bi]);
             s.robot_q = q;
             let clearance = if provable {
-                robot_vs_body_clearance(checker, body, &s.robot.poses, &s.body_poses[bi], &margins_r, &margins_b)
-            } else if robot_vs_body(checker, body, &s.robot.poses, &s.body_poses[bi]) {
+                robot_vs_body_clearance(checker, body, &s.robot.poses, &s.robot_boxes, &s.body_poses[bi], &margins_r, &margins_b)
+            } else if robot_vs_body(checker, body, &s.robot.poses, &s.robot_boxes, &s.body_poses[bi]) {
                 Clearance::Colliding
             } else {
                 Clearance::Near
@@ -663,16 +693,20 @@ impl Obstacles {
     }
 }
 
-fn robot_vs_body(checker: &Checker, body: &MovingBody, rp: &[Iso], bp: &[Iso]) -> bool {
-    for (l, link) in checker.robot.links.iter().enumerate() {
-        let Some(lb) = link.aabb else { continue };
-        let rbox = lb.transform_by(&rp[l]);
-        for (m, bl) in body.model.links.iter().enumerate() {
-            let Some(bb) = bl.aabb else { continue };
-            if !rbox.intersects(&bb.transform_by(&bp[m])) {
-                continue;
-            }
-            if links_intersect(&link.pieces, &rp[l], &bl.pieces, &bp[m]) {
+/// World boxes of a model's links at `poses` (None for a link without geometry).
+fn link_world_boxes(model: &RobotModel, poses: &[Iso], out: &mut Vec<Option<Aabb>>) {
+    out.clear();
+    out.extend(model.links.iter().zip(poses).map(|(l, p)| l.aabb.map(|b| b.transform_by(p))));
+}
+
+/// Does the robot (links at `rp`, their world boxes `rb`) touch the body (links at `bp`)?
+fn robot_vs_body(checker: &Checker, body: &MovingBody, rp: &[Iso], rb: &[Option<Aabb>], bp: &[Iso]) -> bool {
+    for (m, bl) in body.model.links.iter().enumerate() {
+        let Some(bb) = bl.aabb else { continue };
+        let bb = bb.transform_by(&bp[m]);
+        for (l, link) in checker.robot.links.iter().enumerate() {
+            let Some(rbox) = rb[l] else { continue };
+            if rbox.intersects(&bb) && links_intersect(&link.pieces, &rp[l], &bl.pieces, &bp[m]) {
                 return true;
             }
         }
@@ -680,14 +714,17 @@ fn robot_vs_body(checker: &Checker, body: &MovingBody, rp: &[Iso], bp: &[Iso]) -
     false
 }
 
-fn robot_vs_body_clearance(checker: &Checker, body: &MovingBody, rp: &[Iso], bp: &[Iso], mr: &[f64], mb: &[f64]) -> Clearance {
+/// Like `robot_vs_body`, with margins: robot link l grown by mr[l], body link m by mb[m].
+#[allow(clippy::too_many_arguments)]
+fn robot_vs_body_clearance(checker: &Checker, body: &MovingBody, rp: &[Iso], rb: &[Option<Aabb>], bp: &[Iso], mr: &[f64], mb: &[f64]) -> Clearance {
     let mut result = Clearance::Clear;
-    for (l, link) in checker.robot.links.iter().enumerate() {
-        let Some(lb) = link.aabb else { continue };
-        for (m, bl) in body.model.links.iter().enumerate() {
-            let Some(bb) = bl.aabb else { continue };
+    for (m, bl) in body.model.links.iter().enumerate() {
+        let Some(bb) = bl.aabb else { continue };
+        let bb = bb.transform_by(&bp[m]);
+        for (l, link) in checker.robot.links.iter().enumerate() {
+            let Some(rbox) = rb[l] else { continue };
             let margin = mr[l] + mb[m];
-            if !lb.transform_by(&rp[l]).loosened(margin).intersects(&bb.transform_by(&bp[m])) {
+            if !rbox.loosened(margin).intersects(&bb) {
                 continue;
             }
             match links_clearance(&link.pieces, &rp[l], &bl.pieces, &bp[m], margin) {
@@ -757,6 +794,8 @@ mod tests {
                     b.poses_at(t, &mut q, &mut poses);
                     let lb = b.model.links[0].aabb.unwrap().transform_by(&poses[0]);
                     assert!(bx.loosened(1e-9).contains(&lb), "{repeat:?} t in [{t0}, {t1}] at {t}");
+                    // The broad phase never misses a box the body touches in the window.
+                    assert!(b.may_reach(t0, t1, &lb.loosened(1e-9)), "{repeat:?} t in [{t0}, {t1}] at {t}");
                 }
             }
         }
@@ -838,7 +877,9 @@ mod tests {
             c.robot.link_poses(q, &mut rp);
             if traj_dense.chunks(3).any(|bq| {
                 body.model.link_poses(bq, &mut bp);
-                robot_vs_body(&c, body, &rp, &bp)
+                let mut rb = Vec::new();
+                link_world_boxes(&c.robot, &rp, &mut rb);
+                robot_vs_body(&c, body, &rp, &rb, &bp)
             }) {
                 brute += 1;
             }

@@ -602,9 +602,10 @@ pub fn pieces_separated_by(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso, margin: f64
         return true;
     }
     if let (Solid::Cuboid(ba), Solid::Cuboid(bb)) = (&a.solid, &b.solid) {
-        if boxes_separated(&ba.half_extents, &bb.half_extents, &pa.inv_mul(pb), margin) {
-            return true;
-        }
+        // Separating axes with a gap above the margin prove the distance exceeds it; without
+        // one the pair is reported near (at worst a factor sqrt(3) pessimistic, at corners),
+        // which costs an interval proof one more bisection level, not GJK at every level.
+        return boxes_separated(&ba.half_extents, &bb.half_extents, &pa.inv_mul(pb), margin);
     }
     match parry3d_f64::query::closest_points(pa, a.solid.shape(), pb, b.solid.shape(), margin) {
         Ok(ClosestPoints::Disjoint) => !one_inside_other(a, b, &pa.inv_mul(pb)),

@@ -64,6 +64,8 @@ pub struct Topology {
     pub fc_of: Vec<u32>,
     /// Per roadmap vertex: its region (critical point id), NONE when no front reaches it.
     pub region: Vec<u32>,
+    /// Per region (critical point id): its vertices, ascending (deflection's sub-complexes).
+    pub members: Vec<Vec<u32>>,
     pub timings: TopologyTimings,
 }
 
@@ -112,6 +114,7 @@ impl Topology {
             }
         }
         let region = flood_regions(cx, &fc_of);
+        let members = region_members(&region, critical.len());
         let t3 = Instant::now();
         Topology {
             dof,
@@ -127,6 +130,7 @@ impl Topology {
             feasible,
             fc_of,
             region,
+            members,
             timings: TopologyTimings { obstacle_points_s: 0.0, morse_s: (t2 - t1).as_secs_f64(), regions_s: (t3 - t2).as_secs_f64() },
         }
     }
@@ -149,6 +153,16 @@ impl Topology {
         }
         seen.iter().filter(|&&s| s).count()
     }
+}
+
+fn region_members(region: &[u32], regions: usize) -> Vec<Vec<u32>> {
+    let mut members = vec![Vec::new(); regions];
+    for (v, &r) in region.iter().enumerate() {
+        if r != NONE {
+            members[r as usize].push(v as u32);
+        }
+    }
+    members
 }
 
 /// A kd-tree over the obstacle points, in the roadmap's metric.

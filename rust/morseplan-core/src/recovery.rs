@@ -261,10 +261,11 @@ impl<'a> Problem<'a> {
         regions.sort_unstable();
         regions.dedup();
         let mut allowed = BitSet::new(self.ov.num_nodes());
-        for v in 0..n {
-            let r = topo.region[v];
-            if r != NONE && regions.binary_search(&r).is_ok() && !blocked.contains(v) {
-                allowed.insert(v);
+        for &r in &regions {
+            for &v in &topo.members[r as usize] {
+                if !blocked.contains(v as usize) {
+                    allowed.insert(v as usize);
+                }
             }
         }
         for &v in segment.iter().chain(targets).chain([&cur, &self.ov.start_node(), &self.ov.goal_node()]) {
@@ -297,7 +298,10 @@ impl<'a> Problem<'a> {
         let omega = self.rm.topology.as_ref().map_or(0.0, |tp| tp.omega);
         let goal = self.ov.goal_node();
         let remaining = |v: u32| self.to_goal.map_or(0.0, |h| h[v as usize]);
-        let is_target: std::collections::HashSet<u32> = targets.iter().copied().collect();
+        let mut is_target = BitSet::new(self.ov.num_nodes());
+        for &v in targets {
+            is_target.insert(v as usize);
+        }
         // Lower bound on the distance to the targets (consistent).
         let h = |v: u32| -> f64 {
             match (targets, target_cp) {
@@ -313,16 +317,17 @@ impl<'a> Problem<'a> {
             edge: u32,
         }
         let mut labels = vec![Label { node: from, cost: 0.0, parent: usize::MAX, edge: NONE }];
-        let mut settled: std::collections::HashMap<u32, u8> = std::collections::HashMap::new();
+        let mut settled = vec![0u8; self.ov.num_nodes()];
         let mut heap: BinaryHeap<std::cmp::Reverse<(u64, usize)>> = BinaryHeap::new();
         heap.push(std::cmp::Reverse((h(from).to_bits(), 0)));
-        let mut seen = std::collections::HashMap::new();
+        let mut seen = Vec::new();
+        let mut next = Vec::new();
         let speed = self.params.speed;
         let limit = self.params.deflect_labels.clamp(1, 255) as u8;
         let mut validated = 0usize;
         while let Some(std::cmp::Reverse((_, li))) = heap.pop() {
             let (v, cost, parent) = (labels[li].node, labels[li].cost, labels[li].parent);
-            if *settled.get(&v).unwrap_or(&0) >= limit {
+            if settled[v as usize] >= limit {
                 continue;
             }
             if parent != usize::MAX {
@@ -336,8 +341,8 @@ impl<'a> Problem<'a> {
                     continue;
                 }
             }
-            *settled.entry(v).or_insert(0) += 1;
-            if is_target.contains(&v) {
+            settled[v as usize] += 1;
+            if is_target.contains(v as usize) {
                 let mut nodes = vec![];
                 let mut edges = vec![];
                 let mut k = li;
@@ -355,13 +360,13 @@ impl<'a> Problem<'a> {
                 }
                 continue;
             }
-            let mut next = Vec::new();
+            next.clear();
             g.for_each_neighbour(v, |u, w, e| {
-                if allowed.contains(u as usize) && *settled.get(&u).unwrap_or(&0) < limit {
+                if allowed.contains(u as usize) && settled[u as usize] < limit {
                     next.push((u, w, e));
                 }
             });
-            for (u, w, e) in next {
+            for &(u, w, e) in &next {
                 let c = cost + w;
                 let f = c + h(u);
                 if c + remaining(u) >= budget {
@@ -380,7 +385,7 @@ impl<'a> Problem<'a> {
     /// (a discrete visibility deformation, Jaillet and Simeon 2008), so that no obstacle larger
     /// than the sampling fits between the two paths. Returns None when it can, else the edge of
     /// `b` beyond which the walk could not go.
-    fn deformation_block(&self, g: &QueryGraph, a: &[u32], b: &[u32], seen: &mut std::collections::HashMap<(usize, usize), bool>, s: &mut crate::collision::Scratch) -> Option<usize> {
+    fn deformation_block(&self, g: &QueryGraph, a: &[u32], b: &[u32], seen: &mut Vec<u8>, s: &mut crate::collision::Scratch) -> Option<usize> {
         let space = &self.rm.checker.space;
         let step = 0.5 * self.rm.complex.radius;
         let sample = |nodes: &[u32]| -> (Vec<Vec<f64>>, Vec<usize>) {
@@ -401,8 +406,16 @@ impl<'a> Problem<'a> {
         let (pa, _) = sample(a);
         let (pb, eb) = sample(b);
         let (m, n) = (pa.len(), pb.len());
+        // Memo of the pairs' visibility: 0 unknown, 1 visible, 2 not.
         seen.clear();
-        let mut visible = |i: usize, j: usize, s: &mut crate::collision::Scratch| *seen.entry((i, j)).or_insert_with(|| self.rm.checker.motion_valid(&pa[i], &pb[j], false, s));
+        seen.resize(m * n, 0);
+        let mut visible = |i: usize, j: usize, s: &mut crate::collision::Scratch| {
+            if seen[i * n + j] == 0 {
+                let ok = pa[i] == pb[j] || self.rm.checker.motion_valid(&pa[i], &pb[j], false, s);
+                seen[i * n + j] = if ok { 1 } else { 2 };
+            }
+            seen[i * n + j] == 1
+        };
         let mut reached = vec![false; m * n];
         let mut furthest = 0usize;
         if !visible(0, 0, s) {
