@@ -83,3 +83,12 @@ def test_benchmark_bad_input(tmp_path):
 def test_run_refuses_more_obstacles_than_a_scene_holds(capsys):
     assert cli.main(["run", "house", "--obstacles", "1000"]) == 2
     assert "at most" in capsys.readouterr().err
+
+
+def test_cli_bench_hands_every_option_to_the_benchmark(capsys):
+    with pytest.raises(SystemExit) as e:
+        cli.main(["bench", "--help"])
+    assert e.value.code == 0
+    assert "--quick" in capsys.readouterr().out
+    assert cli.main(["bench", "--quick", "--scenes", "castle"]) == 2
+    assert "unknown scene" in capsys.readouterr().err

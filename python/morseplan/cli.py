@@ -169,14 +169,20 @@ def parser() -> argparse.ArgumentParser:
     common(show)
     show.add_argument("--topology", required=True, metavar="OUT.png", help="where to write the picture")
     show.set_defaults(func=cmd_show)
-    bench = sub.add_parser("bench", help="the paper's experiments: CSV, Figures 5-7, Table 1 (see 'morseplan bench -- --help')", add_help=False)
+    bench = sub.add_parser("bench", help="the paper's experiments: CSV, Figures 5-7, Table 1 (see 'morseplan bench --help')", add_help=False)
     bench.add_argument("rest", nargs=argparse.REMAINDER)
     bench.set_defaults(func=cmd_bench)
     return p
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    args = parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["bench"]:
+        # Everything after "bench" belongs to the benchmark's own parser (argparse's REMAINDER
+        # does not take options such as --quick when they come first).
+        args = argparse.Namespace(func=cmd_bench, rest=argv[1:])
+    else:
+        args = parser().parse_args(argv)
     try:
         return int(args.func(args))
     except MorseplanError as e:

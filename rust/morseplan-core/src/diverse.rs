@@ -298,6 +298,7 @@ fn paths_through_critical_points(g: &QueryGraph, topo: &Topology, ws: &mut Searc
     let mut other = SearchWs::default();
     let (from_start, from_goal) = rayon::join(|| shortest_tree(g, &mask, g.ov.start_node(), ws), || shortest_tree(g, &mask, g.ov.goal_node(), &mut other));
     let mut out = Vec::new();
+    let mut pos = Vec::new();
     let mut via_cost = vec![f64::INFINITY; topo.feasible.len()];
     for (c, set) in topo.feasible.iter().enumerate() {
         let best = set
@@ -311,7 +312,7 @@ fn paths_through_critical_points(g: &QueryGraph, topo: &Topology, ws: &mut Searc
         nodes.extend(back_nodes.iter().rev().skip(1));
         edges.extend(back_edges.iter().rev());
         let (nodes, _) = erase_loops(&nodes, &edges);
-        out.push(shortcut(g, &nodes));
+        out.push(shortcut_with(g, &nodes, &mut pos));
     }
     (out, from_goal, via_cost)
 }
@@ -320,25 +321,38 @@ fn paths_through_critical_points(g: &QueryGraph, topo: &Topology, ws: &mut Searc
 /// (greedy, from the start). A shortest path has no such detour; a path forced through an FC
 /// set keeps its detour only when no edge cuts it off, i.e. when it really goes round something.
 pub fn shortcut(g: &QueryGraph, nodes: &[u32]) -> GraphPath {
+    shortcut_with(g, nodes, &mut Vec::new())
+}
+
+/// `shortcut` with a reusable position index (one slot per query-graph node, NONE when off the
+/// path; left all NONE on return), so that shortcutting many paths costs their length only.
+fn shortcut_with(g: &QueryGraph, nodes: &[u32], pos: &mut Vec<u32>) -> GraphPath {
+    pos.resize(g.ov.num_nodes(), NONE);
+    // The last visit of a node (a loop-erased path visits each once).
+    for (i, &v) in nodes.iter().enumerate() {
+        pos[v as usize] = i as u32;
+    }
     let mut out_n = vec![nodes[0]];
     let mut out_e = Vec::new();
     let mut cost = 0.0;
     let mut i = 0;
-    let space = &g.cx.space;
-    // Roadmap edges are never longer than the radius; query links may be (nearest neighbours).
-    let reach = g.cx.radius * (1.0 + 1e-9);
     while i + 1 < nodes.len() {
-        let qi = g.config(nodes[i]);
-        let (j, e, w) = (i + 2..nodes.len())
-            .rev()
-            .filter(|&j| nodes[j] >= g.ov.n as u32 || nodes[i] >= g.ov.n as u32 || space.distance(qi, g.config(nodes[j])) <= reach)
-            .find_map(|j| g.edge_between(nodes[i], nodes[j]).map(|(e, w)| (j, e, w)))
-            .or_else(|| g.edge_between(nodes[i], nodes[i + 1]).map(|(e, w)| (i + 1, e, w)))
-            .expect("consecutive path nodes are joined by an edge");
+        // The furthest later node joined to this one by an edge.
+        let mut j = i + 1;
+        g.for_each_neighbour(nodes[i], |u, _, _| {
+            let k = pos[u as usize];
+            if k != NONE {
+                j = j.max(k as usize);
+            }
+        });
+        let (e, w) = g.edge_between(nodes[i], nodes[j]).expect("path neighbours are joined by an edge");
         out_n.push(nodes[j]);
         out_e.push(e);
         cost += w;
         i = j;
+    }
+    for &v in nodes {
+        pos[v as usize] = NONE;
     }
     GraphPath { nodes: out_n, edges: out_e, cost }
 }

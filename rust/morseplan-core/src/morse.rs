@@ -301,5 +301,11 @@ mod tests {
             let reachable = t.feasible.iter().flatten().any(|&u| cx.component[u as usize] == cx.component[v]);
             assert_eq!(t.region[v] != NONE, reachable);
         }
+        // The member lists are the regions, vertex by vertex.
+        for (r, members) in t.members.iter().enumerate() {
+            assert!(members.windows(2).all(|w| w[0] < w[1]));
+            assert!(members.iter().all(|&v| t.region[v as usize] == r as u32));
+        }
+        assert_eq!(t.members.iter().map(Vec::len).sum::<usize>(), t.region.iter().filter(|&&r| r != NONE).count());
     }
 }

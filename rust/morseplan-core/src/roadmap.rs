@@ -209,6 +209,17 @@ impl Roadmap {
         Ok(diverse_paths(&g, topo, &self.checker, p, ws))
     }
 
+    /// Ranked diverse paths, or why the query has no path at all. Generation finds out by
+    /// itself that no path exists (it grows both shortest-path trees): only then is the reason
+    /// looked for.
+    pub fn diverse_or_why(&self, ov: &Overlay, p: &DiverseParams, ws: &mut SearchWs) -> Result<std::result::Result<DiverseSet, NoPath>> {
+        let set = self.diverse(ov, p, ws)?;
+        if !set.paths.is_empty() {
+            return Ok(Ok(set));
+        }
+        Ok(self.shortest(ov, ws).map(|_| set))
+    }
+
     /// Configurations of a path's nodes (flat).
     pub fn path_configs(&self, ov: &Overlay, path: &GraphPath) -> Vec<f64> {
         let g = QueryGraph::new(&self.complex, ov);

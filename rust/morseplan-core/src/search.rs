@@ -434,14 +434,29 @@ pub fn shortest_tree(g: &QueryGraph, mask: &Mask, source: u32, ws: &mut SearchWs
     if !mask.node_ok(source) {
         return tree;
     }
-    let _ = run(g, mask, source, ws, |_| 0.0, |_| false);
-    for v in 0..n {
-        if ws.settled(v) {
-            let st = ws.nodes[v];
-            tree.dist[v] = st.dist;
-            tree.parent[v] = st.parent;
-            tree.parent_edge[v] = st.parent_edge;
+    // Dijkstra written out over the tree's own arrays (a full tree settles every node: the
+    // generation stamps of `run` buy nothing here, and the dense distances stay in cache).
+    let mut settled = BitSet::new(n);
+    let heap = &mut ws.heap;
+    heap.clear();
+    tree.dist[source as usize] = 0.0;
+    heap.push(0.0, source);
+    while let Some(v) = heap.pop() {
+        if settled.contains(v as usize) {
+            continue;
         }
+        settled.insert(v as usize);
+        ws.expanded += 1;
+        let dv = tree.dist[v as usize];
+        g.for_each_neighbour(v, |u, w, e| {
+            let nd = dv + w;
+            if nd < tree.dist[u as usize] && !settled.contains(u as usize) && mask.edge_ok(e) && mask.node_ok(u) {
+                tree.dist[u as usize] = nd;
+                tree.parent[u as usize] = v;
+                tree.parent_edge[u as usize] = e;
+                heap.push(nd, u);
+            }
+        });
     }
     tree
 }

@@ -219,10 +219,10 @@ impl RoadmapCore {
             let t0 = Instant::now();
             let ov = py.detach(|| rm.overlay(&start, &goal)).py(py)?;
             let mut ws = SearchWs::default();
-            let (set, no_path) = py.detach(|| match rm.shortest(&ov, &mut ws) {
-                Err(why) => Ok((Default::default(), Some(why))),
-                Ok(_) => rm.diverse(&ov, &p, &mut ws).map(|d| (d, None)),
-            }).py(py)?;
+            let (set, no_path) = match py.detach(|| rm.diverse_or_why(&ov, &p, &mut ws)).py(py)? {
+                Ok(set) => (set, None),
+                Err(why) => (Default::default(), Some(why)),
+            };
             let morseplan_core::diverse::DiverseSet { paths, searches, to_goal } = set;
             Ok(QueryCore { rm, ov, diverse: paths, to_goal, searches, prepare_s: t0.elapsed().as_secs_f64(), no_path })
         })

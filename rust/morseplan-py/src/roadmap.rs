@@ -283,14 +283,15 @@ impl RoadmapCore {
             let rm = self.rm.clone();
             let ov = py.detach(|| rm.overlay(&start, &goal)).py(py)?;
             let out = PyDict::new(py);
-            let static_path = py.detach(|| self.with_ws(|ws| rm.shortest(&ov, ws)));
-            if let Err(why) = static_path {
-                out.set_item("paths", Vec::<Bound<PyDict>>::new())?;
-                out.set_item("searches", 0)?;
-                out.set_item("reason", why.message())?;
-                return Ok(out);
-            }
-            let set = py.detach(|| self.with_ws(|ws| rm.diverse(&ov, &p, ws))).py(py)?;
+            let set = match py.detach(|| self.with_ws(|ws| rm.diverse_or_why(&ov, &p, ws))).py(py)? {
+                Ok(set) => set,
+                Err(why) => {
+                    out.set_item("paths", Vec::<Bound<PyDict>>::new())?;
+                    out.set_item("searches", 0)?;
+                    out.set_item("reason", why.message())?;
+                    return Ok(out);
+                }
+            };
             let (paths, searches) = (set.paths, set.searches);
             let mut list = Vec::new();
             for dp in &paths {
