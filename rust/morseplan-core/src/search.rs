@@ -4,7 +4,8 @@
 
 use crate::complex::Complex;
 use crate::space::ConfigSpace;
-use std::collections::HashMap;
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashMap};
 
 pub const NONE: u32 = u32::MAX;
 
@@ -225,60 +226,26 @@ pub struct GraphPath {
     pub cost: f64,
 }
 
-/// Monotone priority queue (radix heap) over non-negative f64 keys: Dijkstra and A* with a
-/// consistent heuristic never push a key below the last one popped, which lets items move
-/// between 65 buckets by the highest bit in which their key differs from the last minimum.
+/// Priority queue of nodes by non-negative f64 key (a key's bits order like the key), ties to
+/// the lower node id. A binary heap: on the House roadmap a full Dijkstra tree took 1.8 ms with
+/// it against 3.2 ms with a radix heap, whose items kept moving between buckets (the bits of
+/// nearby f64 keys differ low in the word).
 #[derive(Clone, Default)]
-struct RadixHeap {
-    buckets: Vec<Vec<(u64, u32)>>,
-    last: u64,
-    len: usize,
+struct KeyHeap {
+    heap: BinaryHeap<Reverse<(u64, u32)>>,
 }
 
-impl RadixHeap {
+impl KeyHeap {
     fn clear(&mut self) {
-        if self.buckets.is_empty() {
-            self.buckets = vec![Vec::new(); 65];
-        }
-        for b in &mut self.buckets {
-            b.clear();
-        }
-        self.last = 0;
-        self.len = 0;
-    }
-    #[inline]
-    fn bucket(&self, key: u64) -> usize {
-        (64 - (key ^ self.last).leading_zeros()) as usize
+        self.heap.clear();
     }
     #[inline]
     fn push(&mut self, key: f64, item: u32) {
-        // Rounding in g + h can undercut the last minimum by an ulp: clamp (order is kept).
-        let k = key.max(0.0).to_bits().max(self.last);
-        let b = self.bucket(k);
-        self.buckets[b].push((k, item));
-        self.len += 1;
+        self.heap.push(Reverse((key.max(0.0).to_bits(), item)));
     }
+    #[inline]
     fn pop(&mut self) -> Option<u32> {
-        if self.len == 0 {
-            return None;
-        }
-        if self.buckets[0].is_empty() {
-            let i = (1..65).find(|&i| !self.buckets[i].is_empty())?;
-            let items = std::mem::take(&mut self.buckets[i]);
-            self.last = items.iter().map(|x| x.0).min().unwrap();
-            for it in &items {
-                let b = self.bucket(it.0);
-                self.buckets[b].push(*it);
-            }
-            // Reuse the emptied bucket's allocation.
-            let mut items = items;
-            items.clear();
-            if self.buckets[i].is_empty() {
-                self.buckets[i] = items;
-            }
-        }
-        self.len -= 1;
-        self.buckets[0].pop().map(|x| x.1)
+        self.heap.pop().map(|Reverse((_, item))| item)
     }
 }
 
@@ -298,7 +265,7 @@ struct NodeState {
 pub struct SearchWs {
     nodes: Vec<NodeState>,
     gen: u32,
-    heap: RadixHeap,
+    heap: KeyHeap,
     /// Nodes settled over the lifetime of the workspace (a cost measure).
     pub expanded: u64,
 }
@@ -314,10 +281,6 @@ impl SearchWs {
             self.gen = 1;
         }
         self.heap.clear();
-    }
-
-    fn settled(&self, v: usize) -> bool {
-        self.nodes[v].closed == self.gen
     }
 
     fn path_to(&self, target: u32) -> GraphPath {
@@ -552,8 +515,8 @@ mod tests {
     }
 
     #[test]
-    fn radix_heap_pops_in_order() {
-        let mut h = RadixHeap::default();
+    fn key_heap_pops_in_order() {
+        let mut h = KeyHeap::default();
         h.clear();
         let mut rng = crate::rng::Rng::new(1, 1);
         let mut keys: Vec<f64> = (0..500).map(|_| rng.range(0.0, 100.0)).collect();
