@@ -227,8 +227,11 @@ impl MovingBody {
     /// Can the body touch `bx` at some time in [t0, t1]? The broad phase of every edge
     /// validation: tests the segment boxes one by one, without merging or allocating.
     pub fn may_reach(&self, t0: f64, t1: f64, bx: &Aabb) -> bool {
-        if self.traj.num_waypoints() == 1 || !self.total_box.intersects(bx) {
-            return self.total_box.intersects(bx);
+        if !self.total_box.intersects(bx) {
+            return false;
+        }
+        if self.traj.num_waypoints() == 1 {
+            return true; // parked: the total box is the body's box
         }
         let [r0, r1] = self.traj.segment_ranges(t0, t1);
         [r0, r1].into_iter().flatten().any(|(lo, hi)| self.seg_boxes[lo..=hi].iter().any(|b| b.intersects(bx)))
