@@ -1,6 +1,6 @@
 """Regenerate the paper's Table 1 and Figures 5-7 (see morseplan.experiments for the options).
 
-    python benches/paper.py --quick --out DIR          # a few minutes
+    python benches/paper.py --quick --out DIR          # seconds
     python benches/paper.py --out docs/results          # the full grid
     python benches/paper.py --scheduler tcp://host:8786 # on a Dask cluster
 """
