@@ -22,12 +22,12 @@ PLANNERS = ("t2", "t1", "replan")
 
 
 def run(name: str, count: int, seeds: int, paper_envs: str) -> dict:
-    scene, robot, start, goal, samples, body = load(name, paper_envs)
+    scene, robot, start, goal, samples, body, bounds = load(name, paper_envs)
     rm = mp.Roadmap.build(scene, robot, samples=samples, seed=1)
     planner = mp.RecoveryPlanner(rm, start, goal)
     rows = {p: {"query": [], "repair": [], "length": [], "success": 0, "deflected": 0} for p in PLANNERS}
     for seed in range(1, seeds + 1):
-        obstacles = mp.MovingObstacles.random(rm, count, seed=seed, body=body, avoid=start)
+        obstacles = mp.MovingObstacles.random(rm, count, seed=seed, body=body, avoid=start, bounds=bounds)
         for p in PLANNERS:
             r = planner.plan(obstacles, p)
             rows[p]["query"].append(r.metrics["query_time_s"])

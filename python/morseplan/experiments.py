@@ -27,7 +27,22 @@ import numpy as np
 from .errors import ConfigError, field_error
 
 PLANNERS = ("t2", "t1", "replan")
-DEFAULT_PAPER_ENVS = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "paper-envs"))
+
+
+def default_paper_envs() -> str:
+    """Where the authors' data is looked for: $MORSEPLAN_PAPER_ENVS, else ../shared/paper-envs
+    from the working directory (a checkout's root), else beside the package's source tree (an
+    editable install); the first that exists, or the working-directory one."""
+    candidates = [
+        os.environ.get("MORSEPLAN_PAPER_ENVS", ""),
+        os.path.join(os.getcwd(), "..", "shared", "paper-envs"),
+        os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "paper-envs"),
+    ]
+    found = [c for c in candidates if c and os.path.isdir(c)]
+    return os.path.normpath(found[0] if found else candidates[1])
+
+
+DEFAULT_PAPER_ENVS = default_paper_envs()
 
 #: Obstacle counts per scene (the paper's ranges).
 GRID: Dict[str, List[int]] = {
