@@ -29,6 +29,13 @@ fn body_space(scene: &SceneCore, model: &RobotModel) -> morseplan_core::space::C
     model.space(&scene.world.bounds, default_position_resolution(model), DEFAULT_ANGULAR_RESOLUTION)
 }
 
+impl ObstaclesCore {
+    /// `f(body, t)` for every time (outer) and body (inner).
+    fn each_body_at<T>(&self, times: &[f64], f: impl Fn(&MovingBody, f64) -> T) -> Vec<Vec<T>> {
+        times.iter().map(|&t| self.obstacles.bodies.iter().map(|b| f(b, t)).collect()).collect()
+    }
+}
+
 #[pymethods]
 impl ObstaclesCore {
     /// Bodies from explicit timed waypoints: a list of (name, robot, waypoints (n, dof),
@@ -164,38 +171,20 @@ impl ObstaclesCore {
     }
     /// Configuration of each body at each time: (len(times), bodies) list of lists.
     fn configs_at(&self, times: Vec<f64>) -> Vec<Vec<Vec<f64>>> {
-        times
-            .iter()
-            .map(|&t| {
-                self.obstacles
-                    .bodies
-                    .iter()
-                    .map(|b| {
-                        let mut q = vec![0.0; b.model.dof()];
-                        b.traj.config_at(&b.space, t, &mut q);
-                        q
-                    })
-                    .collect()
-            })
-            .collect()
+        self.each_body_at(&times, |b, t| {
+            let mut q = vec![0.0; b.model.dof()];
+            b.traj.config_at(&b.space, t, &mut q);
+            q
+        })
     }
     /// World pose [x, y, z, qw, qx, qy, qz] of every link of every body at each time.
     fn link_poses_at(&self, times: Vec<f64>) -> Vec<Vec<Vec<[f64; 7]>>> {
-        times
-            .iter()
-            .map(|&t| {
-                self.obstacles
-                    .bodies
-                    .iter()
-                    .map(|b| {
-                        let mut q = vec![0.0; b.model.dof()];
-                        let mut poses = vec![Iso::identity(); b.model.links.len()];
-                        b.poses_at(t, &mut q, &mut poses);
-                        poses.iter().map(iso_to_xyzq).collect()
-                    })
-                    .collect()
-            })
-            .collect()
+        self.each_body_at(&times, |b, t| {
+            let mut q = vec![0.0; b.model.dof()];
+            let mut poses = vec![Iso::identity(); b.model.links.len()];
+            b.poses_at(t, &mut q, &mut poses);
+            poses.iter().map(iso_to_xyzq).collect()
+        })
     }
 }
 
