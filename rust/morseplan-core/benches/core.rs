@@ -6,12 +6,12 @@
 use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
 use morseplan_core::collision::{Checker, World};
-use morseplan_core::diverse::DiverseParams;
+use morseplan_core::topology::diverse::DiverseParams;
 use morseplan_core::geometry::{Iso, Piece, V3};
 use morseplan_core::rng::Rng;
 use morseplan_core::roadmap::{BuildParams, Roadmap};
 use morseplan_core::robot::{default_position_resolution, BaseKind, Link, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
-use morseplan_core::search::SearchWs;
+use morseplan_core::graph::search::SearchWs;
 use nalgebra::{Point3, UnitQuaternion};
 use parry3d_f64::bounding_volume::Aabb;
 use std::sync::{Arc, OnceLock};
@@ -125,9 +125,9 @@ fn connect_and_query_house(bencher: Bencher) {
 fn dijkstra_full_tree_house(bencher: Bencher) {
     let rm = house_roadmap();
     let ov = rm.overlay(&START, &GOAL).unwrap();
-    let g = morseplan_core::search::QueryGraph::new(&rm.complex, &ov);
+    let g = morseplan_core::graph::search::QueryGraph::new(&rm.complex, &ov);
     let mut ws = SearchWs::default();
-    bencher.bench_local(|| morseplan_core::search::shortest_tree(&g, &Default::default(), ov.start_node(), &mut ws).dist.len());
+    bencher.bench_local(|| morseplan_core::graph::search::shortest_tree(&g, &Default::default(), ov.start_node(), &mut ws).dist.len());
 }
 
 #[divan::bench]

@@ -1,24 +1,30 @@
 //! morseplan-core: topology-driven recovery path planning among moving obstacles.
 //!
-//! Pipeline (one direction of dependency):
-//! `space <- robot <- collision <- sampling/complex <- morse <- diverse <- dynamic <- recovery`.
+//! The modules follow the pipeline, each depending only on those before it:
+//!
+//! * foundations: `error`, `rng`, `progress`, `space` (configuration space and metric);
+//! * `geometry`: solid shapes (primitives, meshes) and the static BVH;
+//! * `robot`: kinematic models and forward kinematics;
+//! * `collision`: the static world and the robot checked against it and itself;
+//! * `sampling`: free configurations and UOBPRM obstacle-surface samples;
+//! * `graph`: kd-tree, the Vietoris-Rips complex, searches over it;
+//! * `topology`: the discrete Morse function, critical points, regions, diverse paths;
+//! * `roadmap`: the roadmap a user builds once per scene and queries many times;
+//! * `spacetime`: moving bodies, their trajectories, space-time validation, traffic;
+//! * `planning`: the recovery planner (Algorithms 1 and 2), T1, replanning.
 
-pub mod bvh;
 pub mod collision;
-pub mod complex;
-pub mod diverse;
-pub mod dynamic;
 pub mod error;
 pub mod geometry;
-pub mod kdtree;
-pub mod morse;
+pub mod graph;
+pub mod planning;
 pub mod progress;
 pub mod rng;
-pub mod recovery;
 pub mod roadmap;
 pub mod robot;
 pub mod sampling;
-pub mod search;
 pub mod space;
+pub mod spacetime;
+pub mod topology;
 
 pub use error::{CoreError, ErrorKind, Result};

@@ -2,13 +2,13 @@
 //! Vietoris-Rips complex, and (by default) the Morse topology. Also connects query endpoints.
 
 use crate::collision::Checker;
-use crate::complex::{auto_radius, prm_star_k, Complex};
-use crate::diverse::{diverse_paths, DiverseParams, DiverseSet};
+use crate::graph::complex::{auto_radius, prm_star_k, Complex};
+use crate::topology::diverse::{diverse_paths, DiverseParams, DiverseSet};
 use crate::error::{fmt_config, require_positive, CoreError, Result};
-use crate::morse::{MorseParams, Topology};
+use crate::topology::morse::{MorseParams, Topology};
 use crate::progress::{report, Progress};
 use crate::sampling::sample_free;
-use crate::search::{shortest_path, GraphPath, Mask, Overlay, QueryGraph, SearchWs};
+use crate::graph::search::{shortest_path, GraphPath, Mask, Overlay, QueryGraph, SearchWs};
 use rayon::prelude::*;
 use std::sync::Arc;
 use std::time::Instant;
@@ -110,7 +110,7 @@ impl Roadmap {
         let radius = match p.radius {
             Some(r) => r,
             None => {
-                let tree = crate::kdtree::KdTree::new(&checker.space, &vertices);
+                let tree = crate::graph::kdtree::KdTree::new(&checker.space, &vertices);
                 let k = p.neighbours.unwrap_or_else(|| prm_star_k(vertices.len() / dof.max(1), dof));
                 auto_radius(&tree, &vertices, dof, k)
             }

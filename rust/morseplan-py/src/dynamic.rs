@@ -4,20 +4,19 @@ use crate::convert::{array2, iso_to_xyzq};
 use crate::errors::{field_error, guard, IntoPyResult};
 use crate::roadmap::RoadmapCore;
 use crate::scene::{RobotCore, SceneCore};
-use morseplan_core::collision::Checker;
-use morseplan_core::diverse::{DiverseParams, DiversePath};
-use morseplan_core::dynamic::{traffic, MovingBody, Obstacles, Repeat, Trajectory};
 use morseplan_core::geometry::Iso;
-use morseplan_core::recovery::{max_deflection, PlanParams, Problem, Strategy};
-use morseplan_core::roadmap::{BuildParams, NoPath, Roadmap};
+use morseplan_core::planning::query::Query;
+use morseplan_core::planning::{max_deflection, Plan, PlanParams, Planner, Strategy};
+use morseplan_core::roadmap::Roadmap;
 use morseplan_core::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
-use morseplan_core::search::{Overlay, SearchWs};
+use morseplan_core::spacetime::walks::{random_bodies, Avoid, RandomObstacles};
+use morseplan_core::spacetime::{MovingBody, Obstacles, Repeat, Trajectory};
+use morseplan_core::topology::diverse::DiverseParams;
 use morseplan_core::ErrorKind;
 use numpy::{PyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::sync::Arc;
-use std::time::Instant;
 
 /// A set of moving bodies with their trajectories (immutable once built).
 #[pyclass(module = "morseplan._core", frozen)]
@@ -88,61 +87,21 @@ impl ObstaclesCore {
         if steps <= 0 || prm_samples <= 0 || seed < 0 {
             return Err(field_error(py, ErrorKind::Obstacle, "steps/prm_samples/seed", format!("{steps}/{prm_samples}/{seed}"), "must be > 0 (seed >= 0)"));
         }
-        let model = body.robot.clone();
-        let world = scene.world.clone();
+        let p = RandomObstacles { count: count as usize, seed: seed as u64, speed, steps: steps as usize, prm_samples: prm_samples as usize };
+        let avoid = match (robot, avoid.as_deref()) {
+            (Some(r), Some(q)) => Some((r.rm.clone(), q.to_vec())),
+            _ => None,
+        };
+        let prm = prm.map(|r| r.rm.clone());
+        let (world, model) = (scene.world.clone(), body.robot.clone());
         guard(py, || {
-            let built;
-            let prm_rm: &Roadmap = match prm {
-                Some(r) => &r.rm,
-                None => {
-                    let space = body_space(scene, &model);
-                    let checker = Arc::new(Checker::new(world.clone(), model.clone(), space));
-                    let mut p = BuildParams::new(prm_samples as usize, seed as u64 ^ 0x0B57_AC1E);
-                    p.topology = false;
-                    built = py.detach(|| Roadmap::build(checker, &p)).map_err(|mut e| {
-                        e.kind = ErrorKind::Obstacle;
-                        e.reason = format!("the moving obstacle's body does not fit in the scene: {}", e.reason);
-                        e
-                    }).py(py)?;
-                    &built
-                }
-            };
-            let robot_check = robot.map(|r| r.rm.checker.clone());
-            let avoid_time = robot.map(|r| r.rm.complex.radius / speed);
-            let bodies = py.detach(|| -> Result<Vec<MovingBody>, morseplan_core::CoreError> {
-                let mut bodies = Vec::new();
-                for i in 0..count as u64 {
-                    let mut made = None;
-                    for attempt in 0..100u64 {
-                        let Some(traj) = traffic::walk_trajectory(&prm_rm.complex, seed as u64, i * 1000 + attempt, steps as usize, speed) else { break };
-                        let b = MovingBody::new(format!("obstacle{i}"), model.clone(), prm_rm.checker.space.clone(), traj)?;
-                        let clear = match (&robot_check, &avoid) {
-                            (Some(rc), Some(q)) => {
-                                // Keep the start clear while the robot crosses its first edge
-                                // (a radius at its speed): a body next to the start and heading
-                                // for it would leave no escape.
-                                let obs = Obstacles { bodies: vec![b] };
-                                let mut s = obs.scratch(rc);
-                                let horizon = avoid_time.unwrap_or(0.0);
-                                let steps = ((horizon / 0.02).ceil() as usize).clamp(1, 2000);
-                                let hit = (0..=steps).any(|k| obs.hits(rc, q, horizon * k as f64 / steps as f64, 0, &mut s));
-                                let b = obs.bodies.into_iter().next().unwrap();
-                                if hit { None } else { Some(b) }
-                            }
-                            _ => Some(b),
-                        };
-                        if let Some(b) = clear {
-                            made = Some(b);
-                            break;
-                        }
-                    }
-                    match made {
-                        Some(b) => bodies.push(b),
-                        None => return Err(morseplan_core::CoreError::obstacle("obstacles", count, format!("could not place moving obstacle {i}: its roadmap has no edge to walk on, or every walk starts on the robot"))),
-                    }
-                }
-                Ok(bodies)
-            }).py(py)?;
+            let bodies = py
+                .detach(|| {
+                    // Keep the start clear while the robot crosses its first edge (a radius at its speed).
+                    let avoid = avoid.as_ref().map(|(rm, q)| Avoid { checker: &rm.checker, start: q, horizon: rm.complex.radius / speed });
+                    random_bodies(&world, &model, &p, prm.as_deref(), avoid.as_ref())
+                })
+                .py(py)?;
             Ok(ObstaclesCore { obstacles: Arc::new(Obstacles { bodies }) })
         })
     }
@@ -193,37 +152,16 @@ impl ObstaclesCore {
 #[pyclass(module = "morseplan._core", frozen)]
 pub struct QueryCore {
     rm: Arc<Roadmap>,
-    ov: Overlay,
-    diverse: Vec<DiversePath>,
-    to_goal: Vec<f64>,
-    searches: usize,
-    prepare_s: f64,
-    no_path: Option<NoPath>,
+    q: Query,
 }
 
 impl RoadmapCore {
     pub fn prepare(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, p: DiverseParams) -> PyResult<QueryCore> {
         let rm = self.rm.clone();
         guard(py, || {
-            let t0 = Instant::now();
-            let ov = py.detach(|| rm.overlay(&start, &goal)).py(py)?;
-            let mut ws = SearchWs::default();
-            let (set, no_path) = match py.detach(|| rm.diverse_or_why(&ov, &p, &mut ws)).py(py)? {
-                Ok(set) => (set, None),
-                Err(why) => (Default::default(), Some(why)),
-            };
-            let morseplan_core::diverse::DiverseSet { paths, searches, to_goal } = set;
-            Ok(QueryCore { rm, ov, diverse: paths, to_goal, searches, prepare_s: t0.elapsed().as_secs_f64(), no_path })
+            let q = py.detach(|| Query::prepare(&rm, &start, &goal, &p)).py(py)?;
+            Ok(QueryCore { rm, q })
         })
-    }
-}
-
-fn strategy_of(planner: &str) -> Option<&'static str> {
-    match planner {
-        "t2" => Some("t2"),
-        "t1" => Some("t1"),
-        "replan" => Some("replan"),
-        _ => None,
     }
 }
 
@@ -231,28 +169,28 @@ fn strategy_of(planner: &str) -> Option<&'static str> {
 impl QueryCore {
     #[getter]
     fn prepare_time_s(&self) -> f64 {
-        self.prepare_s
+        self.q.prepare_s
     }
     #[getter]
     fn searches(&self) -> usize {
-        self.searches
+        self.q.searches
     }
     #[getter]
     fn num_paths(&self) -> usize {
-        self.diverse.len()
+        self.q.diverse.len()
     }
     /// Why no path exists in the static roadmap (empty when one does).
     #[getter]
     fn static_failure(&self) -> &'static str {
-        self.no_path.as_ref().map_or("", |w| w.message())
+        self.q.no_path.as_ref().map_or("", |w| w.message())
     }
     /// Waypoints (n, dof) of each ranked diverse path.
     fn diverse_configs<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, numpy::PyArray2<f64>>>> {
         let dof = self.rm.complex.dof;
-        self.diverse.iter().map(|d| array2(py, self.rm.path_configs(&self.ov, &d.path), dof)).collect()
+        self.q.diverse.iter().map(|d| array2(py, self.rm.path_configs(&self.q.ov, &d.path), dof)).collect()
     }
     fn diverse_info<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-        self.diverse
+        self.q.diverse
             .iter()
             .map(|d| {
                 let x = PyDict::new(py);
@@ -269,9 +207,7 @@ impl QueryCore {
     #[pyo3(signature = (obstacles, planner="t2", speed=1.0, fallback=true, labels_per_node=3, max_expansions=200_000, early_stop=true, deflect_labels=1, deflect_budget=2000))]
     #[allow(clippy::too_many_arguments)]
     fn plan<'py>(&self, py: Python<'py>, obstacles: &ObstaclesCore, planner: &str, speed: f64, fallback: bool, labels_per_node: i64, max_expansions: i64, early_stop: bool, deflect_labels: i64, deflect_budget: i64) -> PyResult<Bound<'py, PyDict>> {
-        let Some(kind) = strategy_of(planner) else {
-            return Err(field_error(py, ErrorKind::Config, "planner", planner, "unknown planner (valid: t2, t1, replan)"));
-        };
+        let kind = Planner::parse(planner).py(py)?;
         if !(speed.is_finite() && speed > 0.0) {
             return Err(field_error(py, ErrorKind::Config, "speed", speed, "must be a finite number > 0"));
         }
@@ -286,45 +222,22 @@ impl QueryCore {
         let params = PlanParams { speed, fallback, labels_per_node: labels_per_node as usize, deflect_labels: deflect_labels as usize, deflect_budget: deflect_budget as usize, max_expansions: max_expansions as usize, early_stop };
         let obs = obstacles.obstacles.clone();
         guard(py, || {
-            let (plan, elapsed) = py.detach(|| {
-                // "Replan from scratch" computes its own heuristic: it does not get the goal tree
-                // that diverse-path generation left behind.
-                let to_goal = (!self.to_goal.is_empty() && kind != "replan").then_some(&self.to_goal[..]);
-                let problem = Problem { rm: &self.rm, ov: &self.ov, obstacles: &obs, params: &params, to_goal };
-                let mut ws = SearchWs::default();
-                let t0 = Instant::now();
-                let plan = if self.no_path.is_some() && kind != "replan" {
-                    morseplan_core::recovery::Plan { strategy: Strategy::Failed, reason: self.no_path.as_ref().unwrap().message().into(), nodes: vec![], cost: f64::INFINITY, original: None, tried: vec![], checks: 0, expansions: 0 }
-                } else {
-                    match kind {
-                        "t2" => problem.recover(&self.diverse, &mut ws),
-                        "t1" => problem.t1(&self.diverse, &mut ws),
-                        _ => {
-                            let mut s = obs.scratch(&self.rm.checker);
-                            match problem.start_hit(&mut s) {
-                                Some(b) => morseplan_core::recovery::Plan { strategy: Strategy::Failed, reason: format!("the start is hit by moving obstacle '{}' at t = 0", obs.bodies[b].name), nodes: vec![], cost: f64::INFINITY, original: None, tried: vec![], checks: s.checks, expansions: 0 },
-                                None => problem.space_time_search(&mut s, &mut ws),
-                            }
-                        }
-                    }
-                };
-                (plan, t0.elapsed().as_secs_f64())
-            });
+            let (plan, elapsed) = py.detach(|| self.q.plan(&self.rm, &obs, kind, &params));
             self.plan_dict(py, &plan, elapsed, kind, speed)
         })
     }
 }
 
 impl QueryCore {
-    fn plan_dict<'py>(&self, py: Python<'py>, plan: &morseplan_core::recovery::Plan, elapsed: f64, kind: &str, speed: f64) -> PyResult<Bound<'py, PyDict>> {
+    fn plan_dict<'py>(&self, py: Python<'py>, plan: &Plan, elapsed: f64, kind: Planner, speed: f64) -> PyResult<Bound<'py, PyDict>> {
         let dof = self.rm.complex.dof;
         let d = PyDict::new(py);
         let success = plan.strategy != Strategy::Failed;
         d.set_item("success", success)?;
         d.set_item("strategy", plan.strategy.name())?;
-        d.set_item("planner", kind)?;
+        d.set_item("planner", kind.name())?;
         d.set_item("reason", plan.reason.clone())?;
-        let configs: Vec<f64> = if success { self.rm.path_configs(&self.ov, &morseplan_core::search::GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost }) } else { vec![] };
+        let configs: Vec<f64> = if success { self.rm.path_configs(&self.q.ov, &morseplan_core::graph::search::GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost }) } else { vec![] };
         // Arrival time of every waypoint at uniform speed.
         let mut times = Vec::with_capacity(plan.nodes.len());
         let mut t = 0.0;
@@ -336,12 +249,12 @@ impl QueryCore {
         }
         d.set_item("configs", array2(py, configs.clone(), dof)?)?;
         d.set_item("times", PyArray1::from_vec(py, times))?;
-        let vertices: Vec<i64> = plan.nodes.iter().map(|&v| if (v as usize) < self.ov.n { v as i64 } else { -1 }).collect();
+        let vertices: Vec<i64> = plan.nodes.iter().map(|&v| if (v as usize) < self.q.ov.n { v as i64 } else { -1 }).collect();
         d.set_item("vertices", PyArray1::from_vec(py, vertices))?;
         d.set_item("length", if success { plan.cost } else { f64::NAN })?;
         d.set_item("original", plan.original)?;
-        let original_configs = plan.original.map(|i| self.rm.path_configs(&self.ov, &self.diverse[i].path));
-        d.set_item("original_length", plan.original.map(|i| self.diverse[i].path.cost))?;
+        let original_configs = plan.original.map(|i| self.rm.path_configs(&self.q.ov, &self.q.diverse[i].path));
+        d.set_item("original_length", plan.original.map(|i| self.q.diverse[i].path.cost))?;
         let deflection = match (&original_configs, plan.strategy) {
             (Some(o), Strategy::Deflected) => max_deflection(&self.rm.checker.space, o, &configs),
             _ => 0.0,
@@ -361,9 +274,9 @@ impl QueryCore {
         d.set_item("collision_checks", plan.checks)?;
         d.set_item("expansions", plan.expansions)?;
         d.set_item("repair_time_s", elapsed)?;
-        d.set_item("prepare_time_s", self.prepare_s)?;
+        d.set_item("prepare_time_s", self.q.prepare_s)?;
         // The paper's query time: diverse paths (not needed by the replanner) plus planning.
-        d.set_item("query_time_s", elapsed + if kind == "replan" { 0.0 } else { self.prepare_s })?;
+        d.set_item("query_time_s", elapsed + if kind == Planner::Replan { 0.0 } else { self.q.prepare_s })?;
         Ok(d)
     }
 }

@@ -4,11 +4,11 @@ use crate::convert::{array2, array2_u32};
 use crate::errors::{field_error, guard, IntoPyResult};
 use crate::scene::{RobotCore, SceneCore};
 use morseplan_core::collision::Checker;
-use morseplan_core::diverse::{DiverseParams, Ranking};
+use morseplan_core::topology::diverse::{DiverseParams, Ranking};
 use morseplan_core::error::CoreError;
 use morseplan_core::roadmap::{BuildParams, Roadmap};
 use morseplan_core::robot::{default_position_resolution, DEFAULT_ANGULAR_RESOLUTION};
-use morseplan_core::search::{GraphPath, Overlay, SearchWs, NONE};
+use morseplan_core::graph::search::{GraphPath, Overlay, SearchWs, NONE};
 use morseplan_core::space::DofKind;
 use morseplan_core::ErrorKind;
 use numpy::{PyArray1, PyArray2};
@@ -69,7 +69,7 @@ impl RoadmapCore {
         Ok(d)
     }
 
-    pub fn topology(&self, py: Python<'_>) -> PyResult<&morseplan_core::morse::Topology> {
+    pub fn topology(&self, py: Python<'_>) -> PyResult<&morseplan_core::topology::morse::Topology> {
         self.rm
             .topology
             .as_ref()
@@ -346,7 +346,7 @@ impl RoadmapCore {
         Ok(PyArray1::from_vec(py, self.topology(py)?.critical.clone()))
     }
     fn critical_kinds(&self, py: Python<'_>) -> PyResult<Vec<&'static str>> {
-        use morseplan_core::morse::Extremum;
+        use morseplan_core::topology::morse::Extremum;
         Ok(self.topology(py)?.kind.iter().map(|k| if *k == Extremum::Maximum { "max" } else { "min" }).collect())
     }
     fn feasible<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyArray1<u32>>>> {

@@ -14,11 +14,11 @@
 //!   critical-point id; vertices no front reaches get none.
 
 use crate::collision::Checker;
-use crate::complex::Complex;
-use crate::kdtree::KdTree;
+use crate::graph::complex::Complex;
+use crate::graph::kdtree::KdTree;
 use crate::progress::{report, Progress};
 use crate::sampling::sample_obstacle_surface;
-use crate::search::NONE;
+use crate::graph::search::NONE;
 use rayon::prelude::*;
 use std::time::Instant;
 

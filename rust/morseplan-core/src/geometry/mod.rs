@@ -11,6 +11,8 @@
 //! shape: an axis-aligned box becomes a `Cuboid`, a convex component a `ConvexPolyhedron`,
 //! anything else a `MeshSolid`. The shape of the geometry is never approximated.
 
+pub mod bvh;
+
 use crate::error::{CoreError, Result};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use parry3d_f64::bounding_volume::Aabb;

@@ -24,9 +24,9 @@
 //! different sides are not deformable. `defer_variants = false` gives the plain rule.
 
 use crate::collision::{Checker, Scratch};
-use crate::complex::Complex;
-use crate::morse::Topology;
-use crate::search::{shortest_path_guided, shortest_tree, BitSet, GraphPath, Mask, QueryGraph, SearchWs, Tree, NONE};
+use crate::graph::complex::Complex;
+use crate::topology::morse::Topology;
+use crate::graph::search::{shortest_path_guided, shortest_tree, BitSet, GraphPath, Mask, QueryGraph, SearchWs, Tree, NONE};
 use rayon::prelude::*;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap, HashSet};
@@ -437,9 +437,9 @@ mod tests {
     #[test]
     fn shortcuts_cut_detours_that_an_edge_can_skip() {
         use crate::collision::tests::room_checker;
-        use crate::complex::Complex;
+        use crate::graph::complex::Complex;
         use crate::sampling::sample_free;
-        use crate::search::{shortest_path, Mask, Overlay};
+        use crate::graph::search::{shortest_path, Mask, Overlay};
         let c = room_checker();
         let (v, _) = sample_free(&c, 500, 7, 1_000_000, None).unwrap();
         let cx = Complex::build(&c, v, 2.5);

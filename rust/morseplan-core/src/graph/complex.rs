@@ -4,7 +4,7 @@
 //! stored as CSR adjacency; neighbour lists are sorted by id so triangles come from list merges.
 
 use crate::collision::Checker;
-use crate::kdtree::KdTree;
+use crate::graph::kdtree::KdTree;
 use crate::progress::{report, Progress};
 use rayon::prelude::*;
 

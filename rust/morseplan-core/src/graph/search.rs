@@ -2,7 +2,7 @@
 //! (the start and goal joined to the roadmap by validated edges, as two extra nodes) and with
 //! vertex and edge masks, so that a sub-complex is a mask, never a copy of the graph.
 
-use crate::complex::Complex;
+use crate::graph::complex::Complex;
 use crate::space::ConfigSpace;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};

@@ -9,7 +9,7 @@
 //! accepted. This changes the cost, never the answer: an edge is rejected exactly when one of its
 //! resolution samples collides (tested against brute force in the tests).
 
-use crate::bvh::Bvh;
+use crate::geometry::bvh::Bvh;
 use crate::geometry::{pieces_intersect, pieces_separated_by, Iso, Piece};
 use crate::robot::{Link, RobotModel};
 use crate::space::ConfigSpace;

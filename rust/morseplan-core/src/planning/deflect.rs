@@ -1,0 +1,205 @@
+//! Algorithm 2 of the paper: local deflection of the blocked segments of a path inside the
+//! regions they cross, keeping the homotopy class.
+
+use super::Problem;
+use crate::graph::search::{BitSet, GraphPath, QueryGraph, SearchWs, NONE};
+use crate::spacetime::DynScratch;
+use crate::topology::diverse::{fc_mask, DiversePath};
+use std::collections::BinaryHeap;
+
+impl Problem<'_> {
+    /// Algorithm 2: cut the path into segments between successive FC sets; for each, from the
+    /// current start s' (at its arrival time), keep the original segment when it is valid, else
+    /// search the sub-complex made of the regions the segment crosses for shortest paths from s'
+    /// to the FC set that ends it (the goal for the last), validate them cheapest first, and
+    /// when none is valid mask the edges found invalid and search again, until no path remains
+    /// (congestion: the deflection fails). FC sets blocked to produce the path stay blocked, so a
+    /// repair never costs less than the path's lower bound.
+    pub fn deflect(&self, dp: &DiversePath, bound: f64, s: &mut DynScratch, ws: &mut SearchWs) -> Option<GraphPath> {
+        let rm = self.rm;
+        let topo = rm.topology.as_ref()?;
+        let g = self.graph();
+        let nodes = &dp.path.nodes;
+        let n = rm.complex.num_vertices();
+        let fc = |v: u32| if (v as usize) < n { topo.fc_of[v as usize] } else { NONE };
+        // Segment ends: the first vertex of every run of vertices in one FC set, then the goal.
+        let mut keys = vec![0usize];
+        for k in 1..nodes.len() {
+            let c = fc(nodes[k]);
+            if c != NONE && c != fc(nodes[k - 1]) {
+                keys.push(k);
+            }
+        }
+        if *keys.last().unwrap() != nodes.len() - 1 {
+            keys.push(nodes.len() - 1);
+        }
+        let blocked = fc_mask(topo, &dp.blocked, self.ov.num_nodes());
+        let (mut cur, mut t, mut cost) = (nodes[0], 0.0, 0.0);
+        let mut out_nodes = vec![cur];
+        let mut out_edges = Vec::new();
+        for w in keys.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let last = b == nodes.len() - 1;
+            let targets: Vec<u32> = if last { vec![nodes[b]] } else { topo.feasible[fc(nodes[b]) as usize].clone() };
+            let target_cp = (!last).then(|| topo.critical_config(fc(nodes[b]) as usize));
+            // The original segment, when we are still on it and it is valid.
+            let remaining = |v: u32| self.to_goal.map_or(0.0, |h| h[v as usize]);
+            if cost + remaining(cur) >= bound {
+                return None;
+            }
+            if cur == nodes[a] {
+                let seg = &nodes[a..=b];
+                if self.valid(seg, t, s) {
+                    let c: f64 = dp.path.edges[a..b].iter().map(|&e| edge_len(&g, e)).sum();
+                    out_nodes.extend_from_slice(&seg[1..]);
+                    out_edges.extend_from_slice(&dp.path.edges[a..b]);
+                    cost += c;
+                    t += c / self.params.speed;
+                    cur = nodes[b];
+                    continue;
+                }
+            }
+            let allowed = self.sub_complex(&nodes[a..=b], &targets, cur, &blocked);
+            let budget = bound - cost;
+            let repl = self.replace_segment(&g, cur, &targets, target_cp, &allowed, &nodes[a..=b], t, budget, s, ws)?;
+            out_nodes.extend_from_slice(&repl.nodes[1..]);
+            out_edges.extend_from_slice(&repl.edges);
+            cost += repl.cost;
+            t += repl.cost / self.params.speed;
+            cur = *repl.nodes.last().unwrap();
+        }
+        Some(GraphPath { nodes: out_nodes, edges: out_edges, cost })
+    }
+
+    /// Nodes of the regions an original segment crosses, with the segment's current start and
+    /// targets, minus the blocked FC sets.
+    fn sub_complex(&self, segment: &[u32], targets: &[u32], cur: u32, blocked: &BitSet) -> BitSet {
+        let topo = self.rm.topology.as_ref().unwrap();
+        let n = self.rm.complex.num_vertices();
+        let mut regions: Vec<u32> = segment.iter().filter(|&&v| (v as usize) < n).map(|&v| topo.region[v as usize]).filter(|&r| r != NONE).collect();
+        regions.sort_unstable();
+        regions.dedup();
+        let mut allowed = BitSet::new(self.ov.num_nodes());
+        for &r in &regions {
+            for &v in &topo.members[r as usize] {
+                if !blocked.contains(v as usize) {
+                    allowed.insert(v as usize);
+                }
+            }
+        }
+        for &v in segment.iter().chain(targets).chain([&cur, &self.ov.start_node(), &self.ov.goal_node()]) {
+            if !blocked.contains(v as usize) {
+                allowed.insert(v as usize);
+            }
+        }
+        allowed
+    }
+
+    /// Lines 3-8 of Algorithm 2 for one segment: shortest paths from `from` to the targets in
+    /// the sub-complex, validated against the obstacles, invalid edges removed, until a valid
+    /// one is found or none remains. Done as one best-first search that validates each edge
+    /// lazily, when the search first wants to leave a node by it, at the time the robot would
+    /// leave: an edge found invalid is dropped for that arrival time (another arrival time may
+    /// still use it; each node keeps up to `deflect_labels` arrival times). The first target
+    /// settled is the cheapest path whose every edge is valid when it is traversed, which is
+    /// what the paper's plan / validate / remove loop converges to, without re-planning from
+    /// scratch after every invalid edge.
+    ///
+    /// A replacement must also be deformable into the original segment (`deformation_block`):
+    /// staying inside the segment's regions does not by itself keep the homotopy class when a
+    /// region wraps round a small obstacle, and the paper's Theorem 1 promises the class is
+    /// kept. Paths that cannot end below `budget` (cost so far plus the exact distance left) are
+    /// not explored, and a segment whose search validates more than `deflect_budget` edges is
+    /// declared congested.
+    #[allow(clippy::too_many_arguments)]
+    fn replace_segment(&self, g: &QueryGraph, from: u32, targets: &[u32], target_cp: Option<&[f64]>, allowed: &BitSet, original: &[u32], t: f64, budget: f64, s: &mut DynScratch, _ws: &mut SearchWs) -> Option<GraphPath> {
+        let space = &self.rm.checker.space;
+        let omega = self.rm.topology.as_ref().map_or(0.0, |tp| tp.omega);
+        let goal = self.ov.goal_node();
+        let remaining = |v: u32| self.to_goal.map_or(0.0, |h| h[v as usize]);
+        let mut is_target = BitSet::new(self.ov.num_nodes());
+        for &v in targets {
+            is_target.insert(v as usize);
+        }
+        // Lower bound on the distance to the targets (consistent).
+        let h = |v: u32| -> f64 {
+            match (targets, target_cp) {
+                ([t], _) if *t == goal => remaining(v),
+                (_, Some(cp)) => (space.distance(g.config(v), cp) - omega).max(0.0),
+                _ => 0.0,
+            }
+        };
+        struct Label {
+            node: u32,
+            cost: f64,
+            parent: usize,
+            edge: u32,
+        }
+        let mut labels = vec![Label { node: from, cost: 0.0, parent: usize::MAX, edge: NONE }];
+        let mut settled = vec![0u8; self.ov.num_nodes()];
+        let mut heap: BinaryHeap<std::cmp::Reverse<(u64, usize)>> = BinaryHeap::new();
+        heap.push(std::cmp::Reverse((h(from).to_bits(), 0)));
+        let mut seen = Vec::new();
+        let mut next = Vec::new();
+        let speed = self.params.speed;
+        let limit = self.params.deflect_labels.clamp(1, 255) as u8;
+        let mut validated = 0usize;
+        while let Some(std::cmp::Reverse((_, li))) = heap.pop() {
+            let (v, cost, parent) = (labels[li].node, labels[li].cost, labels[li].parent);
+            if settled[v as usize] >= limit {
+                continue;
+            }
+            if parent != usize::MAX {
+                validated += 1;
+                if validated > self.params.deflect_budget {
+                    return None; // congested: give this segment up
+                }
+                let u = labels[parent].node;
+                let tu = t + labels[parent].cost / speed;
+                if !self.valid(&[u, v], tu, s) {
+                    continue;
+                }
+            }
+            settled[v as usize] += 1;
+            if is_target.contains(v as usize) {
+                let mut nodes = vec![];
+                let mut edges = vec![];
+                let mut k = li;
+                while k != usize::MAX {
+                    nodes.push(labels[k].node);
+                    if labels[k].edge != NONE {
+                        edges.push(labels[k].edge);
+                    }
+                    k = labels[k].parent;
+                }
+                nodes.reverse();
+                edges.reverse();
+                if self.deformation_block(g, original, &nodes, &mut seen, &mut s.robot).is_none() {
+                    return Some(GraphPath { nodes, edges, cost });
+                }
+                continue;
+            }
+            next.clear();
+            g.for_each_neighbour(v, |u, w, e| {
+                if allowed.contains(u as usize) && settled[u as usize] < limit {
+                    next.push((u, w, e));
+                }
+            });
+            for &(u, w, e) in &next {
+                let c = cost + w;
+                let f = c + h(u);
+                if c + remaining(u) >= budget {
+                    continue;
+                }
+                labels.push(Label { node: u, cost: c, parent: li, edge: e });
+                heap.push(std::cmp::Reverse((f.to_bits(), labels.len() - 1)));
+            }
+        }
+        None
+    }
+}
+
+fn edge_len(g: &QueryGraph, e: u32) -> f64 {
+    let (a, b) = g.edge_ends(e);
+    g.cx.space.distance(g.config(a), g.config(b))
+}

@@ -1,0 +1,54 @@
+//! One query on a roadmap, prepared once (the start and goal joined to the roadmap, the ranked
+//! diverse paths) and then planned against any number of obstacle situations.
+
+use super::{Plan, PlanParams, Planner, Problem};
+use crate::error::Result;
+use crate::graph::search::{Overlay, SearchWs};
+use crate::roadmap::{NoPath, Roadmap};
+use crate::spacetime::Obstacles;
+use crate::topology::diverse::{DiverseParams, DiversePath, DiverseSet};
+use std::time::Instant;
+
+pub struct Query {
+    pub ov: Overlay,
+    pub diverse: Vec<DiversePath>,
+    /// Exact static distance of every node to the goal (empty when there is no path).
+    pub to_goal: Vec<f64>,
+    /// Shortest-path searches the diverse paths took.
+    pub searches: usize,
+    /// Seconds spent preparing (connecting and diverse paths).
+    pub prepare_s: f64,
+    /// Why start and goal cannot be joined in the static roadmap, if they cannot.
+    pub no_path: Option<NoPath>,
+}
+
+impl Query {
+    pub fn prepare(rm: &Roadmap, start: &[f64], goal: &[f64], p: &DiverseParams) -> Result<Query> {
+        let t0 = Instant::now();
+        let ov = rm.overlay(start, goal)?;
+        let mut ws = SearchWs::default();
+        let (set, no_path) = match rm.diverse_or_why(&ov, p, &mut ws)? {
+            Ok(set) => (set, None),
+            Err(why) => (DiverseSet::default(), Some(why)),
+        };
+        let DiverseSet { paths, searches, to_goal } = set;
+        Ok(Query { ov, diverse: paths, to_goal, searches, prepare_s: t0.elapsed().as_secs_f64(), no_path })
+    }
+
+    /// Plan among `obstacles` with `planner`; returns the plan and the seconds it took.
+    pub fn plan(&self, rm: &Roadmap, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> (Plan, f64) {
+        // "Replan from scratch" computes its own heuristic: it does not get the goal tree that
+        // diverse-path generation left behind.
+        let to_goal = (!self.to_goal.is_empty() && planner != Planner::Replan).then_some(&self.to_goal[..]);
+        let problem = Problem { rm, ov: &self.ov, obstacles, params, to_goal };
+        let mut ws = SearchWs::default();
+        let t0 = Instant::now();
+        let plan = match (&self.no_path, planner) {
+            (Some(why), Planner::T2 | Planner::T1) => Plan::failed(why.message()),
+            (_, Planner::T2) => problem.recover(&self.diverse, &mut ws),
+            (_, Planner::T1) => problem.t1(&self.diverse, &mut ws),
+            (_, Planner::Replan) => problem.replan(&mut ws),
+        };
+        (plan, t0.elapsed().as_secs_f64())
+    }
+}

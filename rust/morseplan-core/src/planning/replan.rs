@@ -1,0 +1,83 @@
+//! The default planner: a space-time search over the whole roadmap (also "replan from scratch").
+
+use super::{Plan, Problem, Strategy};
+use crate::graph::search::SearchWs;
+use crate::spacetime::DynScratch;
+use std::collections::BinaryHeap;
+
+impl Problem<'_> {
+    /// The default planner: best-first search over (node, arrival time) labels of the whole
+    /// roadmap, each edge validated against the moving obstacles at the time it is traversed
+    /// (no waiting, uniform speed). Edges are validated lazily, when the label they lead to is
+    /// taken from the queue, so an edge costs a validation only if the search wants it. A node
+    /// may be settled up to `labels_per_node` times with different arrival times, since
+    /// arriving later can avoid an obstacle.
+    /// Replanning from scratch: the space-time search alone, unless the start is hit.
+    pub fn replan(&self, ws: &mut SearchWs) -> Plan {
+        let mut s = self.obstacles.scratch(&self.rm.checker);
+        if let Some(p) = self.start_blocked(&mut s) {
+            return p;
+        }
+        self.space_time_search(&mut s, ws)
+    }
+
+    pub fn space_time_search(&self, s: &mut DynScratch, _ws: &mut SearchWs) -> Plan {
+        let g = self.graph();
+        let space = &self.rm.checker.space;
+        let speed = self.params.speed;
+        let goal = self.ov.goal_node();
+        let goal_cfg = g.config(goal);
+        struct Label {
+            node: u32,
+            cost: f64,
+            parent: usize,
+        }
+        let mut labels: Vec<Label> = vec![Label { node: self.ov.start_node(), cost: 0.0, parent: usize::MAX }];
+        let mut settled = vec![0u8; self.ov.num_nodes()];
+        let mut heap: BinaryHeap<std::cmp::Reverse<(u64, usize)>> = BinaryHeap::new();
+        let h = |v: u32| match self.to_goal {
+            Some(d) => d[v as usize],
+            None => space.distance(g.config(v), goal_cfg),
+        };
+        heap.push(std::cmp::Reverse((h(self.ov.start_node()).to_bits(), 0)));
+        let limit = self.params.labels_per_node.clamp(1, 255) as u8;
+        let mut expansions = 0u64;
+        while let Some(std::cmp::Reverse((_, li))) = heap.pop() {
+            let (v, cost, parent) = (labels[li].node, labels[li].cost, labels[li].parent);
+            if settled[v as usize] >= limit {
+                continue;
+            }
+            if parent != usize::MAX {
+                let u = labels[parent].node;
+                if !self.valid(&[u, v], labels[parent].cost / speed, s) {
+                    continue;
+                }
+            }
+            settled[v as usize] += 1;
+            if v == goal {
+                let mut nodes = vec![];
+                let mut k = li;
+                while k != usize::MAX {
+                    nodes.push(labels[k].node);
+                    k = labels[k].parent;
+                }
+                nodes.reverse();
+                return Plan { strategy: Strategy::Fallback, reason: String::new(), nodes, cost, original: None, tried: vec![], checks: s.checks, expansions };
+            }
+            expansions += 1;
+            if expansions as usize > self.params.max_expansions {
+                break;
+            }
+            g.for_each_neighbour(v, |u, w, _| {
+                if settled[u as usize] < limit {
+                    labels.push(Label { node: u, cost: cost + w, parent: li });
+                    heap.push(std::cmp::Reverse(((cost + w + h(u)).to_bits(), labels.len() - 1)));
+                }
+            });
+        }
+        let mut p = Plan::failed(if expansions as usize > self.params.max_expansions { "expansion budget exhausted" } else { "no space-time path exists in the roadmap" });
+        p.checks = s.checks;
+        p.expansions = expansions;
+        p
+    }
+}

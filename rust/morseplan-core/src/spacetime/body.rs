@@ -1,0 +1,235 @@
+//! Moving bodies (any robot model following a trajectory), their swept boxes for the broad
+//! phase, and the narrow phase of the robot against one body.
+
+use super::trajectory::Trajectory;
+use crate::collision::{links_clearance, links_intersect, Checker, Clearance, Scratch};
+use crate::error::{CoreError, Result};
+use crate::geometry::Iso;
+use crate::robot::RobotModel;
+use crate::space::ConfigSpace;
+use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
+use std::sync::Arc;
+
+/// A moving body: a robot model (rigid or articulated) following a trajectory.
+pub struct MovingBody {
+    pub name: String,
+    pub model: Arc<RobotModel>,
+    pub space: ConfigSpace,
+    pub traj: Trajectory,
+    /// Per link: an upper bound on the speed of any of its points (scene units per second).
+    pub link_speed: Vec<f64>,
+    /// Per trajectory segment: a world box containing the body over the whole segment.
+    pub(crate) seg_boxes: Vec<Aabb>,
+    /// Their union: the body never leaves it.
+    pub(crate) total_box: Aabb,
+}
+
+impl MovingBody {
+    pub fn new(name: String, model: Arc<RobotModel>, space: ConfigSpace, traj: Trajectory) -> Result<Self> {
+        if traj.dof != model.dof() {
+            return Err(CoreError::obstacle(format!("obstacle '{name}'.waypoints"), traj.dof, format!("the body has {} DOF", model.dof())));
+        }
+        let nl = model.links.len();
+        let mut link_speed = vec![0.0; nl];
+        let mut seg_boxes = Vec::new();
+        let mut poses = vec![Iso::identity(); nl];
+        let mut mid = vec![0.0; traj.dof];
+        for k in 0..traj.num_waypoints().saturating_sub(1) {
+            let (a, b) = (traj.waypoint(k), traj.waypoint(k + 1));
+            let dq: Vec<f64> = (0..traj.dof).map(|i| space.diff(i, a[i], b[i])).collect();
+            let dt = traj.times[k + 1] - traj.times[k];
+            space.interpolate(a, b, 0.5, &mut mid);
+            model.link_poses(&mid, &mut poses);
+            let mut bx: Option<Aabb> = None;
+            for l in 0..nl {
+                let reach = model.link_displacement(l, &dq);
+                link_speed[l] = f64::max(link_speed[l], reach / dt);
+                if let Some(lb) = model.links[l].aabb {
+                    let wb = lb.transform_by(&poses[l]).loosened(0.5 * reach);
+                    bx = Some(bx.map_or(wb, |x| x.merged(&wb)));
+                }
+            }
+            seg_boxes.push(bx.unwrap_or_else(Aabb::new_invalid));
+        }
+        if traj.num_waypoints() == 1 {
+            model.link_poses(traj.waypoint(0), &mut poses);
+            let bx = (0..nl).filter_map(|l| model.links[l].aabb.map(|b| b.transform_by(&poses[l]))).reduce(|a, b| a.merged(&b));
+            seg_boxes.push(bx.unwrap_or_else(Aabb::new_invalid));
+        }
+        let total_box = seg_boxes.iter().skip(1).fold(seg_boxes[0], |a, b| a.merged(b));
+        Ok(MovingBody { name, model, space, traj, link_speed, seg_boxes, total_box })
+    }
+
+    pub fn poses_at(&self, t: f64, q: &mut [f64], out: &mut [Iso]) {
+        self.traj.config_at(&self.space, t, q);
+        self.model.link_poses(q, out);
+    }
+
+    /// A world box holding the body at every time in [t0, t1].
+    pub fn swept_box(&self, t0: f64, t1: f64) -> Aabb {
+        if self.traj.num_waypoints() == 1 {
+            return self.seg_boxes[0];
+        }
+        let mut out: Option<Aabb> = None;
+        for (lo, hi) in self.traj.segment_ranges(t0, t1).into_iter().flatten() {
+            for b in &self.seg_boxes[lo..=hi] {
+                out = Some(out.map_or(*b, |x| x.merged(b)));
+            }
+        }
+        out.unwrap_or(self.seg_boxes[0])
+    }
+
+    /// Can the body touch `bx` at some time in [t0, t1]? The broad phase of every edge
+    /// validation: tests the segment boxes one by one, without merging or allocating.
+    pub fn may_reach(&self, t0: f64, t1: f64, bx: &Aabb) -> bool {
+        if !self.total_box.intersects(bx) {
+            return false;
+        }
+        if self.traj.num_waypoints() == 1 {
+            return true; // parked: the total box is the body's box
+        }
+        let [r0, r1] = self.traj.segment_ranges(t0, t1);
+        [r0, r1].into_iter().flatten().any(|(lo, hi)| self.seg_boxes[lo..=hi].iter().any(|b| b.intersects(bx)))
+    }
+
+    pub fn max_link_speed(&self) -> f64 {
+        self.link_speed.iter().cloned().fold(0.0, f64::max)
+    }
+}
+
+/// All moving bodies of a problem.
+#[derive(Default)]
+pub struct Obstacles {
+    pub bodies: Vec<MovingBody>,
+}
+
+
+/// Per-validation buffers for the moving bodies.
+pub struct DynScratch {
+    pub robot: Scratch,
+    pub(crate) body_q: Vec<Vec<f64>>,
+    pub(crate) body_poses: Vec<Vec<Iso>>,
+    pub(crate) robot_q: Vec<f64>,
+    /// World boxes of the robot's links at `robot.poses`.
+    pub(crate) robot_boxes: Vec<Option<Aabb>>,
+    pub checks: u64,
+}
+
+impl Obstacles {
+    pub fn scratch(&self, checker: &Checker) -> DynScratch {
+        DynScratch {
+            robot: checker.scratch(),
+            body_q: self.bodies.iter().map(|b| vec![0.0; b.model.dof()]).collect(),
+            body_poses: self.bodies.iter().map(|b| vec![Iso::identity(); b.model.links.len()]).collect(),
+            robot_q: vec![0.0; checker.space.dof()],
+            robot_boxes: Vec::new(),
+            checks: 0,
+        }
+    }
+
+    /// Does the robot at configuration q collide with body `b` at time t?
+    pub fn hits(&self, checker: &Checker, q: &[f64], t: f64, b: usize, s: &mut DynScratch) -> bool {
+        s.checks += 1;
+        let body = &self.bodies[b];
+        checker.robot.link_poses(q, &mut s.robot.poses);
+        link_world_boxes(&checker.robot, &s.robot.poses, &mut s.robot_boxes);
+        body.poses_at(t, &mut s.body_q[b], &mut s.body_poses[b]);
+        robot_vs_body(checker, body, &s.robot.poses, &s.robot_boxes, &s.body_poses[b])
+    }
+
+    /// Bodies hitting the robot at q at time t (for reports).
+    pub fn hits_any(&self, checker: &Checker, q: &[f64], t: f64, s: &mut DynScratch) -> Option<usize> {
+        (0..self.bodies.len()).find(|&b| self.hits(checker, q, t, b, s))
+    }
+
+}
+
+/// World boxes of a model's links at `poses` (None for a link without geometry).
+pub(crate) fn link_world_boxes(model: &RobotModel, poses: &[Iso], out: &mut Vec<Option<Aabb>>) {
+    out.clear();
+    out.extend(model.links.iter().zip(poses).map(|(l, p)| l.aabb.map(|b| b.transform_by(p))));
+}
+
+/// Does the robot (links at `rp`, their world boxes `rb`) touch the body (links at `bp`)?
+pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, rp: &[Iso], rb: &[Option<Aabb>], bp: &[Iso]) -> bool {
+    for (m, bl) in body.model.links.iter().enumerate() {
+        let Some(bb) = bl.aabb else { continue };
+        let bb = bb.transform_by(&bp[m]);
+        for (l, link) in checker.robot.links.iter().enumerate() {
+            let Some(rbox) = rb[l] else { continue };
+            if rbox.intersects(&bb) && links_intersect(&link.pieces, &rp[l], &bl.pieces, &bp[m]) {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+/// Like `robot_vs_body`, with margins: robot link l grown by mr[l], body link m by mb[m].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn robot_vs_body_clearance(checker: &Checker, body: &MovingBody, rp: &[Iso], rb: &[Option<Aabb>], bp: &[Iso], mr: &[f64], mb: &[f64]) -> Clearance {
+    let mut result = Clearance::Clear;
+    for (m, bl) in body.model.links.iter().enumerate() {
+        let Some(bb) = bl.aabb else { continue };
+        let bb = bb.transform_by(&bp[m]);
+        for (l, link) in checker.robot.links.iter().enumerate() {
+            let Some(rbox) = rb[l] else { continue };
+            let margin = mr[l] + mb[m];
+            if !rbox.loosened(margin).intersects(&bb) {
+                continue;
+            }
+            match links_clearance(&link.pieces, &rp[l], &bl.pieces, &bp[m], margin) {
+                Clearance::Colliding => return Clearance::Colliding,
+                Clearance::Near => result = Clearance::Near,
+                Clearance::Clear => {}
+            }
+        }
+    }
+    result
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::super::trajectory::Repeat;
+    use super::*;
+    use crate::collision::tests::{planar_box_robot, room_checker};
+    use crate::rng::Rng;
+
+    pub fn body_space(model: &RobotModel) -> ConfigSpace {
+        let c = room_checker();
+        model.space(&c.world.bounds, 0.02, 0.05)
+    }
+
+    pub fn zigzag(repeat: Repeat) -> MovingBody {
+        let model = Arc::new(planar_box_robot());
+        let space = body_space(&model);
+        let configs = vec![-6.0, -6.0, 0.0, -2.0, 4.0, 1.0, 5.0, -3.0, 2.5, 6.0, 6.0, -2.0];
+        let traj = Trajectory::new(3, configs, vec![0.0, 3.0, 7.0, 9.0], repeat, "body").unwrap();
+        MovingBody::new("z".into(), model, space, traj).unwrap()
+    }
+
+    /// The swept box of any time window holds the body at every time in it.
+    #[test]
+    fn swept_boxes_contain_the_body() {
+        for repeat in [Repeat::Hold, Repeat::PingPong, Repeat::Loop] {
+            let b = zigzag(repeat);
+            let mut rng = Rng::new(2, 9);
+            let mut q = vec![0.0; 3];
+            let mut poses = vec![Iso::identity(); 1];
+            for _ in 0..500 {
+                let t0 = rng.range(-2.0, 40.0);
+                let t1 = t0 + rng.range(0.0, 12.0);
+                let bx = b.swept_box(t0, t1);
+                for k in 0..=20 {
+                    let t = t0 + (t1 - t0) * k as f64 / 20.0;
+                    b.poses_at(t, &mut q, &mut poses);
+                    let lb = b.model.links[0].aabb.unwrap().transform_by(&poses[0]);
+                    assert!(bx.loosened(1e-9).contains(&lb), "{repeat:?} t in [{t0}, {t1}] at {t}");
+                    // The broad phase never misses a box the body touches in the window.
+                    assert!(b.may_reach(t0, t1, &lb.loosened(1e-9)), "{repeat:?} t in [{t0}, {t1}] at {t}");
+                }
+            }
+        }
+    }
+
+}

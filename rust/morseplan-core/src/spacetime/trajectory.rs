@@ -1,0 +1,177 @@
+//! Timed trajectories of moving bodies: waypoints in the body's own configuration space, linear
+//! between them, repeated back and forth, in a loop or held at the end.
+
+use crate::error::{CoreError, Result};
+use crate::space::ConfigSpace;
+
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Repeat {
+    /// Stay at the last waypoint after the last time (and at the first before the first).
+    Hold,
+    /// Back and forth along the waypoints (the paper's obstacles).
+    PingPong,
+    /// Start over at the first waypoint after the last.
+    Loop,
+}
+
+impl Repeat {
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "hold" => Ok(Repeat::Hold),
+            "pingpong" | "ping-pong" | "back-and-forth" => Ok(Repeat::PingPong),
+            "loop" => Ok(Repeat::Loop),
+            _ => Err(CoreError::obstacle("repeat", s, "unknown repeat mode (valid: hold, pingpong, loop)")),
+        }
+    }
+}
+
+/// Timed waypoints of a body, linear in configuration space between them.
+#[derive(Clone, Debug)]
+pub struct Trajectory {
+    pub dof: usize,
+    pub configs: Vec<f64>,
+    pub times: Vec<f64>,
+    pub repeat: Repeat,
+}
+
+impl Trajectory {
+    pub fn new(dof: usize, configs: Vec<f64>, times: Vec<f64>, repeat: Repeat, field: &str) -> Result<Self> {
+        if times.is_empty() || configs.len() != times.len() * dof {
+            return Err(CoreError::obstacle(format!("{field}.waypoints"), format!("{} values for {} times", configs.len(), times.len()), format!("need one configuration of {dof} values per time")));
+        }
+        if let Some(i) = configs.iter().position(|x| !x.is_finite()) {
+            return Err(CoreError::obstacle(format!("{field}.waypoints[{}]", i / dof), configs[i], "must be finite"));
+        }
+        for (i, w) in times.windows(2).enumerate() {
+            if !(w[1] > w[0]) {
+                return Err(CoreError::obstacle(format!("{field}.times[{}]", i + 1), w[1], format!("times must increase strictly (previous {})", w[0])));
+            }
+        }
+        if !times.iter().all(|t| t.is_finite()) {
+            return Err(CoreError::obstacle(format!("{field}.times"), "non-finite", "times must be finite"));
+        }
+        Ok(Trajectory { dof, configs, times, repeat })
+    }
+
+    pub fn waypoint(&self, k: usize) -> &[f64] {
+        &self.configs[k * self.dof..(k + 1) * self.dof]
+    }
+    pub fn num_waypoints(&self) -> usize {
+        self.times.len()
+    }
+    /// Does the body jump during (t0, t1]? Only a loop that restarts at a different waypoint
+    /// does; no speed bound holds across the jump.
+    pub fn jumps_within(&self, t0: f64, t1: f64) -> bool {
+        if self.repeat != Repeat::Loop || self.num_waypoints() < 2 {
+            return false;
+        }
+        let span = self.last() - self.first();
+        let cycle = |t: f64| ((t - self.first()).max(0.0) / span).floor() as i64;
+        cycle(t0) != cycle(t1)
+    }
+
+    fn first(&self) -> f64 {
+        self.times[0]
+    }
+    fn last(&self) -> f64 {
+        *self.times.last().unwrap()
+    }
+
+    /// Trajectory time corresponding to world time t (after repetition).
+    pub fn local_time(&self, t: f64) -> f64 {
+        let (t0, t1) = (self.first(), self.last());
+        let span = t1 - t0;
+        if t <= t0 || span <= 0.0 {
+            return t0;
+        }
+        match self.repeat {
+            Repeat::Hold => t.min(t1),
+            Repeat::Loop => t0 + (t - t0).rem_euclid(span),
+            Repeat::PingPong => {
+                let u = (t - t0).rem_euclid(2.0 * span);
+                t0 + if u <= span { u } else { 2.0 * span - u }
+            }
+        }
+    }
+
+    /// Configuration at world time t.
+    pub fn config_at(&self, space: &ConfigSpace, t: f64, out: &mut [f64]) {
+        let lt = self.local_time(t);
+        let n = self.num_waypoints();
+        if n == 1 {
+            out.copy_from_slice(self.waypoint(0));
+            return;
+        }
+        let k = self.times.partition_point(|&x| x <= lt).clamp(1, n - 1) - 1;
+        let (ta, tb) = (self.times[k], self.times[k + 1]);
+        let s = ((lt - ta) / (tb - ta)).clamp(0.0, 1.0);
+        space.interpolate(self.waypoint(k), self.waypoint(k + 1), s, out);
+    }
+
+    /// Ranges of segment indices covering every local time visited during [t0, t1] (at most
+    /// two; a fixed array so that the broad phase allocates nothing).
+    pub(crate) fn segment_ranges(&self, t0: f64, t1: f64) -> [Option<(usize, usize)>; 2] {
+        let n = self.num_waypoints();
+        if n < 2 {
+            return [None, None];
+        }
+        let last_seg = n - 2;
+        let span = self.last() - self.first();
+        let seg_of = |lt: f64| self.times.partition_point(|&x| x <= lt).clamp(1, n - 1) - 1;
+        let (a, b) = (self.local_time(t0), self.local_time(t1));
+        let (lo, hi) = (seg_of(a.min(b)), seg_of(a.max(b)));
+        if self.repeat == Repeat::Hold || span <= 0.0 {
+            return [Some((lo, hi)), None];
+        }
+        if t1 - t0 >= span {
+            return [Some((0, last_seg)), None];
+        }
+        // Shorter than one traversal: at most one turn (ping-pong) or one restart (loop).
+        let cycle = |t: f64| ((t - self.first()).max(0.0) / span).floor() as i64;
+        let (c0, c1) = (cycle(t0), cycle(t1));
+        if c0 == c1 {
+            return [Some((lo, hi)), None];
+        }
+        match self.repeat {
+            // a -> end, then start -> b.
+            Repeat::Loop => [Some((seg_of(a), last_seg)), Some((0, seg_of(b)))],
+            // Forward leg turning at the end (a, b both before it), or backward leg turning at
+            // the start (a, b both after it).
+            _ if c0 % 2 == 0 => [Some((lo, last_seg)), None],
+            _ => [Some((0, hi)), None],
+        }
+    }
+}
+
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn traj(repeat: Repeat) -> Trajectory {
+        let configs = vec![-6.0, -6.0, 0.0, -2.0, 4.0, 1.0, 5.0, -3.0, 2.5, 6.0, 6.0, -2.0];
+        Trajectory::new(3, configs, vec![0.0, 3.0, 7.0, 9.0], repeat, "body").unwrap()
+    }
+
+    #[test]
+    fn local_time_repeats() {
+        let t = traj(Repeat::PingPong);
+        assert_eq!(t.local_time(4.0), 4.0);
+        assert!((t.local_time(10.0) - 8.0).abs() < 1e-12);
+        assert!((t.local_time(19.0) - 1.0).abs() < 1e-12);
+        let l = traj(Repeat::Loop);
+        assert!((l.local_time(10.0) - 1.0).abs() < 1e-12);
+        let h = traj(Repeat::Hold);
+        assert_eq!(h.local_time(100.0), 9.0);
+        assert_eq!(h.local_time(-1.0), 0.0);
+    }
+
+    #[test]
+    fn bad_trajectories_are_obstacle_errors() {
+        assert!(Trajectory::new(3, vec![0.0; 6], vec![1.0, 1.0], Repeat::Hold, "b").is_err());
+        assert!(Trajectory::new(3, vec![0.0; 6], vec![2.0, 1.0], Repeat::Hold, "b").is_err());
+        assert!(Trajectory::new(3, vec![0.0; 5], vec![0.0, 1.0], Repeat::Hold, "b").is_err());
+        assert!(Trajectory::new(3, vec![f64::NAN, 0.0, 0.0], vec![0.0], Repeat::Hold, "b").is_err());
+    }
+}
