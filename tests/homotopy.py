@@ -55,3 +55,19 @@ def largest_non_homotopic_set(paths: Sequence[np.ndarray], points: Sequence[np.n
             if all(differ[(i, j)] for i, j in itertools.combinations(combo, 2)):
                 return list(combo)
     return [0] if n else []
+
+
+def distinct_label_prefix(labels: Sequence[object]) -> int:
+    """How many leading paths carry pairwise different labels (the core's `Path.homotopy`)."""
+    seen = set()
+    for n, label in enumerate(labels):
+        if label in seen:
+            return n
+        seen.add(label)
+    return len(labels)
+
+
+def pairwise_non_homotopic(paths: Sequence[np.ndarray], points: Sequence[np.ndarray]) -> List[tuple]:
+    """The pairs (i, j) of paths that this checker cannot prove non-homotopic (no obstacle point
+    separates them): empty when every pair is."""
+    return [(i, j) for i, j in itertools.combinations(range(len(paths)), 2) if not separating_points(paths[i], paths[j], points)]

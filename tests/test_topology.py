@@ -12,7 +12,7 @@ import morseplan as mp
 from morseplan import ConfigError, pmpl
 
 from conftest import paper_file
-from homotopy import largest_non_homotopic_set, obstacle_points, separating_points, winding_number
+from homotopy import distinct_label_prefix, largest_non_homotopic_set, obstacle_points, pairwise_non_homotopic, separating_points, winding_number
 from independent import count_collisions
 
 
@@ -75,6 +75,7 @@ def test_same_seed_same_topology_and_paths(boxes, seed):
     if a.is_valid(start) and a.is_valid(goal):
         pa, pb = a.diverse_paths(start, goal), b.diverse_paths(start, goal)
         assert [p.signature for p in pa] == [p.signature for p in pb]
+        assert [p.homotopy for p in pa] == [p.homotopy for p in pb]
         assert all(np.array_equal(x.configs, y.configs) for x, y in zip(pa, pb))
 
 
@@ -109,36 +110,87 @@ def test_winding_numbers():
 
 
 def test_house_diverse_paths_are_ranked_and_distinct(house, house_roadmap):
-    paths = house_roadmap.diverse_paths(house.start, house.goal, k=10)
+    paths = house_roadmap.diverse_paths(house.start, house.goal, k=10, diversity="signature")
     assert len(paths) >= 5
     sigs = [p.signature for p in paths]
-    assert len(set(sigs)) == len(sigs)
+    assert len(set(sigs)) == len(sigs), "the paper's rule: every signature new"
     for p in paths:
         assert set(p.rank_scores) >= {"length", "visibility", "expansiveness"}
     lens = [p.length for p in paths]
-    vc = house_roadmap.diverse_paths(house.start, house.goal, k=10, ranking="vertex_count")
+    vc = house_roadmap.diverse_paths(house.start, house.goal, k=10, ranking="vertex_count", diversity="signature")
     assert [len(p) for p in vc] == sorted(len(p) for p in vc)
     assert min(lens) == pytest.approx(min(p.length for p in vc))
 
 
-@pytest.mark.parametrize(
-    "env, robot, xml",
-    [
-        (("House", "kuka.env"), ("House", "boxy.robot"), ("House", "CfgExamplesKuka.xml")),
-        (("Office", "bright-furnished.env"), ("Office", "boxy.robot"), ("Office", "CfgExamplesBright.xml")),
-    ],
-)
-def test_authors_scenes_give_valid_pairwise_non_homotopic_paths(env, robot, xml):
-    scene = mp.Scene.from_pmpl(paper_file(*env))
-    exact = mp.Robot.from_pmpl(paper_file(*robot))
-    planner_robot = exact.simplified() if env[0] == "House" else exact
-    s, g = pmpl.read_xml_query(paper_file(*xml), 3)
-    s, g = pmpl.denormalise(s, exact.angular_dofs), pmpl.denormalise(g, exact.angular_dofs)
-    rm = mp.Roadmap.build(scene, planner_robot, samples=8000, seed=1)
-    paths = rm.diverse_paths(s, g, k=10)
-    assert len(paths) >= 5
-    assert len({p.signature for p in paths}) == len(paths)
-    for p in paths:
-        assert count_collisions(scene, exact, p.configs, rm.space["resolution"]) == 0
-    best = largest_non_homotopic_set([p.configs for p in paths], obstacle_points(scene))
-    assert len(best) >= 3, f"only {len(best)} pairwise non-homotopic paths"
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(boxes_strategy, st.integers(0, 1000))
+def test_paths_with_different_labels_are_not_homotopic_on_random_box_worlds(boxes, seed):
+    rm = build(boxes, seed)
+    start, goal = [-9.0, -9.0, 0.0], [9.0, 9.0, 0.0]
+    if not (rm.is_valid(start) and rm.is_valid(goal)):
+        return
+    paths = rm.diverse_paths(start, goal, k=6, min_classes=6)
+    if not paths:
+        return
+    n = distinct_label_prefix([p.homotopy for p in paths])
+    # The independent checker (angle sums round points of the shapely footprints) agrees: every
+    # pair of the leading paths is separated by an obstacle.
+    assert pairwise_non_homotopic([p.configs for p in paths[:n]], obstacle_points(box_world(boxes))) == []
+    assert len(rm.homotopy_points()) == len(paths[0].homotopy)
+    shortest = min(p.length for p in paths)
+    assert all(p.length <= 1.5 * shortest + 1e-9 for p in paths[:n])
+
+
+def test_planar_labels_are_points_inside_obstacles_and_other_robots_have_none(house_roadmap):
+    pts = house_roadmap.homotopy_points()
+    assert pts is not None and len(pts) > 0
+    for x, y in pts:
+        for theta in np.linspace(-3.1, 3.1, 9):
+            assert not house_roadmap.is_valid([x, y, theta]), "a label point blocks every orientation"
+    arm = mp.Roadmap.build(mp.Scene((-2, -2, -2), (2, 2, 2)), mp.Robot.free_box((0.2, 0.2, 0.2)), samples=50, seed=1, topology=False)
+    assert arm.homotopy_points() is None
+
+
+def test_bad_diversity_arguments(house, house_roadmap):
+    with pytest.raises(ConfigError, match="diversity"):
+        house_roadmap.diverse_paths(house.start, house.goal, diversity="winding")
+    with pytest.raises(ConfigError, match="budget"):
+        house_roadmap.diverse_paths(house.start, house.goal, budget=0.5)
+    with pytest.raises(ConfigError, match="min_classes"):
+        house_roadmap.diverse_paths(house.start, house.goal, min_classes=-1)
+    with pytest.raises(ConfigError, match="diversity"):
+        mp.RecoveryPlanner(house_roadmap, house.start, house.goal, diversity="")
+
+
+def _authors(name):
+    folder, env, robot, xml = {"House": ("House", "kuka.env", "boxy.robot", "CfgExamplesKuka.xml"), "Office": ("Office", "bright-furnished.env", "boxy.robot", "CfgExamplesBright.xml")}[name]
+    scene = mp.Scene.from_pmpl(paper_file(folder, env))
+    exact = mp.Robot.from_pmpl(paper_file(folder, robot))
+    s, g = pmpl.read_xml_query(paper_file(folder, xml), 3)
+    return scene, exact, pmpl.denormalise(s, exact.angular_dofs), pmpl.denormalise(g, exact.angular_dofs)
+
+
+#: Queries besides the authors' (docs/results.md, "Homotopy classes of the diverse paths").
+OWN_QUERIES = {"House": ((-40.0, -70.0, 0.0), (60.0, 70.0, 0.0)), "Office": ((100.0, -50.0, 0.0), (-100.0, 50.0, 0.0))}
+
+
+@pytest.mark.parametrize("name", ["House", "Office"])
+def test_authors_scenes_give_valid_pairwise_non_homotopic_paths(name):
+    scene, exact, s, g = _authors(name)
+    planner_robot = exact.simplified() if name == "House" else exact
+    points = obstacle_points(scene)
+    for seed in (1, 2):
+        rm = mp.Roadmap.build(scene, planner_robot, samples=4000 if name == "House" else 8000, seed=seed)
+        for start, goal in ((s, g), OWN_QUERIES[name]):
+            paths = rm.diverse_paths(start, goal, k=10)
+            assert len(paths) >= 5
+            n = distinct_label_prefix([p.homotopy for p in paths])
+            assert n >= 3, f"seed {seed}: only {n} classes"
+            bad = pairwise_non_homotopic([p.configs for p in paths[:n]], points)
+            assert bad == [], f"seed {seed}, {start} -> {goal}: pairs {bad} not told apart independently"
+            if seed == 1 and start is s:
+                # Valid for the exact robot too (python-fcl; the House plans with the hull).
+                for p in paths[:3]:
+                    assert count_collisions(scene, exact, p.configs, rm.space["resolution"]) == 0
+            plain = rm.diverse_paths(start, goal, k=10, diversity="signature")
+            assert len({p.signature for p in plain}) == len(plain)

@@ -15,7 +15,10 @@ class Path:
     ``configs`` are the waypoints (n x dof); consecutive waypoints are joined by straight
     C-space segments (angles the short way round). ``vertices`` holds the roadmap vertex id of
     each waypoint (-1 for the query's start and goal). A failed query has ``success=False``,
-    no waypoints and a ``reason``.
+    no waypoints and a ``reason``. Diverse paths carry their critical-point ``signature`` and,
+    for planar robots, ``homotopy``: the winding numbers, around ``Roadmap.homotopy_points()``,
+    of the path closed by the straight line back to its start (paths with different tuples are
+    not homotopic; None for other robots).
     """
 
     configs: np.ndarray
@@ -24,6 +27,7 @@ class Path:
     success: bool = True
     reason: str = ""
     signature: Tuple[int, ...] = ()
+    homotopy: Optional[Tuple[int, ...]] = None
     rank_scores: Dict[str, float] = field(default_factory=dict)
     times: Optional[np.ndarray] = None
 
@@ -40,6 +44,7 @@ class Path:
             length=float(d["length"]),
             vertices=np.asarray(d["vertices"], dtype=np.int64),
             signature=tuple(int(c) for c in d.get("signature", ())),
+            homotopy=None if d.get("homotopy") is None else tuple(int(w) for w in d["homotopy"]),
             rank_scores=dict(d.get("rank_scores", {})),
         )
 

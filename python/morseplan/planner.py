@@ -11,7 +11,7 @@ from .errors import ConfigError, field_error
 from .obstacles import MovingObstacles
 from .path import Path
 from .result import Result, obstacle_points_2d, winding
-from .roadmap import Roadmap, as_config
+from .roadmap import DIVERSITY, Roadmap, _budget, _count, as_config
 
 PLANNERS = ("t2", "t1", "replan")
 
@@ -20,15 +20,24 @@ class RecoveryPlanner:
     """One query on a roadmap: connects start and goal and computes the ranked diverse paths
     once (the static part), then plans against any number of obstacle situations."""
 
-    def __init__(self, roadmap: Roadmap, start: Sequence[float], goal: Sequence[float], k: int = 10, *, ranking: str = "paper", tolerance: float = 0.02, defer_variants: bool = True) -> None:
+    def __init__(self, roadmap: Roadmap, start: Sequence[float], goal: Sequence[float], k: int = 10, *, ranking: str = "paper", tolerance: float = 0.02, diversity: str = "homotopy", budget: float = 1.5, min_classes: int = 3) -> None:
+        """``diversity``, ``budget`` and ``min_classes`` choose the diverse paths as in
+        Roadmap.diverse_paths ("homotopy": pairwise different homotopy classes first;
+        "signature": the paper's rule)."""
         if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k <= 0:
             raise field_error(ConfigError, "k", k, "must be an integer > 0")
+        if diversity not in DIVERSITY:
+            raise field_error(ConfigError, "diversity", diversity, f"unknown diversity (valid: {', '.join(DIVERSITY)})")
         self.roadmap = roadmap
         self.start = np.asarray(as_config(start, "start", roadmap.dof))
         self.goal = np.asarray(as_config(goal, "goal", roadmap.dof))
-        self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), int(k), ranking, float(tolerance), bool(defer_variants))
+        self.diversity = diversity
+        self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), int(k), ranking, float(tolerance), diversity, _budget(budget), _count("min_classes", min_classes))
         info = self._q.diverse_info()
-        self.diverse = [Path(np.asarray(c), float(i["length"]), signature=tuple(i["signature"])) for c, i in zip(self._q.diverse_configs(), info)]
+        self.diverse = [
+            Path(np.asarray(c), float(i["length"]), signature=tuple(i["signature"]), homotopy=None if i["homotopy"] is None else tuple(i["homotopy"]))
+            for c, i in zip(self._q.diverse_configs(), info)
+        ]
 
     @property
     def prepare_time_s(self) -> float:

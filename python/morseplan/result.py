@@ -47,6 +47,10 @@ def _jsonable(x: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
+def _listed(t: Optional[tuple]) -> Optional[List[int]]:
+    return None if t is None else [int(x) for x in t]
+
+
 def _finite(x: Optional[float]) -> Optional[float]:
     return None if x is None or not math.isfinite(float(x)) else float(x)
 
@@ -128,8 +132,8 @@ class Result:
             "robot": getattr(self.robot, "name", None),
             "dof": int(self.path.configs.shape[1]) if self.path.configs.ndim == 2 and self.path.configs.size else (self.robot.dof if self.robot else None),
             "path": {"configs": np.asarray(self.path.configs).tolist(), "times": [] if self.path.times is None else np.asarray(self.path.times).tolist()},
-            "original": None if self.original is None else {"configs": self.original.configs.tolist(), "length": self.original.length, "signature": list(self.original.signature)},
-            "diverse": [{"length": p.length, "signature": list(p.signature), "waypoints": len(p)} for p in self.diverse],
+            "original": None if self.original is None else {"configs": self.original.configs.tolist(), "length": self.original.length, "signature": list(self.original.signature), "homotopy": _listed(self.original.homotopy)},
+            "diverse": [{"length": p.length, "signature": list(p.signature), "homotopy": _listed(p.homotopy), "waypoints": len(p)} for p in self.diverse],
             "tried": self.tried,
             "metrics": m,
             "obstacles": [] if self.obstacles is None else [

@@ -45,6 +45,28 @@ def _positive_float(name: str, v: object) -> Optional[float]:
     return f
 
 
+#: Diversity rules of diverse paths (see Roadmap.diverse_paths).
+DIVERSITY = ("homotopy", "signature")
+
+
+def _budget(v: object) -> float:
+    """A length budget (a multiple of the shortest length): a finite number >= 1."""
+    try:
+        f = float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise field_error(ConfigError, "budget", v, "must be a number >= 1") from None
+    if not np.isfinite(f) or f < 1.0:
+        raise field_error(ConfigError, "budget", v, "must be a finite number >= 1 (a multiple of the shortest length)")
+    return f
+
+
+def _count(name: str, v: object) -> int:
+    """An integer >= 0, or a ConfigError naming the field."""
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or int(v) < 0:
+        raise field_error(ConfigError, name, v, "must be an integer >= 0")
+    return int(v)
+
+
 def _build_with_progress(args: tuple) -> _core.RoadmapCore:
     """Run the core build in a thread (it releases the GIL) and draw its progress."""
     import threading
@@ -232,18 +254,35 @@ class Roadmap:
         d = self._core.query(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof))
         return Path.from_core(d) if d["success"] else Path.failed(self.dof, d["reason"])
 
-    def diverse_paths(self, start: Sequence[float], goal: Sequence[float], k: int = 10, *, ranking: str = "paper", tolerance: float = 0.02, max_searches: Optional[int] = None, defer_variants: bool = True) -> List[Path]:
-        """Up to k paths with distinct critical-point signatures, ranked (paper's ranking:
-        length, then node visibility within ``tolerance``, then edge expansiveness; or
-        ``ranking="vertex_count"``, the authors' code). A candidate that can be deformed into a kept path
-        (visibility deformation: a homotopic variant) is used only to fill up the k slots;
-        ``defer_variants=False`` keeps every new signature in cost order (the plain rule).
-        An empty list when start and goal cannot be joined."""
+    def diverse_paths(self, start: Sequence[float], goal: Sequence[float], k: int = 10, *, ranking: str = "paper", tolerance: float = 0.02, max_searches: Optional[int] = None, diversity: str = "homotopy", budget: float = 1.5, min_classes: int = 3) -> List[Path]:
+        """Up to k diverse paths, ranked (paper's ranking: length, then node visibility within
+        ``tolerance``, then edge expansiveness; or ``ranking="vertex_count"``, the authors' code).
+
+        ``diversity="homotopy"`` (default): the paths kept first are in pairwise different
+        homotopy classes and no longer than ``budget`` times the shortest; variants with new
+        signatures fill the remaining slots, after them. For a planar robot the classes are
+        exact (winding numbers around the obstacles, ``Path.homotopy``): the first
+        min(``min_classes``, N) paths are pairwise non-homotopic, N the classes of roadmap paths
+        within the budget (an exhaustive search runs when cheaper candidates give fewer;
+        ``min_classes=k`` makes the first min(k, N) the cheapest classes). In other dimensions a
+        candidate that can be deformed into a kept path (visibility deformation) is a variant.
+        ``diversity="signature"``: the paper's plain rule, every new critical-point signature in
+        cost order. An empty list when start and goal cannot be joined."""
         k = _positive_int("k", k)  # type: ignore[assignment]
         if max_searches is not None:
             max_searches = _positive_int("max_searches", max_searches)
-        d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), k, ranking, float(tolerance), max_searches, bool(defer_variants))
+        if diversity not in DIVERSITY:
+            raise field_error(ConfigError, "diversity", diversity, f"unknown diversity (valid: {', '.join(DIVERSITY)})")
+        budget = _budget(budget)
+        min_classes = _count("min_classes", min_classes)
+        d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), k, ranking, float(tolerance), max_searches, diversity, budget, min_classes)
         return [Path.from_core(p) for p in d["paths"]]
+
+    def homotopy_points(self) -> Optional[np.ndarray]:
+        """The points (m, 2) in the plane of a planar robot's (x, y) around which
+        ``Path.homotopy`` counts winding numbers: one inside each static obstacle piece that
+        blocks the robot at every orientation. None for other robots."""
+        return self._core.homotopy_points()
 
     @property
     def topology(self) -> Topology:

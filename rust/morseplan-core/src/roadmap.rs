@@ -6,6 +6,7 @@ use crate::graph::complex::{auto_radius, prm_star_k, Complex};
 use crate::topology::diverse::{diverse_paths, DiverseParams, DiverseSet};
 use crate::error::{fmt_config, require_positive, CoreError, Result};
 use crate::topology::morse::{MorseParams, Topology};
+use crate::topology::winding::PlanarLabels;
 use crate::progress::{report, Progress};
 use crate::sampling::sample_free;
 use crate::graph::search::{shortest_path, GraphPath, Mask, Overlay, QueryGraph, SearchWs};
@@ -201,12 +202,17 @@ impl Roadmap {
 
     /// Ranked diverse paths for a connected query (needs the topology).
     pub fn diverse(&self, ov: &Overlay, p: &DiverseParams, ws: &mut SearchWs) -> Result<DiverseSet> {
-        if p.k == 0 {
-            return Err(CoreError::config("k", 0, "must be > 0"));
-        }
+        p.validate()?;
         let topo = self.topology.as_ref().ok_or_else(|| CoreError::config("topology", "None", "the roadmap was built without topology (topology=False)"))?;
         let g = QueryGraph::new(&self.complex, ov);
-        Ok(diverse_paths(&g, topo, &self.checker, p, ws))
+        let labels = self.homotopy_labels();
+        Ok(diverse_paths(&g, topo, &self.checker, labels.as_ref(), p, ws))
+    }
+
+    /// The winding-number label points of a planar robot (`topology::winding`), None for other
+    /// robots. Cheap (one containment test per obstacle piece and height, a few per mesh).
+    pub fn homotopy_labels(&self) -> Option<PlanarLabels> {
+        PlanarLabels::new(&self.checker)
     }
 
     /// Ranked diverse paths, or why the query has no path at all. Generation finds out by

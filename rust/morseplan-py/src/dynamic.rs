@@ -197,6 +197,7 @@ impl QueryCore {
                 x.set_item("length", d.path.cost)?;
                 x.set_item("signature", d.signature.clone())?;
                 x.set_item("lower_bound", d.lower_bound)?;
+                x.set_item("homotopy", d.homotopy.clone())?;
                 Ok(x)
             })
             .collect()

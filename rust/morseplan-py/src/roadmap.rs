@@ -4,7 +4,7 @@ use crate::convert::{array2, array2_u32};
 use crate::errors::{field_error, guard, IntoPyResult};
 use crate::scene::{RobotCore, SceneCore};
 use morseplan_core::collision::Checker;
-use morseplan_core::topology::diverse::{DiverseParams, Ranking};
+use morseplan_core::topology::diverse::{DiverseParams, Diversity, Ranking};
 use morseplan_core::error::CoreError;
 use morseplan_core::roadmap::{BuildParams, Roadmap};
 use morseplan_core::robot::{default_position_resolution, DEFAULT_ANGULAR_RESOLUTION};
@@ -270,16 +270,16 @@ impl RoadmapCore {
     }
 
     /// Ranked diverse paths: a list of dicts with configs, vertices, length, signature,
-    /// rank_scores; plus the number of searches and the failure reason if none.
-    #[pyo3(signature = (start, goal, k=10, ranking="paper", tolerance=0.02, max_searches=None, defer_variants=true))]
+    /// homotopy (winding numbers, planar robots; None otherwise), rank_scores; plus the number
+    /// of searches, what the class search found, and the failure reason if none.
+    #[pyo3(signature = (start, goal, k=10, ranking="paper", tolerance=0.02, max_searches=None, diversity="homotopy", budget=1.5, min_classes=3))]
     #[allow(clippy::too_many_arguments)]
-    fn diverse_paths<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>, k: i64, ranking: &str, tolerance: f64, max_searches: Option<i64>, defer_variants: bool) -> PyResult<Bound<'py, PyDict>> {
+    fn diverse_paths<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>, k: i64, ranking: &str, tolerance: f64, max_searches: Option<i64>, diversity: &str, budget: f64, min_classes: i64) -> PyResult<Bound<'py, PyDict>> {
         guard(py, || {
-            if k <= 0 {
-                return Err(field_error(py, ErrorKind::Config, "k", k, "must be > 0"));
+            let mut p = diverse_params(py, k, ranking, tolerance, diversity, budget, min_classes)?;
+            if let Some(m) = max_searches {
+                p.max_searches = m.max(1) as usize;
             }
-            let ranking = parse_ranking(ranking, tolerance).py(py)?;
-            let p = DiverseParams { k: k as usize, max_searches: max_searches.map(|m| m.max(1) as usize).unwrap_or(25 * k as usize), ranking, defer_variants };
             let rm = self.rm.clone();
             let ov = py.detach(|| rm.overlay(&start, &goal)).py(py)?;
             let out = PyDict::new(py);
@@ -288,16 +288,17 @@ impl RoadmapCore {
                 Err(why) => {
                     out.set_item("paths", Vec::<Bound<PyDict>>::new())?;
                     out.set_item("searches", 0)?;
+                    out.set_item("classes", py.None())?;
                     out.set_item("reason", why.message())?;
                     return Ok(out);
                 }
             };
-            let (paths, searches) = (set.paths, set.searches);
             let mut list = Vec::new();
-            for dp in &paths {
+            for dp in &set.paths {
                 let d = self.path_dict(py, &ov, &dp.path)?;
                 d.set_item("signature", dp.signature.clone())?;
                 d.set_item("blocked", dp.blocked.clone())?;
+                d.set_item("homotopy", dp.homotopy.clone())?;
                 let s = PyDict::new(py);
                 s.set_item("length", dp.scores.length)?;
                 s.set_item("visibility", dp.scores.visibility)?;
@@ -307,22 +308,39 @@ impl RoadmapCore {
                 list.push(d);
             }
             out.set_item("paths", list)?;
-            out.set_item("searches", searches)?;
+            out.set_item("searches", set.searches)?;
+            match &set.classes {
+                Some(c) => {
+                    let d = PyDict::new(py);
+                    d.set_item("found", c.found)?;
+                    d.set_item("exhausted", c.exhausted)?;
+                    d.set_item("settled", c.settled)?;
+                    out.set_item("classes", d)?;
+                }
+                None => out.set_item("classes", py.None())?,
+            }
             out.set_item("reason", "")?;
             Ok(out)
         })
     }
 
     /// Connect a query and compute its ranked diverse paths (the static part of planning).
-    #[pyo3(signature = (start, goal, k=10, ranking="paper", tolerance=0.02, defer_variants=true))]
-    fn prepare_query(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, k: i64, ranking: &str, tolerance: f64, defer_variants: bool) -> PyResult<crate::dynamic::QueryCore> {
-        if k <= 0 {
-            return Err(field_error(py, ErrorKind::Config, "k", k, "must be > 0"));
-        }
-        let mut p = DiverseParams::new(k as usize);
-        p.ranking = parse_ranking(ranking, tolerance).py(py)?;
-        p.defer_variants = defer_variants;
+    #[pyo3(signature = (start, goal, k=10, ranking="paper", tolerance=0.02, diversity="homotopy", budget=1.5, min_classes=3))]
+    #[allow(clippy::too_many_arguments)]
+    fn prepare_query(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, k: i64, ranking: &str, tolerance: f64, diversity: &str, budget: f64, min_classes: i64) -> PyResult<crate::dynamic::QueryCore> {
+        let p = diverse_params(py, k, ranking, tolerance, diversity, budget, min_classes)?;
         self.prepare(py, start, goal, p)
+    }
+
+    /// The winding-number label points (m, 2) of a planar robot, in the plane of its (x, y)
+    /// DOFs: entry i of a path's `homotopy` is its winding number around point i. None for
+    /// other robots or when no obstacle holds a label point.
+    fn homotopy_points<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+        let rm = self.rm.clone();
+        match py.detach(|| rm.homotopy_labels()) {
+            Some(l) => Ok(Some(array2(py, l.points.iter().flat_map(|p| *p).collect(), 2)?)),
+            None => Ok(None),
+        }
     }
 
     // ----- topology -----
@@ -371,6 +389,25 @@ impl RoadmapCore {
     fn uobprm_segments(&self, py: Python<'_>) -> PyResult<usize> {
         Ok(self.topology(py)?.segments)
     }
+}
+
+/// Diverse-path parameters from Python's arguments, checked (k > 0, known names, budget >= 1,
+/// min_classes >= 0).
+#[allow(clippy::too_many_arguments)]
+fn diverse_params(py: Python<'_>, k: i64, ranking: &str, tolerance: f64, diversity: &str, budget: f64, min_classes: i64) -> PyResult<DiverseParams> {
+    if k <= 0 {
+        return Err(field_error(py, ErrorKind::Config, "k", k, "must be > 0"));
+    }
+    if min_classes < 0 {
+        return Err(field_error(py, ErrorKind::Config, "min_classes", min_classes, "must be >= 0"));
+    }
+    let mut p = DiverseParams::new(k as usize);
+    p.ranking = parse_ranking(ranking, tolerance).py(py)?;
+    p.diversity = Diversity::parse(diversity).py(py)?;
+    p.budget = budget;
+    p.min_classes = min_classes as usize;
+    p.validate().py(py)?;
+    Ok(p)
 }
 
 pub fn parse_ranking(name: &str, tolerance: f64) -> Result<Ranking, CoreError> {

@@ -31,7 +31,7 @@ impl Query {
             Ok(set) => (set, None),
             Err(why) => (DiverseSet::default(), Some(why)),
         };
-        let DiverseSet { paths, searches, to_goal } = set;
+        let DiverseSet { paths, searches, to_goal, .. } = set;
         Ok(Query { ov, diverse: paths, to_goal, searches, prepare_s: t0.elapsed().as_secs_f64(), no_path })
     }
 
