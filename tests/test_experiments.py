@@ -13,15 +13,15 @@ import morseplan as mp
 from morseplan import ConfigError, ObstacleError, cli, experiments
 
 
-def test_five_builtin_scenes_are_listed(capsys):
-    assert set(mp.scenes.names()) == {"office", "house", "pipes", "pipes-hetero", "tabletop"}
+def test_builtin_scenes_are_listed(capsys):
+    assert set(mp.scenes.names()) == {"office", "house", "pipes", "pipes-hetero", "tabletop", "arm"}
     assert cli.main(["scenes"]) == 0
     out = capsys.readouterr().out
-    for name, dof in (("office", 3), ("house", 3), ("pipes", 9), ("pipes-hetero", 9), ("tabletop", 14)):
+    for name, dof in (("office", 3), ("house", 3), ("pipes", 9), ("pipes-hetero", 9), ("tabletop", 14), ("arm", 7)):
         assert name in out and f"{dof:>2} DOF" in out
 
 
-@pytest.mark.parametrize("name", ["office", "house", "pipes", "pipes-hetero", "tabletop"])
+@pytest.mark.parametrize("name", ["office", "house", "pipes", "pipes-hetero", "tabletop", "arm"])
 def test_default_queries_are_valid_and_their_straight_line_is_blocked(name):
     b = mp.scenes.load(name)
     rm = mp.Roadmap.build(b.scene, b.robot, samples=30, seed=0, topology=False)

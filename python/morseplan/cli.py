@@ -55,7 +55,7 @@ def cmd_scenes(args: argparse.Namespace) -> int:
 def build_roadmap(args: argparse.Namespace, scene, robot, samples: int, progress: bool = False):
     from .roadmap import Roadmap
 
-    return Roadmap.build(scene, robot, samples=args.samples or samples, seed=args.seed, progress=progress)
+    return Roadmap.build(scene, robot, samples=args.samples or samples, seed=args.seed, progress=progress, validation=args.validation)
 
 
 def _builtin_obstacles(args: argparse.Namespace):
@@ -154,6 +154,7 @@ def parser() -> argparse.ArgumentParser:
         sp.add_argument("--samples", type=int, default=None, help="roadmap samples (default: the scene's)")
         sp.add_argument("--seed", type=int, default=1)
         sp.add_argument("-k", type=int, default=10, help="number of diverse paths")
+        sp.add_argument("--validation", choices=["certified", "resolution"], default="certified", help="certified: every motion proven collision-free over its whole continuum (default); resolution: every configuration at the resolution valid (the paper's rule)")
 
     run = sub.add_parser("run", help="build the roadmap and plan the scene's query among moving obstacles (the main job)")
     common(run)

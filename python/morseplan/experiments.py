@@ -102,7 +102,8 @@ def run_job(scene_name: str, seed: int, counts: Sequence[int], planners: Sequenc
 
     scene, robot, start, goal, default_samples, body, bounds = load_scene(scene_name, paper_envs)
     n = samples or default_samples
-    rm = mp.Roadmap.build(scene, robot, samples=n, seed=seed)
+    # The paper's rule for motions (every configuration at the resolution): Table 1's fidelity.
+    rm = mp.Roadmap.build(scene, robot, samples=n, seed=seed, validation="resolution")
     planner = mp.RecoveryPlanner(rm, start, goal)
     topo = rm.topology
     rows = []

@@ -45,7 +45,16 @@ def _positive_float(name: str, v: object) -> Optional[float]:
     return f
 
 
-def _build_with_progress(args: tuple) -> _core.RoadmapCore:
+VALIDATIONS = ("certified", "resolution")
+
+
+def _validation(v: object) -> str:
+    if v not in VALIDATIONS:
+        raise field_error(ConfigError, "validation", v, f"unknown validation mode (valid: {', '.join(VALIDATIONS)})")
+    return str(v)
+
+
+def _build_with_progress(args: tuple, validation: str) -> _core.RoadmapCore:
     """Run the core build in a thread (it releases the GIL) and draw its progress."""
     import threading
 
@@ -56,7 +65,7 @@ def _build_with_progress(args: tuple) -> _core.RoadmapCore:
 
     def work() -> None:
         try:
-            box["core"] = _core.RoadmapCore.build(*args, progress=prog)
+            box["core"] = _core.RoadmapCore.build(*args, progress=prog, validation=validation)
         except BaseException as e:  # re-raised in the caller's thread
             box["error"] = e
 
@@ -136,18 +145,25 @@ class Roadmap:
         obstacle_points: Optional[int] = None,
         segment_length: Optional[float] = None,
         progress: bool = False,
+        validation: str = "certified",
     ) -> "Roadmap":
         """Sample ``samples`` free configurations (seeded), join those within ``radius`` (chosen
         from the data when None: the median distance to the PRM* k-th neighbour) by validated
         straight edges, and compute the Morse topology unless ``topology=False``.
-        ``progress=True`` draws a progress bar on stderr while the core works."""
+        ``progress=True`` draws a progress bar on stderr while the core works.
+
+        ``validation`` says when a motion is valid, for every motion the roadmap and its
+        planners use: ``"certified"`` (default) when every point of it is proven collision-free
+        (clearance against how far the robot can move; unprovable near-contacts are refused);
+        ``"resolution"`` when every configuration at the resolution is (the paper's rule, used
+        by the experiments). See docs/conventions.md."""
         samples = _positive_int("samples", samples)  # type: ignore[assignment]
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or int(seed) < 0:
             raise field_error(ConfigError, "seed", seed, "must be an integer >= 0")
         params = dict(samples=samples, seed=int(seed), radius=_positive_float("radius", radius), neighbours=_positive_int("neighbours", neighbours, True),
                       omega=_positive_float("omega", omega), critical_radius=_positive_float("critical_radius", critical_radius),
                       obstacle_points=_positive_int("obstacle_points", obstacle_points, True), segment_length=_positive_float("segment_length", segment_length),
-                      topology=bool(topology))
+                      topology=bool(topology), validation=_validation(validation))
         res = None
         if resolution is not None:
             if len(resolution) != 2:
@@ -158,7 +174,7 @@ class Roadmap:
             raise field_error(ConfigError, "weights", w, f"needs {robot.dof} values")
         args = (scene.core(), robot.core(), samples, int(seed), params["radius"], params["neighbours"], res, w,
                 params["topology"], params["omega"], params["critical_radius"], params["obstacle_points"], params["segment_length"])
-        core = _build_with_progress(args) if progress else _core.RoadmapCore.build(*args)
+        core = _build_with_progress(args, validation) if progress else _core.RoadmapCore.build(*args, validation=validation)
         params["resolution"] = res
         params["weights"] = w
         return cls(core, scene, robot, params)
@@ -179,6 +195,11 @@ class Roadmap:
     @property
     def num_components(self) -> int:
         return self._core.num_components
+
+    @property
+    def validation(self) -> str:
+        """The motion validation rule: "certified" or "resolution"."""
+        return self._core.validation
 
     @property
     def radius(self) -> float:

@@ -29,7 +29,11 @@ class Link:
 
 @dataclass(eq=False)
 class Joint:
-    """child pose = parent pose @ origin @ motion(q) @ post; motion about/along ``axis``."""
+    """child pose = parent pose @ origin @ motion(q) @ post; motion about/along ``axis``.
+
+    A ``fixed`` joint has no axis (whatever ``axis`` holds is ignored). ``mimic`` = (name of the
+    joint followed, multiplier, offset): the joint's value is multiplier * value + offset and it
+    adds no DOF (URDF ``<mimic>``)."""
 
     name: str
     parent: int
@@ -40,6 +44,12 @@ class Joint:
     lower: float = -math.pi
     upper: float = math.pi
     post: np.ndarray = field(default_factory=lambda: np.eye(4))
+    mimic: Optional[Tuple[str, float, float]] = None
+
+    @property
+    def is_dof(self) -> bool:
+        """Does the joint add a DOF (movable and not a mimic)?"""
+        return self.type != "fixed" and self.mimic is None
 
 
 class Robot:
@@ -60,17 +70,17 @@ class Robot:
     # -- structure
     @property
     def dof(self) -> int:
-        return BASES[self.base] + sum(1 for j in self.joints if j.type != "fixed")
+        return BASES[self.base] + sum(1 for j in self.joints if j.is_dof)
 
     @property
     def dof_names(self) -> List[str]:
         base = {"fixed": [], "planar2": ["x", "y"], "planar": ["x", "y", "theta"], "free": ["x", "y", "z", "roll", "pitch", "yaw"]}[self.base]
-        return base + [j.name for j in self.joints if j.type != "fixed"]
+        return base + [j.name for j in self.joints if j.is_dof]
 
     @property
     def angular_dofs(self) -> List[bool]:
         base = {"fixed": [], "planar2": [False, False], "planar": [False, False, True], "free": [False] * 3 + [True] * 3}[self.base]
-        return base + [j.type in ("revolute", "continuous") for j in self.joints if j.type != "fixed"]
+        return base + [j.type in ("revolute", "continuous") for j in self.joints if j.is_dof]
 
     @property
     def is_planar(self) -> bool:
@@ -90,7 +100,8 @@ class Robot:
                         kind, dims = primitive_args(p.shape)
                         b.add_primitive(idx, kind, dims, pose)
             for j in self.joints:
-                b.add_joint(j.name, int(j.parent), int(j.child), j.type, as_pose(j.origin, f"joint '{j.name}'.origin"), [float(x) for x in j.axis], as_pose(j.post, f"joint '{j.name}'.post"), float(j.lower), float(j.upper))
+                mimic = None if j.mimic is None or j.type == "fixed" else (str(j.mimic[0]), float(j.mimic[1]), float(j.mimic[2]))
+                b.add_joint(j.name, int(j.parent), int(j.child), j.type, as_pose(j.origin, f"joint '{j.name}'.origin"), [float(x) for x in j.axis], as_pose(j.post, f"joint '{j.name}'.post"), float(j.lower), float(j.upper), mimic)
             for a, c in self.ignore_pairs:
                 b.ignore_pair(int(a), int(c))
             self._core = b.build()
@@ -174,9 +185,13 @@ class Robot:
         return cls(name, data.bodies[root].kind, links, joints)
 
     @classmethod
-    def from_urdf(cls, path: Union[str, os.PathLike], *, base_pose: object = None, ignore_pairs: Sequence[Tuple[str, str]] = ()) -> "Robot":
+    def from_urdf(cls, path: Union[str, os.PathLike], *, srdf: Optional[Union[str, os.PathLike]] = None, base_pose: object = None, ignore_pairs: Sequence[Tuple[str, str]] = ()) -> "Robot":
         """Load a URDF (with yourdfpy) as a fixed-base tree. Collision geometry is used (visual
-        geometry when a link has none); meshes are loaded with trimesh."""
+        geometry when a link has none); meshes are loaded with trimesh; a link whose collision
+        geometry is all spheres is checked as spheres (the fast path). Fixed joints ignore their
+        axis; ``mimic`` joints follow the joint they name and add no DOF. ``srdf``: a MoveIt SRDF
+        whose ``disable_collisions`` pairs are excluded from self-collision checks (added to
+        ``ignore_pairs``)."""
         path = os.fspath(path)
         if not os.path.isfile(path):
             raise field_error(RobotError, "urdf", path, "file not found")
@@ -225,17 +240,44 @@ class Robot:
                 if j.limit is None or j.limit.lower is None or j.limit.upper is None:
                     raise field_error(RobotError, f"urdf joint '{j.name}'.limit", None, "revolute and prismatic joints need lower and upper limits")
                 lower, upper = float(j.limit.lower), float(j.limit.upper)
-            axis = tuple(float(a) for a in (j.axis if j.axis is not None else (1.0, 0.0, 0.0)))
+            # URDF's default axis is x; a fixed joint's axis means nothing (often "0 0 0").
+            axis = (0.0, 0.0, 1.0) if jtype == "fixed" else tuple(float(a) for a in (j.axis if j.axis is not None else (1.0, 0.0, 0.0)))
             origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=np.float64)
-            joints.append(Joint(j.name, index[j.parent], index[j.child], jtype, origin, axis, lower, upper))
+            mimic = None
+            if j.mimic is not None and jtype != "fixed":
+                mult = 1.0 if j.mimic.multiplier is None else float(j.mimic.multiplier)
+                off = 0.0 if j.mimic.offset is None else float(j.mimic.offset)
+                mimic = (str(j.mimic.joint), mult, off)
+            joints.append(Joint(j.name, index[j.parent], index[j.child], jtype, origin, axis, lower, upper, mimic=mimic))
         # Keep the URDF's joint order for DOFs, but parents must be placed before children:
         # the core sorts the tree itself.
+        pairs = list(ignore_pairs) + (read_srdf_disabled_pairs(os.fspath(srdf)) if srdf is not None else [])
         ignore = []
-        for a, b in ignore_pairs:
+        for a, b in pairs:
             if a not in index or b not in index:
-                raise field_error(RobotError, "ignore_pairs", (a, b), "unknown link name")
+                unknown = a if a not in index else b
+                raise field_error(RobotError, "srdf" if srdf is not None and (a, b) not in ignore_pairs else "ignore_pairs", (a, b), f"names a link that the URDF does not have: {unknown!r}")
             ignore.append((index[a], index[b]))
         return cls(model.name or os.path.basename(path), "fixed", links, joints, base_pose=base_pose, ignore_pairs=ignore)
+
+
+def read_srdf_disabled_pairs(path: str) -> List[Tuple[str, str]]:
+    """The ``<disable_collisions link1=... link2=...>`` pairs of a MoveIt SRDF file."""
+    import xml.etree.ElementTree as ET
+
+    if not os.path.isfile(path):
+        raise field_error(RobotError, "srdf", path, "file not found")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as e:
+        raise field_error(RobotError, "srdf", path, f"malformed XML: {e}") from e
+    pairs = []
+    for k, el in enumerate(root.iter("disable_collisions")):
+        a, b = el.get("link1"), el.get("link2")
+        if not a or not b:
+            raise field_error(RobotError, f"srdf disable_collisions[{k}]", dict(el.attrib), "needs link1 and link2")
+        pairs.append((a, b))
+    return pairs
 
 
 def _urdf_geometry(link: object, base_dir: str, path: str) -> List[Placed]:

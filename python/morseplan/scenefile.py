@@ -80,7 +80,8 @@ def robot_from_dict(r: Dict[str, Any], base_dir: str = ".") -> Robot:
         return Robot.free_chain(int(r.get("links", 4)), _vec(r.get("link_size", [1.6, 0.2, 0.2]), 3, "robot.link_size"), float(r.get("limit", math.pi)), name=name)
     if kind == "urdf":
         pairs = [tuple(p) for p in r.get("ignore_pairs", [])]
-        return Robot.from_urdf(os.path.join(base_dir, str(_get(r, "file", "robot"))), ignore_pairs=pairs)
+        srdf = os.path.join(base_dir, str(r["srdf"])) if r.get("srdf") is not None else None
+        return Robot.from_urdf(os.path.join(base_dir, str(_get(r, "file", "robot"))), srdf=srdf, ignore_pairs=pairs)
     if kind == "pmpl":
         return Robot.from_pmpl(os.path.join(base_dir, str(_get(r, "file", "robot"))))
     raise field_error(SceneError, "robot.kind", kind, "unknown robot kind (planar_box, free_box, free_chain, urdf, pmpl)")

@@ -96,7 +96,7 @@ def _from_file(name: str, file: Optional[str] = None, **override) -> Callable[[]
     return load_file
 
 
-for _name in ("house", "office", "pipes", "tabletop"):
+for _name in ("house", "office", "pipes", "tabletop", "arm"):
     register(_name)(_from_file(_name))
 register("pipes-hetero")(
     _from_file(

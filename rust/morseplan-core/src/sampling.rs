@@ -3,7 +3,7 @@
 //! Work is cut into fixed blocks, each with its own random stream derived from the seed, and
 //! blocks are merged in order: the result depends only on the seed, never on the thread count.
 
-use crate::collision::{Checker, Clearance, Scratch};
+use crate::collision::{Checker, Clearance, MotionBound, Scratch};
 use crate::error::{CoreError, Result};
 use crate::progress::{report, Progress};
 use crate::rng::Rng;
@@ -116,7 +116,7 @@ fn one_segment(checker: &Checker, rng: &mut Rng, length: f64, s: &mut Scratch, f
     if hi == lo {
         return;
     }
-    let walk = SegmentWalk { checker, a: &a, b: &b, n };
+    let walk = SegmentWalk::new(checker, &a, &b, n);
     let free_lo = walk.free(lo, s);
     let free_hi = walk.free(hi, s);
     walk.transitions(lo, free_lo, hi, free_hi, s, found);
@@ -131,9 +131,15 @@ struct SegmentWalk<'a> {
     a: &'a [f64],
     b: &'a [f64],
     n: usize,
+    bound: MotionBound,
 }
 
-impl SegmentWalk<'_> {
+impl<'a> SegmentWalk<'a> {
+    fn new(checker: &'a Checker, a: &'a [f64], b: &'a [f64], n: usize) -> Self {
+        let dq: Vec<f64> = (0..a.len()).map(|i| checker.space.diff(i, a[i], b[i])).collect();
+        SegmentWalk { checker, a, b, n, bound: MotionBound::new(&checker.robot, &dq) }
+    }
+
     fn config(&self, k: usize) -> Vec<f64> {
         let mut q = vec![0.0; self.a.len()];
         self.checker.space.interpolate(self.a, self.b, k as f64 / self.n as f64, &mut q);
@@ -156,12 +162,8 @@ impl SegmentWalk<'_> {
         }
         let mid = (lo + hi) / 2;
         if free_lo && free_hi {
-            let space = &self.checker.space;
-            let robot = &self.checker.robot;
-            let dq: Vec<f64> = (0..self.a.len()).map(|i| space.diff(i, self.a[i], self.b[i])).collect();
             let half = (mid - lo).max(hi - mid) as f64 / self.n as f64;
-            let margins: Vec<f64> = (0..robot.links.len()).map(|l| robot.link_displacement(l, &dq) * half).collect();
-            if self.checker.clearance(&self.config(mid), &margins, s) == Clearance::Clear {
+            if self.checker.clearance(&self.config(mid), &self.bound, half, s) == Clearance::Clear {
                 return;
             }
         }
@@ -210,7 +212,7 @@ mod tests {
             a[0] = rng.range(-4.0, 4.0);
             b[0] = rng.range(-4.0, 4.0);
             let n = c.space.steps(&a, &b);
-            let walk = SegmentWalk { checker: &c, a: &a, b: &b, n };
+            let walk = SegmentWalk::new(&c, &a, &b, n);
             let mut fast = Vec::new();
             let (f0, f1) = (walk.free(0, &mut s), walk.free(n, &mut s));
             walk.transitions(0, f0, n, f1, &mut s, &mut fast);

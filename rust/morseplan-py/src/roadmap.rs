@@ -3,7 +3,7 @@
 use crate::convert::{array2, array2_u32};
 use crate::errors::{field_error, guard, IntoPyResult};
 use crate::scene::{RobotCore, SceneCore};
-use morseplan_core::collision::Checker;
+use morseplan_core::collision::{Checker, ValidationMode};
 use morseplan_core::topology::diverse::{DiverseParams, Ranking};
 use morseplan_core::error::CoreError;
 use morseplan_core::roadmap::{BuildParams, Roadmap};
@@ -83,7 +83,7 @@ impl RoadmapCore {
     /// overrides the metric weights.
     #[staticmethod]
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (scene, robot, samples, seed, radius=None, neighbours=None, resolution=None, weights=None, topology=true, omega=None, critical_radius=None, obstacle_points=None, segment_length=None, progress=None))]
+    #[pyo3(signature = (scene, robot, samples, seed, radius=None, neighbours=None, resolution=None, weights=None, topology=true, omega=None, critical_radius=None, obstacle_points=None, segment_length=None, progress=None, validation="certified"))]
     fn build(
         py: Python<'_>,
         scene: &SceneCore,
@@ -100,7 +100,9 @@ impl RoadmapCore {
         obstacle_points: Option<i64>,
         segment_length: Option<f64>,
         progress: Option<&ProgressCore>,
+        validation: &str,
     ) -> PyResult<RoadmapCore> {
+        let mode = ValidationMode::parse(validation).py(py)?;
         if samples <= 0 {
             return Err(field_error(py, ErrorKind::Config, "samples", samples, "must be > 0"));
         }
@@ -128,7 +130,7 @@ impl RoadmapCore {
             space.weights = w;
         }
         space.validate().py(py)?;
-        let checker = Arc::new(Checker::new(world, model, space));
+        let checker = Arc::new(Checker::new(world, model, space).with_mode(mode));
         let mut p = BuildParams::new(samples as usize, seed as u64);
         p.radius = radius;
         p.neighbours = neighbours.map(|k| k as usize);
@@ -153,6 +155,11 @@ impl RoadmapCore {
     #[getter]
     fn num_edges(&self) -> usize {
         self.rm.complex.num_edges()
+    }
+    /// The motion validation rule: "certified" or "resolution".
+    #[getter]
+    fn validation(&self) -> &'static str {
+        self.rm.checker.mode.name()
     }
     #[getter]
     fn radius(&self) -> f64 {

@@ -5,7 +5,7 @@ use crate::convert::{iso_from, iso_to_matrix, mesh_arrays, vec3};
 use crate::errors::{field_error, guard, IntoPyResult};
 use morseplan_core::collision::World;
 use morseplan_core::geometry::{Iso, Piece};
-use morseplan_core::robot::{BaseKind, Joint, JointKind, Link, RobotModel};
+use morseplan_core::robot::{BaseKind, Joint, JointKind, Link, Mimic, RobotModel};
 use morseplan_core::ErrorKind;
 use nalgebra::{Point3, Unit};
 use numpy::{PyArrayMethods, PyReadonlyArray2};
@@ -141,6 +141,8 @@ struct PendingJoint {
     post: Iso,
     lower: f64,
     upper: f64,
+    /// (name of the joint followed, multiplier, offset).
+    mimic: Option<(String, f64, f64)>,
 }
 
 /// Collects links, geometry and joints; `build()` checks the tree and freezes a `RobotCore`.
@@ -190,8 +192,10 @@ impl RobotBuilder {
         Ok(())
     }
 
+    /// Add a joint. A fixed joint has no axis (whatever is given is ignored, as URDF allows
+    /// `<axis xyz="0 0 0"/>` there); `mimic` = (name of the joint followed, multiplier, offset).
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (name, parent, child, kind, origin, axis, post, lower, upper))]
+    #[pyo3(signature = (name, parent, child, kind, origin, axis, post, lower, upper, mimic=None))]
     fn add_joint(
         &mut self,
         py: Python<'_>,
@@ -204,16 +208,22 @@ impl RobotBuilder {
         post: PyReadonlyArray2<f64>,
         lower: f64,
         upper: f64,
+        mimic: Option<(String, f64, f64)>,
     ) -> PyResult<()> {
         let field = format!("joint '{name}'");
         let kind = JointKind::parse(kind).py(py)?;
         let origin = iso_from(py, ErrorKind::Robot, &format!("{field}.origin"), &origin)?;
         let post = iso_from(py, ErrorKind::Robot, &format!("{field}.post"), &post)?;
-        let a = vec3(py, ErrorKind::Robot, &format!("{field}.axis"), &axis)?;
-        if a.norm() < 1e-12 {
-            return Err(field_error(py, ErrorKind::Robot, &format!("{field}.axis"), format!("{axis:?}"), "axis must be a non-zero vector"));
-        }
-        self.joints.push(PendingJoint { name, parent, child, kind, origin, axis: Unit::new_normalize(a), post, lower, upper });
+        let axis = if kind == JointKind::Fixed {
+            nalgebra::Vector3::z_axis()
+        } else {
+            let a = vec3(py, ErrorKind::Robot, &format!("{field}.axis"), &axis)?;
+            if a.norm() < 1e-12 {
+                return Err(field_error(py, ErrorKind::Robot, &format!("{field}.axis"), format!("{axis:?}"), "a moving joint's axis must be a non-zero vector"));
+            }
+            Unit::new_normalize(a)
+        };
+        self.joints.push(PendingJoint { name, parent, child, kind, origin, axis, post, lower, upper, mimic });
         Ok(())
     }
 
@@ -223,11 +233,19 @@ impl RobotBuilder {
     }
 
     fn build(&mut self, py: Python<'_>) -> PyResult<RobotCore> {
+        let mut joints = Vec::with_capacity(self.joints.len());
+        for j in &self.joints {
+            let mimic = match &j.mimic {
+                None => None,
+                Some((followed, multiplier, offset)) => match self.joints.iter().position(|o| &o.name == followed) {
+                    Some(k) => Some(Mimic { joint: k, multiplier: *multiplier, offset: *offset }),
+                    None => return Err(field_error(py, ErrorKind::Robot, &format!("joint '{}'.mimic", j.name), followed, "no joint of that name to follow")),
+                },
+            };
+            joints.push(Joint { name: j.name.clone(), parent: j.parent, child: j.child, kind: j.kind, origin: j.origin, axis: j.axis, post: j.post, lower: j.lower, upper: j.upper, mimic });
+        }
+        self.joints.clear();
         let links = std::mem::take(&mut self.links).into_iter().map(|(n, p)| Link::new(n, p)).collect();
-        let joints = std::mem::take(&mut self.joints)
-            .into_iter()
-            .map(|j| Joint { name: j.name, parent: j.parent, child: j.child, kind: j.kind, origin: j.origin, axis: j.axis, post: j.post, lower: j.lower, upper: j.upper })
-            .collect();
         let robot = RobotModel::new(self.name.clone(), self.base, self.base_pose, links, joints, &self.ignore).py(py)?;
         Ok(RobotCore { robot: Arc::new(robot) })
     }
@@ -274,6 +292,16 @@ impl RobotCore {
     #[getter]
     fn self_collision_pairs(&self) -> Vec<(usize, usize)> {
         self.robot.self_pairs.clone()
+    }
+    /// Per link: is it checked as spheres (every piece a ball: the fast path)?
+    #[getter]
+    fn sphere_links(&self) -> Vec<bool> {
+        self.robot.links.iter().map(|l| l.spheres.is_some()).collect()
+    }
+    /// Spheres of the sphere links, all together.
+    #[getter]
+    fn num_spheres(&self) -> usize {
+        self.robot.spheres.len()
     }
     /// Pieces of each link: (kind, pose in link frame) — for drawing and export.
     fn link_piece_kinds(&self) -> Vec<Vec<&'static str>> {

@@ -1,20 +1,27 @@
 //! Collision checking of a robot against the static world and itself.
 //!
-//! Configuration validity is the usual test. Motion validity follows the paper's model: a
-//! straight C-space segment is valid when every configuration on it, taken at the space's
-//! resolution, is valid; the samples are visited in bisection order. To avoid checking hundreds
-//! of samples in open space, each bisection interval is first tried as a whole: if at its middle
-//! configuration every link is farther from every obstacle than the link can move within the
-//! interval (a bound from `RobotModel::disp`), no sample in it can collide and the interval is
-//! accepted. This changes the cost, never the answer: an edge is rejected exactly when one of its
-//! resolution samples collides (tested against brute force in the tests).
+//! Links come in two kinds. A link whose geometry is all balls is a *sphere link* and is tested
+//! sphere by sphere in closed form (`spheres`); any other link is tested piece by piece with
+//! parry (and the OBB test for box pairs). A robot may mix both.
+//!
+//! Configuration validity is the usual test; `clearance` also says whether every link is
+//! farther from everything than a margin, which is what the interval proofs of motion
+//! validation (`motion`) need: if at the middle of an interval every link (every sphere) is
+//! farther from every obstacle than it can move within the interval, no configuration of the
+//! interval collides.
+
+mod motion;
+mod spheres;
+
+pub use motion::{Bisection, MotionBound, Step, ValidationMode, CERTIFY_DEPTH};
+pub use spheres::{link_vs_link, Placed, SphereMargins};
 
 use crate::geometry::bvh::Bvh;
-use crate::geometry::{pieces_intersect, pieces_separated_by, Iso, Piece};
+use crate::geometry::spheres::{Frame, Points, Target};
+use crate::geometry::{pieces_intersect, pieces_separated_by, Iso, Piece, V3};
 use crate::robot::{Link, RobotModel};
 use crate::space::ConfigSpace;
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
-use std::collections::VecDeque;
 use std::sync::Arc;
 
 /// Static obstacles placed in the world.
@@ -27,6 +34,11 @@ pub struct World {
     pub owner: Vec<usize>,
     pub names: Vec<String>,
     pub bvh: Bvh,
+    /// Each piece in the form sphere tests need.
+    pub targets: Vec<Target>,
+    /// The pieces' boxes as arrays (min x, y, z, max x, y, z): for a few dozen pieces a scan of
+    /// these is faster than the BVH.
+    pub box_soa: [Vec<f64>; 6],
     /// The scene boundary: where the robot's base may go.
     pub bounds: Aabb,
 }
@@ -49,7 +61,29 @@ impl World {
             }
         }
         let bvh = Bvh::build(&aabbs);
-        World { pieces, poses, aabbs, owner, names, bvh, bounds }
+        let targets = pieces.iter().zip(&poses).map(|(p, pose)| Target::new(p, pose)).collect();
+        let box_soa = [0, 1, 2, 3, 4, 5].map(|k| aabbs.iter().map(|b: &Aabb| if k < 3 { b.mins[k] } else { b.maxs[k - 3] }).collect());
+        World { pieces, poses, aabbs, owner, names, bvh, targets, box_soa, bounds }
+    }
+
+    /// Pieces whose boxes a ball (centre, radius) may touch: `visit(i)` for each, stopping when
+    /// it returns true (returns whether it stopped).
+    #[inline]
+    pub fn pieces_near_ball(&self, c: &V3, r: f64, mut visit: impl FnMut(usize) -> bool) -> bool {
+        const SCAN_BELOW: usize = 64;
+        if self.pieces.len() >= SCAN_BELOW {
+            let query = Aabb::from_half_extents((*c).into(), V3::repeat(r));
+            return self.bvh.any(&query, visit);
+        }
+        let mut mask = near_boxes_mask(&self.box_soa, c, r);
+        while mask != 0 {
+            let i = mask.trailing_zeros() as usize;
+            if visit(i) {
+                return true;
+            }
+            mask &= mask - 1;
+        }
+        false
     }
 
     /// Smallest extent of any obstacle piece (used for default resolutions).
@@ -58,14 +92,63 @@ impl World {
     }
 }
 
+/// Bit i set when the ball (c, r) may touch box i of `soa` (fewer than 64 boxes): a
+/// branch-free loop, in its AVX2 form where the processor has it (same arithmetic).
+#[inline]
+fn near_boxes_mask(soa: &[Vec<f64>; 6], c: &V3, r: f64) -> u64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            return unsafe { near_boxes_mask_avx2(soa, c, r) };
+        }
+    }
+    near_boxes_mask_body(soa, c, r)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn near_boxes_mask_avx2(soa: &[Vec<f64>; 6], c: &V3, r: f64) -> u64 {
+    near_boxes_mask_body(soa, c, r)
+}
+
+#[inline(always)]
+fn near_boxes_mask_body(soa: &[Vec<f64>; 6], c: &V3, r: f64) -> u64 {
+    let [lx, ly, lz, hx, hy, hz] = soa;
+    let n = lx.len().min(64);
+    let (lx, ly, lz, hx, hy, hz) = (&lx[..n], &ly[..n], &lz[..n], &hx[..n], &hy[..n], &hz[..n]);
+    let r2 = r * r;
+    let mut mask = 0u64;
+    for i in 0..n {
+        let dx = fmax(fmax(lx[i] - c.x, c.x - hx[i]), 0.0);
+        let dy = fmax(fmax(ly[i] - c.y, c.y - hy[i]), 0.0);
+        let dz = fmax(fmax(lz[i] - c.z, c.z - hz[i]), 0.0);
+        mask |= ((dx * dx + dy * dy + dz * dz <= r2) as u64) << i;
+    }
+    mask
+}
+
+/// max without NaN handling (a plain compare-and-select, which vectorises).
+#[inline(always)]
+pub(crate) fn fmax(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
 /// Per-thread buffers and counters for checks.
 #[derive(Clone, Default)]
 pub struct Scratch {
+    /// Link poses (for parry), frames and sphere centres of the robot at the last placement.
     pub poses: Vec<Iso>,
+    pub frames: Vec<Frame>,
+    pub centres: Points,
+    /// World centre of each sphere link's bounding sphere.
+    pub bounds: Vec<V3>,
+    /// Sphere centres are placed link by link, when a test needs them: `placed[l] == epoch`
+    /// when link l's are current (most links of a valid configuration are never near anything).
+    placed: Vec<u32>,
+    epoch: u32,
     pub q: Vec<f64>,
     pub dq: Vec<f64>,
-    pub margins: Vec<f64>,
-    queue: VecDeque<(u32, u32)>,
     /// Configuration validity tests performed.
     pub checks: u64,
     /// Interval (clearance) tests performed.
@@ -76,14 +159,42 @@ impl Scratch {
     pub fn for_robot(robot: &RobotModel) -> Self {
         Scratch {
             poses: vec![Iso::identity(); robot.links.len()],
+            frames: vec![Frame::identity(); robot.links.len()],
+            centres: Points::zeros(robot.spheres.len()),
+            bounds: vec![V3::zeros(); robot.links.len()],
+            placed: vec![0; robot.links.len()],
+            epoch: 1,
             q: vec![0.0; robot.dof()],
             dq: vec![0.0; robot.dof()],
-            margins: vec![0.0; robot.links.len()],
             ..Default::default()
         }
     }
     pub fn collision_checks(&self) -> u64 {
         self.checks + self.interval_tests
+    }
+
+    /// World centres of sphere link l's spheres (placed on first use after each placement).
+    #[inline]
+    pub fn ensure_centres(&mut self, robot: &RobotModel, l: usize) {
+        if self.placed[l] == self.epoch {
+            return;
+        }
+        self.placed[l] = self.epoch;
+        let m = &robot.spheres;
+        let f = self.frames[m.anchor[l] as usize];
+        for k in m.range[l].clone() {
+            self.centres.set(k, f.apply(&m.anchored[k]));
+        }
+    }
+
+    /// Forget the sphere centres of the previous placement.
+    #[inline]
+    fn new_placement(&mut self) {
+        self.epoch = self.epoch.wrapping_add(1);
+        if self.epoch == 0 {
+            self.placed.fill(0);
+            self.epoch = 1;
+        }
     }
 }
 
@@ -100,79 +211,91 @@ pub struct Checker {
     pub world: Arc<World>,
     pub robot: Arc<RobotModel>,
     pub space: ConfigSpace,
+    /// What makes a motion valid (see `ValidationMode`).
+    pub mode: ValidationMode,
 }
 
 impl Checker {
+    /// A checker with the paper's rule for motions (`ValidationMode::Resolution`).
     pub fn new(world: Arc<World>, robot: Arc<RobotModel>, space: ConfigSpace) -> Self {
-        Checker { world, robot, space }
+        Checker { world, robot, space, mode: ValidationMode::Resolution }
+    }
+
+    pub fn with_mode(mut self, mode: ValidationMode) -> Self {
+        self.mode = mode;
+        self
     }
 
     pub fn scratch(&self) -> Scratch {
         Scratch::for_robot(&self.robot)
     }
 
+    /// Place the robot at q: link poses for its piece links, frames and sphere centres for its
+    /// sphere links (a robot without sphere links computes only poses, as it always did).
+    #[inline]
+    pub fn place(&self, q: &[f64], s: &mut Scratch) {
+        s.new_placement();
+        place_robot(&self.robot, q, &mut s.poses, &mut s.frames, &mut s.bounds);
+    }
+
     /// Is the robot at q free of the world and of itself?
     pub fn is_valid(&self, q: &[f64], s: &mut Scratch) -> bool {
         s.checks += 1;
-        self.robot.link_poses(q, &mut s.poses);
-        self.posed_valid(&s.poses)
+        self.place(q, s);
+        self.placed_clearance(s, None) != Clearance::Colliding
     }
 
-    /// Validity of the robot with its links already placed at `poses`.
-    pub fn posed_valid(&self, poses: &[Iso]) -> bool {
-        for (l, link) in self.robot.links.iter().enumerate() {
-            if link_hits_world(&self.world, link, &poses[l]) {
-                return false;
-            }
-        }
-        if !self.robot.self_pairs.is_empty() {
-            let boxes = self.link_boxes(poses, None);
-            for &(a, b) in &self.robot.self_pairs {
-                if !boxes[a].intersects(&boxes[b]) {
-                    continue;
-                }
-                if links_intersect(&self.robot.links[a].pieces, &poses[a], &self.robot.links[b].pieces, &poses[b]) {
-                    return false;
-                }
-            }
-        }
-        true
-    }
-
-    /// World box of every link (grown by its margin when given); an empty box for links
-    /// without geometry. Computed once per configuration for the self-collision pairs.
-    fn link_boxes(&self, poses: &[Iso], margins: Option<&[f64]>) -> Vec<Aabb> {
-        self.robot
-            .links
-            .iter()
-            .enumerate()
-            .map(|(l, link)| match link.aabb {
-                Some(b) => b.transform_by(&poses[l]).loosened(margins.map_or(0.0, |m| m[l])),
-                None => Aabb::new_invalid(),
-            })
-            .collect()
-    }
-
-    /// Classify q with a per-link margin (see `Clearance`). Uses s.poses.
-    pub fn clearance(&self, q: &[f64], margins: &[f64], s: &mut Scratch) -> Clearance {
+    /// Classify q with margins (see `Clearance`): each link may move by `bound` scaled by
+    /// `frac` (the interval's half width, as a fraction of the motion `bound` was made for).
+    pub fn clearance(&self, q: &[f64], bound: &MotionBound, frac: f64, s: &mut Scratch) -> Clearance {
         s.interval_tests += 1;
-        self.robot.link_poses(q, &mut s.poses);
+        self.place(q, s);
+        self.placed_clearance(s, Some((bound, frac)))
+    }
+
+    /// `clearance` (or validity, without margins) of the robot placed in `s`.
+    pub fn placed_clearance(&self, s: &mut Scratch, margins: Option<(&MotionBound, f64)>) -> Clearance {
+        let robot = &*self.robot;
         let mut result = Clearance::Clear;
-        for (l, link) in self.robot.links.iter().enumerate() {
-            match link_world_clearance(&self.world, link, &s.poses[l], margins[l]) {
+        for (l, link) in robot.links.iter().enumerate() {
+            let c = match (&link.spheres, margins) {
+                (Some(_), _) => spheres::link_world(&self.world, robot, l, s, margins),
+                (None, None) => if link_hits_world(&self.world, link, &s.poses[l]) { Clearance::Colliding } else { Clearance::Clear },
+                (None, Some((b, f))) => link_world_clearance(&self.world, link, &s.poses[l], b.link[l] * f),
+            };
+            match c {
                 Clearance::Colliding => return Clearance::Colliding,
                 Clearance::Near => result = Clearance::Near,
                 Clearance::Clear => {}
             }
         }
-        let boxes = if self.robot.self_pairs.is_empty() { Vec::new() } else { self.link_boxes(&s.poses, Some(margins)) };
-        for &(a, b) in &self.robot.self_pairs {
-            if !boxes[a].intersects(&boxes[b]) {
-                continue;
-            }
-            let la = &self.robot.links[a].pieces;
-            let lb = &self.robot.links[b].pieces;
-            match links_clearance(la, &s.poses[a], lb, &s.poses[b], margins[a] + margins[b]) {
+        if robot.self_pairs.is_empty() {
+            return result;
+        }
+        let boxes = self.link_boxes(&s.poses, margins);
+        for &(a, b) in &robot.self_pairs {
+            let c = if robot.links[a].spheres.is_none() && robot.links[b].spheres.is_none() {
+                if !boxes[a].intersects(&boxes[b]) {
+                    continue;
+                }
+                let (la, lb) = (&robot.links[a].pieces, &robot.links[b].pieces);
+                match margins {
+                    None => if links_intersect(la, &s.poses[a], lb, &s.poses[b]) { Clearance::Colliding } else { Clearance::Clear },
+                    Some((m, f)) => links_clearance(la, &s.poses[a], lb, &s.poses[b], (m.link[a] + m.link[b]) * f),
+                }
+            } else {
+                if let (Some(sa), Some(sb)) = (&robot.links[a].spheres, &robot.links[b].spheres) {
+                    // Bounding spheres apart: most pairs of a valid configuration end here.
+                    let reach = sa.bound_radius + sb.bound_radius + margins.map_or(0.0, |(m, f)| (m.link[a] + m.link[b]) * f);
+                    if (s.bounds[a] - s.bounds[b]).norm_squared() > reach * reach {
+                        continue;
+                    }
+                }
+                s.ensure_centres(robot, a);
+                s.ensure_centres(robot, b);
+                link_vs_link(&Placed::robot_link(robot, a, s, margins), &Placed::robot_link(robot, b, s, margins))
+            };
+            match c {
                 Clearance::Colliding => return Clearance::Colliding,
                 Clearance::Near => result = Clearance::Near,
                 Clearance::Clear => {}
@@ -181,53 +304,19 @@ impl Checker {
         result
     }
 
-    /// Is the straight motion from a to b valid at the space's resolution?
-    /// The end points are assumed valid unless `check_ends` is set.
-    pub fn motion_valid(&self, a: &[f64], b: &[f64], check_ends: bool, s: &mut Scratch) -> bool {
-        if check_ends && (!self.is_valid(a, s) || !self.is_valid(b, s)) {
-            return false;
-        }
-        let n = self.space.steps(a, b);
-        if n < 2 {
-            return true;
-        }
-        let dof = self.space.dof();
-        for i in 0..dof {
-            s.dq[i] = self.space.diff(i, a[i], b[i]);
-        }
-        let full: Vec<f64> = (0..self.robot.links.len()).map(|l| self.robot.link_displacement(l, &s.dq)).collect();
-        let mut queue = std::mem::take(&mut s.queue);
-        queue.clear();
-        queue.push_back((0, n as u32));
-        let mut valid = true;
-        let mut q = std::mem::take(&mut s.q);
-        let mut margins = std::mem::take(&mut s.margins);
-        while let Some((lo, hi)) = queue.pop_front() {
-            if hi - lo < 2 {
-                continue;
-            }
-            let mid = (lo + hi) / 2;
-            self.space.interpolate(a, b, mid as f64 / n as f64, &mut q);
-            let half = (mid - lo).max(hi - mid) as f64 / n as f64;
-            for (m, f) in margins.iter_mut().zip(&full) {
-                *m = f * half;
-            }
-            match self.clearance(&q, &margins, s) {
-                Clearance::Clear => continue,
-                Clearance::Colliding => {
-                    valid = false;
-                    break;
-                }
-                Clearance::Near => {
-                    queue.push_back((lo, mid));
-                    queue.push_back((mid, hi));
-                }
-            }
-        }
-        s.q = q;
-        s.margins = margins;
-        s.queue = queue;
-        valid
+    /// World box of every piece link (grown by its margin when given); an empty box for links
+    /// without geometry and for sphere links (they have their own broad phase). Computed once
+    /// per configuration for the self-collision pairs.
+    fn link_boxes(&self, poses: &[Iso], margins: Option<(&MotionBound, f64)>) -> Vec<Aabb> {
+        self.robot
+            .links
+            .iter()
+            .enumerate()
+            .map(|(l, link)| match (link.aabb, &link.spheres) {
+                (Some(b), None) => b.transform_by(&poses[l]).loosened(margins.map_or(0.0, |(m, f)| m.link[l] * f)),
+                _ => Aabb::new_invalid(),
+            })
+            .collect()
     }
 
     /// Reference implementation: every resolution sample checked one by one (for tests).
@@ -257,6 +346,24 @@ fn candidates(world: &World, link: &Link, pose: &Iso, margin: f64) -> Option<Vec
         false
     });
     Some(out)
+}
+
+/// Link poses of piece links, and frames and bounding-sphere centres of sphere links, at q
+/// (their spheres are placed on demand: `Scratch::ensure_centres`). Robots without sphere links
+/// use the isometry kinematics only (the path every planar and mesh robot takes).
+fn place_robot(robot: &RobotModel, q: &[f64], poses: &mut [Iso], frames: &mut [Frame], bounds: &mut [V3]) {
+    if robot.spheres.is_empty() {
+        robot.link_poses(q, poses);
+        return;
+    }
+    robot.frames(q, frames);
+    for (l, link) in robot.links.iter().enumerate() {
+        match &link.spheres {
+            Some(_) => bounds[l] = frames[robot.spheres.anchor[l] as usize].apply(&robot.spheres.bound_anchored[l]),
+            None if !link.pieces.is_empty() => poses[l] = frames[l].to_iso(),
+            None => {}
+        }
+    }
 }
 
 /// Does a link placed at `pose` hit any static obstacle?
@@ -402,6 +509,115 @@ pub(crate) mod tests {
             agree += 1;
         }
         assert!(invalid > 20, "the sample must contain invalid edges, got {invalid}");
+    }
+
+    /// A table-top of primitives of every kind the sphere path handles, plus a convex hull and a
+    /// non-convex mesh, around the test arm of `robot::tests::sphere_arm`.
+    pub fn arm_world() -> World {
+        let bounds = Aabb::new(Point3::new(-2.0, -2.0, -1.0), Point3::new(2.0, 2.0, 2.0));
+        let l_prism = {
+            let outline = [(0.0, 0.0), (0.4, 0.0), (0.4, 0.1), (0.1, 0.1), (0.1, 0.4), (0.0, 0.4)];
+            let mut v = Vec::new();
+            for z in [0.0, 0.1] {
+                v.extend(outline.iter().map(|&(x, y)| [x, y, z]));
+            }
+            let mut f: Vec<[u32; 3]> = Vec::new();
+            for t in [[0u32, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5]] {
+                f.push([t[0], t[2], t[1]]);
+                f.push([t[0] + 6, t[1] + 6, t[2] + 6]);
+            }
+            for i in 0..6u32 {
+                let j = (i + 1) % 6;
+                f.push([i, j, j + 6]);
+                f.push([i, j + 6, i + 6]);
+            }
+            Piece::from_mesh("l", &v, &f, Iso::identity()).unwrap()
+        };
+        let hull = {
+            let pts: Vec<[f64; 3]> = vec![[0.0, 0.0, 0.0], [0.2, 0.0, 0.0], [0.0, 0.15, 0.0], [0.0, 0.0, 0.25], [0.15, 0.12, 0.1], [0.05, 0.2, 0.2]];
+            let p3: Vec<Point3<f64>> = pts.iter().map(|p| Point3::new(p[0], p[1], p[2])).collect();
+            let (v, f) = parry3d_f64::transformation::convex_hull(&p3);
+            let v: Vec<[f64; 3]> = v.iter().map(|p| [p.x, p.y, p.z]).collect();
+            Piece::from_mesh("hull", &v, &f, Iso::identity()).unwrap()
+        };
+        let rot = |x: f64, y: f64, z: f64, r: V3| Iso::new(V3::new(x, y, z), r);
+        World::new(
+            bounds,
+            vec![
+                ("table".into(), Iso::translation(0.5, 0.0, 0.0), vec![Piece::cuboid(V3::new(0.3, 0.6, 0.02), Iso::identity()).unwrap()]),
+                ("post".into(), rot(0.35, 0.3, 0.4, V3::new(0.3, 0.0, 0.2)), vec![Piece::cylinder(0.04, 0.2, Iso::identity()).unwrap()]),
+                ("ball".into(), Iso::translation(0.1, -0.35, 0.5), vec![Piece::ball(0.08, Iso::identity()).unwrap()]),
+                ("rail".into(), rot(-0.3, 0.2, 0.5, V3::new(1.0, 0.2, 0.0)), vec![Piece::capsule(0.03, 0.25, Iso::identity()).unwrap()]),
+                ("rock".into(), rot(-0.2, -0.3, 0.2, V3::new(0.0, 0.5, 0.3)), hull),
+                ("bracket".into(), rot(0.1, 0.25, 0.55, V3::new(0.4, 0.1, 0.0)), l_prism),
+                ("shelf".into(), rot(-0.45, -0.1, 0.35, V3::new(0.0, 0.0, 0.3)), vec![Piece::cuboid(V3::new(0.1, 0.25, 0.01), Iso::identity()).unwrap()]),
+            ],
+        )
+    }
+
+    pub fn arm_checker() -> Checker {
+        let world = Arc::new(arm_world());
+        let robot = Arc::new(crate::robot::tests::sphere_arm());
+        let space = robot.space(&world.bounds, 0.01, 0.05);
+        Checker::new(world, robot, space)
+    }
+
+    /// The sphere path decides exactly what parry decides for the same balls: world and
+    /// self-collision, on random configurations, with enough of both answers.
+    #[test]
+    fn sphere_path_agrees_with_parry() {
+        let c = arm_checker();
+        let r = &c.robot;
+        let mut s = c.scratch();
+        let mut rng = Rng::new(31, 0);
+        let mut q = vec![0.0; r.dof()];
+        let mut poses = vec![Iso::identity(); r.links.len()];
+        let mut counts = [0usize; 2];
+        for _ in 0..20_000 {
+            c.space.sample_uniform(&mut rng, &mut q);
+            let fast = c.is_valid(&q, &mut s);
+            r.link_poses(&q, &mut poses);
+            let world_hit = r.links.iter().enumerate().any(|(l, link)| link_hits_world(&c.world, link, &poses[l]));
+            let self_hit = r.self_pairs.iter().any(|&(a, b)| links_intersect(&r.links[a].pieces, &poses[a], &r.links[b].pieces, &poses[b]));
+            assert_eq!(fast, !(world_hit || self_hit), "q = {q:?}");
+            counts[fast as usize] += 1;
+        }
+        assert!(counts[0] > 1000 && counts[1] > 1000, "{counts:?}");
+    }
+
+    /// Interval proofs on sphere links keep the resolution answer (against checking every
+    /// sample), and certified motions never pass through a collision found by a walk at a
+    /// fiftieth of the resolution.
+    #[test]
+    fn sphere_motions_resolution_and_certified() {
+        let c = arm_checker();
+        let cert = Checker::new(c.world.clone(), c.robot.clone(), c.space.clone()).with_mode(ValidationMode::Certified);
+        let mut s = c.scratch();
+        let mut rng = Rng::new(32, 0);
+        let dof = c.robot.dof();
+        let (mut a, mut b, mut q) = (vec![0.0; dof], vec![0.0; dof], vec![0.0; dof]);
+        let mut seen = [0usize; 3];
+        while seen[0] + seen[1] < 300 {
+            c.space.sample_uniform(&mut rng, &mut a);
+            c.space.sample_uniform(&mut rng, &mut b);
+            if !c.is_valid(&a, &mut s) || !c.is_valid(&b, &mut s) {
+                continue;
+            }
+            let res = c.motion_valid(&a, &b, false, &mut s);
+            assert_eq!(res, c.motion_valid_brute_force(&a, &b, &mut s));
+            let certified = cert.motion_valid(&a, &b, false, &mut s);
+            let n = 50 * c.space.steps(&a, &b);
+            let fine = (1..n).all(|k| {
+                c.space.interpolate(&a, &b, k as f64 / n as f64, &mut q);
+                c.is_valid(&q, &mut s)
+            });
+            assert!(!certified || fine, "certified a colliding motion {a:?} -> {b:?}");
+            assert!(!certified || res, "certified implies valid at resolution");
+            seen[res as usize] += 1;
+            seen[2] += (res && !fine) as usize;
+        }
+        assert!(seen[0] > 30 && seen[1] > 30, "{seen:?}");
+        eprintln!("sphere motions: {seen:?} (invalid, valid, valid at resolution but colliding between samples)");
     }
 
     #[test]

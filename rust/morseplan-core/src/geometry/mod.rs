@@ -12,6 +12,7 @@
 //! anything else a `MeshSolid`. The shape of the geometry is never approximated.
 
 pub mod bvh;
+pub mod spheres;
 
 use crate::error::{CoreError, Result};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};

@@ -10,6 +10,12 @@
 //! DOF order: base DOFs first, then one DOF per movable joint in the order the joints were given.
 
 use crate::error::{CoreError, Result};
+mod kinematics;
+mod trig;
+
+pub use kinematics::JointKin;
+
+use crate::geometry::spheres::{Frame, SphereSet};
 use crate::geometry::{Iso, Piece, V3};
 use crate::space::{ConfigSpace, DofKind};
 use nalgebra::{Translation3, Unit, UnitQuaternion};
@@ -84,6 +90,36 @@ pub struct Joint {
     pub post: Iso,
     pub lower: f64,
     pub upper: f64,
+    /// A URDF `mimic`: this joint follows another one and adds no DOF.
+    pub mimic: Option<Mimic>,
+}
+
+/// value = multiplier * value(joint) + offset.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mimic {
+    /// Index of the joint followed (a movable joint that is not itself a mimic).
+    pub joint: usize,
+    pub multiplier: f64,
+    pub offset: f64,
+}
+
+/// Where a joint's value comes from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Source {
+    Fixed,
+    Dof(usize),
+    Mimic { dof: usize, multiplier: f64, offset: f64 },
+}
+
+impl Source {
+    #[inline]
+    pub fn value(self, q: &[f64]) -> Option<f64> {
+        match self {
+            Source::Fixed => None,
+            Source::Dof(d) => Some(q[d]),
+            Source::Mimic { dof, multiplier, offset } => Some(multiplier * q[dof] + offset),
+        }
+    }
 }
 
 pub struct Link {
@@ -95,14 +131,19 @@ pub struct Link {
     pub reach: f64,
     /// Convex hull of all pieces, for links made of several pieces or of meshes.
     pub hull: Option<Piece>,
+    /// The link's geometry as spheres, when every piece is a ball: checked by the sphere fast
+    /// path (exact for that model).
+    pub spheres: Option<SphereSet>,
 }
 
 impl Link {
     pub fn new(name: impl Into<String>, pieces: Vec<Piece>) -> Self {
         let aabb = pieces.iter().map(|p| p.aabb).reduce(|a, b| a.merged(&b));
         let reach = pieces.iter().map(|p| p.reach).fold(0.0, f64::max);
-        let hull = crate::geometry::enclosing_hull(&pieces);
-        Link { name: name.into(), pieces, aabb, reach, hull }
+        let spheres = SphereSet::from_pieces(&pieces);
+        // Sphere links are tested sphere by sphere: a hull would only add work.
+        let hull = if spheres.is_some() { None } else { crate::geometry::enclosing_hull(&pieces) };
+        Link { name: name.into(), pieces, aabb, reach, hull, spheres }
     }
 }
 
@@ -114,12 +155,51 @@ pub struct RobotModel {
     pub joints: Vec<Joint>,
     /// Joints in an order where every parent link is placed before its children.
     order: Vec<usize>,
-    /// DOF index of each joint (None for fixed joints).
+    /// DOF index of each joint (None for fixed and mimic joints).
     joint_dof: Vec<Option<usize>>,
+    /// Where each joint's value comes from.
+    source: Vec<Source>,
     /// Link pairs checked for self-collision.
     pub self_pairs: Vec<(usize, usize)>,
     /// disp[link][dof]: bound on how far any point of the link moves per unit change of the DOF.
     pub disp: Vec<Vec<f64>>,
+    /// The sphere links' spheres, all links together (struct of arrays).
+    pub spheres: SphereModel,
+    /// Per joint, its transforms as matrices (the sphere path's forward kinematics).
+    kin: Vec<JointKin>,
+    base_frame: Frame,
+    /// Per link: does it or a link below it have geometry (is its frame ever needed)?
+    placed: Vec<bool>,
+}
+
+/// Every sphere of the robot's sphere links, in link order (struct of arrays).
+#[derive(Clone, Debug, Default)]
+pub struct SphereModel {
+    /// Link of each sphere, its centre in the link frame and its radius.
+    pub link: Vec<u32>,
+    pub centre: Vec<V3>,
+    pub radius: Vec<f64>,
+    /// Per link: the range of its spheres (empty for links that are not sphere links).
+    pub range: Vec<std::ops::Range<usize>>,
+    /// disp[sphere][dof]: bound on how far the sphere's centre moves per unit change of the DOF
+    /// (tighter than the link's bound: the lever is the centre's, not the link's reach).
+    pub disp: Vec<Vec<f64>>,
+    /// Per link: the link it is rigidly attached to through fixed joints, the nearest one whose
+    /// own joint moves (itself when its joint moves). Spheres are placed from their anchor's
+    /// frame, so fixed links (flanges, hands, fingers) cost no kinematics at all.
+    pub anchor: Vec<u32>,
+    /// Each sphere's centre, and each link's bounding-sphere centre, in the anchor's frame.
+    pub anchored: Vec<V3>,
+    pub bound_anchored: Vec<V3>,
+}
+
+impl SphereModel {
+    pub fn len(&self) -> usize {
+        self.centre.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.centre.is_empty()
+    }
 }
 
 impl RobotModel {
@@ -165,30 +245,112 @@ impl RobotModel {
         }
         let order = topological_order(&joints, n)
             .ok_or_else(|| CoreError::robot("joints", joints.len(), "joints form a cycle"))?;
+        check_mimics(&joints)?;
         let mut next = base.dof();
-        let joint_dof = joints
+        let joint_dof: Vec<Option<usize>> = joints
             .iter()
             .map(|j| {
-                j.kind.is_movable().then(|| {
+                (j.kind.is_movable() && j.mimic.is_none()).then(|| {
                     next += 1;
                     next - 1
                 })
             })
             .collect();
+        let source = joints
+            .iter()
+            .zip(&joint_dof)
+            .map(|(j, d)| match (j.kind.is_movable(), d, j.mimic) {
+                (false, _, _) => Source::Fixed,
+                (true, Some(d), _) => Source::Dof(*d),
+                (true, None, Some(m)) => Source::Mimic { dof: joint_dof[m.joint].expect("checked: a mimic follows a movable joint"), multiplier: m.multiplier, offset: m.offset },
+                (true, None, None) => unreachable!("a movable joint without mimic has a DOF"),
+            })
+            .collect();
+        let kin = joints.iter().map(JointKin::new).collect();
         let mut robot = RobotModel {
             name: name.into(),
             base,
+            base_frame: Frame::from_iso(&base_pose),
             base_pose,
             links,
             joints,
             order,
             joint_dof,
+            source,
             self_pairs: Vec::new(),
             disp: Vec::new(),
+            spheres: SphereModel::default(),
+            kin,
+            placed: Vec::new(),
         };
         robot.self_pairs = robot.default_self_pairs(&parent_of, ignore_pairs);
-        robot.disp = robot.displacement_bounds(&parent_of);
+        let levers = robot.levers(&parent_of);
+        robot.disp = (0..n).map(|l| robot.bound_row(&levers[l], robot.links[l].reach)).collect();
+        robot.spheres = robot.sphere_model(&levers, &parent_of);
+        robot.placed = robot.links_with_geometry_below();
         Ok(robot)
+    }
+
+    /// The spheres of every sphere link, with per-sphere motion bounds.
+    fn sphere_model(&self, levers: &[Vec<Lever>], parent_of: &[Option<usize>]) -> SphereModel {
+        let (anchor, offset) = self.anchors(parent_of);
+        let mut m = SphereModel { anchor: anchor.iter().map(|&a| a as u32).collect(), ..Default::default() };
+        for (l, link) in self.links.iter().enumerate() {
+            let start = m.centre.len();
+            m.bound_anchored.push(V3::zeros());
+            if let Some(set) = &link.spheres {
+                for (c, r) in set.centres.iter().zip(&set.radii) {
+                    m.link.push(l as u32);
+                    m.centre.push(*c);
+                    m.anchored.push(offset[l].apply(c));
+                    m.radius.push(*r);
+                    m.disp.push(self.bound_row(&levers[l], c.norm()));
+                }
+                m.bound_anchored[l] = offset[l].apply(&set.bound_centre);
+            }
+            m.range.push(start..m.centre.len());
+        }
+        m
+    }
+
+    /// Anchor of every link (see `SphereModel::anchor`) and the link's constant frame in it.
+    fn anchors(&self, parent_of: &[Option<usize>]) -> (Vec<usize>, Vec<Frame>) {
+        let n = self.links.len();
+        let mut anchor: Vec<usize> = (0..n).collect();
+        let mut offset = vec![Frame::identity(); n];
+        for &j in &self.order {
+            let joint = &self.joints[j];
+            if joint.kind == JointKind::Fixed {
+                anchor[joint.child] = anchor[joint.parent];
+                offset[joint.child] = offset[joint.parent].mul(&Frame::from_iso(&(joint.origin * joint.post)));
+            }
+        }
+        debug_assert!(parent_of.len() == n);
+        (anchor, offset)
+    }
+
+    /// Links whose frames the sphere path needs: piece links (their poses), sphere links'
+    /// anchors, and every link above those.
+    fn links_with_geometry_below(&self) -> Vec<bool> {
+        let mut placed = vec![false; self.links.len()];
+        for (l, link) in self.links.iter().enumerate() {
+            if link.spheres.is_some() {
+                placed[self.spheres.anchor[l] as usize] = true;
+            } else if !link.pieces.is_empty() {
+                placed[l] = true;
+            }
+        }
+        for &j in self.order.iter().rev() {
+            let joint = &self.joints[j];
+            placed[joint.parent] |= placed[joint.child];
+        }
+        placed
+    }
+
+    /// Value of joint j at configuration q (None for fixed joints).
+    #[inline]
+    pub fn joint_value(&self, j: usize, q: &[f64]) -> Option<f64> {
+        self.source[j].value(q)
     }
 
     pub fn dof(&self) -> usize {
@@ -230,7 +392,10 @@ impl RobotModel {
                 }
             }
         }
-        for j in &self.joints {
+        for (j, d) in self.joints.iter().zip(&self.joint_dof) {
+            if d.is_none() {
+                continue; // fixed and mimic joints add no DOF
+            }
             match j.kind {
                 JointKind::Fixed => {}
                 JointKind::Continuous => ang(&mut kinds, &mut lower, &mut upper),
@@ -267,10 +432,10 @@ impl RobotModel {
         out[0] = self.base_pose * self.base_transform(q);
         for &j in &self.order {
             let joint = &self.joints[j];
-            let motion = match (joint.kind, self.joint_dof[j]) {
+            let motion = match (joint.kind, self.source[j].value(q)) {
                 (JointKind::Fixed, _) | (_, None) => Iso::identity(),
-                (JointKind::Prismatic, Some(d)) => Iso::from_parts(Translation3::from(joint.axis.into_inner() * q[d]), UnitQuaternion::identity()),
-                (_, Some(d)) => Iso::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&joint.axis, q[d])),
+                (JointKind::Prismatic, Some(v)) => Iso::from_parts(Translation3::from(joint.axis.into_inner() * v), UnitQuaternion::identity()),
+                (_, Some(v)) => Iso::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&joint.axis, v)),
             };
             out[joint.child] = out[joint.parent] * joint.origin * motion * joint.post;
         }
@@ -320,12 +485,13 @@ impl RobotModel {
         pairs
     }
 
-    /// disp[link][dof] (see the field): translations move every point by |dq|; a rotation moves
-    /// a point by at most |dq| times its distance from the axis, bounded here by the length of
-    /// the chain of joint offsets from the rotation centre to the link plus the link's reach.
-    fn displacement_bounds(&self, parent_of: &[Option<usize>]) -> Vec<Vec<f64>> {
+    /// For every link, how each DOF moves it (see `disp`): translations move every point by
+    /// |dq|; a rotation moves a point by at most |dq| times its distance from the axis, bounded
+    /// here by the length of the chain of joint offsets from the rotation centre to the link
+    /// origin (the arm) plus the point's distance from the link origin. A mimic joint moves its
+    /// links |multiplier| times as fast as the DOF it follows.
+    fn levers(&self, parent_of: &[Option<usize>]) -> Vec<Vec<Lever>> {
         let n = self.links.len();
-        let dof = self.dof();
         let offset = |j: &Joint| {
             let travel = if j.kind == JointKind::Prismatic { j.lower.abs().max(j.upper.abs()) } else { 0.0 };
             j.origin.translation.vector.norm() + travel + j.post.translation.vector.norm()
@@ -335,36 +501,44 @@ impl RobotModel {
             let joint = &self.joints[j];
             chain[joint.child] = chain[joint.parent] + offset(joint);
         }
-        let mut disp = vec![vec![0.0; dof]; n];
-        for l in 0..n {
-            let reach = self.links[l].reach;
-            let base_rot = chain[l] + reach;
-            match self.base {
-                BaseKind::Fixed => {}
-                BaseKind::Planar2 => disp[l][..2].fill(1.0),
-                BaseKind::Planar3 => {
-                    disp[l][..2].fill(1.0);
-                    disp[l][2] = base_rot;
+        let slide = |dof| Lever { dof, scale: 1.0, arm: None };
+        (0..n)
+            .map(|l| {
+                let mut row = Vec::new();
+                let turn = |dof| Lever { dof, scale: 1.0, arm: Some(chain[l]) };
+                match self.base {
+                    BaseKind::Fixed => {}
+                    BaseKind::Planar2 => row.extend([slide(0), slide(1)]),
+                    BaseKind::Planar3 => row.extend([slide(0), slide(1), turn(2)]),
+                    BaseKind::Free6 => row.extend([slide(0), slide(1), slide(2), turn(3), turn(4), turn(5)]),
                 }
-                BaseKind::Free6 => {
-                    disp[l][..3].fill(1.0);
-                    disp[l][3..6].fill(base_rot);
-                }
-            }
-            // Walk up from the link: every movable joint on the way moves it.
-            let mut cur = l;
-            while let Some(j) = parent_of[cur] {
-                let joint = &self.joints[j];
-                if let Some(d) = self.joint_dof[j] {
-                    disp[l][d] = match joint.kind {
-                        JointKind::Prismatic => 1.0,
-                        _ => chain[l] - chain[joint.parent] - joint.origin.translation.vector.norm() + reach,
+                // Walk up from the link: every movable joint on the way moves it.
+                let mut cur = l;
+                while let Some(j) = parent_of[cur] {
+                    let joint = &self.joints[j];
+                    let driven = match self.source[j] {
+                        Source::Fixed => None,
+                        Source::Dof(d) => Some((d, 1.0)),
+                        Source::Mimic { dof, multiplier, .. } => Some((dof, multiplier.abs())),
                     };
+                    if let Some((dof, scale)) = driven {
+                        let arm = (joint.kind != JointKind::Prismatic).then(|| chain[l] - chain[joint.parent] - joint.origin.translation.vector.norm());
+                        row.push(Lever { dof, scale, arm });
+                    }
+                    cur = joint.parent;
                 }
-                cur = joint.parent;
-            }
+                row
+            })
+            .collect()
+    }
+
+    /// disp row of a point at distance `reach` from the link origin, from the link's levers.
+    fn bound_row(&self, levers: &[Lever], reach: f64) -> Vec<f64> {
+        let mut row = vec![0.0; self.dof()];
+        for lv in levers {
+            row[lv.dof] += lv.scale * lv.arm.map_or(1.0, |a| a + reach);
         }
-        disp
+        row
     }
 
     /// Largest displacement of any point of `link` when the configuration changes by `dq`.
@@ -372,6 +546,39 @@ impl RobotModel {
     pub fn link_displacement(&self, link: usize, dq: &[f64]) -> f64 {
         self.disp[link].iter().zip(dq).map(|(w, d)| w * d.abs()).sum()
     }
+}
+
+/// How one DOF moves a link: `scale` per unit of the DOF, times (arm + the point's distance from
+/// the link origin) for a rotation (`arm` Some), times 1 for a translation.
+#[derive(Clone, Copy, Debug)]
+struct Lever {
+    dof: usize,
+    scale: f64,
+    arm: Option<f64>,
+}
+
+/// Mimic joints follow a movable joint that is not itself a mimic, of a kind that moves alike.
+fn check_mimics(joints: &[Joint]) -> Result<()> {
+    for (j, joint) in joints.iter().enumerate() {
+        let Some(m) = joint.mimic else { continue };
+        if !joint.kind.is_movable() {
+            continue; // a fixed joint has no value: its mimic tag means nothing
+        }
+        let field = format!("joints[{j}].mimic");
+        let Some(master) = joints.get(m.joint) else {
+            return Err(CoreError::robot(field, m.joint, format!("no such joint (robot has {})", joints.len())));
+        };
+        if m.joint == j || !master.kind.is_movable() || master.mimic.is_some() {
+            return Err(CoreError::robot(field, &master.name, "a mimic joint must follow another movable joint that is not itself a mimic"));
+        }
+        if (joint.kind == JointKind::Prismatic) != (master.kind == JointKind::Prismatic) {
+            return Err(CoreError::robot(field, &master.name, "a prismatic joint can only mimic a prismatic joint, a rotation only a rotation"));
+        }
+        if !(m.multiplier.is_finite() && m.offset.is_finite()) {
+            return Err(CoreError::robot(field, format!("multiplier {}, offset {}", m.multiplier, m.offset), "must be finite"));
+        }
+    }
+    Ok(())
 }
 
 fn topological_order(joints: &[Joint], n: usize) -> Option<Vec<usize>> {
@@ -401,6 +608,7 @@ fn topological_order(joints: &[Joint], n: usize) -> Option<Vec<usize>> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::geometry::P3;
     use crate::rng::Rng;
 
     pub fn box_link(name: &str, hx: f64, hy: f64, hz: f64, offset: V3) -> Link {
@@ -421,6 +629,7 @@ pub(crate) mod tests {
                 post: Iso::identity(),
                 lower: -2.0,
                 upper: 2.0,
+                mimic: None,
             })
             .collect();
         RobotModel::new("chain", BaseKind::Free6, Iso::identity(), links, joints, &[]).unwrap()
@@ -465,6 +674,118 @@ pub(crate) mod tests {
                     let moved = (pa[l] * c - pb[l] * c).norm();
                     assert!(moved <= bound + 1e-9, "link {l}: moved {moved} > bound {bound}");
                 }
+            }
+        }
+    }
+
+    /// A fixed-base arm with every kind of joint: revolute about z and about a tilted axis,
+    /// prismatic, continuous, a fixed joint with a non-trivial origin, a DH-style `post`, and a
+    /// mimic joint. Its links are spheres.
+    pub fn sphere_arm() -> RobotModel {
+        let ball = |x: f64, y: f64, z: f64, r: f64| Piece::ball(r, Iso::translation(x, y, z)).unwrap();
+        let links = vec![
+            Link::new("base", vec![ball(0.0, 0.0, 0.05, 0.08)]),
+            Link::new("upper", vec![ball(0.0, 0.0, 0.1, 0.05), ball(0.0, 0.0, 0.3, 0.05)]),
+            Link::new("fore", vec![ball(0.1, 0.0, 0.0, 0.04), ball(0.25, 0.0, 0.0, 0.04)]),
+            Link::new("slider", vec![ball(0.0, 0.05, 0.0, 0.03)]),
+            Link::new("wrist", vec![ball(0.0, 0.0, 0.05, 0.03)]),
+            Link::new("finger_a", vec![ball(0.0, 0.02, 0.03, 0.01)]),
+            Link::new("finger_b", vec![ball(0.0, -0.02, 0.03, 0.01)]),
+        ];
+        let j = |name: &str, parent, child, kind, origin: Iso, axis: V3, lower, upper| Joint {
+            name: name.into(),
+            parent,
+            child,
+            kind,
+            origin,
+            axis: Unit::new_normalize(axis),
+            post: Iso::identity(),
+            lower,
+            upper,
+            mimic: None,
+        };
+        let mut joints = vec![
+            j("shoulder", 0, 1, JointKind::Revolute, Iso::translation(0.0, 0.0, 0.1), V3::z(), -2.5, 2.5),
+            j("elbow", 1, 2, JointKind::Revolute, Iso::new(V3::new(0.0, 0.0, 0.4), V3::new(0.3, -0.2, 0.1)), V3::new(0.2, 1.0, 0.1), -2.0, 2.0),
+            j("slide", 2, 3, JointKind::Prismatic, Iso::translation(0.3, 0.0, 0.0), V3::x(), 0.0, 0.1),
+            j("wrist", 3, 4, JointKind::Continuous, Iso::new(V3::new(0.05, 0.0, 0.0), V3::new(0.0, 1.2, 0.0)), V3::z(), 0.0, 0.0),
+            j("finger_a", 4, 5, JointKind::Revolute, Iso::translation(0.0, 0.0, 0.08), V3::x(), -0.5, 0.5),
+            j("finger_b", 4, 6, JointKind::Revolute, Iso::translation(0.0, 0.0, 0.08), V3::x(), -0.5, 0.5),
+        ];
+        joints[1].post = Iso::new(V3::new(0.02, 0.0, 0.01), V3::new(0.0, 0.0, 0.4));
+        joints[5].mimic = Some(Mimic { joint: 4, multiplier: -1.0, offset: 0.1 });
+        RobotModel::new("arm", BaseKind::Fixed, Iso::new(V3::new(0.1, 0.2, 0.3), V3::new(0.0, 0.0, 0.5)), links, joints, &[]).unwrap()
+    }
+
+    fn random_q(r: &RobotModel, rng: &mut Rng) -> Vec<f64> {
+        let space = r.space(&Aabb::new(P3::new(-5.0, -5.0, -5.0), P3::new(5.0, 5.0, 5.0)), 0.01, 0.05);
+        let mut q = vec![0.0; r.dof()];
+        space.sample_uniform(rng, &mut q);
+        q
+    }
+
+    #[test]
+    fn matrix_kinematics_match_isometries() {
+        let mut rng = Rng::new(12, 0);
+        for r in [four_link_chain(), sphere_arm()] {
+            let mut poses = vec![Iso::identity(); r.links.len()];
+            let mut frames = vec![Frame::identity(); r.links.len()];
+            for _ in 0..300 {
+                let q = random_q(&r, &mut rng);
+                r.link_poses(&q, &mut poses);
+                r.frames(&q, &mut frames);
+                for (p, f) in poses.iter().zip(&frames) {
+                    let x = V3::new(0.3, -0.2, 0.7);
+                    assert!((p * P3::from(x) - P3::from(f.apply(&x))).norm() < 1e-12);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn mimic_joints_follow_and_add_no_dof() {
+        let r = sphere_arm();
+        assert_eq!(r.dof(), 5, "finger_b follows finger_a");
+        let mut frames = vec![Frame::identity(); r.links.len()];
+        let q = vec![0.3, -0.4, 0.05, 1.0, 0.25];
+        r.frames(&q, &mut frames);
+        assert_eq!(r.joint_value(5, &q), Some(-0.25 + 0.1));
+        // finger_b's rotation about x relative to the wrist is -q + 0.1.
+        let rel = frames[4].rot().transpose() * frames[6].rot();
+        assert!((rel[(2, 1)].atan2(rel[(1, 1)]) - (-0.25 + 0.1)).abs() < 1e-12);
+        let bad = |m: Mimic| {
+            let mut a = sphere_arm();
+            a.joints[5].mimic = Some(m);
+            let joints = std::mem::take(&mut a.joints);
+            RobotModel::new("bad", BaseKind::Fixed, Iso::identity(), a.links, joints, &[]).err().map(|e| e.field)
+        };
+        assert_eq!(bad(Mimic { joint: 9, multiplier: 1.0, offset: 0.0 }).as_deref(), Some("joints[5].mimic"));
+        assert!(bad(Mimic { joint: 2, multiplier: 1.0, offset: 0.0 }).is_some(), "a rotation cannot mimic a slide");
+        assert!(bad(Mimic { joint: 5, multiplier: 1.0, offset: 0.0 }).is_some(), "not itself");
+    }
+
+    /// The per-sphere bounds really bound how far every sphere centre moves, and never exceed
+    /// the link's bound.
+    #[test]
+    fn sphere_displacement_bounds_hold() {
+        let r = sphere_arm();
+        let mut rng = Rng::new(13, 0);
+        let n = r.links.len();
+        let (mut fa, mut fb) = (vec![Frame::identity(); n], vec![Frame::identity(); n]);
+        let (mut ca, mut cb) = (vec![V3::zeros(); r.spheres.len()], vec![V3::zeros(); r.spheres.len()]);
+        for _ in 0..3000 {
+            let qa = random_q(&r, &mut rng);
+            let dq: Vec<f64> = (0..r.dof()).map(|_| rng.range(-0.2, 0.2)).collect();
+            let qb: Vec<f64> = qa.iter().zip(&dq).map(|(a, d)| a + d).collect();
+            r.frames(&qa, &mut fa);
+            r.frames(&qb, &mut fb);
+            r.sphere_centres(&fa, &mut ca);
+            r.sphere_centres(&fb, &mut cb);
+            for k in 0..r.spheres.len() {
+                let bound = r.sphere_displacement(k, &dq);
+                let moved = (ca[k] - cb[k]).norm();
+                assert!(moved <= bound + 1e-12, "sphere {k}: moved {moved} > bound {bound}");
+                assert!(bound <= r.link_displacement(r.spheres.link[k] as usize, &dq) + 1e-12);
             }
         }
     }

@@ -2,9 +2,10 @@
 //! phase, and the narrow phase of the robot against one body.
 
 use super::trajectory::Trajectory;
-use crate::collision::{links_clearance, links_intersect, Checker, Clearance, Scratch};
+use crate::collision::{link_vs_link, Checker, Clearance, MotionBound, Placed, Scratch};
 use crate::error::{CoreError, Result};
-use crate::geometry::Iso;
+use crate::geometry::spheres::Points;
+use crate::geometry::{Iso, V3};
 use crate::robot::RobotModel;
 use crate::space::ConfigSpace;
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
@@ -106,13 +107,31 @@ pub struct Obstacles {
 
 /// Per-validation buffers for the moving bodies.
 pub struct DynScratch {
+    /// The robot's placement (poses, frames, sphere centres).
     pub robot: Scratch,
     pub(crate) body_q: Vec<Vec<f64>>,
     pub(crate) body_poses: Vec<Vec<Iso>>,
     pub(crate) robot_q: Vec<f64>,
-    /// World boxes of the robot's links at `robot.poses`.
+    /// World boxes of the robot's links at its placement (None for links without geometry).
     pub(crate) robot_boxes: Vec<Option<Aabb>>,
+    /// How far each link of the body being tested may move in the current interval.
+    pub(crate) body_margins: Vec<f64>,
+    /// World sphere centres of a body's sphere link.
+    pub(crate) centres: Points,
     pub checks: u64,
+}
+
+impl DynScratch {
+    /// Place the robot at q, with its link boxes.
+    pub(crate) fn place_robot(&mut self, checker: &Checker, q: &[f64]) {
+        checker.place(q, &mut self.robot);
+        robot_link_boxes(&checker.robot, &self.robot, &mut self.robot_boxes);
+    }
+
+    /// Place body `b` at time t.
+    pub(crate) fn place_body(&mut self, body: &MovingBody, b: usize, t: f64) {
+        body.poses_at(t, &mut self.body_q[b], &mut self.body_poses[b]);
+    }
 }
 
 impl Obstacles {
@@ -123,62 +142,70 @@ impl Obstacles {
             body_poses: self.bodies.iter().map(|b| vec![Iso::identity(); b.model.links.len()]).collect(),
             robot_q: vec![0.0; checker.space.dof()],
             robot_boxes: Vec::new(),
+            body_margins: Vec::new(),
+            centres: Points::default(),
             checks: 0,
         }
     }
 
     /// Does the robot at configuration q collide with body `b` at time t?
     pub fn hits(&self, checker: &Checker, q: &[f64], t: f64, b: usize, s: &mut DynScratch) -> bool {
+        s.place_robot(checker, q);
+        self.placed_hits(checker, t, b, s)
+    }
+
+    /// `hits` for the robot already placed in `s`.
+    pub(crate) fn placed_hits(&self, checker: &Checker, t: f64, b: usize, s: &mut DynScratch) -> bool {
         s.checks += 1;
         let body = &self.bodies[b];
-        checker.robot.link_poses(q, &mut s.robot.poses);
-        link_world_boxes(&checker.robot, &s.robot.poses, &mut s.robot_boxes);
-        body.poses_at(t, &mut s.body_q[b], &mut s.body_poses[b]);
-        robot_vs_body(checker, body, &s.robot.poses, &s.robot_boxes, &s.body_poses[b])
+        s.place_body(body, b, t);
+        robot_vs_body(checker, body, b, s, None, false) == Clearance::Colliding
     }
 
     /// Bodies hitting the robot at q at time t (for reports).
     pub fn hits_any(&self, checker: &Checker, q: &[f64], t: f64, s: &mut DynScratch) -> Option<usize> {
-        (0..self.bodies.len()).find(|&b| self.hits(checker, q, t, b, s))
+        s.place_robot(checker, q);
+        (0..self.bodies.len()).find(|&b| self.placed_hits(checker, t, b, s))
     }
-
 }
 
-/// World boxes of a model's links at `poses` (None for a link without geometry).
-pub(crate) fn link_world_boxes(model: &RobotModel, poses: &[Iso], out: &mut Vec<Option<Aabb>>) {
+/// World boxes of the robot's links at its placement: a piece link's box, a sphere link's
+/// bounding sphere's box.
+fn robot_link_boxes(robot: &RobotModel, rs: &Scratch, out: &mut Vec<Option<Aabb>>) {
     out.clear();
-    out.extend(model.links.iter().zip(poses).map(|(l, p)| l.aabb.map(|b| b.transform_by(p))));
+    out.extend(robot.links.iter().enumerate().map(|(l, link)| match &link.spheres {
+        Some(set) => Some(Aabb::from_half_extents(rs.bounds[l].into(), V3::repeat(set.bound_radius))),
+        None => link.aabb.map(|b| b.transform_by(&rs.poses[l])),
+    }));
 }
 
-/// Does the robot (links at `rp`, their world boxes `rb`) touch the body (links at `bp`)?
-pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, rp: &[Iso], rb: &[Option<Aabb>], bp: &[Iso]) -> bool {
-    for (m, bl) in body.model.links.iter().enumerate() {
-        let Some(bb) = bl.aabb else { continue };
-        let bb = bb.transform_by(&bp[m]);
-        for (l, link) in checker.robot.links.iter().enumerate() {
-            let Some(rbox) = rb[l] else { continue };
-            if rbox.intersects(&bb) && links_intersect(&link.pieces, &rp[l], &bl.pieces, &bp[m]) {
-                return true;
-            }
-        }
-    }
-    false
-}
-
-/// Like `robot_vs_body`, with margins: robot link l grown by mr[l], body link m by mb[m].
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn robot_vs_body_clearance(checker: &Checker, body: &MovingBody, rp: &[Iso], rb: &[Option<Aabb>], bp: &[Iso], mr: &[f64], mb: &[f64]) -> Clearance {
+/// The robot placed in `s.robot` against body `b` placed in `s.body_poses[b]`. With `robot`
+/// margins (its motion bound and the interval's fraction) and `body_moves` (the body's link
+/// margins in `s.body_margins`), says whether everything is farther apart than they can move.
+pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, b: usize, s: &mut DynScratch, robot: Option<(&MotionBound, f64)>, body_moves: bool) -> Clearance {
     let mut result = Clearance::Clear;
+    let rm = &checker.robot;
     for (m, bl) in body.model.links.iter().enumerate() {
         let Some(bb) = bl.aabb else { continue };
-        let bb = bb.transform_by(&bp[m]);
-        for (l, link) in checker.robot.links.iter().enumerate() {
-            let Some(rbox) = rb[l] else { continue };
-            let margin = mr[l] + mb[m];
-            if !rbox.loosened(margin).intersects(&bb) {
+        let pose = s.body_poses[b][m];
+        let bbox = bb.transform_by(&pose);
+        let body_margin = if body_moves { s.body_margins[m] } else { 0.0 };
+        for l in 0..rm.links.len() {
+            let Some(rbox) = s.robot_boxes[l] else { continue };
+            let robot_margin = robot.map_or(0.0, |(mb, f)| mb.link[l] * f);
+            if !rbox.loosened(robot_margin + body_margin).intersects(&bbox) {
                 continue;
             }
-            match links_clearance(&link.pieces, &rp[l], &bl.pieces, &bp[m], margin) {
+            if rm.links[l].spheres.is_some() {
+                s.robot.ensure_centres(rm, l);
+            }
+            let mut centres = std::mem::take(&mut s.centres);
+            let c = {
+                let other = Placed::body_link(&bl.pieces, bl.spheres.as_ref(), pose, body_margin, &mut centres);
+                link_vs_link(&Placed::robot_link(rm, l, &s.robot, robot), &other)
+            };
+            s.centres = centres;
+            match c {
                 Clearance::Colliding => return Clearance::Colliding,
                 Clearance::Near => result = Clearance::Near,
                 Clearance::Clear => {}

@@ -11,4 +11,3 @@ pub mod walks;
 
 pub use body::{DynScratch, MovingBody, Obstacles};
 pub use trajectory::{Repeat, Trajectory};
-pub use validate::Validation;

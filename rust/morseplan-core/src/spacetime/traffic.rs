@@ -1,8 +1,7 @@
 //! Traffic over a path, independent of when the robot passes: the T1 baseline's density.
 
-use super::body::{link_world_boxes, robot_vs_body, robot_vs_body_clearance, DynScratch, Obstacles};
-use crate::collision::{Checker, Clearance};
-use crate::geometry::Iso;
+use super::body::{robot_vs_body, DynScratch, Obstacles};
+use crate::collision::{Bisection, Checker, Clearance, MotionBound, Step};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 
 impl Obstacles {
@@ -20,135 +19,113 @@ impl Obstacles {
     /// is prohibitive for fine resolutions.
     pub fn traffic_sampled(&self, checker: &Checker, path: &[f64], max_samples: usize, s: &mut DynScratch) -> (usize, usize) {
         let space = &checker.space;
-        let robot = &checker.robot;
         let dof = space.dof();
         let n_way = path.len() / dof;
-        let mut hit = 0;
-        let mut total = 1;
-        let mut q = vec![0.0; dof];
         if n_way == 0 {
             return (0, 0);
         }
+        let mut q = vec![0.0; dof];
         // The first configuration, then each edge's samples after its start.
-        let first_hit = {
-            robot.link_poses(&path[..dof], &mut s.robot.poses);
-            self.swept_over(checker, None, s)
-        };
-        hit += first_hit as usize;
+        s.place_robot(checker, &path[..dof]);
+        let mut hit = self.swept_over(checker, None, s) as usize;
+        let mut total = 1;
         let all_steps: usize = (0..n_way - 1).map(|k| space.steps(&path[k * dof..(k + 1) * dof], &path[(k + 1) * dof..(k + 2) * dof])).sum();
         let stride = all_steps.div_ceil(max_samples.max(1)).max(1);
         let mut counter = 0usize;
         for k in 0..n_way - 1 {
             let (a, b) = (&path[k * dof..(k + 1) * dof], &path[(k + 1) * dof..(k + 2) * dof]);
             let n = space.steps(a, b);
+            let picked: Vec<usize> = (1..=n)
+                .filter(|_| {
+                    counter += 1;
+                    counter % stride == 0
+                })
+                .collect();
+            total += picked.len();
             // Broad phase per edge: the trajectory segments that can reach the edge at all.
             let dq: Vec<f64> = (0..dof).map(|i| space.diff(i, a[i], b[i])).collect();
+            let bound = MotionBound::new(&checker.robot, &dq);
             space.interpolate(a, b, 0.5, &mut q);
-            robot.link_poses(&q, &mut s.robot.poses);
-            let Some(edge_box) = (0..robot.links.len())
-                .filter_map(|l| robot.links[l].aabb.map(|bx| bx.transform_by(&s.robot.poses[l]).loosened(0.5 * robot.link_displacement(l, &dq))))
-                .reduce(|x, y| x.merged(&y))
-            else {
+            s.place_robot(checker, &q);
+            let Some(edge_box) = s.robot_boxes.iter().zip(&bound.link).filter_map(|(b, m)| b.map(|b| b.loosened(0.5 * m))).reduce(|x, y| x.merged(&y)) else {
                 continue;
             };
             let near: Vec<(usize, Vec<usize>)> = (0..self.bodies.len())
                 .map(|bi| (bi, (0..self.bodies[bi].seg_boxes.len()).filter(|&k| self.bodies[bi].seg_boxes[k].intersects(&edge_box)).collect::<Vec<_>>()))
                 .filter(|(_, segs)| !segs.is_empty())
                 .collect();
-            let picked: Vec<usize> = (1..=n).filter(|_| {
-                counter += 1;
-                counter % stride == 0
-            }).collect();
-            total += picked.len();
             if near.is_empty() {
                 continue;
             }
             for j in picked {
                 space.interpolate(a, b, j as f64 / n as f64, &mut q);
-                robot.link_poses(&q, &mut s.robot.poses);
+                s.place_robot(checker, &q);
                 hit += self.swept_over(checker, Some(&near), s) as usize;
             }
         }
         (hit, total)
     }
 
-    /// Does some body, at some time, hit the robot placed at s.robot.poses? `near` restricts the
-    /// search to (body, trajectory segments) pairs.
+    /// Does some body, at some time, hit the robot placed in `s`? `near` restricts the search to
+    /// (body, trajectory segments) pairs.
     fn swept_over(&self, checker: &Checker, near: Option<&[(usize, Vec<usize>)]>, s: &mut DynScratch) -> bool {
-        let robot = &checker.robot;
-        let mut boxes = std::mem::take(&mut s.robot_boxes);
-        link_world_boxes(robot, &s.robot.poses, &mut boxes);
-        let Some(rbox) = boxes.iter().flatten().copied().reduce(|a, b| a.merged(&b)) else {
-            s.robot_boxes = boxes;
-            return false;
-        };
-        let poses = s.robot.poses.clone();
-        let hit = match near {
-            Some(list) => list.iter().any(|(bi, segs)| self.sweeps_over(checker, &poses, &boxes, &rbox, *bi, Some(segs), s)),
-            None => (0..self.bodies.len()).any(|bi| self.sweeps_over(checker, &poses, &boxes, &rbox, bi, None, s)),
-        };
-        s.robot_boxes = boxes;
-        hit
+        let Some(rbox) = s.robot_boxes.iter().flatten().copied().reduce(|a, b| a.merged(&b)) else { return false };
+        match near {
+            Some(list) => list.iter().any(|(bi, segs)| self.sweeps_over(checker, *bi, Some(segs), &rbox, s)),
+            None => (0..self.bodies.len()).any(|bi| self.sweeps_over(checker, bi, None, &rbox, s)),
+        }
     }
 
-    /// Does body `b` hit the robot (placed at `rposes`) at some time of its trajectory?
-    #[allow(clippy::too_many_arguments)]
-    fn sweeps_over(&self, checker: &Checker, rposes: &[Iso], rboxes: &[Option<Aabb>], rbox: &Aabb, b: usize, segs: Option<&[usize]>, s: &mut DynScratch) -> bool {
+    /// Does body `b` hit the robot (placed in `s`, inside `rbox`) at some time of its
+    /// trajectory? Each trajectory segment is bisected over the body's own resolution, the
+    /// robot standing still and the body moving.
+    fn sweeps_over(&self, checker: &Checker, b: usize, segs: Option<&[usize]>, rbox: &Aabb, s: &mut DynScratch) -> bool {
         let body = &self.bodies[b];
         let tr = &body.traj;
-        let zero = vec![0.0; checker.robot.links.len()];
-        // A parked body (one waypoint) has one "segment": its box.
-        let all: Vec<usize> = (0..tr.num_waypoints().saturating_sub(1).max(1)).collect();
+        if tr.num_waypoints() == 1 {
+            if !body.seg_boxes[0].intersects(rbox) {
+                return false;
+            }
+            s.checks += 1;
+            body.model.link_poses(tr.waypoint(0), &mut s.body_poses[b]);
+            return robot_vs_body(checker, body, b, s, None, false) == Clearance::Colliding;
+        }
+        let all: Vec<usize> = (0..tr.num_waypoints() - 1).collect();
         for &k in segs.unwrap_or(&all) {
             if !body.seg_boxes[k].intersects(rbox) {
                 continue;
             }
-            if tr.num_waypoints() == 1 {
-                s.checks += 1;
-                body.model.link_poses(tr.waypoint(0), &mut s.body_poses[b]);
-                return robot_vs_body(checker, body, rposes, rboxes, &s.body_poses[b]);
-            }
             let (wa, wb) = (tr.waypoint(k), tr.waypoint(k + 1));
-            let n = body.space.steps(wa, wb);
             let dq: Vec<f64> = (0..wa.len()).map(|i| body.space.diff(i, wa[i], wb[i])).collect();
             let full: Vec<f64> = (0..body.model.links.len()).map(|l| body.model.link_displacement(l, &dq)).collect();
-            let mut stack = vec![(0usize, n)];
-            let mut margins = vec![0.0; full.len()];
-            let at = |j: usize, s: &mut DynScratch| {
-                body.space.interpolate(wa, wb, j as f64 / n as f64, &mut s.body_q[b]);
+            let place = |f: f64, s: &mut DynScratch| {
+                s.checks += 1;
+                body.space.interpolate(wa, wb, f, &mut s.body_q[b]);
                 body.model.link_poses(&s.body_q[b], &mut s.body_poses[b]);
             };
-            for j in [0, n] {
-                at(j, s);
-                s.checks += 1;
-                if robot_vs_body(checker, body, rposes, rboxes, &s.body_poses[b]) {
-                    return true;
-                }
+            let mut hit = false;
+            for f in [0.0, 1.0] {
+                place(f, s);
+                hit = hit || robot_vs_body(checker, body, b, s, None, false) == Clearance::Colliding;
             }
-            while let Some((lo, hi)) = stack.pop() {
-                if hi - lo < 2 {
-                    continue;
-                }
-                let mid = (lo + hi) / 2;
-                let half = (mid - lo).max(hi - mid) as f64 / n as f64;
-                for (m, f) in margins.iter_mut().zip(&full) {
-                    *m = f * half;
-                }
-                at(mid, s);
-                s.checks += 1;
-                match robot_vs_body_clearance(checker, body, rposes, rboxes, &s.body_poses[b], &zero, &margins) {
-                    Clearance::Clear => {}
-                    Clearance::Colliding => return true,
-                    Clearance::Near => {
-                        stack.push((lo, mid));
-                        stack.push((mid, hi));
+            // Bisection proves the robot clear of the whole segment, or finds a hit.
+            hit = hit
+                || !Bisection::new(body.space.steps(wa, wb), checker.mode).run((), |mid, half, _| {
+                    place(mid, s);
+                    s.body_margins.clear();
+                    s.body_margins.extend(full.iter().map(|m| m * half));
+                    match robot_vs_body(checker, body, b, s, None, true) {
+                        Clearance::Clear => Step::Proven,
+                        Clearance::Colliding => Step::Collides,
+                        Clearance::Near => Step::Split(()),
                     }
-                }
+                });
+            if hit {
+                return true;
             }
         }
         false
     }
-
 }
 
 #[cfg(test)]
@@ -156,7 +133,9 @@ mod tests {
     use super::super::body::tests::zigzag;
     use super::super::trajectory::Repeat;
     use super::*;
+    use crate::collision::links_intersect;
     use crate::collision::tests::room_checker;
+    use crate::geometry::Iso;
 
     /// Traffic counts the configurations some body reaches at any time: compared with sampling
     /// each body's trajectory densely.
@@ -177,9 +156,7 @@ mod tests {
             c.robot.link_poses(q, &mut rp);
             if traj_dense.chunks(3).any(|bq| {
                 body.model.link_poses(bq, &mut bp);
-                let mut rb = Vec::new();
-                link_world_boxes(&c.robot, &rp, &mut rb);
-                robot_vs_body(&c, body, &rp, &rb, &bp)
+                links_intersect(&c.robot.links[0].pieces, &rp[0], &body.model.links[0].pieces, &bp[0])
             }) {
                 brute += 1;
             }
