@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from . import scenes
 from ._core import __version__
-from .errors import ConfigError, InternalError, MorseplanError, ObstacleError, QueryError, RobotError, SceneError
+from .errors import ConfigError, InternalError, MorseplanError, ObstacleError, QueryError, RoadmapFileError, RobotError, SceneError
 from .geometry import Box, Capsule, Cylinder, Mesh, Placed, Sphere, pose
 from .obstacles import MovingBody, MovingObstacles
 from .path import Path
@@ -41,6 +41,7 @@ __all__ = [
     "RecoveryPlanner",
     "Result",
     "Roadmap",
+    "RoadmapFileError",
     "Robot",
     "RobotError",
     "Scene",

@@ -14,26 +14,42 @@ from . import scenes
 from .errors import MorseplanError
 
 
-def _scene_arg(args: argparse.Namespace):
-    """(name, scene, robot, start, goal, samples) for a built-in name or a PMPL .env path."""
+def _pmpl_problem(args: argparse.Namespace) -> "scenes.BuiltinScene":
+    """A PMPL .env scene with its --robot and --query, as a problem."""
     from . import pmpl
     from .robot import Robot
     from .scene import Scene
 
+    if not args.robot or not args.query:
+        raise SystemExit("a PMPL scene needs --robot FILE.robot and --query FILE (.query or PMPL .xml)")
+    scene = Scene.from_pmpl(args.scene)
+    robot = Robot.from_pmpl(args.robot)
+    if args.query.endswith(".xml"):
+        s, g = pmpl.read_xml_query(args.query, robot.dof)
+    else:
+        q = pmpl.read_query(args.query, robot.dof)
+        s, g = q[0], q[1]
+    start, goal = pmpl.denormalise(s, robot.angular_dofs), pmpl.denormalise(g, robot.angular_dofs)
+    return scenes.BuiltinScene(scene.name, scene, robot, start, goal, 10_000, (0, 0), "", max_obstacles=10**9)
+
+
+def _problem(args: argparse.Namespace) -> "scenes.BuiltinScene":
+    """The problem SCENE names: a built-in scene, a morseplan scene file (.json) or a PMPL .env
+    (with --robot and --query); robots are checked as convex hulls with --hulls."""
     if args.scene.endswith(".env"):
-        if not args.robot or not args.query:
-            raise SystemExit("a PMPL scene needs --robot FILE.robot and --query FILE (.query or PMPL .xml)")
-        scene = Scene.from_pmpl(args.scene)
-        robot = Robot.from_pmpl(args.robot)
-        if getattr(args, "hulls", False):
-            robot = robot.simplified()
-        if args.query.endswith(".xml"):
-            s, g = pmpl.read_xml_query(args.query, robot.dof)
-        else:
-            q = pmpl.read_query(args.query, robot.dof)
-            s, g = q[0], q[1]
-        return scene.name, scene, robot, pmpl.denormalise(s, robot.angular_dofs), pmpl.denormalise(g, robot.angular_dofs), 10_000
-    b = scenes.load(args.scene)
+        b = _pmpl_problem(args)
+    elif args.scene.endswith(".json"):
+        b = scenes.from_file(args.scene)
+    else:
+        b = scenes.load(args.scene)
+    if getattr(args, "hulls", False):
+        b.robot = b.robot.simplified()
+    return b
+
+
+def _scene_arg(args: argparse.Namespace):
+    """(name, scene, robot, start, goal, samples) of SCENE (see _problem)."""
+    b = _problem(args)
     return b.name, b.scene, b.robot, b.start, b.goal, b.samples
 
 
@@ -53,17 +69,45 @@ def cmd_scenes(args: argparse.Namespace) -> int:
 
 
 def build_roadmap(args: argparse.Namespace, scene, robot, samples: int, progress: bool = False):
+    """Load --roadmap FILE when given (refused unless built for this scene and robot, and with
+    --samples if that is given too), else build one."""
     from .roadmap import Roadmap
 
-    return Roadmap.build(scene, robot, samples=args.samples or samples, seed=args.seed, progress=progress)
+    path = getattr(args, "roadmap", None)
+    if not path:
+        return Roadmap.build(scene, robot, samples=args.samples or samples, seed=args.seed, progress=progress)
+    rm = Roadmap.load(path, scene, robot)
+    if args.samples and args.samples != rm.params["samples"]:
+        from .errors import ConfigError, field_error
+
+        raise field_error(ConfigError, "--samples", args.samples, f"the roadmap in {path} was built with {rm.params['samples']} samples (drop --samples or rebuild it)")
+    return rm
 
 
 def _builtin_obstacles(args: argparse.Namespace):
-    """(body, bounds, capacity) of a built-in scene's moving obstacles (Nones for files)."""
+    """(body, bounds, capacity) of the moving obstacles of SCENE (Nones for PMPL files)."""
     if args.scene.endswith(".env"):
         return None, None, None
-    b = scenes.load(args.scene)
+    b = scenes.from_file(args.scene) if args.scene.endswith(".json") else scenes.load(args.scene)
     return b.obstacle_robot, b.obstacle_bounds, b.max_obstacles
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    """Build a roadmap once and save it, for any number of later runs (--roadmap FILE)."""
+    from .roadmap import Roadmap
+
+    name, scene, robot, _, _, samples = _scene_arg(args)
+    rm = Roadmap.build(scene, robot, samples=args.samples or samples, seed=args.seed, progress=sys.stderr.isatty())
+    rm.save(args.out)
+    topo = rm.topology
+    print(f"morseplan build {name}: {robot.dof}-DOF {robot.name}, seed {args.seed}")
+    print(_table([
+        ("roadmap", f"{rm.num_vertices} vertices, {rm.num_edges} edges, radius {rm.radius:.3f}, {rm.num_components} components"),
+        ("topology", f"{len(topo.obstacle_points)} obstacle points, {topo.num_critical} critical points, {topo.num_regions} regions"),
+        ("build (DMT) time", f"{rm.build_time_s:.3f} s"),
+        ("file", f"{args.out} ({os.path.getsize(args.out) / 1e6:.1f} MB)"),
+    ]))
+    return 0
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -71,6 +115,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .obstacles import MovingObstacles
     from .planner import RecoveryPlanner
 
+    if args.animate:
+        from .animate import check_output
+
+        check_output(args.animate)  # a bad output fails before the work, not after it
     name, scene, robot, start, goal, samples = _scene_arg(args)
     if args.obstacles < 0:
         raise field_error(ObstacleError, "--obstacles", args.obstacles, "the number of moving obstacles must be >= 0")
@@ -86,7 +134,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     result = planner.plan(obstacles, args.planner, speed=args.speed)
     m = result.metrics
     print(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static and {len(obstacles)} moving obstacles, planner {args.planner}")
-    rows = [
+    rows = [("loaded", f"{rm.source} in {1000 * rm.load_time_s:.1f} ms")] if rm.source else []
+    rows += [
         ("roadmap", f"{rm.num_vertices} vertices, {rm.num_edges} edges, radius {rm.radius:.3f} ({'auto' if st['radius_auto'] else 'given'}), {rm.num_components} components"),
         ("topology", f"{len(topo.obstacle_points)} obstacle points, {topo.num_critical} critical points, {topo.num_regions} regions"),
         ("build (DMT) time", f"{st['build_time_s']:.3f} s"),
@@ -119,7 +168,17 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         plot.result_figure(result, out=args.plot)
         print(f"wrote {args.plot}")
+    if args.animate:
+        _write_animation(args, result)
     return 0 if result.success else 1
+
+
+def _write_animation(args: argparse.Namespace, result) -> None:
+    if not result.success:
+        print(f"no animation written: {result.reason}", file=sys.stderr)
+        return
+    info = result.animate(args.animate, fps=args.fps, frames=args.frames)
+    print(f"wrote {args.animate} ({info.frames} frames at {info.fps:g} fps, {info.duration_s:.1f} s of motion, rendered in {info.render_s:.1f} s)")
 
 
 def cmd_show(args: argparse.Namespace) -> int:
@@ -135,6 +194,12 @@ def cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    from . import viewer
+
+    return viewer.main(args)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from . import experiments
 
@@ -147,7 +212,7 @@ def parser() -> argparse.ArgumentParser:
     sub.add_parser("scenes", help="list the built-in scenes").set_defaults(func=cmd_scenes)
 
     def common(sp: argparse.ArgumentParser) -> None:
-        sp.add_argument("scene", help="a built-in scene name (see 'morseplan scenes') or a PMPL .env file")
+        sp.add_argument("scene", help="a built-in scene name (see 'morseplan scenes'), a morseplan scene file (.json, docs/formats.md) or a PMPL .env file")
         sp.add_argument("--robot", help="PMPL .robot file (with a .env scene)")
         sp.add_argument("--query", help="PMPL .query or run-configuration .xml (with a .env scene)")
         sp.add_argument("--hulls", action="store_true", help="check robot links as their convex hulls (faster for detailed meshes; conservative)")
@@ -164,10 +229,25 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--json", metavar="FILE", help="write the result (docs/result-format.md)")
     run.add_argument("--trace", metavar="FILE", help="write the motion trace (docs/result-format.md)")
     run.add_argument("--plot", metavar="FILE", help="draw the scene, the paths and the obstacles' trajectories")
+    run.add_argument("--roadmap", metavar="FILE", help="plan on a roadmap saved by 'morseplan build' instead of building one")
+    run.add_argument("--animate", metavar="FILE", help="write an animation of the motion (.gif, or .mp4 with the 'video' extra)")
+    run.add_argument("--frames", type=int, default=None, help="animation frames (default: one per 1/fps s of motion, at most 120)")
+    run.add_argument("--fps", type=float, default=20.0, help="animation frame rate (default 20)")
     run.set_defaults(func=cmd_run)
+    build = sub.add_parser("build", help="build a scene's roadmap and Morse topology once and save it (for 'run --roadmap')")
+    common(build)
+    build.add_argument("--out", required=True, metavar="FILE", help="where to write the roadmap (.mpmap, docs/formats.md)")
+    build.set_defaults(func=cmd_build)
+    view = sub.add_parser("view", help="interactive 3D viewer of a motion trace (needs the 'viewer' extra: pip install \"morseplan[viewer]\")")
+    view.add_argument("trace", help="a trace written by 'morseplan run ... --trace FILE' (docs/result-format.md)")
+    view.add_argument("--host", default="127.0.0.1", help="address to serve on (default: this machine only)")
+    view.add_argument("--port", type=int, default=8080)
+    view.add_argument("--max-frames", type=int, default=600, help="frames kept from the trace for the time slider")
+    view.set_defaults(func=cmd_view)
     show = sub.add_parser("show", help="draw a 2D scene with its roadmap, Morse topology and diverse paths")
     common(show)
     show.add_argument("--topology", required=True, metavar="OUT.png", help="where to write the picture")
+    show.add_argument("--roadmap", metavar="FILE", help="draw a roadmap saved by 'morseplan build' instead of building one")
     show.set_defaults(func=cmd_show)
     bench = sub.add_parser("bench", help="the paper's experiments: CSV, Figures 5-7, Table 1 (see 'morseplan bench --help')", add_help=False)
     bench.add_argument("rest", nargs=argparse.REMAINDER)

@@ -38,6 +38,12 @@ class ObstacleError(MorseplanError, ValueError):
     """A moving obstacle or its trajectory is invalid."""
 
 
+class RoadmapFileError(ConfigError):
+    """A saved roadmap file cannot be used: missing, truncated, corrupted, not a roadmap file,
+    or of an unsupported format version. (A well-formed roadmap built for another scene, robot
+    or configuration space raises SceneError, RobotError or ConfigError.)"""
+
+
 class InternalError(MorseplanError):
     """A bug inside morseplan's core (a Rust panic caught before it reached Python)."""
 

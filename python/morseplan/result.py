@@ -8,12 +8,15 @@ import math
 import os
 import tempfile
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional
+from typing import TYPE_CHECKING, Any, Dict, List, Optional
 
 import numpy as np
 
 from .errors import ConfigError, field_error
 from .path import Path
+
+if TYPE_CHECKING:
+    from .animate import AnimationInfo
 
 RESULT_FORMAT = "morseplan.result/1"
 TRACE_FORMAT = "morseplan.trace/1"
@@ -198,6 +201,15 @@ class Result:
             "bodies": bodies + statics + moving,
             "frames": frames,
         }
+
+    def animate(self, path: str, fps: float = 20.0, frames: Optional[int] = None, *, max_frames: int = 120) -> "AnimationInfo":
+        """Write an animation of the motion (``.gif``; ``.mp4`` with the ``video`` extra): the
+        robot and every moving body over time, the original and the repaired path, a clock,
+        and markers where the robot deflects or waits. ``frames`` frames evenly over the
+        motion (default: one per 1/fps s, at most ``max_frames``)."""
+        from .animate import animate
+
+        return animate(self, path, fps=fps, frames=frames, max_frames=max_frames)
 
     def write_trace(self, path: str, stride: int = 1) -> None:
         """Write the trace JSON (format "morseplan.trace/1"), atomically."""

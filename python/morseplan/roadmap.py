@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import time
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -117,6 +119,9 @@ class Roadmap:
         self.robot = robot
         self.params = params
         self._topology: Optional[Topology] = None
+        #: The file this roadmap was loaded from (None when built), and how long loading took.
+        self.source: Optional[str] = None
+        self.load_time_s: Optional[float] = None
 
     @classmethod
     def build(
@@ -159,9 +164,34 @@ class Roadmap:
         args = (scene.core(), robot.core(), samples, int(seed), params["radius"], params["neighbours"], res, w,
                 params["topology"], params["omega"], params["critical_radius"], params["obstacle_points"], params["segment_length"])
         core = _build_with_progress(args) if progress else _core.RoadmapCore.build(*args)
-        params["resolution"] = res
-        params["weights"] = w
-        return cls(core, scene, robot, params)
+        return cls(core, scene, robot, dict(core.params()))
+
+    # -- saved roadmaps (format: docs/formats.md)
+    def save(self, path: Union[str, os.PathLike]) -> None:
+        """Write the roadmap, its topology, build parameters and statistics, and the
+        fingerprints of the scene, robot and configuration space it was built for, to a
+        binary file (written atomically: a temporary file beside it, renamed into place)."""
+        self._core.save(os.fspath(path), self.scene.name)
+
+    @classmethod
+    def load(cls, path: Union[str, os.PathLike], scene: Scene, robot: Robot) -> "Roadmap":
+        """Read a roadmap saved by :meth:`save` for this scene and robot. A missing,
+        truncated or corrupted file raises RoadmapFileError; a roadmap built for another
+        scene, robot or configuration space raises SceneError, RobotError or ConfigError.
+        Queries on the loaded roadmap give exactly the results of the roadmap saved."""
+        t0 = time.perf_counter()
+        core, _meta = _core.RoadmapCore.load(os.fspath(path), scene.core(), robot.core())
+        params = dict(core.params())
+        rm = cls(core, scene, robot, params)
+        rm.source = os.fspath(path)
+        rm.load_time_s = time.perf_counter() - t0
+        return rm
+
+    @property
+    def fingerprints(self) -> Dict[str, int]:
+        """Fingerprints (64-bit) of the scene, robot and configuration space of the roadmap."""
+        w, r, s = self._core.fingerprints()
+        return {"scene": w, "robot": r, "space": s}
 
     # -- size and timings
     @property

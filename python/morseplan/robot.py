@@ -96,6 +96,11 @@ class Robot:
             self._core = b.build()
         return self._core
 
+    def fingerprint(self) -> int:
+        """64-bit fingerprint of the robot's geometry, joints, limits and self-collision pairs
+        (names aside): a saved roadmap is accepted only for a robot with the same one."""
+        return self.core().fingerprint()
+
     def link_poses(self, q: Sequence[float]) -> np.ndarray:
         """World pose (4x4) of every link at configuration q."""
         return np.array(self.core().link_poses([float(x) for x in q]))

@@ -134,6 +134,11 @@ class Scene:
             builder.add_primitive(name, kind, dims, np.ascontiguousarray(pose))
 
     # -- reporting
+    def fingerprint(self) -> int:
+        """64-bit fingerprint of the bounds and every obstacle shape and pose (names aside): a
+        saved roadmap is accepted only for a scene with the same one."""
+        return self.core().fingerprint()
+
     @property
     def num_obstacles(self) -> int:
         return len(self.obstacles)

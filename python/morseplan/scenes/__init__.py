@@ -13,7 +13,7 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..errors import ConfigError, field_error
+from ..errors import ConfigError, SceneError, field_error
 from ..robot import Robot
 from ..scene import Scene
 
@@ -68,32 +68,37 @@ def load(name: str) -> BuiltinScene:
 DATA = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data")
 
 
+def from_file(path: str, name: Optional[str] = None, **override) -> BuiltinScene:
+    """A morseplan scene file (docs/formats.md) with its robot, default query, defaults and
+    optional moving obstacles, as a :class:`BuiltinScene` (named after the file's "name")."""
+    from .. import scenefile
+
+    scene, robot, doc = scenefile.load(path)
+    q = doc.get("query")
+    if not isinstance(q, dict) or "start" not in q or "goal" not in q:
+        raise field_error(SceneError, "query", q, f"{path}: a scene file used as a problem needs a query with a start and a goal")
+    dflt = doc.get("defaults", {})
+    body, bounds = scenefile.moving_obstacles_from_dict(doc.get("moving_obstacles"))
+    b = BuiltinScene(
+        name=name or scene.name,
+        scene=scene,
+        robot=robot,
+        start=np.asarray(q["start"], dtype=np.float64),
+        goal=np.asarray(q["goal"], dtype=np.float64),
+        samples=int(dflt.get("samples", 10_000)),
+        obstacle_range=tuple(dflt.get("obstacle_range", (2, 10))),
+        description=str(doc.get("description", "")),
+        obstacle_robot=body,
+        obstacle_bounds=bounds,
+    )
+    for k, v in override.items():
+        setattr(b, k, v() if callable(v) else v)
+    b.max_obstacles = 4 * b.obstacle_range[1]
+    return b
+
+
 def _from_file(name: str, file: Optional[str] = None, **override) -> Callable[[], BuiltinScene]:
-    def load_file() -> BuiltinScene:
-        from .. import scenefile
-
-        scene, robot, doc = scenefile.load(os.path.join(DATA, f"{file or name}.json"))
-        q = doc["query"]
-        dflt = doc.get("defaults", {})
-        body, bounds = scenefile.moving_obstacles_from_dict(doc.get("moving_obstacles"))
-        b = BuiltinScene(
-            name=name,
-            scene=scene,
-            robot=robot,
-            start=np.asarray(q["start"], dtype=np.float64),
-            goal=np.asarray(q["goal"], dtype=np.float64),
-            samples=int(dflt.get("samples", 10_000)),
-            obstacle_range=tuple(dflt.get("obstacle_range", (2, 10))),
-            description=str(doc.get("description", "")),
-            obstacle_robot=body,
-            obstacle_bounds=bounds,
-        )
-        for k, v in override.items():
-            setattr(b, k, v() if callable(v) else v)
-        b.max_obstacles = 4 * b.obstacle_range[1]
-        return b
-
-    return load_file
+    return lambda: from_file(os.path.join(DATA, f"{file or name}.json"), name, **override)
 
 
 for _name in ("house", "office", "pipes", "tabletop"):

@@ -11,6 +11,9 @@ pub enum ErrorKind {
     Query,
     Config,
     Obstacle,
+    /// A saved roadmap file that cannot be read: missing, truncated, corrupted, not a roadmap,
+    /// or of an unsupported format version.
+    RoadmapFile,
 }
 
 #[derive(Clone, Debug, Error)]
@@ -40,6 +43,9 @@ impl CoreError {
     }
     pub fn obstacle(field: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
         Self::new(ErrorKind::Obstacle, field, value, reason)
+    }
+    pub fn roadmap_file(path: impl ToString, reason: impl Into<String>) -> Self {
+        Self::new(ErrorKind::RoadmapFile, "roadmap file", path, reason)
     }
 }
 

@@ -11,14 +11,18 @@
 //! * `topology`: the discrete Morse function, critical points, regions, diverse paths;
 //! * `roadmap`: the roadmap a user builds once per scene and queries many times;
 //! * `spacetime`: moving bodies, their trajectories, space-time validation, traffic;
-//! * `planning`: the recovery planner (Algorithms 1 and 2), T1, replanning.
+//! * `planning`: the recovery planner (Algorithms 1 and 2), T1, replanning;
+//! * `persist`: fingerprints and the saved-roadmap file format;
+//! * `replay`: configurations of a timed path at any time (animations, viewers).
 
 pub mod collision;
 pub mod error;
 pub mod geometry;
 pub mod graph;
+pub mod persist;
 pub mod planning;
 pub mod progress;
+pub mod replay;
 pub mod rng;
 pub mod roadmap;
 pub mod robot;

@@ -1,7 +1,9 @@
 //! The roadmap a user builds once per static scene and queries many times: free samples, the
 //! Vietoris-Rips complex, and (by default) the Morse topology. Also connects query endpoints.
 
-use crate::collision::Checker;
+use crate::collision::{Checker, World};
+use crate::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
+use crate::space::ConfigSpace;
 use crate::graph::complex::{auto_radius, prm_star_k, Complex};
 use crate::topology::diverse::{diverse_paths, DiverseParams, DiverseSet};
 use crate::error::{fmt_config, require_positive, CoreError, Result};
@@ -29,13 +31,17 @@ pub struct BuildParams {
     pub obstacle_points: Option<usize>,
     /// UOBPRM segment length; None = the connection radius.
     pub segment_length: Option<f64>,
+    /// Position and angle step of the space's resolution; None = the robot's defaults.
+    pub resolution: Option<(f64, f64)>,
+    /// Metric weights; None = the robot's defaults.
+    pub weights: Option<Vec<f64>>,
     /// Where to report progress (read by another thread).
     pub progress: Option<Arc<Progress>>,
 }
 
 impl BuildParams {
     pub fn new(samples: usize, seed: u64) -> Self {
-        BuildParams { samples, seed, radius: None, neighbours: None, topology: true, omega: None, critical_radius: None, obstacle_points: None, segment_length: None, progress: None }
+        BuildParams { samples, seed, radius: None, neighbours: None, topology: true, omega: None, critical_radius: None, obstacle_points: None, segment_length: None, resolution: None, weights: None, progress: None }
     }
 
     fn validate(&self) -> Result<()> {
@@ -52,6 +58,21 @@ impl BuildParams {
         }
         Ok(())
     }
+}
+
+/// The configuration space of `robot` in `world` for a build: the robot's DOFs bounded by the
+/// world's boundary, at the given resolution (position, angle) and metric weights, or the
+/// robot's defaults. Saved roadmaps rebuild it from their parameters to check it.
+pub fn config_space(world: &World, robot: &RobotModel, resolution: Option<(f64, f64)>, weights: Option<&[f64]>) -> Result<ConfigSpace> {
+    let (pos, ang) = resolution.unwrap_or((default_position_resolution(robot), DEFAULT_ANGULAR_RESOLUTION));
+    require_positive("resolution[0]", pos)?;
+    require_positive("resolution[1]", ang)?;
+    let mut space = robot.space(&world.bounds, pos, ang);
+    if let Some(w) = weights {
+        space.weights = w.to_vec();
+    }
+    space.validate()?;
+    Ok(space)
 }
 
 #[derive(Clone, Debug, Default)]

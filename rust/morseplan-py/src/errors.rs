@@ -12,6 +12,7 @@ fn class_name(kind: ErrorKind) -> &'static str {
         ErrorKind::Query => "QueryError",
         ErrorKind::Config => "ConfigError",
         ErrorKind::Obstacle => "ObstacleError",
+        ErrorKind::RoadmapFile => "RoadmapFileError",
     }
 }
 

@@ -6,8 +6,8 @@ use crate::scene::{RobotCore, SceneCore};
 use morseplan_core::collision::Checker;
 use morseplan_core::topology::diverse::{DiverseParams, Ranking};
 use morseplan_core::error::CoreError;
-use morseplan_core::roadmap::{BuildParams, Roadmap};
-use morseplan_core::robot::{default_position_resolution, DEFAULT_ANGULAR_RESOLUTION};
+use morseplan_core::persist;
+use morseplan_core::roadmap::{config_space, BuildParams, Roadmap};
 use morseplan_core::graph::search::{GraphPath, Overlay, SearchWs, NONE};
 use morseplan_core::space::DofKind;
 use morseplan_core::ErrorKind;
@@ -119,15 +119,7 @@ impl RoadmapCore {
         }
         let world = scene.world.clone();
         let model = robot.robot.clone();
-        let (pos_res, ang_res) = resolution.unwrap_or((default_position_resolution(&model), DEFAULT_ANGULAR_RESOLUTION));
-        for (name, v) in [("resolution[0]", pos_res), ("resolution[1]", ang_res)] {
-            morseplan_core::error::require_positive(name, v).py(py)?;
-        }
-        let mut space = model.space(&world.bounds, pos_res, ang_res);
-        if let Some(w) = weights {
-            space.weights = w;
-        }
-        space.validate().py(py)?;
+        let space = config_space(&world, &model, resolution, weights.as_deref()).py(py)?;
         let checker = Arc::new(Checker::new(world, model, space));
         let mut p = BuildParams::new(samples as usize, seed as u64);
         p.radius = radius;
@@ -137,9 +129,68 @@ impl RoadmapCore {
         p.critical_radius = critical_radius;
         p.obstacle_points = obstacle_points.map(|m| m as usize);
         p.segment_length = segment_length;
+        p.resolution = resolution;
+        p.weights = weights;
         p.progress = progress.map(|x| x.inner.clone());
         let rm = guard(py, || py.detach(|| Roadmap::build(checker, &p)).py(py))?;
         Ok(RoadmapCore::new(Arc::new(rm)))
+    }
+
+    /// Write the roadmap to `path` (format in docs/formats.md), atomically. `scene_name` is
+    /// recorded for messages only.
+    fn save(&self, py: Python<'_>, path: std::path::PathBuf, scene_name: &str) -> PyResult<()> {
+        let meta = persist::Meta { scene: scene_name.to_string(), robot: self.rm.checker.robot.name.clone(), creator: format!("morseplan {}", env!("CARGO_PKG_VERSION")) };
+        let rm = self.rm.clone();
+        guard(py, || py.detach(|| persist::save(&rm, &meta, &path)).py(py))
+    }
+
+    /// Read a roadmap file built for `scene` and `robot`: (roadmap, {scene, robot, creator}).
+    #[staticmethod]
+    fn load<'py>(py: Python<'py>, path: std::path::PathBuf, scene: &SceneCore, robot: &RobotCore) -> PyResult<(RoadmapCore, Bound<'py, PyDict>)> {
+        let (world, model) = (scene.world.clone(), robot.robot.clone());
+        let (rm, meta) = guard(py, || py.detach(|| persist::load(&path, world, model)).py(py))?;
+        let d = PyDict::new(py);
+        d.set_item("scene", meta.scene)?;
+        d.set_item("robot", meta.robot)?;
+        d.set_item("creator", meta.creator)?;
+        Ok((RoadmapCore::new(Arc::new(rm)), d))
+    }
+
+    /// The build parameters (as given: None where the default was used).
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let p = &self.rm.params;
+        let d = PyDict::new(py);
+        d.set_item("samples", p.samples)?;
+        d.set_item("seed", p.seed)?;
+        d.set_item("radius", p.radius)?;
+        d.set_item("neighbours", p.neighbours)?;
+        d.set_item("omega", p.omega)?;
+        d.set_item("critical_radius", p.critical_radius)?;
+        d.set_item("obstacle_points", p.obstacle_points)?;
+        d.set_item("segment_length", p.segment_length)?;
+        d.set_item("topology", p.topology)?;
+        d.set_item("resolution", p.resolution)?;
+        d.set_item("weights", p.weights.clone())?;
+        Ok(d)
+    }
+
+    /// Fingerprints of the scene, robot and configuration space the roadmap was built for.
+    fn fingerprints(&self) -> (u64, u64, u64) {
+        let c = &self.rm.checker;
+        (c.world.fingerprint(), c.robot.fingerprint(), c.space.fingerprint())
+    }
+
+    /// Configurations (len(at), dof) of a timed path (configs (n, dof), times (n,),
+    /// non-decreasing; repeated times and repeated waypoints allowed) at the times `at`.
+    fn sample_path<'py>(&self, py: Python<'py>, configs: numpy::PyReadonlyArray2<f64>, times: Vec<f64>, at: Vec<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let c = configs.as_array();
+        let dof = self.rm.complex.dof;
+        if c.ndim() != 2 || c.shape()[1] != dof {
+            return Err(field_error(py, ErrorKind::Query, "configs", format!("shape {:?}", c.shape()), &format!("must be (n, {dof})")));
+        }
+        let flat: Vec<f64> = c.iter().copied().collect();
+        let out = morseplan_core::replay::sample_timed_path(&self.rm.checker.space, &flat, &times, &at).py(py)?;
+        array2(py, out, dof)
     }
 
     #[getter]

@@ -112,6 +112,10 @@ impl SceneCore {
     fn piece_kinds(&self) -> Vec<&'static str> {
         self.world.pieces.iter().map(|p| solid_kind(&p.solid)).collect()
     }
+    /// Fingerprint of the static world (every shape, pose and the bounds; see docs/formats.md).
+    fn fingerprint(&self) -> u64 {
+        self.world.fingerprint()
+    }
     #[getter]
     fn bounds(&self) -> ([f64; 3], [f64; 3]) {
         let b = &self.world.bounds;
@@ -311,6 +315,10 @@ impl RobotCore {
         numpy::PyArray1::from_vec(py, out).reshape([a.shape()[0], nl, 7])
     }
 
+    /// Fingerprint of the robot (geometry, joints, limits, self-collision pairs).
+    fn fingerprint(&self) -> u64 {
+        self.robot.fingerprint()
+    }
     /// Default metric weights of the configuration space.
     fn default_weights(&self) -> Vec<f64> {
         self.robot.default_weights()

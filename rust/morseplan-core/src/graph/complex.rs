@@ -6,6 +6,7 @@
 use crate::collision::Checker;
 use crate::graph::kdtree::KdTree;
 use crate::progress::{report, Progress};
+use crate::space::ConfigSpace;
 use rayon::prelude::*;
 
 pub struct Complex {
@@ -78,12 +79,33 @@ impl Complex {
                 shortest_rejected[j as usize] = shortest_rejected[j as usize].min(d);
             }
         }
+        let mut cx = Self::assemble(&checker.space, vertices, radius, edges, edge_len, shortest_rejected, kdtree);
+        cx.candidates = cands.len();
+        cx.collision_checks = checks.iter().sum();
+        cx
+    }
+
+    /// A complex from its stored parts (a saved roadmap): adjacency, components and kd-tree are
+    /// derived again, exactly as a build derives them. The caller has checked the parts (edge
+    /// endpoints in range, one entry per vertex).
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_parts(space: &ConfigSpace, vertices: Vec<f64>, radius: f64, edges: Vec<(u32, u32)>, edge_len: Vec<f64>, shortest_rejected: Vec<f64>, candidates: usize, collision_checks: u64) -> Complex {
+        let kdtree = KdTree::new(space, &vertices);
+        let mut cx = Self::assemble(space, vertices, radius, edges, edge_len, shortest_rejected, kdtree);
+        cx.candidates = candidates;
+        cx.collision_checks = collision_checks;
+        cx
+    }
+
+    fn assemble(space: &ConfigSpace, vertices: Vec<f64>, radius: f64, edges: Vec<(u32, u32)>, edge_len: Vec<f64>, shortest_rejected: Vec<f64>, kdtree: KdTree) -> Complex {
+        let dof = space.dof();
+        let n = vertices.len() / dof.max(1);
         let (offsets, targets, adj_edge) = csr(n, &edges);
         let adj_len = adj_edge.iter().map(|&e| edge_len[e as usize]).collect();
         let (component, num_components) = components(n, &edges);
         Complex {
             dof,
-            space: checker.space.clone(),
+            space: space.clone(),
             vertices,
             radius,
             offsets,
@@ -96,8 +118,8 @@ impl Complex {
             num_components,
             shortest_rejected,
             kdtree,
-            candidates: cands.len(),
-            collision_checks: checks.iter().sum(),
+            candidates: 0,
+            collision_checks: 0,
         }
     }
 

@@ -45,6 +45,23 @@ pub struct TopologyTimings {
     pub regions_s: f64,
 }
 
+/// What a topology is made of, less what is derived from it (FC owners, region members).
+pub struct TopologyParts {
+    pub dof: usize,
+    pub omega: f64,
+    pub critical_radius: f64,
+    pub obstacle_points: Vec<f64>,
+    pub segments: usize,
+    pub d: Vec<f64>,
+    pub gamma: Vec<u32>,
+    pub f: Vec<f64>,
+    pub critical: Vec<u32>,
+    pub kind: Vec<Extremum>,
+    pub feasible: Vec<Vec<u32>>,
+    pub region: Vec<u32>,
+    pub timings: TopologyTimings,
+}
+
 pub struct Topology {
     pub dof: usize,
     pub omega: f64,
@@ -104,34 +121,34 @@ impl Topology {
             .par_iter()
             .map(|&c| cx.kdtree.within(y(c as usize), omega).into_iter().map(|x| x.0).collect())
             .collect();
-        let mut fc_of = vec![NONE; cx.num_vertices()];
-        for (c, set) in feasible.iter().enumerate() {
-            for &v in set {
-                // Sets are disjoint by construction; keep the lower id if rounding ever disagrees.
-                if fc_of[v as usize] == NONE {
-                    fc_of[v as usize] = c as u32;
-                }
-            }
-        }
-        let region = flood_regions(cx, &fc_of);
-        let members = region_members(&region, critical.len());
+        let region = flood_regions(cx, &fc_of_sets(cx.num_vertices(), &feasible));
         let t3 = Instant::now();
+        let timings = TopologyTimings { obstacle_points_s: 0.0, morse_s: (t2 - t1).as_secs_f64(), regions_s: (t3 - t2).as_secs_f64() };
+        let parts = TopologyParts { dof, omega, critical_radius, obstacle_points, segments: 0, d, gamma, f, critical, kind, feasible, region, timings };
+        Self::from_parts(cx.num_vertices(), parts)
+    }
+
+    /// A topology from its stored parts (a saved roadmap); the per-vertex FC owner and the
+    /// region member lists are derived again. The caller has checked the parts.
+    pub fn from_parts(num_vertices: usize, p: TopologyParts) -> Topology {
+        let fc_of = fc_of_sets(num_vertices, &p.feasible);
+        let members = region_members(&p.region, p.critical.len());
         Topology {
-            dof,
-            omega,
-            critical_radius,
-            obstacle_points,
-            segments: 0,
-            d,
-            gamma,
-            f,
-            critical,
-            kind,
-            feasible,
+            dof: p.dof,
+            omega: p.omega,
+            critical_radius: p.critical_radius,
+            obstacle_points: p.obstacle_points,
+            segments: p.segments,
+            d: p.d,
+            gamma: p.gamma,
+            f: p.f,
+            critical: p.critical,
+            kind: p.kind,
+            feasible: p.feasible,
             fc_of,
-            region,
+            region: p.region,
             members,
-            timings: TopologyTimings { obstacle_points_s: 0.0, morse_s: (t2 - t1).as_secs_f64(), regions_s: (t3 - t2).as_secs_f64() },
+            timings: p.timings,
         }
     }
 
@@ -153,6 +170,20 @@ impl Topology {
         }
         seen.iter().filter(|&&s| s).count()
     }
+}
+
+/// Per vertex: the critical point whose FC set holds it (NONE if none).
+fn fc_of_sets(num_vertices: usize, feasible: &[Vec<u32>]) -> Vec<u32> {
+    let mut fc_of = vec![NONE; num_vertices];
+    for (c, set) in feasible.iter().enumerate() {
+        for &v in set {
+            // Sets are disjoint by construction; keep the lower id if rounding ever disagrees.
+            if fc_of[v as usize] == NONE {
+                fc_of[v as usize] = c as u32;
+            }
+        }
+    }
+    fc_of
 }
 
 fn region_members(region: &[u32], regions: usize) -> Vec<Vec<u32>> {
