@@ -159,7 +159,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"wrote {args.json}")
     if args.trace:
         if result.success:
-            result.write_trace(args.trace)
+            result.write_trace(args.trace, stride=args.trace_stride)
             print(f"wrote {args.trace}")
         else:
             print(f"no trace written: {result.reason}", file=sys.stderr)
@@ -228,6 +228,7 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--obstacle-speed", type=float, default=None, help="moving obstacles' speed (default: the robot's)")
     run.add_argument("--json", metavar="FILE", help="write the result (docs/result-format.md)")
     run.add_argument("--trace", metavar="FILE", help="write the motion trace (docs/result-format.md)")
+    run.add_argument("--trace-stride", type=int, default=1, metavar="N", help="keep every N-th frame of the trace (traces at full resolution can be large for 3D scenes)")
     run.add_argument("--plot", metavar="FILE", help="draw the scene, the paths and the obstacles' trajectories")
     run.add_argument("--roadmap", metavar="FILE", help="plan on a roadmap saved by 'morseplan build' instead of building one")
     run.add_argument("--animate", metavar="FILE", help="write an animation of the motion (.gif, or .mp4 with the 'video' extra)")

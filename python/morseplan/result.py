@@ -152,6 +152,8 @@ class Result:
 
         if not self.success:
             raise field_error(ConfigError, "trace", self.reason, "a failed result has no motion to trace")
+        if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
+            raise field_error(ConfigError, "stride", stride, "must be an integer >= 1")
         rm = self.roadmap
         bodies = []
         for name, meshes in zip([l.name for l in self.robot.links], self.robot.link_meshes()):
@@ -200,6 +202,22 @@ class Result:
             "resolution": rm.space["resolution"],
             "bodies": bodies + statics + moving,
             "frames": frames,
+            **self._trace_overlay(),
+        }
+
+    def _trace_overlay(self) -> Dict[str, Any]:
+        """What a viewer draws over the bodies: scene bounds, whether it is planar, the paths
+        traced by the robot and when it deflects or waits (see docs/result-format.md)."""
+        from . import replay
+
+        paths = {"solution": replay.path_polyline(self, self.path)}
+        if self.original is not None:
+            paths["original"] = replay.path_polyline(self, self.original)
+        return {
+            "planar": bool(self.scene.planar),
+            "bounds": {"lower": np.asarray(self.scene.lower).tolist(), "upper": np.asarray(self.scene.upper).tolist()},
+            "paths": {k: np.round(v.transpose(1, 0, 2), 9).tolist() for k, v in paths.items()},
+            "events": [{"kind": e.kind, "t0": e.t0, "t1": e.t1, "points": np.round(e.points, 9).tolist()} for e in replay.events(self)],
         }
 
     def animate(self, path: str, fps: float = 20.0, frames: Optional[int] = None, *, max_frames: int = 120) -> "AnimationInfo":
