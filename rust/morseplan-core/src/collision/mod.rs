@@ -272,28 +272,36 @@ impl Checker {
         if robot.self_pairs.is_empty() {
             return result;
         }
-        let boxes = self.link_boxes(&s.poses, margins);
-        for &(a, b) in &robot.self_pairs {
-            let c = if robot.links[a].spheres.is_none() && robot.links[b].spheres.is_none() {
-                if !boxes[a].intersects(&boxes[b]) {
-                    continue;
-                }
-                let (la, lb) = (&robot.links[a].pieces, &robot.links[b].pieces);
-                match margins {
-                    None => if links_intersect(la, &s.poses[a], lb, &s.poses[b]) { Clearance::Colliding } else { Clearance::Clear },
-                    Some((m, f)) => links_clearance(la, &s.poses[a], lb, &s.poses[b], (m.link[a] + m.link[b]) * f),
-                }
-            } else {
-                if let (Some(sa), Some(sb)) = (&robot.links[a].spheres, &robot.links[b].spheres) {
-                    // Bounding spheres apart: most pairs of a valid configuration end here.
-                    let reach = sa.bound_radius + sb.bound_radius + margins.map_or(0.0, |(m, f)| (m.link[a] + m.link[b]) * f);
-                    if (s.bounds[a] - s.bounds[b]).norm_squared() > reach * reach {
+        // Self-collision margins count only the joints between the two links (`pair_disp`).
+        let boxes = self.link_boxes(&s.poses);
+        for (p, &(a, b)) in robot.self_pairs.iter().enumerate() {
+            let m = margins.map_or(0.0, |(mb, f)| mb.pair[p] * f);
+            let c = match (&robot.links[a].spheres, &robot.links[b].spheres) {
+                (None, None) => {
+                    if !boxes[a].loosened(m).intersects(&boxes[b]) {
                         continue;
                     }
+                    let (la, lb) = (&robot.links[a].pieces, &robot.links[b].pieces);
+                    match margins {
+                        None => if links_intersect(la, &s.poses[a], lb, &s.poses[b]) { Clearance::Colliding } else { Clearance::Clear },
+                        Some(_) => links_clearance(la, &s.poses[a], lb, &s.poses[b], m),
+                    }
                 }
-                s.ensure_centres(robot, a);
-                s.ensure_centres(robot, b);
-                link_vs_link(&Placed::robot_link(robot, a, s, margins), &Placed::robot_link(robot, b, s, margins))
+                (sa, sb) => {
+                    if let (Some(sa), Some(sb)) = (sa, sb) {
+                        // Bounding spheres apart: most pairs of a valid configuration end here.
+                        let reach = sa.bound_radius + sb.bound_radius + m;
+                        if (s.bounds[a] - s.bounds[b]).norm_squared() > reach * reach {
+                            continue;
+                        }
+                    }
+                    for l in [a, b] {
+                        if robot.links[l].spheres.is_some() {
+                            s.ensure_centres(robot, l);
+                        }
+                    }
+                    link_vs_link(&Placed::robot_link_moving(robot, a, s, m), &Placed::robot_link_moving(robot, b, s, 0.0))
+                }
             };
             match c {
                 Clearance::Colliding => return Clearance::Colliding,
@@ -304,16 +312,16 @@ impl Checker {
         result
     }
 
-    /// World box of every piece link (grown by its margin when given); an empty box for links
-    /// without geometry and for sphere links (they have their own broad phase). Computed once
-    /// per configuration for the self-collision pairs.
-    fn link_boxes(&self, poses: &[Iso], margins: Option<(&MotionBound, f64)>) -> Vec<Aabb> {
+    /// World box of every piece link; an empty box for links without geometry and for sphere
+    /// links (they have their own broad phase). Computed once per configuration for the
+    /// self-collision pairs.
+    fn link_boxes(&self, poses: &[Iso]) -> Vec<Aabb> {
         self.robot
             .links
             .iter()
             .enumerate()
             .map(|(l, link)| match (link.aabb, &link.spheres) {
-                (Some(b), None) => b.transform_by(&poses[l]).loosened(margins.map_or(0.0, |(m, f)| m.link[l] * f)),
+                (Some(b), None) => b.transform_by(&poses[l]),
                 _ => Aabb::new_invalid(),
             })
             .collect()

@@ -123,6 +123,24 @@ impl<'a> Placed<'a> {
         }
     }
 
+    /// Link `l` of the robot placed in `s`, every point of which may move by `margin`.
+    pub fn robot_link_moving(robot: &'a RobotModel, l: usize, s: &'a Scratch, margin: f64) -> Placed<'a> {
+        match &robot.links[l].spheres {
+            Some(set) => {
+                let range = robot.spheres.range[l].clone();
+                Placed::Spheres {
+                    centres: s.centres.slice(range.clone()),
+                    radii: &robot.spheres.radius[range],
+                    centre: s.bounds[l],
+                    radius: set.bound_radius,
+                    margins: SphereMargins { full: None, frac: 0.0, uniform: margin },
+                    margin,
+                }
+            }
+            None => Placed::Pieces { pieces: &robot.links[l].pieces, pose: s.poses[l], margin },
+        }
+    }
+
     /// A link given by its pieces and pose (a moving body's), spheres when it is a sphere link:
     /// `centres` receives its world sphere centres.
     pub fn body_link(pieces: &'a [Piece], spheres: Option<&'a SphereSet>, pose: Iso, margin: f64, centres: &'a mut Points) -> Placed<'a> {

@@ -163,6 +163,10 @@ pub struct RobotModel {
     pub self_pairs: Vec<(usize, usize)>,
     /// disp[link][dof]: bound on how far any point of the link moves per unit change of the DOF.
     pub disp: Vec<Vec<f64>>,
+    /// pair_disp[pair][dof], for each self-collision pair: a bound on how much the distance
+    /// between the two links can change per unit change of the DOF. Only the joints between
+    /// the two links count: those above both move them together.
+    pub pair_disp: Vec<Vec<f64>>,
     /// The sphere links' spheres, all links together (struct of arrays).
     pub spheres: SphereModel,
     /// Per joint, its transforms as matrices (the sphere path's forward kinematics).
@@ -279,6 +283,7 @@ impl RobotModel {
             source,
             self_pairs: Vec::new(),
             disp: Vec::new(),
+            pair_disp: Vec::new(),
             spheres: SphereModel::default(),
             kin,
             placed: Vec::new(),
@@ -286,6 +291,7 @@ impl RobotModel {
         robot.self_pairs = robot.default_self_pairs(&parent_of, ignore_pairs);
         let levers = robot.levers(&parent_of);
         robot.disp = (0..n).map(|l| robot.bound_row(&levers[l], robot.links[l].reach)).collect();
+        robot.pair_disp = robot.self_pairs.iter().map(|&(a, b)| robot.pair_row(a, b, &levers, &parent_of)).collect();
         robot.spheres = robot.sphere_model(&levers, &parent_of);
         robot.placed = robot.links_with_geometry_below();
         Ok(robot)
@@ -501,11 +507,11 @@ impl RobotModel {
             let joint = &self.joints[j];
             chain[joint.child] = chain[joint.parent] + offset(joint);
         }
-        let slide = |dof| Lever { dof, scale: 1.0, arm: None };
+        let slide = |dof| Lever { dof, scale: 1.0, arm: None, joint: None };
         (0..n)
             .map(|l| {
                 let mut row = Vec::new();
-                let turn = |dof| Lever { dof, scale: 1.0, arm: Some(chain[l]) };
+                let turn = |dof| Lever { dof, scale: 1.0, arm: Some(chain[l]), joint: None };
                 match self.base {
                     BaseKind::Fixed => {}
                     BaseKind::Planar2 => row.extend([slide(0), slide(1)]),
@@ -523,13 +529,28 @@ impl RobotModel {
                     };
                     if let Some((dof, scale)) = driven {
                         let arm = (joint.kind != JointKind::Prismatic).then(|| chain[l] - chain[joint.parent] - joint.origin.translation.vector.norm());
-                        row.push(Lever { dof, scale, arm });
+                        row.push(Lever { dof, scale, arm, joint: Some(j) });
                     }
                     cur = joint.parent;
                 }
                 row
             })
             .collect()
+    }
+
+    /// pair_disp row of links a and b: the levers of the joints below their lowest common link.
+    fn pair_row(&self, a: usize, b: usize, levers: &[Vec<Lever>], parent_of: &[Option<usize>]) -> Vec<f64> {
+        let up = |x: usize| std::iter::successors(Some(x), |&c| parent_of[c].map(|j| self.joints[j].parent));
+        let above_b: Vec<usize> = up(b).collect();
+        let lca = up(a).find(|x| above_b.contains(x)).expect("links of one tree share the root");
+        let joints_below = |x: usize| -> Vec<usize> { up(x).take_while(|&c| c != lca).filter_map(|c| parent_of[c]).collect() };
+        let mut row = vec![0.0; self.dof()];
+        for (link, joints) in [(a, joints_below(a)), (b, joints_below(b))] {
+            for lv in levers[link].iter().filter(|lv| lv.joint.is_some_and(|j| joints.contains(&j))) {
+                row[lv.dof] += lv.scale * lv.arm.map_or(1.0, |arm| arm + self.links[link].reach);
+            }
+        }
+        row
     }
 
     /// disp row of a point at distance `reach` from the link origin, from the link's levers.
@@ -539,6 +560,13 @@ impl RobotModel {
             row[lv.dof] += lv.scale * lv.arm.map_or(1.0, |a| a + reach);
         }
         row
+    }
+
+    /// Largest change of the distance between the links of self-collision pair `p` when the
+    /// configuration changes by `dq`.
+    #[inline]
+    pub fn pair_displacement(&self, p: usize, dq: &[f64]) -> f64 {
+        self.pair_disp[p].iter().zip(dq).map(|(w, d)| w * d.abs()).sum()
     }
 
     /// Largest displacement of any point of `link` when the configuration changes by `dq`.
@@ -555,6 +583,8 @@ struct Lever {
     dof: usize,
     scale: f64,
     arm: Option<f64>,
+    /// The joint that moves the link this way (None for the base).
+    joint: Option<usize>,
 }
 
 /// Mimic joints follow a movable joint that is not itself a mimic, of a kind that moves alike.
@@ -786,6 +816,44 @@ pub(crate) mod tests {
                 let moved = (ca[k] - cb[k]).norm();
                 assert!(moved <= bound + 1e-12, "sphere {k}: moved {moved} > bound {bound}");
                 assert!(bound <= r.link_displacement(r.spheres.link[k] as usize, &dq) + 1e-12);
+            }
+        }
+    }
+
+    /// The distance between two links of a self-collision pair changes by no more than the pair
+    /// bound, which counts only the joints between them, on random motions.
+    #[test]
+    fn pair_bounds_bound_relative_motion() {
+        for r in [four_link_chain(), sphere_arm()] {
+            let mut rng = Rng::new(14, 0);
+            let n = r.links.len();
+            let (mut pa, mut pb) = (vec![Iso::identity(); n], vec![Iso::identity(); n]);
+            assert!(!r.self_pairs.is_empty());
+            for _ in 0..2000 {
+                let qa = random_q(&r, &mut rng);
+                let dq: Vec<f64> = (0..r.dof()).map(|_| rng.range(-0.2, 0.2)).collect();
+                let qb: Vec<f64> = qa.iter().zip(&dq).map(|(a, d)| a + d).collect();
+                r.link_poses(&qa, &mut pa);
+                r.link_poses(&qb, &mut pb);
+                for (p, &(a, b)) in r.self_pairs.iter().enumerate() {
+                    let bound = r.pair_displacement(p, &dq);
+                    assert!(bound <= r.link_displacement(a, &dq) + r.link_displacement(b, &dq) + 1e-12);
+                    // Points of a, expressed relative to points of b, move by at most the bound.
+                    // Points of the geometry: box corners, or the poles of each ball.
+                    let corners = |l: usize| -> Vec<P3> {
+                        match &r.links[l].spheres {
+                            None => r.links[l].aabb.unwrap().vertices().to_vec(),
+                            Some(set) => set.centres.iter().zip(&set.radii).flat_map(|(c, rad)| [V3::x(), V3::y(), V3::z(), -V3::x(), -V3::y(), -V3::z()].map(|e| P3::from(c + e * *rad))).collect(),
+                        }
+                    };
+                    for x in corners(a) {
+                        for y in corners(b) {
+                            let before = (pa[a] * x - pa[b] * y).norm();
+                            let after = (pb[a] * x - pb[b] * y).norm();
+                            assert!((after - before).abs() <= bound + 1e-9, "pair {a}-{b}: {before} -> {after}, bound {bound}");
+                        }
+                    }
+                }
             }
         }
     }
