@@ -69,6 +69,8 @@ pub struct Piece {
     /// Bounding sphere in the solid's own frame (a cheap early reject before GJK/SAT).
     pub sphere_centre: P3,
     pub sphere_radius: f64,
+    /// Half extents of the solid's box in its own frame (centred at `sphere_centre`).
+    pub box_half: V3,
 }
 
 impl Piece {
@@ -77,7 +79,7 @@ impl Piece {
         let local = solid.shape().compute_local_aabb();
         let sphere_centre = local.center();
         let sphere_radius = local.half_extents().norm();
-        Piece { solid, pose, aabb, interior, reach, sphere_centre, sphere_radius }
+        Piece { solid, pose, aabb, interior, reach, sphere_centre, sphere_radius, box_half: local.half_extents() }
     }
 
     pub fn cuboid(half_extents: V3, pose: Iso) -> Result<Self> {
@@ -556,10 +558,23 @@ pub fn pieces_intersect(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso) -> bool {
     if let (Solid::Cuboid(ca), Solid::Cuboid(cb)) = (&a.solid, &b.solid) {
         return !boxes_separated(&ca.half_extents, &cb.half_extents, &pos12, 0.0);
     }
+    if boxes_apart(a, pa, b, pb, 0.0) {
+        return false;
+    }
     if surfaces_intersect(a, b, &pos12) {
         return true;
     }
     one_inside_other(a, b, &pos12)
+}
+
+/// Are the solids' own bounding boxes (oriented with the solids) more than `margin` apart? A
+/// separating-axis test that rules out most near pairs of cylinders, capsules, convex and mesh
+/// pieces before GJK: what is outside a box containing a solid is outside the solid.
+#[inline]
+fn boxes_apart(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso, margin: f64) -> bool {
+    let oa = pa * Translation3::from(a.sphere_centre.coords);
+    let ob = pb * Translation3::from(b.sphere_centre.coords);
+    boxes_separated(&a.box_half, &b.box_half, &oa.inv_mul(&ob), margin)
 }
 
 /// parry walks the bounding-volume tree of the first composite shape and prunes it with the
@@ -609,6 +624,9 @@ pub fn pieces_separated_by(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso, margin: f64
         // one the pair is reported near (at worst a factor sqrt(3) pessimistic, at corners),
         // which costs an interval proof one more bisection level, not GJK at every level.
         return boxes_separated(&ba.half_extents, &bb.half_extents, &pa.inv_mul(pb), margin);
+    }
+    if boxes_apart(a, pa, b, pb, margin) {
+        return true;
     }
     match parry3d_f64::query::closest_points(pa, a.solid.shape(), pb, b.solid.shape(), margin) {
         Ok(ClosestPoints::Disjoint) => !one_inside_other(a, b, &pa.inv_mul(pb)),

@@ -119,6 +119,8 @@ pub struct DynScratch {
     /// World sphere centres of a body's sphere link.
     pub(crate) centres: Points,
     pub checks: u64,
+    /// Space-time edge validations performed.
+    pub edges: u64,
 }
 
 impl DynScratch {
@@ -145,6 +147,7 @@ impl Obstacles {
             body_margins: Vec::new(),
             centres: Points::default(),
             checks: 0,
+            edges: 0,
         }
     }
 
@@ -159,7 +162,7 @@ impl Obstacles {
         s.checks += 1;
         let body = &self.bodies[b];
         s.place_body(body, b, t);
-        robot_vs_body(checker, body, b, s, None, false) == Clearance::Colliding
+        robot_vs_body(checker, body, b, s, None, false, ALL_LINKS).0 == Clearance::Colliding
     }
 
     /// Bodies hitting the robot at q at time t (for reports).
@@ -179,11 +182,22 @@ fn robot_link_boxes(robot: &RobotModel, rs: &Scratch, out: &mut Vec<Option<Aabb>
     }));
 }
 
-/// The robot placed in `s.robot` against body `b` placed in `s.body_poses[b]`. With `robot`
-/// margins (its motion bound and the interval's fraction) and `body_moves` (the body's link
-/// margins in `s.body_margins`), says whether everything is farther apart than they can move.
-pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, b: usize, s: &mut DynScratch, robot: Option<(&MotionBound, f64)>, body_moves: bool) -> Clearance {
+/// Robot links as a bit set (bit l for link l; links past 63 are always in).
+pub(crate) type LinkSet = u64;
+pub(crate) const ALL_LINKS: LinkSet = u64::MAX;
+
+#[inline]
+pub(crate) fn has_link(set: LinkSet, l: usize) -> bool {
+    l >= 64 || set >> l & 1 == 1
+}
+
+/// The robot placed in `s.robot` against body `b` placed in `s.body_poses[b]`, its links in
+/// `links` only. With `robot` margins (its motion bound and the interval's fraction) and
+/// `body_moves` (the body's link margins in `s.body_margins`), says whether everything is
+/// farther apart than they can move; also returns the robot links found near.
+pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, b: usize, s: &mut DynScratch, robot: Option<(&MotionBound, f64)>, body_moves: bool, links: LinkSet) -> (Clearance, LinkSet) {
     let mut result = Clearance::Clear;
+    let mut near: LinkSet = 0;
     let rm = &checker.robot;
     for (m, bl) in body.model.links.iter().enumerate() {
         let Some(bb) = bl.aabb else { continue };
@@ -191,6 +205,9 @@ pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, b: usize, s: &
         let bbox = bb.transform_by(&pose);
         let body_margin = if body_moves { s.body_margins[m] } else { 0.0 };
         for l in 0..rm.links.len() {
+            if !has_link(links, l) {
+                continue;
+            }
             let Some(rbox) = s.robot_boxes[l] else { continue };
             let robot_margin = robot.map_or(0.0, |(mb, f)| mb.link[l] * f);
             if !rbox.loosened(robot_margin + body_margin).intersects(&bbox) {
@@ -206,13 +223,18 @@ pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, b: usize, s: &
             };
             s.centres = centres;
             match c {
-                Clearance::Colliding => return Clearance::Colliding,
-                Clearance::Near => result = Clearance::Near,
+                Clearance::Colliding => return (Clearance::Colliding, near),
+                Clearance::Near => {
+                    result = Clearance::Near;
+                    if l < 64 {
+                        near |= 1 << l;
+                    }
+                }
                 Clearance::Clear => {}
             }
         }
     }
-    result
+    (result, near)
 }
 
 #[cfg(test)]

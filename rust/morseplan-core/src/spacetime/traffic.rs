@@ -1,6 +1,6 @@
 //! Traffic over a path, independent of when the robot passes: the T1 baseline's density.
 
-use super::body::{robot_vs_body, DynScratch, Obstacles};
+use super::body::{robot_vs_body, DynScratch, Obstacles, ALL_LINKS};
 use crate::collision::{Bisection, Checker, Clearance, MotionBound, Step};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 
@@ -88,7 +88,7 @@ impl Obstacles {
             }
             s.checks += 1;
             body.model.link_poses(tr.waypoint(0), &mut s.body_poses[b]);
-            return robot_vs_body(checker, body, b, s, None, false) == Clearance::Colliding;
+            return robot_vs_body(checker, body, b, s, None, false, ALL_LINKS).0 == Clearance::Colliding;
         }
         let all: Vec<usize> = (0..tr.num_waypoints() - 1).collect();
         for &k in segs.unwrap_or(&all) {
@@ -106,7 +106,7 @@ impl Obstacles {
             let mut hit = false;
             for f in [0.0, 1.0] {
                 place(f, s);
-                hit = hit || robot_vs_body(checker, body, b, s, None, false) == Clearance::Colliding;
+                hit = hit || robot_vs_body(checker, body, b, s, None, false, ALL_LINKS).0 == Clearance::Colliding;
             }
             // Bisection proves the robot clear of the whole segment, or finds a hit.
             hit = hit
@@ -114,7 +114,7 @@ impl Obstacles {
                     place(mid, s);
                     s.body_margins.clear();
                     s.body_margins.extend(full.iter().map(|m| m * half));
-                    match robot_vs_body(checker, body, b, s, None, true) {
+                    match robot_vs_body(checker, body, b, s, None, true, ALL_LINKS).0 {
                         Clearance::Clear => Step::Proven,
                         Clearance::Colliding => Step::Collides,
                         Clearance::Near => Step::Split(()),

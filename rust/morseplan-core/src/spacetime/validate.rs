@@ -7,7 +7,7 @@
 //! robot's swept box over the edge costs nothing) and interval proofs, whose margin adds how far
 //! each body can move in the interval's time (its links' top speeds), keep it cheap.
 
-use super::body::{robot_vs_body, DynScratch, Obstacles};
+use super::body::{robot_vs_body, DynScratch, LinkSet, Obstacles, ALL_LINKS};
 use crate::collision::{Bisection, Checker, Clearance, MotionBound, Step};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 
@@ -35,16 +35,14 @@ impl Obstacles {
     /// start where the previous one ended).
     #[allow(clippy::too_many_arguments)]
     pub fn edge_valid(&self, checker: &Checker, a: &[f64], b: &[f64], t: f64, dur: f64, include_start: bool, s: &mut DynScratch) -> bool {
+        s.edges += 1;
         let space = &checker.space;
         let dq: Vec<f64> = (0..a.len()).map(|i| space.diff(i, a[i], b[i])).collect();
         let bound = MotionBound::new(&checker.robot, &dq);
         let mut q = std::mem::take(&mut s.robot_q);
         space.interpolate(a, b, 0.5, &mut q);
         s.place_robot(checker, &q);
-        let near: Vec<usize> = match swept_box(s, &bound) {
-            Some(bx) => (0..self.bodies.len()).filter(|&bi| self.bodies[bi].may_reach(t, t + dur, &bx)).collect(),
-            None => Vec::new(),
-        };
+        let near = self.near_pairs(s, &bound, t, t + dur);
         let at = |f: f64| t + dur * f;
         // The ends first: cheap, and often where a crowd is met.
         let mut ok = true;
@@ -54,7 +52,7 @@ impl Obstacles {
             }
             space.interpolate(a, b, f, &mut q);
             s.place_robot(checker, &q);
-            ok = !near.iter().any(|&bi| self.placed_hits(checker, at(f), bi, s));
+            ok = !near.iter().any(|&(bi, links)| self.placed_hits_links(checker, at(f), bi, links, s));
         }
         if ok && !near.is_empty() {
             ok = Bisection::new(space.steps(a, b), checker.mode).run(near, |mid, half, near| {
@@ -67,32 +65,64 @@ impl Obstacles {
         ok
     }
 
+    /// (body, robot links) pairs that may meet while the robot, placed in `s` at the middle of a
+    /// motion bounded by `bound`, moves during [t0, t1]: each link's swept box against the
+    /// body's trajectory boxes of that time window.
+    fn near_pairs(&self, s: &DynScratch, bound: &MotionBound, t0: f64, t1: f64) -> Vec<(usize, LinkSet)> {
+        let swept: Vec<Option<Aabb>> = s.robot_boxes.iter().zip(&bound.link).map(|(b, m)| b.map(|b| b.loosened(0.5 * m))).collect();
+        let Some(all) = swept.iter().flatten().copied().reduce(|x, y| x.merged(&y)) else { return Vec::new() };
+        let mut out = Vec::new();
+        for (bi, body) in self.bodies.iter().enumerate() {
+            if !body.may_reach(t0, t1, &all) {
+                continue;
+            }
+            let mut links: LinkSet = if swept.len() > 64 { ALL_LINKS } else { 0 };
+            for (l, b) in swept.iter().enumerate().take(64) {
+                if b.is_some_and(|b| body.may_reach(t0, t1, &b)) {
+                    links |= 1 << l;
+                }
+            }
+            if links != 0 {
+                out.push((bi, links));
+            }
+        }
+        out
+    }
+
+    /// `placed_hits` for the robot links in `links` only.
+    fn placed_hits_links(&self, checker: &Checker, t: f64, b: usize, links: LinkSet, s: &mut DynScratch) -> bool {
+        s.checks += 1;
+        let body = &self.bodies[b];
+        s.place_body(body, b, t);
+        robot_vs_body(checker, body, b, s, None, false, links).0 == Clearance::Colliding
+    }
+
     /// One interval of a space-time motion: the robot is placed in `s` at its middle (moving by
     /// at most `robot` within the interval); the bodies in `near` are placed at time `times.1`
-    /// and may move for `span` seconds either way. Proven when every body is clear by more than
-    /// both can move; split with the bodies still near.
-    pub(crate) fn interval_step(&self, checker: &Checker, near: &[usize], times: (f64, f64, f64), span: f64, robot: Option<(&MotionBound, f64)>, s: &mut DynScratch) -> Step<Vec<usize>> {
+    /// and may move for `span` seconds either way. Proven when every (body, robot link) pair is
+    /// clear by more than both can move; split with the pairs still near.
+    pub(crate) fn interval_step(&self, checker: &Checker, near: &[(usize, LinkSet)], times: (f64, f64, f64), span: f64, robot: Option<(&MotionBound, f64)>, s: &mut DynScratch) -> Step<Vec<(usize, LinkSet)>> {
         let (t_lo, t_mid, t_hi) = times;
         let mut still = Vec::new();
-        for &bi in near {
+        for &(bi, links) in near {
             let body = &self.bodies[bi];
             s.checks += 1;
             s.place_body(body, bi, t_mid);
             // A loop that restarts inside the interval jumps: no speed bound holds across it.
             let provable = !body.traj.jumps_within(t_lo, t_hi);
-            let c = if provable {
+            let (c, near_links) = if provable {
                 s.body_margins.clear();
                 s.body_margins.extend(body.link_speed.iter().map(|v| v * span));
-                robot_vs_body(checker, body, bi, s, robot, true)
+                robot_vs_body(checker, body, bi, s, robot, true, links)
             } else {
-                match robot_vs_body(checker, body, bi, s, None, false) {
-                    Clearance::Colliding => Clearance::Colliding,
-                    _ => Clearance::Near,
+                match robot_vs_body(checker, body, bi, s, None, false, links) {
+                    (Clearance::Colliding, n) => (Clearance::Colliding, n),
+                    _ => (Clearance::Near, links),
                 }
             };
             match c {
                 Clearance::Colliding => return Step::Collides,
-                Clearance::Near => still.push(bi),
+                Clearance::Near => still.push((bi, near_links)),
                 Clearance::Clear => {}
             }
         }
@@ -100,11 +130,6 @@ impl Obstacles {
     }
 }
 
-/// A box holding the robot over a whole motion: its links' boxes at the motion's middle (placed
-/// in `s`), grown by half of how far each can move.
-fn swept_box(s: &DynScratch, bound: &MotionBound) -> Option<Aabb> {
-    s.robot_boxes.iter().zip(&bound.link).filter_map(|(b, m)| b.map(|b| b.loosened(0.5 * m))).reduce(|x, y| x.merged(&y))
-}
 
 #[cfg(test)]
 mod tests {
