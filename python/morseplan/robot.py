@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from typing import List, Optional, Sequence, Tuple, Union
+from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -66,6 +66,9 @@ class Robot:
             if j.type not in JOINT_TYPES:
                 raise field_error(RobotError, f"joint '{j.name}'.type", j.type, f"unsupported (valid: {', '.join(JOINT_TYPES)})")
         self._core: Optional[_core.RobotCore] = None
+        #: None for the robot as described; for an approximation of it (``spherized``), what
+        #: was approximated and how far the approximation reaches past the original.
+        self.approximation: Optional[Dict[str, object]] = None
 
     # -- structure
     @property
@@ -141,6 +144,29 @@ class Robot:
             v, f = _core.convex_hull(np.ascontiguousarray(pts, dtype=np.float64))
             links.append(Link(link.name, [Placed(Mesh(np.asarray(v), np.asarray(f, dtype=np.int64)))]))
         return Robot(f"{self.name} (convex hulls)", self.base, links, self.joints, base_pose=self.base_pose, ignore_pairs=self.ignore_pairs)
+
+    def spherized(self, tolerance: float, *, max_spheres: int = 4096) -> "Robot":
+        """A copy whose every link is a conservative cover of spheres, so that the whole robot
+        takes the sphere fast path. Opt-in, never applied silently: the cover contains the
+        geometry (anything that misses it misses the link) and reaches at most about
+        ``tolerance`` (scene units) past it; ``approximation`` reports the bound actually
+        reached and the sphere count. Links that are spheres already are kept as they are."""
+        tol = float(tolerance)
+        links = []
+        worst = 0.0
+        count = 0
+        core = self.core()
+        for k, link in enumerate(self.links):
+            if not link.geometry:
+                links.append(Link(link.name, []))
+                continue
+            centres, radii, excess = core.sphere_cover(k, tol, int(max_spheres))
+            worst = max(worst, float(excess))
+            count += len(radii)
+            links.append(Link(link.name, [Placed(Sphere(float(r)), _translation(c)) for c, r in zip(np.asarray(centres), radii)]))
+        out = Robot(f"{self.name} (spheres)", self.base, links, self.joints, base_pose=self.base_pose, ignore_pairs=self.ignore_pairs)
+        out.approximation = {"kind": "sphere cover", "tolerance": tol, "max_excess": worst, "spheres": count}
+        return out
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, base={self.base}, {len(self.links)} links, {self.dof} DOF)"
@@ -264,6 +290,12 @@ class Robot:
                 raise field_error(RobotError, "srdf" if srdf is not None and (a, b) not in ignore_pairs else "ignore_pairs", (a, b), f"names a link that the URDF does not have: {unknown!r}")
             ignore.append((index[a], index[b]))
         return cls(model.name or os.path.basename(path), "fixed", links, joints, base_pose=base_pose, ignore_pairs=ignore)
+
+
+def _translation(c: np.ndarray) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, 3] = c
+    return m
 
 
 def read_srdf_disabled_pairs(path: str) -> List[Tuple[str, str]]:

@@ -307,6 +307,18 @@ impl RobotCore {
     fn num_spheres(&self) -> usize {
         self.robot.spheres.len()
     }
+    /// A conservative sphere cover of link `link`'s geometry (see `Robot.spherized`): sphere
+    /// centres in the link frame (n, 3), radii (n,), and how far at most a sphere reaches past
+    /// the geometry.
+    #[pyo3(signature = (link, tolerance, max_spheres))]
+    fn sphere_cover<'py>(&self, py: Python<'py>, link: usize, tolerance: f64, max_spheres: usize) -> PyResult<(Bound<'py, numpy::PyArray2<f64>>, Vec<f64>, f64)> {
+        let Some(l) = self.robot.links.get(link) else {
+            return Err(field_error(py, ErrorKind::Robot, "link", link, &format!("no such link (robot has {})", self.robot.links.len())));
+        };
+        let (spheres, excess) = guard(py, || py.detach(|| morseplan_core::geometry::spheres::cover(&l.pieces, tolerance, max_spheres)).py(py))?;
+        let flat: Vec<f64> = spheres.iter().flat_map(|(c, _)| [c.x, c.y, c.z]).collect();
+        Ok((crate::convert::array2(py, flat, 3)?, spheres.iter().map(|s| s.1).collect(), excess))
+    }
     /// Pieces of each link: (kind, pose in link frame) — for drawing and export.
     fn link_piece_kinds(&self) -> Vec<Vec<&'static str>> {
         self.robot.links.iter().map(|l| l.pieces.iter().map(|p| solid_kind(&p.solid)).collect()).collect()

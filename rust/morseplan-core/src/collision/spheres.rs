@@ -3,7 +3,7 @@
 
 use super::{fmax, links_clearance, links_intersect, Clearance, MotionBound, Scratch, World};
 use crate::geometry::spheres::{exact_distance, Frame, Points, PointsRef, SphereSet, Target};
-use crate::geometry::{Iso, Piece, V3};
+use crate::geometry::{Iso, Piece, P3, V3};
 use crate::robot::RobotModel;
 use parry3d_f64::bounding_volume::Aabb;
 
@@ -148,9 +148,9 @@ impl<'a> Placed<'a> {
             Some(set) => {
                 centres.clear();
                 for c in &set.centres {
-                    centres.push(pose * c);
+                    centres.push((pose * P3::from(*c)).coords);
                 }
-                let centre = pose * set.bound_centre;
+                let centre = (pose * P3::from(set.bound_centre)).coords;
                 Placed::Spheres { centres: centres.all(), radii: &set.radii, centre, radius: set.bound_radius, margins: SphereMargins { full: None, frac: 0.0, uniform: margin }, margin }
             }
             None => Placed::Pieces { pieces, pose, margin },

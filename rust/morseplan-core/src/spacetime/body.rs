@@ -257,6 +257,49 @@ pub(crate) mod tests {
         MovingBody::new("z".into(), model, space, traj).unwrap()
     }
 
+    /// The robot against a moving body decides what parry decides for the same pieces, for a
+    /// sphere-link robot against sphere-link bodies and box bodies alike.
+    #[test]
+    fn robot_vs_body_agrees_with_parry() {
+        use crate::collision::links_intersect;
+        use crate::collision::tests::arm_checker;
+        use crate::robot::tests::box_link;
+        let c = arm_checker();
+        let arm = Arc::new(crate::robot::tests::sphere_arm());
+        let cube = Arc::new(RobotModel::new("cube", crate::robot::BaseKind::Free6, Iso::identity(), vec![box_link("c", 0.06, 0.04, 0.05, V3::zeros())], vec![], &[]).unwrap());
+        let mut rng = Rng::new(41, 0);
+        let mut counts = [0usize; 2];
+        for model in [arm, cube] {
+            let space = model.space(&c.world.bounds, 0.01, 0.05);
+            let mut q = vec![0.0; model.dof()];
+            space.sample_uniform(&mut rng, &mut q);
+            let traj = Trajectory::new(model.dof(), q.clone(), vec![0.0], super::super::trajectory::Repeat::Hold, "b").unwrap();
+            let obstacles = Obstacles { bodies: vec![MovingBody::new("b".into(), model.clone(), space.clone(), traj).unwrap()] };
+            let mut s = obstacles.scratch(&c);
+            let mut rq = vec![0.0; c.robot.dof()];
+            let (mut rp, mut bp) = (vec![Iso::identity(); c.robot.links.len()], vec![Iso::identity(); model.links.len()]);
+            for _ in 0..3000 {
+                c.space.sample_uniform(&mut rng, &mut rq);
+                space.sample_uniform(&mut rng, &mut q);
+                if model.base == crate::robot::BaseKind::Free6 {
+                    // Keep the cube where the arm reaches.
+                    for (k, x) in q.iter_mut().take(3).enumerate() {
+                        *x = rng.range(-0.5, 0.5) + [0.2, 0.0, 0.5][k];
+                    }
+                }
+                s.place_robot(&c, &rq);
+                model.link_poses(&q, &mut s.body_poses[0]);
+                let fast = robot_vs_body(&c, &obstacles.bodies[0], 0, &mut s, None, false, ALL_LINKS).0 == Clearance::Colliding;
+                c.robot.link_poses(&rq, &mut rp);
+                model.link_poses(&q, &mut bp);
+                let slow = (0..c.robot.links.len()).any(|l| (0..model.links.len()).any(|m| links_intersect(&c.robot.links[l].pieces, &rp[l], &model.links[m].pieces, &bp[m])));
+                assert_eq!(fast, slow);
+                counts[fast as usize] += 1;
+            }
+        }
+        assert!(counts[0] > 500 && counts[1] > 500, "{counts:?}");
+    }
+
     /// The swept box of any time window holds the body at every time in it.
     #[test]
     fn swept_boxes_contain_the_body() {
