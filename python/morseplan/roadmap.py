@@ -270,6 +270,14 @@ class Roadmap:
     def is_valid(self, q: Sequence[float]) -> bool:
         return self._core.is_valid(as_config(q, "q", self.dof))
 
+    def valid(self, configs: object) -> np.ndarray:
+        """Validity of many configurations at once: (n, dof) in, n booleans out (one core call;
+        far cheaper per configuration than ``is_valid`` in a loop)."""
+        arr = np.ascontiguousarray(np.atleast_2d(np.asarray(configs, dtype=np.float64)))
+        if arr.ndim != 2 or arr.shape[1] != self.dof:
+            raise field_error(QueryError, "configs", arr.shape, f"must be an (n, {self.dof}) array")
+        return np.asarray(self._core.valid_configs(arr))
+
     def motion_valid(self, a: Sequence[float], b: Sequence[float]) -> bool:
         return self._core.motion_valid(as_config(a, "a", self.dof), as_config(b, "b", self.dof))
 

@@ -278,6 +278,24 @@ impl RoadmapCore {
         Ok(self.rm.checker.is_valid(&q, &mut s))
     }
 
+    /// Validity of many configurations (n, dof) at once: one call, one thread, the GIL released.
+    fn valid_configs<'py>(&self, py: Python<'py>, configs: numpy::PyReadonlyArray2<'py, f64>) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        let a = configs.as_array();
+        let dof = self.rm.complex.dof;
+        if a.shape()[1] != dof {
+            return Err(field_error(py, ErrorKind::Query, "configs", format!("shape {:?}", a.shape()), &format!("must be (n, {dof})")));
+        }
+        let flat: Vec<f64> = a.iter().copied().collect();
+        for (k, q) in flat.chunks(dof.max(1)).enumerate() {
+            self.rm.checker.space.check_config(&format!("configs[{k}]"), q).py(py)?;
+        }
+        let out = py.detach(|| {
+            let mut s = self.rm.checker.scratch();
+            flat.chunks(dof.max(1)).map(|q| self.rm.checker.is_valid(q, &mut s)).collect::<Vec<bool>>()
+        });
+        Ok(PyArray1::from_vec(py, out))
+    }
+
     fn motion_valid(&self, py: Python<'_>, a: Vec<f64>, b: Vec<f64>) -> PyResult<bool> {
         self.rm.checker.space.check_config("a", &a).py(py)?;
         self.rm.checker.space.check_config("b", &b).py(py)?;
