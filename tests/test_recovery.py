@@ -24,10 +24,12 @@ def house_problem(house):
 
 
 def test_main_job_solves_most_seeds_some_by_deflection_and_paths_recheck_clean(tmp_path, house):
+    # Eight moving obstacles: with paths in different homotopy classes six leave a diverse path
+    # valid as it is in every seed, and deflection is part of what this test runs.
     strategies = {}
     for seed in range(1, 11):
         rj, tj = tmp_path / f"r{seed}.json", tmp_path / f"t{seed}.json"
-        code = cli.main(["run", "house", "--obstacles", "6", "--seed", str(seed), "--json", str(rj), "--trace", str(tj)])
+        code = cli.main(["run", "house", "--obstacles", "8", "--seed", str(seed), "--json", str(rj), "--trace", str(tj)])
         result = json.loads(rj.read_text())
         assert result["format"] == "morseplan.result/1"
         strategies[seed] = result["strategy"]

@@ -8,12 +8,15 @@ import math
 import os
 import tempfile
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional
+from typing import TYPE_CHECKING, Any, Dict, List, Optional
 
 import numpy as np
 
 from .errors import ConfigError, field_error
 from .path import Path
+
+if TYPE_CHECKING:
+    from .animate import AnimationInfo
 
 RESULT_FORMAT = "morseplan.result/1"
 TRACE_FORMAT = "morseplan.trace/1"
@@ -153,6 +156,8 @@ class Result:
 
         if not self.success:
             raise field_error(ConfigError, "trace", self.reason, "a failed result has no motion to trace")
+        if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
+            raise field_error(ConfigError, "stride", stride, "must be an integer >= 1")
         rm = self.roadmap
         bodies = []
         for name, meshes in zip([l.name for l in self.robot.links], self.robot.link_meshes()):
@@ -201,7 +206,32 @@ class Result:
             "resolution": rm.space["resolution"],
             "bodies": bodies + statics + moving,
             "frames": frames,
+            **self._trace_overlay(),
         }
+
+    def _trace_overlay(self) -> Dict[str, Any]:
+        """What a viewer draws over the bodies: scene bounds, whether it is planar, the paths
+        traced by the robot and when it deflects or waits (see docs/result-format.md)."""
+        from . import replay
+
+        paths = {"solution": replay.path_polyline(self, self.path)}
+        if self.original is not None:
+            paths["original"] = replay.path_polyline(self, self.original)
+        return {
+            "planar": bool(self.scene.planar),
+            "bounds": {"lower": np.asarray(self.scene.lower).tolist(), "upper": np.asarray(self.scene.upper).tolist()},
+            "paths": {k: np.round(v.transpose(1, 0, 2), 9).tolist() for k, v in paths.items()},
+            "events": [{"kind": e.kind, "t0": e.t0, "t1": e.t1, "points": np.round(e.points, 9).tolist()} for e in replay.events(self)],
+        }
+
+    def animate(self, path: str, fps: float = 20.0, frames: Optional[int] = None, *, max_frames: int = 120) -> "AnimationInfo":
+        """Write an animation of the motion (``.gif``; ``.mp4`` with the ``video`` extra): the
+        robot and every moving body over time, the original and the repaired path, a clock,
+        and markers where the robot deflects or waits. ``frames`` frames evenly over the
+        motion (default: one per 1/fps s, at most ``max_frames``)."""
+        from .animate import animate
+
+        return animate(self, path, fps=fps, frames=frames, max_frames=max_frames)
 
     def write_trace(self, path: str, stride: int = 1) -> None:
         """Write the trace JSON (format "morseplan.trace/1"), atomically."""

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import time
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -67,7 +69,16 @@ def _count(name: str, v: object) -> int:
     return int(v)
 
 
-def _build_with_progress(args: tuple) -> _core.RoadmapCore:
+VALIDATIONS = ("certified", "resolution")
+
+
+def _validation(v: object) -> str:
+    if v not in VALIDATIONS:
+        raise field_error(ConfigError, "validation", v, f"unknown validation mode (valid: {', '.join(VALIDATIONS)})")
+    return str(v)
+
+
+def _build_with_progress(args: tuple, validation: str) -> _core.RoadmapCore:
     """Run the core build in a thread (it releases the GIL) and draw its progress."""
     import threading
 
@@ -78,7 +89,7 @@ def _build_with_progress(args: tuple) -> _core.RoadmapCore:
 
     def work() -> None:
         try:
-            box["core"] = _core.RoadmapCore.build(*args, progress=prog)
+            box["core"] = _core.RoadmapCore.build(*args, progress=prog, validation=validation)
         except BaseException as e:  # re-raised in the caller's thread
             box["error"] = e
 
@@ -139,6 +150,9 @@ class Roadmap:
         self.robot = robot
         self.params = params
         self._topology: Optional[Topology] = None
+        #: The file this roadmap was loaded from (None when built), and how long loading took.
+        self.source: Optional[str] = None
+        self.load_time_s: Optional[float] = None
 
     @classmethod
     def build(
@@ -158,18 +172,25 @@ class Roadmap:
         obstacle_points: Optional[int] = None,
         segment_length: Optional[float] = None,
         progress: bool = False,
+        validation: str = "certified",
     ) -> "Roadmap":
         """Sample ``samples`` free configurations (seeded), join those within ``radius`` (chosen
         from the data when None: the median distance to the PRM* k-th neighbour) by validated
         straight edges, and compute the Morse topology unless ``topology=False``.
-        ``progress=True`` draws a progress bar on stderr while the core works."""
+        ``progress=True`` draws a progress bar on stderr while the core works.
+
+        ``validation`` says when a motion is valid, for every motion the roadmap and its
+        planners use: ``"certified"`` (default) when every point of it is proven collision-free
+        (clearance against how far the robot can move; unprovable near-contacts are refused);
+        ``"resolution"`` when every configuration at the resolution is (the paper's rule, used
+        by the experiments). See docs/conventions.md."""
         samples = _positive_int("samples", samples)  # type: ignore[assignment]
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or int(seed) < 0:
             raise field_error(ConfigError, "seed", seed, "must be an integer >= 0")
         params = dict(samples=samples, seed=int(seed), radius=_positive_float("radius", radius), neighbours=_positive_int("neighbours", neighbours, True),
                       omega=_positive_float("omega", omega), critical_radius=_positive_float("critical_radius", critical_radius),
                       obstacle_points=_positive_int("obstacle_points", obstacle_points, True), segment_length=_positive_float("segment_length", segment_length),
-                      topology=bool(topology))
+                      topology=bool(topology), validation=_validation(validation))
         res = None
         if resolution is not None:
             if len(resolution) != 2:
@@ -180,10 +201,35 @@ class Roadmap:
             raise field_error(ConfigError, "weights", w, f"needs {robot.dof} values")
         args = (scene.core(), robot.core(), samples, int(seed), params["radius"], params["neighbours"], res, w,
                 params["topology"], params["omega"], params["critical_radius"], params["obstacle_points"], params["segment_length"])
-        core = _build_with_progress(args) if progress else _core.RoadmapCore.build(*args)
-        params["resolution"] = res
-        params["weights"] = w
-        return cls(core, scene, robot, params)
+        core = _build_with_progress(args, validation) if progress else _core.RoadmapCore.build(*args, validation=validation)
+        return cls(core, scene, robot, dict(core.params()))
+
+    # -- saved roadmaps (format: docs/formats.md)
+    def save(self, path: Union[str, os.PathLike]) -> None:
+        """Write the roadmap, its topology, build parameters and statistics, and the
+        fingerprints of the scene, robot and configuration space it was built for, to a
+        binary file (written atomically: a temporary file beside it, renamed into place)."""
+        self._core.save(os.fspath(path), self.scene.name)
+
+    @classmethod
+    def load(cls, path: Union[str, os.PathLike], scene: Scene, robot: Robot) -> "Roadmap":
+        """Read a roadmap saved by :meth:`save` for this scene and robot. A missing,
+        truncated or corrupted file raises RoadmapFileError; a roadmap built for another
+        scene, robot or configuration space raises SceneError, RobotError or ConfigError.
+        Queries on the loaded roadmap give exactly the results of the roadmap saved."""
+        t0 = time.perf_counter()
+        core, _meta = _core.RoadmapCore.load(os.fspath(path), scene.core(), robot.core())
+        params = dict(core.params())
+        rm = cls(core, scene, robot, params)
+        rm.source = os.fspath(path)
+        rm.load_time_s = time.perf_counter() - t0
+        return rm
+
+    @property
+    def fingerprints(self) -> Dict[str, int]:
+        """Fingerprints (64-bit) of the scene, robot and configuration space of the roadmap."""
+        w, r, s = self._core.fingerprints()
+        return {"scene": w, "robot": r, "space": s}
 
     # -- size and timings
     @property
@@ -201,6 +247,11 @@ class Roadmap:
     @property
     def num_components(self) -> int:
         return self._core.num_components
+
+    @property
+    def validation(self) -> str:
+        """The motion validation rule: "certified" or "resolution"."""
+        return self._core.validation
 
     @property
     def radius(self) -> float:
@@ -240,6 +291,14 @@ class Roadmap:
     # -- checks
     def is_valid(self, q: Sequence[float]) -> bool:
         return self._core.is_valid(as_config(q, "q", self.dof))
+
+    def valid(self, configs: object) -> np.ndarray:
+        """Validity of many configurations at once: (n, dof) in, n booleans out (one core call;
+        far cheaper per configuration than ``is_valid`` in a loop)."""
+        arr = np.ascontiguousarray(np.atleast_2d(np.asarray(configs, dtype=np.float64)))
+        if arr.ndim != 2 or arr.shape[1] != self.dof:
+            raise field_error(QueryError, "configs", arr.shape, f"must be an (n, {self.dof}) array")
+        return np.asarray(self._core.valid_configs(arr))
 
     def motion_valid(self, a: Sequence[float], b: Sequence[float]) -> bool:
         return self._core.motion_valid(as_config(a, "a", self.dof), as_config(b, "b", self.dof))

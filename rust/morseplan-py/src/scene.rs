@@ -5,7 +5,7 @@ use crate::convert::{iso_from, iso_to_matrix, mesh_arrays, vec3};
 use crate::errors::{field_error, guard, IntoPyResult};
 use morseplan_core::collision::World;
 use morseplan_core::geometry::{Iso, Piece};
-use morseplan_core::robot::{BaseKind, Joint, JointKind, Link, RobotModel};
+use morseplan_core::robot::{BaseKind, Joint, JointKind, Link, Mimic, RobotModel};
 use morseplan_core::ErrorKind;
 use nalgebra::{Point3, Unit};
 use numpy::{PyArrayMethods, PyReadonlyArray2};
@@ -112,6 +112,10 @@ impl SceneCore {
     fn piece_kinds(&self) -> Vec<&'static str> {
         self.world.pieces.iter().map(|p| solid_kind(&p.solid)).collect()
     }
+    /// Fingerprint of the static world (every shape, pose and the bounds; see docs/formats.md).
+    fn fingerprint(&self) -> u64 {
+        self.world.fingerprint()
+    }
     #[getter]
     fn bounds(&self) -> ([f64; 3], [f64; 3]) {
         let b = &self.world.bounds;
@@ -141,6 +145,8 @@ struct PendingJoint {
     post: Iso,
     lower: f64,
     upper: f64,
+    /// (name of the joint followed, multiplier, offset).
+    mimic: Option<(String, f64, f64)>,
 }
 
 /// Collects links, geometry and joints; `build()` checks the tree and freezes a `RobotCore`.
@@ -190,8 +196,10 @@ impl RobotBuilder {
         Ok(())
     }
 
+    /// Add a joint. A fixed joint has no axis (whatever is given is ignored, as URDF allows
+    /// `<axis xyz="0 0 0"/>` there); `mimic` = (name of the joint followed, multiplier, offset).
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (name, parent, child, kind, origin, axis, post, lower, upper))]
+    #[pyo3(signature = (name, parent, child, kind, origin, axis, post, lower, upper, mimic=None))]
     fn add_joint(
         &mut self,
         py: Python<'_>,
@@ -204,16 +212,22 @@ impl RobotBuilder {
         post: PyReadonlyArray2<f64>,
         lower: f64,
         upper: f64,
+        mimic: Option<(String, f64, f64)>,
     ) -> PyResult<()> {
         let field = format!("joint '{name}'");
         let kind = JointKind::parse(kind).py(py)?;
         let origin = iso_from(py, ErrorKind::Robot, &format!("{field}.origin"), &origin)?;
         let post = iso_from(py, ErrorKind::Robot, &format!("{field}.post"), &post)?;
-        let a = vec3(py, ErrorKind::Robot, &format!("{field}.axis"), &axis)?;
-        if a.norm() < 1e-12 {
-            return Err(field_error(py, ErrorKind::Robot, &format!("{field}.axis"), format!("{axis:?}"), "axis must be a non-zero vector"));
-        }
-        self.joints.push(PendingJoint { name, parent, child, kind, origin, axis: Unit::new_normalize(a), post, lower, upper });
+        let axis = if kind == JointKind::Fixed {
+            nalgebra::Vector3::z_axis()
+        } else {
+            let a = vec3(py, ErrorKind::Robot, &format!("{field}.axis"), &axis)?;
+            if a.norm() < 1e-12 {
+                return Err(field_error(py, ErrorKind::Robot, &format!("{field}.axis"), format!("{axis:?}"), "a moving joint's axis must be a non-zero vector"));
+            }
+            Unit::new_normalize(a)
+        };
+        self.joints.push(PendingJoint { name, parent, child, kind, origin, axis, post, lower, upper, mimic });
         Ok(())
     }
 
@@ -223,11 +237,19 @@ impl RobotBuilder {
     }
 
     fn build(&mut self, py: Python<'_>) -> PyResult<RobotCore> {
+        let mut joints = Vec::with_capacity(self.joints.len());
+        for j in &self.joints {
+            let mimic = match &j.mimic {
+                None => None,
+                Some((followed, multiplier, offset)) => match self.joints.iter().position(|o| &o.name == followed) {
+                    Some(k) => Some(Mimic { joint: k, multiplier: *multiplier, offset: *offset }),
+                    None => return Err(field_error(py, ErrorKind::Robot, &format!("joint '{}'.mimic", j.name), followed, "no joint of that name to follow")),
+                },
+            };
+            joints.push(Joint { name: j.name.clone(), parent: j.parent, child: j.child, kind: j.kind, origin: j.origin, axis: j.axis, post: j.post, lower: j.lower, upper: j.upper, mimic });
+        }
+        self.joints.clear();
         let links = std::mem::take(&mut self.links).into_iter().map(|(n, p)| Link::new(n, p)).collect();
-        let joints = std::mem::take(&mut self.joints)
-            .into_iter()
-            .map(|j| Joint { name: j.name, parent: j.parent, child: j.child, kind: j.kind, origin: j.origin, axis: j.axis, post: j.post, lower: j.lower, upper: j.upper })
-            .collect();
         let robot = RobotModel::new(self.name.clone(), self.base, self.base_pose, links, joints, &self.ignore).py(py)?;
         Ok(RobotCore { robot: Arc::new(robot) })
     }
@@ -275,6 +297,28 @@ impl RobotCore {
     fn self_collision_pairs(&self) -> Vec<(usize, usize)> {
         self.robot.self_pairs.clone()
     }
+    /// Per link: is it checked as spheres (every piece a ball: the fast path)?
+    #[getter]
+    fn sphere_links(&self) -> Vec<bool> {
+        self.robot.links.iter().map(|l| l.spheres.is_some()).collect()
+    }
+    /// Spheres of the sphere links, all together.
+    #[getter]
+    fn num_spheres(&self) -> usize {
+        self.robot.spheres.len()
+    }
+    /// A conservative sphere cover of link `link`'s geometry (see `Robot.spherized`): sphere
+    /// centres in the link frame (n, 3), radii (n,), and how far at most a sphere reaches past
+    /// the geometry.
+    #[pyo3(signature = (link, tolerance, max_spheres))]
+    fn sphere_cover<'py>(&self, py: Python<'py>, link: usize, tolerance: f64, max_spheres: usize) -> PyResult<(Bound<'py, numpy::PyArray2<f64>>, Vec<f64>, f64)> {
+        let Some(l) = self.robot.links.get(link) else {
+            return Err(field_error(py, ErrorKind::Robot, "link", link, &format!("no such link (robot has {})", self.robot.links.len())));
+        };
+        let (spheres, excess) = guard(py, || py.detach(|| morseplan_core::geometry::spheres::cover(&l.pieces, tolerance, max_spheres)).py(py))?;
+        let flat: Vec<f64> = spheres.iter().flat_map(|(c, _)| [c.x, c.y, c.z]).collect();
+        Ok((crate::convert::array2(py, flat, 3)?, spheres.iter().map(|s| s.1).collect(), excess))
+    }
     /// Pieces of each link: (kind, pose in link frame) — for drawing and export.
     fn link_piece_kinds(&self) -> Vec<Vec<&'static str>> {
         self.robot.links.iter().map(|l| l.pieces.iter().map(|p| solid_kind(&p.solid)).collect()).collect()
@@ -311,6 +355,10 @@ impl RobotCore {
         numpy::PyArray1::from_vec(py, out).reshape([a.shape()[0], nl, 7])
     }
 
+    /// Fingerprint of the robot (geometry, joints, limits, self-collision pairs).
+    fn fingerprint(&self) -> u64 {
+        self.robot.fingerprint()
+    }
     /// Default metric weights of the configuration space.
     fn default_weights(&self) -> Vec<f64> {
         self.robot.default_weights()

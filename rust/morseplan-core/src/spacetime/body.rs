@@ -2,9 +2,10 @@
 //! phase, and the narrow phase of the robot against one body.
 
 use super::trajectory::Trajectory;
-use crate::collision::{links_clearance, links_intersect, Checker, Clearance, Scratch};
+use crate::collision::{link_vs_link, Checker, Clearance, MotionBound, Placed, Scratch};
 use crate::error::{CoreError, Result};
-use crate::geometry::Iso;
+use crate::geometry::spheres::Points;
+use crate::geometry::{Iso, V3};
 use crate::robot::RobotModel;
 use crate::space::ConfigSpace;
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
@@ -106,13 +107,33 @@ pub struct Obstacles {
 
 /// Per-validation buffers for the moving bodies.
 pub struct DynScratch {
+    /// The robot's placement (poses, frames, sphere centres).
     pub robot: Scratch,
     pub(crate) body_q: Vec<Vec<f64>>,
     pub(crate) body_poses: Vec<Vec<Iso>>,
     pub(crate) robot_q: Vec<f64>,
-    /// World boxes of the robot's links at `robot.poses`.
+    /// World boxes of the robot's links at its placement (None for links without geometry).
     pub(crate) robot_boxes: Vec<Option<Aabb>>,
+    /// How far each link of the body being tested may move in the current interval.
+    pub(crate) body_margins: Vec<f64>,
+    /// World sphere centres of a body's sphere link.
+    pub(crate) centres: Points,
     pub checks: u64,
+    /// Space-time edge validations performed.
+    pub edges: u64,
+}
+
+impl DynScratch {
+    /// Place the robot at q, with its link boxes.
+    pub(crate) fn place_robot(&mut self, checker: &Checker, q: &[f64]) {
+        checker.place(q, &mut self.robot);
+        robot_link_boxes(&checker.robot, &self.robot, &mut self.robot_boxes);
+    }
+
+    /// Place body `b` at time t.
+    pub(crate) fn place_body(&mut self, body: &MovingBody, b: usize, t: f64) {
+        body.poses_at(t, &mut self.body_q[b], &mut self.body_poses[b]);
+    }
 }
 
 impl Obstacles {
@@ -123,69 +144,97 @@ impl Obstacles {
             body_poses: self.bodies.iter().map(|b| vec![Iso::identity(); b.model.links.len()]).collect(),
             robot_q: vec![0.0; checker.space.dof()],
             robot_boxes: Vec::new(),
+            body_margins: Vec::new(),
+            centres: Points::default(),
             checks: 0,
+            edges: 0,
         }
     }
 
     /// Does the robot at configuration q collide with body `b` at time t?
     pub fn hits(&self, checker: &Checker, q: &[f64], t: f64, b: usize, s: &mut DynScratch) -> bool {
+        s.place_robot(checker, q);
+        self.placed_hits(checker, t, b, s)
+    }
+
+    /// `hits` for the robot already placed in `s`.
+    pub(crate) fn placed_hits(&self, checker: &Checker, t: f64, b: usize, s: &mut DynScratch) -> bool {
         s.checks += 1;
         let body = &self.bodies[b];
-        checker.robot.link_poses(q, &mut s.robot.poses);
-        link_world_boxes(&checker.robot, &s.robot.poses, &mut s.robot_boxes);
-        body.poses_at(t, &mut s.body_q[b], &mut s.body_poses[b]);
-        robot_vs_body(checker, body, &s.robot.poses, &s.robot_boxes, &s.body_poses[b])
+        s.place_body(body, b, t);
+        robot_vs_body(checker, body, b, s, None, false, ALL_LINKS).0 == Clearance::Colliding
     }
 
     /// Bodies hitting the robot at q at time t (for reports).
     pub fn hits_any(&self, checker: &Checker, q: &[f64], t: f64, s: &mut DynScratch) -> Option<usize> {
-        (0..self.bodies.len()).find(|&b| self.hits(checker, q, t, b, s))
+        s.place_robot(checker, q);
+        (0..self.bodies.len()).find(|&b| self.placed_hits(checker, t, b, s))
     }
-
 }
 
-/// World boxes of a model's links at `poses` (None for a link without geometry).
-pub(crate) fn link_world_boxes(model: &RobotModel, poses: &[Iso], out: &mut Vec<Option<Aabb>>) {
+/// World boxes of the robot's links at its placement: a piece link's box, a sphere link's
+/// bounding sphere's box.
+fn robot_link_boxes(robot: &RobotModel, rs: &Scratch, out: &mut Vec<Option<Aabb>>) {
     out.clear();
-    out.extend(model.links.iter().zip(poses).map(|(l, p)| l.aabb.map(|b| b.transform_by(p))));
+    out.extend(robot.links.iter().enumerate().map(|(l, link)| match &link.spheres {
+        Some(set) => Some(Aabb::from_half_extents(rs.bounds[l].into(), V3::repeat(set.bound_radius))),
+        None => link.aabb.map(|b| b.transform_by(&rs.poses[l])),
+    }));
 }
 
-/// Does the robot (links at `rp`, their world boxes `rb`) touch the body (links at `bp`)?
-pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, rp: &[Iso], rb: &[Option<Aabb>], bp: &[Iso]) -> bool {
-    for (m, bl) in body.model.links.iter().enumerate() {
-        let Some(bb) = bl.aabb else { continue };
-        let bb = bb.transform_by(&bp[m]);
-        for (l, link) in checker.robot.links.iter().enumerate() {
-            let Some(rbox) = rb[l] else { continue };
-            if rbox.intersects(&bb) && links_intersect(&link.pieces, &rp[l], &bl.pieces, &bp[m]) {
-                return true;
-            }
-        }
-    }
-    false
+/// Robot links as a bit set (bit l for link l; links past 63 are always in).
+pub(crate) type LinkSet = u64;
+pub(crate) const ALL_LINKS: LinkSet = u64::MAX;
+
+#[inline]
+pub(crate) fn has_link(set: LinkSet, l: usize) -> bool {
+    l >= 64 || set >> l & 1 == 1
 }
 
-/// Like `robot_vs_body`, with margins: robot link l grown by mr[l], body link m by mb[m].
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn robot_vs_body_clearance(checker: &Checker, body: &MovingBody, rp: &[Iso], rb: &[Option<Aabb>], bp: &[Iso], mr: &[f64], mb: &[f64]) -> Clearance {
+/// The robot placed in `s.robot` against body `b` placed in `s.body_poses[b]`, its links in
+/// `links` only. With `robot` margins (its motion bound and the interval's fraction) and
+/// `body_moves` (the body's link margins in `s.body_margins`), says whether everything is
+/// farther apart than they can move; also returns the robot links found near.
+pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, b: usize, s: &mut DynScratch, robot: Option<(&MotionBound, f64)>, body_moves: bool, links: LinkSet) -> (Clearance, LinkSet) {
     let mut result = Clearance::Clear;
+    let mut near: LinkSet = 0;
+    let rm = &checker.robot;
     for (m, bl) in body.model.links.iter().enumerate() {
         let Some(bb) = bl.aabb else { continue };
-        let bb = bb.transform_by(&bp[m]);
-        for (l, link) in checker.robot.links.iter().enumerate() {
-            let Some(rbox) = rb[l] else { continue };
-            let margin = mr[l] + mb[m];
-            if !rbox.loosened(margin).intersects(&bb) {
+        let pose = s.body_poses[b][m];
+        let bbox = bb.transform_by(&pose);
+        let body_margin = if body_moves { s.body_margins[m] } else { 0.0 };
+        for l in 0..rm.links.len() {
+            if !has_link(links, l) {
                 continue;
             }
-            match links_clearance(&link.pieces, &rp[l], &bl.pieces, &bp[m], margin) {
-                Clearance::Colliding => return Clearance::Colliding,
-                Clearance::Near => result = Clearance::Near,
+            let Some(rbox) = s.robot_boxes[l] else { continue };
+            let robot_margin = robot.map_or(0.0, |(mb, f)| mb.link[l] * f);
+            if !rbox.loosened(robot_margin + body_margin).intersects(&bbox) {
+                continue;
+            }
+            if rm.links[l].spheres.is_some() {
+                s.robot.ensure_centres(rm, l);
+            }
+            let mut centres = std::mem::take(&mut s.centres);
+            let c = {
+                let other = Placed::body_link(&bl.pieces, bl.spheres.as_ref(), pose, body_margin, &mut centres);
+                link_vs_link(&Placed::robot_link(rm, l, &s.robot, robot), &other)
+            };
+            s.centres = centres;
+            match c {
+                Clearance::Colliding => return (Clearance::Colliding, near),
+                Clearance::Near => {
+                    result = Clearance::Near;
+                    if l < 64 {
+                        near |= 1 << l;
+                    }
+                }
                 Clearance::Clear => {}
             }
         }
     }
-    result
+    (result, near)
 }
 
 #[cfg(test)]
@@ -206,6 +255,49 @@ pub(crate) mod tests {
         let configs = vec![-6.0, -6.0, 0.0, -2.0, 4.0, 1.0, 5.0, -3.0, 2.5, 6.0, 6.0, -2.0];
         let traj = Trajectory::new(3, configs, vec![0.0, 3.0, 7.0, 9.0], repeat, "body").unwrap();
         MovingBody::new("z".into(), model, space, traj).unwrap()
+    }
+
+    /// The robot against a moving body decides what parry decides for the same pieces, for a
+    /// sphere-link robot against sphere-link bodies and box bodies alike.
+    #[test]
+    fn robot_vs_body_agrees_with_parry() {
+        use crate::collision::links_intersect;
+        use crate::collision::tests::arm_checker;
+        use crate::robot::tests::box_link;
+        let c = arm_checker();
+        let arm = Arc::new(crate::robot::tests::sphere_arm());
+        let cube = Arc::new(RobotModel::new("cube", crate::robot::BaseKind::Free6, Iso::identity(), vec![box_link("c", 0.06, 0.04, 0.05, V3::zeros())], vec![], &[]).unwrap());
+        let mut rng = Rng::new(41, 0);
+        let mut counts = [0usize; 2];
+        for model in [arm, cube] {
+            let space = model.space(&c.world.bounds, 0.01, 0.05);
+            let mut q = vec![0.0; model.dof()];
+            space.sample_uniform(&mut rng, &mut q);
+            let traj = Trajectory::new(model.dof(), q.clone(), vec![0.0], super::super::trajectory::Repeat::Hold, "b").unwrap();
+            let obstacles = Obstacles { bodies: vec![MovingBody::new("b".into(), model.clone(), space.clone(), traj).unwrap()] };
+            let mut s = obstacles.scratch(&c);
+            let mut rq = vec![0.0; c.robot.dof()];
+            let (mut rp, mut bp) = (vec![Iso::identity(); c.robot.links.len()], vec![Iso::identity(); model.links.len()]);
+            for _ in 0..3000 {
+                c.space.sample_uniform(&mut rng, &mut rq);
+                space.sample_uniform(&mut rng, &mut q);
+                if model.base == crate::robot::BaseKind::Free6 {
+                    // Keep the cube where the arm reaches.
+                    for (k, x) in q.iter_mut().take(3).enumerate() {
+                        *x = rng.range(-0.5, 0.5) + [0.2, 0.0, 0.5][k];
+                    }
+                }
+                s.place_robot(&c, &rq);
+                model.link_poses(&q, &mut s.body_poses[0]);
+                let fast = robot_vs_body(&c, &obstacles.bodies[0], 0, &mut s, None, false, ALL_LINKS).0 == Clearance::Colliding;
+                c.robot.link_poses(&rq, &mut rp);
+                model.link_poses(&q, &mut bp);
+                let slow = (0..c.robot.links.len()).any(|l| (0..model.links.len()).any(|m| links_intersect(&c.robot.links[l].pieces, &rp[l], &model.links[m].pieces, &bp[m])));
+                assert_eq!(fast, slow);
+                counts[fast as usize] += 1;
+            }
+        }
+        assert!(counts[0] > 500 && counts[1] > 500, "{counts:?}");
     }
 
     /// The swept box of any time window holds the body at every time in it.
