@@ -71,7 +71,7 @@ PAPER_TABLE1 = {
 
 COLUMNS = [
     "scene", "dof", "seed", "obstacles", "planner", "success", "strategy", "build_time_s", "prepare_time_s", "repair_time_s", "query_time_s",
-    "length", "original_length", "max_deflection", "collision_checks", "paths_tried", "vertices", "edges", "critical_points", "regions", "samples",
+    "length", "original_length", "max_deflection", "collision_checks", "paths_tried", "vertices", "edges", "critical_points", "regions", "samples", "diversity",
 ]
 
 
@@ -95,16 +95,21 @@ def load_scene(name: str, paper_envs: str):
     return b.scene, b.robot, b.start, b.goal, b.samples, b.obstacle_robot, b.obstacle_bounds
 
 
-def run_job(scene_name: str, seed: int, counts: Sequence[int], planners: Sequence[str], paper_envs: str, samples: Optional[int] = None, max_expansions: int = 20_000) -> List[dict]:
-    """Build once, prepare once, then plan every (count, planner). Never raises for a planning
-    failure: that is a row with success = False."""
+#: The harness's diversity rule by default: the paper's (every new signature), for Table 1's
+#: fidelity; ``--diversity homotopy`` runs the users' default instead.
+DEFAULT_DIVERSITY = "signature"
+
+
+def run_job(scene_name: str, seed: int, counts: Sequence[int], planners: Sequence[str], paper_envs: str, samples: Optional[int] = None, max_expansions: int = 20_000, diversity: str = DEFAULT_DIVERSITY) -> List[dict]:
+    """Build once, prepare once (diverse paths by the `diversity` rule), then plan every
+    (count, planner). Never raises for a planning failure: that is a row with success = False."""
     import morseplan as mp
 
     scene, robot, start, goal, default_samples, body, bounds = load_scene(scene_name, paper_envs)
     n = samples or default_samples
     # The paper's rule for motions (every configuration at the resolution): Table 1's fidelity.
     rm = mp.Roadmap.build(scene, robot, samples=n, seed=seed, validation="resolution")
-    planner = mp.RecoveryPlanner(rm, start, goal)
+    planner = mp.RecoveryPlanner(rm, start, goal, diversity=diversity)
     topo = rm.topology
     rows = []
     for count in counts:
@@ -117,7 +122,7 @@ def run_job(scene_name: str, seed: int, counts: Sequence[int], planners: Sequenc
                 "build_time_s": rm.build_time_s, "prepare_time_s": m["prepare_time_s"], "repair_time_s": m["repair_time_s"], "query_time_s": m["query_time_s"],
                 "length": m["length"] if r.success else float("nan"), "original_length": m["original_length"], "max_deflection": m["max_deflection"],
                 "collision_checks": m["collision_checks"], "paths_tried": m["paths_tried"], "vertices": rm.num_vertices, "edges": rm.num_edges,
-                "critical_points": topo.num_critical, "regions": topo.num_regions, "samples": n,
+                "critical_points": topo.num_critical, "regions": topo.num_regions, "samples": n, "diversity": diversity,
             })
     return rows
 
@@ -350,6 +355,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786); default: a local process pool")
     ap.add_argument("--workers", type=int, default=None, help="local processes (default: the number of cores)")
     ap.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the Dask scheduler")
+    ap.add_argument("--diversity", choices=("signature", "homotopy"), default=DEFAULT_DIVERSITY, help="diverse paths: the paper's rule (default, every new signature) or the homotopy rule (pairwise different classes first)")
     return ap
 
 
@@ -372,7 +378,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             continue
         counts = grid.get(s, GRID[s])
         for seed in range(1, seeds + 1):
-            jobs.append((s, seed, counts, args.planners, args.paper_envs, samples))
+            jobs.append((s, seed, counts, args.planners, args.paper_envs, samples, 20_000, args.diversity))
     t0 = time.time()
     rows = run_sweep(jobs, scheduler=args.scheduler, workers=args.workers, timeout=args.timeout)
     write_csv(rows, os.path.join(args.out, "results.csv"))

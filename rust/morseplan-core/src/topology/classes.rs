@@ -158,12 +158,7 @@ struct States {
 impl States {
     fn new(g: &QueryGraph, labels: &PlanarLabels, to_goal: &[f64]) -> Self {
         let nn = g.ov.num_nodes();
-        let keys: Vec<Sides> = if labels.len() <= MASKED_POINTS {
-            let (xs, ys): (Vec<f64>, Vec<f64>) = (0..nn as u32).map(|v| (g.config(v)[0], g.config(v)[1])).unzip();
-            labels.sides_of_all(&xs, &ys)
-        } else {
-            (0..nn as u32).map(|v| (labels.ranks(g.config(v)).iter().fold(0u64, |acc, &x| acc << 16 | x as u64), 0)).collect()
-        };
+        let keys = node_keys(g, labels);
         let slots = (0..nn).map(|v| Slot { h: to_goal[v], cost: f64::INFINITY, sig: NONE, key: keys[v], closed: false }).collect();
         States { slots, settled: vec![0; nn], parent: vec![NONE; nn], edge: vec![NONE; nn], more: vec![NONE; nn], x_node: Vec::new(), x_sig: Vec::new(), x_cost: Vec::new(), x_closed: Vec::new(), x_next: Vec::new() }
     }
@@ -385,8 +380,8 @@ fn point_word(p: usize) -> u64 {
 
 /// Per node: the class hash of the tree path between the tree's root and the node, taken in
 /// the direction root -> node (`towards_root` false: the start tree) or node -> root (the goal
-/// tree). Unreachable nodes get 0.
-fn tree_hashes(g: &QueryGraph, labels: &PlanarLabels, tree: &Tree, towards_root: bool) -> Vec<u64> {
+/// tree). Unreachable nodes get 0. `keys` are the nodes' side keys (`node_keys`).
+fn tree_hashes(g: &QueryGraph, labels: &PlanarLabels, keys: &[Sides], tree: &Tree, towards_root: bool) -> Vec<u64> {
     let nn = tree.dist.len();
     let mut h = vec![0u64; nn];
     let mut done = vec![false; nn];
@@ -401,9 +396,12 @@ fn tree_hashes(g: &QueryGraph, labels: &PlanarLabels, tree: &Tree, towards_root:
         done[v as usize] = true;
         while let Some(c) = chain.pop() {
             let p = tree.parent[c as usize];
-            let (a, b) = if towards_root { (c, p) } else { (p, c) };
             let mut x = h[p as usize];
-            labels.crossings(g.config(a), g.config(b), |i, d| x = x.wrapping_add((d as i64 as u64).wrapping_mul(point_word(i))));
+            if keys[c as usize] != keys[p as usize] {
+                let (a, b) = if towards_root { (c, p) } else { (p, c) };
+                let add = |i: usize, d: i32| x = x.wrapping_add((d as i64 as u64).wrapping_mul(point_word(i)));
+                edge_crossings(g, labels, keys, a, b, add);
+            }
             h[c as usize] = x;
             done[c as usize] = true;
         }
@@ -411,10 +409,34 @@ fn tree_hashes(g: &QueryGraph, labels: &PlanarLabels, tree: &Tree, towards_root:
     h
 }
 
+/// Per node: where it lies with respect to the rays, as a key two nodes share when no ray runs
+/// between them: its side masks (`PlanarLabels::sides`) when the labels have at most
+/// `MASKED_POINTS` points, else its ranks packed in the first word.
+fn node_keys(g: &QueryGraph, labels: &PlanarLabels) -> Vec<Sides> {
+    let nn = g.ov.num_nodes() as u32;
+    if labels.len() <= MASKED_POINTS {
+        let (xs, ys): (Vec<f64>, Vec<f64>) = (0..nn).map(|v| (g.config(v)[0], g.config(v)[1])).unzip();
+        labels.sides_of_all(&xs, &ys)
+    } else {
+        (0..nn).map(|v| (labels.ranks(g.config(v)).iter().fold(0u64, |acc, &x| acc << 16 | x as u64), 0)).collect()
+    }
+}
+
+/// The ray crossings of the edge a -> b (nodes with `node_keys`).
+#[inline]
+fn edge_crossings(g: &QueryGraph, labels: &PlanarLabels, keys: &[Sides], a: u32, b: u32, f: impl FnMut(usize, i32)) {
+    if labels.len() <= MASKED_POINTS {
+        labels.crossings_masked(g.config(a), keys[a as usize], g.config(b), keys[b as usize], f);
+    } else {
+        labels.crossings(g.config(a), g.config(b), f);
+    }
+}
+
 /// Vertices through which the two trees' paths form distinct classes within `budget`: for each
 /// class hash, the vertex of cheapest start-tree + goal-tree cost, cheapest first.
 pub fn via_classes(g: &QueryGraph, labels: &PlanarLabels, from_start: &Tree, from_goal: &Tree, budget: f64) -> Vec<(f64, u32)> {
-    let (hs, hg) = rayon::join(|| tree_hashes(g, labels, from_start, false), || tree_hashes(g, labels, from_goal, true));
+    let keys = node_keys(g, labels);
+    let (hs, hg) = rayon::join(|| tree_hashes(g, labels, &keys, from_start, false), || tree_hashes(g, labels, &keys, from_goal, true));
     let mut best: FastMap<u64, (f64, u32)> = FastMap::default();
     for v in 0..g.ov.num_nodes() {
         let c = from_start.dist[v] + from_goal.dist[v];
