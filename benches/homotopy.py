@@ -13,8 +13,9 @@ of the shapely footprints, nothing shared with the core), for diversity="homotop
 
 ``recovery``: T2 on the same roadmaps (seed s) and moving obstacles (seed s) with the diverse
 paths of each rule: runs solved, how (direct / deflected / fallback), median repair and query
-time, mean solution length. Roadmaps use the experiments' validation (the paper's resolution
-rule), as benches/paper.py does.
+time (each run's the least of `--repeats` identical runs, against the noise of a shared
+machine), mean solution length. Roadmaps use the experiments' validation (the paper's
+resolution rule), as benches/paper.py does.
 """
 
 from __future__ import annotations
@@ -65,29 +66,33 @@ def classes(seeds: int, paper_envs: str) -> None:
         rows: Dict[str, List[int]] = {d: [] for d in DIVERSITY}
         available, times = [], {d: [] for d in DIVERSITY}
         print(f"\n{name}: k = 10, classes within {BUDGET}x the shortest (independent checker)")
-        print(f"  {'query':>5} {'seed':>4} {'available':>9} {'homotopy':>8} {'signature':>9} {'ms homotopy':>11} {'ms signature':>12}")
+        print(f"  {'query':>5} {'seed':>4} {'available':>9} {'homotopy':>8} {'signature':>9} {'ms homotopy':>11} {'ms signature':>12} {'core labels agree':>13}")
         for seed in range(1, seeds + 1):
             rm = mp.Roadmap.build(scene, robot, samples=samples, seed=seed)
             for qi, q in enumerate(queries):
                 s, g = (s0, g0) if q is None else q
                 exact = rm.diverse_paths(s, g, k=10, min_classes=10)
                 available.append(len({p.homotopy for p in within(exact)}))
-                counts = {}
+                counts, labels = {}, {}
                 for d in DIVERSITY:
                     paths, dt = timed(lambda: rm.diverse_paths(s, g, k=10, diversity=d))
                     counts[d] = len(largest_non_homotopic_set([p.configs for p in within(paths)], points))
+                    labels[d] = len({p.homotopy for p in within(paths)})
                     rows[d].append(counts[d])
                     times[d].append(dt)
-                print(f"  {qi:>5} {seed:>4} {available[-1]:>9} {counts['homotopy']:>8} {counts['signature']:>9} {1000 * times['homotopy'][-1]:>11.2f} {1000 * times['signature'][-1]:>12.2f}", flush=True)
+                agree = "yes" if labels == counts else f"no {labels}"
+                print(f"  {qi:>5} {seed:>4} {available[-1]:>9} {counts['homotopy']:>8} {counts['signature']:>9} {1000 * times['homotopy'][-1]:>11.2f} {1000 * times['signature'][-1]:>12.2f} {agree:>13}", flush=True)
         for d in DIVERSITY:
             got = np.array(rows[d])
             avail = np.array(available)
             short = int(np.sum(got < np.minimum(avail, 3)))
+            rich = avail >= 5
             print(f"  {d:>9}: median {np.median(got):.1f} classes (available {np.median(avail):.1f}), min {got.min()}, "
-                  f"cases below min(3, available): {short} of {len(got)}; diverse_paths median {1000 * np.median(times[d]):.2f} ms")
+                  f"cases below min(3, available): {short} of {len(got)}; median where >= 5 available: {np.median(got[rich]) if rich.any() else float('nan'):.1f}; "
+                  f"diverse_paths median {1000 * np.median(times[d]):.2f} ms")
 
 
-def recovery(specs: List[str], seeds: int, paper_envs: str) -> None:
+def recovery(specs: List[str], seeds: int, paper_envs: str, repeats: int) -> None:
     for spec in specs:
         name, count = spec.split(":")
         try:
@@ -100,13 +105,15 @@ def recovery(specs: List[str], seeds: int, paper_envs: str) -> None:
             rm = mp.Roadmap.build(scene, robot, samples=samples, seed=seed, validation="resolution")
             obstacles = mp.MovingObstacles.random(rm, int(count), seed=seed, body=body, avoid=start, bounds=bounds)
             for d in DIVERSITY:
-                r = mp.RecoveryPlanner(rm, start, goal, diversity=d).plan(obstacles, "t2", max_expansions=20_000)
+                planner = mp.RecoveryPlanner(rm, start, goal, diversity=d)
+                runs = [planner.plan(obstacles, "t2", max_expansions=20_000) for _ in range(repeats)]
+                r = runs[0]
                 st = stats[d]
                 st["solved"] += r.success
                 if r.strategy in ("direct", "deflected", "fallback"):
                     st[r.strategy] += 1
-                st["repair"].append(r.metrics["repair_time_s"])
-                st["query"].append(r.metrics["query_time_s"])
+                st["repair"].append(min(x.metrics["repair_time_s"] for x in runs))
+                st["query"].append(min(x.metrics["query_time_s"] for x in runs))
                 st["tried"].append(r.metrics["paths_tried"])
                 if r.success:
                     st["length"].append(r.metrics["length"])
@@ -124,12 +131,13 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=None, help="seeds 1..N (default: 5 for classes, 10 for recovery)")
     ap.add_argument("--scenes", nargs="+", default=["authors-office:25", "authors-house:10", "office:25", "house:10"], help="recovery: NAME:OBSTACLES")
     ap.add_argument("--paper-envs", default=DEFAULT_PAPER_ENVS)
+    ap.add_argument("--repeats", type=int, default=3, help="recovery: identical runs per case, the least time kept")
     args = ap.parse_args()
     print(f"machine: {machine()}")
     if args.what == "classes":
         classes(args.seeds or 5, args.paper_envs)
     else:
-        recovery(args.scenes, args.seeds or 10, args.paper_envs)
+        recovery(args.scenes, args.seeds or 10, args.paper_envs, args.repeats)
 
 
 if __name__ == "__main__":

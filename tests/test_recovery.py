@@ -90,6 +90,9 @@ def test_t1_t2_and_replanning_return_valid_paths_on_the_same_problems(tmp_path, 
             r.to_json(path)
             doc = json.loads(path.read_text())
             assert check_trace(r.trace(stride=1), doc, house.robot, {house.robot.name: house.robot}, weights) == 0, (seed, name)
+            # Each diverse path carries its winding numbers round the roadmap's label points.
+            assert [tuple(d["homotopy"]) for d in doc["diverse"]] == [p.homotopy for p in planner.diverse]
+            assert all(len(d["homotopy"]) == len(rm.homotopy_points()) for d in doc["diverse"])
 
 
 def test_same_seed_same_result_json(tmp_path, house):
