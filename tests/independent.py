@@ -202,18 +202,31 @@ def body_config_at(waypoints: np.ndarray, times: np.ndarray, repeat: str, angula
     return w[k] + f * d
 
 
-def timed_densify(configs: np.ndarray, angular, resolution, speed: float, factor: float = 2.0):
-    """Configurations finer than the resolution and their arrival times at uniform speed, the
-    metric being the space's weighted one (weights given)."""
-    dense = densify(configs, angular, resolution, factor)
-    return dense
+def timed_motion(configs: np.ndarray, arrive: np.ndarray, depart: np.ndarray, angular, resolution, factor: float = 2.0, wait_dt: float = 0.05):
+    """The robot's configurations and their times, from the result's own timing: standing at
+    waypoint k from arrive[k] to depart[k] (sampled every `wait_dt` seconds), then moving along
+    the straight segment at constant speed until arrive[k + 1], finer than the resolution."""
+    out, ts = [configs[0]], [arrive[0]]
+    for k in range(len(configs)):
+        n = int(math.ceil((depart[k] - arrive[k]) / wait_dt))
+        for j in range(1, n + 1):
+            out.append(configs[k])
+            ts.append(arrive[k] + (depart[k] - arrive[k]) * j / n)
+        if k + 1 == len(configs):
+            break
+        seg = densify(configs[k:k + 2], angular, resolution, factor)[1:]
+        f = np.arange(1, len(seg) + 1) / len(seg)
+        out.extend(seg)
+        ts.extend(depart[k] + f * (arrive[k + 1] - depart[k]))
+    return np.vstack(out), np.asarray(ts)
 
 
-def check_trace(trace: dict, result: dict, robot, bodies_robots: dict, weights: Sequence[float], factor: float = 2.0) -> int:
+def check_trace(trace: dict, result: dict, robot, bodies_robots: dict, factor: float = 2.0) -> int:
     """Number of colliding configurations of a result, checked with python-fcl against the
     trace's meshes. Robot and obstacle poses are recomputed here (own kinematics and own
-    interpolation of the result's waypoints and obstacle trajectories), finer than the planner's
-    resolution; the static bodies are placed at the trace's poses."""
+    interpolation of the result's timed waypoints, waits included, and of the obstacle
+    trajectories), finer than the planner's resolution; the static bodies are placed at the
+    trace's poses."""
     import fcl
 
     def bvh(b):
@@ -247,11 +260,7 @@ def check_trace(trace: dict, result: dict, robot, bodies_robots: dict, weights: 
     configs = np.asarray(result["path"]["configs"], dtype=float)
     res = trace["resolution"]
     ang = np.asarray(robot.angular_dofs)
-    w = np.asarray(weights, dtype=float)
-    dense = densify(configs, ang, res, factor)
-    steps = np.diff(dense, axis=0)
-    steps[:, ang] = wrap(steps[:, ang])
-    times = np.concatenate([[0.0], np.cumsum(np.sqrt(np.sum((w * steps) ** 2, axis=1)))]) / result["speed"]
+    dense, times = timed_motion(configs, np.asarray(result["path"]["times"], dtype=float), np.asarray(result["path"].get("departures") or result["path"]["times"], dtype=float), ang, res, factor)
     body_configs = [np.array([body_config_at(np.asarray(ob["waypoints"]), np.asarray(ob["times"]), ob["repeat"], brobot.angular_dofs, t) for t in times]) for ob, brobot, _ in moving]
     colliding = 0
     for f, q in enumerate(dense):

@@ -37,8 +37,7 @@ def test_main_job_solves_most_seeds_some_by_deflection_and_paths_recheck_clean(t
             assert trace["format"] == "morseplan.trace/1"
             assert {b["role"] for b in trace["bodies"]} == {"robot", "static", "moving"}
             assert len(trace["frames"]) > 100
-            weights = mp.Roadmap.build(house.scene, house.robot, samples=50, seed=0, topology=False).space["weights"]
-            assert check_trace(trace, result, house.robot, {house.robot.name: house.robot}, weights) == 0, f"seed {seed}"
+            assert check_trace(trace, result, house.robot, {house.robot.name: house.robot}) == 0, f"seed {seed}"
     solved = [s for s, v in strategies.items() if v != "failed"]
     assert len(solved) >= 8, strategies
     assert any(v == "deflected" for v in strategies.values()), strategies
@@ -79,7 +78,6 @@ def test_early_stop_returns_the_cost_of_a_full_scan(house, house_problem):
 
 def test_t1_t2_and_replanning_return_valid_paths_on_the_same_problems(tmp_path, house, house_problem):
     rm, planner = house_problem
-    weights = rm.space["weights"]
     for seed, obs in _problems(rm, house, 3, count=8):
         for name in ("t2", "t1", "replan"):
             r = planner.plan(obs, name)
@@ -87,7 +85,7 @@ def test_t1_t2_and_replanning_return_valid_paths_on_the_same_problems(tmp_path, 
             path = tmp_path / "r.json"
             r.to_json(path)
             doc = json.loads(path.read_text())
-            assert check_trace(r.trace(stride=1), doc, house.robot, {house.robot.name: house.robot}, weights) == 0, (seed, name)
+            assert check_trace(r.trace(stride=1), doc, house.robot, {house.robot.name: house.robot}) == 0, (seed, name)
 
 
 def test_same_seed_same_result_json(tmp_path, house):
@@ -123,10 +121,11 @@ def test_explicit_waypoints_block_and_the_planner_goes_round(house, house_proble
     # instead of the solution, it counts colliding configurations.
     doc = r.to_dict()
     trace = r.trace()
-    weights = rm.space["weights"]
-    assert check_trace(trace, doc, house.robot, {house.robot.name: house.robot}, weights) == 0
+    assert check_trace(trace, doc, house.robot, {house.robot.name: house.robot}) == 0
     doc["path"]["configs"] = shortest.configs.tolist()
-    assert check_trace(trace, doc, house.robot, {house.robot.name: house.robot}, weights) > 0
+    arc = np.concatenate([[0.0], np.cumsum([rm.distance(a, b) for a, b in zip(shortest.configs[:-1], shortest.configs[1:])])])
+    doc["path"]["times"] = doc["path"]["departures"] = (arc / r.speed).tolist()
+    assert check_trace(trace, doc, house.robot, {house.robot.name: house.robot}) > 0
 
 
 def test_bad_obstacle_input(house, house_problem):

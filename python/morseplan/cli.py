@@ -133,7 +133,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     topo = rm.topology
     planner = RecoveryPlanner(rm, start, goal, k=args.k)
     obstacles = MovingObstacles.random(rm, args.obstacles, seed=args.seed, speed=args.obstacle_speed or args.speed, body=body, avoid=start, bounds=bounds)
-    result = planner.plan(obstacles, args.planner, speed=args.speed)
+    result = planner.plan(obstacles, args.planner, speed=args.speed, wait=not args.no_wait)
     m = result.metrics
     print(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static and {len(obstacles)} moving obstacles, planner {args.planner}")
     rows = [("loaded", f"{rm.source} in {1000 * rm.load_time_s:.1f} ms")] if rm.source else []
@@ -148,7 +148,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         rows += [
             ("length", f"{m['length']:.3f} (original {m['original_length']:.3f})" if m["original_length"] == m["original_length"] else f"{m['length']:.3f}"),
             ("max deflection", f"{m['max_deflection']:.3f}"),
-            ("arrival time", f"{result.path.times[-1]:.2f} s at speed {args.speed}"),
+            ("arrival time", f"{result.path.times[-1]:.2f} s at speed {args.speed}" + (f", {len(result.path.waits)} waits, {result.path.wait_time_s:.2f} s in all" if result.path.waits else (", no waiting" if not args.no_wait else " (waiting off)"))),
         ]
     rows += [
         ("query time", f"{1000 * m['query_time_s']:.2f} ms (diverse paths {1000 * m['prepare_time_s']:.2f} ms, repair {1000 * m['repair_time_s']:.2f} ms)"),
@@ -227,6 +227,7 @@ def parser() -> argparse.ArgumentParser:
     common(run)
     run.add_argument("--obstacles", type=int, default=0, help="number of moving obstacles (random walks, as in the paper)")
     run.add_argument("--planner", choices=["t2", "t1", "replan"], default="t2", help="t2: the paper's recovery planner; t1: traffic-density baseline; replan: space-time search from scratch")
+    run.add_argument("--no-wait", action="store_true", help="the robot never stops (the paper's model); by default it may wait at roadmap vertices while bodies pass")
     run.add_argument("--speed", type=float, default=1.0, help="robot speed (metric units per second)")
     run.add_argument("--obstacle-speed", type=float, default=None, help="moving obstacles' speed (default: the robot's)")
     run.add_argument("--json", metavar="FILE", help="write the result (docs/result-format.md)")

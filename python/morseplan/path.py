@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -16,6 +16,10 @@ class Path:
     C-space segments (angles the short way round). ``vertices`` holds the roadmap vertex id of
     each waypoint (-1 for the query's start and goal). A failed query has ``success=False``,
     no waypoints and a ``reason``.
+
+    A planned path among moving obstacles is timed: the robot reaches waypoint k at
+    ``times[k]`` and leaves it at ``departures[k]`` (later where it waits), moving at its speed
+    in between.
     """
 
     configs: np.ndarray
@@ -26,6 +30,34 @@ class Path:
     signature: Tuple[int, ...] = ()
     rank_scores: Dict[str, float] = field(default_factory=dict)
     times: Optional[np.ndarray] = None
+    departures: Optional[np.ndarray] = None
+
+    @property
+    def waits(self) -> List[Tuple[int, float, float]]:
+        """(waypoint index, arrival time, seconds waited) of every wait."""
+        if self.times is None or self.departures is None:
+            return []
+        return [(k, float(a), float(d - a)) for k, (a, d) in enumerate(zip(self.times, self.departures)) if d > a]
+
+    @property
+    def wait_time_s(self) -> float:
+        """Total time spent waiting."""
+        return float(sum(w for _, _, w in self.waits))
+
+    def timed_waypoints(self) -> Tuple[np.ndarray, np.ndarray]:
+        """(configurations, times) with every wait as a repeated waypoint: the path as a
+        function of time, linear between consecutive entries."""
+        if self.times is None:
+            raise ValueError("the path is not timed")
+        deps = self.times if self.departures is None else self.departures
+        qs, ts = [], []
+        for q, a, d in zip(self.configs, self.times, deps):
+            qs.append(q)
+            ts.append(a)
+            if d > a:
+                qs.append(q)
+                ts.append(d)
+        return np.asarray(qs), np.asarray(ts)
 
     @classmethod
     def failed(cls, dof: int, reason: str) -> "Path":

@@ -35,10 +35,16 @@ class RecoveryPlanner:
         """Time to connect the query and compute its diverse paths."""
         return self._q.prepare_time_s
 
-    def plan(self, obstacles: MovingObstacles, planner: str = "t2", *, speed: float = 1.0, fallback: bool = True, labels_per_node: int = 3, max_expansions: int = 200_000, early_stop: bool = True, deflect_labels: int = 1, deflect_budget: int = 2000) -> Result:
+    def plan(self, obstacles: MovingObstacles, planner: str = "t2", *, speed: float = 1.0, wait: bool = True, horizon: Optional[float] = None, wait_step: Optional[float] = None, fallback: bool = True, labels_per_node: int = 3, max_expansions: int = 200_000, early_stop: bool = True, deflect_labels: int = 1, deflect_budget: int = 2000) -> Result:
         """Plan among `obstacles` with `planner` ("t2", "t1" or "replan"); the robot moves at
-        `speed` (metric units per second) without waiting. A failure is a Result with
-        ``success=False`` and a reason, never an exception.
+        `speed` (its maximum speed, metric units per second) and, with ``wait=True`` (the
+        default), may stand still at roadmap vertices while bodies pass: deflection and the
+        fallback are then safe-interval searches (SIPP) whose cost is the arrival time, and a
+        waiting robot is kept safe while it waits. ``wait=False`` is the paper's model (uniform
+        motion, never waiting), which the experiments use. Waiting planners plan arrivals up to
+        `horizon` seconds and try departures `wait_step` seconds apart (both chosen from the
+        problem when None). A failure is a Result with ``success=False`` and a reason, never an
+        exception.
 
         Deflection's search keeps up to `deflect_labels` arrival times per roadmap vertex and
         declares a segment congested after validating `deflect_budget` edges; the
@@ -47,9 +53,10 @@ class RecoveryPlanner:
         scans every diverse path (same cost, slower)."""
         if planner not in PLANNERS:
             raise field_error(ConfigError, "planner", planner, f"unknown planner (valid: {', '.join(PLANNERS)})")
-        d = self._q.plan(obstacles._core, planner, float(speed), bool(fallback), int(labels_per_node), int(max_expansions), bool(early_stop), int(deflect_labels), int(deflect_budget))
+        d = self._q.plan(obstacles._core, planner, float(speed), bool(fallback), int(labels_per_node), int(max_expansions), bool(early_stop), int(deflect_labels), int(deflect_budget), bool(wait),
+                         None if horizon is None else float(horizon), None if wait_step is None else float(wait_step))
         rm = self.roadmap
-        path = Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]))
+        path = Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]), departures=np.asarray(d["departures"]))
         original = self.diverse[d["original"]] if d["original"] is not None else None
         metrics = {
             "query_time_s": d["query_time_s"],
@@ -63,6 +70,9 @@ class RecoveryPlanner:
             "paths_tried": d["paths_tried"],
             "expansions": d["expansions"],
             "obstacles": len(obstacles),
+            "wait": bool(wait),
+            "arrival_time_s": float(path.times[-1]) if d["success"] else float("nan"),
+            "wait_time_s": path.wait_time_s if d["success"] else 0.0,
         }
         if rm.scene.planar and d["success"]:
             pts = obstacle_points_2d(rm.scene)

@@ -130,7 +130,12 @@ class Result:
             "scene": getattr(self.scene, "name", None),
             "robot": getattr(self.robot, "name", None),
             "dof": int(self.path.configs.shape[1]) if self.path.configs.ndim == 2 and self.path.configs.size else (self.robot.dof if self.robot else None),
-            "path": {"configs": np.asarray(self.path.configs).tolist(), "times": [] if self.path.times is None else np.asarray(self.path.times).tolist()},
+            "path": {
+                "configs": np.asarray(self.path.configs).tolist(),
+                "times": [] if self.path.times is None else np.asarray(self.path.times).tolist(),
+                "departures": [] if self.path.departures is None else np.asarray(self.path.departures).tolist(),
+            },
+            "waits": [{"waypoint": k, "t": t, "duration_s": w} for k, t, w in self.path.waits],
             "original": None if self.original is None else {"configs": self.original.configs.tolist(), "length": self.original.length, "signature": list(self.original.signature)},
             "diverse": [{"length": p.length, "signature": list(p.signature), "waypoints": len(p)} for p in self.diverse],
             "tried": self.tried,
@@ -175,10 +180,15 @@ class Result:
                 for lname, meshes in zip([l.name for l in ob.robot.links], ob.robot.link_meshes()):
                     if meshes:
                         moving.append(_body(f"{ob.name}/{lname}", "moving", meshes))
-        # Robot configurations at the validation resolution and their times.
-        dense, arc = rm._core.densify(np.ascontiguousarray(self.path.configs, dtype=np.float64))
+        # Robot configurations at the validation resolution and their times, waits included
+        # (a frame about every resolution step's time while the robot stands).
+        configs = np.ascontiguousarray(self.path.configs, dtype=np.float64)
+        motion, arc = rm._core.densify(configs)
+        step_dt = max(float(arc[-1]) / self.speed / max(1, len(arc) - 1), 1e-6) if len(arc) > 1 else 1.0
+        departures = self.path.times if self.path.departures is None else self.path.departures
+        dense, times = rm._core.densify_timed(configs, [float(t) for t in self.path.times], [float(t) for t in departures], step_dt)
         dense = np.asarray(dense)[::stride]
-        times = (np.asarray(arc) / self.speed)[::stride]
+        times = np.asarray(times)[::stride]
         robot_meshes = self.robot.link_meshes()
         robot_links = [(i, l.name) for i, (l, ms) in enumerate(zip(self.robot.links, robot_meshes)) if ms]
         robot_poses = np.asarray(self.robot.core().link_poses_xyzq(np.ascontiguousarray(dense, dtype=np.float64)))

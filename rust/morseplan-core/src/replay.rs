@@ -28,6 +28,42 @@ pub fn sample_timed_path(space: &ConfigSpace, configs: &[f64], times: &[f64], at
     Ok(out)
 }
 
+/// Every configuration at the space's resolution along a timed path (waypoints `configs`,
+/// arriving at `arrive[k]`, leaving at `depart[k]`), with its time: the motions at uniform speed
+/// between departures and arrivals, and the waits as the standing configuration repeated every
+/// `wait_dt` seconds (and at the wait's end).
+pub fn densify_timed(space: &ConfigSpace, configs: &[f64], arrive: &[f64], depart: &[f64], wait_dt: f64) -> Result<(Vec<f64>, Vec<f64>)> {
+    let dof = space.dof();
+    check_timed_path(dof, configs, arrive)?;
+    if depart.len() != arrive.len() || depart.iter().zip(arrive).any(|(d, a)| !(d >= a)) {
+        return Err(CoreError::query("path.departures", depart.len(), "need one departure per waypoint, none before its arrival"));
+    }
+    crate::error::require_positive("wait_dt", wait_dt)?;
+    let n = arrive.len();
+    let wp = |k: usize| &configs[k * dof..(k + 1) * dof];
+    let (mut out, mut times) = (wp(0).to_vec(), vec![arrive[0]]);
+    let mut q = vec![0.0; dof];
+    for k in 0..n {
+        // The wait at waypoint k.
+        let waits = ((depart[k] - arrive[k]) / wait_dt).ceil() as usize;
+        for j in 1..=waits {
+            out.extend_from_slice(wp(k));
+            times.push(arrive[k] + (depart[k] - arrive[k]) * j as f64 / waits as f64);
+        }
+        if k + 1 == n {
+            break;
+        }
+        let steps = space.steps(wp(k), wp(k + 1));
+        for j in 1..=steps {
+            let f = j as f64 / steps as f64;
+            space.interpolate(wp(k), wp(k + 1), f, &mut q);
+            out.extend_from_slice(&q);
+            times.push(depart[k] + f * (arrive[k + 1] - depart[k]));
+        }
+    }
+    Ok((out, times))
+}
+
 fn check_timed_path(dof: usize, configs: &[f64], times: &[f64]) -> Result<()> {
     if times.is_empty() || configs.len() != times.len() * dof {
         return Err(CoreError::query("path", format!("{} values for {} times", configs.len(), times.len()), format!("need one configuration of {dof} values per time")));
@@ -45,6 +81,19 @@ fn check_timed_path(dof: usize, configs: &[f64], times: &[f64]) -> Result<()> {
 mod tests {
     use super::*;
     use crate::collision::tests::room_checker;
+
+    #[test]
+    fn timed_densify_moves_and_waits() {
+        let space = room_checker().space;
+        let configs = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0];
+        let (q, t) = densify_timed(&space, &configs, &[0.0, 2.0], &[0.5, 2.0], 0.2).unwrap();
+        // A wait of 0.5 s in steps of at most 0.2 s (3 frames), then 1 unit at resolution 0.02.
+        assert_eq!(t.len(), 1 + 3 + 50);
+        assert_eq!(&q[..3], &q[9..12], "standing still while waiting");
+        assert!((t[3] - 0.5).abs() < 1e-12 && (t[4] - (0.5 + 1.5 / 50.0)).abs() < 1e-12);
+        assert!((t[t.len() - 1] - 2.0).abs() < 1e-12);
+        assert!(densify_timed(&space, &configs, &[0.0, 2.0], &[0.5, 1.0], 0.2).is_err(), "leaving before arriving");
+    }
 
     #[test]
     fn waits_jumps_and_ends() {

@@ -204,9 +204,9 @@ impl QueryCore {
 
     /// Plan among moving obstacles: planner "t2" (Algorithms 1 and 2), "t1" (traffic density
     /// baseline) or "replan" (space-time search over the whole roadmap).
-    #[pyo3(signature = (obstacles, planner="t2", speed=1.0, fallback=true, labels_per_node=3, max_expansions=200_000, early_stop=true, deflect_labels=1, deflect_budget=2000))]
+    #[pyo3(signature = (obstacles, planner="t2", speed=1.0, fallback=true, labels_per_node=3, max_expansions=200_000, early_stop=true, deflect_labels=1, deflect_budget=2000, wait=true, horizon=None, wait_step=None))]
     #[allow(clippy::too_many_arguments)]
-    fn plan<'py>(&self, py: Python<'py>, obstacles: &ObstaclesCore, planner: &str, speed: f64, fallback: bool, labels_per_node: i64, max_expansions: i64, early_stop: bool, deflect_labels: i64, deflect_budget: i64) -> PyResult<Bound<'py, PyDict>> {
+    fn plan<'py>(&self, py: Python<'py>, obstacles: &ObstaclesCore, planner: &str, speed: f64, fallback: bool, labels_per_node: i64, max_expansions: i64, early_stop: bool, deflect_labels: i64, deflect_budget: i64, wait: bool, horizon: Option<f64>, wait_step: Option<f64>) -> PyResult<Bound<'py, PyDict>> {
         let kind = Planner::parse(planner).py(py)?;
         if !(speed.is_finite() && speed > 0.0) {
             return Err(field_error(py, ErrorKind::Config, "speed", speed, "must be a finite number > 0"));
@@ -219,17 +219,22 @@ impl QueryCore {
         if labels_per_node > 255 || deflect_labels > 255 {
             return Err(field_error(py, ErrorKind::Config, "labels_per_node", labels_per_node.max(deflect_labels), "must be <= 255"));
         }
-        let params = PlanParams { speed, fallback, labels_per_node: labels_per_node as usize, deflect_labels: deflect_labels as usize, deflect_budget: deflect_budget as usize, max_expansions: max_expansions as usize, early_stop };
+        for (name, v) in [("horizon", horizon), ("wait_step", wait_step)] {
+            if let Some(v) = v {
+                morseplan_core::error::require_positive(name, v).py(py)?;
+            }
+        }
+        let params = PlanParams { speed, fallback, labels_per_node: labels_per_node as usize, deflect_labels: deflect_labels as usize, deflect_budget: deflect_budget as usize, max_expansions: max_expansions as usize, early_stop, wait, horizon, wait_step, wait_window: None };
         let obs = obstacles.obstacles.clone();
         guard(py, || {
             let (plan, elapsed) = py.detach(|| self.q.plan(&self.rm, &obs, kind, &params));
-            self.plan_dict(py, &plan, elapsed, kind, speed)
+            self.plan_dict(py, &plan, elapsed, kind)
         })
     }
 }
 
 impl QueryCore {
-    fn plan_dict<'py>(&self, py: Python<'py>, plan: &Plan, elapsed: f64, kind: Planner, speed: f64) -> PyResult<Bound<'py, PyDict>> {
+    fn plan_dict<'py>(&self, py: Python<'py>, plan: &Plan, elapsed: f64, kind: Planner) -> PyResult<Bound<'py, PyDict>> {
         let dof = self.rm.complex.dof;
         let d = PyDict::new(py);
         let success = plan.strategy != Strategy::Failed;
@@ -238,17 +243,9 @@ impl QueryCore {
         d.set_item("planner", kind.name())?;
         d.set_item("reason", plan.reason.clone())?;
         let configs: Vec<f64> = if success { self.rm.path_configs(&self.q.ov, &morseplan_core::graph::search::GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost }) } else { vec![] };
-        // Arrival time of every waypoint at uniform speed.
-        let mut times = Vec::with_capacity(plan.nodes.len());
-        let mut t = 0.0;
-        for (k, q) in configs.chunks(dof.max(1)).enumerate() {
-            if k > 0 {
-                t += self.rm.checker.space.distance(&configs[(k - 1) * dof..k * dof], q) / speed;
-            }
-            times.push(t);
-        }
         d.set_item("configs", array2(py, configs.clone(), dof)?)?;
-        d.set_item("times", PyArray1::from_vec(py, times))?;
+        d.set_item("times", PyArray1::from_vec(py, plan.arrive.clone()))?;
+        d.set_item("departures", PyArray1::from_vec(py, plan.depart.clone()))?;
         let vertices: Vec<i64> = plan.nodes.iter().map(|&v| if (v as usize) < self.q.ov.n { v as i64 } else { -1 }).collect();
         d.set_item("vertices", PyArray1::from_vec(py, vertices))?;
         d.set_item("length", if success { plan.cost } else { f64::NAN })?;

@@ -322,6 +322,19 @@ impl RoadmapCore {
         Ok((array2(py, dense, dof)?, PyArray1::from_vec(py, arc)))
     }
 
+    /// Every configuration at resolution along a timed path, with its time (waits repeated
+    /// every `wait_dt`): ((m, dof), (m,)).
+    fn densify_timed<'py>(&self, py: Python<'py>, waypoints: numpy::PyReadonlyArray2<f64>, arrive: Vec<f64>, depart: Vec<f64>, wait_dt: f64) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
+        let w = waypoints.as_array();
+        let dof = self.rm.complex.dof;
+        if w.ndim() != 2 || w.shape()[1] != dof {
+            return Err(field_error(py, ErrorKind::Query, "waypoints", format!("shape {:?}", w.shape()), &format!("must be (n, {dof})")));
+        }
+        let flat: Vec<f64> = w.iter().copied().collect();
+        let (dense, times) = morseplan_core::replay::densify_timed(&self.rm.checker.space, &flat, &arrive, &depart, wait_dt).py(py)?;
+        Ok((array2(py, dense, dof)?, PyArray1::from_vec(py, times)))
+    }
+
     /// Shortest static path: {success, reason, configs, vertices, length}.
     fn query<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
         guard(py, || {

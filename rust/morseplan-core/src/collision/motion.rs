@@ -129,6 +129,55 @@ impl Bisection {
     }
 }
 
+impl Bisection {
+    /// Where does `test` fail? The spans (fractions of the motion, sorted and merged) that are
+    /// not proven free: around every colliding sample from the sample before it to the sample
+    /// after it, and, certified, every interval still unproven at the finest level. Unlike
+    /// `run`, a collision does not end the search: every colliding part is found. The ends
+    /// (fractions 0 and 1) are the caller's to test.
+    pub fn sweep(&self, mut test: impl FnMut(f64, f64) -> Step<()>) -> Vec<(f64, f64)> {
+        let n = self.units;
+        let mut out = Vec::new();
+        if n < 2 {
+            return out;
+        }
+        let unit = 1.0 / n as f64;
+        let mut queue = VecDeque::new();
+        queue.push_back((0u64, n));
+        while let Some((lo, hi)) = queue.pop_front() {
+            let mid = (lo + hi) / 2;
+            let half = (mid - lo).max(hi - mid) as f64 / n as f64;
+            let m = mid as f64 * unit;
+            match test(m, half) {
+                Step::Proven => continue,
+                Step::Collides => out.push((m - unit, m + unit)),
+                Step::Split(()) => {}
+            }
+            for (a, b) in [(lo, mid), (mid, hi)] {
+                if b - a >= 2 {
+                    queue.push_back((a, b));
+                } else if self.certified {
+                    out.push((a as f64 * unit, b as f64 * unit)); // unproven at the finest level
+                }
+            }
+        }
+        merge_spans(out)
+    }
+}
+
+/// Sort and merge overlapping or touching spans.
+pub fn merge_spans(mut spans: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    spans.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(spans.len());
+    for (a, b) in spans {
+        match out.last_mut() {
+            Some(last) if a <= last.1 => last.1 = last.1.max(b),
+            _ => out.push((a, b)),
+        }
+    }
+    out
+}
+
 impl Checker {
     /// Is the straight motion from a to b valid (in the checker's mode)? The end points are
     /// assumed valid unless `check_ends` is set.

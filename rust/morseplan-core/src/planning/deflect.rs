@@ -1,7 +1,8 @@
 //! Algorithm 2 of the paper: local deflection of the blocked segments of a path inside the
 //! regions they cross, keeping the homotopy class.
 
-use super::Problem;
+use super::sipp::{Intervals, Search};
+use super::{Problem, Timed};
 use crate::graph::search::{BitSet, GraphPath, QueryGraph, SearchWs, NONE};
 use crate::spacetime::DynScratch;
 use crate::topology::diverse::{fc_mask, DiversePath};
@@ -20,28 +21,14 @@ impl Problem<'_> {
         let topo = rm.topology.as_ref()?;
         let g = self.graph();
         let nodes = &dp.path.nodes;
-        let n = rm.complex.num_vertices();
-        let fc = |v: u32| if (v as usize) < n { topo.fc_of[v as usize] } else { NONE };
-        // Segment ends: the first vertex of every run of vertices in one FC set, then the goal.
-        let mut keys = vec![0usize];
-        for k in 1..nodes.len() {
-            let c = fc(nodes[k]);
-            if c != NONE && c != fc(nodes[k - 1]) {
-                keys.push(k);
-            }
-        }
-        if *keys.last().unwrap() != nodes.len() - 1 {
-            keys.push(nodes.len() - 1);
-        }
+        let keys = self.segment_keys(nodes);
         let blocked = fc_mask(topo, &dp.blocked, self.ov.num_nodes());
         let (mut cur, mut t, mut cost) = (nodes[0], 0.0, 0.0);
         let mut out_nodes = vec![cur];
         let mut out_edges = Vec::new();
         for w in keys.windows(2) {
             let (a, b) = (w[0], w[1]);
-            let last = b == nodes.len() - 1;
-            let targets: Vec<u32> = if last { vec![nodes[b]] } else { topo.feasible[fc(nodes[b]) as usize].clone() };
-            let target_cp = (!last).then(|| topo.critical_config(fc(nodes[b]) as usize));
+            let (targets, target_cp) = self.segment_targets(nodes, b);
             // The original segment, when we are still on it and it is valid.
             let remaining = |v: u32| self.to_goal.map_or(0.0, |h| h[v as usize]);
             if cost + remaining(cur) >= bound {
@@ -69,6 +56,89 @@ impl Problem<'_> {
             cur = *repl.nodes.last().unwrap();
         }
         Some(GraphPath { nodes: out_nodes, edges: out_edges, cost })
+    }
+
+    /// Algorithm 2 with waiting: the same segments, each kept when valid as it is at the time
+    /// the robot reaches it, else replaced by the earliest-arriving timed path (safe-interval
+    /// search, waiting allowed) inside the regions it crosses that is deformable into it. The
+    /// cost is the arrival time; `bound` an arrival time the repair must beat.
+    pub fn deflect_waiting(&self, dp: &DiversePath, bound: f64, s: &mut DynScratch, intervals: &mut Intervals) -> Option<Timed> {
+        let topo = self.rm.topology.as_ref()?;
+        let g = self.graph();
+        let nodes = &dp.path.nodes;
+        let keys = self.segment_keys(nodes);
+        let blocked = fc_mask(topo, &dp.blocked, self.ov.num_nodes());
+        let speed = self.params.speed;
+        let to_goal = |v: u32| self.to_goal.map_or(0.0, |h| h[v as usize]) / speed;
+        let mut out = Timed::uniform(&g, vec![nodes[0]], vec![], 0.0, speed);
+        let mut seen = Vec::new();
+        for w in keys.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let (cur, t) = (*out.nodes.last().unwrap(), out.arrival());
+            if t + to_goal(cur) >= bound {
+                return None;
+            }
+            let (targets, target_cp) = self.segment_targets(nodes, b);
+            if cur == nodes[a] && self.valid(&nodes[a..=b], t, s) {
+                out.extend(Timed::uniform(&g, nodes[a..=b].to_vec(), dp.path.edges[a..b].to_vec(), t, speed));
+                continue;
+            }
+            let allowed = self.sub_complex(&nodes[a..=b], &targets, cur, &blocked);
+            let mut is_target = BitSet::new(self.ov.num_nodes());
+            for &v in &targets {
+                is_target.insert(v as usize);
+            }
+            let h = |v: u32| self.segment_heuristic(&g, v, &targets, target_cp) / speed;
+            let q = Search { from: cur, t0: t, targets: &is_target, allowed: Some(&allowed), blocked: None, h: &h, to_goal: &to_goal, budget: bound, max_validations: self.params.deflect_budget };
+            let original = &nodes[a..=b];
+            let mut deformable = |p: &Timed, s: &mut DynScratch| self.deformation_block(&g, original, &p.nodes, &mut seen, &mut s.robot).is_none();
+            out.extend(self.sipp(&q, intervals, s, &mut deformable)?);
+        }
+        Some(out)
+    }
+
+    /// FC set (critical point) of a node, NONE for the query's start and goal.
+    fn fc_of(&self, v: u32) -> u32 {
+        let topo = self.rm.topology.as_ref().expect("deflection needs the topology");
+        if (v as usize) < self.rm.complex.num_vertices() { topo.fc_of[v as usize] } else { NONE }
+    }
+
+    /// Segment ends of a path (indices): the first vertex of every run of vertices in one FC
+    /// set, then the goal.
+    fn segment_keys(&self, nodes: &[u32]) -> Vec<usize> {
+        let mut keys = vec![0usize];
+        for k in 1..nodes.len() {
+            let c = self.fc_of(nodes[k]);
+            if c != NONE && c != self.fc_of(nodes[k - 1]) {
+                keys.push(k);
+            }
+        }
+        if *keys.last().unwrap() != nodes.len() - 1 {
+            keys.push(nodes.len() - 1);
+        }
+        keys
+    }
+
+    /// Where the segment ending at index `b` of `nodes` may end: the FC set there (with its
+    /// critical point), or the goal for the last segment.
+    fn segment_targets<'t>(&'t self, nodes: &[u32], b: usize) -> (Vec<u32>, Option<&'t [f64]>) {
+        let topo = self.rm.topology.as_ref().expect("deflection needs the topology");
+        if b == nodes.len() - 1 {
+            (vec![nodes[b]], None)
+        } else {
+            let c = self.fc_of(nodes[b]) as usize;
+            (topo.feasible[c].clone(), Some(topo.critical_config(c)))
+        }
+    }
+
+    /// A consistent lower bound on the distance from v to the segment's targets.
+    fn segment_heuristic(&self, g: &QueryGraph, v: u32, targets: &[u32], target_cp: Option<&[f64]>) -> f64 {
+        let omega = self.rm.topology.as_ref().map_or(0.0, |tp| tp.omega);
+        match (targets, target_cp) {
+            ([t], _) if *t == self.ov.goal_node() => self.to_goal.map_or(0.0, |h| h[v as usize]),
+            (_, Some(cp)) => (self.rm.checker.space.distance(g.config(v), cp) - omega).max(0.0),
+            _ => 0.0,
+        }
     }
 
     /// Nodes of the regions an original segment crosses, with the segment's current start and
@@ -113,22 +183,12 @@ impl Problem<'_> {
     /// declared congested.
     #[allow(clippy::too_many_arguments)]
     fn replace_segment(&self, g: &QueryGraph, from: u32, targets: &[u32], target_cp: Option<&[f64]>, allowed: &BitSet, original: &[u32], t: f64, budget: f64, s: &mut DynScratch, _ws: &mut SearchWs) -> Option<GraphPath> {
-        let space = &self.rm.checker.space;
-        let omega = self.rm.topology.as_ref().map_or(0.0, |tp| tp.omega);
-        let goal = self.ov.goal_node();
         let remaining = |v: u32| self.to_goal.map_or(0.0, |h| h[v as usize]);
         let mut is_target = BitSet::new(self.ov.num_nodes());
         for &v in targets {
             is_target.insert(v as usize);
         }
-        // Lower bound on the distance to the targets (consistent).
-        let h = |v: u32| -> f64 {
-            match (targets, target_cp) {
-                ([t], _) if *t == goal => remaining(v),
-                (_, Some(cp)) => (space.distance(g.config(v), cp) - omega).max(0.0),
-                _ => 0.0,
-            }
-        };
+        let h = |v: u32| self.segment_heuristic(g, v, targets, target_cp);
         struct Label {
             node: u32,
             cost: f64,

@@ -2,13 +2,16 @@
 //! after Wang et al., as adapted in the paper's Table 1) and the default planner: a space-time
 //! search over the whole roadmap, also offered alone as "replan from scratch".
 //!
-//! Time: the robot moves at uniform speed and never waits; a configuration's time is its arc
-//! length divided by the speed.
+//! Time: the robot moves at its speed along the path's segments. In the paper's model it never
+//! waits (a configuration's time is its arc length divided by the speed); with `wait` it may
+//! also stand still at roadmap vertices, and the searches become safe-interval searches
+//! (`sipp`) whose cost is the arrival time.
 
 mod deflect;
 mod homotopy;
 pub mod query;
 mod replan;
+pub mod sipp;
 mod t1;
 mod t2;
 
@@ -38,11 +41,68 @@ pub struct PlanParams {
     pub max_expansions: usize,
     /// Algorithm 1's cost-based early stop (off: scan every diverse path; same cost, slower).
     pub early_stop: bool,
+    /// May the robot wait at roadmap vertices? (false: the paper's model.)
+    pub wait: bool,
+    /// Waiting planners plan arrivals up to this time (None: automatic, see `Problem::horizon`).
+    pub horizon: Option<f64>,
+    /// Departures a waiting planner tries along one edge are this far apart (None: automatic,
+    /// see `Problem::wait_step`).
+    pub wait_step: Option<f64>,
+    /// The longest wait at one vertex (None: automatic, see `Problem::wait_window`).
+    pub wait_window: Option<f64>,
 }
 
 impl Default for PlanParams {
     fn default() -> Self {
-        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true }
+        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true, wait: false, horizon: None, wait_step: None, wait_window: None }
+    }
+}
+
+/// A path through the roadmap with its timing: the robot arrives at `nodes[k]` at `arrive[k]`
+/// and leaves at `depart[k]` (later when it waits there).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Timed {
+    pub nodes: Vec<u32>,
+    pub edges: Vec<u32>,
+    pub arrive: Vec<f64>,
+    pub depart: Vec<f64>,
+    /// Geometric length (metric units).
+    pub length: f64,
+}
+
+impl Timed {
+    /// A path moved at uniform speed, without waits, leaving its first node at t0.
+    pub fn uniform(g: &QueryGraph, nodes: Vec<u32>, edges: Vec<u32>, t0: f64, speed: f64) -> Timed {
+        let mut arrive = Vec::with_capacity(nodes.len());
+        let mut length = 0.0;
+        for (k, &v) in nodes.iter().enumerate() {
+            if k > 0 {
+                length += g.cx.space.distance(g.config(nodes[k - 1]), g.config(v));
+            }
+            arrive.push(t0 + length / speed);
+        }
+        Timed { depart: arrive.clone(), nodes, edges, arrive, length }
+    }
+
+    pub fn arrival(&self) -> f64 {
+        *self.arrive.last().unwrap_or(&0.0)
+    }
+
+    /// Total time spent waiting.
+    pub fn waiting(&self) -> f64 {
+        self.depart.iter().zip(&self.arrive).map(|(d, a)| d - a).sum()
+    }
+
+    /// This path followed by `next`, which starts where it ends.
+    pub fn extend(&mut self, next: Timed) {
+        if let Some(d) = self.depart.last_mut() {
+            *d = next.depart[0];
+        }
+        self.nodes.extend_from_slice(&next.nodes[1..]);
+        self.edges.extend(next.edges);
+        self.arrive.extend_from_slice(&next.arrive[1..]);
+        self.depart.extend_from_slice(&next.depart[1..]);
+        self.length += next.length;
     }
 }
 
@@ -117,6 +177,9 @@ pub struct Plan {
     /// Solution as query-graph nodes (see search::Overlay) and its cost (length).
     pub nodes: Vec<u32>,
     pub cost: f64,
+    /// Arrival and departure time at each node (they differ where the robot waits).
+    pub arrive: Vec<f64>,
+    pub depart: Vec<f64>,
     /// Index of the diverse path the solution comes from.
     pub original: Option<usize>,
     pub tried: Vec<Tried>,
@@ -126,7 +189,12 @@ pub struct Plan {
 
 impl Plan {
     pub(crate) fn failed(reason: impl Into<String>) -> Self {
-        Plan { strategy: Strategy::Failed, reason: reason.into(), nodes: vec![], cost: f64::INFINITY, original: None, tried: vec![], checks: 0, expansions: 0 }
+        Plan { strategy: Strategy::Failed, reason: reason.into(), nodes: vec![], cost: f64::INFINITY, arrive: vec![], depart: vec![], original: None, tried: vec![], checks: 0, expansions: 0 }
+    }
+
+    /// A plan that follows `path`.
+    pub(crate) fn found(strategy: Strategy, path: Timed, original: Option<usize>, tried: Vec<Tried>, checks: u64, expansions: u64) -> Self {
+        Plan { strategy, reason: String::new(), cost: path.length, nodes: path.nodes, arrive: path.arrive, depart: path.depart, original, tried, checks, expansions }
     }
 }
 
@@ -157,8 +225,42 @@ impl<'a> Problem<'a> {
         self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.speed, s)
     }
 
+    /// Edge ids of a node sequence.
+    pub(crate) fn edges_of(&self, nodes: &[u32]) -> Vec<u32> {
+        let g = self.graph();
+        nodes.windows(2).map(|w| g.edge_between(w[0], w[1]).expect("consecutive path nodes share an edge").0).collect()
+    }
+
     pub(crate) fn valid(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> bool {
         self.invalid_segment(nodes, t0, s).is_none()
+    }
+
+    /// How far ahead waiting planners plan: three times the static shortest path's duration
+    /// plus two of the longest body cycles (a robot that must let a crowd pass waits at most
+    /// about one cycle of each body), unless given.
+    pub(crate) fn horizon(&self) -> f64 {
+        if let Some(h) = self.params.horizon {
+            return h;
+        }
+        let g = self.graph();
+        let shortest = match self.to_goal {
+            Some(d) if d[self.ov.start_node() as usize].is_finite() => d[self.ov.start_node() as usize],
+            _ => 3.0 * g.cx.space.distance(&self.ov.start, &self.ov.goal),
+        };
+        let cycle = self.obstacles.bodies.iter().map(|b| 2.0 * (b.traj.times.last().unwrap() - b.traj.times[0])).fold(0.0, f64::max);
+        3.0 * shortest / self.params.speed + 2.0 * cycle
+    }
+
+    /// The longest a waiting planner lets the robot stand at one vertex: the time to cross eight
+    /// roadmap radii, unless given.
+    pub(crate) fn wait_window(&self) -> f64 {
+        self.params.wait_window.unwrap_or(4.0 * self.rm.complex.radius / self.params.speed)
+    }
+
+    /// Departures tried along an edge are this far apart: an eighth of the time to cross one
+    /// roadmap radius, unless given.
+    pub(crate) fn wait_step(&self) -> f64 {
+        self.params.wait_step.unwrap_or(self.rm.complex.radius / self.params.speed / 8.0)
     }
 
     /// A failed plan when a moving body hits the robot's start at t = 0: no planner can move.

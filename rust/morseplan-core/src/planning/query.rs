@@ -45,6 +45,7 @@ impl Query {
         let t0 = Instant::now();
         let plan = match (&self.no_path, planner) {
             (Some(why), Planner::T2 | Planner::T1) => Plan::failed(why.message()),
+            (_, Planner::T2) if params.wait => problem.recover_waiting(&self.diverse, &mut ws),
             (_, Planner::T2) => problem.recover(&self.diverse, &mut ws),
             (_, Planner::T1) => problem.t1(&self.diverse, &mut ws),
             (_, Planner::Replan) => problem.replan(&mut ws),

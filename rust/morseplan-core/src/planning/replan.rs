@@ -1,7 +1,8 @@
 //! The default planner: a space-time search over the whole roadmap (also "replan from scratch").
 
-use super::{Plan, Problem, Strategy};
-use crate::graph::search::SearchWs;
+use super::sipp::{Intervals, Search};
+use super::{Plan, Problem, Strategy, Timed};
+use crate::graph::search::{BitSet, SearchWs};
 use crate::spacetime::DynScratch;
 use std::collections::BinaryHeap;
 
@@ -21,7 +22,10 @@ impl Problem<'_> {
         self.space_time_search(&mut s, ws)
     }
 
-    pub fn space_time_search(&self, s: &mut DynScratch, _ws: &mut SearchWs) -> Plan {
+    pub fn space_time_search(&self, s: &mut DynScratch, ws: &mut SearchWs) -> Plan {
+        if self.params.wait {
+            return self.safe_interval_search(s, ws);
+        }
         let g = self.graph();
         let space = &self.rm.checker.space;
         let speed = self.params.speed;
@@ -62,7 +66,10 @@ impl Problem<'_> {
                     k = labels[k].parent;
                 }
                 nodes.reverse();
-                return Plan { strategy: Strategy::Fallback, reason: String::new(), nodes, cost, original: None, tried: vec![], checks: s.checks, expansions };
+                let edges = self.edges_of(&nodes);
+                let path = Timed::uniform(&g, nodes, edges, 0.0, speed);
+                debug_assert!((path.length - cost).abs() <= 1e-9 * (1.0 + cost));
+                return Plan::found(Strategy::Fallback, path, None, vec![], s.checks, expansions);
             }
             expansions += 1;
             if expansions as usize > self.params.max_expansions {
@@ -79,5 +86,30 @@ impl Problem<'_> {
         p.checks = s.checks;
         p.expansions = expansions;
         p
+    }
+
+    /// The default planner with waiting: SIPP over the whole roadmap, earliest arrival at the
+    /// goal, at most `max_expansions` edge validations.
+    fn safe_interval_search(&self, s: &mut DynScratch, _ws: &mut SearchWs) -> Plan {
+        let g = self.graph();
+        let goal = self.ov.goal_node();
+        let speed = self.params.speed;
+        let goal_cfg = g.config(goal).to_vec();
+        let h = |v: u32| match self.to_goal {
+            Some(d) => d[v as usize] / speed,
+            None => g.cx.space.distance(g.config(v), &goal_cfg) / speed,
+        };
+        let mut targets = BitSet::new(self.ov.num_nodes());
+        targets.insert(goal as usize);
+        let q = Search { from: self.ov.start_node(), t0: 0.0, targets: &targets, allowed: None, blocked: None, h: &h, to_goal: &h, budget: f64::INFINITY, max_validations: self.params.max_expansions };
+        let mut intervals = Intervals::default();
+        match self.sipp(&q, &mut intervals, s, &mut |_, _| true) {
+            Some(path) => Plan::found(Strategy::Fallback, path, None, vec![], s.checks, 0),
+            None => {
+                let mut p = Plan::failed("no space-time path exists in the roadmap within the horizon, even waiting (or the validation budget ran out)");
+                p.checks = s.checks;
+                p
+            }
+        }
     }
 }

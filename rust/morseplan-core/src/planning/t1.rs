@@ -1,6 +1,7 @@
 //! The T1 baseline (Wang et al.'s traffic-density ordering, as adapted in the paper's Table 1).
 
-use super::{Plan, Problem, Strategy, Tried, TRAFFIC_SAMPLES};
+use super::sipp::Intervals;
+use super::{Plan, Problem, Strategy, Timed, Tried, TRAFFIC_SAMPLES};
 use crate::graph::search::SearchWs;
 use crate::topology::diverse::DiversePath;
 
@@ -28,16 +29,22 @@ impl Problem<'_> {
         let mut order = scored.clone();
         order.sort_by(|a, b| (diverse[a.0].path.cost * (1.0 + a.1)).total_cmp(&(diverse[b.0].path.cost * (1.0 + b.1))).then(a.0.cmp(&b.0)));
         let mut tried = Vec::new();
+        let mut intervals = Intervals::default();
         for (i, density, valid) in order {
             let dp = &diverse[i];
             if valid {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: Some(density) });
-                return Plan { strategy: crate::planning::Strategy::Direct, reason: String::new(), nodes: dp.path.nodes.clone(), cost: dp.path.cost, original: Some(i), tried, checks: s.checks, expansions: 0 };
+                let path = Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), 0.0, self.params.speed);
+                return Plan::found(Strategy::Direct, path, Some(i), tried, s.checks, 0);
             }
-            let repaired = self.deflect(dp, f64::INFINITY, &mut s, ws);
-            tried.push(Tried { index: i, valid: false, deflected_cost: repaired.as_ref().map(|r| r.cost), density: Some(density) });
+            let repaired = if self.params.wait {
+                self.deflect_waiting(dp, f64::INFINITY, &mut s, &mut intervals)
+            } else {
+                self.deflect(dp, f64::INFINITY, &mut s, ws).map(|r| Timed::uniform(&self.graph(), r.nodes, r.edges, 0.0, self.params.speed))
+            };
+            tried.push(Tried { index: i, valid: false, deflected_cost: repaired.as_ref().map(|r| r.length), density: Some(density) });
             if let Some(r) = repaired {
-                return Plan { strategy: Strategy::Deflected, reason: String::new(), nodes: r.nodes, cost: r.cost, original: Some(i), tried, checks: s.checks, expansions: 0 };
+                return Plan::found(Strategy::Deflected, r, Some(i), tried, s.checks, 0);
             }
         }
         self.fallback(tried, "no diverse path is valid or can be deflected", &mut s, ws)

@@ -1,6 +1,7 @@
 //! Algorithm 1 of the paper: the recovery planner (T2).
 
-use super::{Plan, Problem, Strategy, Tried};
+use super::sipp::Intervals;
+use super::{Plan, Problem, Strategy, Timed, Tried};
 use crate::graph::search::SearchWs;
 use crate::topology::diverse::DiversePath;
 
@@ -43,8 +44,53 @@ impl Problem<'_> {
             }
         }
         match best {
-            Some((cost, nodes, i, strategy)) => Plan { strategy, reason: String::new(), nodes, cost, original: Some(i), tried, checks: s.checks, expansions: ws.expanded },
+            Some((_, nodes, i, strategy)) => {
+                let edges = self.edges_of(&nodes);
+                Plan::found(strategy, Timed::uniform(&self.graph(), nodes, edges, 0.0, self.params.speed), Some(i), tried, s.checks, ws.expanded)
+            }
             None => self.fallback(tried, "no diverse path is valid or can be deflected", &mut s, ws),
+        }
+    }
+
+    /// Algorithm 1 with waiting: the same walk over the ranked diverse paths, each invalid one
+    /// deflected by safe-interval searches (the robot may wait), the cost being the arrival
+    /// time; the early stop compares it with the paths' lower bounds at full speed.
+    pub fn recover_waiting(&self, diverse: &[DiversePath], ws: &mut SearchWs) -> Plan {
+        let mut s = self.obstacles.scratch(&self.rm.checker);
+        if let Some(p) = self.start_blocked(&mut s) {
+            return p;
+        }
+        let speed = self.params.speed;
+        let n = diverse.len();
+        let mut suffix_lb = vec![f64::INFINITY; n + 1];
+        for i in (0..n).rev() {
+            suffix_lb[i] = suffix_lb[i + 1].min(diverse[i].lower_bound / speed);
+        }
+        let mut intervals = Intervals::default();
+        let mut best: Option<(Timed, usize, Strategy)> = None;
+        let mut tried = Vec::new();
+        for (i, dp) in diverse.iter().enumerate() {
+            let candidate = if self.valid(&dp.path.nodes, 0.0, &mut s) {
+                tried.push(Tried { index: i, valid: true, deflected_cost: None, density: None });
+                Some((Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), 0.0, speed), Strategy::Direct))
+            } else {
+                let bound = best.as_ref().map_or(f64::INFINITY, |b| b.0.arrival());
+                let repaired = self.deflect_waiting(dp, bound, &mut s, &mut intervals);
+                tried.push(Tried { index: i, valid: false, deflected_cost: repaired.as_ref().map(|r| r.length), density: None });
+                repaired.map(|r| (r, Strategy::Deflected))
+            };
+            if let Some((path, strategy)) = candidate {
+                if best.as_ref().is_none_or(|b| path.arrival() <= b.0.arrival()) {
+                    best = Some((path, i, strategy));
+                }
+            }
+            if self.params.early_stop && best.as_ref().is_some_and(|b| b.0.arrival() <= suffix_lb[i + 1]) {
+                break;
+            }
+        }
+        match best {
+            Some((path, i, strategy)) => Plan::found(strategy, path, Some(i), tried, s.checks, ws.expanded),
+            None => self.fallback(tried, "no diverse path is valid or can be deflected, even waiting", &mut s, ws),
         }
     }
 }

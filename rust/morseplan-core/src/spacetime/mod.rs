@@ -4,6 +4,7 @@
 //! the paper's random-walk obstacles (`walks`).
 
 pub mod body;
+pub mod intervals;
 pub mod traffic;
 pub mod trajectory;
 pub mod validate;

@@ -1,0 +1,91 @@
+"""The robot may wait: safe-interval deflection and replanning, waits reported and traced, a
+waiting robot never hit (re-checked by the independent checker), and the paper's model
+(wait=False) left as it was."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import morseplan as mp
+from morseplan import cli
+
+from independent import check_trace
+
+
+@pytest.fixture(scope="module")
+def problem(house, house_roadmap):
+    return house_roadmap, mp.RecoveryPlanner(house_roadmap, house.start, house.goal)
+
+
+def doorkeeper(house, planner, hold: float):
+    """A body standing on the goal for `hold` seconds (longer than any path takes), then
+    leaving towards the goal's room's far wall: every route must wait for it."""
+    q = np.asarray(house.goal, dtype=float)
+    away = q + np.array([0.0, 25.0, 0.0])
+    body = mp.MovingBody("doorkeeper", house.robot, np.array([q, q, away]), np.array([0.0, hold, hold + 10.0]), repeat="hold")
+    return mp.MovingObstacles(house.scene, [body])
+
+
+def recheck(result, robot) -> int:
+    return check_trace(result.trace(), json.loads(json.dumps(result.to_dict())), robot, {robot.name: robot})
+
+
+@pytest.mark.parametrize("name", ["t2", "replan"])
+def test_a_waiting_robot_lets_the_body_pass_and_is_never_hit(house, problem, name):
+    rm, planner = problem
+    obstacles = doorkeeper(house, planner, hold=100.0)
+    r = planner.plan(obstacles, name, speed=4.0)
+    assert r.success, r.reason
+    assert r.path.waits, "the robot must wait here"
+    assert r.metrics["wait_time_s"] == pytest.approx(sum(w for _, _, w in r.path.waits))
+    assert np.all(np.diff(r.path.times) >= 0) and np.all(r.path.departures >= r.path.times)
+    assert r.metrics["arrival_time_s"] == pytest.approx(r.path.times[-1])
+    assert recheck(r, house.robot) == 0
+    doc = r.to_dict()
+    assert doc["waits"] and doc["waits"][0]["duration_s"] > 0
+    # The trace holds the robot still while it waits, and its clock runs on.
+    frames = r.trace()["frames"]
+    k, t, w = max(r.path.waits, key=lambda x: x[2])
+    during = [f for f in frames if t < f["t"] < t + w]
+    assert len(during) >= 2
+    robot_link = next(n for n in frames[0]["poses"] if n.startswith("robot/"))
+    assert len({tuple(f["poses"][robot_link]) for f in during}) == 1
+
+
+def test_the_independent_checker_sees_a_robot_that_does_not_wait(house, problem):
+    rm, planner = problem
+    obstacles = doorkeeper(house, planner, hold=100.0)
+    r = planner.plan(obstacles, "t2", speed=4.0)
+    assert r.path.waits
+    doc = json.loads(json.dumps(r.to_dict()))
+    # The same path without its waits runs into the body.
+    doc["path"]["departures"] = doc["path"]["times"] = list(np.concatenate([[0.0], np.cumsum([rm.distance(a, b) for a, b in zip(r.path.configs[:-1], r.path.configs[1:])])]) / r.speed)
+    assert check_trace(r.trace(), doc, house.robot, {house.robot.name: house.robot}) > 0
+
+
+def test_without_waiting_the_paper_model_is_kept(house, problem):
+    rm, planner = problem
+    for seed in (1, 2, 3):
+        obstacles = mp.MovingObstacles.random(rm, 8, seed=seed, avoid=house.start)
+        r = planner.plan(obstacles, "t2", wait=False)
+        if r.success:
+            assert not r.path.waits
+            # Uniform speed: every arrival is the arc length so far divided by the speed.
+            arc = np.concatenate([[0.0], np.cumsum([rm.distance(a, b) for a, b in zip(r.path.configs[:-1], r.path.configs[1:])])])
+            assert np.allclose(r.path.times, arc / r.speed)
+            assert recheck(r, house.robot) == 0
+    held = planner.plan(doorkeeper(house, planner, hold=100.0), "t2", wait=False, speed=4.0)
+    assert not held.path.waits
+
+
+def test_cli_waits_by_default_and_no_wait_is_the_paper_model(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    assert cli.main(["run", "house", "--samples", "1500", "--obstacles", "4", "--seed", "2", "--json", str(out), "--no-wait"]) in (0, 1)
+    doc = json.loads(out.read_text())
+    assert doc["metrics"]["wait"] is False and doc["waits"] == []
+    assert "waiting off" in capsys.readouterr().out or not doc["success"]
+    assert cli.main(["run", "house", "--samples", "1500", "--obstacles", "4", "--seed", "2", "--json", str(out)]) in (0, 1)
+    assert json.loads(out.read_text())["metrics"]["wait"] is True
