@@ -150,13 +150,17 @@ def _wrap(d: np.ndarray) -> np.ndarray:
     return (d + math.pi) % (2 * math.pi) - math.pi
 
 
-def densify(configs: np.ndarray, times: np.ndarray, resolution: float, factor: float) -> Tuple[np.ndarray, np.ndarray]:
+def densify(configs: np.ndarray, times: np.ndarray, resolution: float, factor: float, wait_step: float = math.inf) -> Tuple[np.ndarray, np.ndarray]:
     """Configurations along the joint-space segments, `factor` times finer than `resolution`
     (every joint changes by at most resolution / factor between two of them), with their times
-    (linear along each segment: the robot moves each straight segment at constant speed)."""
+    (linear along each segment: the robot moves each straight segment at constant speed). A
+    segment that stays put (a wait: the waypoint repeated at a later time) is sampled every
+    `wait_step` seconds, since the obstacles move meanwhile."""
     out, ts = [configs[:1]], [times[:1]]
     for a, b, ta, tb in zip(configs[:-1], configs[1:], times[:-1], times[1:]):
         n = max(1, int(math.ceil(np.max(np.abs(b - a)) / (resolution / factor))))
+        if not np.any(b != a) and tb > ta and math.isfinite(wait_step):
+            n = max(n, int(math.ceil((tb - ta) / wait_step)))
         f = np.arange(1, n + 1) / n
         out.append(a + f[:, None] * (b - a))
         ts.append(ta + f * (tb - ta))

@@ -98,13 +98,16 @@ def test_mimic_joints_follow_the_joint_they_name(tmp_path):
     assert rel[1, 3] == pytest.approx(-0.02 - 0.03 + 0.001)
 
 
-def recheck(result, factor: float = 10.0) -> int:
+def recheck(result, factor: float = 10.0, speed: float = 0.3) -> int:
     """Colliding configurations of a result's path at `factor` times finer than the resolution,
     with the moving cubes where its trajectories put them."""
     rm = result.roadmap
     chk = Checker(URDF, SCENE, pair_names(rm.robot))
     res = min(rm.space["resolution"])
-    dense, times = densify(np.asarray(result.path.configs), np.asarray(result.path.times), res, factor)
+    # The path as a function of time: a wait is its waypoint repeated, sampled in time while
+    # the cubes move (at most `speed` per second).
+    configs, times = result.path.timed_waypoints()
+    dense, times = densify(configs, times, res, factor, wait_step=res / factor / speed)
     doc = result.to_dict()
     boxes = moving_boxes(doc, [0.08, 0.08, 0.08], times, body_config_at) if doc["obstacles"] else []
     return int(chk.colliding(dense, boxes).sum())

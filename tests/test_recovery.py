@@ -39,8 +39,7 @@ def test_main_job_solves_most_seeds_some_by_deflection_and_paths_recheck_clean(t
             assert trace["format"] == "morseplan.trace/1"
             assert {b["role"] for b in trace["bodies"]} == {"robot", "static", "moving"}
             assert len(trace["frames"]) > 100
-            weights = mp.Roadmap.build(house.scene, house.robot, samples=50, seed=0, topology=False).space["weights"]
-            assert check_trace(trace, result, house.robot, {house.robot.name: house.robot}, weights) == 0, f"seed {seed}"
+            assert check_trace(trace, result, house.robot, {house.robot.name: house.robot}) == 0, f"seed {seed}"
     solved = [s for s, v in strategies.items() if v != "failed"]
     assert len(solved) >= 8, strategies
     assert any(v == "deflected" for v in strategies.values()), strategies
@@ -62,7 +61,8 @@ def test_deflection_keeps_the_homotopy_class_in_2d(house, house_problem):
         deflected += 1
         assert separating_points(r.path.configs, r.original.configs, points) == [], f"seed {seed}"
         assert all(v == 0 for v in r.metrics["winding_change"].values())
-        assert r.metrics["max_deflection"] > 0
+        # A repair moves off the original path, or (the robot may wait) keeps it and waits.
+        assert r.metrics["max_deflection"] > 0 or r.path.waits, f"seed {seed}"
     assert deflected >= 5, f"only {deflected} deflections in 30 problems"
 
 
@@ -81,7 +81,6 @@ def test_early_stop_returns_the_cost_of_a_full_scan(house, house_problem):
 
 def test_t1_t2_and_replanning_return_valid_paths_on_the_same_problems(tmp_path, house, house_problem):
     rm, planner = house_problem
-    weights = rm.space["weights"]
     for seed, obs in _problems(rm, house, 3, count=8):
         for name in ("t2", "t1", "replan"):
             r = planner.plan(obs, name)
@@ -89,7 +88,7 @@ def test_t1_t2_and_replanning_return_valid_paths_on_the_same_problems(tmp_path, 
             path = tmp_path / "r.json"
             r.to_json(path)
             doc = json.loads(path.read_text())
-            assert check_trace(r.trace(stride=1), doc, house.robot, {house.robot.name: house.robot}, weights) == 0, (seed, name)
+            assert check_trace(r.trace(stride=1), doc, house.robot, {house.robot.name: house.robot}) == 0, (seed, name)
             # Each diverse path carries its winding numbers round the roadmap's label points.
             assert [tuple(d["homotopy"]) for d in doc["diverse"]] == [p.homotopy for p in planner.diverse]
             assert all(len(d["homotopy"]) == len(rm.homotopy_points()) for d in doc["diverse"])
@@ -132,10 +131,11 @@ def test_explicit_waypoints_block_and_the_planner_goes_round(house, house_proble
     # instead of the solution, it counts colliding configurations.
     doc = r.to_dict()
     trace = r.trace()
-    weights = rm.space["weights"]
-    assert check_trace(trace, doc, house.robot, {house.robot.name: house.robot}, weights) == 0
+    assert check_trace(trace, doc, house.robot, {house.robot.name: house.robot}) == 0
     doc["path"]["configs"] = shortest.configs.tolist()
-    assert check_trace(trace, doc, house.robot, {house.robot.name: house.robot}, weights) > 0
+    arc = np.concatenate([[0.0], np.cumsum([rm.distance(a, b) for a, b in zip(shortest.configs[:-1], shortest.configs[1:])])])
+    doc["path"]["times"] = doc["path"]["departures"] = (arc / r.speed).tolist()
+    assert check_trace(trace, doc, house.robot, {house.robot.name: house.robot}) > 0
 
 
 def test_bad_obstacle_input(house, house_problem):
