@@ -12,7 +12,8 @@ of the shapely footprints, nothing shared with the core), for diversity="homotop
 ``min_classes=10``, capped at 10); and the time of ``diverse_paths(k=10)`` (median of 5).
 
 ``recovery``: T2 on the same roadmaps (seed s) and moving obstacles (seed s) with the diverse
-paths of each rule: runs solved, how (direct / deflected / fallback), median repair and query
+paths of each rule, the robot allowed to wait (the default) or not (the paper's model; `--wait`
+chooses): runs solved, how (direct / deflected / fallback), median repair and query
 time (each run's the least of `--repeats` identical runs, against the noise of a shared
 machine), mean solution length. Roadmaps use the experiments' validation (the paper's
 resolution rule), as benches/paper.py does.
@@ -92,7 +93,7 @@ def classes(seeds: int, paper_envs: str) -> None:
                   f"diverse_paths median {1000 * np.median(times[d]):.2f} ms")
 
 
-def recovery(specs: List[str], seeds: int, paper_envs: str, repeats: int) -> None:
+def recovery(specs: List[str], seeds: int, paper_envs: str, repeats: int, waits: List[bool]) -> None:
     for spec in specs:
         name, count = spec.split(":")
         try:
@@ -100,15 +101,16 @@ def recovery(specs: List[str], seeds: int, paper_envs: str, repeats: int) -> Non
         except FileNotFoundError as e:
             print(f"{name}: skipped: {e}")
             continue
-        stats = {d: {"solved": 0, "direct": 0, "deflected": 0, "fallback": 0, "repair": [], "query": [], "length": [], "tried": []} for d in DIVERSITY}
+        cases = [(d, w) for w in waits for d in DIVERSITY]
+        stats = {c: {"solved": 0, "direct": 0, "deflected": 0, "fallback": 0, "repair": [], "query": [], "length": [], "tried": []} for c in cases}
         for seed in range(1, seeds + 1):
             rm = mp.Roadmap.build(scene, robot, samples=samples, seed=seed, validation="resolution")
             obstacles = mp.MovingObstacles.random(rm, int(count), seed=seed, body=body, avoid=start, bounds=bounds)
-            for d in DIVERSITY:
-                planner = mp.RecoveryPlanner(rm, start, goal, diversity=d)
-                runs = [planner.plan(obstacles, "t2", max_expansions=20_000) for _ in range(repeats)]
+            planners = {d: mp.RecoveryPlanner(rm, start, goal, diversity=d) for d in DIVERSITY}
+            for d, w in cases:
+                runs = [planners[d].plan(obstacles, "t2", max_expansions=20_000, wait=w) for _ in range(repeats)]
                 r = runs[0]
-                st = stats[d]
+                st = stats[(d, w)]
                 st["solved"] += r.success
                 if r.strategy in ("direct", "deflected", "fallback"):
                     st[r.strategy] += 1
@@ -118,11 +120,11 @@ def recovery(specs: List[str], seeds: int, paper_envs: str, repeats: int) -> Non
                 if r.success:
                     st["length"].append(r.metrics["length"])
         print(f"\n{name}, {count} moving obstacles, seeds 1-{seeds} (roadmap and obstacles), T2")
-        print(f"  {'diversity':>9} {'solved':>7} {'direct':>6} {'deflected':>9} {'fallback':>8} {'median repair ms':>16} {'median query ms':>15} {'mean length':>11} {'median tried':>12}")
-        for d in DIVERSITY:
-            st = stats[d]
+        print(f"  {'diversity':>9} {'wait':>5} {'solved':>7} {'direct':>6} {'deflected':>9} {'fallback':>8} {'median repair ms':>16} {'median query ms':>15} {'mean length':>11} {'median tried':>12}")
+        for d, w in cases:
+            st = stats[(d, w)]
             length = np.mean(st["length"]) if st["length"] else float("nan")
-            print(f"  {d:>9} {st['solved']:>4}/{seeds:<2} {st['direct']:>6} {st['deflected']:>9} {st['fallback']:>8} {median_ms(st['repair']):>16.3f} {median_ms(st['query']):>15.3f} {length:>11.1f} {np.median(st['tried']):>12.1f}", flush=True)
+            print(f"  {d:>9} {'yes' if w else 'no':>5} {st['solved']:>4}/{seeds:<2} {st['direct']:>6} {st['deflected']:>9} {st['fallback']:>8} {median_ms(st['repair']):>16.3f} {median_ms(st['query']):>15.3f} {length:>11.1f} {np.median(st['tried']):>12.1f}", flush=True)
 
 
 def main() -> None:
@@ -132,12 +134,14 @@ def main() -> None:
     ap.add_argument("--scenes", nargs="+", default=["authors-office:25", "authors-house:10", "office:25", "house:10"], help="recovery: NAME:OBSTACLES")
     ap.add_argument("--paper-envs", default=DEFAULT_PAPER_ENVS)
     ap.add_argument("--repeats", type=int, default=3, help="recovery: identical runs per case, the least time kept")
+    ap.add_argument("--wait", choices=("both", "yes", "no"), default="both", help="recovery: the robot may wait (yes), not (no: the paper's model), or both")
     args = ap.parse_args()
     print(f"machine: {machine()}")
     if args.what == "classes":
         classes(args.seeds or 5, args.paper_envs)
     else:
-        recovery(args.scenes, args.seeds or 10, args.paper_envs, args.repeats)
+        waits = {"both": [True, False], "yes": [True], "no": [False]}[args.wait]
+        recovery(args.scenes, args.seeds or 10, args.paper_envs, args.repeats, waits)
 
 
 if __name__ == "__main__":
