@@ -26,7 +26,16 @@ import numpy as np
 
 from .errors import ConfigError, field_error
 
-PLANNERS = ("t2", "t1", "replan")
+#: The experiments' planners: the paper's model (t2, t1, replan: the robot never waits), and
+#: the same planners with waiting (safe-interval searches; `-wait`).
+PLANNERS = ("t2", "t1", "replan", "t2-wait", "replan-wait")
+#: What the paper's Table 1 and Figures 5-7 use.
+PAPER_PLANNERS = ("t2", "t1", "replan")
+
+
+def planner_and_wait(name: str) -> tuple:
+    """("t2", True) for "t2-wait", ("t2", False) for "t2"."""
+    return (name[: -len("-wait")], True) if name.endswith("-wait") else (name, False)
 
 
 def default_paper_envs() -> str:
@@ -72,6 +81,7 @@ PAPER_TABLE1 = {
 COLUMNS = [
     "scene", "dof", "seed", "obstacles", "planner", "success", "strategy", "build_time_s", "prepare_time_s", "repair_time_s", "query_time_s",
     "length", "original_length", "max_deflection", "collision_checks", "paths_tried", "vertices", "edges", "critical_points", "regions", "samples",
+    "arrival_time_s", "wait_time_s",
 ]
 
 
@@ -110,7 +120,8 @@ def run_job(scene_name: str, seed: int, counts: Sequence[int], planners: Sequenc
     for count in counts:
         obstacles = mp.MovingObstacles.random(rm, count, seed=seed, body=body, avoid=start, bounds=bounds)
         for p in planners:
-            r = planner.plan(obstacles, p, max_expansions=max_expansions)
+            name, wait = planner_and_wait(p)
+            r = planner.plan(obstacles, name, wait=wait, max_expansions=max_expansions)
             m = r.metrics
             rows.append({
                 "scene": scene_name, "dof": robot.dof, "seed": seed, "obstacles": count, "planner": p, "success": int(r.success), "strategy": r.strategy,
@@ -118,6 +129,7 @@ def run_job(scene_name: str, seed: int, counts: Sequence[int], planners: Sequenc
                 "length": m["length"] if r.success else float("nan"), "original_length": m["original_length"], "max_deflection": m["max_deflection"],
                 "collision_checks": m["collision_checks"], "paths_tried": m["paths_tried"], "vertices": rm.num_vertices, "edges": rm.num_edges,
                 "critical_points": topo.num_critical, "regions": topo.num_regions, "samples": n,
+                "arrival_time_s": m["arrival_time_s"], "wait_time_s": m["wait_time_s"],
             })
     return rows
 
@@ -238,7 +250,7 @@ def figures(rows: List[dict], out: str) -> List[str]:
 
     fig, axes = panels("Fig. 5: average query time (T2, T1, replanning) and DMT computation time vs moving obstacles")
     for ax, s in zip(axes, scenes):
-        for p, style in zip(PLANNERS, ("-o", "--s", ":^")):
+        for p, style in zip(PAPER_PLANNERS, ("-o", "--s", ":^")):
             g = _groups(rows, s, p)
             ax.plot(list(g), [1000 * _mean(v, "query_time_s") for v in g.values()], style, label=f"query {p}")
         ax.set_yscale("log")
@@ -338,6 +350,34 @@ def summary(rows: List[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def waiting_summary(rows: List[dict]) -> str:
+    """The robot may wait: T2 with waiting and replanning with waiting beside the paper's T2."""
+    lines = [
+        "# Waiting",
+        "",
+        "Per scene at its largest obstacle count: solved runs, median query time, mean arrival time",
+        "(solved runs) and mean time spent waiting, for the paper's T2 (never waits), T2 with waiting",
+        "and replanning from scratch with waiting (SIPP over the whole roadmap), on the same roadmaps",
+        "and obstacles.",
+        "",
+        "| scene | obstacles | T2 solved | T2-wait solved | replan-wait solved | T2 query ms | T2-wait query ms | replan-wait query ms | T2-wait / T2 (query) | replan-wait / T2-wait (query) | arrival T2 | arrival T2-wait | arrival replan-wait | wait s (T2-wait) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for s in GRID:
+        g2, gw, gr = (_groups(rows, s, p) for p in ("t2", "t2-wait", "replan-wait"))
+        if not gw:
+            continue
+        n = max(gw)
+        a, w, r = g2.get(n, []), gw[n], gr.get(n, [])
+        q2, qw, qr = (_median(x, "query_time_s") for x in (a, w, r))
+        solved = [f"{sum(x['success'] for x in v)}/{len(v)}" for v in (a, w, r)]
+        arr = [_mean(v, "arrival_time_s", True) for v in (a, w, r)]
+        lines.append(
+            f"| {s} | {n} | {solved[0]} | {solved[1]} | {solved[2]} | {1000 * q2:.2f} | {1000 * qw:.2f} | {1000 * qr:.2f} | {qw / q2:.1f} | {qr / qw:.1f} | {arr[0]:.2f} | {arr[1]:.2f} | {arr[2]:.2f} | {_mean(w, 'wait_time_s', True):.2f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="morseplan bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="a reduced grid (House and Office, 2 counts, 2 seeds, 3000 samples): seconds")
@@ -379,8 +419,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     written = figures(rows, args.out)
     _atomic_text(os.path.join(args.out, "table1.md"), table1(rows))
     _atomic_text(os.path.join(args.out, "summary.md"), summary(rows))
+    _atomic_text(os.path.join(args.out, "waiting.md"), waiting_summary(rows))
     print(summary(rows))
-    print(f"{len(rows)} runs in {time.time() - t0:.0f} s; wrote results.csv, {', '.join(os.path.basename(w) for w in written)}, table1.md, summary.md to {args.out}")
+    print(waiting_summary(rows))
+    print(f"{len(rows)} runs in {time.time() - t0:.0f} s; wrote results.csv, {', '.join(os.path.basename(w) for w in written)}, table1.md, summary.md, waiting.md to {args.out}")
     return 0
 
 

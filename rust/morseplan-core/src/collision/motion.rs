@@ -133,15 +133,18 @@ impl Bisection {
     /// Where does `test` fail? The spans (fractions of the motion, sorted and merged) that are
     /// not proven free: around every colliding sample from the sample before it to the sample
     /// after it, and, certified, every interval still unproven at the finest level. Unlike
-    /// `run`, a collision does not end the search: every colliding part is found. The ends
-    /// (fractions 0 and 1) are the caller's to test.
-    pub fn sweep(&self, mut test: impl FnMut(f64, f64) -> Step<()>) -> Vec<(f64, f64)> {
+    /// `run`, a collision does not end the search: every colliding part is found, down to
+    /// spans of `grain` (a fraction of the motion): an unproven interval no longer than that
+    /// counts as unsafe whole, which is conservative and bounds the work. The ends (fractions 0
+    /// and 1) are the caller's to test.
+    pub fn sweep(&self, grain: f64, mut test: impl FnMut(f64, f64) -> Step<()>) -> Vec<(f64, f64)> {
         let n = self.units;
         let mut out = Vec::new();
         if n < 2 {
             return out;
         }
         let unit = 1.0 / n as f64;
+        let coarse = (grain * n as f64).floor() as u64;
         let mut queue = VecDeque::new();
         queue.push_back((0u64, n));
         while let Some((lo, hi)) = queue.pop_front() {
@@ -150,6 +153,10 @@ impl Bisection {
             let m = mid as f64 * unit;
             match test(m, half) {
                 Step::Proven => continue,
+                _ if hi - lo <= coarse => {
+                    out.push((lo.saturating_sub(1) as f64 * unit, (hi + 1) as f64 * unit));
+                    continue;
+                }
                 Step::Collides => out.push((m - unit, m + unit)),
                 Step::Split(()) => {}
             }

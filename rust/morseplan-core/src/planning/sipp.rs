@@ -38,7 +38,7 @@ impl Intervals {
     pub fn get(&mut self, p: &Problem, node: u32, from: f64, until: f64, s: &mut DynScratch) -> &[(f64, f64)] {
         let horizon = p.horizon();
         let q = p.graph().config(node).to_vec();
-        let known = self.standing.entry(node).or_default();
+        let known = self.standing.entry(node).or_insert_with(|| Standing::with_grain(p.wait_step()));
         let mut fresh = |s: &mut DynScratch| {
             let to = horizon.min(from + p.wait_window());
             (from, to, p.obstacles.safe_intervals_known(&p.rm.checker, &q, from, to, known, s))
@@ -64,6 +64,11 @@ impl Intervals {
             step *= 2.0;
         }
         &entry.2
+    }
+
+    /// Have `node`'s intervals been computed?
+    pub fn known(&self, node: u32) -> bool {
+        self.of.contains_key(&node)
     }
 
     /// The end of interval `iv` of `node`, followed past window ends up to the horizon.
@@ -119,25 +124,55 @@ impl Problem<'_> {
     /// The earliest-arriving timed path from `q.from` (at `q.t0`) to a target that `accept`
     /// accepts, waiting where it must; None when none exists within the budget.
     pub(crate) fn sipp(&self, q: &Search, iv: &mut Intervals, s: &mut DynScratch, accept: &mut dyn FnMut(&Timed, &mut DynScratch) -> bool) -> Option<Timed> {
-        let g = self.graph();
-        let speed = self.params.speed;
         let step = self.wait_step();
         let start_iv = iv.get(self, q.from, q.t0, q.t0, s).iter().position(|&(a, b)| a <= q.t0 && q.t0 <= b)? as u32;
+        let start_end = iv.end(self, q.from, start_iv as usize, s);
         let mut labels = vec![Label { node: q.from, iv: start_iv, arrive: q.t0, depart: q.t0, depart_max: q.t0, parent: usize::MAX, edge: NONE, pending: false }];
         let mut heap: BinaryHeap<Reverse<(u64, usize)>> = BinaryHeap::new();
-        heap.push(Reverse(((q.t0 + (q.h)(q.from)).to_bits(), 0)));
         let mut settled: HashSet<(u32, u32)> = HashSet::new();
+        settled.insert((q.from, start_iv));
+        // Nodes first reached by a valid edge before their intervals were needed: reached once,
+        // expanded once, their intervals computed only if the search comes back to them.
+        let mut blind: HashMap<u32, usize> = HashMap::new();
         let mut validated = 0usize;
-        let mut next = Vec::new();
+        self.push_successors(q, &mut labels, &mut heap, 0, start_end);
         while let Some(Reverse((_, li))) = heap.pop() {
-            let (v, vi) = (labels[li].node, labels[li].iv);
-            if vi == NONE {
-                // First time the search wants v from this parent: only now its safe intervals
-                // are computed, and one label made per interval the robot can arrive in.
-                let (dep0, dep1, dur) = (labels[li].depart, labels[li].depart_max, labels[li].arrive - labels[li].depart);
-                let hv = (q.h)(v);
-                let gv = (q.to_goal)(v);
-                let ivs = iv.get(self, v, labels[li].arrive, dep1 + dur, s).to_vec();
+            let v = labels[li].node;
+            if labels[li].iv == NONE {
+                if !iv.known(v) && !blind.contains_key(&v) {
+                    // First arrival at v: try the earliest departure before looking at v's
+                    // intervals at all (the robot is safe at v on arrival: the edge's end is
+                    // checked with it).
+                    validated += 1;
+                    if validated > q.max_validations {
+                        return None;
+                    }
+                    if self.label_edge_valid(&labels, li, s) {
+                        labels[li].pending = false;
+                        blind.insert(v, li);
+                        if q.targets.contains(v as usize) {
+                            let path = self.timed_path(&labels, li);
+                            if accept(&path, s) {
+                                return Some(path);
+                            }
+                            continue;
+                        }
+                        self.push_successors(q, &mut labels, &mut heap, li, f64::NAN);
+                        continue;
+                    }
+                }
+                // The intervals are needed now: make one label per interval the robot can reach.
+                let from = blind.get(&v).map_or(labels[li].arrive, |&first| labels[first].arrive.min(labels[li].arrive));
+                let ivs = iv.get(self, v, from, f64::NEG_INFINITY, s).to_vec();
+                if let Some(&first) = blind.get(&v) {
+                    if let Some(j) = ivs.iter().position(|&(a, b)| a <= labels[first].arrive && labels[first].arrive <= b) {
+                        settled.insert((v, j as u32));
+                    }
+                }
+                let (dep0, dur) = (labels[li].depart, labels[li].arrive - labels[li].depart);
+                let dep1 = self.departure_limit(&labels, li, iv, s);
+                let ivs = iv.get(self, v, from, dep1 + dur, s).to_vec();
+                let (hv, gv) = ((q.h)(v), (q.to_goal)(v));
                 for (j, &(a, _)) in ivs.iter().enumerate() {
                     if a - dur > dep1 {
                         break; // this interval and the later ones open after the parent's closes
@@ -154,6 +189,7 @@ impl Problem<'_> {
                 }
                 continue;
             }
+            let vi = labels[li].iv;
             if settled.contains(&(v, vi)) {
                 continue;
             }
@@ -162,14 +198,12 @@ impl Problem<'_> {
                 if validated > q.max_validations {
                     return None;
                 }
-                let p = &labels[labels[li].parent];
-                let (a, b) = (g.config(p.node), g.config(v));
-                let dur = (labels[li].arrive - labels[li].depart).max(0.0);
-                if !self.obstacles.edge_valid(&self.rm.checker, a, b, labels[li].depart, dur, false, s) {
+                if !self.label_edge_valid(&labels, li, s) {
                     // Leave later, if the intervals allow it.
                     let later = labels[li].depart + step;
                     if later <= labels[li].depart_max {
                         let l = &labels[li];
+                        let dur = l.arrive - l.depart;
                         let retry = Label { node: l.node, iv: l.iv, arrive: later + dur, depart: later, depart_max: l.depart_max, parent: l.parent, edge: l.edge, pending: true };
                         labels.push(retry);
                         let k = labels.len() - 1;
@@ -187,23 +221,53 @@ impl Problem<'_> {
                 }
                 continue;
             }
-            let (arrive, end) = (labels[li].arrive, iv.end(self, v, vi as usize, s));
-            next.clear();
-            g.for_each_neighbour(v, |u, w, e| {
-                if q.allowed.is_none_or(|a| a.contains(u as usize)) && !q.blocked.is_some_and(|b| b.contains(u as usize)) {
-                    next.push((u, w, e));
-                }
-            });
-            for &(u, w, e) in &next {
-                let dur = w / speed;
-                if arrive + dur + (q.to_goal)(u) >= q.budget {
-                    continue;
-                }
-                labels.push(Label { node: u, iv: NONE, arrive: arrive + dur, depart: arrive, depart_max: end, parent: li, edge: e, pending: true });
-                heap.push(Reverse(((arrive + dur + (q.h)(u)).to_bits(), labels.len() - 1)));
-            }
+            let end = iv.end(self, v, vi as usize, s);
+            self.push_successors(q, &mut labels, &mut heap, li, end);
         }
         None
+    }
+
+    /// Labels for the neighbours of label `li`'s node, leaving as soon as it arrived; `end` the
+    /// end of its safe interval (NaN when not yet known).
+    fn push_successors(&self, q: &Search, labels: &mut Vec<Label>, heap: &mut BinaryHeap<Reverse<(u64, usize)>>, li: usize, end: f64) {
+        let g = self.graph();
+        let (v, arrive) = (labels[li].node, labels[li].arrive);
+        let speed = self.params.speed;
+        g.for_each_neighbour(v, |u, w, e| {
+            if !q.allowed.is_none_or(|a| a.contains(u as usize)) || q.blocked.is_some_and(|b| b.contains(u as usize)) {
+                return;
+            }
+            let dur = w / speed;
+            if arrive + dur + (q.to_goal)(u) >= q.budget {
+                return;
+            }
+            labels.push(Label { node: u, iv: NONE, arrive: arrive + dur, depart: arrive, depart_max: end, parent: li, edge: e, pending: true });
+            heap.push(Reverse(((arrive + dur + (q.h)(u)).to_bits(), labels.len() - 1)));
+        });
+    }
+
+    /// Is the edge into label `li` free when it leaves its parent at its departure time?
+    fn label_edge_valid(&self, labels: &[Label], li: usize, s: &mut DynScratch) -> bool {
+        let g = self.graph();
+        let l = &labels[li];
+        let (a, b) = (g.config(labels[l.parent].node), g.config(l.node));
+        self.obstacles.edge_valid(&self.rm.checker, a, b, l.depart, (l.arrive - l.depart).max(0.0), false, s)
+    }
+
+    /// The latest departure from label `li`'s parent: the end of the parent's safe interval,
+    /// looked up now if the parent was reached before its intervals were known.
+    fn departure_limit(&self, labels: &[Label], li: usize, iv: &mut Intervals, s: &mut DynScratch) -> f64 {
+        let l = &labels[li];
+        if !l.depart_max.is_nan() {
+            return l.depart_max;
+        }
+        let p = &labels[l.parent];
+        let ivs = iv.get(self, p.node, p.arrive, p.arrive, s);
+        match ivs.iter().position(|&(a, b)| a <= p.arrive && p.arrive <= b) {
+            Some(j) => iv.end(self, p.node, j, s),
+            // Safe at the sample of its arrival but not provably around it: no waiting there.
+            None => p.arrive,
+        }
     }
 
     /// The timed path ending with label `last`.
@@ -233,6 +297,7 @@ mod tests {
     use crate::planning::{PlanParams, Problem, Strategy};
     use crate::rng::Rng;
     use crate::roadmap::{BuildParams, Roadmap};
+    use crate::spacetime::intervals::Standing;
     use crate::spacetime::{MovingBody, Obstacles, Repeat, Trajectory};
     use std::cmp::Reverse;
     use std::collections::{BinaryHeap, HashMap};
@@ -259,7 +324,8 @@ mod tests {
         let g = p.graph();
         let mut s = p.obstacles.scratch(&p.rm.checker);
         let mut iv: HashMap<u32, Vec<(f64, f64)>> = HashMap::new();
-        let mut intervals = |v: u32, s: &mut _| iv.entry(v).or_insert_with(|| p.obstacles.safe_intervals(&p.rm.checker, g.config(v), 0.0, horizon, s)).clone();
+        // The same safe intervals as SIPP's (resolved to its departure step).
+        let mut intervals = |v: u32, s: &mut _| iv.entry(v).or_insert_with(|| p.obstacles.safe_intervals_known(&p.rm.checker, g.config(v), 0.0, horizon, &mut Standing::with_grain(dt), s)).clone();
         let safe_over = |ivs: &[(f64, f64)], a: f64, b: f64| ivs.iter().any(|&(x, y)| x <= a && b <= y);
         let (start, goal) = (p.ov.start_node(), p.ov.goal_node());
         let mut best: HashMap<(u32, u64), f64> = HashMap::new();
@@ -319,7 +385,7 @@ mod tests {
         for v in 0..40u32 {
             let from = rng.range(0.0, 10.0);
             let q = rm.complex.vertex(v as usize).to_vec();
-            let whole = obstacles.safe_intervals(&rm.checker, &q, from, 50.0, &mut s);
+            let whole = obstacles.safe_intervals_known(&rm.checker, &q, from, 50.0, &mut Standing::with_grain(p.wait_step()), &mut s);
             let parts = iv.get(&p, v, from, 50.0, &mut s).to_vec();
             assert_eq!(parts.len(), whole.len(), "node {v}: {parts:?} vs {whole:?}");
             for (a, b) in parts.iter().zip(&whole) {

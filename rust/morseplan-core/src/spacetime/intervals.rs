@@ -16,10 +16,18 @@ use std::collections::HashMap;
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 
 /// What is known of one standing configuration: each body's unsafe local times, trajectory
-/// segment by segment, found once and mapped to any time window after.
+/// segment by segment, found once and mapped to any time window after. Unsafe times are
+/// resolved to `grain` seconds (see `Bisection::sweep`): finer than that a wait is not decided.
 #[derive(Default)]
 pub struct Standing {
     spans: HashMap<(u32, u32), Vec<(f64, f64)>>,
+    pub grain: f64,
+}
+
+impl Standing {
+    pub fn with_grain(grain: f64) -> Self {
+        Standing { spans: HashMap::new(), grain }
+    }
 }
 
 impl Obstacles {
@@ -77,7 +85,7 @@ impl Obstacles {
             let spans = match known.spans.get(&(b as u32, k as u32)) {
                 Some(spans) => spans.clone(),
                 None => {
-                    let spans = self.segment_unsafe(checker, b, k, s);
+                    let spans = self.segment_unsafe(checker, b, k, known.grain, s);
                     known.spans.insert((b as u32, k as u32), spans.clone());
                     spans
                 }
@@ -90,7 +98,7 @@ impl Obstacles {
 
     /// Fractions of trajectory segment k of body b during which it hits the robot placed in
     /// `s`.
-    fn segment_unsafe(&self, checker: &Checker, b: usize, k: usize, s: &mut DynScratch) -> Vec<(f64, f64)> {
+    fn segment_unsafe(&self, checker: &Checker, b: usize, k: usize, grain: f64, s: &mut DynScratch) -> Vec<(f64, f64)> {
         let body = &self.bodies[b];
         let tr = &body.traj;
         let hits = |s: &mut DynScratch| {
@@ -113,7 +121,8 @@ impl Obstacles {
                 spans.push(span);
             }
         }
-        spans.extend(bis.sweep(|mid, half| {
+        let duration = (tr.times[k + 1] - tr.times[k]).max(1e-300);
+        spans.extend(bis.sweep(grain / duration, |mid, half| {
             place(mid, s);
             s.checks += 1;
             s.body_margins.clear();
