@@ -84,6 +84,13 @@ impl Timed {
         Timed { depart: arrive.clone(), nodes, edges, arrive, length }
     }
 
+    /// The same path with its length as the search that found it summed it (the paper's
+    /// planners report that figure).
+    pub fn with_length(mut self, length: f64) -> Timed {
+        self.length = length;
+        self
+    }
+
     pub fn arrival(&self) -> f64 {
         *self.arrive.last().unwrap_or(&0.0)
     }

@@ -34,13 +34,13 @@ impl Problem<'_> {
             let dp = &diverse[i];
             if valid {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: Some(density) });
-                let path = Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), 0.0, self.params.speed);
+                let path = Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), 0.0, self.params.speed).with_length(dp.path.cost);
                 return Plan::found(Strategy::Direct, path, Some(i), tried, s.checks, 0);
             }
             let repaired = if self.params.wait {
                 self.deflect_waiting(dp, f64::INFINITY, &mut s, &mut intervals)
             } else {
-                self.deflect(dp, f64::INFINITY, &mut s, ws).map(|r| Timed::uniform(&self.graph(), r.nodes, r.edges, 0.0, self.params.speed))
+                self.deflect(dp, f64::INFINITY, &mut s, ws).map(|r| Timed::uniform(&self.graph(), r.nodes, r.edges, 0.0, self.params.speed).with_length(r.cost))
             };
             tried.push(Tried { index: i, valid: false, deflected_cost: repaired.as_ref().map(|r| r.length), density: Some(density) });
             if let Some(r) = repaired {

@@ -44,9 +44,10 @@ impl Problem<'_> {
             }
         }
         match best {
-            Some((_, nodes, i, strategy)) => {
+            Some((cost, nodes, i, strategy)) => {
                 let edges = self.edges_of(&nodes);
-                Plan::found(strategy, Timed::uniform(&self.graph(), nodes, edges, 0.0, self.params.speed), Some(i), tried, s.checks, ws.expanded)
+                let path = Timed::uniform(&self.graph(), nodes, edges, 0.0, self.params.speed).with_length(cost);
+                Plan::found(strategy, path, Some(i), tried, s.checks, ws.expanded)
             }
             None => self.fallback(tried, "no diverse path is valid or can be deflected", &mut s, ws),
         }
