@@ -210,3 +210,169 @@ impl Checker {
         ok
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collision::World;
+    use crate::geometry::{Iso, Piece, V3};
+    use crate::rng::Rng;
+    use crate::robot::tests::box_link;
+    use crate::robot::{BaseKind, Link, RobotModel};
+    use nalgebra::Point3;
+    use parry3d_f64::bounding_volume::Aabb;
+    use std::sync::Arc;
+
+    /// Axis-aligned boxes (min, max corners in the plane, full height) and balls (centre, r).
+    struct Scene {
+        boxes: Vec<([f64; 2], [f64; 2])>,
+        balls: Vec<([f64; 2], f64)>,
+    }
+
+    fn scene(rng: &mut Rng) -> Scene {
+        let boxes = (0..6)
+            .map(|_| {
+                let (x, y) = (rng.range(-8.0, 7.0), rng.range(-8.0, 7.0));
+                ([x, y], [x + rng.range(0.3, 2.0), y + rng.range(0.3, 2.0)])
+            })
+            .collect();
+        let balls = (0..4).map(|_| ([rng.range(-8.0, 8.0), rng.range(-8.0, 8.0)], rng.range(0.2, 1.0))).collect();
+        Scene { boxes, balls }
+    }
+
+    fn world(sc: &Scene) -> Arc<World> {
+        let bounds = Aabb::new(Point3::new(-10.0, -10.0, -1.0), Point3::new(10.0, 10.0, 1.0));
+        let mut obstacles = Vec::new();
+        for (k, (lo, hi)) in sc.boxes.iter().enumerate() {
+            let half = V3::new((hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0, 1.0);
+            let pose = Iso::translation((hi[0] + lo[0]) / 2.0, (hi[1] + lo[1]) / 2.0, 0.0);
+            obstacles.push((format!("box{k}"), pose, vec![Piece::cuboid(half, Iso::identity()).unwrap()]));
+        }
+        for (k, (c, r)) in sc.balls.iter().enumerate() {
+            obstacles.push((format!("ball{k}"), Iso::translation(c[0], c[1], 0.0), vec![Piece::ball(*r, Iso::identity()).unwrap()]));
+        }
+        Arc::new(World::new(bounds, obstacles))
+    }
+
+    /// A translating robot (x, y): a ball of radius `r` (the sphere path) or a square of half
+    /// side `r` (the piece path).
+    fn robot(ball: bool, r: f64) -> Arc<RobotModel> {
+        let link = if ball { Link::new("ball", vec![Piece::ball(r, Iso::identity()).unwrap()]) } else { box_link("square", r, r, 0.5, V3::zeros()) };
+        Arc::new(RobotModel::new("r", BaseKind::Planar2, Iso::identity(), vec![link], vec![], &[]).unwrap())
+    }
+
+    /// Exactly: does the robot's centre, moving from a to b, come within reach of an obstacle?
+    /// For a square: its centre's segment against every box grown by the half side (a slab
+    /// test) and every ball against the segment's distance to a square (convex: a ternary
+    /// search); for a ball: the segment's distance to every box and ball (convex in t).
+    fn sweep_collides(sc: &Scene, ball: bool, r: f64, a: [f64; 2], b: [f64; 2]) -> bool {
+        let at = |t: f64| [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+        let min_over = |f: &dyn Fn(f64) -> f64| {
+            // A convex function of t on [0, 1]: ternary search to 1e-13, and the ends.
+            let (mut lo, mut hi) = (0.0f64, 1.0f64);
+            for _ in 0..200 {
+                let (m1, m2) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
+                if f(m1) < f(m2) {
+                    hi = m2;
+                } else {
+                    lo = m1;
+                }
+            }
+            f(lo).min(f(0.0)).min(f(1.0))
+        };
+        let box_dist = |p: [f64; 2], lo: [f64; 2], hi: [f64; 2]| {
+            let dx = (lo[0] - p[0]).max(p[0] - hi[0]).max(0.0);
+            let dy = (lo[1] - p[1]).max(p[1] - hi[1]).max(0.0);
+            (dx * dx + dy * dy).sqrt()
+        };
+        for &(lo, hi) in &sc.boxes {
+            let hit = if ball {
+                min_over(&|t| box_dist(at(t), lo, hi)) <= r
+            } else {
+                min_over(&|t| box_dist(at(t), [lo[0] - r, lo[1] - r], [hi[0] + r, hi[1] + r])) <= 0.0
+            };
+            if hit {
+                return true;
+            }
+        }
+        for &(c, rb) in &sc.balls {
+            // Distance from the ball's centre to the robot (a disc of radius r, or a square of
+            // half side r) at t, the robot translating: convex in t as well.
+            let d = |t: f64| {
+                let p = at(t);
+                if ball { ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sqrt() - r } else { box_dist(c, [p[0] - r, p[1] - r], [p[0] + r, p[1] + r]) }
+            };
+            if min_over(&d) <= rb {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// A motion grazing a box corner: the robot's centre passes at `depth` inside its reach of
+    /// the corner, the closest approach falling half-way between two resolution samples.
+    fn grazing(sc: &Scene, rng: &mut Rng, ball: bool, r: f64, res: f64, depth: f64) -> ([f64; 2], [f64; 2]) {
+        let (lo, hi) = sc.boxes[rng.below(sc.boxes.len())];
+        let corner = [hi[0], hi[1]];
+        let diag = std::f64::consts::FRAC_1_SQRT_2;
+        // The closest point of the robot's centre path to the corner, at distance reach - depth.
+        let reach = if ball { r } else { r * std::f64::consts::SQRT_2 };
+        let p = [corner[0] + (reach - depth) * diag, corner[1] + (reach - depth) * diag];
+        let len = res * (2.0 * rng.below(20) as f64 + 9.0); // an odd number of half-steps each way
+        let dir = [diag, -diag];
+        let half = len / 2.0 + res * 0.5;
+        let _ = lo;
+        ([p[0] - half * dir[0], p[1] - half * dir[1]], [p[0] + (half - res) * dir[0], p[1] + (half - res) * dir[1]])
+    }
+
+    /// Certified validation never accepts a motion that collides (decided exactly), on random
+    /// motions and on motions built to graze a corner between two resolution samples, which the
+    /// resolution rule does let through; and it still accepts clearly free motions.
+    #[test]
+    fn certified_never_accepts_a_colliding_sweep() {
+        let mut rng = Rng::new(61, 0);
+        let mut stats = [0usize; 4]; // certified valid, exact colliding, resolution missed a graze, free accepted
+        for round in 0..40 {
+            let sc = scene(&mut rng);
+            let w = world(&sc);
+            for ball in [true, false] {
+                let r = rng.range(0.2, 0.6);
+                let model = robot(ball, r);
+                let res = 0.05;
+                let space = model.space(&w.bounds, res, res);
+                let resolution = Checker::new(w.clone(), model.clone(), space.clone());
+                let certified = Checker::new(w.clone(), model.clone(), space).with_mode(ValidationMode::Certified);
+                let mut s = resolution.scratch();
+                for k in 0..60 {
+                    let (a, b) = if k % 3 == 0 {
+                        grazing(&sc, &mut rng, ball, r, res, 1e-5 * (1 + round % 5) as f64)
+                    } else {
+                        let a = [rng.range(-9.0, 9.0), rng.range(-9.0, 9.0)];
+                        (a, [a[0] + rng.range(-3.0, 3.0), a[1] + rng.range(-3.0, 3.0)])
+                    };
+                    if !resolution.is_valid(&a, &mut s) || !resolution.is_valid(&b, &mut s) {
+                        continue;
+                    }
+                    let exact = sweep_collides(&sc, ball, r, a, b);
+                    let cert = certified.motion_valid(&a, &b, false, &mut s);
+                    assert!(!(cert && exact), "certified accepted a colliding motion {a:?} -> {b:?} (ball {ball})");
+                    stats[0] += cert as usize;
+                    stats[1] += exact as usize;
+                    stats[2] += (exact && resolution.motion_valid(&a, &b, false, &mut s)) as usize;
+                }
+                // A motion clear of everything by a few resolution steps is certified.
+                let far = [[-9.5, -9.5], [-9.5, 9.5]];
+                if !sweep_collides(&Scene { boxes: sc.boxes.iter().map(|&(l, h)| ([l[0] - 0.2, l[1] - 0.2], [h[0] + 0.2, h[1] + 0.2])).collect(), balls: sc.balls.iter().map(|&(c, rr)| (c, rr + 0.2)).collect() }, ball, r, far[0], far[1])
+                    && resolution.is_valid(&far[0], &mut s)
+                    && resolution.is_valid(&far[1], &mut s)
+                {
+                    assert!(certified.motion_valid(&far[0], &far[1], false, &mut s), "a clearly free motion was refused");
+                    stats[3] += 1;
+                }
+            }
+        }
+        assert!(stats[0] > 500 && stats[1] > 300, "{stats:?}");
+        assert!(stats[2] > 20, "the grazing cases must fool the resolution rule: {stats:?}");
+        assert!(stats[3] > 10, "{stats:?}");
+    }
+}

@@ -181,4 +181,72 @@ mod tests {
         }
         assert!(hits > 5, "the test needs collisions, got {hits}");
     }
+
+    /// Certified space-time validation never accepts a motion on which a moving ball comes
+    /// within reach of the robot's ball: both move linearly, so their closest approach is known
+    /// in closed form; the cases include near misses built to fall between resolution samples.
+    #[test]
+    fn certified_space_time_never_accepts_a_contact() {
+        use crate::collision::{ValidationMode, World};
+        use crate::geometry::{Iso, Piece};
+        use crate::robot::{BaseKind, Link, RobotModel};
+        use crate::spacetime::{MovingBody, Repeat, Trajectory};
+        use nalgebra::Point3;
+        use parry3d_f64::bounding_volume::Aabb;
+        use std::sync::Arc;
+        let ball = |r: f64| Arc::new(RobotModel::new("ball", BaseKind::Planar2, Iso::identity(), vec![Link::new("b", vec![Piece::ball(r, Iso::identity()).unwrap()])], vec![], &[]).unwrap());
+        let world = Arc::new(World::new(Aabb::new(Point3::new(-20.0, -20.0, -1.0), Point3::new(20.0, 20.0, 1.0)), vec![]));
+        let mut rng = Rng::new(71, 0);
+        let mut seen = [0usize; 3];
+        for k in 0..3000 {
+            let (rr, rb) = (rng.range(0.2, 0.8), rng.range(0.2, 0.8));
+            let robot = ball(rr);
+            let space = robot.space(&world.bounds, 0.05, 0.05);
+            let resolution = Checker::new(world.clone(), robot.clone(), space.clone());
+            let certified = Checker::new(world.clone(), robot, space.clone()).with_mode(ValidationMode::Certified);
+            let (t, dur) = (rng.range(0.0, 5.0), rng.range(0.5, 4.0));
+            let a = [rng.range(-5.0, 5.0), rng.range(-5.0, 5.0)];
+            let b = [a[0] + rng.range(-4.0, 4.0), a[1] + rng.range(-4.0, 4.0)];
+            // The body's path: relative to the robot it passes at a chosen distance at a chosen
+            // time, half the time just inside the sum of the radii.
+            let tc = rng.range(0.0, 1.0);
+            let miss = if k % 2 == 0 { rr + rb - rng.range(1e-6, 1e-3) } else { rr + rb + rng.range(-0.2, 0.5) };
+            let angle = rng.range(0.0, std::f64::consts::TAU);
+            let vrel = [rng.range(-4.0, 4.0), rng.range(-4.0, 4.0)];
+            let norm = (vrel[0] * vrel[0] + vrel[1] * vrel[1]).sqrt().max(1e-9);
+            // Offset perpendicular to the relative velocity, so the closest approach is `miss`.
+            let perp = [-vrel[1] / norm, vrel[0] / norm];
+            let _ = angle;
+            let robot_at = |f: f64| [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+            let rc = robot_at(tc);
+            let body_c = [rc[0] + miss * perp[0], rc[1] + miss * perp[1]];
+            // Body position at fraction f: robot position + miss * perp + (f - tc) * vrel.
+            let body_at = |f: f64| {
+                let r = robot_at(f);
+                [r[0] + miss * perp[0] + (f - tc) * vrel[0], r[1] + miss * perp[1] + (f - tc) * vrel[1]]
+            };
+            let _ = body_c;
+            let (p0, p1) = (body_at(0.0), body_at(1.0));
+            let model = ball(rb);
+            let bspace = model.space(&world.bounds, 0.05, 0.05);
+            let traj = Trajectory::new(2, vec![p0[0], p0[1], p1[0], p1[1]], vec![t, t + dur], Repeat::Hold, "b").unwrap();
+            let obstacles = Obstacles { bodies: vec![MovingBody::new("b".into(), model, bspace, traj).unwrap()] };
+            let mut s = obstacles.scratch(&resolution);
+            // Closest approach over the motion: the relative position is linear in f.
+            let rel = |f: f64| {
+                let (r, q) = (robot_at(f), body_at(f));
+                ((r[0] - q[0]).powi(2) + (r[1] - q[1]).powi(2)).sqrt()
+            };
+            let contact = (0..=20_000).map(|j| rel(j as f64 / 20_000.0)).fold(f64::INFINITY, f64::min).min(rel(tc)) <= rr + rb;
+            if rel(0.0) <= rr + rb || rel(1.0) <= rr + rb {
+                continue;
+            }
+            let cert = obstacles.edge_valid(&certified, &a, &b, t, dur, true, &mut s);
+            assert!(!(cert && contact), "certified accepted a contact (miss {miss}, radii {rr} + {rb})");
+            seen[0] += cert as usize;
+            seen[1] += contact as usize;
+            seen[2] += (contact && obstacles.edge_valid(&resolution, &a, &b, t, dur, true, &mut s)) as usize;
+        }
+        assert!(seen[0] > 500 && seen[1] > 500 && seen[2] > 50, "{seen:?}");
+    }
 }
