@@ -81,6 +81,28 @@ def test_without_waiting_the_paper_model_is_kept(house, problem):
     assert not held.path.waits
 
 
+def test_waiting_never_loses_what_a_robot_that_never_waits_finds(house):
+    """Where the paper's robot (wait=False) gets through, the waiting one does too, no later
+    (the search of a robot that never waits is kept inside the safe-interval search, and a
+    path whose waiting repair fails is repaired without waiting)."""
+    rm = mp.Roadmap.build(house.scene, house.robot, samples=3000, seed=1, validation="resolution")
+    planner = mp.RecoveryPlanner(rm, house.start, house.goal)
+    compared = 0
+    # Cases where an earlier safe-interval search, which tried departures a step apart only,
+    # arrived later than the robot that never waits, or failed where it succeeded.
+    for count, seed in [(6, 1), (6, 2), (10, 2), (10, 4), (10, 5), (10, 7)]:
+        obstacles = mp.MovingObstacles.random(rm, count, seed=seed, avoid=house.start)
+        paper = planner.plan(obstacles, "t2", wait=False)
+        waiting = planner.plan(obstacles, "t2")
+        if not paper.success:
+            continue
+        compared += 1
+        assert waiting.success, (count, seed, waiting.reason)
+        assert waiting.metrics["arrival_time_s"] <= paper.metrics["arrival_time_s"] * (1 + 1e-9), (count, seed)
+        assert recheck(waiting, house.robot) == 0
+    assert compared >= 4
+
+
 def test_cli_waits_by_default_and_no_wait_is_the_paper_model(tmp_path, capsys):
     out = tmp_path / "r.json"
     assert cli.main(["run", "house", "--samples", "1500", "--obstacles", "4", "--seed", "2", "--json", str(out), "--no-wait"]) in (0, 1)

@@ -9,6 +9,13 @@
 //! allow, then at later departures `wait_step` apart until the edge is free or the intervals
 //! close. Best-first on arrival time plus an admissible lower bound on the time left, so the
 //! first target taken is reached earliest (up to the departure step).
+//!
+//! Two kinds of state keep the search of a robot that never waits inside this one, so that
+//! waiting never loses what the paper's robot finds: a robot may pass through a node between
+//! two of its safe intervals without stopping (its intervals are rounded outwards to the
+//! departure step, and a body may come near just after the robot has gone), and labels that
+//! have not waited on the way are settled by their own key, once per node, as in the search
+//! without waiting (a departure step would otherwise miss the exact instant they leave at).
 
 use super::{Problem, Timed};
 use crate::graph::search::{BitSet, NONE};
@@ -86,6 +93,30 @@ impl Intervals {
     }
 }
 
+/// States at or above `PASS` are passages through a node between two of its safe intervals
+/// (`PASS + j`: before interval j), where the robot may not stop.
+const PASS: u32 = 1 << 31;
+
+/// The settled-state key of a node reached without waiting (never a label's interval).
+const DIRECT: u32 = u32::MAX - 1;
+
+/// The safe interval holding time `t`, or the index of the first interval after it.
+fn interval_or_gap(ivs: &[(f64, f64)], t: f64) -> Result<usize, usize> {
+    match ivs.iter().position(|&(_, b)| t <= b) {
+        Some(j) if ivs[j].0 <= t => Ok(j),
+        Some(j) => Err(j),
+        None => Err(ivs.len()),
+    }
+}
+
+/// The search state of arriving at a node at time `t`, given its safe intervals.
+fn state_key(ivs: &[(f64, f64)], t: f64) -> u32 {
+    match interval_or_gap(ivs, t) {
+        Ok(j) => j as u32,
+        Err(gap) => PASS + gap as u32,
+    }
+}
+
 /// What one search is asked.
 pub struct Search<'a> {
     /// Where the robot is, and when it arrived there.
@@ -118,6 +149,10 @@ struct Label {
     edge: u32,
     /// The edge from the parent still needs validating at `depart`.
     pending: bool,
+    /// The robot has not waited on the way here: such labels are the search of a robot that
+    /// never waits, which is kept whole inside this one (settled once per node, by its own key),
+    /// so that waiting never loses a path a non-waiting robot finds, whatever the departure step.
+    direct: bool,
 }
 
 impl Problem<'_> {
@@ -125,12 +160,15 @@ impl Problem<'_> {
     /// accepts, waiting where it must; None when none exists within the budget.
     pub(crate) fn sipp(&self, q: &Search, iv: &mut Intervals, s: &mut DynScratch, accept: &mut dyn FnMut(&Timed, &mut DynScratch) -> bool) -> Option<Timed> {
         let step = self.wait_step();
-        let start_iv = iv.get(self, q.from, q.t0, q.t0, s).iter().position(|&(a, b)| a <= q.t0 && q.t0 <= b)? as u32;
-        let start_end = iv.end(self, q.from, start_iv as usize, s);
-        let mut labels = vec![Label { node: q.from, iv: start_iv, arrive: q.t0, depart: q.t0, depart_max: q.t0, parent: usize::MAX, edge: NONE, pending: false }];
+        let (start_iv, start_end) = match interval_or_gap(iv.get(self, q.from, q.t0, q.t0, s), q.t0) {
+            Ok(j) => (j as u32, iv.end(self, q.from, j, s)),
+            Err(gap) => (PASS + gap as u32, q.t0),
+        };
+        let mut labels = vec![Label { node: q.from, iv: start_iv, arrive: q.t0, depart: q.t0, depart_max: q.t0, parent: usize::MAX, edge: NONE, pending: false, direct: true }];
         let mut heap: BinaryHeap<Reverse<(u64, usize)>> = BinaryHeap::new();
         let mut settled: HashSet<(u32, u32)> = HashSet::new();
         settled.insert((q.from, start_iv));
+        settled.insert((q.from, DIRECT));
         // Nodes first reached by a valid edge before their intervals were needed: reached once,
         // expanded once, their intervals computed only if the search comes back to them.
         let mut blind: HashMap<u32, usize> = HashMap::new();
@@ -150,6 +188,9 @@ impl Problem<'_> {
                     if self.label_edge_valid(&labels, li, s) {
                         labels[li].pending = false;
                         blind.insert(v, li);
+                        if labels[li].direct {
+                            settled.insert((v, DIRECT));
+                        }
                         if q.targets.contains(v as usize) {
                             let path = self.timed_path(&labels, li);
                             if accept(&path, s) {
@@ -165,32 +206,45 @@ impl Problem<'_> {
                 let from = blind.get(&v).map_or(labels[li].arrive, |&first| labels[first].arrive.min(labels[li].arrive));
                 let ivs = iv.get(self, v, from, f64::NEG_INFINITY, s).to_vec();
                 if let Some(&first) = blind.get(&v) {
-                    if let Some(j) = ivs.iter().position(|&(a, b)| a <= labels[first].arrive && labels[first].arrive <= b) {
-                        settled.insert((v, j as u32));
-                    }
+                    settled.insert((v, state_key(&ivs, labels[first].arrive)));
                 }
                 let (dep0, dur) = (labels[li].depart, labels[li].arrive - labels[li].depart);
                 let dep1 = self.departure_limit(&labels, li, iv, s);
                 let ivs = iv.get(self, v, from, dep1 + dur, s).to_vec();
                 let (hv, gv) = ((q.h)(v), (q.to_goal)(v));
+                if let Err(gap) = interval_or_gap(&ivs, labels[li].arrive) {
+                    // Arriving between safe intervals (a body comes near v around then, though
+                    // the edge's end at that instant is free): the robot may pass through
+                    // without stopping, as it does when it never waits.
+                    let key = (v, PASS + gap as u32);
+                    if !settled.contains(&key) && labels[li].arrive + gv < q.budget {
+                        let l = &labels[li];
+                        let pass = Label { node: v, iv: key.1, arrive: l.arrive, depart: dep0, depart_max: dep0, parent: l.parent, edge: l.edge, pending: true, direct: l.direct };
+                        labels.push(pass);
+                        heap.push(Reverse(((labels[li].arrive + hv).to_bits(), labels.len() - 1)));
+                    }
+                }
                 for (j, &(a, _)) in ivs.iter().enumerate() {
                     if a - dur > dep1 {
                         break; // this interval and the later ones open after the parent's closes
                     }
                     let b = iv.end(self, v, j, s);
                     let (dep, dep_max) = (dep0.max(a - dur), dep1.min(b - dur));
-                    if dep > dep_max || settled.contains(&(v, j as u32)) || dep + dur + gv >= q.budget {
+                    let l = &labels[li];
+                    let direct = l.direct && dep == dep0;
+                    let key = (v, if direct { DIRECT } else { j as u32 });
+                    if dep > dep_max || settled.contains(&key) || dep + dur + gv >= q.budget {
                         continue;
                     }
-                    let l = &labels[li];
-                    let next = Label { node: v, iv: j as u32, arrive: dep + dur, depart: dep, depart_max: dep_max, parent: l.parent, edge: l.edge, pending: true };
+                    let next = Label { node: v, iv: j as u32, arrive: dep + dur, depart: dep, depart_max: dep_max, parent: l.parent, edge: l.edge, pending: true, direct };
                     labels.push(next);
                     heap.push(Reverse(((dep + dur + hv).to_bits(), labels.len() - 1)));
                 }
                 continue;
             }
             let vi = labels[li].iv;
-            if settled.contains(&(v, vi)) {
+            let direct = labels[li].direct;
+            if settled.contains(&(v, if direct { DIRECT } else { vi })) {
                 continue;
             }
             if labels[li].pending {
@@ -204,7 +258,7 @@ impl Problem<'_> {
                     if later <= labels[li].depart_max {
                         let l = &labels[li];
                         let dur = l.arrive - l.depart;
-                        let retry = Label { node: l.node, iv: l.iv, arrive: later + dur, depart: later, depart_max: l.depart_max, parent: l.parent, edge: l.edge, pending: true };
+                        let retry = Label { node: l.node, iv: l.iv, arrive: later + dur, depart: later, depart_max: l.depart_max, parent: l.parent, edge: l.edge, pending: true, direct: false };
                         labels.push(retry);
                         let k = labels.len() - 1;
                         heap.push(Reverse(((labels[k].arrive + (q.h)(v)).to_bits(), k)));
@@ -214,6 +268,9 @@ impl Problem<'_> {
                 labels[li].pending = false;
             }
             settled.insert((v, vi));
+            if direct {
+                settled.insert((v, DIRECT));
+            }
             if q.targets.contains(v as usize) {
                 let path = self.timed_path(&labels, li);
                 if accept(&path, s) {
@@ -221,7 +278,7 @@ impl Problem<'_> {
                 }
                 continue;
             }
-            let end = iv.end(self, v, vi as usize, s);
+            let end = if vi >= PASS { labels[li].arrive } else { iv.end(self, v, vi as usize, s) };
             self.push_successors(q, &mut labels, &mut heap, li, end);
         }
         None
@@ -231,7 +288,7 @@ impl Problem<'_> {
     /// end of its safe interval (NaN when not yet known).
     fn push_successors(&self, q: &Search, labels: &mut Vec<Label>, heap: &mut BinaryHeap<Reverse<(u64, usize)>>, li: usize, end: f64) {
         let g = self.graph();
-        let (v, arrive) = (labels[li].node, labels[li].arrive);
+        let (v, arrive, direct) = (labels[li].node, labels[li].arrive, labels[li].direct);
         let speed = self.params.speed;
         g.for_each_neighbour(v, |u, w, e| {
             if !q.allowed.is_none_or(|a| a.contains(u as usize)) || q.blocked.is_some_and(|b| b.contains(u as usize)) {
@@ -241,7 +298,7 @@ impl Problem<'_> {
             if arrive + dur + (q.to_goal)(u) >= q.budget {
                 return;
             }
-            labels.push(Label { node: u, iv: NONE, arrive: arrive + dur, depart: arrive, depart_max: end, parent: li, edge: e, pending: true });
+            labels.push(Label { node: u, iv: NONE, arrive: arrive + dur, depart: arrive, depart_max: end, parent: li, edge: e, pending: true, direct });
             heap.push(Reverse(((arrive + dur + (q.h)(u)).to_bits(), labels.len() - 1)));
         });
     }

@@ -76,7 +76,13 @@ impl Problem<'_> {
                 Some((Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), 0.0, speed), Strategy::Direct))
             } else {
                 let bound = best.as_ref().map_or(f64::INFINITY, |b| b.0.arrival());
-                let repaired = self.deflect_waiting(dp, bound, &mut s, &mut intervals);
+                // Segment by segment, the earliest arrival at one segment's end can leave the
+                // next one blocked where a robot that never waits gets through: then the path
+                // is repaired without waiting, so waiting never loses a repair.
+                let repaired = self.deflect_waiting(dp, bound, &mut s, &mut intervals).or_else(|| {
+                    let p = self.deflect(dp, bound * speed, &mut s, ws)?;
+                    Some(Timed::uniform(&self.graph(), p.nodes, p.edges, 0.0, speed).with_length(p.cost))
+                });
                 tried.push(Tried { index: i, valid: false, deflected_cost: repaired.as_ref().map(|r| r.length), density: None });
                 repaired.map(|r| (r, Strategy::Deflected))
             };
