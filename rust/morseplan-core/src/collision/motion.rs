@@ -133,9 +133,11 @@ impl Bisection {
     /// Where does `test` fail? The spans (fractions of the motion, sorted and merged) that are
     /// not proven free: around every colliding sample from the sample before it to the sample
     /// after it, and, certified, every interval still unproven at the finest level. Unlike
-    /// `run`, a collision does not end the search: every colliding part is found, down to
-    /// spans of `grain` (a fraction of the motion): an unproven interval no longer than that
-    /// counts as unsafe whole, which is conservative and bounds the work. The ends (fractions 0
+    /// `run`, a collision does not end the search: every colliding part is found, to spans of
+    /// `grain` (a fraction of the motion): an interval no longer than that whose middle
+    /// collides counts as unsafe whole, which is conservative and bounds the work where bodies
+    /// meet. A near miss is resolved to the finest level, as motion validation resolves it: a
+    /// body passing close by but never touching leaves no unsafe time. The ends (fractions 0
     /// and 1) are the caller's to test.
     pub fn sweep(&self, grain: f64, mut test: impl FnMut(f64, f64) -> Step<()>) -> Vec<(f64, f64)> {
         let n = self.units;
@@ -153,7 +155,7 @@ impl Bisection {
             let m = mid as f64 * unit;
             match test(m, half) {
                 Step::Proven => continue,
-                _ if hi - lo <= coarse => {
+                Step::Collides if hi - lo <= coarse => {
                     out.push((lo.saturating_sub(1) as f64 * unit, (hi + 1) as f64 * unit));
                     continue;
                 }
