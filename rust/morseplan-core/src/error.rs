@@ -11,6 +11,8 @@ pub enum ErrorKind {
     Query,
     Config,
     Obstacle,
+    /// The call was cancelled (Ctrl-C) before it finished: no partial result is returned.
+    Interrupted,
 }
 
 #[derive(Clone, Debug, Error)]
@@ -40,6 +42,12 @@ impl CoreError {
     }
     pub fn obstacle(field: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
         Self::new(ErrorKind::Obstacle, field, value, reason)
+    }
+    pub fn interrupted() -> Self {
+        Self::new(ErrorKind::Interrupted, "interrupt", "cancelled", "the call was interrupted before it finished")
+    }
+    pub fn is_interrupted(&self) -> bool {
+        self.kind == ErrorKind::Interrupted
     }
 }
 

@@ -17,6 +17,7 @@ pub mod collision;
 pub mod error;
 pub mod geometry;
 pub mod graph;
+pub mod limits;
 pub mod planning;
 pub mod progress;
 pub mod rng;

@@ -5,8 +5,10 @@ use crate::collision::Checker;
 use crate::graph::complex::{auto_radius, prm_star_k, Complex};
 use crate::topology::diverse::{diverse_paths, DiverseParams, DiverseSet};
 use crate::error::{fmt_config, require_positive, CoreError, Result};
+use crate::graph::kdtree::KdTree;
+use crate::limits::{candidate_bytes, obstacle_point_bytes, vertex_bytes, Limits, MAX_EDGES, MAX_VERTICES};
 use crate::topology::morse::{MorseParams, Topology};
-use crate::progress::{report, Progress};
+use crate::progress::{check_cancelled, report, Progress};
 use crate::sampling::sample_free;
 use crate::graph::search::{shortest_path, GraphPath, Mask, Overlay, QueryGraph, SearchWs};
 use rayon::prelude::*;
@@ -29,13 +31,14 @@ pub struct BuildParams {
     pub obstacle_points: Option<usize>,
     /// UOBPRM segment length; None = the connection radius.
     pub segment_length: Option<f64>,
-    /// Where to report progress (read by another thread).
+    /// Where to report progress (read by another thread); its cancel flag stops the build.
     pub progress: Option<Arc<Progress>>,
+    pub limits: Limits,
 }
 
 impl BuildParams {
     pub fn new(samples: usize, seed: u64) -> Self {
-        BuildParams { samples, seed, radius: None, neighbours: None, topology: true, omega: None, critical_radius: None, obstacle_points: None, segment_length: None, progress: None }
+        BuildParams { samples, seed, radius: None, neighbours: None, topology: true, omega: None, critical_radius: None, obstacle_points: None, segment_length: None, progress: None, limits: Limits::default() }
     }
 
     fn validate(&self) -> Result<()> {
@@ -50,8 +53,71 @@ impl BuildParams {
         if self.neighbours == Some(0) {
             return Err(CoreError::config("neighbours", 0, "must be > 0"));
         }
+        if self.obstacle_points == Some(0) {
+            return Err(CoreError::config("obstacle_points", 0, "must be > 0"));
+        }
+        self.limits.validate()
+    }
+
+    fn obstacle_target(&self) -> usize {
+        self.obstacle_points.unwrap_or((self.samples / 2).max(1))
+    }
+
+    /// Limits that the counts alone decide, before anything is sampled.
+    fn check_sizes(&self, dof: usize) -> Result<()> {
+        let n = self.samples as u64;
+        self.limits.check_memory("samples", n, vertex_bytes(n, dof), &format!("{n} samples of {dof} DOF"))?;
+        if n > MAX_VERTICES {
+            return Err(CoreError::config("samples", n, format!("a roadmap holds at most {MAX_VERTICES} vertices (32-bit ids)")));
+        }
+        if self.topology {
+            let m = self.obstacle_target() as u64;
+            let field = if self.obstacle_points.is_some() { "obstacle_points" } else { "samples" };
+            let bytes = vertex_bytes(n, dof) + obstacle_point_bytes(m, dof);
+            self.limits.check_memory(field, m, bytes, &format!("{n} samples and {m} obstacle-surface samples of {dof} DOF"))?;
+        }
         Ok(())
     }
+
+    /// Limits on the work per straight motion, once the connection radius is known.
+    fn check_motions(&self, checker: &Checker, radius: f64) -> Result<()> {
+        let auto = if self.radius.is_none() { " (automatic)" } else { "" };
+        self.limits.check_motion(&checker.space, "radius", radius, true, &format!("a roadmap edge at the connection radius {radius:.6e}{auto}"))?;
+        if self.topology {
+            let (field, length) = match self.segment_length {
+                Some(l) => ("segment_length", l),
+                None => ("radius", radius),
+            };
+            self.limits.check_motion(&checker.space, field, length, false, &format!("a UOBPRM segment of length {length:.6e}"))?;
+        }
+        Ok(())
+    }
+}
+
+/// Probe vertices of the edge-count estimate.
+const EDGE_PROBES: usize = 64;
+
+/// Expected candidate edges (pairs within the radius): the mean neighbour count of a few
+/// vertices spread over the samples, times n / 2.
+fn expected_candidates(tree: &KdTree, vertices: &[f64], dof: usize, radius: f64) -> f64 {
+    let n = vertices.len() / dof.max(1);
+    if n < 2 {
+        return 0.0;
+    }
+    let step = (n / EDGE_PROBES).max(1);
+    let probes: Vec<usize> = (0..n).step_by(step).take(EDGE_PROBES).collect();
+    let mean = probes.par_iter().map(|&i| tree.within(&vertices[i * dof..(i + 1) * dof], radius).len().saturating_sub(1) as f64).sum::<f64>() / probes.len() as f64;
+    mean * n as f64 / 2.0
+}
+
+fn check_edges(limits: &Limits, p: &BuildParams, n: usize, dof: usize, candidates: f64, radius: f64) -> Result<()> {
+    let field = if p.radius.is_some() { "radius" } else { "samples" };
+    let value = if p.radius.is_some() { radius.to_string() } else { n.to_string() };
+    if candidates > MAX_EDGES as f64 {
+        return Err(CoreError::config(field, value, format!("about {candidates:.3e} candidate edges expected, more than the {MAX_EDGES} a roadmap can index (32-bit offsets): lower {field}")));
+    }
+    let bytes = vertex_bytes(n as u64, dof) + candidate_bytes(candidates);
+    limits.check_memory(field, value, bytes, &format!("{n} vertices and about {candidates:.3e} candidate edges (radius {radius:.6e})"))
 }
 
 #[derive(Clone, Debug, Default)]
@@ -95,6 +161,9 @@ impl NoPath {
     }
 }
 
+/// Roadmap samples when none are said.
+pub const DEFAULT_SAMPLES: usize = 10_000;
+
 /// How many nearest vertices, besides those within the radius, a query endpoint tries.
 const CONNECT_K: usize = 16;
 
@@ -103,31 +172,43 @@ impl Roadmap {
         p.validate()?;
         let t0 = Instant::now();
         let dof = checker.space.dof();
+        p.check_sizes(dof)?;
         let progress = p.progress.as_deref();
         report(progress, |x| x.start(1, p.samples as u64));
         let (vertices, attempts) = sample_free(&checker, p.samples, p.seed, p.samples.saturating_mul(200).max(100_000), progress)?;
+        check_cancelled(progress)?;
         let t1 = Instant::now();
+        let n = vertices.len() / dof.max(1);
+        let tree = KdTree::new(&checker.space, &vertices);
         let radius = match p.radius {
             Some(r) => r,
             None => {
-                let tree = crate::graph::kdtree::KdTree::new(&checker.space, &vertices);
-                let k = p.neighbours.unwrap_or_else(|| prm_star_k(vertices.len() / dof.max(1), dof));
+                let k = p.neighbours.unwrap_or_else(|| prm_star_k(n, dof));
                 auto_radius(&tree, &vertices, dof, k)
             }
         };
-        let complex = Complex::build_reporting(&checker, vertices, radius, progress);
+        p.check_motions(&checker, radius)?;
+        check_edges(&p.limits, p, n, dof, expected_candidates(&tree, &vertices, dof, radius), radius)?;
+        check_cancelled(progress)?;
+        let complex = Complex::build_with_tree(&checker, vertices, tree, radius, progress);
+        check_cancelled(progress)?;
         let t2 = Instant::now();
-        let topology = p.topology.then(|| {
-            let mp = MorseParams {
-                omega: p.omega.unwrap_or(radius),
-                critical_radius: p.critical_radius.or(p.omega).unwrap_or(radius),
-                obstacle_target: p.obstacle_points.unwrap_or((p.samples / 2).max(1)),
-                segment_length: p.segment_length.unwrap_or(radius),
-                seed: p.seed,
-                max_segments: p.samples.saturating_mul(100).max(100_000),
-            };
-            Topology::build(&checker, &complex, &mp, progress)
-        });
+        let topology = match p.topology {
+            true => {
+                let mp = MorseParams {
+                    omega: p.omega.unwrap_or(radius),
+                    critical_radius: p.critical_radius.or(p.omega).unwrap_or(radius),
+                    obstacle_target: p.obstacle_target(),
+                    segment_length: p.segment_length.unwrap_or(radius),
+                    seed: p.seed,
+                    max_segments: p.samples.saturating_mul(100).max(100_000),
+                };
+                let topo = Topology::build(&checker, &complex, &mp, progress);
+                check_cancelled(progress)?;
+                Some(topo)
+            }
+            false => None,
+        };
         let total = t0.elapsed().as_secs_f64();
         let tt = topology.as_ref().map(|t| t.timings.clone()).unwrap_or_default();
         let stats = BuildStats {
@@ -167,9 +248,14 @@ impl Roadmap {
         cands.sort_by(|a, b| a.0.cmp(&b.0));
         cands.dedup_by_key(|x| x.0);
         let checker = &self.checker;
+        let limits = &self.params.limits;
+        // A far nearest vertex whose motion would exceed the work limit is not joined.
         let ok: Vec<bool> = cands
             .par_iter()
-            .map_init(|| checker.scratch(), |s, &(v, _)| checker.motion_valid(q, cx.vertex(v as usize), false, s))
+            .map_init(|| checker.scratch(), |s, &(v, _)| {
+                let target = cx.vertex(v as usize);
+                limits.motion_allowed(&checker.space, q, target) && checker.motion_valid(q, target, false, s)
+            })
             .collect();
         cands.into_iter().zip(ok).filter(|(_, ok)| *ok).map(|(c, _)| c).collect()
     }
@@ -181,7 +267,8 @@ impl Roadmap {
         let sl = self.links(start);
         let gl = self.links(goal);
         let mut s = self.checker.scratch();
-        let direct = self.checker.motion_valid(start, goal, false, &mut s).then(|| self.checker.space.distance(start, goal));
+        let allowed = self.params.limits.motion_allowed(&self.checker.space, start, goal);
+        let direct = (allowed && self.checker.motion_valid(start, goal, false, &mut s)).then(|| self.checker.space.distance(start, goal));
         Ok(Overlay::new(&self.complex, start.to_vec(), goal.to_vec(), sl, gl, direct))
     }
 
@@ -206,7 +293,9 @@ impl Roadmap {
         }
         let topo = self.topology.as_ref().ok_or_else(|| CoreError::config("topology", "None", "the roadmap was built without topology (topology=False)"))?;
         let g = QueryGraph::new(&self.complex, ov);
-        Ok(diverse_paths(&g, topo, &self.checker, p, ws))
+        let set = diverse_paths(&g, topo, &self.checker, p, ws);
+        p.cancel.check()?;
+        Ok(set)
     }
 
     /// Ranked diverse paths, or why the query has no path at all. Generation finds out by
@@ -224,5 +313,90 @@ impl Roadmap {
     pub fn path_configs(&self, ov: &Overlay, path: &GraphPath) -> Vec<f64> {
         let g = QueryGraph::new(&self.complex, ov);
         path.nodes.iter().flat_map(|&v| g.config(v).iter().copied()).collect()
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::collision::tests::room_checker;
+    use crate::error::ErrorKind;
+    use crate::progress::Cancel;
+
+    fn build(p: &BuildParams) -> Result<Roadmap> {
+        Roadmap::build(Arc::new(room_checker()), p)
+    }
+
+    fn config_error(p: &BuildParams, field: &str) -> CoreError {
+        let e = build(p).err().expect("the build must be refused");
+        assert_eq!(e.kind, ErrorKind::Config, "{e}");
+        assert_eq!(e.field, field, "{e}");
+        e
+    }
+
+    /// Sizes that would abort the process (allocation failure) or swap are refused from the
+    /// counts alone, before anything is allocated.
+    #[test]
+    fn oversized_builds_are_refused_before_allocating() {
+        for n in [1_000_000_000_000usize, 10_000_000_000, 1_000_000_000] {
+            let e = config_error(&BuildParams::new(n, 1), "samples");
+            assert!(e.reason.contains("max_memory_bytes"), "{e}");
+        }
+        let mut p = BuildParams::new(100, 1);
+        p.obstacle_points = Some(1_000_000_000_000);
+        config_error(&p, "obstacle_points");
+        p.limits.max_memory_bytes = 1000;
+        p.obstacle_points = None;
+        config_error(&p, "samples");
+    }
+
+    /// Motions whose resolution steps would be unbounded are refused once the radius is known.
+    #[test]
+    fn unbounded_work_per_motion_is_refused() {
+        let mut p = BuildParams::new(200, 1);
+        p.radius = Some(1e12);
+        // Inside the 20-unit room an edge is at most ~1000 steps, but the default UOBPRM
+        // segment (the radius) is not clamped to the room.
+        config_error(&p, "radius");
+        // Without topology the edges fit in the room, but every pair becomes a candidate.
+        let mut p = BuildParams::new(1000, 1);
+        p.topology = false;
+        p.radius = Some(1e12);
+        assert!(build(&p).is_ok(), "1000 samples: half a million candidates are fine");
+        p.limits.max_memory_bytes = 1 << 20;
+        let e = config_error(&p, "radius");
+        assert!(e.reason.contains("candidate edges"), "{e}");
+        let mut p = BuildParams::new(200, 1);
+        p.segment_length = Some(1e9);
+        config_error(&p, "segment_length");
+        let mut p = BuildParams::new(200, 1);
+        p.limits.max_steps_per_edge = 10;
+        let e = config_error(&p, "radius");
+        assert!(e.reason.contains("max_steps_per_edge"), "{e}");
+    }
+
+    #[test]
+    fn tiny_resolution_is_refused() {
+        let mut c = room_checker();
+        c.space.resolution = vec![1e-11, 1e-11, 1e-11];
+        let e = Roadmap::build(Arc::new(c), &BuildParams::new(200, 1)).err().unwrap();
+        assert_eq!((e.kind, e.field.as_str()), (ErrorKind::Config, "radius"), "{e}");
+    }
+
+    /// A build cancelled at any poll returns the "interrupted" error, never a roadmap.
+    #[test]
+    fn cancelled_builds_return_interrupted() {
+        let mut polls_seen = 0;
+        for n in [0, 1, 5, 50, 500, 3000, 20_000] {
+            let mut p = BuildParams::new(600, 2);
+            p.progress = Some(Arc::new(Progress::cancellable(Cancel::trip_after(n))));
+            match build(&p) {
+                Err(e) => assert!(e.is_interrupted(), "{e}"),
+                Ok(_) => polls_seen += 1,
+            }
+        }
+        assert!(polls_seen <= 1, "a build polls far more than 3000 times: only the largest countdown may finish");
+        let ok = build(&BuildParams::new(600, 2)).unwrap();
+        assert!(ok.topology.is_some());
     }
 }

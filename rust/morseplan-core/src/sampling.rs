@@ -5,7 +5,7 @@
 
 use crate::collision::{Checker, Clearance, Scratch};
 use crate::error::{CoreError, Result};
-use crate::progress::{report, Progress};
+use crate::progress::{cancelled, check_cancelled, report, Progress};
 use crate::rng::Rng;
 use rayon::prelude::*;
 
@@ -21,6 +21,7 @@ pub fn sample_free(checker: &Checker, n: usize, seed: u64, max_attempts: usize, 
     let mut attempts = 0usize;
     let mut block = 0u64;
     while out.len() < n * dof && attempts < max_attempts {
+        check_cancelled(progress)?;
         // A few blocks at a time keeps both cores busy without overshooting much.
         let blocks: Vec<u64> = (block..block + 4).collect();
         block += 4;
@@ -33,6 +34,9 @@ pub fn sample_free(checker: &Checker, n: usize, seed: u64, max_attempts: usize, 
                     let mut q = vec![0.0; dof];
                     let mut found = Vec::new();
                     for _ in 0..BLOCK {
+                        if cancelled(progress) {
+                            break;
+                        }
                         checker.space.sample_uniform(&mut rng, &mut q);
                         if checker.is_valid(&q, s) {
                             found.extend_from_slice(&q);
@@ -57,13 +61,14 @@ pub fn sample_free(checker: &Checker, n: usize, seed: u64, max_attempts: usize, 
 
 /// UOBPRM: random segments of fixed length (weighted metric); at every free/collision
 /// transition between consecutive resolution samples the colliding sample is kept.
-/// Returns up to `target` obstacle configurations (flat) and the number of segments drawn.
+/// Returns up to `target` obstacle configurations (flat) and the number of segments drawn
+/// (fewer when the progress' cancel flag is set: the caller checks it).
 pub fn sample_obstacle_surface(checker: &Checker, target: usize, segment_length: f64, seed: u64, max_segments: usize, progress: Option<&Progress>) -> (Vec<f64>, usize) {
     let dof = checker.space.dof();
     let mut out = Vec::with_capacity(target * dof);
     let mut segments = 0usize;
     let mut block = 0u64;
-    while out.len() < target * dof && segments < max_segments {
+    while out.len() < target * dof && segments < max_segments && !cancelled(progress) {
         let blocks: Vec<u64> = (block..block + 4).collect();
         block += 4;
         let results: Vec<Vec<f64>> = blocks
@@ -74,6 +79,9 @@ pub fn sample_obstacle_surface(checker: &Checker, target: usize, segment_length:
                     let mut rng = Rng::new(seed, STREAM_UOBPRM + b);
                     let mut found = Vec::new();
                     for _ in 0..BLOCK / 4 {
+                        if cancelled(progress) {
+                            break;
+                        }
                         one_segment(checker, &mut rng, segment_length, s, &mut found);
                     }
                     found

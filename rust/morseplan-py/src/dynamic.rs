@@ -1,12 +1,14 @@
 //! Moving obstacles and recovery planning from Python.
 
 use crate::convert::{array2, iso_to_xyzq};
-use crate::errors::{field_error, guard, IntoPyResult};
+use crate::errors::{field_error, guard, interruptible, IntoPyResult};
 use crate::roadmap::RoadmapCore;
 use crate::scene::{RobotCore, SceneCore};
 use morseplan_core::geometry::Iso;
 use morseplan_core::planning::query::Query;
+use morseplan_core::limits::Limits;
 use morseplan_core::planning::{max_deflection, Plan, PlanParams, Planner, Strategy};
+use morseplan_core::progress::Cancel;
 use morseplan_core::roadmap::Roadmap;
 use morseplan_core::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
 use morseplan_core::spacetime::walks::{random_bodies, Avoid, RandomObstacles};
@@ -22,6 +24,8 @@ use std::sync::Arc;
 #[pyclass(module = "morseplan._core", frozen)]
 pub struct ObstaclesCore {
     pub obstacles: Arc<Obstacles>,
+    /// Fingerprint of the static scene the bodies move in (see SceneCore).
+    pub scene_id: u64,
 }
 
 fn body_space(scene: &SceneCore, model: &RobotModel) -> morseplan_core::space::ConfigSpace {
@@ -29,9 +33,12 @@ fn body_space(scene: &SceneCore, model: &RobotModel) -> morseplan_core::space::C
 }
 
 impl ObstaclesCore {
-    /// `f(body, t)` for every time (outer) and body (inner).
-    fn each_body_at<T>(&self, times: &[f64], f: impl Fn(&MovingBody, f64) -> T) -> Vec<Vec<T>> {
-        times.iter().map(|&t| self.obstacles.bodies.iter().map(|b| f(b, t)).collect()).collect()
+    /// `f(body, t)` for every time (outer) and body (inner); times must be finite.
+    fn each_body_at<T>(&self, py: Python<'_>, times: &[f64], f: impl Fn(&MovingBody, f64) -> T) -> PyResult<Vec<Vec<T>>> {
+        if let Some(i) = times.iter().position(|t| !t.is_finite()) {
+            return Err(field_error(py, ErrorKind::Query, &format!("times[{i}]"), times[i], "a time must be a finite number"));
+        }
+        Ok(times.iter().map(|&t| self.obstacles.bodies.iter().map(|b| f(b, t)).collect()).collect())
     }
 }
 
@@ -55,7 +62,7 @@ impl ObstaclesCore {
             let space = body_space(scene, &model);
             out.push(MovingBody::new(name, model, space, traj).py(py)?);
         }
-        Ok(ObstaclesCore { obstacles: Arc::new(Obstacles { bodies: out }) })
+        Ok(ObstaclesCore { obstacles: Arc::new(Obstacles { bodies: out }), scene_id: scene.fingerprint })
     }
 
     /// The paper's generator: `count` copies of `body` each walking `steps` random edges of a
@@ -63,46 +70,49 @@ impl ObstaclesCore {
     /// is given), back and forth at `speed`. With `avoid`, walks whose body hits the robot at
     /// `avoid` while it could cross one roadmap edge (a radius at `speed`) are redrawn.
     #[staticmethod]
-    #[pyo3(signature = (scene, body, count, seed, speed, steps=30, prm=None, prm_samples=2000, avoid=None, robot=None))]
+    #[pyo3(signature = (scene, body, count, seed, speed=None, steps=None, prm=None, prm_samples=None, avoid=None, robot=None))]
     #[allow(clippy::too_many_arguments)]
     fn random(
         py: Python<'_>,
         scene: &SceneCore,
         body: &RobotCore,
-        count: i64,
-        seed: i64,
-        speed: f64,
-        steps: i64,
+        count: u64,
+        seed: u64,
+        speed: Option<f64>,
+        steps: Option<u64>,
         prm: Option<&RoadmapCore>,
-        prm_samples: i64,
+        prm_samples: Option<u64>,
         avoid: Option<Vec<f64>>,
         robot: Option<&RoadmapCore>,
     ) -> PyResult<ObstaclesCore> {
-        if count < 0 {
-            return Err(field_error(py, ErrorKind::Obstacle, "obstacles", count, "the number of moving obstacles must be >= 0"));
-        }
-        if !(speed.is_finite() && speed > 0.0) {
-            return Err(field_error(py, ErrorKind::Obstacle, "speed", speed, "must be a finite number > 0"));
-        }
-        if steps <= 0 || prm_samples <= 0 || seed < 0 {
-            return Err(field_error(py, ErrorKind::Obstacle, "steps/prm_samples/seed", format!("{steps}/{prm_samples}/{seed}"), "must be > 0 (seed >= 0)"));
-        }
-        let p = RandomObstacles { count: count as usize, seed: seed as u64, speed, steps: steps as usize, prm_samples: prm_samples as usize };
-        let avoid = match (robot, avoid.as_deref()) {
-            (Some(r), Some(q)) => Some((r.rm.clone(), q.to_vec())),
+        let speed = speed.unwrap_or(RandomObstacles::DEFAULT_SPEED);
+        // The roadmaps given set the limits of the body's own roadmap and of the walks.
+        let limits = robot.or(prm).map_or_else(Limits::default, |r| r.rm.params.limits);
+        let cancel = Cancel::new();
+        let p = RandomObstacles {
+            count: count as usize,
+            seed,
+            speed,
+            steps: steps.map_or(RandomObstacles::DEFAULT_STEPS, |s| s as usize),
+            prm_samples: prm_samples.map_or(RandomObstacles::DEFAULT_PRM_SAMPLES, |s| s as usize),
+            limits,
+            cancel: cancel.clone(),
+        };
+        let avoid = match (robot, avoid) {
+            (Some(r), Some(q)) => Some((r.rm.clone(), q)),
+            (None, Some(_)) => return Err(field_error(py, ErrorKind::Obstacle, "avoid", "given without robot", "avoid needs the robot's roadmap (robot=) to check the start against")),
             _ => None,
         };
         let prm = prm.map(|r| r.rm.clone());
         let (world, model) = (scene.world.clone(), body.robot.clone());
         guard(py, || {
-            let bodies = py
-                .detach(|| {
-                    // Keep the start clear while the robot crosses its first edge (a radius at its speed).
-                    let avoid = avoid.as_ref().map(|(rm, q)| Avoid { checker: &rm.checker, start: q, horizon: rm.complex.radius / speed });
-                    random_bodies(&world, &model, &p, prm.as_deref(), avoid.as_ref())
-                })
-                .py(py)?;
-            Ok(ObstaclesCore { obstacles: Arc::new(Obstacles { bodies }) })
+            let bodies = interruptible(py, &cancel, || {
+                // Keep the start clear while the robot crosses its first edge (a radius at its speed).
+                let avoid = avoid.as_ref().map(|(rm, q)| Avoid { checker: &rm.checker, start: q, horizon: rm.complex.radius / speed });
+                random_bodies(&world, &model, &p, prm.as_deref(), avoid.as_ref())
+            })?
+            .py(py)?;
+            Ok(ObstaclesCore { obstacles: Arc::new(Obstacles { bodies }), scene_id: scene.fingerprint })
         })
     }
 
@@ -119,26 +129,22 @@ impl ObstaclesCore {
             .bodies
             .iter()
             .map(|b| {
-                let rep = match b.traj.repeat {
-                    Repeat::Hold => "hold",
-                    Repeat::PingPong => "pingpong",
-                    Repeat::Loop => "loop",
-                };
+                let rep = b.traj.repeat.name();
                 Ok((array2(py, b.traj.configs.clone(), b.traj.dof)?, PyArray1::from_vec(py, b.traj.times.clone()), rep))
             })
             .collect()
     }
     /// Configuration of each body at each time: (len(times), bodies) list of lists.
-    fn configs_at(&self, times: Vec<f64>) -> Vec<Vec<Vec<f64>>> {
-        self.each_body_at(&times, |b, t| {
+    fn configs_at(&self, py: Python<'_>, times: Vec<f64>) -> PyResult<Vec<Vec<Vec<f64>>>> {
+        self.each_body_at(py, &times, |b, t| {
             let mut q = vec![0.0; b.model.dof()];
             b.traj.config_at(&b.space, t, &mut q);
             q
         })
     }
     /// World pose [x, y, z, qw, qx, qy, qz] of every link of every body at each time.
-    fn link_poses_at(&self, times: Vec<f64>) -> Vec<Vec<Vec<[f64; 7]>>> {
-        self.each_body_at(&times, |b, t| {
+    fn link_poses_at(&self, py: Python<'_>, times: Vec<f64>) -> PyResult<Vec<Vec<Vec<[f64; 7]>>>> {
+        self.each_body_at(py, &times, |b, t| {
             let mut q = vec![0.0; b.model.dof()];
             let mut poses = vec![Iso::identity(); b.model.links.len()];
             b.poses_at(t, &mut q, &mut poses);
@@ -153,14 +159,15 @@ impl ObstaclesCore {
 pub struct QueryCore {
     rm: Arc<Roadmap>,
     q: Query,
+    scene_id: u64,
 }
 
 impl RoadmapCore {
     pub fn prepare(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, p: DiverseParams) -> PyResult<QueryCore> {
         let rm = self.rm.clone();
         guard(py, || {
-            let q = py.detach(|| Query::prepare(&rm, &start, &goal, &p)).py(py)?;
-            Ok(QueryCore { rm, q })
+            let q = interruptible(py, &p.cancel, || Query::prepare(&rm, &start, &goal, &p))?.py(py)?;
+            Ok(QueryCore { rm, q, scene_id: self.scene_id })
         })
     }
 }
@@ -204,28 +211,64 @@ impl QueryCore {
 
     /// Plan among moving obstacles: planner "t2" (Algorithms 1 and 2), "t1" (traffic density
     /// baseline) or "replan" (space-time search over the whole roadmap).
-    #[pyo3(signature = (obstacles, planner="t2", speed=1.0, fallback=true, labels_per_node=3, max_expansions=200_000, early_stop=true, deflect_labels=1, deflect_budget=2000))]
+    #[pyo3(signature = (obstacles, planner=None, speed=None, fallback=None, labels_per_node=None, max_expansions=None, early_stop=None, deflect_labels=None, deflect_budget=None))]
     #[allow(clippy::too_many_arguments)]
-    fn plan<'py>(&self, py: Python<'py>, obstacles: &ObstaclesCore, planner: &str, speed: f64, fallback: bool, labels_per_node: i64, max_expansions: i64, early_stop: bool, deflect_labels: i64, deflect_budget: i64) -> PyResult<Bound<'py, PyDict>> {
-        let kind = Planner::parse(planner).py(py)?;
-        if !(speed.is_finite() && speed > 0.0) {
-            return Err(field_error(py, ErrorKind::Config, "speed", speed, "must be a finite number > 0"));
+    fn plan<'py>(
+        &self,
+        py: Python<'py>,
+        obstacles: &ObstaclesCore,
+        planner: Option<&str>,
+        speed: Option<f64>,
+        fallback: Option<bool>,
+        labels_per_node: Option<u64>,
+        max_expansions: Option<u64>,
+        early_stop: Option<bool>,
+        deflect_labels: Option<u64>,
+        deflect_budget: Option<u64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
+        if obstacles.scene_id != self.scene_id {
+            return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's: draw them on this roadmap (MovingObstacles.random(roadmap, ...)) or on its scene"));
         }
-        for (name, v) in [("labels_per_node", labels_per_node), ("max_expansions", max_expansions), ("deflect_labels", deflect_labels), ("deflect_budget", deflect_budget)] {
-            if v <= 0 {
-                return Err(field_error(py, ErrorKind::Config, name, v, "must be > 0"));
-            }
-        }
-        if labels_per_node > 255 || deflect_labels > 255 {
-            return Err(field_error(py, ErrorKind::Config, "labels_per_node", labels_per_node.max(deflect_labels), "must be <= 255"));
-        }
-        let params = PlanParams { speed, fallback, labels_per_node: labels_per_node as usize, deflect_labels: deflect_labels as usize, deflect_budget: deflect_budget as usize, max_expansions: max_expansions as usize, early_stop };
+        let params = plan_params(py, speed, fallback, labels_per_node, max_expansions, early_stop, deflect_labels, deflect_budget)?;
         let obs = obstacles.obstacles.clone();
         guard(py, || {
-            let (plan, elapsed) = py.detach(|| self.q.plan(&self.rm, &obs, kind, &params));
-            self.plan_dict(py, &plan, elapsed, kind, speed)
+            let (plan, elapsed) = interruptible(py, &params.cancel, || self.q.plan(&self.rm, &obs, kind, &params))?.py(py)?;
+            self.plan_dict(py, &plan, elapsed, kind, params.speed)
         })
     }
+}
+
+/// Planning parameters from optional arguments (the core's defaults for the others).
+#[allow(clippy::too_many_arguments)]
+fn plan_params(py: Python<'_>, speed: Option<f64>, fallback: Option<bool>, labels_per_node: Option<u64>, max_expansions: Option<u64>, early_stop: Option<bool>, deflect_labels: Option<u64>, deflect_budget: Option<u64>) -> PyResult<PlanParams> {
+    let d = PlanParams::default();
+    let speed = speed.unwrap_or(d.speed);
+    if !(speed.is_finite() && speed > 0.0) {
+        return Err(field_error(py, ErrorKind::Config, "speed", speed, "must be a finite number > 0"));
+    }
+    let mut counts = [("labels_per_node", labels_per_node, d.labels_per_node), ("max_expansions", max_expansions, d.max_expansions), ("deflect_labels", deflect_labels, d.deflect_labels), ("deflect_budget", deflect_budget, d.deflect_budget)].map(|(name, v, default)| (name, v.map_or(default as u64, |x| x)));
+    for (name, v) in &mut counts {
+        if *v == 0 {
+            return Err(field_error(py, ErrorKind::Config, name, 0, "must be > 0"));
+        }
+        if name.ends_with("labels") || name.starts_with("labels") {
+            if *v > 255 {
+                return Err(field_error(py, ErrorKind::Config, name, *v, "must be <= 255"));
+            }
+        }
+    }
+    let [l, m, dl, db] = counts.map(|(_, v)| usize::try_from(v).unwrap_or(usize::MAX));
+    Ok(PlanParams {
+        speed,
+        fallback: fallback.unwrap_or(d.fallback),
+        labels_per_node: l,
+        max_expansions: m,
+        deflect_labels: dl,
+        deflect_budget: db,
+        early_stop: early_stop.unwrap_or(d.early_stop),
+        cancel: Cancel::new(),
+    })
 }
 
 impl QueryCore {

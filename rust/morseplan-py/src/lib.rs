@@ -7,7 +7,75 @@ mod errors;
 mod roadmap;
 mod scene;
 
+use morseplan_core::limits::Limits;
+use morseplan_core::planning::{PlanParams, Planner};
+use morseplan_core::robot::{BaseKind, JointKind};
+use morseplan_core::spacetime::walks::RandomObstacles;
+use morseplan_core::spacetime::Repeat;
+use morseplan_core::topology::diverse::{Ranking, DEFAULT_K, SEARCHES_PER_PATH};
+use morseplan_core::ErrorKind;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// The canonical name of `name` among the core's names of `kind` ("planner", "repeat", "base",
+/// "joint", "ranking"), aliases included; the typed error of the core's own parser otherwise.
+#[pyfunction]
+fn canonical_name(py: Python<'_>, kind: &str, name: &str) -> PyResult<&'static str> {
+    use errors::IntoPyResult;
+    match kind {
+        "planner" => Ok(Planner::parse(name).py(py)?.name()),
+        "repeat" => Ok(Repeat::parse(name).py(py)?.name()),
+        "base" => Ok(BaseKind::parse(name).py(py)?.name()),
+        "joint" => Ok(JointKind::parse(name).py(py)?.name()),
+        "ranking" => Ok(Ranking::parse(name, 0.0).py(py)?.name()),
+        _ => Err(errors::field_error(py, ErrorKind::Config, "kind", kind, "valid: planner, repeat, base, joint, ranking")),
+    }
+}
+
+/// The core's names and defaults, exported so that Python never copies them.
+fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("PLANNERS", Planner::ALL.map(|p| p.name()))?;
+    m.add("REPEATS", Repeat::ALL.map(|r| r.name()))?;
+    m.add("REPEAT_ALIASES", PyDict::from_sequence(&Repeat::ALIASES.map(|(a, r)| (a, r.name())).into_pyobject(py)?.into_any())?)?;
+    let bases = PyDict::new(py);
+    for b in BaseKind::ALL {
+        bases.set_item(b.name(), b.dof())?;
+    }
+    m.add("BASES", bases)?;
+    m.add("BASE_ALIASES", PyDict::from_sequence(&BaseKind::ALIASES.map(|(a, b)| (a, b.name())).into_pyobject(py)?.into_any())?)?;
+    m.add("JOINT_TYPES", JointKind::ALL.map(|j| j.name()))?;
+    m.add("RANKINGS", Ranking::NAMES)?;
+    let d = PlanParams::default();
+    let plan = PyDict::new(py);
+    plan.set_item("planner", Planner::ALL[0].name())?;
+    plan.set_item("speed", d.speed)?;
+    plan.set_item("fallback", d.fallback)?;
+    plan.set_item("labels_per_node", d.labels_per_node)?;
+    plan.set_item("max_expansions", d.max_expansions)?;
+    plan.set_item("early_stop", d.early_stop)?;
+    plan.set_item("deflect_labels", d.deflect_labels)?;
+    plan.set_item("deflect_budget", d.deflect_budget)?;
+    m.add("PLAN_DEFAULTS", plan)?;
+    let diverse = PyDict::new(py);
+    diverse.set_item("k", DEFAULT_K)?;
+    diverse.set_item("ranking", Ranking::NAMES[0])?;
+    diverse.set_item("tolerance", Ranking::DEFAULT_TOLERANCE)?;
+    diverse.set_item("searches_per_path", SEARCHES_PER_PATH)?;
+    m.add("DIVERSE_DEFAULTS", diverse)?;
+    let obstacles = PyDict::new(py);
+    obstacles.set_item("speed", RandomObstacles::DEFAULT_SPEED)?;
+    obstacles.set_item("steps", RandomObstacles::DEFAULT_STEPS)?;
+    obstacles.set_item("prm_samples", RandomObstacles::DEFAULT_PRM_SAMPLES)?;
+    m.add("OBSTACLE_DEFAULTS", obstacles)?;
+    let l = Limits::default();
+    let limits = PyDict::new(py);
+    limits.set_item("max_memory_bytes", l.max_memory_bytes)?;
+    limits.set_item("max_steps_per_edge", l.max_steps_per_edge)?;
+    m.add("LIMIT_DEFAULTS", limits)?;
+    m.add("DEFAULT_SAMPLES", morseplan_core::roadmap::DEFAULT_SAMPLES)?;
+    Ok(())
+}
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -20,6 +88,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<dynamic::ObstaclesCore>()?;
     m.add_class::<dynamic::QueryCore>()?;
     m.add_function(wrap_pyfunction!(scene::convex_hull, m)?)?;
+    m.add_function(wrap_pyfunction!(canonical_name, m)?)?;
+    add_names_and_defaults(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

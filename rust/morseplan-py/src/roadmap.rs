@@ -1,11 +1,12 @@
 //! The roadmap and its topology, seen from Python. Long calls release the GIL.
 
 use crate::convert::{array2, array2_u32};
-use crate::errors::{field_error, guard, IntoPyResult};
+use crate::errors::{field_error, guard, interruptible, IntoPyResult};
 use crate::scene::{RobotCore, SceneCore};
 use morseplan_core::collision::Checker;
-use morseplan_core::topology::diverse::{DiverseParams, Ranking};
-use morseplan_core::error::CoreError;
+use morseplan_core::topology::diverse::{DiverseParams, Ranking, SEARCHES_PER_PATH};
+use morseplan_core::limits::Limits;
+use morseplan_core::progress::{Cancel, Progress};
 use morseplan_core::roadmap::{BuildParams, Roadmap};
 use morseplan_core::robot::{default_position_resolution, DEFAULT_ANGULAR_RESOLUTION};
 use morseplan_core::graph::search::{GraphPath, Overlay, SearchWs, NONE};
@@ -26,7 +27,11 @@ pub struct ProgressCore {
 impl ProgressCore {
     #[new]
     fn new() -> Self {
-        ProgressCore { inner: Arc::new(Default::default()) }
+        ProgressCore { inner: Arc::new(Progress::cancellable(Cancel::new())) }
+    }
+    /// Ask the call reporting here to stop (it then raises KeyboardInterrupt).
+    fn cancel(&self) {
+        self.inner.cancel.set();
     }
     /// (stage index, stage name, done, total).
     fn read(&self) -> (usize, &'static str, u64, u64) {
@@ -40,6 +45,8 @@ pub struct RoadmapCore {
     pub rm: Arc<Roadmap>,
     /// Search workspaces reused across queries (one per concurrent caller).
     pool: Mutex<Vec<SearchWs>>,
+    /// Fingerprint of the static scene it was built on (see SceneCore).
+    pub scene_id: u64,
 }
 
 fn i64_ids(v: &[u32]) -> Vec<i64> {
@@ -47,8 +54,8 @@ fn i64_ids(v: &[u32]) -> Vec<i64> {
 }
 
 impl RoadmapCore {
-    pub fn new(rm: Arc<Roadmap>) -> Self {
-        RoadmapCore { rm, pool: Mutex::new(Vec::new()) }
+    pub fn new(rm: Arc<Roadmap>, scene_id: u64) -> Self {
+        RoadmapCore { rm, pool: Mutex::new(Vec::new()), scene_id }
     }
 
     /// Run `f` with a pooled search workspace (call without the GIL).
@@ -83,38 +90,29 @@ impl RoadmapCore {
     /// overrides the metric weights.
     #[staticmethod]
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (scene, robot, samples, seed, radius=None, neighbours=None, resolution=None, weights=None, topology=true, omega=None, critical_radius=None, obstacle_points=None, segment_length=None, progress=None))]
+    #[pyo3(signature = (scene, robot, samples, seed, radius=None, neighbours=None, resolution=None, weights=None, topology=true, omega=None, critical_radius=None, obstacle_points=None, segment_length=None, progress=None, max_memory_bytes=None, max_steps_per_edge=None))]
     fn build(
         py: Python<'_>,
         scene: &SceneCore,
         robot: &RobotCore,
-        samples: i64,
-        seed: i64,
+        samples: u64,
+        seed: u64,
         radius: Option<f64>,
-        neighbours: Option<i64>,
+        neighbours: Option<u64>,
         resolution: Option<(f64, f64)>,
         weights: Option<Vec<f64>>,
         topology: bool,
         omega: Option<f64>,
         critical_radius: Option<f64>,
-        obstacle_points: Option<i64>,
+        obstacle_points: Option<u64>,
         segment_length: Option<f64>,
         progress: Option<&ProgressCore>,
+        max_memory_bytes: Option<u64>,
+        max_steps_per_edge: Option<u64>,
     ) -> PyResult<RoadmapCore> {
-        if samples <= 0 {
-            return Err(field_error(py, ErrorKind::Config, "samples", samples, "must be > 0"));
-        }
-        if seed < 0 {
-            return Err(field_error(py, ErrorKind::Config, "seed", seed, "must be >= 0"));
-        }
-        if let Some(k) = neighbours {
-            if k <= 0 {
-                return Err(field_error(py, ErrorKind::Config, "neighbours", k, "must be > 0"));
-            }
-        }
-        if let Some(m) = obstacle_points {
-            if m <= 0 {
-                return Err(field_error(py, ErrorKind::Config, "obstacle_points", m, "must be > 0"));
+        for (name, v) in [("samples", Some(samples)), ("neighbours", neighbours), ("obstacle_points", obstacle_points)] {
+            if v == Some(0) {
+                return Err(field_error(py, ErrorKind::Config, name, 0, "must be > 0"));
             }
         }
         let world = scene.world.clone();
@@ -129,7 +127,7 @@ impl RoadmapCore {
         }
         space.validate().py(py)?;
         let checker = Arc::new(Checker::new(world, model, space));
-        let mut p = BuildParams::new(samples as usize, seed as u64);
+        let mut p = BuildParams::new(samples as usize, seed);
         p.radius = radius;
         p.neighbours = neighbours.map(|k| k as usize);
         p.topology = topology;
@@ -137,9 +135,13 @@ impl RoadmapCore {
         p.critical_radius = critical_radius;
         p.obstacle_points = obstacle_points.map(|m| m as usize);
         p.segment_length = segment_length;
-        p.progress = progress.map(|x| x.inner.clone());
-        let rm = guard(py, || py.detach(|| Roadmap::build(checker, &p)).py(py))?;
-        Ok(RoadmapCore::new(Arc::new(rm)))
+        let defaults = Limits::default();
+        p.limits = Limits { max_memory_bytes: max_memory_bytes.unwrap_or(defaults.max_memory_bytes), max_steps_per_edge: max_steps_per_edge.unwrap_or(defaults.max_steps_per_edge) };
+        let progress = progress.map_or_else(|| Arc::new(Progress::cancellable(Cancel::new())), |x| x.inner.clone());
+        let cancel = progress.cancel.clone();
+        p.progress = Some(progress);
+        let rm = guard(py, || interruptible(py, &cancel, || Roadmap::build(checker, &p))?.py(py))?;
+        Ok(RoadmapCore::new(Arc::new(rm), scene.fingerprint))
     }
 
     #[getter]
@@ -223,6 +225,11 @@ impl RoadmapCore {
     fn motion_valid(&self, py: Python<'_>, a: Vec<f64>, b: Vec<f64>) -> PyResult<bool> {
         self.rm.checker.space.check_config("a", &a).py(py)?;
         self.rm.checker.space.check_config("b", &b).py(py)?;
+        let limits = &self.rm.params.limits;
+        if !limits.motion_allowed(&self.rm.checker.space, &a, &b) {
+            let steps = self.rm.checker.space.steps(&a, &b);
+            return Err(field_error(py, ErrorKind::Config, "b", format!("{steps} steps from a"), &format!("the motion takes more resolution steps than the roadmap's limit of {} (max_steps_per_edge of Roadmap.build)", limits.max_steps_per_edge)));
+        }
         let mut s = self.rm.checker.scratch();
         Ok(py.detach(|| self.rm.checker.motion_valid(&a, &b, true, &mut s)))
     }
@@ -242,7 +249,14 @@ impl RoadmapCore {
             return Err(field_error(py, ErrorKind::Query, "waypoints", format!("shape {:?}", w.shape()), &format!("must be (n, {dof})")));
         }
         let flat: Vec<f64> = w.iter().copied().collect();
-        let (dense, arc) = self.rm.checker.space.densify(&flat);
+        let space = &self.rm.checker.space;
+        if let Some(i) = flat.iter().position(|x| !x.is_finite()) {
+            return Err(field_error(py, ErrorKind::Query, &format!("waypoints[{}]", i / dof.max(1)), flat[i], "must be finite"));
+        }
+        let steps: f64 = flat.chunks(dof.max(1)).collect::<Vec<_>>().windows(2).map(|w| space.steps(w[0], w[1]) as f64).sum();
+        let bytes = (steps + 1.0) * (dof as f64 + 1.0) * 8.0;
+        self.rm.params.limits.check_memory("waypoints", format!("{} waypoints", w.shape()[0]), bytes, &format!("{steps:.0} resolution samples")).py(py)?;
+        let (dense, arc) = py.detach(|| space.densify(&flat));
         Ok((array2(py, dense, dof)?, PyArray1::from_vec(py, arc)))
     }
 
@@ -271,19 +285,27 @@ impl RoadmapCore {
 
     /// Ranked diverse paths: a list of dicts with configs, vertices, length, signature,
     /// rank_scores; plus the number of searches and the failure reason if none.
-    #[pyo3(signature = (start, goal, k=10, ranking="paper", tolerance=0.02, max_searches=None, defer_variants=true))]
+    #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, max_searches=None, defer_variants=true))]
     #[allow(clippy::too_many_arguments)]
-    fn diverse_paths<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>, k: i64, ranking: &str, tolerance: f64, max_searches: Option<i64>, defer_variants: bool) -> PyResult<Bound<'py, PyDict>> {
-        guard(py, || {
-            if k <= 0 {
-                return Err(field_error(py, ErrorKind::Config, "k", k, "must be > 0"));
+    fn diverse_paths<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>, k: Option<u64>, ranking: Option<&str>, tolerance: Option<f64>, max_searches: Option<u64>, defer_variants: bool) -> PyResult<Bound<'py, PyDict>> {
+        let mut p = diverse_params(py, k, ranking, tolerance, defer_variants)?;
+        if let Some(m) = max_searches {
+            if m == 0 {
+                return Err(field_error(py, ErrorKind::Config, "max_searches", 0, "must be > 0"));
             }
-            let ranking = parse_ranking(ranking, tolerance).py(py)?;
-            let p = DiverseParams { k: k as usize, max_searches: max_searches.map(|m| m.max(1) as usize).unwrap_or(25 * k as usize), ranking, defer_variants };
+            p.max_searches = m as usize;
+        }
+        let cancel = p.cancel.clone();
+        guard(py, || {
             let rm = self.rm.clone();
-            let ov = py.detach(|| rm.overlay(&start, &goal)).py(py)?;
+            let found = interruptible(py, &cancel, || -> Result<_, morseplan_core::CoreError> {
+                let ov = rm.overlay(&start, &goal)?;
+                let set = self.with_ws(|ws| rm.diverse_or_why(&ov, &p, ws))?;
+                Ok((ov, set))
+            })?;
+            let (ov, set) = found.py(py)?;
             let out = PyDict::new(py);
-            let set = match py.detach(|| self.with_ws(|ws| rm.diverse_or_why(&ov, &p, ws))).py(py)? {
+            let set = match set {
                 Ok(set) => set,
                 Err(why) => {
                     out.set_item("paths", Vec::<Bound<PyDict>>::new())?;
@@ -314,14 +336,9 @@ impl RoadmapCore {
     }
 
     /// Connect a query and compute its ranked diverse paths (the static part of planning).
-    #[pyo3(signature = (start, goal, k=10, ranking="paper", tolerance=0.02, defer_variants=true))]
-    fn prepare_query(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, k: i64, ranking: &str, tolerance: f64, defer_variants: bool) -> PyResult<crate::dynamic::QueryCore> {
-        if k <= 0 {
-            return Err(field_error(py, ErrorKind::Config, "k", k, "must be > 0"));
-        }
-        let mut p = DiverseParams::new(k as usize);
-        p.ranking = parse_ranking(ranking, tolerance).py(py)?;
-        p.defer_variants = defer_variants;
+    #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, defer_variants=true))]
+    fn prepare_query(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, k: Option<u64>, ranking: Option<&str>, tolerance: Option<f64>, defer_variants: bool) -> PyResult<crate::dynamic::QueryCore> {
+        let p = diverse_params(py, k, ranking, tolerance, defer_variants)?;
         self.prepare(py, start, goal, p)
     }
 
@@ -373,15 +390,16 @@ impl RoadmapCore {
     }
 }
 
-pub fn parse_ranking(name: &str, tolerance: f64) -> Result<Ranking, CoreError> {
-    match name {
-        "paper" => {
-            if !(tolerance.is_finite() && tolerance >= 0.0) {
-                return Err(CoreError::config("tolerance", tolerance, "must be finite and >= 0"));
-            }
-            Ok(Ranking::Paper { tolerance })
-        }
-        "vertex_count" => Ok(Ranking::VertexCount),
-        _ => Err(CoreError::config("ranking", name, "unknown ranking (valid: paper, vertex_count)")),
+/// Diverse-path parameters from optional arguments (the core's defaults for the others).
+fn diverse_params(py: Python<'_>, k: Option<u64>, ranking: Option<&str>, tolerance: Option<f64>, defer_variants: bool) -> PyResult<DiverseParams> {
+    let k = k.map_or(morseplan_core::topology::diverse::DEFAULT_K, |k| k as usize);
+    if k == 0 {
+        return Err(field_error(py, ErrorKind::Config, "k", 0, "must be > 0"));
     }
+    let mut p = DiverseParams::new(k);
+    p.max_searches = k.saturating_mul(SEARCHES_PER_PATH);
+    p.ranking = Ranking::parse(ranking.unwrap_or(Ranking::NAMES[0]), tolerance.unwrap_or(Ranking::DEFAULT_TOLERANCE)).py(py)?;
+    p.defer_variants = defer_variants;
+    p.cancel = Cancel::new();
+    Ok(p)
 }

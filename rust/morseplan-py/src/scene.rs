@@ -11,6 +11,8 @@ use nalgebra::{Point3, Unit};
 use numpy::{PyArrayMethods, PyReadonlyArray2};
 use parry3d_f64::bounding_volume::Aabb;
 use pyo3::prelude::*;
+use std::collections::hash_map::DefaultHasher;
+use std::hash::{Hash, Hasher};
 use std::sync::Arc;
 
 fn primitive(py: Python<'_>, kind: ErrorKind, field: &str, shape: &str, dims: &[f64], pose: Iso) -> PyResult<Piece> {
@@ -46,11 +48,26 @@ fn primitive(py: Python<'_>, kind: ErrorKind, field: &str, shape: &str, dims: &[
     })
 }
 
-/// Collects static obstacles; `build()` freezes them into a `SceneCore`.
+/// Collects static obstacles; `build()` freezes them into a `SceneCore` (once: a builder that
+/// has built refuses further use with SceneError rather than build an empty scene).
 #[pyclass(module = "morseplan._core")]
 pub struct SceneBuilder {
     bounds: Aabb,
     obstacles: Vec<(String, Iso, Vec<Piece>)>,
+    /// Hash of every obstacle given (names, shapes, dimensions, mesh data, poses): the scene's
+    /// fingerprint, which moving obstacles and roadmaps compare.
+    hasher: DefaultHasher,
+    built: bool,
+}
+
+fn hash_floats(h: &mut DefaultHasher, xs: impl IntoIterator<Item = f64>) {
+    for x in xs {
+        x.to_bits().hash(h);
+    }
+}
+
+fn hash_pose(h: &mut DefaultHasher, pose: &PyReadonlyArray2<f64>) {
+    hash_floats(h, pose.as_array().iter().copied());
 }
 
 #[pymethods]
@@ -62,32 +79,52 @@ impl SceneBuilder {
         if (0..3).any(|k| lo[k] > hi[k]) {
             return Err(field_error(py, ErrorKind::Scene, "bounds", format!("{lower:?} .. {upper:?}"), "lower must be <= upper on every axis"));
         }
-        Ok(SceneBuilder { bounds: Aabb::new(Point3::from(lo), Point3::from(hi)), obstacles: Vec::new() })
+        Ok(SceneBuilder { bounds: Aabb::new(Point3::from(lo), Point3::from(hi)), obstacles: Vec::new(), hasher: DefaultHasher::new(), built: false })
     }
 
     /// Add a primitive obstacle: shape in {box (size x, y, z), sphere (r), cylinder (r, length),
     /// capsule (r, length)}; cylinders and capsules run along the local z axis.
     fn add_primitive(&mut self, py: Python<'_>, name: String, shape: &str, dims: Vec<f64>, pose: PyReadonlyArray2<f64>) -> PyResult<()> {
+        self.unbuilt(py)?;
         let field = format!("obstacle '{name}'");
-        let pose = iso_from(py, ErrorKind::Scene, &format!("{field}.pose"), &pose)?;
+        let iso = iso_from(py, ErrorKind::Scene, &format!("{field}.pose"), &pose)?;
         let piece = primitive(py, ErrorKind::Scene, &field, shape, &dims, Iso::identity())?;
-        self.obstacles.push((name, pose, vec![piece]));
+        (&name, shape).hash(&mut self.hasher);
+        hash_floats(&mut self.hasher, dims.iter().copied());
+        hash_pose(&mut self.hasher, &pose);
+        self.obstacles.push((name, iso, vec![piece]));
         Ok(())
     }
 
     fn add_mesh(&mut self, py: Python<'_>, name: String, vertices: PyReadonlyArray2<f64>, faces: PyReadonlyArray2<i64>, pose: PyReadonlyArray2<f64>) -> PyResult<()> {
+        self.unbuilt(py)?;
         let field = format!("obstacle '{name}'");
-        let pose = iso_from(py, ErrorKind::Scene, &format!("{field}.pose"), &pose)?;
+        let iso = iso_from(py, ErrorKind::Scene, &format!("{field}.pose"), &pose)?;
         let (v, f) = mesh_arrays(py, ErrorKind::Scene, &field, &vertices, &faces)?;
         let pieces = guard(py, || Piece::from_mesh(&field, &v, &f, Iso::identity()).py(py))?;
-        self.obstacles.push((name, pose, pieces));
+        (&name, "mesh").hash(&mut self.hasher);
+        hash_floats(&mut self.hasher, v.iter().flatten().copied());
+        f.hash(&mut self.hasher);
+        hash_pose(&mut self.hasher, &pose);
+        self.obstacles.push((name, iso, pieces));
         Ok(())
     }
 
-    fn build(&mut self) -> SceneCore {
+    fn build(&mut self, py: Python<'_>) -> PyResult<SceneCore> {
+        self.unbuilt(py)?;
+        self.built = true;
         let obstacles = std::mem::take(&mut self.obstacles);
         let count = obstacles.len();
-        SceneCore { world: Arc::new(World::new(self.bounds, obstacles)), count }
+        Ok(SceneCore { world: Arc::new(World::new(self.bounds, obstacles)), count, fingerprint: self.hasher.finish() })
+    }
+}
+
+impl SceneBuilder {
+    fn unbuilt(&self, py: Python<'_>) -> PyResult<()> {
+        if self.built {
+            return Err(field_error(py, ErrorKind::Scene, "SceneBuilder", "already built", "build() was called: a builder builds one scene; start a new SceneBuilder"));
+        }
+        Ok(())
     }
 }
 
@@ -95,6 +132,9 @@ impl SceneBuilder {
 pub struct SceneCore {
     pub world: Arc<World>,
     count: usize,
+    /// Hash of the static obstacles (not of the bounds: a scene narrowed to where moving
+    /// bodies may go is the same scene).
+    pub fingerprint: u64,
 }
 
 #[pymethods]
@@ -111,6 +151,11 @@ impl SceneCore {
     /// Kinds of the pieces: "box", "sphere", "cylinder", "capsule", "convex" or "mesh".
     fn piece_kinds(&self) -> Vec<&'static str> {
         self.world.pieces.iter().map(|p| solid_kind(&p.solid)).collect()
+    }
+    /// Hash of the static obstacles (equal for scenes with the same obstacles).
+    #[getter]
+    fn fingerprint(&self) -> u64 {
+        self.fingerprint
     }
     #[getter]
     fn bounds(&self) -> ([f64; 3], [f64; 3]) {
@@ -152,6 +197,7 @@ pub struct RobotBuilder {
     links: Vec<(String, Vec<Piece>)>,
     joints: Vec<PendingJoint>,
     ignore: Vec<(usize, usize)>,
+    built: bool,
 }
 
 #[pymethods]
@@ -160,15 +206,17 @@ impl RobotBuilder {
     fn new(py: Python<'_>, name: String, base: &str, base_pose: PyReadonlyArray2<f64>) -> PyResult<Self> {
         let base = BaseKind::parse(base).py(py)?;
         let base_pose = iso_from(py, ErrorKind::Robot, "base_pose", &base_pose)?;
-        Ok(RobotBuilder { name, base, base_pose, links: Vec::new(), joints: Vec::new(), ignore: Vec::new() })
+        Ok(RobotBuilder { name, base, base_pose, links: Vec::new(), joints: Vec::new(), ignore: Vec::new(), built: false })
     }
 
-    fn add_link(&mut self, name: String) -> usize {
+    fn add_link(&mut self, py: Python<'_>, name: String) -> PyResult<usize> {
+        self.unbuilt(py)?;
         self.links.push((name, Vec::new()));
-        self.links.len() - 1
+        Ok(self.links.len() - 1)
     }
 
     fn add_primitive(&mut self, py: Python<'_>, link: usize, shape: &str, dims: Vec<f64>, pose: PyReadonlyArray2<f64>) -> PyResult<()> {
+        self.unbuilt(py)?;
         let field = self.link_field(py, link)?;
         let pose = iso_from(py, ErrorKind::Robot, &format!("{field}.pose"), &pose)?;
         let piece = primitive(py, ErrorKind::Robot, &field, shape, &dims, pose)?;
@@ -177,6 +225,7 @@ impl RobotBuilder {
     }
 
     fn add_mesh(&mut self, py: Python<'_>, link: usize, vertices: PyReadonlyArray2<f64>, faces: PyReadonlyArray2<i64>, pose: PyReadonlyArray2<f64>) -> PyResult<()> {
+        self.unbuilt(py)?;
         let field = self.link_field(py, link)?;
         let pose = iso_from(py, ErrorKind::Robot, &format!("{field}.pose"), &pose)?;
         let (v, f) = mesh_arrays(py, ErrorKind::Robot, &field, &vertices, &faces)?;
@@ -205,6 +254,7 @@ impl RobotBuilder {
         lower: f64,
         upper: f64,
     ) -> PyResult<()> {
+        self.unbuilt(py)?;
         let field = format!("joint '{name}'");
         let kind = JointKind::parse(kind).py(py)?;
         let origin = iso_from(py, ErrorKind::Robot, &format!("{field}.origin"), &origin)?;
@@ -218,11 +268,15 @@ impl RobotBuilder {
     }
 
     /// Exclude a pair of links from self-collision checks (as an SRDF would).
-    fn ignore_pair(&mut self, a: usize, b: usize) {
+    fn ignore_pair(&mut self, py: Python<'_>, a: usize, b: usize) -> PyResult<()> {
+        self.unbuilt(py)?;
         self.ignore.push((a, b));
+        Ok(())
     }
 
     fn build(&mut self, py: Python<'_>) -> PyResult<RobotCore> {
+        self.unbuilt(py)?;
+        self.built = true;
         let links = std::mem::take(&mut self.links).into_iter().map(|(n, p)| Link::new(n, p)).collect();
         let joints = std::mem::take(&mut self.joints)
             .into_iter()
@@ -234,6 +288,13 @@ impl RobotBuilder {
 }
 
 impl RobotBuilder {
+    fn unbuilt(&self, py: Python<'_>) -> PyResult<()> {
+        if self.built {
+            return Err(field_error(py, ErrorKind::Robot, "RobotBuilder", "already built", "build() was called: a builder builds one robot; start a new RobotBuilder"));
+        }
+        Ok(())
+    }
+
     fn link_field(&self, py: Python<'_>, link: usize) -> PyResult<String> {
         match self.links.get(link) {
             Some((name, _)) => Ok(format!("link '{name}'")),
@@ -259,12 +320,7 @@ impl RobotCore {
     }
     #[getter]
     fn base(&self) -> &'static str {
-        match self.robot.base {
-            BaseKind::Fixed => "fixed",
-            BaseKind::Planar2 => "planar2",
-            BaseKind::Planar3 => "planar",
-            BaseKind::Free6 => "free",
-        }
+        self.robot.base.name()
     }
     #[getter]
     fn link_names(&self) -> Vec<String> {

@@ -5,7 +5,7 @@
 
 use crate::collision::Checker;
 use crate::graph::kdtree::KdTree;
-use crate::progress::{report, Progress};
+use crate::progress::{cancelled, report, Progress};
 use rayon::prelude::*;
 
 pub struct Complex {
@@ -42,15 +42,22 @@ impl Complex {
     }
 
     pub fn build_reporting(checker: &Checker, vertices: Vec<f64>, radius: f64, progress: Option<&Progress>) -> Complex {
+        let kdtree = KdTree::new(&checker.space, &vertices);
+        Self::build_with_tree(checker, vertices, kdtree, radius, progress)
+    }
+
+    /// The complex over `vertices` with their kd-tree already built. When the progress' cancel
+    /// flag is set the loops stop early and the result is incomplete: the caller checks the flag.
+    pub fn build_with_tree(checker: &Checker, vertices: Vec<f64>, kdtree: KdTree, radius: f64, progress: Option<&Progress>) -> Complex {
         let dof = checker.space.dof();
         let n = vertices.len() / dof.max(1);
-        let kdtree = KdTree::new(&checker.space, &vertices);
         let vert = |i: usize| &vertices[i * dof..(i + 1) * dof];
         // Candidate pairs (i < j) within the radius, in a deterministic order.
         let cands: Vec<(u32, u32, f64)> = (0..n)
             .into_par_iter()
             .flat_map_iter(|i| {
-                kdtree.within(vert(i), radius).into_iter().filter(move |&(j, _)| (j as usize) > i).map(move |(j, d)| (i as u32, j, d))
+                let near = if cancelled(progress) { Vec::new() } else { kdtree.within(vert(i), radius) };
+                near.into_iter().filter(move |&(j, _)| (j as usize) > i).map(move |(j, d)| (i as u32, j, d))
             })
             .collect();
         report(progress, |x| x.start(2, cands.len() as u64));
@@ -59,6 +66,9 @@ impl Complex {
             .map_init(
                 || checker.scratch(),
                 |s, &(i, j, _)| {
+                    if cancelled(progress) {
+                        return (false, 0);
+                    }
                     let before = s.collision_checks();
                     let ok = checker.motion_valid(vert(i as usize), vert(j as usize), false, s);
                     report(progress, |x| x.add(1));

@@ -38,6 +38,9 @@ impl Problem<'_> {
         let mut out_nodes = vec![cur];
         let mut out_edges = Vec::new();
         for w in keys.windows(2) {
+            if self.cancelled() {
+                return None;
+            }
             let (a, b) = (w[0], w[1]);
             let last = b == nodes.len() - 1;
             let targets: Vec<u32> = if last { vec![nodes[b]] } else { topo.feasible[fc(nodes[b]) as usize].clone() };
@@ -145,6 +148,9 @@ impl Problem<'_> {
         let limit = self.params.deflect_labels.clamp(1, 255) as u8;
         let mut validated = 0usize;
         while let Some(std::cmp::Reverse((_, li))) = heap.pop() {
+            if self.cancelled() {
+                return None;
+            }
             let (v, cost, parent) = (labels[li].node, labels[li].cost, labels[li].parent);
             if settled[v as usize] >= limit {
                 continue;
@@ -161,6 +167,7 @@ impl Problem<'_> {
                 }
             }
             settled[v as usize] += 1;
+            self.count_expansion();
             if is_target.contains(v as usize) {
                 let mut nodes = vec![];
                 let mut edges = vec![];

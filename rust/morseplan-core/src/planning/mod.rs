@@ -13,6 +13,8 @@ mod t1;
 mod t2;
 
 use crate::error::{CoreError, Result};
+use crate::progress::Cancel;
+use std::cell::Cell;
 
 use crate::spacetime::{DynScratch, Obstacles};
 use crate::roadmap::Roadmap;
@@ -38,11 +40,14 @@ pub struct PlanParams {
     pub max_expansions: usize,
     /// Algorithm 1's cost-based early stop (off: scan every diverse path; same cost, slower).
     pub early_stop: bool,
+    /// Polled by every search of the planners: a set flag stops the call (Query::plan then
+    /// returns the "interrupted" error, never a partial plan).
+    pub cancel: Cancel,
 }
 
 impl Default for PlanParams {
     fn default() -> Self {
-        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true }
+        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true, cancel: Cancel::default() }
     }
 }
 
@@ -139,6 +144,8 @@ pub struct Problem<'a> {
     /// Exact static distance of every node to the goal (from diverse-path generation), used as
     /// the heuristic of searches towards the goal; the metric distance otherwise.
     pub to_goal: Option<&'a [f64]>,
+    /// Nodes settled so far by the searches of this call (deflection and space-time search).
+    pub expanded: Cell<u64>,
 }
 
 impl<'a> Problem<'a> {
@@ -155,6 +162,15 @@ impl<'a> Problem<'a> {
     /// invalid segment, if any.
     pub(crate) fn invalid_segment(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> Option<usize> {
         self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.speed, s)
+    }
+
+    /// Count one settled node (the `expansions` metric).
+    pub(crate) fn count_expansion(&self) {
+        self.expanded.set(self.expanded.get() + 1);
+    }
+
+    pub(crate) fn cancelled(&self) -> bool {
+        self.params.cancel.is_set()
     }
 
     pub(crate) fn valid(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> bool {
@@ -174,10 +190,12 @@ impl<'a> Problem<'a> {
             let mut p = Plan::failed(format!("{why} (fallback disabled)"));
             p.tried = tried;
             p.checks = s.checks;
+            p.expansions = self.expanded.get();
             return p;
         }
         let mut p = self.space_time_search(s, ws);
         p.tried = tried;
+        p.expansions = self.expanded.get();
         if p.strategy == Strategy::Failed {
             p.reason = format!("{why}, and the space-time search failed: {}", p.reason);
         }
@@ -196,4 +214,141 @@ pub fn max_deflection(space: &crate::space::ConfigSpace, original: &[f64], defle
     let tree = crate::graph::kdtree::KdTree::new(space, &a);
     let d = space.dof();
     b.chunks(d).map(|q| tree.nearest(q, 1).first().map_or(0.0, |x| x.1)).fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::query::Query;
+    use super::*;
+    use crate::collision::tests::walled_room;
+    use crate::collision::Checker;
+    use crate::geometry::{Iso, V3};
+    use crate::graph::search::GraphPath;
+    use crate::progress::Cancel;
+    use crate::rng::Rng;
+    use crate::roadmap::BuildParams;
+    use crate::robot::{tests::box_link, BaseKind, RobotModel};
+    use crate::spacetime::{MovingBody, Repeat, Trajectory};
+    use crate::topology::diverse::DiverseParams;
+    use std::sync::Arc;
+
+    fn planar_box(hx: f64, hy: f64) -> Arc<RobotModel> {
+        Arc::new(RobotModel::new("box", BaseKind::Planar3, Iso::identity(), vec![box_link("body", hx, hy, 0.5, V3::zeros())], vec![], &[]).unwrap())
+    }
+
+    fn roadmap(robot: Arc<RobotModel>, samples: usize, seed: u64) -> Roadmap {
+        let world = Arc::new(walled_room());
+        let space = robot.space(&world.bounds, 0.02, 0.05);
+        Roadmap::build(Arc::new(Checker::new(world, robot, space)), &BuildParams::new(samples, seed)).unwrap()
+    }
+
+    /// A body on random timed waypoints through free vertices of the roadmap (or parked).
+    fn random_body(rm: &Roadmap, rng: &mut Rng, name: String) -> MovingBody {
+        let model = planar_box(rng.range(0.15, 0.6), rng.range(0.15, 0.6));
+        let space = model.space(&rm.checker.world.bounds, 0.02, 0.05);
+        let n = rm.complex.num_vertices();
+        let count = 1 + rng.below(5);
+        let (mut configs, mut times, mut t) = (Vec::new(), Vec::new(), rng.range(0.0, 3.0));
+        for _ in 0..count {
+            configs.extend_from_slice(rm.complex.vertex(rng.below(n)));
+            times.push(t);
+            t += rng.range(0.5, 8.0);
+        }
+        let repeat = Repeat::ALL[rng.below(3)];
+        MovingBody::new(name, model, space, Trajectory::new(3, configs, times, repeat, "body").unwrap()).unwrap()
+    }
+
+    /// The path a plan returns, checked by both space-time validators and, statically, every
+    /// resolution sample of every edge.
+    fn assert_valid(rm: &Roadmap, q: &Query, obstacles: &Obstacles, plan: &Plan, speed: f64) {
+        let configs = rm.path_configs(&q.ov, &GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost });
+        assert_eq!(&configs[..3], &q.ov.start[..], "a path starts at the start");
+        assert_eq!(&configs[configs.len() - 3..], &q.ov.goal[..], "and ends at the goal");
+        let mut s = obstacles.scratch(&rm.checker);
+        assert_eq!(obstacles.first_invalid_segment(&rm.checker, &configs, 0.0, speed, &mut s), None, "{:?} returned an invalid path", plan.strategy);
+        assert!(obstacles.validate_path(&rm.checker, &configs, 0.0, speed, false, None, &mut s).valid);
+        let mut st = rm.checker.scratch();
+        for w in configs.chunks(3).collect::<Vec<_>>().windows(2) {
+            assert!(rm.checker.motion_valid_brute_force(w[0], w[1], &mut st), "statically invalid edge {:?} -> {:?}", w[0], w[1]);
+        }
+    }
+
+    /// No planner ever returns a path that fails validation, on random problems: random
+    /// roadmaps of the walled room, random start and goal among free samples, random moving
+    /// bodies of random sizes and repeat modes, random speeds.
+    #[test]
+    fn planners_never_return_invalid_paths() {
+        let mut rng = Rng::new(77, 1);
+        let (mut solved, mut deflected_or_fallback) = (0, 0);
+        for seed in 0..3 {
+            let rm = roadmap(planar_box(0.5, 0.25), 700, seed);
+            let n = rm.complex.num_vertices();
+            for _ in 0..6 {
+                let (start, goal) = (rm.complex.vertex(rng.below(n)).to_vec(), rm.complex.vertex(rng.below(n)).to_vec());
+                let q = Query::prepare(&rm, &start, &goal, &DiverseParams::new(6)).unwrap();
+                let count = 1 + rng.below(6);
+                let obstacles = Obstacles { bodies: (0..count).map(|i| random_body(&rm, &mut rng, format!("b{i}"))).collect() };
+                let params = PlanParams { speed: rng.range(0.5, 3.0), ..Default::default() };
+                for planner in Planner::ALL {
+                    let (plan, _) = q.plan(&rm, &obstacles, planner, &params).unwrap();
+                    if plan.strategy == Strategy::Failed {
+                        continue;
+                    }
+                    assert_valid(&rm, &q, &obstacles, &plan, params.speed);
+                    solved += 1;
+                    if matches!(plan.strategy, Strategy::Deflected | Strategy::Fallback) {
+                        deflected_or_fallback += 1;
+                        assert!(plan.expansions > 0, "{:?} by {planner:?} settled nodes: expansions must count them", plan.strategy);
+                    }
+                }
+            }
+        }
+        assert!(solved > 30, "the test needs solved problems, got {solved}");
+        assert!(deflected_or_fallback > 3, "the test needs repairs, got {deflected_or_fallback}");
+    }
+
+    /// T1's traffic estimate looks at a few hundred configurations of a path: a small parked
+    /// body between two of them has density 0 but blocks the path. T1 must still refuse it.
+    #[test]
+    fn t1_validates_paths_whose_traffic_estimate_is_zero() {
+        // A robot thin along its motion (y): one resolution sample of the path touches the body.
+        let rm = roadmap(planar_box(0.5, 0.005), 400, 5);
+        let (start, goal) = (vec![-9.0, -9.0, 0.0], vec![-9.0, 9.0, 0.0]);
+        let q = Query::prepare(&rm, &start, &goal, &DiverseParams::new(4)).unwrap();
+        assert_eq!(q.diverse[0].path.nodes.len(), 2, "the shortest path is the direct motion");
+        let direct = rm.path_configs(&q.ov, &q.diverse[0].path);
+        let speck = planar_box(0.001, 0.001);
+        let space = speck.space(&rm.checker.world.bounds, 0.02, 0.05);
+        let n = rm.checker.space.steps(&start, &goal);
+        let found = (1..n).find_map(|j| {
+            let y = -9.0 + 18.0 * j as f64 / n as f64;
+            let traj = Trajectory::new(3, vec![-9.0, y, 0.0], vec![0.0], Repeat::Hold, "speck").unwrap();
+            let obstacles = Obstacles { bodies: vec![MovingBody::new("speck".into(), speck.clone(), space.clone(), traj).unwrap()] };
+            let mut s = obstacles.scratch(&rm.checker);
+            let (hit, _) = obstacles.traffic_sampled(&rm.checker, &direct, TRAFFIC_SAMPLES, &mut s);
+            let blocked = obstacles.first_invalid_segment(&rm.checker, &direct, 0.0, 1.0, &mut s).is_some();
+            (hit == 0 && blocked).then_some(obstacles)
+        });
+        let obstacles = found.expect("a parked speck that the estimate misses");
+        let (plan, _) = q.plan(&rm, &obstacles, Planner::T1, &PlanParams::default()).unwrap();
+        assert_ne!(plan.strategy, Strategy::Failed, "{}", plan.reason);
+        assert_valid(&rm, &q, &obstacles, &plan, 1.0);
+    }
+
+    /// A plan cancelled at any poll is the "interrupted" error, never a partial plan.
+    #[test]
+    fn cancelled_plans_return_interrupted() {
+        let rm = roadmap(planar_box(0.5, 0.25), 700, 4);
+        let q = Query::prepare(&rm, &[-8.0, -8.0, 0.0], &[8.0, 8.0, 0.0], &DiverseParams::new(6)).unwrap();
+        let mut rng = Rng::new(3, 3);
+        let obstacles = Obstacles { bodies: (0..6).map(|i| random_body(&rm, &mut rng, format!("b{i}"))).collect() };
+        for planner in Planner::ALL {
+            let params = PlanParams { cancel: Cancel::trip_after(0), ..Default::default() };
+            let e = q.plan(&rm, &obstacles, planner, &params).unwrap_err();
+            assert!(e.is_interrupted(), "{planner:?}: {e}");
+        }
+        let mut p = DiverseParams::new(6);
+        p.cancel = Cancel::trip_after(0);
+        assert!(Query::prepare(&rm, &[-8.0, -8.0, 0.0], &[8.0, 8.0, 0.0], &p).err().unwrap().is_interrupted());
+    }
 }

@@ -35,12 +35,13 @@ impl Query {
         Ok(Query { ov, diverse: paths, to_goal, searches, prepare_s: t0.elapsed().as_secs_f64(), no_path })
     }
 
-    /// Plan among `obstacles` with `planner`; returns the plan and the seconds it took.
-    pub fn plan(&self, rm: &Roadmap, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> (Plan, f64) {
+    /// Plan among `obstacles` with `planner`; returns the plan and the seconds it took, or the
+    /// "interrupted" error when `params.cancel` was set during the call.
+    pub fn plan(&self, rm: &Roadmap, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> Result<(Plan, f64)> {
         // "Replan from scratch" computes its own heuristic: it does not get the goal tree that
         // diverse-path generation left behind.
         let to_goal = (!self.to_goal.is_empty() && planner != Planner::Replan).then_some(&self.to_goal[..]);
-        let problem = Problem { rm, ov: &self.ov, obstacles, params, to_goal };
+        let problem = Problem { rm, ov: &self.ov, obstacles, params, to_goal, expanded: Default::default() };
         let mut ws = SearchWs::default();
         let t0 = Instant::now();
         let plan = match (&self.no_path, planner) {
@@ -49,6 +50,7 @@ impl Query {
             (_, Planner::T1) => problem.t1(&self.diverse, &mut ws),
             (_, Planner::Replan) => problem.replan(&mut ws),
         };
-        (plan, t0.elapsed().as_secs_f64())
+        params.cancel.check()?;
+        Ok((plan, t0.elapsed().as_secs_f64()))
     }
 }

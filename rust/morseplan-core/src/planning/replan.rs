@@ -43,6 +43,9 @@ impl Problem<'_> {
         let limit = self.params.labels_per_node.clamp(1, 255) as u8;
         let mut expansions = 0u64;
         while let Some(std::cmp::Reverse((_, li))) = heap.pop() {
+            if self.cancelled() {
+                break;
+            }
             let (v, cost, parent) = (labels[li].node, labels[li].cost, labels[li].parent);
             if settled[v as usize] >= limit {
                 continue;
@@ -62,9 +65,10 @@ impl Problem<'_> {
                     k = labels[k].parent;
                 }
                 nodes.reverse();
-                return Plan { strategy: Strategy::Fallback, reason: String::new(), nodes, cost, original: None, tried: vec![], checks: s.checks, expansions };
+                return Plan { strategy: Strategy::Fallback, reason: String::new(), nodes, cost, original: None, tried: vec![], checks: s.checks, expansions: self.expanded.get() };
             }
             expansions += 1;
+            self.count_expansion();
             if expansions as usize > self.params.max_expansions {
                 break;
             }
@@ -77,7 +81,7 @@ impl Problem<'_> {
         }
         let mut p = Plan::failed(if expansions as usize > self.params.max_expansions { "expansion budget exhausted" } else { "no space-time path exists in the roadmap" });
         p.checks = s.checks;
-        p.expansions = expansions;
+        p.expansions = self.expanded.get();
         p
     }
 }

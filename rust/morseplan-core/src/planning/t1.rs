@@ -9,35 +9,37 @@ impl Problem<'_> {
     /// traffic density (the fraction of its configurations that some obstacle sweeps over at any
     /// time: congestion, whatever the robot's timing; estimated on `TRAFFIC_SAMPLES`
     /// configurations spread along the path), order by length x (1 + density), and return the
-    /// first path that is valid (in space and time) or validly deflected.
+    /// first path that is valid (validated in full, in space and time) or validly deflected.
     pub fn t1(&self, diverse: &[DiversePath], ws: &mut SearchWs) -> Plan {
         let mut s = self.obstacles.scratch(&self.rm.checker);
         if let Some(p) = self.start_blocked(&mut s) {
             return p;
         }
-        let scored: Vec<(usize, f64, bool)> = diverse
-            .iter()
-            .enumerate()
-            .map(|(i, dp)| {
-                let (hit, samples) = self.obstacles.traffic_sampled(&self.rm.checker, &self.configs(&dp.path.nodes), TRAFFIC_SAMPLES, &mut s);
-                let density = hit as f64 / samples.max(1) as f64;
-                let valid = hit == 0 || self.valid(&dp.path.nodes, 0.0, &mut s);
-                (i, density, valid)
-            })
-            .collect();
-        let mut order = scored.clone();
+        let mut order: Vec<(usize, f64)> = Vec::with_capacity(diverse.len());
+        for (i, dp) in diverse.iter().enumerate() {
+            if self.cancelled() {
+                break;
+            }
+            let (hit, samples) = self.obstacles.traffic_sampled(&self.rm.checker, &self.configs(&dp.path.nodes), TRAFFIC_SAMPLES, &mut s);
+            order.push((i, hit as f64 / samples.max(1) as f64));
+        }
         order.sort_by(|a, b| (diverse[a.0].path.cost * (1.0 + a.1)).total_cmp(&(diverse[b.0].path.cost * (1.0 + b.1))).then(a.0.cmp(&b.0)));
         let mut tried = Vec::new();
-        for (i, density, valid) in order {
+        for (i, density) in order {
+            if self.cancelled() {
+                break;
+            }
             let dp = &diverse[i];
-            if valid {
+            // The density is an estimate on a few configurations: a density of 0 says nothing
+            // about the configurations between them, so every path is validated in full.
+            if self.valid(&dp.path.nodes, 0.0, &mut s) {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: Some(density) });
-                return Plan { strategy: crate::planning::Strategy::Direct, reason: String::new(), nodes: dp.path.nodes.clone(), cost: dp.path.cost, original: Some(i), tried, checks: s.checks, expansions: 0 };
+                return Plan { strategy: Strategy::Direct, reason: String::new(), nodes: dp.path.nodes.clone(), cost: dp.path.cost, original: Some(i), tried, checks: s.checks, expansions: self.expanded.get() };
             }
             let repaired = self.deflect(dp, f64::INFINITY, &mut s, ws);
             tried.push(Tried { index: i, valid: false, deflected_cost: repaired.as_ref().map(|r| r.cost), density: Some(density) });
             if let Some(r) = repaired {
-                return Plan { strategy: Strategy::Deflected, reason: String::new(), nodes: r.nodes, cost: r.cost, original: Some(i), tried, checks: s.checks, expansions: 0 };
+                return Plan { strategy: Strategy::Deflected, reason: String::new(), nodes: r.nodes, cost: r.cost, original: Some(i), tried, checks: s.checks, expansions: self.expanded.get() };
             }
         }
         self.fallback(tried, "no diverse path is valid or can be deflected", &mut s, ws)

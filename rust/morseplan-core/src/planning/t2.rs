@@ -22,6 +22,9 @@ impl Problem<'_> {
         let mut best: Option<(f64, Vec<u32>, usize, Strategy)> = None;
         let mut tried = Vec::new();
         for (i, dp) in diverse.iter().enumerate() {
+            if self.cancelled() {
+                break;
+            }
             let candidate = if self.valid(&dp.path.nodes, 0.0, &mut s) {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: None });
                 Some((dp.path.cost, dp.path.nodes.clone(), Strategy::Direct))
@@ -43,7 +46,7 @@ impl Problem<'_> {
             }
         }
         match best {
-            Some((cost, nodes, i, strategy)) => Plan { strategy, reason: String::new(), nodes, cost, original: Some(i), tried, checks: s.checks, expansions: ws.expanded },
+            Some((cost, nodes, i, strategy)) => Plan { strategy, reason: String::new(), nodes, cost, original: Some(i), tried, checks: s.checks, expansions: self.expanded.get() },
             None => self.fallback(tried, "no diverse path is valid or can be deflected", &mut s, ws),
         }
     }

@@ -37,14 +37,25 @@ impl BaseKind {
             BaseKind::Free6 => 6,
         }
     }
-    pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "fixed" => Ok(BaseKind::Fixed),
-            "planar2" | "planar_translational" => Ok(BaseKind::Planar2),
-            "planar" | "planar3" => Ok(BaseKind::Planar3),
-            "free" | "free6" | "volumetric" => Ok(BaseKind::Free6),
-            _ => Err(CoreError::robot("base", s, "unknown base kind (valid: fixed, planar2, planar, free)")),
+    pub const ALL: [BaseKind; 4] = [BaseKind::Fixed, BaseKind::Planar2, BaseKind::Planar3, BaseKind::Free6];
+    /// Other spellings `parse` accepts (PMPL's names among them).
+    pub const ALIASES: [(&'static str, BaseKind); 4] = [("planar_translational", BaseKind::Planar2), ("planar3", BaseKind::Planar3), ("free6", BaseKind::Free6), ("volumetric", BaseKind::Free6)];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BaseKind::Fixed => "fixed",
+            BaseKind::Planar2 => "planar2",
+            BaseKind::Planar3 => "planar",
+            BaseKind::Free6 => "free",
         }
+    }
+
+    pub fn parse(s: &str) -> Result<Self> {
+        let named = Self::ALL.into_iter().find(|b| b.name() == s);
+        named.or_else(|| Self::ALIASES.iter().find(|a| a.0 == s).map(|a| a.1)).ok_or_else(|| {
+            let valid: Vec<&str> = Self::ALL.iter().map(|b| b.name()).chain(Self::ALIASES.iter().map(|a| a.0)).collect();
+            CoreError::robot("base", s, format!("unknown base kind (valid: {})", valid.join(", ")))
+        })
     }
     pub fn is_planar(self) -> bool {
         matches!(self, BaseKind::Planar2 | BaseKind::Planar3)
@@ -60,14 +71,22 @@ pub enum JointKind {
 }
 
 impl JointKind {
-    pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "revolute" => Ok(JointKind::Revolute),
-            "continuous" => Ok(JointKind::Continuous),
-            "prismatic" => Ok(JointKind::Prismatic),
-            "fixed" => Ok(JointKind::Fixed),
-            _ => Err(CoreError::robot("joint.type", s, "unsupported joint type (valid: revolute, continuous, prismatic, fixed)")),
+    pub const ALL: [JointKind; 4] = [JointKind::Revolute, JointKind::Continuous, JointKind::Prismatic, JointKind::Fixed];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            JointKind::Revolute => "revolute",
+            JointKind::Continuous => "continuous",
+            JointKind::Prismatic => "prismatic",
+            JointKind::Fixed => "fixed",
         }
+    }
+
+    pub fn parse(s: &str) -> Result<Self> {
+        Self::ALL.into_iter().find(|j| j.name() == s).ok_or_else(|| {
+            let valid: Vec<&str> = Self::ALL.iter().map(|j| j.name()).collect();
+            CoreError::robot("joint.type", s, format!("unsupported joint type (valid: {})", valid.join(", ")))
+        })
     }
     pub fn is_movable(self) -> bool {
         !matches!(self, JointKind::Fixed)

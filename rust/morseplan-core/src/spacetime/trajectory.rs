@@ -16,13 +16,24 @@ pub enum Repeat {
 }
 
 impl Repeat {
-    pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "hold" => Ok(Repeat::Hold),
-            "pingpong" | "ping-pong" | "back-and-forth" => Ok(Repeat::PingPong),
-            "loop" => Ok(Repeat::Loop),
-            _ => Err(CoreError::obstacle("repeat", s, "unknown repeat mode (valid: hold, pingpong, loop)")),
+    pub const ALL: [Repeat; 3] = [Repeat::Hold, Repeat::PingPong, Repeat::Loop];
+    /// Other spellings `parse` accepts.
+    pub const ALIASES: [(&'static str, Repeat); 2] = [("ping-pong", Repeat::PingPong), ("back-and-forth", Repeat::PingPong)];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Repeat::Hold => "hold",
+            Repeat::PingPong => "pingpong",
+            Repeat::Loop => "loop",
         }
+    }
+
+    pub fn parse(s: &str) -> Result<Self> {
+        let named = Self::ALL.into_iter().find(|r| r.name() == s);
+        named.or_else(|| Self::ALIASES.iter().find(|a| a.0 == s).map(|a| a.1)).ok_or_else(|| {
+            let valid: Vec<&str> = Self::ALL.iter().map(|r| r.name()).chain(Self::ALIASES.iter().map(|a| a.0)).collect();
+            CoreError::obstacle("repeat", s, format!("unknown repeat mode (valid: {})", valid.join(", ")))
+        })
     }
 }
 

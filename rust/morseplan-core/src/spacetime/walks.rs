@@ -4,7 +4,9 @@
 use super::body::{MovingBody, Obstacles};
 use super::trajectory::{Repeat, Trajectory};
 use crate::collision::{Checker, World};
-use crate::error::{CoreError, ErrorKind, Result};
+use crate::error::{fmt_config, CoreError, ErrorKind, Result};
+use crate::limits::Limits;
+use crate::progress::{Cancel, Progress};
 use crate::graph::complex::Complex;
 use crate::rng::Rng;
 use crate::roadmap::{BuildParams, Roadmap};
@@ -72,6 +74,37 @@ pub struct RandomObstacles {
     pub steps: usize,
     /// Samples of the body's own roadmap when none is given.
     pub prm_samples: usize,
+    /// Limits of the body's roadmap and of the walks' memory.
+    pub limits: Limits,
+    /// Polled once per walk drawn and by the body's roadmap build.
+    pub cancel: Cancel,
+}
+
+impl RandomObstacles {
+    /// Memory of the walks: per waypoint a configuration, a time and a segment box.
+    fn check(&self, dof: usize) -> Result<()> {
+        if self.steps == 0 || self.prm_samples == 0 {
+            return Err(CoreError::obstacle("steps/prm_samples", format!("{}/{}", self.steps, self.prm_samples), "must be > 0"));
+        }
+        if !(self.speed.is_finite() && self.speed > 0.0) {
+            return Err(CoreError::obstacle("speed", self.speed, "must be a finite number > 0"));
+        }
+        let waypoints = self.count as f64 * (self.steps as f64 + 1.0);
+        let bytes = waypoints * (8.0 * dof as f64 + 8.0 + 48.0);
+        let field = if self.count > self.steps { "obstacles" } else { "steps" };
+        let value = if self.count > self.steps { self.count } else { self.steps };
+        self.limits.check_memory(field, value, bytes, &format!("{} moving obstacles of {} steps", self.count, self.steps))
+    }
+}
+
+/// The robot's start must be a valid configuration of its own space, clear of the scene.
+fn check_avoid(a: &Avoid) -> Result<()> {
+    a.checker.space.check_config("avoid", a.start)?;
+    let mut s = a.checker.scratch();
+    if !a.checker.is_valid(a.start, &mut s) {
+        return Err(CoreError::query("avoid", fmt_config(a.start), "configuration is in collision with the static scene"));
+    }
+    Ok(())
 }
 
 /// Where the robot starts: walks whose body would touch it there before it can cross one roadmap
@@ -84,6 +117,12 @@ pub struct Avoid<'a> {
     pub horizon: f64,
 }
 
+impl RandomObstacles {
+    pub const DEFAULT_STEPS: usize = 30;
+    pub const DEFAULT_PRM_SAMPLES: usize = 2000;
+    pub const DEFAULT_SPEED: f64 = 1.0;
+}
+
 /// Walks tried per obstacle before giving up on placing it.
 const ATTEMPTS: u64 = 100;
 /// Time step of the start-clearance check.
@@ -92,6 +131,10 @@ const AVOID_STEP: f64 = 0.02;
 /// Draw `p.count` copies of `model`, each on a random walk of the body's roadmap `prm` (built
 /// over `world` when None).
 pub fn random_bodies(world: &Arc<World>, model: &Arc<RobotModel>, p: &RandomObstacles, prm: Option<&Roadmap>, avoid: Option<&Avoid>) -> Result<Vec<MovingBody>> {
+    p.check(model.dof())?;
+    if let Some(a) = avoid {
+        check_avoid(a)?;
+    }
     let built;
     let prm = match prm {
         Some(r) => r,
@@ -104,6 +147,7 @@ pub fn random_bodies(world: &Arc<World>, model: &Arc<RobotModel>, p: &RandomObst
     for i in 0..p.count as u64 {
         let mut made = None;
         for attempt in 0..ATTEMPTS {
+            p.cancel.check()?;
             let Some(traj) = walk_trajectory(&prm.complex, p.seed, i * 1000 + attempt, p.steps, p.speed) else { break };
             let body = MovingBody::new(format!("obstacle{i}"), model.clone(), prm.checker.space.clone(), traj)?;
             let obstacles = Obstacles { bodies: vec![body] };
@@ -126,7 +170,12 @@ fn body_roadmap(world: &Arc<World>, model: &Arc<RobotModel>, p: &RandomObstacles
     let checker = Arc::new(Checker::new(world.clone(), model.clone(), space));
     let mut bp = BuildParams::new(p.prm_samples, p.seed ^ 0x0B57_AC1E);
     bp.topology = false;
+    bp.limits = p.limits;
+    bp.progress = Some(Arc::new(Progress::cancellable(p.cancel.clone())));
     Roadmap::build(checker, &bp).map_err(|mut e| {
+        if e.is_interrupted() {
+            return e;
+        }
         e.kind = ErrorKind::Obstacle;
         e.reason = format!("the moving obstacle's body does not fit in the scene: {}", e.reason);
         e

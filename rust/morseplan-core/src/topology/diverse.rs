@@ -25,6 +25,7 @@
 
 use crate::collision::{Checker, Scratch};
 use crate::graph::complex::Complex;
+use crate::progress::Cancel;
 use crate::topology::morse::Topology;
 use crate::graph::search::{shortest_path_guided, shortest_tree, BitSet, GraphPath, Mask, QueryGraph, SearchWs, Tree, NONE};
 use rayon::prelude::*;
@@ -43,6 +44,37 @@ pub enum Ranking {
     VertexCount,
 }
 
+impl Ranking {
+    pub const NAMES: [&'static str; 2] = ["paper", "vertex_count"];
+    /// Relative length tolerance of the paper's ranking when none is given.
+    pub const DEFAULT_TOLERANCE: f64 = 0.02;
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Ranking::Paper { .. } => "paper",
+            Ranking::VertexCount => "vertex_count",
+        }
+    }
+
+    pub fn parse(name: &str, tolerance: f64) -> crate::error::Result<Self> {
+        match name {
+            "paper" => {
+                if !(tolerance.is_finite() && tolerance >= 0.0) {
+                    return Err(crate::error::CoreError::config("tolerance", tolerance, "must be finite and >= 0"));
+                }
+                Ok(Ranking::Paper { tolerance })
+            }
+            "vertex_count" => Ok(Ranking::VertexCount),
+            _ => Err(crate::error::CoreError::config("ranking", name, format!("unknown ranking (valid: {})", Self::NAMES.join(", ")))),
+        }
+    }
+}
+
+/// Diverse paths per query when none is said.
+pub const DEFAULT_K: usize = 10;
+/// Shortest-path searches allowed per diverse path asked for.
+pub const SEARCHES_PER_PATH: usize = 25;
+
 #[derive(Clone, Debug)]
 pub struct DiverseParams {
     pub k: usize,
@@ -50,11 +82,14 @@ pub struct DiverseParams {
     pub ranking: Ranking,
     /// Defer candidates that are visibility-deformable into a kept path.
     pub defer_variants: bool,
+    /// Polled once per candidate: a set flag stops generation early (the caller then returns
+    /// the "interrupted" error and discards the incomplete set).
+    pub cancel: Cancel,
 }
 
 impl DiverseParams {
     pub fn new(k: usize) -> Self {
-        DiverseParams { k, max_searches: 25 * k, ranking: Ranking::Paper { tolerance: 0.02 }, defer_variants: true }
+        DiverseParams { k, max_searches: k.saturating_mul(SEARCHES_PER_PATH), ranking: Ranking::Paper { tolerance: Ranking::DEFAULT_TOLERANCE }, defer_variants: true, cancel: Cancel::default() }
     }
 }
 
@@ -203,7 +238,7 @@ pub fn diverse_paths(g: &QueryGraph, topo: &Topology, checker: &Checker, p: &Div
         seq += 1;
     }
     while let Some(Reverse((_, _, idx))) = heap.pop() {
-        if out.len() >= p.k {
+        if out.len() >= p.k || p.cancel.is_set() {
             break;
         }
         if entries[idx].path.is_none() {
@@ -438,6 +473,7 @@ mod tests {
     fn shortcuts_cut_detours_that_an_edge_can_skip() {
         use crate::collision::tests::room_checker;
         use crate::graph::complex::Complex;
+use crate::progress::Cancel;
         use crate::sampling::sample_free;
         use crate::graph::search::{shortest_path, Mask, Overlay};
         let c = room_checker();

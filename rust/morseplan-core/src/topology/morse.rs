@@ -16,7 +16,7 @@
 use crate::collision::Checker;
 use crate::graph::complex::Complex;
 use crate::graph::kdtree::KdTree;
-use crate::progress::{report, Progress};
+use crate::progress::{cancelled, report, Progress};
 use crate::sampling::sample_obstacle_surface;
 use crate::graph::search::NONE;
 use rayon::prelude::*;
@@ -76,7 +76,7 @@ impl Topology {
         let (obstacle_points, segments) = sample_obstacle_surface(checker, p.obstacle_target, p.segment_length, p.seed, p.max_segments, progress);
         let t1 = Instant::now();
         report(progress, |x| x.start(4, 1));
-        let mut topo = Self::from_obstacle_points(cx, obstacle_points, p.omega, p.critical_radius);
+        let mut topo = Self::from_obstacle_points_reporting(cx, obstacle_points, p.omega, p.critical_radius, progress);
         topo.segments = segments;
         topo.timings.obstacle_points_s = (t1 - t0).as_secs_f64();
         topo
@@ -84,6 +84,12 @@ impl Topology {
 
     /// Everything after UOBPRM, from given obstacle points (also used by tests).
     pub fn from_obstacle_points(cx: &Complex, obstacle_points: Vec<f64>, omega: f64, critical_radius: f64) -> Topology {
+        Self::from_obstacle_points_reporting(cx, obstacle_points, omega, critical_radius, None)
+    }
+
+    /// `from_obstacle_points` whose loops stop early (an incomplete result the caller discards)
+    /// when the progress' cancel flag is set.
+    pub fn from_obstacle_points_reporting(cx: &Complex, obstacle_points: Vec<f64>, omega: f64, critical_radius: f64, progress: Option<&Progress>) -> Topology {
         let dof = cx.dof;
         let t1 = Instant::now();
         let m = obstacle_points.len() / dof.max(1);
@@ -91,13 +97,16 @@ impl Topology {
         let (d, gamma): (Vec<f64>, Vec<u32>) = (0..m)
             .into_par_iter()
             .map(|i| {
+                if cancelled(progress) {
+                    return (f64::INFINITY, 0);
+                }
                 let d = cx.kdtree.nearest(y(i), 1).first().map_or(f64::INFINITY, |x| x.1);
                 (d, cx.kdtree.within(y(i), omega).len() as u32)
             })
             .unzip();
         let f: Vec<f64> = d.iter().zip(&gamma).map(|(d, g)| if d.is_finite() { d * *g as f64 } else { 0.0 }).collect();
         let space_tree = obstacle_tree(cx, &obstacle_points);
-        let candidates = local_extrema(&space_tree, &obstacle_points, dof, &f, critical_radius);
+        let candidates = local_extrema(&space_tree, &obstacle_points, dof, &f, critical_radius, progress);
         let (critical, kind) = merge_candidates(&obstacle_points, dof, cx, &candidates, omega);
         let t2 = Instant::now();
         let feasible: Vec<Vec<u32>> = critical
@@ -171,12 +180,12 @@ fn obstacle_tree(cx: &Complex, pts: &[f64]) -> KdTree {
 }
 
 /// Indices of obstacle points that are local extrema of f among their neighbours within r.
-fn local_extrema(tree: &KdTree, pts: &[f64], dof: usize, f: &[f64], r: f64) -> Vec<(u32, Extremum, f64)> {
+fn local_extrema(tree: &KdTree, pts: &[f64], dof: usize, f: &[f64], r: f64, progress: Option<&Progress>) -> Vec<(u32, Extremum, f64)> {
     let m = f.len();
     (0..m)
         .into_par_iter()
         .filter_map(|i| {
-            if f[i] <= 0.0 {
+            if f[i] <= 0.0 || cancelled(progress) {
                 return None;
             }
             let nb = tree.within(&pts[i * dof..(i + 1) * dof], r);
