@@ -1,4 +1,8 @@
-"""The ``morseplan`` command line: list scenes, build and plan (the main job), draw pictures."""
+"""The ``morseplan`` command line: list scenes, build and plan (the main job), draw pictures.
+
+Exit codes (README, "Command line"): 0 planned (or done), 1 no path found, 2 usage or input
+error, 3 output error (a file could not be written), 130 interrupted (Ctrl-C). User errors
+print one line, never a traceback."""
 
 from __future__ import annotations
 
@@ -8,10 +12,12 @@ import sys
 import time
 from typing import List, Optional, Sequence
 
-import numpy as np
-
 from . import scenes
-from .errors import MorseplanError
+from ._output import check_distinct, check_writable
+from .errors import ConfigError, MorseplanError, OutputError, field_error
+from .planner import PLANNERS
+
+EXIT_PLANNED, EXIT_NO_PATH, EXIT_INPUT, EXIT_OUTPUT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
 def _scene_arg(args: argparse.Namespace):
@@ -22,7 +28,7 @@ def _scene_arg(args: argparse.Namespace):
 
     if args.scene.endswith(".env"):
         if not args.robot or not args.query:
-            raise SystemExit("a PMPL scene needs --robot FILE.robot and --query FILE (.query or PMPL .xml)")
+            raise field_error(ConfigError, "--robot/--query", args.scene, "a PMPL scene needs --robot FILE.robot and --query FILE (.query or PMPL .xml)")
         scene = Scene.from_pmpl(args.scene)
         robot = Robot.from_pmpl(args.robot)
         if getattr(args, "hulls", False):
@@ -55,7 +61,9 @@ def cmd_scenes(args: argparse.Namespace) -> int:
 def build_roadmap(args: argparse.Namespace, scene, robot, samples: int, progress: bool = False):
     from .roadmap import Roadmap
 
-    return Roadmap.build(scene, robot, samples=args.samples or samples, seed=args.seed, progress=progress)
+    # --samples 0 is an error (from the build), not "the scene's default".
+    n = samples if args.samples is None else args.samples
+    return Roadmap.build(scene, robot, samples=n, seed=args.seed, progress=progress)
 
 
 def _builtin_obstacles(args: argparse.Namespace):
@@ -71,6 +79,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .obstacles import MovingObstacles
     from .planner import RecoveryPlanner
 
+    # Outputs are checked before the build: a run never ends by losing its result.
+    outputs = {"--json": args.json, "--trace": args.trace, "--plot": args.plot}
+    check_distinct(outputs, [args.scene if os.path.exists(args.scene) else None, args.robot, args.query])
+    for flag, path in outputs.items():
+        if path:
+            check_writable(flag, path)
     name, scene, robot, start, goal, samples = _scene_arg(args)
     if args.obstacles < 0:
         raise field_error(ObstacleError, "--obstacles", args.obstacles, "the number of moving obstacles must be >= 0")
@@ -126,8 +140,10 @@ def cmd_show(args: argparse.Namespace) -> int:
     from . import plot
 
     name, scene, robot, start, goal, samples = _scene_arg(args)
+    check_distinct({"--topology": args.topology}, [args.scene if os.path.exists(args.scene) else None, args.robot, args.query])
+    check_writable("--topology", args.topology)
     if not scene.planar:
-        raise SystemExit(f"'{name}' is not a 2D scene: --topology pictures are drawn from above for planar scenes")
+        raise field_error(ConfigError, "scene", name, "not a 2D scene: --topology pictures are drawn from above for planar scenes")
     rm = build_roadmap(args, scene, robot, samples)
     paths = rm.diverse_paths(start, goal, k=args.k)
     plot.topology_figure(rm, start, goal, paths, out=args.topology)
@@ -158,7 +174,7 @@ def parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="build the roadmap and plan the scene's query among moving obstacles (the main job)")
     common(run)
     run.add_argument("--obstacles", type=int, default=0, help="number of moving obstacles (random walks, as in the paper)")
-    run.add_argument("--planner", choices=["t2", "t1", "replan"], default="t2", help="t2: the paper's recovery planner; t1: traffic-density baseline; replan: space-time search from scratch")
+    run.add_argument("--planner", choices=list(PLANNERS), default=PLANNERS[0], help="t2: the paper's recovery planner; t1: traffic-density baseline; replan: space-time search from scratch")
     run.add_argument("--speed", type=float, default=1.0, help="robot speed (metric units per second)")
     run.add_argument("--obstacle-speed", type=float, default=None, help="moving obstacles' speed (default: the robot's)")
     run.add_argument("--json", metavar="FILE", help="write the result (docs/result-format.md)")
@@ -185,6 +201,12 @@ def main(argv: Optional[List[str]] = None) -> int:
         args = parser().parse_args(argv)
     try:
         return int(args.func(args))
+    except OutputError as e:
+        print(f"morseplan: error: {e}", file=sys.stderr)
+        return EXIT_OUTPUT
     except MorseplanError as e:
         print(f"morseplan: error: {e}", file=sys.stderr)
-        return 2
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("morseplan: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED

@@ -38,10 +38,15 @@ class ObstacleError(MorseplanError, ValueError):
     """A moving obstacle or its trajectory is invalid."""
 
 
+class OutputError(MorseplanError, OSError):
+    """An output file could not be written (folder missing or read-only, disk full, the path is
+    a directory or an existing read-only file, or it is an input of the same run)."""
+
+
 class InternalError(MorseplanError):
     """A bug inside morseplan's core (a Rust panic caught before it reached Python)."""
 
 
-def field_error(cls: type, field: str, value: Any, reason: str) -> MorseplanError:
+def field_error(cls: "type[MorseplanError]", field: str, value: Any, reason: str) -> MorseplanError:
     """Build an error whose message names the field and the value."""
     return cls(f"{field} = {value!r}: {reason}", field, value)

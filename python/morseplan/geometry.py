@@ -8,11 +8,12 @@ bodies (see docs/conventions.md). Cylinders and capsules run along their local z
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence, Union
+from typing import Any, Type, Union
 
 import numpy as np
+import numpy.typing as npt
 
-from .errors import SceneError, field_error
+from .errors import MorseplanError, SceneError, field_error
 
 
 def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -25,18 +26,24 @@ def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return rz @ ry @ rx
 
 
-def pose(xyz: Sequence[float] = (0.0, 0.0, 0.0), rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+def pose(xyz: npt.ArrayLike = (0.0, 0.0, 0.0), rpy: npt.ArrayLike = (0.0, 0.0, 0.0)) -> np.ndarray:
     """A 4x4 pose from a translation and roll, pitch, yaw angles (radians)."""
     m = np.eye(4)
-    m[:3, :3] = rotation_rpy(*rpy)
-    m[:3, 3] = xyz
+    r = np.asarray(rpy, dtype=np.float64).reshape(3)
+    m[:3, :3] = rotation_rpy(float(r[0]), float(r[1]), float(r[2]))
+    m[:3, 3] = np.asarray(xyz, dtype=np.float64).reshape(3)
     return m
 
 
-def as_pose(p: object, what: str = "pose") -> np.ndarray:
-    m = np.eye(4) if p is None else np.asarray(p, dtype=np.float64)
+def as_pose(p: object, what: str = "pose", cls: Type[MorseplanError] = SceneError) -> np.ndarray:
+    """A 4x4 float pose (identity for None), or `cls` (SceneError for obstacles, RobotError
+    for robot parts) naming `what`."""
+    try:
+        m = np.eye(4) if p is None else np.asarray(p, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise field_error(cls, what, p, "a pose must be a 4x4 matrix of numbers") from None
     if m.shape != (4, 4):
-        raise field_error(SceneError, what, m.shape, "a pose must be a 4x4 homogeneous matrix")
+        raise field_error(cls, what, m.shape, "a pose must be a 4x4 homogeneous matrix")
     return np.ascontiguousarray(m)
 
 
@@ -76,8 +83,8 @@ class Mesh:
     faces: np.ndarray
 
     @staticmethod
-    def from_trimesh(m: object) -> "Mesh":
-        return Mesh(np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces, dtype=np.int64))  # type: ignore[attr-defined]
+    def from_trimesh(m: Any) -> Mesh:
+        return Mesh(np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces, dtype=np.int64))
 
 
 Shape = Union[Box, Sphere, Cylinder, Capsule, Mesh]
@@ -91,7 +98,7 @@ class Placed:
     pose: np.ndarray = field(default_factory=lambda: np.eye(4))
 
 
-def primitive_args(shape: Shape) -> tuple:
+def primitive_args(shape: Shape) -> tuple[str, list[float]]:
     """(kind, dims) as the core's add_primitive expects them."""
     if isinstance(shape, Box):
         return "box", [float(x) for x in shape.size]
@@ -104,13 +111,13 @@ def primitive_args(shape: Shape) -> tuple:
     raise TypeError(f"not a primitive: {shape!r}")
 
 
-def mesh_arrays(shape: Mesh) -> tuple:
+def mesh_arrays(shape: Mesh) -> tuple[np.ndarray, np.ndarray]:
     v = np.ascontiguousarray(shape.vertices, dtype=np.float64)
     f = np.ascontiguousarray(shape.faces, dtype=np.int64)
     return v, f
 
 
-def to_trimesh(shape: Shape):
+def to_trimesh(shape: Shape) -> Any:
     """A triangle mesh of the shape (for drawing, export and independent checks)."""
     import trimesh
 

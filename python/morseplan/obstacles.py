@@ -3,16 +3,24 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List, Optional, Sequence
+from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
-from .errors import ObstacleError, field_error
+from ._validate import as_float, as_int, as_vector, check_name
+from .errors import ObstacleError, QueryError, field_error
 from .robot import Robot
 from .scene import Scene
 
-REPEATS = ("hold", "pingpong", "loop")
+if TYPE_CHECKING:
+    from .roadmap import Roadmap
+
+#: Repeat modes (canonical names; the core also accepts the aliases in REPEAT_ALIASES).
+REPEATS = tuple(_core.REPEATS)
+REPEAT_ALIASES = dict(_core.REPEAT_ALIASES)
+OBSTACLES = _core.OBSTACLE_DEFAULTS
 
 
 @dataclass(eq=False)
@@ -23,8 +31,8 @@ class MovingBody:
 
     name: str
     robot: Robot
-    waypoints: np.ndarray
-    times: np.ndarray
+    waypoints: npt.ArrayLike
+    times: npt.ArrayLike
     repeat: str = "pingpong"
 
 
@@ -36,43 +44,52 @@ class MovingObstacles:
         self.scene = scene
         self.bodies = list(bodies)
         for b in self.bodies:
-            if b.repeat not in REPEATS:
-                raise field_error(ObstacleError, f"obstacle '{b.name}'.repeat", b.repeat, f"valid: {', '.join(REPEATS)}")
+            # The core's parser decides (aliases included); the body keeps the canonical name.
+            b.repeat = check_name("repeat", b.repeat, f"obstacle '{b.name}'.repeat", ObstacleError)
         if _core_obj is None:
             spec = []
             for b in self.bodies:
-                w = np.ascontiguousarray(np.atleast_2d(np.asarray(b.waypoints, dtype=np.float64)))
-                spec.append((b.name, b.robot.core(), w, [float(t) for t in np.asarray(b.times, dtype=np.float64).reshape(-1)], b.repeat))
+                try:
+                    w = np.ascontiguousarray(np.atleast_2d(np.asarray(b.waypoints, dtype=np.float64)))
+                    times = [float(t) for t in np.asarray(b.times, dtype=np.float64).reshape(-1)]
+                except (TypeError, ValueError, OverflowError):
+                    raise field_error(ObstacleError, f"obstacle '{b.name}'.waypoints/times", (b.waypoints, b.times), "must be numbers") from None
+                spec.append((b.name, b.robot.core(), w, times, b.repeat))
             _core_obj = _core.ObstaclesCore.from_waypoints(scene.core(), spec)
         self._core = _core_obj
 
     @classmethod
     def random(
         cls,
-        roadmap,
+        roadmap: Roadmap,
         count: int,
         seed: int = 0,
         *,
-        speed: float = 1.0,
+        speed: float = OBSTACLES["speed"],
         body: Optional[Robot] = None,
-        steps: int = 30,
-        prm_samples: int = 2000,
-        avoid: Optional[Sequence[float]] = None,
-        bounds: Optional[tuple] = None,
-    ) -> "MovingObstacles":
+        steps: int = OBSTACLES["steps"],
+        prm_samples: int = OBSTACLES["prm_samples"],
+        avoid: Optional[npt.ArrayLike] = None,
+        bounds: Optional[Tuple[npt.ArrayLike, npt.ArrayLike]] = None,
+    ) -> MovingObstacles:
         """``count`` bodies, each walking ``steps`` random edges of a roadmap built for it over
         the static scene and going back and forth along the walk at ``speed`` (the robot's speed
         by default, 1.0). ``body`` defaults to a copy of the roadmap's robot, whose roadmap is
-        then the one walked on. With ``avoid`` (the robot's start), walks whose body touches the
-        robot there before it could cross one roadmap edge are redrawn. ``bounds`` (lower, upper) limits where the bodies'
-        bases go (default: the scene's bounds)."""
-        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
-            raise field_error(ObstacleError, "obstacles", count, "the number of moving obstacles must be an integer >= 0")
+        then the one walked on. With ``avoid`` (the robot's start: a valid configuration of the
+        roadmap's robot, QueryError otherwise), walks whose body touches the robot there before
+        it could cross one roadmap edge are redrawn. ``bounds`` (lower, upper) limits where the
+        bodies' bases go (default: the scene's bounds). The roadmap's limits apply to the body's
+        own roadmap and to the walks; Ctrl-C stops it (KeyboardInterrupt)."""
+        n = as_int("obstacles", count, cls=ObstacleError)
+        seed_ = as_int("seed", seed)
+        steps_ = as_int("steps", steps, lo=1, cls=ObstacleError)
+        prm_n = as_int("prm_samples", prm_samples, lo=1, cls=ObstacleError)
+        speed_ = as_float("speed", speed, cls=ObstacleError)
         body = body or roadmap.robot
         prm = roadmap._core if body is roadmap.robot and bounds is None else None
-        avoid_q = None if avoid is None else [float(x) for x in np.asarray(avoid, dtype=np.float64).reshape(-1)]
+        avoid_q = None if avoid is None else as_vector("avoid", avoid, cls=QueryError)
         world = roadmap.scene if bounds is None else roadmap.scene.with_bounds(*bounds)
-        core = _core.ObstaclesCore.random(world.core(), body.core(), int(count), int(seed), float(speed), int(steps), prm, int(prm_samples), avoid_q, roadmap._core if avoid_q else None)
+        core = _core.ObstaclesCore.random(world.core(), body.core(), n, seed_, speed_, steps_, prm, prm_n, avoid_q, roadmap._core)
         bodies = [MovingBody(name, body, w, t, rep) for name, (w, t, rep) in zip(core.names(), core.trajectories())]
         return cls(roadmap.scene, bodies, _core_obj=core)
 
@@ -80,13 +97,14 @@ class MovingObstacles:
         return len(self.bodies)
 
     def configs_at(self, t: float) -> List[np.ndarray]:
-        """Configuration of every body at time t."""
-        return [np.asarray(q) for q in self._core.configs_at([float(t)])[0]]
+        """Configuration of every body at time t (a finite number; QueryError otherwise)."""
+        tt = as_float("t", t, positive=False, cls=QueryError)
+        return [np.asarray(q) for q in self._core.configs_at([tt])[0]]
 
-    def link_poses_at(self, times: Sequence[float]) -> np.ndarray:
+    def link_poses_at(self, times: npt.ArrayLike) -> np.ndarray:
         """(len(times), bodies, links) of [x, y, z, qw, qx, qy, qz] (bodies must share a link
         count for the array form; otherwise use the core call)."""
-        return np.asarray(self._core.link_poses_at([float(t) for t in times]))
+        return np.asarray(self._core.link_poses_at(as_vector("times", times)))
 
     def __repr__(self) -> str:
         return f"MovingObstacles({len(self.bodies)} bodies)"

@@ -3,30 +3,36 @@ baseline) and full space-time replanning."""
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Any, cast
 
 import numpy as np
+import numpy.typing as npt
 
-from .errors import ConfigError, field_error
+from . import _core
+from ._types import Metrics, Tried
+from ._validate import as_bool, as_float, as_int, check_name
+from .errors import ConfigError, ObstacleError, field_error
 from .obstacles import MovingObstacles
 from .path import Path
 from .result import Result, obstacle_points_2d, winding
-from .roadmap import Roadmap, as_config
+from .roadmap import DIVERSE, Roadmap, as_config
 
-PLANNERS = ("t2", "t1", "replan")
+#: Planner names, the default first (from the core's enum).
+PLANNERS = tuple(_core.PLANNERS)
+PLAN = _core.PLAN_DEFAULTS
 
 
 class RecoveryPlanner:
     """One query on a roadmap: connects start and goal and computes the ranked diverse paths
     once (the static part), then plans against any number of obstacle situations."""
 
-    def __init__(self, roadmap: Roadmap, start: Sequence[float], goal: Sequence[float], k: int = 10, *, ranking: str = "paper", tolerance: float = 0.02, defer_variants: bool = True) -> None:
-        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k <= 0:
-            raise field_error(ConfigError, "k", k, "must be an integer > 0")
+    def __init__(self, roadmap: Roadmap, start: npt.ArrayLike, goal: npt.ArrayLike, k: int = DIVERSE["k"], *, ranking: str = DIVERSE["ranking"], tolerance: float = DIVERSE["tolerance"], defer_variants: bool = True) -> None:
+        kk = as_int("k", k, lo=1)
         self.roadmap = roadmap
         self.start = np.asarray(as_config(start, "start", roadmap.dof))
         self.goal = np.asarray(as_config(goal, "goal", roadmap.dof))
-        self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), int(k), ranking, float(tolerance), bool(defer_variants))
+        tol = as_float("tolerance", tolerance, positive=False)
+        self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), kk, ranking, tol, as_bool("defer_variants", defer_variants))
         info = self._q.diverse_info()
         self.diverse = [Path(np.asarray(c), float(i["length"]), signature=tuple(i["signature"])) for c, i in zip(self._q.diverse_configs(), info)]
 
@@ -35,7 +41,19 @@ class RecoveryPlanner:
         """Time to connect the query and compute its diverse paths."""
         return self._q.prepare_time_s
 
-    def plan(self, obstacles: MovingObstacles, planner: str = "t2", *, speed: float = 1.0, fallback: bool = True, labels_per_node: int = 3, max_expansions: int = 200_000, early_stop: bool = True, deflect_labels: int = 1, deflect_budget: int = 2000) -> Result:
+    def plan(
+        self,
+        obstacles: MovingObstacles,
+        planner: str = PLAN["planner"],
+        *,
+        speed: float = PLAN["speed"],
+        fallback: bool = PLAN["fallback"],
+        labels_per_node: int = PLAN["labels_per_node"],
+        max_expansions: int = PLAN["max_expansions"],
+        early_stop: bool = PLAN["early_stop"],
+        deflect_labels: int = PLAN["deflect_labels"],
+        deflect_budget: int = PLAN["deflect_budget"],
+    ) -> Result:
         """Plan among `obstacles` with `planner` ("t2", "t1" or "replan"); the robot moves at
         `speed` (metric units per second) without waiting. A failure is a Result with
         ``success=False`` and a reason, never an exception.
@@ -44,14 +62,20 @@ class RecoveryPlanner:
         declares a segment congested after validating `deflect_budget` edges; the
         space-time search (`fallback`, called when no diverse path works, and the "replan"
         planner) up to `labels_per_node`, stopping after `max_expansions`; `early_stop=False`
-        scans every diverse path (same cost, slower)."""
-        if planner not in PLANNERS:
-            raise field_error(ConfigError, "planner", planner, f"unknown planner (valid: {', '.join(PLANNERS)})")
-        d = self._q.plan(obstacles._core, planner, float(speed), bool(fallback), int(labels_per_node), int(max_expansions), bool(early_stop), int(deflect_labels), int(deflect_budget))
+        scans every diverse path (same cost, slower). The obstacles must move in this
+        roadmap's scene (ObstacleError otherwise); Ctrl-C stops planning (KeyboardInterrupt)."""
+        planner = check_name("planner", planner, "planner", ConfigError)
+        if not isinstance(obstacles, MovingObstacles):
+            raise field_error(ObstacleError, "obstacles", type(obstacles).__name__, "must be a MovingObstacles")
+        d = self._q.plan(
+            obstacles._core, planner, as_float("speed", speed), as_bool("fallback", fallback), as_int("labels_per_node", labels_per_node, lo=1, hi=255),
+            as_int("max_expansions", max_expansions, lo=1), as_bool("early_stop", early_stop), as_int("deflect_labels", deflect_labels, lo=1, hi=255),
+            as_int("deflect_budget", deflect_budget, lo=1),
+        )
         rm = self.roadmap
         path = Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]))
         original = self.diverse[d["original"]] if d["original"] is not None else None
-        metrics = {
+        metrics: Metrics = {
             "query_time_s": d["query_time_s"],
             "prepare_time_s": d["prepare_time_s"],
             "repair_time_s": d["repair_time_s"],
@@ -80,9 +104,9 @@ class RecoveryPlanner:
             path=path,
             original=original,
             diverse=self.diverse,
-            tried=[dict(t) for t in d["tried"]],
+            tried=[cast(Tried, dict(t)) for t in d["tried"]],
             metrics=metrics,
-            speed=float(speed),
+            speed=as_float("speed", speed),
             scene=rm.scene,
             robot=rm.robot,
             obstacles=obstacles,
@@ -90,6 +114,6 @@ class RecoveryPlanner:
         )
 
 
-def plan(roadmap: Roadmap, start: Sequence[float], goal: Sequence[float], obstacles: MovingObstacles, planner: str = "t2", *, speed: float = 1.0, k: int = 10, **kwargs) -> Result:
+def plan(roadmap: Roadmap, start: npt.ArrayLike, goal: npt.ArrayLike, obstacles: MovingObstacles, planner: str = PLAN["planner"], *, speed: float = PLAN["speed"], k: int = DIVERSE["k"], **kwargs: Any) -> Result:
     """One-shot planning: RecoveryPlanner(roadmap, start, goal, k).plan(obstacles, planner)."""
     return RecoveryPlanner(roadmap, start, goal, k).plan(obstacles, planner, speed=speed, **kwargs)

@@ -4,12 +4,12 @@ moving-obstacle trajectories. matplotlib only; nothing here is on a planning hot
 from __future__ import annotations
 
 import os
-import tempfile
 from typing import Optional, Sequence
 
 import numpy as np
 
-from .errors import ConfigError, field_error
+from ._output import atomic_write
+from .errors import OutputError, field_error
 
 REGION_CMAP = "tab20"
 
@@ -109,23 +109,14 @@ def topology_figure(roadmap, start=None, goal=None, paths: Sequence = (), title:
 
 
 def save(fig, out: str, dpi: int = 90) -> None:
-    """Write a figure atomically (temporary file in the same folder, then rename)."""
-    folder = os.path.dirname(os.path.abspath(out)) or "."
-    if not os.path.isdir(folder):
-        raise field_error(ConfigError, "output", out, "folder does not exist")
+    """Write a figure atomically (morseplan._output's rules; OutputError on failure)."""
     ext = os.path.splitext(out)[1] or ".png"
-    fd, tmp = tempfile.mkstemp(suffix=ext, dir=folder)
-    os.close(fd)
+    supported = fig.canvas.get_supported_filetypes()
     try:
-        fig.savefig(tmp, dpi=dpi)
-        # mkstemp creates the file private; give it the permissions a plain open() would.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, out)
+        if ext[1:].lower() not in supported:
+            raise field_error(OutputError, "output", out, f"unknown picture format {ext!r} (valid: {', '.join('.' + k for k in sorted(supported))})")
+        atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=dpi, format=ext[1:].lower()), ext)
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
         _plt().close(fig)
 
 

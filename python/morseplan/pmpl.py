@@ -66,11 +66,13 @@ def read_byu(path: str, cls: type = SceneError) -> Mesh:
     if len(words) < 6:
         raise _fail(cls, path, None, "", "file too short for a BYU header")
     try:
-        nparts, nverts, npolys, _ = (int(w) for _, w in words[:4])
+        nparts, nverts, npolys, nconnect = (int(w) for _, w in words[:4])
     except ValueError:
         raise _fail(cls, path, words[0][0], " ".join(w for _, w in words[:4]), "bad BYU header") from None
     if nverts <= 0 or npolys <= 0:
         raise _fail(cls, path, words[0][0], f"{nverts} vertices, {npolys} polygons", "mesh is empty")
+    if nparts < 0:
+        raise _fail(cls, path, words[0][0], str(nparts), "the part count must be >= 0")
     pos = 4 + 2 * max(nparts, 1)
     need = pos + 3 * nverts
     if len(words) < need:
@@ -78,6 +80,7 @@ def read_byu(path: str, cls: type = SceneError) -> Mesh:
     verts = np.array(_floats(path, words[pos][0], [w for _, w in words[pos:need]], cls)).reshape(nverts, 3)
     faces: List[List[int]] = []
     poly: List[int] = []
+    polygons = 0
     for ln, w in words[need:]:
         try:
             k = int(w)
@@ -90,8 +93,16 @@ def read_byu(path: str, cls: type = SceneError) -> Mesh:
         if k < 0:
             faces.extend([poly[0], poly[j], poly[j + 1]] for j in range(1, len(poly) - 1))
             poly = []
+            polygons += 1
     if poly:
         raise _fail(cls, path, None, str(poly), "last polygon is not closed by a negative index")
+    # A truncated (or padded) file would silently be another shape: the header's counts must
+    # match what the file holds.
+    if polygons != npolys:
+        raise _fail(cls, path, words[0][0], f"header {npolys} polygons, file {polygons}", "the polygon count does not match the header (truncated file?)")
+    indices = len(words) - need
+    if nconnect > 0 and indices != nconnect:
+        raise _fail(cls, path, words[0][0], f"header {nconnect} indices, file {indices}", "the connectivity count does not match the header (truncated file?)")
     if not faces:
         raise _fail(cls, path, None, "0 triangles", "mesh has no polygons")
     return Mesh(verts, np.array(faces, dtype=np.int64))

@@ -6,12 +6,14 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional
 
 import numpy as np
 
+from ._output import atomic_write
+from ._types import Metrics, Tried
+from ._validate import as_int
 from .errors import ConfigError, field_error
 from .path import Path
 
@@ -19,24 +21,14 @@ RESULT_FORMAT = "morseplan.result/1"
 TRACE_FORMAT = "morseplan.trace/1"
 
 
-def write_json_atomic(path: str, doc: Dict[str, Any]) -> None:
-    """Write JSON to a temporary file beside `path`, then rename it into place."""
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise field_error(ConfigError, "output", path, "folder does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+def write_json_atomic(path: "str | os.PathLike[str]", doc: Dict[str, Any]) -> None:
+    """Write JSON atomically (see morseplan._output for the rules); OutputError on failure."""
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w", encoding="utf-8") as fh:
             json.dump(doc, fh, separators=(",", ":"), allow_nan=False, default=_jsonable)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+
+    atomic_write(path, write, ".json")
 
 
 def _jsonable(x: Any) -> Any:
@@ -99,8 +91,8 @@ class Result:
     path: Path
     original: Optional[Path]
     diverse: List[Path]
-    tried: List[Dict[str, Any]]
-    metrics: Dict[str, Any]
+    tried: List[Tried]
+    metrics: Metrics
     speed: float
     scene: Any = field(repr=False, default=None)
     robot: Any = field(repr=False, default=None)
@@ -114,7 +106,7 @@ class Result:
         return f"Result({self.strategy}, length={m['length']:.3f}, query {1000 * m['query_time_s']:.2f} ms, {m['paths_tried']} paths tried)"
 
     def to_dict(self) -> Dict[str, Any]:
-        m = dict(self.metrics)
+        m: Dict[str, Any] = dict(self.metrics)
         for k in ("length", "original_length"):
             m[k] = _finite(m.get(k))
         return {
@@ -138,15 +130,18 @@ class Result:
             ],
         }
 
-    def to_json(self, path: str) -> None:
-        """Write the result as JSON (format "morseplan.result/1"), atomically."""
+    def to_json(self, path: "str | os.PathLike[str]") -> None:
+        """Write the result as JSON (format "morseplan.result/1"), atomically; OutputError when
+        the file cannot be written."""
         write_json_atomic(path, self.to_dict())
 
     def trace(self, stride: int = 1) -> Dict[str, Any]:
         """The motion as bodies (meshes in their own frames) and frames of world poses at the
-        validation resolution (see docs/result-format.md)."""
+        validation resolution, every `stride`-th configuration (an integer >= 1; the last
+        configuration is always included; see docs/result-format.md)."""
         from .geometry import to_trimesh
 
+        stride = as_int("stride", stride, lo=1)
         if not self.success:
             raise field_error(ConfigError, "trace", self.reason, "a failed result has no motion to trace")
         rm = self.roadmap
@@ -172,8 +167,9 @@ class Result:
                         moving.append(_body(f"{ob.name}/{lname}", "moving", meshes))
         # Robot configurations at the validation resolution and their times.
         dense, arc = rm._core.densify(np.ascontiguousarray(self.path.configs, dtype=np.float64))
-        dense = np.asarray(dense)[::stride]
-        times = (np.asarray(arc) / self.speed)[::stride]
+        keep = _strided(len(dense), stride)
+        dense = np.asarray(dense)[keep]
+        times = (np.asarray(arc) / self.speed)[keep]
         robot_meshes = self.robot.link_meshes()
         robot_links = [(i, l.name) for i, (l, ms) in enumerate(zip(self.robot.links, robot_meshes)) if ms]
         robot_poses = np.asarray(self.robot.core().link_poses_xyzq(np.ascontiguousarray(dense, dtype=np.float64)))
@@ -199,9 +195,18 @@ class Result:
             "frames": frames,
         }
 
-    def write_trace(self, path: str, stride: int = 1) -> None:
-        """Write the trace JSON (format "morseplan.trace/1"), atomically."""
+    def write_trace(self, path: "str | os.PathLike[str]", stride: int = 1) -> None:
+        """Write the trace JSON (format "morseplan.trace/1"), atomically; OutputError when the
+        file cannot be written."""
         write_json_atomic(path, self.trace(stride))
+
+
+def _strided(n: int, stride: int) -> np.ndarray:
+    """Indices 0, stride, 2 stride, ... and the last one (the goal is always in the trace)."""
+    idx = np.arange(0, n, stride)
+    if n and idx[-1] != n - 1:
+        idx = np.append(idx, n - 1)
+    return idx
 
 
 def _xyzq(m: np.ndarray) -> List[float]:

@@ -2,83 +2,76 @@
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Tuple, cast
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
+from ._types import BuildStats, SpaceInfo
+from ._validate import as_bool, as_float, as_int, as_opt_float, as_opt_int
 from .errors import ConfigError, QueryError, field_error
 from .path import Path
 from .robot import Robot
 from .scene import Scene
 
+DIVERSE = _core.DIVERSE_DEFAULTS
+LIMITS = _core.LIMIT_DEFAULTS
 
-def as_config(q: object, field: str, dof: int) -> List[float]:
+
+def as_config(q: npt.ArrayLike, field: str, dof: int) -> List[float]:
     """A configuration as a list of floats, or a QueryError naming the field."""
     try:
         arr = np.asarray(q, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise field_error(QueryError, field, q, "must be a sequence of numbers") from None
     if arr.shape[0] != dof:
         raise field_error(QueryError, field, arr.tolist(), f"has {arr.shape[0]} values but the robot has {dof} DOF")
-    return arr.tolist()
+    return [float(x) for x in arr]
 
 
-def _positive_int(name: str, v: object, allow_none: bool = False) -> Optional[int]:
-    if v is None and allow_none:
-        return None
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or int(v) <= 0:
-        raise field_error(ConfigError, name, v, "must be an integer > 0")
-    return int(v)
-
-
-def _positive_float(name: str, v: object) -> Optional[float]:
-    if v is None:
-        return None
-    try:
-        f = float(v)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise field_error(ConfigError, name, v, "must be a number > 0") from None
-    if not np.isfinite(f) or f <= 0:
-        raise field_error(ConfigError, name, v, "must be a finite number > 0")
-    return f
-
-
-def _build_with_progress(args: tuple) -> _core.RoadmapCore:
-    """Run the core build in a thread (it releases the GIL) and draw its progress."""
-    import threading
-
+def _build_with_progress(args: Tuple[Any, ...], kwargs: Dict[str, Any]) -> _core.RoadmapCore:
+    """Run the core build in a thread (it releases the GIL) and draw its progress; Ctrl-C in
+    the waiting thread cancels the build (the core polls the progress' flag) and is re-raised
+    once the build has stopped."""
     from tqdm import tqdm
 
     prog = _core.ProgressCore()
-    box: dict = {}
+    box: Dict[str, Any] = {}
 
     def work() -> None:
         try:
-            box["core"] = _core.RoadmapCore.build(*args, progress=prog)
+            box["core"] = _core.RoadmapCore.build(*args, progress=prog, **kwargs)
         except BaseException as e:  # re-raised in the caller's thread
             box["error"] = e
 
     th = threading.Thread(target=work, daemon=True)
     th.start()
     stage = -1
-    bar = None
-    while th.is_alive():
-        th.join(0.05)
-        idx, name, done, total = prog.read()
-        if idx != stage:
-            if bar is not None:
-                bar.close()
-            bar = tqdm(total=max(total, 1), desc=name, leave=False, unit="", dynamic_ncols=True)
-            stage = idx
-        bar.n = min(done, bar.total)
-        bar.refresh()
-    if bar is not None:
-        bar.close()
+    bar: Any = None
+    try:
+        while th.is_alive():
+            th.join(0.05)
+            idx, name, done, total = prog.read()
+            if idx != stage or bar is None:
+                if bar is not None:
+                    bar.close()
+                bar = tqdm(total=max(total, 1), desc=name, leave=False, unit="", dynamic_ncols=True)
+                stage = idx
+            bar.n = min(done, bar.total)
+            bar.refresh()
+    except BaseException:
+        prog.cancel()
+        th.join()
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
     if "error" in box:
         raise box["error"]
-    return box["core"]
+    return cast(_core.RoadmapCore, box["core"])
 
 
 @dataclass(eq=False)
@@ -111,7 +104,7 @@ class Topology:
 class Roadmap:
     """A Vietoris-Rips roadmap of a static scene, with its Morse topology."""
 
-    def __init__(self, core: _core.RoadmapCore, scene: Scene, robot: Robot, params: Dict[str, object]) -> None:
+    def __init__(self, core: _core.RoadmapCore, scene: Scene, robot: Robot, params: Dict[str, Any]) -> None:
         self._core = core
         self.scene = scene
         self.robot = robot
@@ -123,42 +116,57 @@ class Roadmap:
         cls,
         scene: Scene,
         robot: Robot,
-        samples: int = 10_000,
+        samples: int = _core.DEFAULT_SAMPLES,
         seed: int = 0,
         radius: Optional[float] = None,
         *,
         neighbours: Optional[int] = None,
         resolution: Optional[Tuple[float, float]] = None,
-        weights: Optional[Sequence[float]] = None,
+        weights: Optional[npt.ArrayLike] = None,
         topology: bool = True,
         omega: Optional[float] = None,
         critical_radius: Optional[float] = None,
         obstacle_points: Optional[int] = None,
         segment_length: Optional[float] = None,
         progress: bool = False,
-    ) -> "Roadmap":
+        max_memory_bytes: Optional[int] = None,
+        max_steps_per_edge: Optional[int] = None,
+    ) -> Roadmap:
         """Sample ``samples`` free configurations (seeded), join those within ``radius`` (chosen
         from the data when None: the median distance to the PRM* k-th neighbour) by validated
         straight edges, and compute the Morse topology unless ``topology=False``.
-        ``progress=True`` draws a progress bar on stderr while the core works."""
-        samples = _positive_int("samples", samples)  # type: ignore[assignment]
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or int(seed) < 0:
-            raise field_error(ConfigError, "seed", seed, "must be an integer >= 0")
-        params = dict(samples=samples, seed=int(seed), radius=_positive_float("radius", radius), neighbours=_positive_int("neighbours", neighbours, True),
-                      omega=_positive_float("omega", omega), critical_radius=_positive_float("critical_radius", critical_radius),
-                      obstacle_points=_positive_int("obstacle_points", obstacle_points, True), segment_length=_positive_float("segment_length", segment_length),
-                      topology=bool(topology))
+        ``progress=True`` draws a progress bar on stderr while the core works.
+
+        Limits (docs/decisions.md, "Limits"): the build is refused with ConfigError before it
+        allocates when its estimated memory exceeds ``max_memory_bytes`` (default 4 GiB) or a
+        straight motion it checks (an edge at the radius, a UOBPRM segment) would take more
+        than ``max_steps_per_edge`` resolution steps (default 100,000). Ctrl-C stops the build
+        within a fraction of a second (KeyboardInterrupt)."""
+        n = as_int("samples", samples, lo=1)
+        params: Dict[str, Any] = dict(
+            samples=n, seed=as_int("seed", seed), radius=as_opt_float("radius", radius), neighbours=as_opt_int("neighbours", neighbours),
+            omega=as_opt_float("omega", omega), critical_radius=as_opt_float("critical_radius", critical_radius),
+            obstacle_points=as_opt_int("obstacle_points", obstacle_points), segment_length=as_opt_float("segment_length", segment_length),
+            topology=as_bool("topology", topology),
+            max_memory_bytes=as_opt_int("max_memory_bytes", max_memory_bytes), max_steps_per_edge=as_opt_int("max_steps_per_edge", max_steps_per_edge),
+        )
         res = None
         if resolution is not None:
-            if len(resolution) != 2:
+            if isinstance(resolution, (str, bytes)) or not hasattr(resolution, "__len__") or len(resolution) != 2:
                 raise field_error(ConfigError, "resolution", resolution, "must be (position step, angle step)")
-            res = (_positive_float("resolution[0]", resolution[0]), _positive_float("resolution[1]", resolution[1]))
-        w = None if weights is None else [float(x) for x in weights]
-        if w is not None and len(w) != robot.dof:
-            raise field_error(ConfigError, "weights", w, f"needs {robot.dof} values")
-        args = (scene.core(), robot.core(), samples, int(seed), params["radius"], params["neighbours"], res, w,
+            res = (as_float("resolution[0]", resolution[0]), as_float("resolution[1]", resolution[1]))
+        w = None
+        if weights is not None:
+            try:
+                w = [float(x) for x in np.asarray(weights, dtype=np.float64).reshape(-1)]
+            except (TypeError, ValueError, OverflowError):
+                raise field_error(ConfigError, "weights", weights, "must be numbers") from None
+            if len(w) != robot.dof:
+                raise field_error(ConfigError, "weights", w, f"needs {robot.dof} values")
+        args = (scene.core(), robot.core(), n, params["seed"], params["radius"], params["neighbours"], res, w,
                 params["topology"], params["omega"], params["critical_radius"], params["obstacle_points"], params["segment_length"])
-        core = _build_with_progress(args) if progress else _core.RoadmapCore.build(*args)
+        limits = dict(max_memory_bytes=params["max_memory_bytes"], max_steps_per_edge=params["max_steps_per_edge"])
+        core = _build_with_progress(args, limits) if progress else _core.RoadmapCore.build(*args, **limits)
         params["resolution"] = res
         params["weights"] = w
         return cls(core, scene, robot, params)
@@ -186,19 +194,19 @@ class Roadmap:
         return self._core.radius
 
     @property
-    def build_stats(self) -> Dict[str, float]:
+    def build_stats(self) -> BuildStats:
         """Timings (sampling, complex, obstacle points, Morse + critical points, regions, total)
         and counts of the build."""
-        return dict(self._core.stats())
+        return cast(BuildStats, dict(self._core.stats()))
 
     @property
     def build_time_s(self) -> float:
         return float(self._core.stats()["build_time_s"])
 
     @property
-    def space(self) -> Dict[str, list]:
+    def space(self) -> SpaceInfo:
         """The configuration space: DOF kinds, bounds, metric weights and resolution."""
-        return dict(self._core.space())
+        return cast(SpaceInfo, dict(self._core.space()))
 
     def num_triangles(self) -> int:
         return self._core.num_triangles()
@@ -216,33 +224,44 @@ class Roadmap:
         return self._core.components()
 
     # -- checks
-    def is_valid(self, q: Sequence[float]) -> bool:
+    def is_valid(self, q: npt.ArrayLike) -> bool:
         return self._core.is_valid(as_config(q, "q", self.dof))
 
-    def motion_valid(self, a: Sequence[float], b: Sequence[float]) -> bool:
+    def motion_valid(self, a: npt.ArrayLike, b: npt.ArrayLike) -> bool:
         return self._core.motion_valid(as_config(a, "a", self.dof), as_config(b, "b", self.dof))
 
-    def distance(self, a: Sequence[float], b: Sequence[float]) -> float:
+    def distance(self, a: npt.ArrayLike, b: npt.ArrayLike) -> float:
         return self._core.distance(as_config(a, "a", self.dof), as_config(b, "b", self.dof))
 
     # -- queries
-    def query(self, start: Sequence[float], goal: Sequence[float]) -> Path:
+    def query(self, start: npt.ArrayLike, goal: npt.ArrayLike) -> Path:
         """Shortest path in the roadmap (A*). A path that cannot be found is a Path with
         ``success=False`` and a reason; a bad or colliding start/goal raises QueryError."""
         d = self._core.query(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof))
         return Path.from_core(d) if d["success"] else Path.failed(self.dof, d["reason"])
 
-    def diverse_paths(self, start: Sequence[float], goal: Sequence[float], k: int = 10, *, ranking: str = "paper", tolerance: float = 0.02, max_searches: Optional[int] = None, defer_variants: bool = True) -> List[Path]:
+    def diverse_paths(
+        self,
+        start: npt.ArrayLike,
+        goal: npt.ArrayLike,
+        k: int = DIVERSE["k"],
+        *,
+        ranking: str = DIVERSE["ranking"],
+        tolerance: float = DIVERSE["tolerance"],
+        max_searches: Optional[int] = None,
+        defer_variants: bool = True,
+    ) -> List[Path]:
         """Up to k paths with distinct critical-point signatures, ranked (paper's ranking:
         length, then node visibility within ``tolerance``, then edge expansiveness; or
         ``ranking="vertex_count"``, the authors' code). A candidate that can be deformed into a kept path
         (visibility deformation: a homotopic variant) is used only to fill up the k slots;
         ``defer_variants=False`` keeps every new signature in cost order (the plain rule).
-        An empty list when start and goal cannot be joined."""
-        k = _positive_int("k", k)  # type: ignore[assignment]
-        if max_searches is not None:
-            max_searches = _positive_int("max_searches", max_searches)
-        d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), k, ranking, float(tolerance), max_searches, bool(defer_variants))
+        ``max_searches`` caps the shortest-path searches (default 25 per path asked for).
+        An empty list when start and goal cannot be joined. Ctrl-C stops it (KeyboardInterrupt)."""
+        kk = as_int("k", k, lo=1)
+        ms = as_opt_int("max_searches", max_searches)
+        tol = as_float("tolerance", tolerance, positive=False)
+        d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), kk, ranking, tol, ms, as_bool("defer_variants", defer_variants))
         return [Path.from_core(p) for p in d["paths"]]
 
     @property

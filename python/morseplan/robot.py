@@ -9,16 +9,21 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from typing import List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core, pmpl
+from ._validate import as_int, as_vector, check_name
 from .errors import RobotError, field_error
 from .geometry import Box, Cylinder, Mesh, Placed, Sphere, as_pose, mesh_arrays, primitive_args, to_trimesh
 
-BASES = {"fixed": 0, "planar2": 2, "planar": 3, "free": 6}
-JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
+#: Base kinds and their DOF (canonical names; the core also accepts the aliases in
+#: BASE_ALIASES, PMPL's among them).
+BASES: Dict[str, int] = dict(_core.BASES)
+BASE_ALIASES: Dict[str, str] = dict(_core.BASE_ALIASES)
+JOINT_TYPES: Tuple[str, ...] = tuple(_core.JOINT_TYPES)
 
 
 @dataclass(eq=False)
@@ -44,17 +49,15 @@ class Joint:
 
 class Robot:
     def __init__(self, name: str, base: str, links: Sequence[Link], joints: Sequence[Joint] = (), *, base_pose: object = None, ignore_pairs: Sequence[Tuple[int, int]] = ()) -> None:
-        if base not in BASES:
-            raise field_error(RobotError, "base", base, f"unknown base (valid: {', '.join(BASES)})")
         self.name = name
-        self.base = base
-        self.base_pose = as_pose(base_pose, "base_pose")
+        # The core's parser decides (aliases included); the robot keeps the canonical name.
+        self.base = check_name("base", base, "base", RobotError)
+        self.base_pose = as_pose(base_pose, "base_pose", RobotError)
         self.links = list(links)
         self.joints = list(joints)
-        self.ignore_pairs = [tuple(p) for p in ignore_pairs]
+        self.ignore_pairs: List[Tuple[int, int]] = [(int(p[0]), int(p[1])) for p in ignore_pairs]
         for j in self.joints:
-            if j.type not in JOINT_TYPES:
-                raise field_error(RobotError, f"joint '{j.name}'.type", j.type, f"unsupported (valid: {', '.join(JOINT_TYPES)})")
+            j.type = check_name("joint", j.type, f"joint '{j.name}'.type", RobotError)
         self._core: Optional[_core.RobotCore] = None
 
     # -- structure
@@ -82,7 +85,7 @@ class Robot:
             for link in self.links:
                 idx = b.add_link(link.name)
                 for p in link.geometry:
-                    pose = as_pose(p.pose, f"link '{link.name}'.pose")
+                    pose = as_pose(p.pose, f"link '{link.name}'.pose", RobotError)
                     if isinstance(p.shape, Mesh):
                         v, f = mesh_arrays(p.shape)
                         b.add_mesh(idx, v, f, pose)
@@ -90,17 +93,17 @@ class Robot:
                         kind, dims = primitive_args(p.shape)
                         b.add_primitive(idx, kind, dims, pose)
             for j in self.joints:
-                b.add_joint(j.name, int(j.parent), int(j.child), j.type, as_pose(j.origin, f"joint '{j.name}'.origin"), [float(x) for x in j.axis], as_pose(j.post, f"joint '{j.name}'.post"), float(j.lower), float(j.upper))
+                b.add_joint(j.name, int(j.parent), int(j.child), j.type, as_pose(j.origin, f"joint '{j.name}'.origin", RobotError), [float(x) for x in j.axis], as_pose(j.post, f"joint '{j.name}'.post", RobotError), float(j.lower), float(j.upper))
             for a, c in self.ignore_pairs:
                 b.ignore_pair(int(a), int(c))
             self._core = b.build()
         return self._core
 
-    def link_poses(self, q: Sequence[float]) -> np.ndarray:
+    def link_poses(self, q: npt.ArrayLike) -> np.ndarray:
         """World pose (4x4) of every link at configuration q."""
-        return np.array(self.core().link_poses([float(x) for x in q]))
+        return np.array(self.core().link_poses(as_vector("q", q, self.dof)))
 
-    def link_meshes(self) -> List[list]:
+    def link_meshes(self) -> List[List[Any]]:
         """Triangle meshes of each link's geometry, in the link frame."""
         out = []
         for link in self.links:
@@ -112,7 +115,7 @@ class Robot:
             out.append(ms)
         return out
 
-    def simplified(self) -> "Robot":
+    def simplified(self) -> Robot:
         """A copy whose every link is the convex hull of its geometry: conservative (anything
         that misses the hull misses the link) and much faster to check for detailed meshes, at
         the price of closing narrow gaps. Opt-in; never applied silently."""
@@ -131,32 +134,34 @@ class Robot:
 
     # -- constructors
     @classmethod
-    def planar_box(cls, size: Sequence[float], name: str = "box") -> "Robot":
+    def planar_box(cls, size: npt.ArrayLike, name: str = "box") -> Robot:
         """A rigid box moving in the plane (x, y, theta): the paper's 3-DOF base."""
-        return cls(name, "planar", [Link("body", [Placed(Box(tuple(float(s) for s in size)))])])
+        return cls(name, "planar", [Link("body", [Placed(Box(tuple(as_vector("size", size, 3, RobotError))))])])
 
     @classmethod
-    def free_box(cls, size: Sequence[float], name: str = "cube") -> "Robot":
+    def free_box(cls, size: npt.ArrayLike, name: str = "cube") -> Robot:
         """A rigid box flying freely (x, y, z, roll, pitch, yaw)."""
-        return cls(name, "free", [Link("body", [Placed(Box(tuple(float(s) for s in size)))])])
+        return cls(name, "free", [Link("body", [Placed(Box(tuple(as_vector("size", size, 3, RobotError))))])])
 
     @classmethod
-    def free_chain(cls, links: int = 4, link_size: Sequence[float] = (1.6, 0.2, 0.2), limit: float = math.pi, name: str = "chain") -> "Robot":
+    def free_chain(cls, links: int = 4, link_size: npt.ArrayLike = (1.6, 0.2, 0.2), limit: float = math.pi, name: str = "chain") -> Robot:
         """A free-flying chain of boxes joined end to end by revolute joints about z (the paper's
         9-DOF four-link robot with the defaults). Link frames sit at the link centres."""
-        lx = float(link_size[0])
-        ls = [Link(f"link{i}", [Placed(Box(tuple(float(s) for s in link_size)))]) for i in range(links)]
+        links = as_int("links", links, lo=1, hi=10_000, cls=RobotError)
+        size = as_vector("link_size", link_size, 3, RobotError)
+        lx = size[0]
+        ls = [Link(f"link{i}", [Placed(Box(tuple(size)))]) for i in range(links)]
         js = []
         for i in range(links - 1):
             origin = np.eye(4)
             origin[0, 3] = lx / 2
             post = np.eye(4)
             post[0, 3] = lx / 2
-            js.append(Joint(f"joint{i}", i, i + 1, "revolute", origin, (0.0, 0.0, 1.0), -limit, limit, post))
+            js.append(Joint(f"joint{i}", i, i + 1, "revolute", origin, (0.0, 0.0, 1.0), -float(limit), float(limit), post))
         return cls(name, "free", ls, js)
 
     @classmethod
-    def from_pmpl(cls, robot_path: Union[str, os.PathLike]) -> "Robot":
+    def from_pmpl(cls, robot_path: Union[str, os.PathLike[str]]) -> Robot:
         """Import a PMPL ``.robot`` file (rigid planar/volumetric bodies and revolute chains)."""
         data = pmpl.read_robot(os.fspath(robot_path))
         name = os.path.splitext(os.path.basename(data.path))[0]
@@ -174,14 +179,14 @@ class Robot:
         return cls(name, data.bodies[root].kind, links, joints)
 
     @classmethod
-    def from_urdf(cls, path: Union[str, os.PathLike], *, base_pose: object = None, ignore_pairs: Sequence[Tuple[str, str]] = ()) -> "Robot":
+    def from_urdf(cls, path: Union[str, os.PathLike[str]], *, base_pose: object = None, ignore_pairs: Sequence[Tuple[str, str]] = ()) -> Robot:
         """Load a URDF (with yourdfpy) as a fixed-base tree. Collision geometry is used (visual
         geometry when a link has none); meshes are loaded with trimesh."""
         path = os.fspath(path)
         if not os.path.isfile(path):
             raise field_error(RobotError, "urdf", path, "file not found")
         try:
-            import yourdfpy
+            import yourdfpy  # type: ignore[import-untyped]
 
             urdf = yourdfpy.URDF.load(path, build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False, load_collision_meshes=False)
         except Exception as e:  # yourdfpy raises assorted types for malformed files
@@ -225,7 +230,10 @@ class Robot:
                 if j.limit is None or j.limit.lower is None or j.limit.upper is None:
                     raise field_error(RobotError, f"urdf joint '{j.name}'.limit", None, "revolute and prismatic joints need lower and upper limits")
                 lower, upper = float(j.limit.lower), float(j.limit.upper)
-            axis = tuple(float(a) for a in (j.axis if j.axis is not None else (1.0, 0.0, 0.0)))
+            ax = [float(a) for a in (j.axis if j.axis is not None else (1.0, 0.0, 0.0))]
+            if len(ax) != 3:
+                raise field_error(RobotError, f"urdf joint '{j.name}'.axis", ax, "must be 3 numbers")
+            axis = (ax[0], ax[1], ax[2])
             origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=np.float64)
             joints.append(Joint(j.name, index[j.parent], index[j.child], jtype, origin, axis, lower, upper))
         # Keep the URDF's joint order for DOFs, but parents must be placed before children:

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from typing import Iterable, List, Optional, Sequence, Union
+from typing import Any, Iterable, List, Optional, Tuple, Union
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core, pmpl
+from ._validate import as_bool, as_float, as_vector
 from .errors import SceneError, field_error
 from .geometry import Box, Capsule, Cylinder, Mesh, Placed, Shape, Sphere, as_pose, mesh_arrays, primitive_args, to_trimesh
 
@@ -21,7 +23,7 @@ class Obstacle:
     shapes: List[Placed]
     pose: np.ndarray = field(default_factory=lambda: np.eye(4))
 
-    def world_meshes(self) -> list:
+    def world_meshes(self) -> List[Any]:
         """Triangle meshes of the shapes in world coordinates."""
         out = []
         for p in self.shapes:
@@ -31,14 +33,17 @@ class Obstacle:
         return out
 
 
-MeshLike = Union[Mesh, "object", tuple]
+MeshLike = Union[Mesh, Any, Tuple[npt.ArrayLike, npt.ArrayLike]]
 
 
 def _as_mesh(mesh: MeshLike, what: str) -> Mesh:
     if isinstance(mesh, Mesh):
         return mesh
     if isinstance(mesh, tuple) and len(mesh) == 2:
-        return Mesh(np.asarray(mesh[0], dtype=np.float64), np.asarray(mesh[1], dtype=np.int64))
+        try:
+            return Mesh(np.asarray(mesh[0], dtype=np.float64), np.asarray(mesh[1], dtype=np.int64))
+        except (TypeError, ValueError, OverflowError):
+            raise field_error(SceneError, what, "(vertices, faces)", "vertices must be numbers and faces integers") from None
     if hasattr(mesh, "vertices") and hasattr(mesh, "faces"):
         return Mesh.from_trimesh(mesh)
     raise field_error(SceneError, what, type(mesh).__name__, "expected a trimesh.Trimesh, a morseplan Mesh or (vertices, faces)")
@@ -47,9 +52,9 @@ def _as_mesh(mesh: MeshLike, what: str) -> Mesh:
 class Scene:
     """A static scene. ``planar`` scenes (2D PMPL boundaries) are drawn from above."""
 
-    def __init__(self, lower: Sequence[float], upper: Sequence[float], obstacles: Iterable[Obstacle] = (), *, name: str = "scene", planar: bool = False) -> None:
-        lo = np.asarray(lower, dtype=np.float64).reshape(-1)
-        hi = np.asarray(upper, dtype=np.float64).reshape(-1)
+    def __init__(self, lower: npt.ArrayLike, upper: npt.ArrayLike, obstacles: Iterable[Obstacle] = (), *, name: str = "scene", planar: bool = False) -> None:
+        lo = np.asarray(as_vector("bounds.lower", lower, cls=SceneError))
+        hi = np.asarray(as_vector("bounds.upper", upper, cls=SceneError))
         if lo.shape == (2,):
             lo = np.append(lo, -1.0)
         if hi.shape == (2,):
@@ -61,7 +66,7 @@ class Scene:
         self.lower = lo
         self.upper = hi
         self.name = name
-        self.planar = planar
+        self.planar = as_bool("planar", planar, SceneError)
         self.obstacles: List[Obstacle] = []
         self._core: Optional[_core.SceneCore] = None
         for o in obstacles:
@@ -77,21 +82,21 @@ class Scene:
     def add_shape(self, name: str, shape: Shape, pose: object = None) -> Obstacle:
         return self.add(Obstacle(name, [Placed(shape)], as_pose(pose, f"obstacle '{name}'.pose")))
 
-    def add_box(self, name: str, size: Sequence[float], pose: object = None) -> Obstacle:
-        return self.add_shape(name, Box(tuple(float(x) for x in size)), pose)
+    def add_box(self, name: str, size: npt.ArrayLike, pose: object = None) -> Obstacle:
+        return self.add_shape(name, Box(tuple(as_vector(f"obstacle '{name}'.size", size, 3, SceneError))), pose)
 
     def add_sphere(self, name: str, radius: float, pose: object = None) -> Obstacle:
-        return self.add_shape(name, Sphere(float(radius)), pose)
+        return self.add_shape(name, Sphere(as_float(f"obstacle '{name}'.radius", radius, cls=SceneError)), pose)
 
     def add_cylinder(self, name: str, radius: float, length: float, pose: object = None) -> Obstacle:
-        return self.add_shape(name, Cylinder(float(radius), float(length)), pose)
+        return self.add_shape(name, Cylinder(as_float(f"obstacle '{name}'.radius", radius, cls=SceneError), as_float(f"obstacle '{name}'.length", length, cls=SceneError)), pose)
 
     def add_mesh(self, name: str, mesh: MeshLike, pose: object = None) -> Obstacle:
         """Add a triangle mesh (a trimesh.Trimesh, a Mesh or (vertices, faces)); it is solid."""
         return self.add_shape(name, _as_mesh(mesh, f"obstacle '{name}'.mesh"), pose)
 
     @classmethod
-    def from_pmpl(cls, env_path: Union[str, os.PathLike]) -> "Scene":
+    def from_pmpl(cls, env_path: Union[str, os.PathLike[str]]) -> Scene:
         """Import a PMPL ``.env`` file (meshes resolved relative to it)."""
         env = pmpl.read_env(os.fspath(env_path))
         scene = cls(env.lower, env.upper, name=os.path.splitext(os.path.basename(env.path))[0], planar=env.planar)
@@ -103,7 +108,7 @@ class Scene:
             scene.add(Obstacle(b.name, [Placed(b.mesh)], b.pose))
         return scene
 
-    def with_bounds(self, lower: Sequence[float], upper: Sequence[float]) -> "Scene":
+    def with_bounds(self, lower: npt.ArrayLike, upper: npt.ArrayLike) -> Scene:
         """The same obstacles inside other bounds (e.g. where a moving body may go)."""
         s = Scene(lower, upper, name=self.name, planar=self.planar)
         s.obstacles = list(self.obstacles)
@@ -138,7 +143,7 @@ class Scene:
     def num_obstacles(self) -> int:
         return len(self.obstacles)
 
-    def world_meshes(self) -> list:
+    def world_meshes(self) -> List[Tuple[str, Any]]:
         """(name, trimesh in world coordinates) for every obstacle shape."""
         return [(o.name, m) for o in self.obstacles for m in o.world_meshes()]
 

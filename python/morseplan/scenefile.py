@@ -1,13 +1,17 @@
 """morseplan scene files (JSON, ``"format": "morseplan.scene/1"``), documented in
 docs/formats.md: a boundary, obstacles as primitives or mesh files, a robot, a default query.
-The built-in 2D scenes ship in this format (``morseplan/data/*.json``)."""
+The built-in 2D scenes ship in this format (``morseplan/data/*.json``).
+
+Every value is checked for its JSON type before it is used: an object where an object belongs,
+a list where a list belongs, numbers (not strings, not booleans) where numbers belong, and
+``true``/``false`` only for flags; anything else is a SceneError naming the field."""
 
 from __future__ import annotations
 
 import json
 import math
 import os
-from typing import Any, Dict, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -19,20 +23,61 @@ from .scene import Scene
 FORMAT = "morseplan.scene/1"
 
 
+def _obj(v: Any, where: str) -> Dict[str, Any]:
+    if not isinstance(v, dict):
+        raise field_error(SceneError, where, v, f"must be a JSON object, not {_kind(v)}")
+    return v
+
+
+def _kind(v: Any) -> str:
+    names = {dict: "an object", list: "a list", str: "a string", bool: "a boolean", int: "a number", float: "a number", type(None): "null"}
+    return names.get(type(v), type(v).__name__)
+
+
 def _get(d: Dict[str, Any], key: str, where: str) -> Any:
     if key not in d:
         raise field_error(SceneError, f"{where}.{key}", None, "missing")
     return d[key]
 
 
+def _list(v: Any, where: str) -> List[Any]:
+    if not isinstance(v, list):
+        raise field_error(SceneError, where, v, f"must be a JSON list, not {_kind(v)}")
+    return v
+
+
+def _num(v: Any, where: str, positive: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise field_error(SceneError, where, v, f"must be a number, not {_kind(v)}")
+    f = float(v)
+    if not math.isfinite(f) or (positive and f <= 0):
+        raise field_error(SceneError, where, v, "must be a finite number" + (" > 0" if positive else ""))
+    return f
+
+
+def _int(v: Any, where: str, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise field_error(SceneError, where, v, f"must be an integer in [{lo}, {hi}]")
+    return v
+
+
+def _str(v: Any, where: str) -> str:
+    if not isinstance(v, str):
+        raise field_error(SceneError, where, v, f"must be a string, not {_kind(v)}")
+    return v
+
+
+def _bool(v: Any, where: str) -> bool:
+    if not isinstance(v, bool):
+        raise field_error(SceneError, where, v, f"must be true or false, not {_kind(v)}")
+    return v
+
+
 def _vec(v: Any, n: int, where: str) -> np.ndarray:
-    try:
-        a = np.asarray(v, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise field_error(SceneError, where, v, f"must be {n} numbers") from None
-    if a.shape != (n,) or not np.all(np.isfinite(a)):
-        raise field_error(SceneError, where, v, f"must be {n} finite numbers")
-    return a
+    items = _list(v, where)
+    if len(items) != n:
+        raise field_error(SceneError, where, v, f"must be {n} numbers")
+    return np.array([_num(x, f"{where}[{i}]") for i, x in enumerate(items)])
 
 
 def _obstacle_pose(o: Dict[str, Any], where: str) -> np.ndarray:
@@ -41,49 +86,66 @@ def _obstacle_pose(o: Dict[str, Any], where: str) -> np.ndarray:
     return pose(xyz, rpy)
 
 
-def scene_from_dict(d: Dict[str, Any], base_dir: str = ".") -> Scene:
+def _add_obstacle(scene: Scene, o: Dict[str, Any], i: int, base_dir: str) -> None:
+    where = f"obstacles[{i}]"
+    name = _str(o.get("name", f"obstacle{i}"), f"{where}.name")
+    p = _obstacle_pose(o, where)
+    shape = _str(_get(o, "shape", where), f"{where}.shape")
+    num = lambda key: _num(_get(o, key, where), f"{where}.{key}", positive=True)  # noqa: E731
+    if shape == "box":
+        size = _vec(_get(o, "size", where), 3, f"{where}.size")
+        scene.add_shape(name, Box((float(size[0]), float(size[1]), float(size[2]))), p)
+    elif shape == "sphere":
+        scene.add_shape(name, Sphere(num("radius")), p)
+    elif shape == "cylinder":
+        scene.add_shape(name, Cylinder(num("radius"), num("length")), p)
+    elif shape == "capsule":
+        scene.add_shape(name, Capsule(num("radius"), num("length")), p)
+    elif shape == "mesh":
+        from .pmpl import read_mesh
+
+        path = os.path.join(base_dir, _str(_get(o, "file", where), f"{where}.file"))
+        scene.add_mesh(name, read_mesh(path, SceneError), p)
+    else:
+        raise field_error(SceneError, f"{where}.shape", shape, "unknown shape (box, sphere, cylinder, capsule, mesh)")
+
+
+def scene_from_dict(d: Any, base_dir: str = ".") -> Scene:
+    d = _obj(d, "scene")
     if d.get("format") != FORMAT:
         raise field_error(SceneError, "format", d.get("format"), f"expected {FORMAT!r}")
-    b = _get(d, "bounds", "scene")
-    scene = Scene(_vec(_get(b, "lower", "bounds"), 3, "bounds.lower"), _vec(_get(b, "upper", "bounds"), 3, "bounds.upper"), name=str(d.get("name", "scene")), planar=bool(d.get("planar", False)))
-    for i, o in enumerate(_get(d, "obstacles", "scene")):
-        where = f"obstacles[{i}]"
-        name = str(o.get("name", f"obstacle{i}"))
-        p = _obstacle_pose(o, where)
-        shape = _get(o, "shape", where)
-        if shape == "box":
-            scene.add_shape(name, Box(tuple(_vec(_get(o, "size", where), 3, f"{where}.size"))), p)
-        elif shape == "sphere":
-            scene.add_shape(name, Sphere(float(_get(o, "radius", where))), p)
-        elif shape == "cylinder":
-            scene.add_shape(name, Cylinder(float(_get(o, "radius", where)), float(_get(o, "length", where))), p)
-        elif shape == "capsule":
-            scene.add_shape(name, Capsule(float(_get(o, "radius", where)), float(_get(o, "length", where))), p)
-        elif shape == "mesh":
-            from .pmpl import read_mesh
-
-            path = os.path.join(base_dir, str(_get(o, "file", where)))
-            scene.add_mesh(name, read_mesh(path, SceneError), p)
-        else:
-            raise field_error(SceneError, f"{where}.shape", shape, "unknown shape (box, sphere, cylinder, capsule, mesh)")
+    b = _obj(_get(d, "bounds", "scene"), "bounds")
+    planar = _bool(d.get("planar", False), "planar")
+    name = _str(d.get("name", "scene"), "name")
+    scene = Scene(_vec(_get(b, "lower", "bounds"), 3, "bounds.lower"), _vec(_get(b, "upper", "bounds"), 3, "bounds.upper"), name=name, planar=planar)
+    for i, o in enumerate(_list(_get(d, "obstacles", "scene"), "obstacles")):
+        _add_obstacle(scene, _obj(o, f"obstacles[{i}]"), i, base_dir)
     return scene
 
 
-def robot_from_dict(r: Dict[str, Any], base_dir: str = ".") -> Robot:
-    kind = _get(r, "kind", "robot")
-    name = str(r.get("name", kind))
+def robot_from_dict(r: Any, base_dir: str = ".", where: str = "robot") -> Robot:
+    r = _obj(r, where)
+    kind = _str(_get(r, "kind", where), f"{where}.kind")
+    name = _str(r.get("name", kind), f"{where}.name")
     if kind == "planar_box":
-        return Robot.planar_box(_vec(_get(r, "size", "robot"), 3, "robot.size"), name=name)
+        return Robot.planar_box(_vec(_get(r, "size", where), 3, f"{where}.size"), name=name)
     if kind == "free_box":
-        return Robot.free_box(_vec(_get(r, "size", "robot"), 3, "robot.size"), name=name)
+        return Robot.free_box(_vec(_get(r, "size", where), 3, f"{where}.size"), name=name)
     if kind == "free_chain":
-        return Robot.free_chain(int(r.get("links", 4)), _vec(r.get("link_size", [1.6, 0.2, 0.2]), 3, "robot.link_size"), float(r.get("limit", math.pi)), name=name)
+        links = _int(r.get("links", 4), f"{where}.links", 1, 1000)
+        limit = _num(r.get("limit", math.pi), f"{where}.limit", positive=True)
+        return Robot.free_chain(links, _vec(r.get("link_size", [1.6, 0.2, 0.2]), 3, f"{where}.link_size"), limit, name=name)
     if kind == "urdf":
-        pairs = [tuple(p) for p in r.get("ignore_pairs", [])]
-        return Robot.from_urdf(os.path.join(base_dir, str(_get(r, "file", "robot"))), ignore_pairs=pairs)
+        pairs: List[Tuple[str, str]] = []
+        for k, p in enumerate(_list(r.get("ignore_pairs", []), f"{where}.ignore_pairs")):
+            pair = _list(p, f"{where}.ignore_pairs[{k}]")
+            if len(pair) != 2:
+                raise field_error(SceneError, f"{where}.ignore_pairs[{k}]", p, "must be two link names")
+            pairs.append((_str(pair[0], f"{where}.ignore_pairs[{k}][0]"), _str(pair[1], f"{where}.ignore_pairs[{k}][1]")))
+        return Robot.from_urdf(os.path.join(base_dir, _str(_get(r, "file", where), f"{where}.file")), ignore_pairs=pairs)
     if kind == "pmpl":
-        return Robot.from_pmpl(os.path.join(base_dir, str(_get(r, "file", "robot"))))
-    raise field_error(SceneError, "robot.kind", kind, "unknown robot kind (planar_box, free_box, free_chain, urdf, pmpl)")
+        return Robot.from_pmpl(os.path.join(base_dir, _str(_get(r, "file", where), f"{where}.file")))
+    raise field_error(SceneError, f"{where}.kind", kind, "unknown robot kind (planar_box, free_box, free_chain, urdf, pmpl)")
 
 
 def load(path: str) -> Tuple[Scene, Robot, Dict[str, Any]]:
@@ -91,19 +153,28 @@ def load(path: str) -> Tuple[Scene, Robot, Dict[str, Any]]:
     if not os.path.isfile(path):
         raise field_error(SceneError, "scene file", path, "file not found")
     try:
-        with open(path, "r", encoding="utf-8") as fh:
+        with open(path, encoding="utf-8") as fh:
             d = json.load(fh)
-    except json.JSONDecodeError as e:
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise field_error(SceneError, "scene file", path, f"malformed JSON: {e}") from e
+    except RecursionError:
+        raise field_error(SceneError, "scene file", path, "malformed JSON: nested too deeply") from None
+    except OSError as e:
+        raise field_error(SceneError, "scene file", path, f"could not be read: {e.strerror or e}") from e
     base = os.path.dirname(os.path.abspath(path))
+    d = _obj(d, "scene")
     return scene_from_dict(d, base), robot_from_dict(_get(d, "robot", "scene"), base), d
 
 
-def moving_obstacles_from_dict(d: Optional[Dict[str, Any]]):
+def moving_obstacles_from_dict(d: Optional[Any]) -> Tuple[Optional[Robot], Optional[Tuple[np.ndarray, np.ndarray]]]:
     """(body robot or None, (lower, upper) bounds or None) of a scene's "moving_obstacles"."""
     if not d:
         return None, None
-    body = robot_from_dict(d)
+    d = _obj(d, "moving_obstacles")
+    body = robot_from_dict(d, where="moving_obstacles")
     b = d.get("bounds")
-    bounds = None if b is None else (_vec(_get(b, "lower", "moving_obstacles.bounds"), 3, "moving_obstacles.bounds.lower"), _vec(_get(b, "upper", "moving_obstacles.bounds"), 3, "moving_obstacles.bounds.upper"))
+    if b is None:
+        return body, None
+    b = _obj(b, "moving_obstacles.bounds")
+    bounds = (_vec(_get(b, "lower", "moving_obstacles.bounds"), 3, "moving_obstacles.bounds.lower"), _vec(_get(b, "upper", "moving_obstacles.bounds"), 3, "moving_obstacles.bounds.upper"))
     return body, bounds

@@ -1,0 +1,102 @@
+"""Writing output files: atomically, and never over something a user would not expect to lose.
+
+Rules (docs/result-format.md, "Writing files"):
+
+* the file is written to a temporary file in the destination's folder and renamed into place,
+  so a reader never sees half a file and a failed write leaves the old file as it was;
+* an output that is a symbolic link is written *through*: the link stays, its target is
+  replaced (the rules below then apply to the target);
+* an existing output that is read-only (no write permission bit) or a directory is refused;
+* a replaced file keeps its permission bits; a new file gets those a plain ``open`` would give;
+* every failure (missing or read-only folder, disk full, ...) is an :class:`OutputError` naming
+  the path, never a bare OSError.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+import tempfile
+from typing import Callable, Dict, Iterable, Optional
+
+from .errors import ConfigError, OutputError, field_error
+
+
+def _target(path: str) -> str:
+    """Where the bytes go: the link's target for a symbolic link, else the path itself."""
+    return os.path.realpath(path) if os.path.islink(path) else os.path.abspath(path)
+
+
+def _check_destination(path: str, target: str) -> Optional[int]:
+    """The mode to keep when the target exists; OutputError when it must not be replaced."""
+    folder = os.path.dirname(target)
+    if not os.path.isdir(folder):
+        raise field_error(OutputError, "output", path, f"folder {folder!r} does not exist")
+    try:
+        st = os.stat(target)
+    except FileNotFoundError:
+        return None
+    except OSError as e:
+        raise field_error(OutputError, "output", path, f"cannot be inspected: {e.strerror or e}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise field_error(OutputError, "output", path, "is a directory")
+    if not st.st_mode & 0o222:
+        raise field_error(OutputError, "output", path, "is read-only: morseplan does not replace it (remove it or give another path)")
+    return stat.S_IMODE(st.st_mode)
+
+
+def atomic_write(path: "str | os.PathLike[str]", write: Callable[[str], None], suffix: str = "") -> None:
+    """Call ``write(tmp)`` to produce the file at a temporary path, then rename it over `path`
+    (see the module's rules)."""
+    path = os.fspath(path)
+    target = _target(path)
+    mode = _check_destination(path, target)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=suffix, dir=os.path.dirname(target))
+    except OSError as e:
+        raise field_error(OutputError, "output", path, f"cannot write in its folder: {e.strerror or e}") from None
+    os.close(fd)
+    try:
+        write(tmp)
+        if mode is None:
+            umask = os.umask(0)
+            os.umask(umask)
+            mode = 0o666 & ~umask
+        os.chmod(tmp, mode)
+        os.replace(tmp, target)
+    except OSError as e:
+        raise field_error(OutputError, "output", path, f"could not be written: {e.strerror or e}") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _same(a: str, b: str) -> bool:
+    if os.path.exists(a) and os.path.exists(b):
+        try:
+            return os.path.samefile(a, b)
+        except OSError:
+            pass
+    return _target(a) == _target(b)
+
+
+def check_writable(flag: str, path: str) -> None:
+    """Before a long run: OutputError now when `path` could not be written at the end (no such
+    folder, a directory, a read-only file)."""
+    try:
+        _check_destination(path, _target(path))
+    except OutputError as e:
+        raise field_error(OutputError, flag, path, str(e).split(": ", 1)[-1]) from None
+
+
+def check_distinct(outputs: Dict[str, Optional[str]], inputs: Iterable[Optional[str]]) -> None:
+    """Refuse (ConfigError: a usage error) two outputs of one run that name the same file, or
+    an output that is one of the run's inputs: either would silently lose something."""
+    given = [(flag, p) for flag, p in outputs.items() if p]
+    for i, (fa, pa) in enumerate(given):
+        for fb, pb in given[i + 1:]:
+            if _same(pa, pb):
+                raise field_error(ConfigError, f"{fa}/{fb}", pa, "two outputs of one run name the same file: give each its own path")
+        for inp in inputs:
+            if inp and _same(pa, inp):
+                raise field_error(ConfigError, fa, pa, "is an input of this run: morseplan never writes over its inputs")

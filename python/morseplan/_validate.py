@@ -1,0 +1,79 @@
+"""Checks of user arguments that Python sees before the core does: integers (any size, never
+an OverflowError), positive floats, configurations. Each failure is a typed error naming the
+field and the value."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, List, Optional, Type
+
+import numpy as np
+import numpy.typing as npt
+
+from .errors import ConfigError, MorseplanError, QueryError, field_error
+
+#: The largest value of the core's 64-bit unsigned integers (seeds, counts).
+U64_MAX = 2**64 - 1
+
+
+def as_int(name: str, v: object, lo: int = 0, hi: int = U64_MAX, cls: Type[MorseplanError] = ConfigError) -> int:
+    """An integer in [lo, hi] (bools and floats refused: 2.5 samples is a mistake)."""
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+        raise field_error(cls, name, v, "must be an integer")
+    x = int(v)
+    if x < lo:
+        raise field_error(cls, name, v, f"must be an integer >= {lo}")
+    if x > hi:
+        raise field_error(cls, name, v, f"must be an integer <= {hi}" + (" (a 64-bit unsigned integer)" if hi == U64_MAX else ""))
+    return x
+
+
+def as_opt_int(name: str, v: object, lo: int = 1, hi: int = U64_MAX, cls: Type[MorseplanError] = ConfigError) -> Optional[int]:
+    return None if v is None else as_int(name, v, lo, hi, cls)
+
+
+def as_float(name: str, v: object, *, positive: bool = True, cls: Type[MorseplanError] = ConfigError) -> float:
+    """A finite float (> 0 when `positive`)."""
+    if isinstance(v, bool):
+        raise field_error(cls, name, v, "must be a number")
+    try:
+        f = float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError, OverflowError):
+        raise field_error(cls, name, v, "must be a number") from None
+    if not math.isfinite(f) or (positive and f <= 0):
+        raise field_error(cls, name, v, "must be a finite number > 0" if positive else "must be a finite number")
+    return f
+
+
+def as_opt_float(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> Optional[float]:
+    return None if v is None else as_float(name, v, cls=cls)
+
+
+def as_bool(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> bool:
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    raise field_error(cls, name, v, "must be True or False")
+
+
+def as_vector(name: str, q: npt.ArrayLike, n: Optional[int] = None, cls: Type[MorseplanError] = QueryError) -> List[float]:
+    """A flat list of floats (of length n when given)."""
+    try:
+        arr = np.asarray(q, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError, OverflowError):
+        raise field_error(cls, name, q, "must be a sequence of numbers") from None
+    if n is not None and arr.shape[0] != n:
+        raise field_error(cls, name, arr.tolist(), f"has {arr.shape[0]} values but {n} are needed")
+    return [float(x) for x in arr]
+
+
+def check_name(kind: str, name: Any, field: str, cls: Type[MorseplanError]) -> str:
+    """The canonical name of a planner, repeat mode, base, joint type or ranking, decided by the
+    core's own parser (aliases included); a typed error naming `field` otherwise."""
+    from . import _core
+
+    if not isinstance(name, str):
+        raise field_error(cls, field, name, f"must be a {kind} name (a string)")
+    try:
+        return _core.canonical_name(kind, name)
+    except MorseplanError as e:
+        raise field_error(cls, field, name, str(e).split(": ", 1)[-1]) from None
