@@ -1,0 +1,431 @@
+"""Issue #11: the hostile-user findings, each with the test that shows its fix.
+
+Limits, typed errors, wrong answers fixed, outputs that never lose anything, CLI exit codes and
+Ctrl-C. Core-level properties (every planner's paths valid on random problems, T1 on a path
+whose traffic estimate is zero, cancellation at every poll) are Rust tests in
+rust/morseplan-core (planning::tests, roadmap::tests)."""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+import morseplan as mp
+from morseplan import _core, cli
+from morseplan.errors import ConfigError, ObstacleError, OutputError, QueryError, RobotError, SceneError
+
+
+@pytest.fixture(scope="module")
+def small(house):
+    """A small House roadmap, a prepared query and a solved plan among 4 moving obstacles."""
+    rm = mp.Roadmap.build(house.scene, house.robot, samples=1500, seed=3)
+    planner = mp.RecoveryPlanner(rm, house.start, house.goal)
+    obstacles = mp.MovingObstacles.random(rm, 4, seed=2, avoid=house.start)
+    result = planner.plan(obstacles)
+    assert result.success
+    return rm, planner, obstacles, result
+
+
+# ----------------------------------------------------------------------------- limits
+
+
+@pytest.mark.parametrize("samples", [10**12, 10**10, 10**9])
+def test_oversized_sample_counts_are_refused_before_allocating(house, samples):
+    with pytest.raises(ConfigError) as e:
+        mp.Roadmap.build(house.scene, house.robot, samples=samples)
+    assert e.value.field == "samples" and "max_memory_bytes" in str(e.value)
+
+
+def test_oversized_obstacle_point_counts_are_refused(house):
+    with pytest.raises(ConfigError) as e:
+        mp.Roadmap.build(house.scene, house.robot, samples=100, obstacle_points=10**12)
+    assert e.value.field == "obstacle_points"
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(radius=1e9), "radius"),
+    (dict(segment_length=1e9), "segment_length"),
+    (dict(resolution=(1e-9, 1e-9)), "radius"),
+])
+def test_unbounded_work_per_motion_is_refused(house, kwargs, field):
+    with pytest.raises(ConfigError) as e:
+        mp.Roadmap.build(house.scene, house.robot, samples=200, **kwargs)
+    assert e.value.field == field and "max_steps_per_edge" in str(e.value)
+
+
+def test_a_tiny_robot_is_refused_not_run_for_minutes(house):
+    with pytest.raises(ConfigError) as e:
+        mp.Roadmap.build(house.scene, mp.Robot.planar_box([1e-9] * 3), samples=200)
+    assert "resolution" in str(e.value) and "max_steps_per_edge" in str(e.value)
+
+
+def test_limits_are_parameters_with_the_cores_defaults(house):
+    assert _core.LIMIT_DEFAULTS == {"max_memory_bytes": 4 << 30, "max_steps_per_edge": 100_000}
+    with pytest.raises(ConfigError) as e:
+        mp.Roadmap.build(house.scene, house.robot, samples=200, max_steps_per_edge=10)
+    assert "max_steps_per_edge" in str(e.value)
+    with pytest.raises(ConfigError):
+        mp.Roadmap.build(house.scene, house.robot, samples=200, max_memory_bytes=1000)
+    for bad in (0, -1, 2**64, 1.5):
+        with pytest.raises(ConfigError):
+            mp.Roadmap.build(house.scene, house.robot, samples=200, max_memory_bytes=bad)
+    # Raising a limit lets the refused build run.
+    rm = mp.Roadmap.build(house.scene, house.robot, samples=200, radius=1e9, topology=False, max_steps_per_edge=10**7)
+    assert rm.num_vertices == 200
+
+
+# ----------------------------------------------------------------------------- Ctrl-C
+
+CHILD = textwrap.dedent(
+    """
+    import sys, time
+    import morseplan as mp
+    h = mp.scenes.load("house")
+    print("ready", flush=True)
+    t0 = time.perf_counter()
+    try:
+        {call}
+    except KeyboardInterrupt:
+        print("interrupted", flush=True)
+        sys.exit(0)
+    print("finished", flush=True)
+    """
+)
+
+
+@pytest.mark.parametrize("call", [
+    "mp.Roadmap.build(h.scene, h.robot, samples=3_000_000, seed=1)",
+    "mp.Roadmap.build(h.scene, h.robot, samples=3_000_000, seed=1, progress=True)",
+    "mp.MovingObstacles.random(mp.Roadmap.build(h.scene, h.robot, samples=300, topology=False), 2, body=mp.Robot.planar_box([6, 4, 1]), prm_samples=3_000_000)",
+])
+def test_ctrl_c_interrupts_long_calls(call):
+    """SIGINT during a call that would run for minutes raises KeyboardInterrupt (the timeout is
+    a hang guard, not a speed assertion)."""
+    child = subprocess.Popen([sys.executable, "-c", CHILD.format(call=call)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout is not None
+        assert child.stdout.readline().strip() == "ready"
+        import time
+
+        time.sleep(1.0)
+        child.send_signal(signal.SIGINT)
+        out, err = child.communicate(timeout=120)
+    finally:
+        child.kill()
+    assert "interrupted" in out, (out, err)
+
+
+# ----------------------------------------------------------------------------- wrong answers
+
+
+CUBE_G = """      1       8      12      36
+      1      12
+-1 -1 -1
+1 -1 -1
+1 1 -1
+-1 1 -1
+-1 -1 1
+1 -1 1
+1 1 1
+-1 1 1
+1 2 -3
+1 3 -4
+5 7 -6
+5 8 -7
+1 6 -2
+1 5 -6
+2 7 -3
+2 6 -7
+3 8 -4
+3 7 -8
+4 5 -1
+4 8 -5
+"""
+
+
+def test_truncated_byu_meshes_are_refused(tmp_path):
+    from morseplan import pmpl
+
+    ok = tmp_path / "cube.g"
+    ok.write_text(CUBE_G)
+    assert len(pmpl.read_byu(str(ok)).faces) == 12
+    lines = CUBE_G.splitlines()
+    short = tmp_path / "short.g"
+    short.write_text("\n".join(lines[:11]) + "\n")  # header says 12 polygons, the file holds 1
+    with pytest.raises(SceneError, match="polygon count"):
+        pmpl.read_byu(str(short))
+    bad_connect = tmp_path / "connect.g"
+    bad_connect.write_text(CUBE_G.replace("      1       8      12      36", "      1       8      12      40"))
+    with pytest.raises(SceneError, match="connectivity count"):
+        pmpl.read_byu(str(bad_connect))
+
+
+def _scene_doc(**changes):
+    d = json.load(open(os.path.join(os.path.dirname(mp.__file__), "data", "house.json")))
+    d.update(changes)
+    return d
+
+
+@pytest.mark.parametrize("doc, field", [
+    (_scene_doc(planar="no"), "planar"),
+    (_scene_doc(planar=1), "planar"),
+    (_scene_doc(obstacles=5), "obstacles"),
+    (_scene_doc(bounds=[0, 1]), "bounds"),
+    (_scene_doc(obstacles=[{"shape": "sphere", "radius": "1"}]), "obstacles[0].radius"),
+    (_scene_doc(obstacles=[{"shape": "box", "size": [1, "2", 3]}]), "obstacles[0].size[1]"),
+    (_scene_doc(obstacles=[7]), "obstacles[0]"),
+    (_scene_doc(obstacles=[{"shape": "box", "size": [1, 1, 1], "xyz": {"x": 1}}]), "obstacles[0].xyz"),
+    ([1, 2, 3], "scene"),
+    ("house", "scene"),
+])
+def test_scene_files_with_wrong_json_types_are_scene_errors(tmp_path, doc, field):
+    from morseplan import scenefile
+
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(SceneError) as e:
+        scenefile.load(str(path))
+    assert e.value.field == field, str(e.value)
+
+
+def test_robot_entries_with_wrong_json_types_are_scene_errors():
+    from morseplan import scenefile
+
+    for r, field in (({"kind": 3}, "robot.kind"), ({"kind": "free_chain", "links": "4"}, "robot.links"), ([], "robot"), ({"kind": "urdf", "file": "x.urdf", "ignore_pairs": [["a"]]}, "robot.ignore_pairs[0]")):
+        with pytest.raises(SceneError) as e:
+            scenefile.robot_from_dict(r)
+        assert e.value.field == field
+
+
+def test_trace_stride_must_be_a_positive_integer(small):
+    *_, result = small
+    for bad in (-1, 0, 2.5, True):
+        with pytest.raises(ConfigError) as e:
+            result.trace(stride=bad)
+        assert e.value.field == "stride"
+    full, every3 = result.trace(1)["frames"], result.trace(3)["frames"]
+    assert every3[0] == full[0] and every3[-1] == full[-1], "frames go forward and end at the goal"
+    assert [f["t"] for f in every3] == sorted(f["t"] for f in every3)
+
+
+def test_avoid_is_checked_as_a_configuration(small, house):
+    rm = small[0]
+    for bad, field in (([1.0, 2.0], "avoid"), ([float("nan"), 0.0, 0.0], "avoid[0]"), ([-1e9, 0.0, 0.0], "avoid[0]"), ("abc", "avoid")):
+        with pytest.raises(QueryError) as e:
+            mp.MovingObstacles.random(rm, 2, avoid=bad)
+        assert e.value.field == field, str(e.value)
+    wall = [0.0, 0.0, 0.0]
+    assert not rm.is_valid(wall), "the house's centre is a wall"
+    with pytest.raises(QueryError, match="collision"):
+        mp.MovingObstacles.random(rm, 2, avoid=wall)
+
+
+def test_obstacles_of_another_scene_are_refused(small):
+    rm, planner, obstacles, _ = small
+    office = mp.scenes.load("office")
+    other = mp.Roadmap.build(office.scene, office.robot, samples=600, seed=1, topology=False)
+    foreign = mp.MovingObstacles.random(other, 2, seed=1)
+    with pytest.raises(ObstacleError) as e:
+        planner.plan(foreign)
+    assert e.value.field == "obstacles"
+    # The same static obstacles within other bounds (where moving bodies may go) are the same scene.
+    narrowed = mp.MovingObstacles.random(rm, 2, seed=1, bounds=(rm.scene.lower, rm.scene.upper - 1.0))
+    assert planner.plan(narrowed).planner == "t2"
+    with pytest.raises(ObstacleError):
+        planner.plan("not obstacles")  # type: ignore[arg-type]
+
+
+def test_times_must_be_finite(small):
+    obstacles = small[2]
+    for t in (float("nan"), float("inf")):
+        with pytest.raises(QueryError):
+            obstacles.configs_at(t)
+        with pytest.raises(QueryError):
+            obstacles.link_poses_at([0.0, t])
+        with pytest.raises(QueryError):
+            obstacles._core.configs_at([t])
+    assert len(obstacles.configs_at(1.5)) == 4
+
+
+def test_expansions_count_the_nodes_repairs_settle(small, house):
+    rm, planner, _, _ = small
+    repaired = 0
+    for seed in (3, 4):
+        obstacles = mp.MovingObstacles.random(rm, 10, seed=seed, avoid=house.start)
+        for name in _core.PLANNERS:
+            r = planner.plan(obstacles, name)
+            if r.strategy in ("deflected", "fallback"):
+                repaired += 1
+                assert r.metrics["expansions"] > 0, (name, r.strategy)
+    assert repaired >= 4
+
+
+def test_builders_build_once():
+    b = _core.SceneBuilder([0, 0, 0], [1, 1, 1])
+    b.add_primitive("box", "box", [0.1, 0.1, 0.1], np.eye(4))
+    assert b.build().num_obstacles == 1
+    with pytest.raises(SceneError):
+        b.build()
+    with pytest.raises(SceneError):
+        b.add_primitive("box2", "box", [0.1, 0.1, 0.1], np.eye(4))
+    r = _core.RobotBuilder("r", "planar", np.eye(4))
+    r.add_primitive(r.add_link("l"), "box", [0.1, 0.1, 0.1], np.eye(4))
+    assert r.build().dof == 3
+    with pytest.raises(RobotError):
+        r.build()
+    with pytest.raises(RobotError):
+        r.add_link("again")
+
+
+def test_max_searches_zero_is_refused_not_clamped(small, house):
+    rm = small[0]
+    with pytest.raises(ConfigError) as e:
+        rm._core.diverse_paths(list(house.start), list(house.goal), 3, "paper", 0.02, 0)
+    assert e.value.field == "max_searches"
+    with pytest.raises(ConfigError):
+        rm.diverse_paths(house.start, house.goal, 3, max_searches=0)
+    assert len(rm.diverse_paths(house.start, house.goal, 3, max_searches=1)) >= 1
+
+
+def test_bad_robot_poses_are_robot_errors():
+    box = mp.Box((1.0, 1.0, 1.0))
+    with pytest.raises(RobotError):
+        mp.Robot("r", "planar", [mp.Link("l", [mp.Placed(box, np.eye(3))])]).core()
+    with pytest.raises(RobotError):
+        mp.Robot("r", "planar", [mp.Link("l", [mp.Placed(box)])], base_pose=np.zeros((2, 2)))
+    with pytest.raises(RobotError):
+        mp.Robot("r", "planar", [mp.Link("a", [mp.Placed(box)]), mp.Link("b")], [mp.Joint("j", 0, 1, "revolute", origin="x")]).core()  # type: ignore[arg-type]
+
+
+def test_names_come_from_the_core_with_their_aliases(house):
+    assert mp.planner.PLANNERS == tuple(_core.PLANNERS) == ("t2", "t1", "replan")
+    body = mp.MovingBody("b", house.robot, [[-40.0, 30.0, 0.0], [-30.0, 30.0, 0.0]], [0.0, 5.0], "ping-pong")
+    obstacles = mp.MovingObstacles(house.scene, [body])
+    assert obstacles.bodies[0].repeat == "pingpong"
+    assert mp.Robot("r", "free6", [mp.Link("l", [mp.Placed(mp.Box((1.0, 1.0, 1.0)))])]).base == "free"
+    assert mp.Robot("r", "volumetric", [mp.Link("l")]).dof == 6
+    with pytest.raises(ObstacleError) as e:
+        mp.MovingObstacles(house.scene, [mp.MovingBody("b", house.robot, [[0.0, 0.0, 0.0]], [0.0], "sometimes")])
+    assert "back-and-forth" in str(e.value), "the error lists what the core accepts"
+    with pytest.raises(ConfigError):
+        _core.canonical_name("planner", "t3")
+
+
+# ----------------------------------------------------------------------------- integers
+
+
+def test_64_bit_seeds_are_accepted_and_larger_integers_typed(house):
+    for seed in (2**63, 2**64 - 1):
+        rm = mp.Roadmap.build(house.scene, house.robot, samples=150, seed=seed, topology=False)
+        assert rm.params["seed"] == seed
+        assert len(mp.MovingObstacles.random(rm, 1, seed=seed)) == 1
+    for name, kwargs in (("seed", dict(seed=2**64)), ("samples", dict(samples=2**64)), ("samples", dict(samples=2**70)), ("neighbours", dict(neighbours=2**64))):
+        with pytest.raises(ConfigError) as e:
+            mp.Roadmap.build(house.scene, house.robot, **{"samples": 150, **kwargs})
+        assert e.value.field == name
+
+
+def test_huge_counts_are_typed_errors(small, house):
+    rm, planner, obstacles, _ = small
+    # Limits are ConfigErrors, whatever they limit.
+    with pytest.raises(ConfigError, match="max_memory_bytes"):
+        mp.MovingObstacles.random(rm, 10**18)
+    with pytest.raises(ConfigError, match="max_memory_bytes"):
+        mp.MovingObstacles.random(rm, 2, steps=10**18)
+    with pytest.raises(ObstacleError):
+        mp.MovingObstacles.random(rm, 2**64)
+    with pytest.raises(ConfigError):
+        planner.plan(obstacles, max_expansions=2**64)
+    with pytest.raises(ConfigError):
+        planner.plan(obstacles, labels_per_node=256)
+    assert len(rm.diverse_paths(house.start, house.goal, k=10**18)) >= 1, "k is a cap, not an allocation"
+
+
+# ----------------------------------------------------------------------------- outputs
+
+
+def test_outputs_are_refused_or_fail_typed(small, tmp_path, monkeypatch):
+    result = small[3]
+    with pytest.raises(OutputError):
+        result.to_json(str(tmp_path / "missing" / "r.json"))
+    with pytest.raises(OutputError):
+        result.to_json(str(tmp_path))
+    ro = tmp_path / "ro.json"
+    ro.write_text("keep")
+    ro.chmod(0o444)
+    with pytest.raises(OutputError, match="read-only"):
+        result.to_json(str(ro))
+    assert ro.read_text() == "keep"
+    # A full disk: the error is typed and nothing is left behind.
+    import morseplan.result as result_mod
+
+    def full(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(result_mod.json, "dump", full)
+    with pytest.raises(OutputError, match="No space left"):
+        result.to_json(str(tmp_path / "full.json"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ro.json"]
+
+
+def test_symlinked_outputs_are_written_through(small, tmp_path):
+    result = small[3]
+    target = tmp_path / "real.json"
+    target.write_text("old")
+    link = tmp_path / "link.json"
+    link.symlink_to(target)
+    result.to_json(str(link))
+    assert link.is_symlink(), "the link stays"
+    assert json.loads(target.read_text())["format"] == "morseplan.result/1"
+
+
+# ----------------------------------------------------------------------------- CLI
+
+
+def _cli(args, capsys):
+    code = cli.main(args)
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    return code, err
+
+
+def test_cli_exit_codes(tmp_path, capsys):
+    run = ["run", "house", "--samples", "1500", "--seed", "3"]
+    assert _cli(run, capsys)[0] == 0
+    code, err = _cli(["run", "house", "--samples", "0"], capsys)
+    assert code == 2 and "samples = 0" in err, err
+    assert _cli(["run", "house", "--samples", "5"], capsys)[0] == 1, "5 samples: no path"
+    code, err = _cli(run + ["--json", str(tmp_path)], capsys)
+    assert code == 3 and err.count("\n") == 1, err
+    code, err = _cli(run + ["--json", str(tmp_path / "no" / "r.json")], capsys)
+    assert code == 3, err
+    same = str(tmp_path / "same.json")
+    code, err = _cli(run + ["--json", same, "--trace", same], capsys)
+    assert code == 2 and "same file" in err, err
+    assert not os.path.exists(same)
+    code, err = _cli(["run", "house", "--seed", str(2**64)], capsys)
+    assert code == 2 and "seed" in err, err
+    code, err = _cli(["run", "nowhere.env"], capsys)
+    assert code == 2 and "--robot" in err, err
+
+
+def test_cli_never_writes_over_an_input(tmp_path, capsys):
+    env = tmp_path / "s.env"
+    (tmp_path / "cube.g").write_text(CUBE_G)
+    env.write_text("Boundary Box2D [-10:10 ; -10:10]\nMultiBodies 1\nPassive\ncube.g 0 0 0 0 0 0\n")
+    robot = tmp_path / "r.robot"
+    robot.write_text("1\ncube.g Planar Rotational\n")
+    query = tmp_path / "q.query"
+    query.write_text("-8 -8 0\n8 8 0\n")
+    before = query.read_text()
+    code, err = _cli(["run", str(env), "--robot", str(robot), "--query", str(query), "--json", str(query)], capsys)
+    assert code == 2 and "input" in err, err
+    assert query.read_text() == before
