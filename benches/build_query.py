@@ -12,7 +12,6 @@ import time
 import numpy as np
 
 import morseplan as mp
-
 from common import machine
 
 

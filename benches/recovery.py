@@ -11,14 +11,14 @@ and the ratios to T2.
 from __future__ import annotations
 
 import argparse
+from typing import Tuple
 
 import numpy as np
 
 import morseplan as mp
-
 from common import DEFAULT_PAPER_ENVS, load, machine, median_ms
 
-PLANNERS = ("t2", "t1", "replan")
+PLANNERS: Tuple[str, ...] = tuple(mp._core.PLANNERS)
 
 
 def run(name: str, count: int, seeds: int, paper_envs: str) -> dict:

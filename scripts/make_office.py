@@ -85,7 +85,6 @@ def main() -> None:
         "defaults": {"samples": 10000, "obstacle_range": [5, 25]},
         "obstacles": obs,
     }
-    lines = json.dumps(doc, indent=2).split("\n")
     # One obstacle per line keeps the file readable.
     text = json.dumps({k: v for k, v in doc.items() if k != "obstacles"}, indent=2)[:-2]
     text += ',\n  "obstacles": [\n' + ",\n".join("    " + json.dumps(o) for o in obs) + "\n  ]\n}\n"

@@ -105,8 +105,6 @@ def find_query(seed: int = 7):
     scene = scenefile.scene_from_dict({"format": scenefile.FORMAT, "bounds": {"lower": [-1.0, -1.5, -0.05], "upper": [2.0, 1.5, 2.0]}, "obstacles": scene_obstacles()})
     rm = mp.Roadmap.build(scene, robot, samples=20, seed=0, topology=False)
     rng = np.random.default_rng(seed)
-    sp = rm.space
-    lo, hi = np.array(sp["lower"]), np.array(sp["upper"])
     names = [l.name for l in robot.links]
     lg, rg = names.index("l_gripper_link"), names.index("r_gripper_link")
     cx, cy, cz = CRATE["xyz"]

@@ -10,7 +10,7 @@ import argparse
 import os
 
 import morseplan as mp
-from morseplan import pmpl, plot
+from morseplan import plot, pmpl
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 

@@ -121,7 +121,7 @@ class FclChecker:
     def __init__(self, scene, robot):
         import fcl
 
-        from morseplan.geometry import Box, Cylinder, Mesh, Sphere, to_trimesh
+        from morseplan.geometry import Box, Cylinder, Sphere, to_trimesh
 
         def geom(shape):
             if isinstance(shape, Box):

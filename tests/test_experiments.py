@@ -4,13 +4,11 @@ path on a LocalCluster, and the script's bad input."""
 from __future__ import annotations
 
 import csv
-import os
 
-import numpy as np
 import pytest
 
 import morseplan as mp
-from morseplan import ConfigError, ObstacleError, cli, experiments
+from morseplan import ConfigError, cli, experiments
 
 
 def test_five_builtin_scenes_are_listed(capsys):

@@ -4,16 +4,14 @@ typed errors for bad input."""
 from __future__ import annotations
 
 import math
-import os
 import textwrap
 
 import numpy as np
 import pytest
 
 import morseplan as mp
-from morseplan import ConfigError, QueryError, RobotError, SceneError
-
 from independent import count_collisions, forward_kinematics
+from morseplan import ConfigError, QueryError, RobotError, SceneError
 
 
 def corridor_scene() -> mp.Scene:

@@ -9,10 +9,9 @@ import numpy as np
 import pytest
 
 import morseplan as mp
-from morseplan import QueryError, RobotError, SceneError, pmpl
-
 from conftest import paper_file
 from independent import count_collisions
+from morseplan import QueryError, RobotError, SceneError, pmpl
 
 
 def test_house_env_reads_exactly_multibodies_blocks_and_recentres_meshes():

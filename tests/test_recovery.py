@@ -5,16 +5,14 @@ results reproducible."""
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 import pytest
 
 import morseplan as mp
-from morseplan import ConfigError, ObstacleError, cli
-
 from homotopy import obstacle_points, separating_points
 from independent import check_trace
+from morseplan import ConfigError, ObstacleError, cli
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +65,7 @@ def test_deflection_keeps_the_homotopy_class_in_2d(house, house_problem):
 def test_early_stop_returns_the_cost_of_a_full_scan(house, house_problem):
     rm, planner = house_problem
     stopped_early = 0
-    for seed, obs in _problems(rm, house, 30):
+    for _seed, obs in _problems(rm, house, 30):
         fast = planner.plan(obs, "t2")
         full = planner.plan(obs, "t2", early_stop=False)
         assert fast.success == full.success

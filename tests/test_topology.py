@@ -9,11 +9,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import morseplan as mp
-from morseplan import ConfigError, pmpl
-
 from conftest import paper_file
 from homotopy import largest_non_homotopic_set, obstacle_points, separating_points, winding_number
 from independent import count_collisions
+from morseplan import ConfigError, pmpl
 
 
 def box_world(boxes) -> mp.Scene:

@@ -111,7 +111,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         rows += [
             ("length", f"{m['length']:.3f} (original {m['original_length']:.3f})" if m["original_length"] == m["original_length"] else f"{m['length']:.3f}"),
             ("max deflection", f"{m['max_deflection']:.3f}"),
-            ("arrival time", f"{result.path.times[-1]:.2f} s at speed {args.speed}"),
+            ("arrival time", f"{result.path.times[-1] if result.path.times is not None else float('nan'):.2f} s at speed {args.speed}"),
         ]
     rows += [
         ("query time", f"{1000 * m['query_time_s']:.2f} ms (diverse paths {1000 * m['prepare_time_s']:.2f} ms, repair {1000 * m['repair_time_s']:.2f} ms)"),

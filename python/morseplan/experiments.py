@@ -20,13 +20,15 @@ import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Dict, Iterable, List, Optional, Sequence
+from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from . import _core
+from ._output import atomic_write
 from .errors import ConfigError, field_error
 
-PLANNERS = ("t2", "t1", "replan")
+PLANNERS: Tuple[str, ...] = tuple(_core.PLANNERS)
 
 
 def default_paper_envs() -> str:
@@ -183,14 +185,11 @@ def write_csv(rows: List[dict], path: str) -> None:
 
 
 def _atomic_text(path: str, text: str) -> None:
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
+    def write(tmp: str) -> None:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(text)
+
+    atomic_write(path, write)
 
 
 # ----------------------------------------------------------------------------- aggregation
@@ -353,7 +352,6 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    from . import scenes as builtin
 
     args = parser().parse_args(argv)
     grid = QUICK_GRID if args.quick else GRID

@@ -4,7 +4,7 @@ moving-obstacle trajectories. matplotlib only; nothing here is on a planning hot
 from __future__ import annotations
 
 import os
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
 
 import numpy as np
 
@@ -60,7 +60,7 @@ def draw_robot(ax, robot, q: Sequence[float], color: str = "tab:red", alpha: flo
     ax.add_collection(PolyCollection(polys, facecolors=color, edgecolors="none", alpha=alpha, zorder=zorder))
 
 
-def draw_path(ax, configs: np.ndarray, color: str, label: Optional[str] = None, lw: float = 1.6, ls: str = "-", zorder: int = 5) -> None:
+def draw_path(ax: Any, configs: np.ndarray, color: Any, label: Optional[str] = None, lw: float = 1.6, ls: str = "-", zorder: float = 5) -> None:
     c = np.asarray(configs)
     if len(c):
         ax.plot(c[:, 0], c[:, 1], color=color, lw=lw, ls=ls, label=label, zorder=zorder)

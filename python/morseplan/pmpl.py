@@ -19,11 +19,11 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .errors import QueryError, RobotError, SceneError
+from .errors import MorseplanError, QueryError, RobotError, SceneError
 from .geometry import Mesh, rotation_rpy
 
 
-def _fail(cls: type, path: str, line: Optional[int], text: str, reason: str):
+def _fail(cls: "type[MorseplanError]", path: str, line: Optional[int], text: str, reason: str) -> MorseplanError:
     where = f"{path}:{line}" if line is not None else path
     return cls(f"{where}: {reason} (got {text!r})", where, text)
 
@@ -192,7 +192,7 @@ def _parse_boundary(path: str, ln: int, text: str) -> Tuple[np.ndarray, np.ndarr
     if not m:
         raise _fail(SceneError, path, ln, text, "expected 'Boundary Box2D [xmin:xmax ; ymin:ymax]' or 'Boundary Box [x ; y ; z]'")
     planar = m.group(1).lower() == "box2d"
-    parts = [p for p in m.group(2).split(";")]
+    parts = m.group(2).split(";")
     want = 2 if planar else 3
     if len(parts) != want:
         raise _fail(SceneError, path, ln, text, f"expected {want} ranges")
@@ -352,14 +352,13 @@ def read_robot(path: str) -> RobotData:
             raise _fail(RobotError, path, ln, text, "body type must be Planar/Volumetric Rotational/Translational, Fixed or Joint")
         mesh_path = os.path.join(base, mesh_name)
         bodies.append(RobotBody(mesh_path, recentre(read_mesh(mesh_path, RobotError)), kind))
-    rest = lines[1 + nbodies :]
+    after = lines[1 + nbodies :]
     connections: List[RobotConnection] = []
-    if rest:
-        ln, text = rest[0]
-        words = text.split()
-        if words[0].lower() != "connections":
+    if after:
+        ln, text = after[0]
+        if text.split()[0].lower() != "connections":
             raise _fail(RobotError, path, ln, text, "expected 'Connections <count>'")
-        tokens = [(l, w) for l, t in rest for w in t.split()][1:]
+        tokens = [(n, w) for n, t in after for w in t.split()][1:]
         if not tokens:
             raise _fail(RobotError, path, ln, text, "missing connection count")
         try:
@@ -385,9 +384,8 @@ def read_robot(path: str) -> RobotData:
             for idx in (i, j):
                 if not 0 <= idx < nbodies:
                     raise _fail(RobotError, path, cl, str(idx), f"body index out of range 0..{nbodies - 1}")
-            connections.append(
-                RobotConnection(i, j, float(r.group(1)) * math.pi, float(r.group(2)) * math.pi, _transform6(nums[0:6]), tuple(nums[6:10]), _transform6(nums[10:16]))
-            )
+            dh = (nums[6], nums[7], nums[8], nums[9])
+            connections.append(RobotConnection(i, j, float(r.group(1)) * math.pi, float(r.group(2)) * math.pi, _transform6(nums[0:6]), dh, _transform6(nums[10:16])))
             pos += 20
     return RobotData(path, bodies, connections)
 

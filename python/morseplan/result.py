@@ -171,20 +171,20 @@ class Result:
         dense = np.asarray(dense)[keep]
         times = (np.asarray(arc) / self.speed)[keep]
         robot_meshes = self.robot.link_meshes()
-        robot_links = [(i, l.name) for i, (l, ms) in enumerate(zip(self.robot.links, robot_meshes)) if ms]
+        robot_links = [(i, link.name) for i, (link, ms) in enumerate(zip(self.robot.links, robot_meshes)) if ms]
         robot_poses = np.asarray(self.robot.core().link_poses_xyzq(np.ascontiguousarray(dense, dtype=np.float64)))
         moving_links = []
         if self.obstacles is not None:
-            for b, ob in enumerate(self.obstacles.bodies):
-                for k, (l, ms) in enumerate(zip(ob.robot.links, ob.robot.link_meshes())):
+            for bi, ob in enumerate(self.obstacles.bodies):
+                for k, (link, ms) in enumerate(zip(ob.robot.links, ob.robot.link_meshes())):
                     if ms:
-                        moving_links.append((b, k, f"{ob.name}/{l.name}"))
+                        moving_links.append((bi, k, f"{ob.name}/{link.name}"))
         obstacle_poses = self.obstacles._core.link_poses_at(times.tolist()) if moving_links else [[] for _ in times]
         frames = []
         for f, t in enumerate(times):
             entry = {f"robot/{name}": robot_poses[f, i].tolist() for i, name in robot_links}
-            for b, k, name in moving_links:
-                entry[name] = list(obstacle_poses[f][b][k])
+            for bi, k, name in moving_links:
+                entry[name] = list(obstacle_poses[f][bi][k])
             frames.append({"t": float(t), "poses": entry})
         return {
             "format": TRACE_FORMAT,

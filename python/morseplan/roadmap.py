@@ -32,7 +32,7 @@ def as_config(q: npt.ArrayLike, field: str, dof: int) -> List[float]:
     return [float(x) for x in arr]
 
 
-def _build_with_progress(args: Tuple[Any, ...], kwargs: Dict[str, Any]) -> _core.RoadmapCore:
+def _build_with_progress(kwargs: Dict[str, Any]) -> _core.RoadmapCore:
     """Run the core build in a thread (it releases the GIL) and draw its progress; Ctrl-C in
     the waiting thread cancels the build (the core polls the progress' flag) and is re-raised
     once the build has stopped."""
@@ -43,7 +43,7 @@ def _build_with_progress(args: Tuple[Any, ...], kwargs: Dict[str, Any]) -> _core
 
     def work() -> None:
         try:
-            box["core"] = _core.RoadmapCore.build(*args, progress=prog, **kwargs)
+            box["core"] = _core.RoadmapCore.build(progress=prog, **kwargs)
         except BaseException as e:  # re-raised in the caller's thread
             box["error"] = e
 
@@ -163,10 +163,9 @@ class Roadmap:
                 raise field_error(ConfigError, "weights", weights, "must be numbers") from None
             if len(w) != robot.dof:
                 raise field_error(ConfigError, "weights", w, f"needs {robot.dof} values")
-        args = (scene.core(), robot.core(), n, params["seed"], params["radius"], params["neighbours"], res, w,
-                params["topology"], params["omega"], params["critical_radius"], params["obstacle_points"], params["segment_length"])
-        limits = dict(max_memory_bytes=params["max_memory_bytes"], max_steps_per_edge=params["max_steps_per_edge"])
-        core = _build_with_progress(args, limits) if progress else _core.RoadmapCore.build(*args, **limits)
+        keys = ("seed", "radius", "neighbours", "topology", "omega", "critical_radius", "obstacle_points", "segment_length", "max_memory_bytes", "max_steps_per_edge")
+        kwargs: Dict[str, Any] = dict(scene=scene.core(), robot=robot.core(), samples=n, resolution=res, weights=w, **{k: params[k] for k in keys})
+        core = _build_with_progress(kwargs) if as_bool("progress", progress) else _core.RoadmapCore.build(**kwargs)
         params["resolution"] = res
         params["weights"] = w
         return cls(core, scene, robot, params)

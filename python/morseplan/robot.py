@@ -186,7 +186,7 @@ class Robot:
         if not os.path.isfile(path):
             raise field_error(RobotError, "urdf", path, "file not found")
         try:
-            import yourdfpy  # type: ignore[import-untyped]
+            import yourdfpy
 
             urdf = yourdfpy.URDF.load(path, build_scene_graph=False, load_meshes=False, build_collision_scene_graph=False, load_collision_meshes=False)
         except Exception as e:  # yourdfpy raises assorted types for malformed files

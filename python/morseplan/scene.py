@@ -12,7 +12,7 @@ import numpy.typing as npt
 from . import _core, pmpl
 from ._validate import as_bool, as_float, as_vector
 from .errors import SceneError, field_error
-from .geometry import Box, Capsule, Cylinder, Mesh, Placed, Shape, Sphere, as_pose, mesh_arrays, primitive_args, to_trimesh
+from .geometry import Box, Cylinder, Mesh, Placed, Shape, Sphere, as_pose, mesh_arrays, primitive_args, to_trimesh
 
 
 @dataclass(eq=False)

@@ -245,7 +245,7 @@ impl Roadmap {
         for x in cx.kdtree.nearest(q, CONNECT_K) {
             cands.push(x);
         }
-        cands.sort_by(|a, b| a.0.cmp(&b.0));
+        cands.sort_by_key(|a| a.0);
         cands.dedup_by_key(|x| x.0);
         let checker = &self.checker;
         let limits = &self.params.limits;

@@ -158,8 +158,8 @@ impl ConfigSpace {
     }
 
     pub fn sample_uniform(&self, rng: &mut Rng, out: &mut [f64]) {
-        for i in 0..self.dof() {
-            out[i] = rng.range(self.lower[i], self.upper[i]);
+        for ((x, lo), hi) in out.iter_mut().zip(&self.lower).zip(&self.upper) {
+            *x = rng.range(*lo, *hi);
         }
     }
 

@@ -73,11 +73,11 @@ pub fn mesh_arrays(py: Python<'_>, kind: ErrorKind, field: &str, v: &PyReadonlyA
 
 /// A flat n x d vector as a numpy (n, d) array.
 pub fn array2<'py>(py: Python<'py>, flat: Vec<f64>, d: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let n = if d == 0 { 0 } else { flat.len() / d };
+    let n = flat.len().checked_div(d).unwrap_or(0);
     PyArray1::from_vec(py, flat).reshape([n, d])
 }
 
 pub fn array2_u32<'py>(py: Python<'py>, flat: Vec<u32>, d: usize) -> PyResult<Bound<'py, PyArray2<u32>>> {
-    let n = if d == 0 { 0 } else { flat.len() / d };
+    let n = flat.len().checked_div(d).unwrap_or(0);
     PyArray1::from_vec(py, flat).reshape([n, d])
 }

@@ -15,7 +15,7 @@ use morseplan_core::spacetime::Repeat;
 use morseplan_core::topology::diverse::{Ranking, DEFAULT_K, SEARCHES_PER_PATH};
 use morseplan_core::ErrorKind;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 
 /// The canonical name of `name` among the core's names of `kind` ("planner", "repeat", "base",
 /// "joint", "ranking"), aliases included; the typed error of the core's own parser otherwise.
@@ -35,17 +35,25 @@ fn canonical_name(py: Python<'_>, kind: &str, name: &str) -> PyResult<&'static s
 /// The core's names and defaults, exported so that Python never copies them.
 fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
-    m.add("PLANNERS", Planner::ALL.map(|p| p.name()))?;
-    m.add("REPEATS", Repeat::ALL.map(|r| r.name()))?;
-    m.add("REPEAT_ALIASES", PyDict::from_sequence(&Repeat::ALIASES.map(|(a, r)| (a, r.name())).into_pyobject(py)?.into_any())?)?;
+    m.add("PLANNERS", PyTuple::new(py, Planner::ALL.map(|p| p.name()))?)?;
+    m.add("REPEATS", PyTuple::new(py, Repeat::ALL.map(|r| r.name()))?)?;
+    let repeat_aliases = PyDict::new(py);
+    for (a, r) in Repeat::ALIASES {
+        repeat_aliases.set_item(a, r.name())?;
+    }
+    m.add("REPEAT_ALIASES", repeat_aliases)?;
     let bases = PyDict::new(py);
     for b in BaseKind::ALL {
         bases.set_item(b.name(), b.dof())?;
     }
     m.add("BASES", bases)?;
-    m.add("BASE_ALIASES", PyDict::from_sequence(&BaseKind::ALIASES.map(|(a, b)| (a, b.name())).into_pyobject(py)?.into_any())?)?;
-    m.add("JOINT_TYPES", JointKind::ALL.map(|j| j.name()))?;
-    m.add("RANKINGS", Ranking::NAMES)?;
+    let base_aliases = PyDict::new(py);
+    for (a, b) in BaseKind::ALIASES {
+        base_aliases.set_item(a, b.name())?;
+    }
+    m.add("BASE_ALIASES", base_aliases)?;
+    m.add("JOINT_TYPES", PyTuple::new(py, JointKind::ALL.map(|j| j.name()))?)?;
+    m.add("RANKINGS", PyTuple::new(py, Ranking::NAMES)?)?;
     let d = PlanParams::default();
     let plan = PyDict::new(py);
     plan.set_item("planner", Planner::ALL[0].name())?;

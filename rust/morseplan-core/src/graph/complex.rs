@@ -210,13 +210,13 @@ fn components(n: usize, edges: &[(u32, u32)]) -> (Vec<u32>, usize) {
     let mut label = vec![u32::MAX; n];
     let mut comp = vec![0u32; n];
     let mut next = 0u32;
-    for v in 0..n {
+    for (v, c) in comp.iter_mut().enumerate() {
         let r = find(&mut parent, v as u32) as usize;
         if label[r] == u32::MAX {
             label[r] = next;
             next += 1;
         }
-        comp[v] = label[r];
+        *c = label[r];
     }
     (comp, next as usize)
 }

@@ -51,7 +51,7 @@ impl KdTree {
     /// Build over `points` (flat, n x dof, unweighted).
     pub fn new(space: &ConfigSpace, points: &[f64]) -> Self {
         let dim = space.dof();
-        let n = if dim == 0 { 0 } else { points.len() / dim };
+        let n = points.len().checked_div(dim).unwrap_or(0);
         let periodic: Vec<Option<(f64, f64)>> = (0..dim)
             .map(|i| space.kinds[i].wraps().then(|| (std::f64::consts::TAU * space.weights[i], space.lower[i] * space.weights[i])))
             .collect();
@@ -196,7 +196,7 @@ impl KdTree {
                 out.push((self.ids[slot], d2.sqrt()));
             }
         }
-        out.sort_by(|a, b| a.0.cmp(&b.0));
+        out.sort_by_key(|a| a.0);
         out
     }
 

@@ -473,7 +473,6 @@ mod tests {
     fn shortcuts_cut_detours_that_an_edge_can_skip() {
         use crate::collision::tests::room_checker;
         use crate::graph::complex::Complex;
-use crate::progress::Cancel;
         use crate::sampling::sample_free;
         use crate::graph::search::{shortest_path, Mask, Overlay};
         let c = room_checker();
