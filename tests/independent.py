@@ -291,3 +291,114 @@ def check_trace(trace: dict, result: dict, robot, bodies_robots: dict, weights: 
                     break
         colliding += hit
     return colliding
+
+
+# ----------------------------------------------------------------------------- re-check campaign
+
+
+def _fcl_geom(shape):
+    """An FCL geometry for a morseplan shape description (primitives solid, meshes surfaces)."""
+    import fcl
+
+    from morseplan.geometry import Box, Cylinder, Sphere, to_trimesh
+
+    if isinstance(shape, Box):
+        return fcl.Box(*shape.size)
+    if isinstance(shape, Sphere):
+        return fcl.Sphere(shape.radius)
+    if isinstance(shape, Cylinder):
+        return fcl.Cylinder(shape.radius, shape.length)
+    m = to_trimesh(shape)
+    bvh = fcl.BVHModel()
+    bvh.beginModel(len(m.vertices), len(m.faces))
+    bvh.addSubModel(np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int32))
+    bvh.endModel()
+    return bvh
+
+
+def _link_parts(robot):
+    """Per link: [(fcl geometry, local pose, bounding radius about the link origin)]."""
+    from morseplan.geometry import to_trimesh
+
+    out = []
+    for link in robot.links:
+        parts = []
+        for p in link.geometry:
+            v = np.asarray(to_trimesh(p.shape).vertices, dtype=float)
+            v = (p.pose[:3, :3] @ v.T).T + p.pose[:3, 3]
+            parts.append((_fcl_geom(p.shape), p.pose, float(np.max(np.linalg.norm(v, axis=1)))))
+        out.append(parts)
+    return out
+
+
+class SpaceTimeChecker:
+    """Re-checks paths of one scene and robot, statically and among moving bodies, with its own
+    kinematics, interpolation and timing (weighted metric, uniform speed) and python-fcl; the
+    geometry is prepared once for many paths (the re-check campaign, benches/recheck.py)."""
+
+    def __init__(self, scene, robot, weights: Sequence[float], resolution: Sequence[float], factor: float = 2.0):
+        self.static = FclChecker(scene, robot)
+        self.robot = robot
+        self.weights = np.asarray(weights, dtype=float)
+        self.resolution = list(resolution)
+        self.factor = factor
+        self.parts = _link_parts(robot)
+        self._bodies: dict = {}
+
+    def _dense(self, configs: np.ndarray):
+        dense = densify(np.asarray(configs, dtype=float), self.robot.angular_dofs, self.resolution, self.factor)
+        steps = np.diff(dense, axis=0)
+        ang = np.asarray(self.robot.angular_dofs, dtype=bool)
+        steps[:, ang] = wrap(steps[:, ang])
+        arc = np.concatenate([[0.0], np.cumsum(np.sqrt(np.sum((self.weights * steps) ** 2, axis=1)))])
+        return dense, arc
+
+    def static_collisions(self, configs: np.ndarray) -> int:
+        """Colliding configurations along the path (finer than the planner's resolution)."""
+        dense, _ = self._dense(configs)
+        return sum(1 for q in dense if self.static.collides(q))
+
+    def _body_parts(self, robot):
+        key = id(robot)
+        if key not in self._bodies:
+            self._bodies[key] = (robot, _link_parts(robot))
+        return self._bodies[key][1]
+
+    def moving_collisions(self, configs: np.ndarray, speed: float, bodies: Sequence[tuple]) -> int:
+        """Colliding configurations of the path among moving bodies, each (robot, waypoints,
+        times, repeat), the robot leaving at t = 0 at `speed`; static collisions count too."""
+        import fcl
+
+        dense, arc = self._dense(configs)
+        times = arc / speed
+        prepared = [(r, self._body_parts(r), np.asarray(w, dtype=float), np.asarray(t, dtype=float), rep) for r, w, t, rep in bodies]
+        colliding = 0
+        for q, t in zip(dense, times):
+            if self.static.collides(q):
+                colliding += 1
+                continue
+            rposes = forward_kinematics(self.robot, q)
+            robot_parts = [(g, pose @ local, rad, pose[:3, 3]) for pose, parts in zip(rposes, self.parts) for g, local, rad in parts]
+            hit = False
+            for brobot, bparts, w, ts, rep in prepared:
+                bq = body_config_at(w, ts, rep, brobot.angular_dofs, float(t))
+                for bpose, parts in zip(forward_kinematics(brobot, bq), bparts):
+                    for bg, blocal, brad in parts:
+                        bt = bpose @ blocal
+                        for rg, rt, rrad, rc in robot_parts:
+                            # Bounding spheres about the link origins apart: no contact possible.
+                            if np.linalg.norm(rc - bpose[:3, 3]) > rrad + brad:
+                                continue
+                            a = fcl.CollisionObject(rg, fcl.Transform(rt[:3, :3], rt[:3, 3]))
+                            b = fcl.CollisionObject(bg, fcl.Transform(bt[:3, :3], bt[:3, 3]))
+                            if fcl.collide(a, b, fcl.CollisionRequest(), fcl.CollisionResult()):
+                                hit = True
+                                break
+                        if hit:
+                            break
+                    if hit:
+                        break
+                if hit:
+                    break
+            colliding += hit
+        return colliding
