@@ -18,7 +18,6 @@ checked, of invalid paths (the goal: 0) and the time; `--out` writes it as JSON.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time

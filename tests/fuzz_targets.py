@@ -120,7 +120,7 @@ SCENE = {
 }
 
 #: Tokens a mutation may write: numbers at the edges, words, punctuation of the formats.
-TOKENS = ["0", "-1", "1", "2", "12", "-3", "0.5", "1e308", "-1e308", "1e-300", "nan", "inf", "-inf", "999999999999", "18446744073709551616",
+TOKENS = ["0", "-1", "1", "2", "12", "-3", "0.5", "1e308", "-1e308", "1e-300", "nan", "inf", "-inf", "999999999999", "18446744073709551616", "1" + "0" * 400,
           "abc", "", " ", "-", ":", ";", "[", "]", "(", ")", "#", "<", ">", "/", "\"", "=", "\n", "Passive", "Active", "Joint", "Revolute",
           "Connections", "MultiBodies", "Boundary", "Box", "Box2D", "-a(None)", "-c(x)", "Planar", "Volumetric", "Rotational", "Fixed",
           "<link name=\"x\"/>", "<joint", "type=\"continuous\"", "</robot>", "null", "true", "{}", "[]", "{", "}", ","]
@@ -170,7 +170,7 @@ def _json_value(rng: random.Random, depth: int = 0) -> Any:
     if k == "int":
         return rng.choice([0, 1, -1, 3, 7, 2**31, -(2**63)])
     if k == "bigint":
-        return rng.choice([2**64, 10**40, -(10**30)])
+        return rng.choice([2**64, 10**40, -(10**30), 10**400])
     if k == "float":
         return rng.choice([0.0, -0.0, 1e-300, 1e308, -2.5, float("nan"), float("inf")])
     if k == "str":
@@ -294,7 +294,7 @@ TARGETS: Dict[str, Callable[[str, random.Random, int], Any]] = {
 
 def seeds_load(folder: str) -> None:
     """Every target's unmutated seed loads (the fuzzing starts from valid files)."""
-    for name, target in TARGETS.items():
+    for target in TARGETS.values():
         target(folder, _NoMutation(), 0)
 
 

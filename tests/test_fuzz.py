@@ -7,9 +7,10 @@ from __future__ import annotations
 import signal
 
 import pytest
-from fuzz_targets import TARGETS, run_one, seeds_load
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
+from fuzz_targets import TARGETS, run_one, seeds_load
 
 
 class Hang(Exception):

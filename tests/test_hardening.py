@@ -182,6 +182,7 @@ def _scene_doc(**changes):
     (_scene_doc(obstacles=[{"shape": "sphere", "radius": "1"}]), "obstacles[0].radius"),
     (_scene_doc(obstacles=[{"shape": "box", "size": [1, "2", 3]}]), "obstacles[0].size[1]"),
     (_scene_doc(obstacles=[7]), "obstacles[0]"),
+    (_scene_doc(obstacles=[{"shape": "sphere", "radius": 10**400}]), "obstacles[0].radius"),
     (_scene_doc(obstacles=[{"shape": "box", "size": [1, 1, 1], "xyz": {"x": 1}}]), "obstacles[0].xyz"),
     ([1, 2, 3], "scene"),
     ("house", "scene"),
@@ -354,6 +355,16 @@ def test_huge_counts_are_typed_errors(small, house):
 
 def test_outputs_are_refused_or_fail_typed(small, tmp_path, monkeypatch):
     result = small[3]
+    # A read-only folder (root ignores permission bits, so the refusal is simulated).
+    import tempfile
+
+    def readonly(*a, **k):
+        raise PermissionError(errno.EACCES, "Permission denied")
+
+    with monkeypatch.context() as m:
+        m.setattr(tempfile, "mkstemp", readonly)
+        with pytest.raises(OutputError, match="Permission denied"):
+            result.to_json(str(tmp_path / "r.json"))
     with pytest.raises(OutputError):
         result.to_json(str(tmp_path / "missing" / "r.json"))
     with pytest.raises(OutputError):

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from . import scenes
 from ._core import __version__
-from .errors import ConfigError, InternalError, MorseplanError, ObstacleError, QueryError, RobotError, SceneError
+from ._types import BuildStats, Metrics, SpaceInfo, Tried
+from .errors import ConfigError, InternalError, MorseplanError, ObstacleError, OutputError, QueryError, RobotError, SceneError
 from .geometry import Box, Capsule, Cylinder, Mesh, Placed, Sphere, pose
 from .obstacles import MovingBody, MovingObstacles
 from .path import Path
@@ -23,6 +24,7 @@ from .scene import Obstacle, Scene
 __all__ = [
     "__version__",
     "Box",
+    "BuildStats",
     "Capsule",
     "ConfigError",
     "Cylinder",
@@ -30,11 +32,13 @@ __all__ = [
     "Joint",
     "Link",
     "Mesh",
+    "Metrics",
     "MovingBody",
     "MovingObstacles",
     "MorseplanError",
     "Obstacle",
     "ObstacleError",
+    "OutputError",
     "Path",
     "Placed",
     "QueryError",
@@ -45,8 +49,10 @@ __all__ = [
     "RobotError",
     "Scene",
     "SceneError",
+    "SpaceInfo",
     "Sphere",
     "Topology",
+    "Tried",
     "plan",
     "pose",
     "scenes",

@@ -49,7 +49,10 @@ def _list(v: Any, where: str) -> List[Any]:
 def _num(v: Any, where: str, positive: bool = False) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise field_error(SceneError, where, v, f"must be a number, not {_kind(v)}")
-    f = float(v)
+    try:
+        f = float(v)
+    except OverflowError:  # an integer beyond any float
+        f = math.inf
     if not math.isfinite(f) or (positive and f <= 0):
         raise field_error(SceneError, where, v, "must be a finite number" + (" > 0" if positive else ""))
     return f
