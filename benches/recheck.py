@@ -70,7 +70,11 @@ def recheck_scene(name: str, queries: int, seed: int, paper_envs: str, samples: 
                 out["examples"].append({"kind": kind, "detail": detail, "collisions": collisions})
 
     pair = 0
+    logged = 0
     while out["queries"] < queries:
+        if out["queries"] - logged >= 100:
+            logged = out["queries"]
+            print(f"  {name}: {logged} queries, {out['paths']} paths, {out['invalid']} invalid, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
         s, g = (np.asarray(start), np.asarray(goal)) if pair == 0 else (verts[rng.integers(len(verts))], verts[rng.integers(len(verts))])
         pair += 1
         detail = f"start {np.round(s, 4).tolist()} goal {np.round(g, 4).tolist()}"

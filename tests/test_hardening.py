@@ -440,3 +440,19 @@ def test_cli_never_writes_over_an_input(tmp_path, capsys):
     code, err = _cli(["run", str(env), "--robot", str(robot), "--query", str(query), "--json", str(query)], capsys)
     assert code == 2 and "input" in err, err
     assert query.read_text() == before
+
+
+def test_pmpl_ranges_that_only_look_like_numbers_are_typed(tmp_path):
+    """Found by the fuzz run (benches/fuzz_loaders.py): '--110' matched the range pattern and
+    reached float()."""
+    from fuzz_targets import ENV, ROBOT
+
+    (tmp_path / "cube.g").write_text(CUBE_G)
+    env = tmp_path / "s.env"
+    env.write_text(ENV.replace("[-10:10 ;", "[--110:10 ;"))
+    with pytest.raises(SceneError, match="two numbers"):
+        mp.Scene.from_pmpl(str(env))
+    robot = tmp_path / "r.robot"
+    robot.write_text(ROBOT.replace("-0.5:0.5", "-0.5-:0.5"))
+    with pytest.raises(RobotError, match="two numbers"):
+        mp.Robot.from_pmpl(str(robot))

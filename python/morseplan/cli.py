@@ -63,7 +63,7 @@ def build_roadmap(args: argparse.Namespace, scene, robot, samples: int, progress
 
     # --samples 0 is an error (from the build), not "the scene's default".
     n = samples if args.samples is None else args.samples
-    return Roadmap.build(scene, robot, samples=n, seed=args.seed, progress=progress)
+    return Roadmap.build(scene, robot, samples=n, seed=args.seed, progress=progress, validation=args.validation)
 
 
 def _builtin_obstacles(args: argparse.Namespace):
@@ -170,6 +170,7 @@ def parser() -> argparse.ArgumentParser:
         sp.add_argument("--samples", type=int, default=None, help="roadmap samples (default: the scene's)")
         sp.add_argument("--seed", type=int, default=1)
         sp.add_argument("-k", type=int, default=10, help="number of diverse paths")
+        sp.add_argument("--validation", choices=["certified", "resolution"], default="certified", help="certified: every motion proven collision-free over its whole continuum (default); resolution: every configuration at the resolution valid (the paper's rule)")
 
     run = sub.add_parser("run", help="build the roadmap and plan the scene's query among moving obstacles (the main job)")
     common(run)

@@ -187,6 +187,20 @@ class EnvData:
 _RANGE = re.compile(r"^\s*(-?[0-9.eE+-]+)\s*:\s*(-?[0-9.eE+-]+)\s*$")
 
 
+def _range(path: str, ln: Optional[int], text: str, cls: "type[MorseplanError]") -> Tuple[float, float]:
+    """A PMPL range `lo:hi` as two finite floats, lo <= hi (the pattern alone admits '--1')."""
+    r = _RANGE.match(text)
+    if not r:
+        raise _fail(cls, path, ln, text, "a range is written lo:hi")
+    try:
+        a, b = float(r.group(1)), float(r.group(2))
+    except ValueError:
+        raise _fail(cls, path, ln, text, "a range is written lo:hi with two numbers") from None
+    if not (math.isfinite(a) and math.isfinite(b) and a <= b):
+        raise _fail(cls, path, ln, text, "range must be finite with lo <= hi")
+    return a, b
+
+
 def _parse_boundary(path: str, ln: int, text: str) -> Tuple[np.ndarray, np.ndarray, bool]:
     m = re.match(r"(?i)boundary\s+(box2d|box)\s*\[(.*)\]\s*$", text)
     if not m:
@@ -198,12 +212,7 @@ def _parse_boundary(path: str, ln: int, text: str) -> Tuple[np.ndarray, np.ndarr
         raise _fail(SceneError, path, ln, text, f"expected {want} ranges")
     lo, hi = [], []
     for p in parts:
-        r = _RANGE.match(p)
-        if not r:
-            raise _fail(SceneError, path, ln, p, "a range is written lo:hi")
-        a, b = float(r.group(1)), float(r.group(2))
-        if not (math.isfinite(a) and math.isfinite(b) and a <= b):
-            raise _fail(SceneError, path, ln, p, "range must be finite with lo <= hi")
+        a, b = _range(path, ln, p, SceneError)
         lo.append(a)
         hi.append(b)
     if planar:
@@ -377,15 +386,13 @@ def read_robot(path: str) -> RobotData:
                 raise _fail(RobotError, path, cl, chunk[0][1] + " " + chunk[1][1], "body indices must be integers") from None
             if chunk[2][1].lower() != "revolute":
                 raise _fail(RobotError, path, cl, chunk[2][1], "only Revolute connections are supported")
-            r = _RANGE.match(chunk[3][1])
-            if not r:
-                raise _fail(RobotError, path, cl, chunk[3][1], "joint range is written lo:hi")
+            jlo, jhi = _range(path, cl, chunk[3][1], RobotError)
             nums = _floats(path, cl, [w for _, w in chunk[4:20]], RobotError)
             for idx in (i, j):
                 if not 0 <= idx < nbodies:
                     raise _fail(RobotError, path, cl, str(idx), f"body index out of range 0..{nbodies - 1}")
             dh = (nums[6], nums[7], nums[8], nums[9])
-            connections.append(RobotConnection(i, j, float(r.group(1)) * math.pi, float(r.group(2)) * math.pi, _transform6(nums[0:6]), dh, _transform6(nums[10:16])))
+            connections.append(RobotConnection(i, j, jlo * math.pi, jhi * math.pi, _transform6(nums[0:6]), dh, _transform6(nums[10:16])))
             pos += 20
     return RobotData(path, bodies, connections)
 

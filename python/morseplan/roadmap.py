@@ -11,7 +11,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._types import BuildStats, SpaceInfo
-from ._validate import as_bool, as_float, as_int, as_opt_float, as_opt_int
+from ._validate import as_bool, as_float, as_int, as_opt_float, as_opt_int, check_name
 from .errors import ConfigError, QueryError, field_error
 from .path import Path
 from .robot import Robot
@@ -30,6 +30,10 @@ def as_config(q: npt.ArrayLike, field: str, dof: int) -> List[float]:
     if arr.shape[0] != dof:
         raise field_error(QueryError, field, arr.tolist(), f"has {arr.shape[0]} values but the robot has {dof} DOF")
     return [float(x) for x in arr]
+
+
+#: Motion validation rules, the default first (from the core's enum).
+VALIDATIONS = tuple(_core.VALIDATIONS)
 
 
 def _build_with_progress(kwargs: Dict[str, Any]) -> _core.RoadmapCore:
@@ -129,6 +133,7 @@ class Roadmap:
         obstacle_points: Optional[int] = None,
         segment_length: Optional[float] = None,
         progress: bool = False,
+        validation: str = VALIDATIONS[0],
         max_memory_bytes: Optional[int] = None,
         max_steps_per_edge: Optional[int] = None,
     ) -> Roadmap:
@@ -136,6 +141,12 @@ class Roadmap:
         from the data when None: the median distance to the PRM* k-th neighbour) by validated
         straight edges, and compute the Morse topology unless ``topology=False``.
         ``progress=True`` draws a progress bar on stderr while the core works.
+
+        ``validation`` says when a motion is valid, for every motion the roadmap and its
+        planners use: ``"certified"`` (default) when every point of it is proven collision-free
+        (clearance against how far the robot can move; unprovable near-contacts are refused);
+        ``"resolution"`` when every configuration at the resolution is (the paper's rule, used
+        by the experiments). See docs/conventions.md.
 
         Limits (docs/decisions.md, "Limits"): the build is refused with ConfigError before it
         allocates when its estimated memory exceeds ``max_memory_bytes`` (default 4 GiB) or a
@@ -147,7 +158,7 @@ class Roadmap:
             samples=n, seed=as_int("seed", seed), radius=as_opt_float("radius", radius), neighbours=as_opt_int("neighbours", neighbours),
             omega=as_opt_float("omega", omega), critical_radius=as_opt_float("critical_radius", critical_radius),
             obstacle_points=as_opt_int("obstacle_points", obstacle_points), segment_length=as_opt_float("segment_length", segment_length),
-            topology=as_bool("topology", topology),
+            topology=as_bool("topology", topology), validation=check_name("validation", validation, "validation", ConfigError),
             max_memory_bytes=as_opt_int("max_memory_bytes", max_memory_bytes), max_steps_per_edge=as_opt_int("max_steps_per_edge", max_steps_per_edge),
         )
         res = None
@@ -163,7 +174,7 @@ class Roadmap:
                 raise field_error(ConfigError, "weights", weights, "must be numbers") from None
             if len(w) != robot.dof:
                 raise field_error(ConfigError, "weights", w, f"needs {robot.dof} values")
-        keys = ("seed", "radius", "neighbours", "topology", "omega", "critical_radius", "obstacle_points", "segment_length", "max_memory_bytes", "max_steps_per_edge")
+        keys = ("seed", "radius", "neighbours", "topology", "omega", "critical_radius", "obstacle_points", "segment_length", "validation", "max_memory_bytes", "max_steps_per_edge")
         kwargs: Dict[str, Any] = dict(scene=scene.core(), robot=robot.core(), samples=n, resolution=res, weights=w, **{k: params[k] for k in keys})
         core = _build_with_progress(kwargs) if as_bool("progress", progress) else _core.RoadmapCore.build(**kwargs)
         params["resolution"] = res
@@ -186,6 +197,11 @@ class Roadmap:
     @property
     def num_components(self) -> int:
         return self._core.num_components
+
+    @property
+    def validation(self) -> str:
+        """The motion validation rule: "certified" or "resolution"."""
+        return self._core.validation
 
     @property
     def radius(self) -> float:

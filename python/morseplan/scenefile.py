@@ -145,7 +145,8 @@ def robot_from_dict(r: Any, base_dir: str = ".", where: str = "robot") -> Robot:
             if len(pair) != 2:
                 raise field_error(SceneError, f"{where}.ignore_pairs[{k}]", p, "must be two link names")
             pairs.append((_str(pair[0], f"{where}.ignore_pairs[{k}][0]"), _str(pair[1], f"{where}.ignore_pairs[{k}][1]")))
-        return Robot.from_urdf(os.path.join(base_dir, _str(_get(r, "file", where), f"{where}.file")), ignore_pairs=pairs)
+        srdf = os.path.join(base_dir, _str(r["srdf"], f"{where}.srdf")) if r.get("srdf") is not None else None
+        return Robot.from_urdf(os.path.join(base_dir, _str(_get(r, "file", where), f"{where}.file")), srdf=srdf, ignore_pairs=pairs)
     if kind == "pmpl":
         return Robot.from_pmpl(os.path.join(base_dir, _str(_get(r, "file", where), f"{where}.file")))
     raise field_error(SceneError, f"{where}.kind", kind, "unknown robot kind (planar_box, free_box, free_chain, urdf, pmpl)")

@@ -7,6 +7,7 @@ mod errors;
 mod roadmap;
 mod scene;
 
+use morseplan_core::collision::ValidationMode;
 use morseplan_core::limits::Limits;
 use morseplan_core::planning::{PlanParams, Planner};
 use morseplan_core::robot::{BaseKind, JointKind};
@@ -18,7 +19,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 /// The canonical name of `name` among the core's names of `kind` ("planner", "repeat", "base",
-/// "joint", "ranking"), aliases included; the typed error of the core's own parser otherwise.
+/// "joint", "ranking", "validation"), aliases included; the typed error of the core's own parser otherwise.
 #[pyfunction]
 fn canonical_name(py: Python<'_>, kind: &str, name: &str) -> PyResult<&'static str> {
     use errors::IntoPyResult;
@@ -28,7 +29,8 @@ fn canonical_name(py: Python<'_>, kind: &str, name: &str) -> PyResult<&'static s
         "base" => Ok(BaseKind::parse(name).py(py)?.name()),
         "joint" => Ok(JointKind::parse(name).py(py)?.name()),
         "ranking" => Ok(Ranking::parse(name, 0.0).py(py)?.name()),
-        _ => Err(errors::field_error(py, ErrorKind::Config, "kind", kind, "valid: planner, repeat, base, joint, ranking")),
+        "validation" => Ok(ValidationMode::parse(name).py(py)?.name()),
+        _ => Err(errors::field_error(py, ErrorKind::Config, "kind", kind, "valid: planner, repeat, base, joint, ranking, validation")),
     }
 }
 
@@ -54,6 +56,7 @@ fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("BASE_ALIASES", base_aliases)?;
     m.add("JOINT_TYPES", PyTuple::new(py, JointKind::ALL.map(|j| j.name()))?)?;
     m.add("RANKINGS", PyTuple::new(py, Ranking::NAMES)?)?;
+    m.add("VALIDATIONS", PyTuple::new(py, ValidationMode::ALL.map(|v| v.name()))?)?;
     let d = PlanParams::default();
     let plan = PyDict::new(py);
     plan.set_item("planner", Planner::ALL[0].name())?;

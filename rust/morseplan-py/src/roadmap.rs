@@ -3,7 +3,7 @@
 use crate::convert::{array2, array2_u32};
 use crate::errors::{field_error, guard, interruptible, IntoPyResult};
 use crate::scene::{RobotCore, SceneCore};
-use morseplan_core::collision::Checker;
+use morseplan_core::collision::{Checker, ValidationMode};
 use morseplan_core::topology::diverse::{DiverseParams, Ranking, SEARCHES_PER_PATH};
 use morseplan_core::limits::Limits;
 use morseplan_core::progress::{Cancel, Progress};
@@ -90,7 +90,7 @@ impl RoadmapCore {
     /// overrides the metric weights.
     #[staticmethod]
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (scene, robot, samples, seed, radius=None, neighbours=None, resolution=None, weights=None, topology=true, omega=None, critical_radius=None, obstacle_points=None, segment_length=None, progress=None, max_memory_bytes=None, max_steps_per_edge=None))]
+    #[pyo3(signature = (scene, robot, samples, seed, radius=None, neighbours=None, resolution=None, weights=None, topology=true, omega=None, critical_radius=None, obstacle_points=None, segment_length=None, progress=None, validation=None, max_memory_bytes=None, max_steps_per_edge=None))]
     fn build(
         py: Python<'_>,
         scene: &SceneCore,
@@ -107,9 +107,11 @@ impl RoadmapCore {
         obstacle_points: Option<u64>,
         segment_length: Option<f64>,
         progress: Option<&ProgressCore>,
+        validation: Option<&str>,
         max_memory_bytes: Option<u64>,
         max_steps_per_edge: Option<u64>,
     ) -> PyResult<RoadmapCore> {
+        let mode = ValidationMode::parse(validation.unwrap_or(ValidationMode::ALL[0].name())).py(py)?;
         for (name, v) in [("samples", Some(samples)), ("neighbours", neighbours), ("obstacle_points", obstacle_points)] {
             if v == Some(0) {
                 return Err(field_error(py, ErrorKind::Config, name, 0, "must be > 0"));
@@ -126,7 +128,7 @@ impl RoadmapCore {
             space.weights = w;
         }
         space.validate().py(py)?;
-        let checker = Arc::new(Checker::new(world, model, space));
+        let checker = Arc::new(Checker::new(world, model, space).with_mode(mode));
         let mut p = BuildParams::new(samples as usize, seed);
         p.radius = radius;
         p.neighbours = neighbours.map(|k| k as usize);
@@ -155,6 +157,11 @@ impl RoadmapCore {
     #[getter]
     fn num_edges(&self) -> usize {
         self.rm.complex.num_edges()
+    }
+    /// The motion validation rule: "certified" or "resolution".
+    #[getter]
+    fn validation(&self) -> &'static str {
+        self.rm.checker.mode.name()
     }
     #[getter]
     fn radius(&self) -> f64 {

@@ -258,18 +258,26 @@ mod tests {
         MovingBody::new(name, model, space, Trajectory::new(3, configs, times, repeat, "body").unwrap()).unwrap()
     }
 
-    /// The path a plan returns, checked by both space-time validators and, statically, every
-    /// resolution sample of every edge.
+    /// The path a plan returns, checked by the space-time validator and by brute force: every
+    /// resolution sample of every edge, statically and against every body at the time the
+    /// robot is there.
     fn assert_valid(rm: &Roadmap, q: &Query, obstacles: &Obstacles, plan: &Plan, speed: f64) {
         let configs = rm.path_configs(&q.ov, &GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost });
         assert_eq!(&configs[..3], &q.ov.start[..], "a path starts at the start");
         assert_eq!(&configs[configs.len() - 3..], &q.ov.goal[..], "and ends at the goal");
         let mut s = obstacles.scratch(&rm.checker);
         assert_eq!(obstacles.first_invalid_segment(&rm.checker, &configs, 0.0, speed, &mut s), None, "{:?} returned an invalid path", plan.strategy);
-        assert!(obstacles.validate_path(&rm.checker, &configs, 0.0, speed, false, None, &mut s).valid);
         let mut st = rm.checker.scratch();
+        let (space, mut t, mut x) = (&rm.checker.space, 0.0, vec![0.0; 3]);
         for w in configs.chunks(3).collect::<Vec<_>>().windows(2) {
             assert!(rm.checker.motion_valid_brute_force(w[0], w[1], &mut st), "statically invalid edge {:?} -> {:?}", w[0], w[1]);
+            let (n, dur) = (space.steps(w[0], w[1]), space.distance(w[0], w[1]) / speed);
+            for j in 0..=n {
+                space.interpolate(w[0], w[1], j as f64 / n as f64, &mut x);
+                let tj = t + dur * j as f64 / n as f64;
+                assert_eq!(obstacles.hits_any(&rm.checker, &x, tj, &mut s), None, "{:?}: a body hits {x:?} at t = {tj}", plan.strategy);
+            }
+            t += dur;
         }
     }
 
