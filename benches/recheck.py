@@ -32,7 +32,7 @@ sys.path.insert(0, os.path.join(HERE, "..", "tests"))
 #: Queries per scene of the full campaign (10,000 in all). Re-checking costs per configuration
 #: of a path at resolution: the 2D scenes' paths are cheap, the Pipes' long and fine (16,000
 #: configurations of a 9-DOF chain per path), so the light scenes take most of the queries.
-FULL = {"house": 3300, "office": 3300, "authors-office": 1000, "authors-house": 800, "pipes": 300, "pipes-hetero": 300, "tabletop": 1000}
+FULL = {"house": 3000, "office": 3000, "authors-office": 1000, "authors-house": 800, "pipes": 300, "pipes-hetero": 300, "tabletop": 800, "arm": 800}
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
@@ -54,7 +54,7 @@ def recheck_scene(name: str, queries: int, seed: int, paper_envs: str, samples: 
     chk = SpaceTimeChecker(scene, robot, space["weights"], space["resolution"], factor=factor)
     rng = np.random.default_rng(seed)
     verts = rm.vertices()
-    counts = GRID[name]
+    counts = GRID[name] if name in GRID else list(mp.scenes.load(name).obstacle_range)
     out: Dict[str, Any] = {"scene": name, "dof": robot.dof, "samples": rm.num_vertices, "build_s": build_s, "queries": 0, "paths": 0, "invalid": 0,
                            "no_path": 0, "placement_failed": 0, "by_kind": {}, "examples": []}
 
@@ -110,7 +110,7 @@ def recheck_scene(name: str, queries: int, seed: int, paper_envs: str, samples: 
 
 def run(plan: Dict[str, int], seed: int, paper_envs: str, workers: int, samples: Optional[int] = None, factor: float = 1.0) -> List[Dict[str, Any]]:
     # Heaviest first, so that the pool ends together.
-    order = sorted(plan, key=lambda s: -{"tabletop": 6, "pipes-hetero": 5, "pipes": 4}.get(s, 1))
+    order = sorted(plan, key=lambda s: -{"tabletop": 6, "pipes-hetero": 5, "pipes": 4, "arm": 3}.get(s, 1))
     if workers <= 1:
         return [recheck_scene(s, plan[s], seed, paper_envs, samples, factor=factor) for s in order]
     import multiprocessing

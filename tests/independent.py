@@ -16,6 +16,14 @@ def wrap(d: np.ndarray) -> np.ndarray:
     return (d + math.pi) % (2 * math.pi) - math.pi
 
 
+def wrapping_dofs(robot) -> List[bool]:
+    """Which DOFs live on a circle, from the robot description (docs/conventions.md): base
+    rotations and continuous joints. Revolute joints keep their limits and interpolate straight,
+    even across more than pi."""
+    base = {"fixed": [], "planar2": [False, False], "planar": [False, False, True], "free": [False] * 3 + [True] * 3}[robot.base]
+    return base + [j.type == "continuous" for j in robot.joints if j.type != "fixed" and getattr(j, "mimic", None) is None]
+
+
 def densify(configs: np.ndarray, angular: Sequence[bool], resolution: Sequence[float], factor: float = 2.0) -> np.ndarray:
     """Configurations along the straight segments between waypoints, at `factor` times the
     given resolution (angles the short way round)."""
@@ -71,9 +79,14 @@ def forward_kinematics(robot, q: np.ndarray) -> List[np.ndarray]:
     poses[0] = robot.base_pose @ base
     values = {}
     for j in robot.joints:
-        if j.type != "fixed":
+        if j.type != "fixed" and getattr(j, "mimic", None) is None:
             values[j.name] = q[k]
             k += 1
+    for j in robot.joints:
+        # A mimic joint follows the joint it names: value = multiplier * followed + offset.
+        if j.type != "fixed" and getattr(j, "mimic", None) is not None:
+            followed, mult, off = j.mimic
+            values[j.name] = mult * values[followed] + off
     pending = list(robot.joints)
     while pending:
         rest = []
@@ -171,7 +184,7 @@ def checker_for(scene, robot):
 
 def count_collisions(scene, robot, configs: np.ndarray, resolution: Sequence[float]) -> int:
     """Number of colliding configurations along the path, densified finer than `resolution`."""
-    dense = densify(np.asarray(configs, dtype=float), robot.angular_dofs, resolution)
+    dense = densify(np.asarray(configs, dtype=float), wrapping_dofs(robot), resolution)
     chk = checker_for(scene, robot)
     return sum(1 for q in dense if chk.collides(q))
 
@@ -246,13 +259,13 @@ def check_trace(trace: dict, result: dict, robot, bodies_robots: dict, weights: 
         moving.append((ob, brobot, geoms))
     configs = np.asarray(result["path"]["configs"], dtype=float)
     res = trace["resolution"]
-    ang = np.asarray(robot.angular_dofs)
+    ang = np.asarray(wrapping_dofs(robot))
     w = np.asarray(weights, dtype=float)
     dense = densify(configs, ang, res, factor)
     steps = np.diff(dense, axis=0)
     steps[:, ang] = wrap(steps[:, ang])
     times = np.concatenate([[0.0], np.cumsum(np.sqrt(np.sum((w * steps) ** 2, axis=1)))]) / result["speed"]
-    body_configs = [np.array([body_config_at(np.asarray(ob["waypoints"]), np.asarray(ob["times"]), ob["repeat"], brobot.angular_dofs, t) for t in times]) for ob, brobot, _ in moving]
+    body_configs = [np.array([body_config_at(np.asarray(ob["waypoints"]), np.asarray(ob["times"]), ob["repeat"], wrapping_dofs(brobot), t) for t in times]) for ob, brobot, _ in moving]
     colliding = 0
     for f, q in enumerate(dense):
         rposes = forward_kinematics(robot, q)
@@ -346,9 +359,9 @@ class SpaceTimeChecker:
         self._bodies: dict = {}
 
     def _dense(self, configs: np.ndarray):
-        dense = densify(np.asarray(configs, dtype=float), self.robot.angular_dofs, self.resolution, self.factor)
+        dense = densify(np.asarray(configs, dtype=float), wrapping_dofs(self.robot), self.resolution, self.factor)
         steps = np.diff(dense, axis=0)
-        ang = np.asarray(self.robot.angular_dofs, dtype=bool)
+        ang = np.asarray(wrapping_dofs(self.robot), dtype=bool)
         steps[:, ang] = wrap(steps[:, ang])
         arc = np.concatenate([[0.0], np.cumsum(np.sqrt(np.sum((self.weights * steps) ** 2, axis=1)))])
         return dense, arc
@@ -381,7 +394,7 @@ class SpaceTimeChecker:
             robot_parts = [(g, pose @ local, rad, pose[:3, 3]) for pose, parts in zip(rposes, self.parts) for g, local, rad in parts]
             hit = False
             for brobot, bparts, w, ts, rep in prepared:
-                bq = body_config_at(w, ts, rep, brobot.angular_dofs, float(t))
+                bq = body_config_at(w, ts, rep, wrapping_dofs(brobot), float(t))
                 for bpose, parts in zip(forward_kinematics(brobot, bq), bparts):
                     for bg, blocal, brad in parts:
                         bt = bpose @ blocal
