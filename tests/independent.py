@@ -379,39 +379,91 @@ class SpaceTimeChecker:
 
     def moving_collisions(self, configs: np.ndarray, speed: float, bodies: Sequence[tuple]) -> int:
         """Colliding configurations of the path among moving bodies, each (robot, waypoints,
-        times, repeat), the robot leaving at t = 0 at `speed`; static collisions count too."""
+        times, repeat), the robot leaving at t = 0 at `speed`; static collisions count too.
+        A body is tested in detail only at the times its bounding sphere (about its base, of
+        its largest reach) meets a robot link's bounding sphere (computed for all times at once)."""
         import fcl
 
         dense, arc = self._dense(configs)
         times = arc / speed
-        prepared = [(r, self._body_parts(r), np.asarray(w, dtype=float), np.asarray(t, dtype=float), rep) for r, w, t, rep in bodies]
-        colliding = 0
-        for q, t in zip(dense, times):
-            if self.static.collides(q):
-                colliding += 1
+        hit = np.array([self.static.collides(q) for q in dense], dtype=bool)
+        rposes = [forward_kinematics(self.robot, q) for q in dense]
+        link_radius = np.array([max((rad for _, _, rad in parts), default=-np.inf) for parts in self.parts])
+        centres = np.array([[pose[:3, 3] for pose in poses] for poses in rposes])  # T x L x 3
+        for brobot, w, ts, rep in bodies:
+            bparts = self._body_parts(brobot)
+            bq_all = body_configs_at(np.asarray(w, dtype=float), np.asarray(ts, dtype=float), rep, wrapping_dofs(brobot), times)
+            near = np.linalg.norm(centres - base_origins(brobot, bq_all)[:, None, :], axis=2) <= link_radius[None, :] + reach(brobot, bparts)
+            for f in np.nonzero(near.any(axis=1) & ~hit)[0]:
+                hit[f] = self._body_hits(fcl, rposes[f], forward_kinematics(brobot, bq_all[f]), bparts)
+        return int(hit.sum())
+
+    def _body_hits(self, fcl, rposes, bposes, bparts) -> bool:
+        robot_parts = [(g, pose @ local, rad, pose[:3, 3]) for pose, parts in zip(rposes, self.parts) for g, local, rad in parts]
+        for bpose, parts in zip(bposes, bparts):
+            for bg, blocal, brad in parts:
+                bt = bpose @ blocal
+                for rg, rt, rrad, rc in robot_parts:
+                    # Bounding spheres about the link origins apart: no contact possible.
+                    if np.linalg.norm(rc - bpose[:3, 3]) > rrad + brad:
+                        continue
+                    a = fcl.CollisionObject(rg, fcl.Transform(rt[:3, :3], rt[:3, 3]))
+                    b = fcl.CollisionObject(bg, fcl.Transform(bt[:3, :3], bt[:3, 3]))
+                    if fcl.collide(a, b, fcl.CollisionRequest(), fcl.CollisionResult()):
+                        return True
+        return False
+
+
+def body_configs_at(waypoints: np.ndarray, times: np.ndarray, repeat: str, wrapping: Sequence[bool], t: np.ndarray) -> np.ndarray:
+    """`body_config_at` for many times at once (same definition, vectorised)."""
+    w, ts, t = np.asarray(waypoints, dtype=float), np.asarray(times, dtype=float), np.asarray(t, dtype=float)
+    if len(ts) == 1:
+        return np.repeat(w[:1], len(t), axis=0)
+    t0, t1 = ts[0], ts[-1]
+    span = t1 - t0
+    if repeat == "hold":
+        lt = np.minimum(t, t1)
+    elif repeat == "loop":
+        lt = t0 + np.fmod(np.maximum(t - t0, 0.0), span)
+    else:  # pingpong
+        u = np.fmod(np.maximum(t - t0, 0.0), 2 * span)
+        lt = t0 + np.where(u <= span, u, 2 * span - u)
+    lt = np.where(t <= t0, t0, lt)
+    k = np.clip(np.searchsorted(ts, lt, side="right") - 1, 0, len(ts) - 2)
+    f = (lt - ts[k]) / (ts[k + 1] - ts[k])
+    d = w[k + 1] - w[k]
+    ang = np.asarray(wrapping, dtype=bool)
+    d[:, ang] = wrap(d[:, ang])
+    out = w[k] + f[:, None] * d
+    out[t <= t0] = w[0]
+    return out
+
+
+def base_origins(robot, q: np.ndarray) -> np.ndarray:
+    """World position of the root link's origin for each configuration (n x 3)."""
+    p = np.zeros((len(q), 3))
+    if robot.base in ("planar", "planar2"):
+        p[:, :2] = q[:, :2]
+    elif robot.base == "free":
+        p = q[:, :3].copy()
+    bp = robot.base_pose
+    return p @ bp[:3, :3].T + bp[:3, 3]
+
+
+def reach(robot, parts) -> float:
+    """An upper bound on the distance from the root link's origin to any point of the robot,
+    whatever its joints: translations along the tree plus each link's bounding radius."""
+    bound = {0: 0.0}
+    pending = list(robot.joints)
+    while pending:
+        rest = []
+        for j in pending:
+            if j.parent not in bound:
+                rest.append(j)
                 continue
-            rposes = forward_kinematics(self.robot, q)
-            robot_parts = [(g, pose @ local, rad, pose[:3, 3]) for pose, parts in zip(rposes, self.parts) for g, local, rad in parts]
-            hit = False
-            for brobot, bparts, w, ts, rep in prepared:
-                bq = body_config_at(w, ts, rep, wrapping_dofs(brobot), float(t))
-                for bpose, parts in zip(forward_kinematics(brobot, bq), bparts):
-                    for bg, blocal, brad in parts:
-                        bt = bpose @ blocal
-                        for rg, rt, rrad, rc in robot_parts:
-                            # Bounding spheres about the link origins apart: no contact possible.
-                            if np.linalg.norm(rc - bpose[:3, 3]) > rrad + brad:
-                                continue
-                            a = fcl.CollisionObject(rg, fcl.Transform(rt[:3, :3], rt[:3, 3]))
-                            b = fcl.CollisionObject(bg, fcl.Transform(bt[:3, :3], bt[:3, 3]))
-                            if fcl.collide(a, b, fcl.CollisionRequest(), fcl.CollisionResult()):
-                                hit = True
-                                break
-                        if hit:
-                            break
-                    if hit:
-                        break
-                if hit:
-                    break
-            colliding += hit
-        return colliding
+            extra = max(abs(j.lower), abs(j.upper)) * float(np.linalg.norm(j.axis)) if j.type == "prismatic" else 0.0
+            bound[j.child] = bound[j.parent] + float(np.linalg.norm(j.origin[:3, 3]) + np.linalg.norm(j.post[:3, 3])) + extra
+        if len(rest) == len(pending):
+            break
+        pending = rest
+    return max((bound.get(i, 0.0) + max((rad for _, _, rad in p), default=0.0) for i, p in enumerate(parts)), default=0.0)
