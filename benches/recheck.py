@@ -32,7 +32,7 @@ sys.path.insert(0, os.path.join(HERE, "..", "tests"))
 #: Queries per scene of the full campaign (10,000 in all). Re-checking costs per configuration
 #: of a path at resolution: the 2D scenes' paths are cheap, the Pipes' long and fine (16,000
 #: configurations of a 9-DOF chain per path), so the light scenes take most of the queries.
-FULL = {"house": 3000, "office": 3000, "authors-office": 1000, "authors-house": 800, "pipes": 300, "pipes-hetero": 300, "tabletop": 800, "arm": 800}
+FULL = {"house": 3500, "office": 3300, "authors-office": 1000, "authors-house": 800, "pipes": 100, "pipes-hetero": 100, "tabletop": 600, "arm": 600}
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:

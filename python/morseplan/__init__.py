@@ -11,7 +11,7 @@ from __future__ import annotations
 from . import scenes
 from ._core import __version__
 from ._types import BuildStats, Metrics, SpaceInfo, Tried
-from .errors import ConfigError, InternalError, MorseplanError, ObstacleError, OutputError, QueryError, RobotError, SceneError
+from .errors import ConfigError, InternalError, MorseplanError, ObstacleError, OutputError, QueryError, RoadmapFileError, RobotError, SceneError
 from .geometry import Box, Capsule, Cylinder, Mesh, Placed, Sphere, pose
 from .obstacles import MovingBody, MovingObstacles
 from .path import Path
@@ -45,6 +45,7 @@ __all__ = [
     "RecoveryPlanner",
     "Result",
     "Roadmap",
+    "RoadmapFileError",
     "Robot",
     "RobotError",
     "Scene",

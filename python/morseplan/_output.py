@@ -80,6 +80,17 @@ def _same(a: str, b: str) -> bool:
     return _target(a) == _target(b)
 
 
+def check_output_path(flag: str, path: str) -> str:
+    """For writers that write atomically themselves (the core's roadmap files): the path to
+    hand them (a symbolic link's target), or OutputError when it must not be written."""
+    target = _target(path)
+    try:
+        _check_destination(path, target)
+    except OutputError as e:
+        raise field_error(OutputError, flag, path, str(e).split(": ", 1)[-1]) from None
+    return target
+
+
 def check_writable(flag: str, path: str) -> None:
     """Before a long run: OutputError now when `path` could not be written at the end (no such
     folder, a directory, a read-only file)."""

@@ -2,17 +2,20 @@
 
 from __future__ import annotations
 
+import os
 import threading
+import time
 from dataclasses import dataclass
-from typing import Any, Dict, List, Optional, Tuple, cast
+from typing import Any, Dict, List, Optional, Tuple, Union, cast
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _core
+from ._output import check_output_path
 from ._types import BuildStats, SpaceInfo
 from ._validate import as_bool, as_float, as_int, as_opt_float, as_opt_int, check_name
-from .errors import ConfigError, QueryError, field_error
+from .errors import ConfigError, OutputError, QueryError, RoadmapFileError, field_error
 from .path import Path
 from .robot import Robot
 from .scene import Scene
@@ -114,6 +117,9 @@ class Roadmap:
         self.robot = robot
         self.params = params
         self._topology: Optional[Topology] = None
+        #: The file this roadmap was loaded from (None when built), and how long loading took.
+        self.source: Optional[str] = None
+        self.load_time_s: Optional[float] = None
 
     @classmethod
     def build(
@@ -177,9 +183,40 @@ class Roadmap:
         keys = ("seed", "radius", "neighbours", "topology", "omega", "critical_radius", "obstacle_points", "segment_length", "validation", "max_memory_bytes", "max_steps_per_edge")
         kwargs: Dict[str, Any] = dict(scene=scene.core(), robot=robot.core(), samples=n, resolution=res, weights=w, **{k: params[k] for k in keys})
         core = _build_with_progress(kwargs) if as_bool("progress", progress) else _core.RoadmapCore.build(**kwargs)
-        params["resolution"] = res
-        params["weights"] = w
-        return cls(core, scene, robot, params)
+        return cls(core, scene, robot, dict(core.params()))
+
+    # -- saved roadmaps (format: docs/formats.md)
+    def save(self, path: Union[str, os.PathLike[str]]) -> None:
+        """Write the roadmap, its topology, build parameters and statistics, and the
+        fingerprints of the scene, robot and configuration space it was built for, to a
+        binary file, with the rules of every output (morseplan._output: atomic, a symbolic
+        link written through, an existing read-only file or a directory refused); OutputError
+        when it cannot be written."""
+        target = check_output_path("roadmap", os.fspath(path))
+        try:
+            self._core.save(target, self.scene.name)
+        except RoadmapFileError as e:  # the core's write failed: an output error, not a bad file
+            raise field_error(OutputError, "roadmap", os.fspath(path), str(e).split(": ", 1)[-1]) from None
+
+    @classmethod
+    def load(cls, path: Union[str, os.PathLike[str]], scene: Scene, robot: Robot) -> Roadmap:
+        """Read a roadmap saved by :meth:`save` for this scene and robot. A missing,
+        truncated or corrupted file raises RoadmapFileError; a roadmap built for another
+        scene, robot or configuration space raises SceneError, RobotError or ConfigError.
+        Queries on the loaded roadmap give exactly the results of the roadmap saved."""
+        t0 = time.perf_counter()
+        core, _meta = _core.RoadmapCore.load(os.fspath(path), scene.core(), robot.core())
+        params = dict(core.params())
+        rm = cls(core, scene, robot, params)
+        rm.source = os.fspath(path)
+        rm.load_time_s = time.perf_counter() - t0
+        return rm
+
+    @property
+    def fingerprints(self) -> Dict[str, int]:
+        """Fingerprints (64-bit) of the scene, robot and configuration space of the roadmap."""
+        w, r, s = self._core.fingerprints()
+        return {"scene": w, "robot": r, "space": s}
 
     # -- size and timings
     @property
@@ -241,6 +278,17 @@ class Roadmap:
     # -- checks
     def is_valid(self, q: npt.ArrayLike) -> bool:
         return self._core.is_valid(as_config(q, "q", self.dof))
+
+    def valid(self, configs: npt.ArrayLike) -> np.ndarray:
+        """Validity of many configurations at once: (n, dof) in, n booleans out (one core call;
+        far cheaper per configuration than ``is_valid`` in a loop)."""
+        try:
+            arr = np.ascontiguousarray(np.atleast_2d(np.asarray(configs, dtype=np.float64)))
+        except (TypeError, ValueError, OverflowError):
+            raise field_error(QueryError, "configs", configs, "must be an (n, dof) array of numbers") from None
+        if arr.ndim != 2 or arr.shape[1] != self.dof:
+            raise field_error(QueryError, "configs", arr.shape, f"must be an (n, {self.dof}) array")
+        return np.asarray(self._core.valid_configs(arr))
 
     def motion_valid(self, a: npt.ArrayLike, b: npt.ArrayLike) -> bool:
         return self._core.motion_valid(as_config(a, "a", self.dof), as_config(b, "b", self.dof))

@@ -69,6 +69,9 @@ class Robot:
         for j in self.joints:
             j.type = check_name("joint", j.type, f"joint '{j.name}'.type", RobotError)
         self._core: Optional[_core.RobotCore] = None
+        #: None for the robot as described; for an approximation of it (``spherized``), what
+        #: was approximated and how far the approximation reaches past the original.
+        self.approximation: Optional[Dict[str, object]] = None
 
     # -- structure
     @property
@@ -110,6 +113,11 @@ class Robot:
             self._core = b.build()
         return self._core
 
+    def fingerprint(self) -> int:
+        """64-bit fingerprint of the robot's geometry, joints, limits and self-collision pairs
+        (names aside): a saved roadmap is accepted only for a robot with the same one."""
+        return self.core().fingerprint()
+
     def link_poses(self, q: npt.ArrayLike) -> np.ndarray:
         """World pose (4x4) of every link at configuration q."""
         return np.array(self.core().link_poses(as_vector("q", q, self.dof)))
@@ -139,6 +147,29 @@ class Robot:
             v, f = _core.convex_hull(np.ascontiguousarray(pts, dtype=np.float64))
             links.append(Link(link.name, [Placed(Mesh(np.asarray(v), np.asarray(f, dtype=np.int64)))]))
         return Robot(f"{self.name} (convex hulls)", self.base, links, self.joints, base_pose=self.base_pose, ignore_pairs=self.ignore_pairs)
+
+    def spherized(self, tolerance: float, *, max_spheres: int = 4096) -> "Robot":
+        """A copy whose every link is a conservative cover of spheres, so that the whole robot
+        takes the sphere fast path. Opt-in, never applied silently: the cover contains the
+        geometry (anything that misses it misses the link) and reaches at most about
+        ``tolerance`` (scene units) past it; ``approximation`` reports the bound actually
+        reached and the sphere count. Links that are spheres already are kept as they are."""
+        tol = float(tolerance)
+        links = []
+        worst = 0.0
+        count = 0
+        core = self.core()
+        for k, link in enumerate(self.links):
+            if not link.geometry:
+                links.append(Link(link.name, []))
+                continue
+            centres, radii, excess = core.sphere_cover(k, tol, int(max_spheres))
+            worst = max(worst, float(excess))
+            count += len(radii)
+            links.append(Link(link.name, [Placed(Sphere(float(r)), _translation(c)) for c, r in zip(np.asarray(centres), radii)]))
+        out = Robot(f"{self.name} (spheres)", self.base, links, self.joints, base_pose=self.base_pose, ignore_pairs=self.ignore_pairs)
+        out.approximation = {"kind": "sphere cover", "tolerance": tol, "max_excess": worst, "spheres": count}
+        return out
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, base={self.base}, {len(self.links)} links, {self.dof} DOF)"
@@ -267,6 +298,12 @@ class Robot:
                 raise field_error(RobotError, "srdf" if srdf is not None and (a, b) not in ignore_pairs else "ignore_pairs", (a, b), f"names a link that the URDF does not have: {unknown!r}")
             ignore.append((index[a], index[b]))
         return cls(model.name or os.path.basename(path), "fixed", links, joints, base_pose=base_pose, ignore_pairs=ignore)
+
+
+def _translation(c: np.ndarray) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, 3] = c
+    return m
 
 
 def read_srdf_disabled_pairs(path: str) -> List[Tuple[str, str]]:

@@ -13,6 +13,9 @@ pub enum ErrorKind {
     Obstacle,
     /// The call was cancelled (Ctrl-C) before it finished: no partial result is returned.
     Interrupted,
+    /// A saved roadmap file that cannot be read: missing, truncated, corrupted, not a roadmap,
+    /// or of an unsupported format version.
+    RoadmapFile,
 }
 
 #[derive(Clone, Debug, Error)]
@@ -48,6 +51,9 @@ impl CoreError {
     }
     pub fn is_interrupted(&self) -> bool {
         self.kind == ErrorKind::Interrupted
+    }
+    pub fn roadmap_file(path: impl ToString, reason: impl Into<String>) -> Self {
+        Self::new(ErrorKind::RoadmapFile, "roadmap file", path, reason)
     }
 }
 

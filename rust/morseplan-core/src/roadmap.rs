@@ -1,7 +1,9 @@
 //! The roadmap a user builds once per static scene and queries many times: free samples, the
 //! Vietoris-Rips complex, and (by default) the Morse topology. Also connects query endpoints.
 
-use crate::collision::Checker;
+use crate::collision::{Checker, ValidationMode, World};
+use crate::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
+use crate::space::ConfigSpace;
 use crate::graph::complex::{auto_radius, prm_star_k, Complex};
 use crate::topology::diverse::{diverse_paths, DiverseParams, DiverseSet};
 use crate::error::{fmt_config, require_positive, CoreError, Result};
@@ -31,6 +33,12 @@ pub struct BuildParams {
     pub obstacle_points: Option<usize>,
     /// UOBPRM segment length; None = the connection radius.
     pub segment_length: Option<f64>,
+    /// Position and angle step of the space's resolution; None = the robot's defaults.
+    pub resolution: Option<(f64, f64)>,
+    /// Metric weights; None = the robot's defaults.
+    pub weights: Option<Vec<f64>>,
+    /// The motion validation rule the roadmap was built with (recorded from its checker).
+    pub validation: ValidationMode,
     /// Where to report progress (read by another thread); its cancel flag stops the build.
     pub progress: Option<Arc<Progress>>,
     pub limits: Limits,
@@ -38,7 +46,7 @@ pub struct BuildParams {
 
 impl BuildParams {
     pub fn new(samples: usize, seed: u64) -> Self {
-        BuildParams { samples, seed, radius: None, neighbours: None, topology: true, omega: None, critical_radius: None, obstacle_points: None, segment_length: None, progress: None, limits: Limits::default() }
+        BuildParams { samples, seed, radius: None, neighbours: None, topology: true, omega: None, critical_radius: None, obstacle_points: None, segment_length: None, resolution: None, weights: None, validation: ValidationMode::Resolution, progress: None, limits: Limits::default() }
     }
 
     fn validate(&self) -> Result<()> {
@@ -118,6 +126,21 @@ fn check_edges(limits: &Limits, p: &BuildParams, n: usize, dof: usize, candidate
     }
     let bytes = vertex_bytes(n as u64, dof) + candidate_bytes(candidates);
     limits.check_memory(field, value, bytes, &format!("{n} vertices and about {candidates:.3e} candidate edges (radius {radius:.6e})"))
+}
+
+/// The configuration space of `robot` in `world` for a build: the robot's DOFs bounded by the
+/// world's boundary, at the given resolution (position, angle) and metric weights, or the
+/// robot's defaults. Saved roadmaps rebuild it from their parameters to check it.
+pub fn config_space(world: &World, robot: &RobotModel, resolution: Option<(f64, f64)>, weights: Option<&[f64]>) -> Result<ConfigSpace> {
+    let (pos, ang) = resolution.unwrap_or((default_position_resolution(robot), DEFAULT_ANGULAR_RESOLUTION));
+    require_positive("resolution[0]", pos)?;
+    require_positive("resolution[1]", ang)?;
+    let mut space = robot.space(&world.bounds, pos, ang);
+    if let Some(w) = weights {
+        space.weights = w.to_vec();
+    }
+    space.validate()?;
+    Ok(space)
 }
 
 #[derive(Clone, Debug, Default)]
@@ -224,7 +247,9 @@ impl Roadmap {
             radius,
             radius_auto: p.radius.is_none(),
         };
-        Ok(Roadmap { checker, complex, topology, stats, params: p.clone() })
+        let mut params = p.clone();
+        params.validation = checker.mode;
+        Ok(Roadmap { checker, complex, topology, stats, params })
     }
 
     /// Check a query endpoint: length, finiteness, bounds, collision.

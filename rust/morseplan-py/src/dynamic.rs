@@ -62,7 +62,7 @@ impl ObstaclesCore {
             let space = body_space(scene, &model);
             out.push(MovingBody::new(name, model, space, traj).py(py)?);
         }
-        Ok(ObstaclesCore { obstacles: Arc::new(Obstacles { bodies: out }), scene_id: scene.fingerprint })
+        Ok(ObstaclesCore { obstacles: Arc::new(Obstacles { bodies: out }), scene_id: scene.obstacle_fingerprint })
     }
 
     /// The paper's generator: `count` copies of `body` each walking `steps` random edges of a
@@ -112,7 +112,7 @@ impl ObstaclesCore {
                 random_bodies(&world, &model, &p, prm.as_deref(), avoid.as_ref())
             })?
             .py(py)?;
-            Ok(ObstaclesCore { obstacles: Arc::new(Obstacles { bodies }), scene_id: scene.fingerprint })
+            Ok(ObstaclesCore { obstacles: Arc::new(Obstacles { bodies }), scene_id: scene.obstacle_fingerprint })
         })
     }
 

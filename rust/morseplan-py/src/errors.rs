@@ -17,6 +17,7 @@ fn class_name(kind: ErrorKind) -> &'static str {
         ErrorKind::Config => "ConfigError",
         ErrorKind::Obstacle => "ObstacleError",
         ErrorKind::Interrupted => "KeyboardInterrupt",
+        ErrorKind::RoadmapFile => "RoadmapFileError",
     }
 }
 

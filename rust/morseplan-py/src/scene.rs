@@ -115,7 +115,7 @@ impl SceneBuilder {
         self.built = true;
         let obstacles = std::mem::take(&mut self.obstacles);
         let count = obstacles.len();
-        Ok(SceneCore { world: Arc::new(World::new(self.bounds, obstacles)), count, fingerprint: self.hasher.finish() })
+        Ok(SceneCore { world: Arc::new(World::new(self.bounds, obstacles)), count, obstacle_fingerprint: self.hasher.finish() })
     }
 }
 
@@ -134,7 +134,7 @@ pub struct SceneCore {
     count: usize,
     /// Hash of the static obstacles (not of the bounds: a scene narrowed to where moving
     /// bodies may go is the same scene).
-    pub fingerprint: u64,
+    pub obstacle_fingerprint: u64,
 }
 
 #[pymethods]
@@ -152,10 +152,15 @@ impl SceneCore {
     fn piece_kinds(&self) -> Vec<&'static str> {
         self.world.pieces.iter().map(|p| solid_kind(&p.solid)).collect()
     }
-    /// Hash of the static obstacles (equal for scenes with the same obstacles).
+    /// Hash of the static obstacles only (not the bounds: moving bodies confined to narrower
+    /// bounds move among the same obstacles); what planners compare with moving obstacles.
     #[getter]
+    fn obstacle_fingerprint(&self) -> u64 {
+        self.obstacle_fingerprint
+    }
+    /// Fingerprint of the static world (every shape, pose and the bounds; see docs/formats.md).
     fn fingerprint(&self) -> u64 {
-        self.fingerprint
+        self.world.fingerprint()
     }
     #[getter]
     fn bounds(&self) -> ([f64; 3], [f64; 3]) {
@@ -359,6 +364,18 @@ impl RobotCore {
     fn num_spheres(&self) -> usize {
         self.robot.spheres.len()
     }
+    /// A conservative sphere cover of link `link`'s geometry (see `Robot.spherized`): sphere
+    /// centres in the link frame (n, 3), radii (n,), and how far at most a sphere reaches past
+    /// the geometry.
+    #[pyo3(signature = (link, tolerance, max_spheres))]
+    fn sphere_cover<'py>(&self, py: Python<'py>, link: usize, tolerance: f64, max_spheres: usize) -> PyResult<(Bound<'py, numpy::PyArray2<f64>>, Vec<f64>, f64)> {
+        let Some(l) = self.robot.links.get(link) else {
+            return Err(field_error(py, ErrorKind::Robot, "link", link, &format!("no such link (robot has {})", self.robot.links.len())));
+        };
+        let (spheres, excess) = guard(py, || py.detach(|| morseplan_core::geometry::spheres::cover(&l.pieces, tolerance, max_spheres)).py(py))?;
+        let flat: Vec<f64> = spheres.iter().flat_map(|(c, _)| [c.x, c.y, c.z]).collect();
+        Ok((crate::convert::array2(py, flat, 3)?, spheres.iter().map(|s| s.1).collect(), excess))
+    }
     /// Pieces of each link: (kind, pose in link frame) — for drawing and export.
     fn link_piece_kinds(&self) -> Vec<Vec<&'static str>> {
         self.robot.links.iter().map(|l| l.pieces.iter().map(|p| solid_kind(&p.solid)).collect()).collect()
@@ -395,6 +412,10 @@ impl RobotCore {
         numpy::PyArray1::from_vec(py, out).reshape([a.shape()[0], nl, 7])
     }
 
+    /// Fingerprint of the robot (geometry, joints, limits, self-collision pairs).
+    fn fingerprint(&self) -> u64 {
+        self.robot.fingerprint()
+    }
     /// Default metric weights of the configuration space.
     fn default_weights(&self) -> Vec<f64> {
         self.robot.default_weights()

@@ -42,7 +42,7 @@ impl ValidationMode {
 }
 
 /// Bisection levels of a certified motion below the resolution step.
-pub const CERTIFY_DEPTH: u32 = 6;
+pub const CERTIFY_DEPTH: u32 = 8;
 
 /// How far every link and every sphere centre can move over a whole motion (scale by the
 /// fraction of the motion an interval spans).
@@ -50,6 +50,8 @@ pub const CERTIFY_DEPTH: u32 = 6;
 pub struct MotionBound {
     pub link: Vec<f64>,
     pub sphere: Vec<f64>,
+    /// Per self-collision pair: how much the distance between its two links can change.
+    pub pair: Vec<f64>,
 }
 
 impl MotionBound {
@@ -58,12 +60,13 @@ impl MotionBound {
         MotionBound {
             link: (0..robot.links.len()).map(|l| robot.link_displacement(l, dq)).collect(),
             sphere: (0..robot.spheres.len()).map(|k| robot.sphere_displacement(k, dq)).collect(),
+            pair: (0..robot.self_pairs.len()).map(|p| robot.pair_displacement(p, dq)).collect(),
         }
     }
 
     /// A robot that does not move (waiting, or standing while bodies pass).
     pub fn still(robot: &RobotModel) -> Self {
-        MotionBound { link: vec![0.0; robot.links.len()], sphere: vec![0.0; robot.spheres.len()] }
+        MotionBound { link: vec![0.0; robot.links.len()], sphere: vec![0.0; robot.spheres.len()], pair: vec![0.0; robot.self_pairs.len()] }
     }
 }
 

@@ -3,7 +3,7 @@
 
 use super::{fmax, links_clearance, links_intersect, Clearance, MotionBound, Scratch, World};
 use crate::geometry::spheres::{exact_distance, Frame, Points, PointsRef, SphereSet, Target};
-use crate::geometry::{Iso, Piece, V3};
+use crate::geometry::{Iso, Piece, P3, V3};
 use crate::robot::RobotModel;
 use parry3d_f64::bounding_volume::Aabb;
 
@@ -123,6 +123,24 @@ impl<'a> Placed<'a> {
         }
     }
 
+    /// Link `l` of the robot placed in `s`, every point of which may move by `margin`.
+    pub fn robot_link_moving(robot: &'a RobotModel, l: usize, s: &'a Scratch, margin: f64) -> Placed<'a> {
+        match &robot.links[l].spheres {
+            Some(set) => {
+                let range = robot.spheres.range[l].clone();
+                Placed::Spheres {
+                    centres: s.centres.slice(range.clone()),
+                    radii: &robot.spheres.radius[range],
+                    centre: s.bounds[l],
+                    radius: set.bound_radius,
+                    margins: SphereMargins { full: None, frac: 0.0, uniform: margin },
+                    margin,
+                }
+            }
+            None => Placed::Pieces { pieces: &robot.links[l].pieces, pose: s.poses[l], margin },
+        }
+    }
+
     /// A link given by its pieces and pose (a moving body's), spheres when it is a sphere link:
     /// `centres` receives its world sphere centres.
     pub fn body_link(pieces: &'a [Piece], spheres: Option<&'a SphereSet>, pose: Iso, margin: f64, centres: &'a mut Points) -> Placed<'a> {
@@ -130,9 +148,9 @@ impl<'a> Placed<'a> {
             Some(set) => {
                 centres.clear();
                 for c in &set.centres {
-                    centres.push(pose * c);
+                    centres.push((pose * P3::from(*c)).coords);
                 }
-                let centre = pose * set.bound_centre;
+                let centre = (pose * P3::from(set.bound_centre)).coords;
                 Placed::Spheres { centres: centres.all(), radii: &set.radii, centre, radius: set.bound_radius, margins: SphereMargins { full: None, frac: 0.0, uniform: margin }, margin }
             }
             None => Placed::Pieces { pieces, pose, margin },

@@ -119,6 +119,8 @@ pub struct DynScratch {
     /// World sphere centres of a body's sphere link.
     pub(crate) centres: Points,
     pub checks: u64,
+    /// Space-time edge validations performed.
+    pub edges: u64,
 }
 
 impl DynScratch {
@@ -145,6 +147,7 @@ impl Obstacles {
             body_margins: Vec::new(),
             centres: Points::default(),
             checks: 0,
+            edges: 0,
         }
     }
 
@@ -159,7 +162,7 @@ impl Obstacles {
         s.checks += 1;
         let body = &self.bodies[b];
         s.place_body(body, b, t);
-        robot_vs_body(checker, body, b, s, None, false) == Clearance::Colliding
+        robot_vs_body(checker, body, b, s, None, false, ALL_LINKS).0 == Clearance::Colliding
     }
 
     /// Bodies hitting the robot at q at time t (for reports).
@@ -179,11 +182,22 @@ fn robot_link_boxes(robot: &RobotModel, rs: &Scratch, out: &mut Vec<Option<Aabb>
     }));
 }
 
-/// The robot placed in `s.robot` against body `b` placed in `s.body_poses[b]`. With `robot`
-/// margins (its motion bound and the interval's fraction) and `body_moves` (the body's link
-/// margins in `s.body_margins`), says whether everything is farther apart than they can move.
-pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, b: usize, s: &mut DynScratch, robot: Option<(&MotionBound, f64)>, body_moves: bool) -> Clearance {
+/// Robot links as a bit set (bit l for link l; links past 63 are always in).
+pub(crate) type LinkSet = u64;
+pub(crate) const ALL_LINKS: LinkSet = u64::MAX;
+
+#[inline]
+pub(crate) fn has_link(set: LinkSet, l: usize) -> bool {
+    l >= 64 || set >> l & 1 == 1
+}
+
+/// The robot placed in `s.robot` against body `b` placed in `s.body_poses[b]`, its links in
+/// `links` only. With `robot` margins (its motion bound and the interval's fraction) and
+/// `body_moves` (the body's link margins in `s.body_margins`), says whether everything is
+/// farther apart than they can move; also returns the robot links found near.
+pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, b: usize, s: &mut DynScratch, robot: Option<(&MotionBound, f64)>, body_moves: bool, links: LinkSet) -> (Clearance, LinkSet) {
     let mut result = Clearance::Clear;
+    let mut near: LinkSet = 0;
     let rm = &checker.robot;
     for (m, bl) in body.model.links.iter().enumerate() {
         let Some(bb) = bl.aabb else { continue };
@@ -191,6 +205,9 @@ pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, b: usize, s: &
         let bbox = bb.transform_by(&pose);
         let body_margin = if body_moves { s.body_margins[m] } else { 0.0 };
         for l in 0..rm.links.len() {
+            if !has_link(links, l) {
+                continue;
+            }
             let Some(rbox) = s.robot_boxes[l] else { continue };
             let robot_margin = robot.map_or(0.0, |(mb, f)| mb.link[l] * f);
             if !rbox.loosened(robot_margin + body_margin).intersects(&bbox) {
@@ -206,13 +223,18 @@ pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, b: usize, s: &
             };
             s.centres = centres;
             match c {
-                Clearance::Colliding => return Clearance::Colliding,
-                Clearance::Near => result = Clearance::Near,
+                Clearance::Colliding => return (Clearance::Colliding, near),
+                Clearance::Near => {
+                    result = Clearance::Near;
+                    if l < 64 {
+                        near |= 1 << l;
+                    }
+                }
                 Clearance::Clear => {}
             }
         }
     }
-    result
+    (result, near)
 }
 
 #[cfg(test)]
@@ -233,6 +255,49 @@ pub(crate) mod tests {
         let configs = vec![-6.0, -6.0, 0.0, -2.0, 4.0, 1.0, 5.0, -3.0, 2.5, 6.0, 6.0, -2.0];
         let traj = Trajectory::new(3, configs, vec![0.0, 3.0, 7.0, 9.0], repeat, "body").unwrap();
         MovingBody::new("z".into(), model, space, traj).unwrap()
+    }
+
+    /// The robot against a moving body decides what parry decides for the same pieces, for a
+    /// sphere-link robot against sphere-link bodies and box bodies alike.
+    #[test]
+    fn robot_vs_body_agrees_with_parry() {
+        use crate::collision::links_intersect;
+        use crate::collision::tests::arm_checker;
+        use crate::robot::tests::box_link;
+        let c = arm_checker();
+        let arm = Arc::new(crate::robot::tests::sphere_arm());
+        let cube = Arc::new(RobotModel::new("cube", crate::robot::BaseKind::Free6, Iso::identity(), vec![box_link("c", 0.06, 0.04, 0.05, V3::zeros())], vec![], &[]).unwrap());
+        let mut rng = Rng::new(41, 0);
+        let mut counts = [0usize; 2];
+        for model in [arm, cube] {
+            let space = model.space(&c.world.bounds, 0.01, 0.05);
+            let mut q = vec![0.0; model.dof()];
+            space.sample_uniform(&mut rng, &mut q);
+            let traj = Trajectory::new(model.dof(), q.clone(), vec![0.0], super::super::trajectory::Repeat::Hold, "b").unwrap();
+            let obstacles = Obstacles { bodies: vec![MovingBody::new("b".into(), model.clone(), space.clone(), traj).unwrap()] };
+            let mut s = obstacles.scratch(&c);
+            let mut rq = vec![0.0; c.robot.dof()];
+            let (mut rp, mut bp) = (vec![Iso::identity(); c.robot.links.len()], vec![Iso::identity(); model.links.len()]);
+            for _ in 0..3000 {
+                c.space.sample_uniform(&mut rng, &mut rq);
+                space.sample_uniform(&mut rng, &mut q);
+                if model.base == crate::robot::BaseKind::Free6 {
+                    // Keep the cube where the arm reaches.
+                    for (k, x) in q.iter_mut().take(3).enumerate() {
+                        *x = rng.range(-0.5, 0.5) + [0.2, 0.0, 0.5][k];
+                    }
+                }
+                s.place_robot(&c, &rq);
+                model.link_poses(&q, &mut s.body_poses[0]);
+                let fast = robot_vs_body(&c, &obstacles.bodies[0], 0, &mut s, None, false, ALL_LINKS).0 == Clearance::Colliding;
+                c.robot.link_poses(&rq, &mut rp);
+                model.link_poses(&q, &mut bp);
+                let slow = (0..c.robot.links.len()).any(|l| (0..model.links.len()).any(|m| links_intersect(&c.robot.links[l].pieces, &rp[l], &model.links[m].pieces, &bp[m])));
+                assert_eq!(fast, slow);
+                counts[fast as usize] += 1;
+            }
+        }
+        assert!(counts[0] > 500 && counts[1] > 500, "{counts:?}");
     }
 
     /// The swept box of any time window holds the body at every time in it.
