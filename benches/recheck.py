@@ -39,7 +39,7 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return bool(np.allclose(np.asarray(a, dtype=float), np.asarray(b, dtype=float), atol=1e-9))
 
 
-def recheck_scene(name: str, queries: int, seed: int, paper_envs: str, samples: Optional[int] = None, k: int = 4, max_expansions: int = 20_000, factor: float = 1.0) -> Dict[str, Any]:
+def recheck_scene(name: str, queries: int, seed: int, paper_envs: str, samples: Optional[int] = None, k: int = 3, max_expansions: int = 20_000, factor: float = 1.0) -> Dict[str, Any]:
     """Run `queries` queries on one scene; every returned path re-checked at `factor` times
     the space's resolution (1: the documented semantics, every configuration at resolution)."""
     import morseplan as mp
