@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import morseplan as mp
-from morseplan import ConfigError, RoadmapFileError, RobotError, SceneError, cli
+from morseplan import ConfigError, OutputError, RoadmapFileError, RobotError, SceneError, cli
 
 HEADER_LEN = 48  # docs/formats.md: the fixed header of a roadmap file
 
@@ -115,7 +115,8 @@ def test_saving_is_atomic(house_roadmap, tmp_path):
     house_roadmap.save(path)
     house_roadmap.save(path)
     assert os.listdir(tmp_path) == ["h.mpmap"], "no temporary file left behind"
-    with pytest.raises(ConfigError, match="folder does not exist"):
+    # An output that cannot be written is an OutputError (exit 3 on the command line).
+    with pytest.raises(OutputError, match="does not exist"):
         house_roadmap.save(tmp_path / "nowhere" / "h.mpmap")
 
 

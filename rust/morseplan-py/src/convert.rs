@@ -51,7 +51,10 @@ pub fn vec3(py: Python<'_>, kind: ErrorKind, field: &str, v: &[f64]) -> PyResult
 }
 
 /// (n, 3) float array of vertices and (m, 3) integer array of faces.
-pub fn mesh_arrays(py: Python<'_>, kind: ErrorKind, field: &str, v: &PyReadonlyArray2<f64>, f: &PyReadonlyArray2<i64>) -> PyResult<(Vec<[f64; 3]>, Vec<[u32; 3]>)> {
+/// A mesh's vertices and triangles.
+pub type MeshData = (Vec<[f64; 3]>, Vec<[u32; 3]>);
+
+pub fn mesh_arrays(py: Python<'_>, kind: ErrorKind, field: &str, v: &PyReadonlyArray2<f64>, f: &PyReadonlyArray2<i64>) -> PyResult<MeshData> {
     if v.shape().len() != 2 || v.shape()[1] != 3 {
         return Err(field_error(py, kind, &format!("{field}.vertices"), format!("shape {:?}", v.shape()), "vertices must be an (n, 3) array"));
     }

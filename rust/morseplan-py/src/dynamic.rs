@@ -20,6 +20,11 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::sync::Arc;
 
+/// A body given by timed waypoints: (name, robot, waypoints (n, dof), times (n,), repeat).
+type WaypointBody<'py> = (String, PyRef<'py, RobotCore>, PyReadonlyArray2<'py, f64>, Vec<f64>, String);
+/// A body's trajectory for Python: (waypoints (n, dof), times (n,), repeat).
+type TrajectoryArrays<'py> = (Bound<'py, numpy::PyArray2<f64>>, Bound<'py, PyArray1<f64>>, &'static str);
+
 /// A set of moving bodies with their trajectories (immutable once built).
 #[pyclass(module = "morseplan._core", frozen)]
 pub struct ObstaclesCore {
@@ -47,7 +52,7 @@ impl ObstaclesCore {
     /// Bodies from explicit timed waypoints: a list of (name, robot, waypoints (n, dof),
     /// times (n,), repeat in {"hold", "pingpong", "loop"}).
     #[staticmethod]
-    fn from_waypoints(py: Python<'_>, scene: &SceneCore, bodies: Vec<(String, PyRef<'_, RobotCore>, PyReadonlyArray2<f64>, Vec<f64>, String)>) -> PyResult<ObstaclesCore> {
+    fn from_waypoints<'py>(py: Python<'py>, scene: &SceneCore, bodies: Vec<WaypointBody<'py>>) -> PyResult<ObstaclesCore> {
         let mut out = Vec::new();
         for (name, robot, waypoints, times, repeat) in bodies {
             let model = robot.robot.clone();
@@ -124,7 +129,7 @@ impl ObstaclesCore {
         self.obstacles.bodies.iter().map(|b| b.name.clone()).collect()
     }
     /// (waypoints (n, dof), times (n,), repeat) of each body.
-    fn trajectories<'py>(&self, py: Python<'py>) -> PyResult<Vec<(Bound<'py, numpy::PyArray2<f64>>, Bound<'py, PyArray1<f64>>, &'static str)>> {
+    fn trajectories<'py>(&self, py: Python<'py>) -> PyResult<Vec<TrajectoryArrays<'py>>> {
         self.obstacles
             .bodies
             .iter()
@@ -252,10 +257,8 @@ fn plan_params(py: Python<'_>, speed: Option<f64>, fallback: Option<bool>, label
         if *v == 0 {
             return Err(field_error(py, ErrorKind::Config, name, 0, "must be > 0"));
         }
-        if name.ends_with("labels") || name.starts_with("labels") {
-            if *v > 255 {
-                return Err(field_error(py, ErrorKind::Config, name, *v, "must be <= 255"));
-            }
+        if (name.ends_with("labels") || name.starts_with("labels")) && *v > 255 {
+            return Err(field_error(py, ErrorKind::Config, name, *v, "must be <= 255"));
         }
     }
     let [l, m, dl, db] = counts.map(|(_, v)| usize::try_from(v).unwrap_or(usize::MAX));

@@ -17,6 +17,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::{Arc, Mutex};
 
+/// Configurations at resolution along a path and the arc length at each, for Python.
+type Dense<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// Progress of a build running in another thread.
 #[pyclass(module = "morseplan._core", frozen)]
 pub struct ProgressCore {
@@ -318,7 +321,7 @@ impl RoadmapCore {
 
     /// Every configuration at the space's resolution along a path of waypoints (n, dof), with
     /// the arc length at each: ((m, dof), (m,)).
-    fn densify<'py>(&self, py: Python<'py>, waypoints: numpy::PyReadonlyArray2<f64>) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
+    fn densify<'py>(&self, py: Python<'py>, waypoints: numpy::PyReadonlyArray2<f64>) -> PyResult<Dense<'py>> {
         let w = waypoints.as_array();
         let dof = self.rm.complex.dof;
         if w.ndim() != 2 || w.shape()[1] != dof {
@@ -413,6 +416,7 @@ impl RoadmapCore {
 
     /// Connect a query and compute its ranked diverse paths (the static part of planning).
     #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, defer_variants=true))]
+    #[allow(clippy::too_many_arguments)]
     fn prepare_query(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, k: Option<u64>, ranking: Option<&str>, tolerance: Option<f64>, defer_variants: bool) -> PyResult<crate::dynamic::QueryCore> {
         let p = diverse_params(py, k, ranking, tolerance, defer_variants)?;
         self.prepare(py, start, goal, p)

@@ -425,9 +425,12 @@ impl RobotCore {
     }
 }
 
+/// A hull's vertices (n, 3) and triangles (m, 3), for Python.
+type Hull<'py> = (Bound<'py, numpy::PyArray2<f64>>, Bound<'py, numpy::PyArray2<u32>>);
+
 /// Convex hull of a point set (n, 3): (vertices, triangles). Used by Robot.simplified().
 #[pyfunction]
-pub fn convex_hull<'py>(py: Python<'py>, points: PyReadonlyArray2<f64>) -> PyResult<(Bound<'py, numpy::PyArray2<f64>>, Bound<'py, numpy::PyArray2<u32>>)> {
+pub fn convex_hull<'py>(py: Python<'py>, points: PyReadonlyArray2<f64>) -> PyResult<Hull<'py>> {
     let a = points.as_array();
     if a.ndim() != 2 || a.shape()[1] != 3 || a.shape()[0] < 4 || a.iter().any(|x| !x.is_finite()) {
         return Err(field_error(py, ErrorKind::Robot, "points", format!("shape {:?}", a.shape()), "need at least 4 finite 3D points"));

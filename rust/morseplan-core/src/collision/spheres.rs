@@ -238,8 +238,8 @@ fn spheres_vs_target(t: &Target, piece: &Piece, pose: &Iso, centres: PointsRef, 
         return box_kernel(to_local, half, centres, radii, margins, extra);
     }
     let mut result = Clearance::Clear;
-    for k in 0..centres.len() {
-        match classify(t, piece, pose, &centres.get(k), radii[k], margins.at(k) + extra) {
+    for (k, &radius) in radii.iter().enumerate().take(centres.len()) {
+        match classify(t, piece, pose, &centres.get(k), radius, margins.at(k) + extra) {
             Clearance::Colliding => return Clearance::Colliding,
             Clearance::Near => result = Clearance::Near,
             Clearance::Clear => {}

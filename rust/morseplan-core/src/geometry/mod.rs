@@ -242,7 +242,9 @@ impl CleanMesh {
             }
         }
         let mut comp_of_root: HashMap<u32, usize> = HashMap::new();
-        let mut comps: Vec<(Vec<[u32; 3]>, HashMap<u32, u32>, Vec<P3>)> = Vec::new();
+        // Per component: its triangles, old -> new vertex ids, its vertices.
+        type Gathered = (Vec<[u32; 3]>, HashMap<u32, u32>, Vec<P3>);
+        let mut comps: Vec<Gathered> = Vec::new();
         for f in &self.faces {
             let root = find(&mut parent, f[0]);
             let ci = *comp_of_root.entry(root).or_insert_with(|| {

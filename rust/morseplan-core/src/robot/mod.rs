@@ -252,10 +252,9 @@ impl RobotModel {
                 return Err(CoreError::robot(format!("joints[{j}].child"), joint.child, "link already has a parent joint"));
             }
             parent_of[joint.child] = Some(j);
-            if joint.kind == JointKind::Revolute || joint.kind == JointKind::Prismatic {
-                if !(joint.lower.is_finite() && joint.upper.is_finite() && joint.lower <= joint.upper) {
-                    return Err(CoreError::robot(format!("joints[{j}].limits"), format!("[{}, {}]", joint.lower, joint.upper), "limits must be finite with lower <= upper"));
-                }
+            let bounded = joint.kind == JointKind::Revolute || joint.kind == JointKind::Prismatic;
+            if bounded && !(joint.lower.is_finite() && joint.upper.is_finite() && joint.lower <= joint.upper) {
+                return Err(CoreError::robot(format!("joints[{j}].limits"), format!("[{}, {}]", joint.lower, joint.upper), "limits must be finite with lower <= upper"));
             }
             if !joint.axis.iter().all(|x| x.is_finite()) {
                 return Err(CoreError::robot(format!("joints[{j}].axis"), format!("{:?}", joint.axis), "axis must be finite"));
@@ -654,6 +653,27 @@ fn topological_order(joints: &[Joint], n: usize) -> Option<Vec<usize>> {
     }
 }
 
+
+/// Default position resolution: 1% of the smallest extent of any link (for planar robots only
+/// the in-plane extents count, since they never move along z).
+pub fn default_position_resolution(robot: &RobotModel) -> f64 {
+    let axes: &[usize] = if robot.base.is_planar() && robot.joints.is_empty() { &[0, 1] } else { &[0, 1, 2] };
+    let smallest = robot
+        .links
+        .iter()
+        .flat_map(|l| l.pieces.iter())
+        .map(|p| {
+            let e = p.solid.shape().compute_local_aabb().extents();
+            axes.iter().map(|&k| e[k]).fold(f64::INFINITY, f64::min)
+        })
+        .filter(|e| *e > 0.0 && e.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    if smallest.is_finite() { 0.01 * smallest } else { 0.01 }
+}
+
+/// Default angular resolution: 3 degrees.
+pub const DEFAULT_ANGULAR_RESOLUTION: f64 = 3.0 * std::f64::consts::PI / 180.0;
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -884,23 +904,3 @@ pub(crate) mod tests {
         assert!(e.field.contains("links[1]"), "{e}");
     }
 }
-
-/// Default position resolution: 1% of the smallest extent of any link (for planar robots only
-/// the in-plane extents count, since they never move along z).
-pub fn default_position_resolution(robot: &RobotModel) -> f64 {
-    let axes: &[usize] = if robot.base.is_planar() && robot.joints.is_empty() { &[0, 1] } else { &[0, 1, 2] };
-    let smallest = robot
-        .links
-        .iter()
-        .flat_map(|l| l.pieces.iter())
-        .map(|p| {
-            let e = p.solid.shape().compute_local_aabb().extents();
-            axes.iter().map(|&k| e[k]).fold(f64::INFINITY, f64::min)
-        })
-        .filter(|e| *e > 0.0 && e.is_finite())
-        .fold(f64::INFINITY, f64::min);
-    if smallest.is_finite() { 0.01 * smallest } else { 0.01 }
-}
-
-/// Default angular resolution: 3 degrees.
-pub const DEFAULT_ANGULAR_RESOLUTION: f64 = 3.0 * std::f64::consts::PI / 180.0;

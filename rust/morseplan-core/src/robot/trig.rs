@@ -3,6 +3,9 @@
 //! and Cephes' minimax polynomials on [-pi/4, pi/4]: within 2 ulp of libm for |x| < 2^20,
 //! libm beyond.
 
+// The constants are the published ones, digit for digit (fdlibm, Cephes).
+#![allow(clippy::excessive_precision)]
+
 const FRAC_2_PI: f64 = std::f64::consts::FRAC_2_PI;
 // pi/2 = PIO2_HI + PIO2_LO exactly enough for k < 2^20 (fdlibm's split).
 const PIO2_HI: f64 = 1.570_796_326_734_125_614_17;
@@ -33,7 +36,7 @@ fn poly(c: &[f64; 6], z: f64) -> f64 {
 /// (sin x, cos x).
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() < 1_048_576.0) {
+    if x.is_nan() || x.abs() >= 1_048_576.0 {
         return x.sin_cos(); // large or non-finite: libm's careful reduction
     }
     let k = (x * FRAC_2_PI).round();

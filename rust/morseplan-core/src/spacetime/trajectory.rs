@@ -55,7 +55,8 @@ impl Trajectory {
             return Err(CoreError::obstacle(format!("{field}.waypoints[{}]", i / dof), configs[i], "must be finite"));
         }
         for (i, w) in times.windows(2).enumerate() {
-            if !(w[1] > w[0]) {
+            // Not greater: equal, smaller or NaN.
+            if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) {
                 return Err(CoreError::obstacle(format!("{field}.times[{}]", i + 1), w[1], format!("times must increase strictly (previous {})", w[0])));
             }
         }
