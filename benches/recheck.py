@@ -108,11 +108,25 @@ def recheck_scene(name: str, queries: int, seed: int, paper_envs: str, samples: 
     return out
 
 
-def run(plan: Dict[str, int], seed: int, paper_envs: str, workers: int, samples: Optional[int] = None, factor: float = 1.0) -> List[Dict[str, Any]]:
+def _record(rows: List[Dict[str, Any]], out: Optional[str]) -> None:
+    """Write the rows so far (a long campaign keeps what it has done if it is stopped)."""
+    if out:
+        from morseplan.result import write_json_atomic
+
+        write_json_atomic(out, {"rows": rows, "queries": sum(r["queries"] for r in rows), "invalid": sum(r["invalid"] for r in rows)})
+
+
+def run(plan: Dict[str, int], seed: int, paper_envs: str, workers: int, samples: Optional[int] = None, factor: float = 1.0, out: Optional[str] = None) -> List[Dict[str, Any]]:
     # Heaviest first, so that the pool ends together.
     order = sorted(plan, key=lambda s: -{"tabletop": 6, "pipes-hetero": 5, "pipes": 4, "arm": 3}.get(s, 1))
     if workers <= 1:
-        return [recheck_scene(s, plan[s], seed, paper_envs, samples, factor=factor) for s in order]
+        rows: List[Dict[str, Any]] = []
+        for s in order:
+            rows.append(recheck_scene(s, plan[s], seed, paper_envs, samples, factor=factor))
+            r = rows[-1]
+            print(f"{r['scene']}: {r['queries']} queries, {r['paths']} paths, {r['invalid']} invalid, {r['time_s']:.0f} s", file=sys.stderr, flush=True)
+            _record(rows, out)
+        return rows
     import multiprocessing
 
     rows = []
@@ -122,6 +136,7 @@ def run(plan: Dict[str, int], seed: int, paper_envs: str, workers: int, samples:
             rows.append(f.result())
             r = rows[-1]
             print(f"{r['scene']}: {r['queries']} queries, {r['paths']} paths, {r['invalid']} invalid, {r['time_s']:.0f} s", file=sys.stderr, flush=True)
+            _record(rows, out)
     return rows
 
 
@@ -139,7 +154,7 @@ def main(argv: Optional[List[str]] = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenes", nargs="+", default=list(FULL), choices=list(FULL))
-    ap.add_argument("--queries", type=int, default=None, help="queries per scene (default: the full campaign's split, 10,000 in all)")
+    ap.add_argument("--queries", type=int, nargs="+", default=None, help="queries per scene, one number for all or one per --scenes entry (default: the full campaign's split, 10,000 in all)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--samples", type=int, default=None, help="roadmap samples (default: each scene's)")
     ap.add_argument("--workers", type=int, default=1)
@@ -148,13 +163,18 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--out", default=None, help="write the report as JSON")
     args = ap.parse_args(argv)
     plan = {}
-    for s in args.scenes:
+    counts = args.queries or [FULL[s] for s in args.scenes]
+    if len(counts) == 1:
+        counts = counts * len(args.scenes)
+    if len(counts) != len(args.scenes):
+        ap.error("--queries takes one number, or one per scene")
+    for s, n in zip(args.scenes, counts):
         if s in AUTHORS and not os.path.isdir(os.path.join(args.paper_envs, AUTHORS[s][0])):
             print(f"skipping {s}: the authors' data is not at {args.paper_envs}", file=sys.stderr)
             continue
-        plan[s] = args.queries or FULL[s]
+        plan[s] = n
     t0 = time.perf_counter()
-    rows = run(plan, args.seed, args.paper_envs, args.workers, args.samples, args.factor)
+    rows = run(plan, args.seed, args.paper_envs, args.workers, args.samples, args.factor, args.out)
     wall = time.perf_counter() - t0
     print(report(rows, wall))
     if args.out:
