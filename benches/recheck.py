@@ -101,7 +101,7 @@ def recheck_scene(name: str, queries: int, seed: int, paper_envs: str, samples: 
             r = planner.plan(obstacles, name_, max_expansions=max_expansions)
             out["queries"] += 1
             if r.success:
-                record(name_, r.path, s, g, chk.moving_collisions(r.path.configs, r.speed, bodies), f"{detail} obstacles {count} seed {oseed}")
+                record(name_, r.path, s, g, chk.moving_collisions(r.path.configs, r.path.times, r.path.departures, bodies), f"{detail} obstacles {count} seed {oseed}")
             else:
                 out["no_path"] += 1
     out["time_s"] = time.perf_counter() - t0

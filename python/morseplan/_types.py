@@ -61,5 +61,8 @@ class Metrics(TypedDict):
     paths_tried: int
     expansions: int
     obstacles: int
+    wait: bool
+    arrival_time_s: float
+    wait_time_s: float
     winding_numbers: NotRequired[Dict[str, float]]
     winding_change: NotRequired[Dict[str, int]]

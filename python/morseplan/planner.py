@@ -3,14 +3,14 @@ baseline) and full space-time replanning."""
 
 from __future__ import annotations
 
-from typing import Any, cast
+from typing import Any, Optional, cast
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _core
 from ._types import Metrics, Tried
-from ._validate import as_bool, as_float, as_int, check_name
+from ._validate import as_bool, as_float, as_int, as_opt_float, check_name
 from .errors import ConfigError, ObstacleError, field_error
 from .obstacles import MovingObstacles
 from .path import Path
@@ -47,6 +47,9 @@ class RecoveryPlanner:
         planner: str = PLAN["planner"],
         *,
         speed: float = PLAN["speed"],
+        wait: bool = PLAN["wait"],
+        horizon: Optional[float] = None,
+        wait_step: Optional[float] = None,
         fallback: bool = PLAN["fallback"],
         labels_per_node: int = PLAN["labels_per_node"],
         max_expansions: int = PLAN["max_expansions"],
@@ -55,8 +58,14 @@ class RecoveryPlanner:
         deflect_budget: int = PLAN["deflect_budget"],
     ) -> Result:
         """Plan among `obstacles` with `planner` ("t2", "t1" or "replan"); the robot moves at
-        `speed` (metric units per second) without waiting. A failure is a Result with
-        ``success=False`` and a reason, never an exception.
+        `speed` (its maximum speed, metric units per second) and, with ``wait=True`` (the
+        default), may stand still at roadmap vertices while bodies pass: deflection and the
+        fallback are then safe-interval searches (SIPP) whose cost is the arrival time, and a
+        waiting robot is kept safe while it waits. ``wait=False`` is the paper's model (uniform
+        motion, never waiting), which the experiments use. Waiting planners plan arrivals up to
+        `horizon` seconds and try departures `wait_step` seconds apart (both chosen from the
+        problem when None). A failure is a Result with ``success=False`` and a reason, never an
+        exception.
 
         Deflection's search keeps up to `deflect_labels` arrival times per roadmap vertex and
         declares a segment congested after validating `deflect_budget` edges; the
@@ -70,10 +79,10 @@ class RecoveryPlanner:
         d = self._q.plan(
             obstacles._core, planner, as_float("speed", speed), as_bool("fallback", fallback), as_int("labels_per_node", labels_per_node, lo=1, hi=255),
             as_int("max_expansions", max_expansions, lo=1), as_bool("early_stop", early_stop), as_int("deflect_labels", deflect_labels, lo=1, hi=255),
-            as_int("deflect_budget", deflect_budget, lo=1),
+            as_int("deflect_budget", deflect_budget, lo=1), as_bool("wait", wait), as_opt_float("horizon", horizon), as_opt_float("wait_step", wait_step),
         )
         rm = self.roadmap
-        path = Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]))
+        path = Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]), departures=np.asarray(d["departures"]))
         original = self.diverse[d["original"]] if d["original"] is not None else None
         metrics: Metrics = {
             "query_time_s": d["query_time_s"],
@@ -87,6 +96,9 @@ class RecoveryPlanner:
             "paths_tried": d["paths_tried"],
             "expansions": d["expansions"],
             "obstacles": len(obstacles),
+            "wait": bool(wait),
+            "arrival_time_s": float(path.times[-1]) if d["success"] and path.times is not None else float("nan"),
+            "wait_time_s": path.wait_time_s if d["success"] else 0.0,
         }
         if rm.scene.planar and d["success"]:
             pts = obstacle_points_2d(rm.scene)

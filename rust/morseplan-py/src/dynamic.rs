@@ -7,7 +7,7 @@ use crate::scene::{RobotCore, SceneCore};
 use morseplan_core::geometry::Iso;
 use morseplan_core::planning::query::Query;
 use morseplan_core::limits::Limits;
-use morseplan_core::planning::{max_deflection, Plan, PlanParams, Planner, Strategy};
+use morseplan_core::planning::{max_deflection, Plan, PlanParams, Planner, Strategy, WAIT_BY_DEFAULT};
 use morseplan_core::progress::Cancel;
 use morseplan_core::roadmap::Roadmap;
 use morseplan_core::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
@@ -216,7 +216,7 @@ impl QueryCore {
 
     /// Plan among moving obstacles: planner "t2" (Algorithms 1 and 2), "t1" (traffic density
     /// baseline) or "replan" (space-time search over the whole roadmap).
-    #[pyo3(signature = (obstacles, planner=None, speed=None, fallback=None, labels_per_node=None, max_expansions=None, early_stop=None, deflect_labels=None, deflect_budget=None))]
+    #[pyo3(signature = (obstacles, planner=None, speed=None, fallback=None, labels_per_node=None, max_expansions=None, early_stop=None, deflect_labels=None, deflect_budget=None, wait=None, horizon=None, wait_step=None))]
     #[allow(clippy::too_many_arguments)]
     fn plan<'py>(
         &self,
@@ -230,16 +230,27 @@ impl QueryCore {
         early_stop: Option<bool>,
         deflect_labels: Option<u64>,
         deflect_budget: Option<u64>,
+        wait: Option<bool>,
+        horizon: Option<f64>,
+        wait_step: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
         if obstacles.scene_id != self.scene_id {
             return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's: draw them on this roadmap (MovingObstacles.random(roadmap, ...)) or on its scene"));
         }
-        let params = plan_params(py, speed, fallback, labels_per_node, max_expansions, early_stop, deflect_labels, deflect_budget)?;
+        let mut params = plan_params(py, speed, fallback, labels_per_node, max_expansions, early_stop, deflect_labels, deflect_budget)?;
+        for (name, v) in [("horizon", horizon), ("wait_step", wait_step)] {
+            if let Some(v) = v {
+                morseplan_core::error::require_positive(name, v).py(py)?;
+            }
+        }
+        params.wait = wait.unwrap_or(WAIT_BY_DEFAULT);
+        params.horizon = horizon;
+        params.wait_step = wait_step;
         let obs = obstacles.obstacles.clone();
         guard(py, || {
             let (plan, elapsed) = interruptible(py, &params.cancel, || self.q.plan(&self.rm, &obs, kind, &params))?.py(py)?;
-            self.plan_dict(py, &plan, elapsed, kind, params.speed)
+            self.plan_dict(py, &plan, elapsed, kind)
         })
     }
 }
@@ -271,11 +282,12 @@ fn plan_params(py: Python<'_>, speed: Option<f64>, fallback: Option<bool>, label
         deflect_budget: db,
         early_stop: early_stop.unwrap_or(d.early_stop),
         cancel: Cancel::new(),
+        ..d
     })
 }
 
 impl QueryCore {
-    fn plan_dict<'py>(&self, py: Python<'py>, plan: &Plan, elapsed: f64, kind: Planner, speed: f64) -> PyResult<Bound<'py, PyDict>> {
+    fn plan_dict<'py>(&self, py: Python<'py>, plan: &Plan, elapsed: f64, kind: Planner) -> PyResult<Bound<'py, PyDict>> {
         let dof = self.rm.complex.dof;
         let d = PyDict::new(py);
         let success = plan.strategy != Strategy::Failed;
@@ -284,17 +296,9 @@ impl QueryCore {
         d.set_item("planner", kind.name())?;
         d.set_item("reason", plan.reason.clone())?;
         let configs: Vec<f64> = if success { self.rm.path_configs(&self.q.ov, &morseplan_core::graph::search::GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost }) } else { vec![] };
-        // Arrival time of every waypoint at uniform speed.
-        let mut times = Vec::with_capacity(plan.nodes.len());
-        let mut t = 0.0;
-        for (k, q) in configs.chunks(dof.max(1)).enumerate() {
-            if k > 0 {
-                t += self.rm.checker.space.distance(&configs[(k - 1) * dof..k * dof], q) / speed;
-            }
-            times.push(t);
-        }
         d.set_item("configs", array2(py, configs.clone(), dof)?)?;
-        d.set_item("times", PyArray1::from_vec(py, times))?;
+        d.set_item("times", PyArray1::from_vec(py, plan.arrive.clone()))?;
+        d.set_item("departures", PyArray1::from_vec(py, plan.depart.clone()))?;
         let vertices: Vec<i64> = plan.nodes.iter().map(|&v| if (v as usize) < self.q.ov.n { v as i64 } else { -1 }).collect();
         d.set_item("vertices", PyArray1::from_vec(py, vertices))?;
         d.set_item("length", if success { plan.cost } else { f64::NAN })?;

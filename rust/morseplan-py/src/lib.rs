@@ -67,6 +67,7 @@ fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
     plan.set_item("early_stop", d.early_stop)?;
     plan.set_item("deflect_labels", d.deflect_labels)?;
     plan.set_item("deflect_budget", d.deflect_budget)?;
+    plan.set_item("wait", morseplan_core::planning::WAIT_BY_DEFAULT)?;
     m.add("PLAN_DEFAULTS", plan)?;
     let diverse = PyDict::new(py);
     diverse.set_item("k", DEFAULT_K)?;
