@@ -9,6 +9,13 @@
 //! allow, then at later departures `wait_step` apart until the edge is free or the intervals
 //! close. Best-first on arrival time plus an admissible lower bound on the time left, so the
 //! first target taken is reached earliest (up to the departure step).
+//!
+//! Two kinds of state keep the search of a robot that never waits inside this one, so that
+//! waiting never loses what the paper's robot finds: a robot may pass through a node between
+//! two of its safe intervals without stopping (its intervals are rounded outwards to the
+//! departure step, and a body may come near just after the robot has gone), and labels that
+//! have not waited on the way are settled by their own key, once per node, as in the search
+//! without waiting (a departure step would otherwise miss the exact instant they leave at).
 
 use super::{Problem, Timed};
 use crate::graph::search::{BitSet, NONE};
@@ -24,13 +31,10 @@ use std::collections::{BinaryHeap, HashMap, HashSet};
 /// the last interval or appends new ones: an interval's index never changes within a search
 /// (a search first asks for a node at its earliest arrival there; a later search that arrives
 /// earlier gets the node's intervals computed afresh from then).
-/// The times a node's interval list covers, and the list.
-type Covered = (f64, f64, Vec<(f64, f64)>);
-
 #[derive(Default)]
 pub struct Intervals {
     /// Per node: the times the list covers, and the list.
-    of: HashMap<u32, Covered>,
+    of: HashMap<u32, (f64, f64, Vec<(f64, f64)>)>,
     /// Per node: what is known of the bodies around it (reused by every window).
     standing: HashMap<u32, Standing>,
 }
@@ -41,7 +45,7 @@ impl Intervals {
     pub fn get(&mut self, p: &Problem, node: u32, from: f64, until: f64, s: &mut DynScratch) -> &[(f64, f64)] {
         let horizon = p.horizon();
         let q = p.graph().config(node).to_vec();
-        let known = self.standing.entry(node).or_default();
+        let known = self.standing.entry(node).or_insert_with(|| Standing::with_grain(p.wait_step()));
         let mut fresh = |s: &mut DynScratch| {
             let to = horizon.min(from + p.wait_window());
             (from, to, p.obstacles.safe_intervals_known(&p.rm.checker, &q, from, to, known, s))
@@ -69,6 +73,11 @@ impl Intervals {
         &entry.2
     }
 
+    /// Have `node`'s intervals been computed?
+    pub fn known(&self, node: u32) -> bool {
+        self.of.contains_key(&node)
+    }
+
     /// The end of interval `iv` of `node`, followed past window ends up to the horizon.
     fn end(&mut self, p: &Problem, node: u32, iv: usize, s: &mut DynScratch) -> f64 {
         loop {
@@ -81,6 +90,30 @@ impl Intervals {
             }
             self.get(p, node, from, to + p.wait_window(), s);
         }
+    }
+}
+
+/// States at or above `PASS` are passages through a node between two of its safe intervals
+/// (`PASS + j`: before interval j), where the robot may not stop.
+const PASS: u32 = 1 << 31;
+
+/// The settled-state key of a node reached without waiting (never a label's interval).
+const DIRECT: u32 = u32::MAX - 1;
+
+/// The safe interval holding time `t`, or the index of the first interval after it.
+fn interval_or_gap(ivs: &[(f64, f64)], t: f64) -> Result<usize, usize> {
+    match ivs.iter().position(|&(_, b)| t <= b) {
+        Some(j) if ivs[j].0 <= t => Ok(j),
+        Some(j) => Err(j),
+        None => Err(ivs.len()),
+    }
+}
+
+/// The search state of arriving at a node at time `t`, given its safe intervals.
+fn state_key(ivs: &[(f64, f64)], t: f64) -> u32 {
+    match interval_or_gap(ivs, t) {
+        Ok(j) => j as u32,
+        Err(gap) => PASS + gap as u32,
     }
 }
 
@@ -116,51 +149,106 @@ struct Label {
     edge: u32,
     /// The edge from the parent still needs validating at `depart`.
     pending: bool,
+    /// The robot has not waited on the way here: such labels are the search of a robot that
+    /// never waits, which is kept whole inside this one (settled once per node, by its own key),
+    /// so that waiting never loses a path a non-waiting robot finds, whatever the departure step.
+    direct: bool,
 }
 
 impl Problem<'_> {
     /// The earliest-arriving timed path from `q.from` (at `q.t0`) to a target that `accept`
     /// accepts, waiting where it must; None when none exists within the budget.
     pub(crate) fn sipp(&self, q: &Search, iv: &mut Intervals, s: &mut DynScratch, accept: &mut dyn FnMut(&Timed, &mut DynScratch) -> bool) -> Option<Timed> {
-        let g = self.graph();
-        let speed = self.params.speed;
         let step = self.wait_step();
-        let start_iv = iv.get(self, q.from, q.t0, q.t0, s).iter().position(|&(a, b)| a <= q.t0 && q.t0 <= b)? as u32;
-        let mut labels = vec![Label { node: q.from, iv: start_iv, arrive: q.t0, depart: q.t0, depart_max: q.t0, parent: usize::MAX, edge: NONE, pending: false }];
+        let (start_iv, start_end) = match interval_or_gap(iv.get(self, q.from, q.t0, q.t0, s), q.t0) {
+            Ok(j) => (j as u32, iv.end(self, q.from, j, s)),
+            Err(gap) => (PASS + gap as u32, q.t0),
+        };
+        let mut labels = vec![Label { node: q.from, iv: start_iv, arrive: q.t0, depart: q.t0, depart_max: q.t0, parent: usize::MAX, edge: NONE, pending: false, direct: true }];
         let mut heap: BinaryHeap<Reverse<(u64, usize)>> = BinaryHeap::new();
-        heap.push(Reverse(((q.t0 + (q.h)(q.from)).to_bits(), 0)));
         let mut settled: HashSet<(u32, u32)> = HashSet::new();
+        settled.insert((q.from, start_iv));
+        settled.insert((q.from, DIRECT));
+        // Nodes first reached by a valid edge before their intervals were needed: reached once,
+        // expanded once, their intervals computed only if the search comes back to them.
+        let mut blind: HashMap<u32, usize> = HashMap::new();
         let mut validated = 0usize;
-        let mut next = Vec::new();
+        self.push_successors(q, &mut labels, &mut heap, 0, start_end);
         while let Some(Reverse((_, li))) = heap.pop() {
             if self.cancelled() {
                 return None;
             }
-            let (v, vi) = (labels[li].node, labels[li].iv);
-            if vi == NONE {
-                // First time the search wants v from this parent: only now its safe intervals
-                // are computed, and one label made per interval the robot can arrive in.
-                let (dep0, dep1, dur) = (labels[li].depart, labels[li].depart_max, labels[li].arrive - labels[li].depart);
-                let hv = (q.h)(v);
-                let gv = (q.to_goal)(v);
-                let ivs = iv.get(self, v, labels[li].arrive, dep1 + dur, s).to_vec();
+            let v = labels[li].node;
+            if labels[li].iv == NONE {
+                if !iv.known(v) && !blind.contains_key(&v) {
+                    // First arrival at v: try the earliest departure before looking at v's
+                    // intervals at all (the robot is safe at v on arrival: the edge's end is
+                    // checked with it).
+                    validated += 1;
+                    if validated > q.max_validations {
+                        return None;
+                    }
+                    if self.label_edge_valid(&labels, li, s) {
+                        labels[li].pending = false;
+                        blind.insert(v, li);
+                        self.count_expansion();
+                        if labels[li].direct {
+                            settled.insert((v, DIRECT));
+                        }
+                        if q.targets.contains(v as usize) {
+                            let path = self.timed_path(&labels, li);
+                            if accept(&path, s) {
+                                return Some(path);
+                            }
+                            continue;
+                        }
+                        self.push_successors(q, &mut labels, &mut heap, li, f64::NAN);
+                        continue;
+                    }
+                }
+                // The intervals are needed now: make one label per interval the robot can reach.
+                let from = blind.get(&v).map_or(labels[li].arrive, |&first| labels[first].arrive.min(labels[li].arrive));
+                let ivs = iv.get(self, v, from, f64::NEG_INFINITY, s).to_vec();
+                if let Some(&first) = blind.get(&v) {
+                    settled.insert((v, state_key(&ivs, labels[first].arrive)));
+                }
+                let (dep0, dur) = (labels[li].depart, labels[li].arrive - labels[li].depart);
+                let dep1 = self.departure_limit(&labels, li, iv, s);
+                let ivs = iv.get(self, v, from, dep1 + dur, s).to_vec();
+                let (hv, gv) = ((q.h)(v), (q.to_goal)(v));
+                if let Err(gap) = interval_or_gap(&ivs, labels[li].arrive) {
+                    // Arriving between safe intervals (a body comes near v around then, though
+                    // the edge's end at that instant is free): the robot may pass through
+                    // without stopping, as it does when it never waits.
+                    let key = (v, PASS + gap as u32);
+                    if !settled.contains(&key) && labels[li].arrive + gv < q.budget {
+                        let l = &labels[li];
+                        let pass = Label { node: v, iv: key.1, arrive: l.arrive, depart: dep0, depart_max: dep0, parent: l.parent, edge: l.edge, pending: true, direct: l.direct };
+                        labels.push(pass);
+                        heap.push(Reverse(((labels[li].arrive + hv).to_bits(), labels.len() - 1)));
+                    }
+                }
                 for (j, &(a, _)) in ivs.iter().enumerate() {
                     if a - dur > dep1 {
                         break; // this interval and the later ones open after the parent's closes
                     }
                     let b = iv.end(self, v, j, s);
                     let (dep, dep_max) = (dep0.max(a - dur), dep1.min(b - dur));
-                    if dep > dep_max || settled.contains(&(v, j as u32)) || dep + dur + gv >= q.budget {
+                    let l = &labels[li];
+                    let direct = l.direct && dep == dep0;
+                    let key = (v, if direct { DIRECT } else { j as u32 });
+                    if dep > dep_max || settled.contains(&key) || dep + dur + gv >= q.budget {
                         continue;
                     }
-                    let l = &labels[li];
-                    let next = Label { node: v, iv: j as u32, arrive: dep + dur, depart: dep, depart_max: dep_max, parent: l.parent, edge: l.edge, pending: true };
+                    let next = Label { node: v, iv: j as u32, arrive: dep + dur, depart: dep, depart_max: dep_max, parent: l.parent, edge: l.edge, pending: true, direct };
                     labels.push(next);
                     heap.push(Reverse(((dep + dur + hv).to_bits(), labels.len() - 1)));
                 }
                 continue;
             }
-            if settled.contains(&(v, vi)) {
+            let vi = labels[li].iv;
+            let direct = labels[li].direct;
+            if settled.contains(&(v, if direct { DIRECT } else { vi })) {
                 continue;
             }
             if labels[li].pending {
@@ -168,15 +256,13 @@ impl Problem<'_> {
                 if validated > q.max_validations {
                     return None;
                 }
-                let p = &labels[labels[li].parent];
-                let (a, b) = (g.config(p.node), g.config(v));
-                let dur = (labels[li].arrive - labels[li].depart).max(0.0);
-                if !self.obstacles.edge_valid(&self.rm.checker, a, b, labels[li].depart, dur, false, s) {
+                if !self.label_edge_valid(&labels, li, s) {
                     // Leave later, if the intervals allow it.
                     let later = labels[li].depart + step;
                     if later <= labels[li].depart_max {
                         let l = &labels[li];
-                        let retry = Label { node: l.node, iv: l.iv, arrive: later + dur, depart: later, depart_max: l.depart_max, parent: l.parent, edge: l.edge, pending: true };
+                        let dur = l.arrive - l.depart;
+                        let retry = Label { node: l.node, iv: l.iv, arrive: later + dur, depart: later, depart_max: l.depart_max, parent: l.parent, edge: l.edge, pending: true, direct: false };
                         labels.push(retry);
                         let k = labels.len() - 1;
                         heap.push(Reverse(((labels[k].arrive + (q.h)(v)).to_bits(), k)));
@@ -187,6 +273,9 @@ impl Problem<'_> {
             }
             settled.insert((v, vi));
             self.count_expansion();
+            if direct {
+                settled.insert((v, DIRECT));
+            }
             if q.targets.contains(v as usize) {
                 let path = self.timed_path(&labels, li);
                 if accept(&path, s) {
@@ -194,23 +283,53 @@ impl Problem<'_> {
                 }
                 continue;
             }
-            let (arrive, end) = (labels[li].arrive, iv.end(self, v, vi as usize, s));
-            next.clear();
-            g.for_each_neighbour(v, |u, w, e| {
-                if q.allowed.is_none_or(|a| a.contains(u as usize)) && !q.blocked.is_some_and(|b| b.contains(u as usize)) {
-                    next.push((u, w, e));
-                }
-            });
-            for &(u, w, e) in &next {
-                let dur = w / speed;
-                if arrive + dur + (q.to_goal)(u) >= q.budget {
-                    continue;
-                }
-                labels.push(Label { node: u, iv: NONE, arrive: arrive + dur, depart: arrive, depart_max: end, parent: li, edge: e, pending: true });
-                heap.push(Reverse(((arrive + dur + (q.h)(u)).to_bits(), labels.len() - 1)));
-            }
+            let end = if vi >= PASS { labels[li].arrive } else { iv.end(self, v, vi as usize, s) };
+            self.push_successors(q, &mut labels, &mut heap, li, end);
         }
         None
+    }
+
+    /// Labels for the neighbours of label `li`'s node, leaving as soon as it arrived; `end` the
+    /// end of its safe interval (NaN when not yet known).
+    fn push_successors(&self, q: &Search, labels: &mut Vec<Label>, heap: &mut BinaryHeap<Reverse<(u64, usize)>>, li: usize, end: f64) {
+        let g = self.graph();
+        let (v, arrive, direct) = (labels[li].node, labels[li].arrive, labels[li].direct);
+        let speed = self.params.speed;
+        g.for_each_neighbour(v, |u, w, e| {
+            if !q.allowed.is_none_or(|a| a.contains(u as usize)) || q.blocked.is_some_and(|b| b.contains(u as usize)) {
+                return;
+            }
+            let dur = w / speed;
+            if arrive + dur + (q.to_goal)(u) >= q.budget {
+                return;
+            }
+            labels.push(Label { node: u, iv: NONE, arrive: arrive + dur, depart: arrive, depart_max: end, parent: li, edge: e, pending: true, direct });
+            heap.push(Reverse(((arrive + dur + (q.h)(u)).to_bits(), labels.len() - 1)));
+        });
+    }
+
+    /// Is the edge into label `li` free when it leaves its parent at its departure time?
+    fn label_edge_valid(&self, labels: &[Label], li: usize, s: &mut DynScratch) -> bool {
+        let g = self.graph();
+        let l = &labels[li];
+        let (a, b) = (g.config(labels[l.parent].node), g.config(l.node));
+        self.obstacles.edge_valid(&self.rm.checker, a, b, l.depart, (l.arrive - l.depart).max(0.0), false, s)
+    }
+
+    /// The latest departure from label `li`'s parent: the end of the parent's safe interval,
+    /// looked up now if the parent was reached before its intervals were known.
+    fn departure_limit(&self, labels: &[Label], li: usize, iv: &mut Intervals, s: &mut DynScratch) -> f64 {
+        let l = &labels[li];
+        if !l.depart_max.is_nan() {
+            return l.depart_max;
+        }
+        let p = &labels[l.parent];
+        let ivs = iv.get(self, p.node, p.arrive, p.arrive, s);
+        match ivs.iter().position(|&(a, b)| a <= p.arrive && p.arrive <= b) {
+            Some(j) => iv.end(self, p.node, j, s),
+            // Safe at the sample of its arrival but not provably around it: no waiting there.
+            None => p.arrive,
+        }
     }
 
     /// The timed path ending with label `last`.
@@ -240,6 +359,7 @@ mod tests {
     use crate::planning::{PlanParams, Problem, Strategy};
     use crate::rng::Rng;
     use crate::roadmap::{BuildParams, Roadmap};
+    use crate::spacetime::intervals::Standing;
     use crate::spacetime::{MovingBody, Obstacles, Repeat, Trajectory};
     use std::cmp::Reverse;
     use std::collections::{BinaryHeap, HashMap};
@@ -266,7 +386,8 @@ mod tests {
         let g = p.graph();
         let mut s = p.obstacles.scratch(&p.rm.checker);
         let mut iv: HashMap<u32, Vec<(f64, f64)>> = HashMap::new();
-        let mut intervals = |v: u32, s: &mut _| iv.entry(v).or_insert_with(|| p.obstacles.safe_intervals(&p.rm.checker, g.config(v), 0.0, horizon, s)).clone();
+        // The same safe intervals as SIPP's (resolved to its departure step).
+        let mut intervals = |v: u32, s: &mut _| iv.entry(v).or_insert_with(|| p.obstacles.safe_intervals_known(&p.rm.checker, g.config(v), 0.0, horizon, &mut Standing::with_grain(dt), s)).clone();
         let safe_over = |ivs: &[(f64, f64)], a: f64, b: f64| ivs.iter().any(|&(x, y)| x <= a && b <= y);
         let (start, goal) = (p.ov.start_node(), p.ov.goal_node());
         let mut best: HashMap<(u32, u64), f64> = HashMap::new();
@@ -326,7 +447,7 @@ mod tests {
         for v in 0..40u32 {
             let from = rng.range(0.0, 10.0);
             let q = rm.complex.vertex(v as usize).to_vec();
-            let whole = obstacles.safe_intervals(&rm.checker, &q, from, 50.0, &mut s);
+            let whole = obstacles.safe_intervals_known(&rm.checker, &q, from, 50.0, &mut Standing::with_grain(p.wait_step()), &mut s);
             let parts = iv.get(&p, v, from, 50.0, &mut s).to_vec();
             assert_eq!(parts.len(), whole.len(), "node {v}: {parts:?} vs {whole:?}");
             for (a, b) in parts.iter().zip(&whole) {
