@@ -31,10 +31,13 @@ use std::collections::{BinaryHeap, HashMap, HashSet};
 /// the last interval or appends new ones: an interval's index never changes within a search
 /// (a search first asks for a node at its earliest arrival there; a later search that arrives
 /// earlier gets the node's intervals computed afresh from then).
+/// The times a node's interval list covers, and the list.
+type Covered = (f64, f64, Vec<(f64, f64)>);
+
 #[derive(Default)]
 pub struct Intervals {
     /// Per node: the times the list covers, and the list.
-    of: HashMap<u32, (f64, f64, Vec<(f64, f64)>)>,
+    of: HashMap<u32, Covered>,
     /// Per node: what is known of the bodies around it (reused by every window).
     standing: HashMap<u32, Standing>,
 }
