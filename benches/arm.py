@@ -15,7 +15,6 @@ import time
 import numpy as np
 
 import morseplan as mp
-
 from common import machine, median_ms
 
 
@@ -71,7 +70,7 @@ def main() -> None:
         qs = []
         for s, g in problems(rm, arm, 7):
             t = time.perf_counter()
-            p = rm.query(s, g)
+            rm.query(s, g)
             qs.append(time.perf_counter() - t)
         print(f"  static query (connect + A*), median of 7 problems: {median_ms(qs):.2f} ms")
         planner = mp.RecoveryPlanner(rm, arm.start, arm.goal)

@@ -15,7 +15,6 @@ import time
 import numpy as np
 
 import morseplan as mp
-
 from common import machine
 
 

@@ -19,11 +19,11 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .errors import QueryError, RobotError, SceneError
+from .errors import MorseplanError, QueryError, RobotError, SceneError
 from .geometry import Mesh, rotation_rpy
 
 
-def _fail(cls: type, path: str, line: Optional[int], text: str, reason: str):
+def _fail(cls: "type[MorseplanError]", path: str, line: Optional[int], text: str, reason: str) -> MorseplanError:
     where = f"{path}:{line}" if line is not None else path
     return cls(f"{where}: {reason} (got {text!r})", where, text)
 
@@ -66,11 +66,13 @@ def read_byu(path: str, cls: type = SceneError) -> Mesh:
     if len(words) < 6:
         raise _fail(cls, path, None, "", "file too short for a BYU header")
     try:
-        nparts, nverts, npolys, _ = (int(w) for _, w in words[:4])
+        nparts, nverts, npolys, nconnect = (int(w) for _, w in words[:4])
     except ValueError:
         raise _fail(cls, path, words[0][0], " ".join(w for _, w in words[:4]), "bad BYU header") from None
     if nverts <= 0 or npolys <= 0:
         raise _fail(cls, path, words[0][0], f"{nverts} vertices, {npolys} polygons", "mesh is empty")
+    if nparts < 0:
+        raise _fail(cls, path, words[0][0], str(nparts), "the part count must be >= 0")
     pos = 4 + 2 * max(nparts, 1)
     need = pos + 3 * nverts
     if len(words) < need:
@@ -78,6 +80,7 @@ def read_byu(path: str, cls: type = SceneError) -> Mesh:
     verts = np.array(_floats(path, words[pos][0], [w for _, w in words[pos:need]], cls)).reshape(nverts, 3)
     faces: List[List[int]] = []
     poly: List[int] = []
+    polygons = 0
     for ln, w in words[need:]:
         try:
             k = int(w)
@@ -90,8 +93,16 @@ def read_byu(path: str, cls: type = SceneError) -> Mesh:
         if k < 0:
             faces.extend([poly[0], poly[j], poly[j + 1]] for j in range(1, len(poly) - 1))
             poly = []
+            polygons += 1
     if poly:
         raise _fail(cls, path, None, str(poly), "last polygon is not closed by a negative index")
+    # A truncated (or padded) file would silently be another shape: the header's counts must
+    # match what the file holds.
+    if polygons != npolys:
+        raise _fail(cls, path, words[0][0], f"header {npolys} polygons, file {polygons}", "the polygon count does not match the header (truncated file?)")
+    indices = len(words) - need
+    if nconnect > 0 and indices != nconnect:
+        raise _fail(cls, path, words[0][0], f"header {nconnect} indices, file {indices}", "the connectivity count does not match the header (truncated file?)")
     if not faces:
         raise _fail(cls, path, None, "0 triangles", "mesh has no polygons")
     return Mesh(verts, np.array(faces, dtype=np.int64))
@@ -176,23 +187,32 @@ class EnvData:
 _RANGE = re.compile(r"^\s*(-?[0-9.eE+-]+)\s*:\s*(-?[0-9.eE+-]+)\s*$")
 
 
+def _range(path: str, ln: Optional[int], text: str, cls: "type[MorseplanError]") -> Tuple[float, float]:
+    """A PMPL range `lo:hi` as two finite floats, lo <= hi (the pattern alone admits '--1')."""
+    r = _RANGE.match(text)
+    if not r:
+        raise _fail(cls, path, ln, text, "a range is written lo:hi")
+    try:
+        a, b = float(r.group(1)), float(r.group(2))
+    except ValueError:
+        raise _fail(cls, path, ln, text, "a range is written lo:hi with two numbers") from None
+    if not (math.isfinite(a) and math.isfinite(b) and a <= b):
+        raise _fail(cls, path, ln, text, "range must be finite with lo <= hi")
+    return a, b
+
+
 def _parse_boundary(path: str, ln: int, text: str) -> Tuple[np.ndarray, np.ndarray, bool]:
     m = re.match(r"(?i)boundary\s+(box2d|box)\s*\[(.*)\]\s*$", text)
     if not m:
         raise _fail(SceneError, path, ln, text, "expected 'Boundary Box2D [xmin:xmax ; ymin:ymax]' or 'Boundary Box [x ; y ; z]'")
     planar = m.group(1).lower() == "box2d"
-    parts = [p for p in m.group(2).split(";")]
+    parts = m.group(2).split(";")
     want = 2 if planar else 3
     if len(parts) != want:
         raise _fail(SceneError, path, ln, text, f"expected {want} ranges")
     lo, hi = [], []
     for p in parts:
-        r = _RANGE.match(p)
-        if not r:
-            raise _fail(SceneError, path, ln, p, "a range is written lo:hi")
-        a, b = float(r.group(1)), float(r.group(2))
-        if not (math.isfinite(a) and math.isfinite(b) and a <= b):
-            raise _fail(SceneError, path, ln, p, "range must be finite with lo <= hi")
+        a, b = _range(path, ln, p, SceneError)
         lo.append(a)
         hi.append(b)
     if planar:
@@ -341,14 +361,13 @@ def read_robot(path: str) -> RobotData:
             raise _fail(RobotError, path, ln, text, "body type must be Planar/Volumetric Rotational/Translational, Fixed or Joint")
         mesh_path = os.path.join(base, mesh_name)
         bodies.append(RobotBody(mesh_path, recentre(read_mesh(mesh_path, RobotError)), kind))
-    rest = lines[1 + nbodies :]
+    after = lines[1 + nbodies :]
     connections: List[RobotConnection] = []
-    if rest:
-        ln, text = rest[0]
-        words = text.split()
-        if words[0].lower() != "connections":
+    if after:
+        ln, text = after[0]
+        if text.split()[0].lower() != "connections":
             raise _fail(RobotError, path, ln, text, "expected 'Connections <count>'")
-        tokens = [(l, w) for l, t in rest for w in t.split()][1:]
+        tokens = [(n, w) for n, t in after for w in t.split()][1:]
         if not tokens:
             raise _fail(RobotError, path, ln, text, "missing connection count")
         try:
@@ -367,16 +386,13 @@ def read_robot(path: str) -> RobotData:
                 raise _fail(RobotError, path, cl, chunk[0][1] + " " + chunk[1][1], "body indices must be integers") from None
             if chunk[2][1].lower() != "revolute":
                 raise _fail(RobotError, path, cl, chunk[2][1], "only Revolute connections are supported")
-            r = _RANGE.match(chunk[3][1])
-            if not r:
-                raise _fail(RobotError, path, cl, chunk[3][1], "joint range is written lo:hi")
+            jlo, jhi = _range(path, cl, chunk[3][1], RobotError)
             nums = _floats(path, cl, [w for _, w in chunk[4:20]], RobotError)
             for idx in (i, j):
                 if not 0 <= idx < nbodies:
                     raise _fail(RobotError, path, cl, str(idx), f"body index out of range 0..{nbodies - 1}")
-            connections.append(
-                RobotConnection(i, j, float(r.group(1)) * math.pi, float(r.group(2)) * math.pi, _transform6(nums[0:6]), tuple(nums[6:10]), _transform6(nums[10:16]))
-            )
+            dh = (nums[6], nums[7], nums[8], nums[9])
+            connections.append(RobotConnection(i, j, jlo * math.pi, jhi * math.pi, _transform6(nums[0:6]), dh, _transform6(nums[10:16])))
             pos += 20
     return RobotData(path, bodies, connections)
 

@@ -43,14 +43,25 @@ impl BaseKind {
             BaseKind::Free6 => 6,
         }
     }
-    pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "fixed" => Ok(BaseKind::Fixed),
-            "planar2" | "planar_translational" => Ok(BaseKind::Planar2),
-            "planar" | "planar3" => Ok(BaseKind::Planar3),
-            "free" | "free6" | "volumetric" => Ok(BaseKind::Free6),
-            _ => Err(CoreError::robot("base", s, "unknown base kind (valid: fixed, planar2, planar, free)")),
+    pub const ALL: [BaseKind; 4] = [BaseKind::Fixed, BaseKind::Planar2, BaseKind::Planar3, BaseKind::Free6];
+    /// Other spellings `parse` accepts (PMPL's names among them).
+    pub const ALIASES: [(&'static str, BaseKind); 4] = [("planar_translational", BaseKind::Planar2), ("planar3", BaseKind::Planar3), ("free6", BaseKind::Free6), ("volumetric", BaseKind::Free6)];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BaseKind::Fixed => "fixed",
+            BaseKind::Planar2 => "planar2",
+            BaseKind::Planar3 => "planar",
+            BaseKind::Free6 => "free",
         }
+    }
+
+    pub fn parse(s: &str) -> Result<Self> {
+        let named = Self::ALL.into_iter().find(|b| b.name() == s);
+        named.or_else(|| Self::ALIASES.iter().find(|a| a.0 == s).map(|a| a.1)).ok_or_else(|| {
+            let valid: Vec<&str> = Self::ALL.iter().map(|b| b.name()).chain(Self::ALIASES.iter().map(|a| a.0)).collect();
+            CoreError::robot("base", s, format!("unknown base kind (valid: {})", valid.join(", ")))
+        })
     }
     pub fn is_planar(self) -> bool {
         matches!(self, BaseKind::Planar2 | BaseKind::Planar3)
@@ -66,14 +77,22 @@ pub enum JointKind {
 }
 
 impl JointKind {
-    pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "revolute" => Ok(JointKind::Revolute),
-            "continuous" => Ok(JointKind::Continuous),
-            "prismatic" => Ok(JointKind::Prismatic),
-            "fixed" => Ok(JointKind::Fixed),
-            _ => Err(CoreError::robot("joint.type", s, "unsupported joint type (valid: revolute, continuous, prismatic, fixed)")),
+    pub const ALL: [JointKind; 4] = [JointKind::Revolute, JointKind::Continuous, JointKind::Prismatic, JointKind::Fixed];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            JointKind::Revolute => "revolute",
+            JointKind::Continuous => "continuous",
+            JointKind::Prismatic => "prismatic",
+            JointKind::Fixed => "fixed",
         }
+    }
+
+    pub fn parse(s: &str) -> Result<Self> {
+        Self::ALL.into_iter().find(|j| j.name() == s).ok_or_else(|| {
+            let valid: Vec<&str> = Self::ALL.iter().map(|j| j.name()).collect();
+            CoreError::robot("joint.type", s, format!("unsupported joint type (valid: {})", valid.join(", ")))
+        })
     }
     pub fn is_movable(self) -> bool {
         !matches!(self, JointKind::Fixed)
@@ -233,10 +252,9 @@ impl RobotModel {
                 return Err(CoreError::robot(format!("joints[{j}].child"), joint.child, "link already has a parent joint"));
             }
             parent_of[joint.child] = Some(j);
-            if joint.kind == JointKind::Revolute || joint.kind == JointKind::Prismatic {
-                if !(joint.lower.is_finite() && joint.upper.is_finite() && joint.lower <= joint.upper) {
-                    return Err(CoreError::robot(format!("joints[{j}].limits"), format!("[{}, {}]", joint.lower, joint.upper), "limits must be finite with lower <= upper"));
-                }
+            let bounded = joint.kind == JointKind::Revolute || joint.kind == JointKind::Prismatic;
+            if bounded && !(joint.lower.is_finite() && joint.upper.is_finite() && joint.lower <= joint.upper) {
+                return Err(CoreError::robot(format!("joints[{j}].limits"), format!("[{}, {}]", joint.lower, joint.upper), "limits must be finite with lower <= upper"));
             }
             if !joint.axis.iter().all(|x| x.is_finite()) {
                 return Err(CoreError::robot(format!("joints[{j}].axis"), format!("{:?}", joint.axis), "axis must be finite"));
@@ -635,6 +653,27 @@ fn topological_order(joints: &[Joint], n: usize) -> Option<Vec<usize>> {
     }
 }
 
+
+/// Default position resolution: 1% of the smallest extent of any link (for planar robots only
+/// the in-plane extents count, since they never move along z).
+pub fn default_position_resolution(robot: &RobotModel) -> f64 {
+    let axes: &[usize] = if robot.base.is_planar() && robot.joints.is_empty() { &[0, 1] } else { &[0, 1, 2] };
+    let smallest = robot
+        .links
+        .iter()
+        .flat_map(|l| l.pieces.iter())
+        .map(|p| {
+            let e = p.solid.shape().compute_local_aabb().extents();
+            axes.iter().map(|&k| e[k]).fold(f64::INFINITY, f64::min)
+        })
+        .filter(|e| *e > 0.0 && e.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    if smallest.is_finite() { 0.01 * smallest } else { 0.01 }
+}
+
+/// Default angular resolution: 3 degrees.
+pub const DEFAULT_ANGULAR_RESOLUTION: f64 = 3.0 * std::f64::consts::PI / 180.0;
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -865,23 +904,3 @@ pub(crate) mod tests {
         assert!(e.field.contains("links[1]"), "{e}");
     }
 }
-
-/// Default position resolution: 1% of the smallest extent of any link (for planar robots only
-/// the in-plane extents count, since they never move along z).
-pub fn default_position_resolution(robot: &RobotModel) -> f64 {
-    let axes: &[usize] = if robot.base.is_planar() && robot.joints.is_empty() { &[0, 1] } else { &[0, 1, 2] };
-    let smallest = robot
-        .links
-        .iter()
-        .flat_map(|l| l.pieces.iter())
-        .map(|p| {
-            let e = p.solid.shape().compute_local_aabb().extents();
-            axes.iter().map(|&k| e[k]).fold(f64::INFINITY, f64::min)
-        })
-        .filter(|e| *e > 0.0 && e.is_finite())
-        .fold(f64::INFINITY, f64::min);
-    if smallest.is_finite() { 0.01 * smallest } else { 0.01 }
-}
-
-/// Default angular resolution: 3 degrees.
-pub const DEFAULT_ANGULAR_RESOLUTION: f64 = 3.0 * std::f64::consts::PI / 180.0;
