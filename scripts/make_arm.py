@@ -125,7 +125,7 @@ def scene() -> dict:
     return {
         "format": "morseplan.scene/1",
         "name": "arm",
-        "description": "A 7-DOF arm of 63 collision spheres (URDF with an SRDF) at a table with a two-slot shelf: 12 primitives; moving obstacles are 8 cm cubes over the table.",
+        "description": "A 7-DOF arm of 61 collision spheres (URDF with an SRDF) at a table with a two-slot shelf: 12 primitives; moving obstacles are 8 cm cubes over the table.",
         "planar": False,
         "bounds": {"lower": [-1.0, -1.0, -0.2], "upper": [1.3, 1.0, 1.4]},
         "robot": {"kind": "urdf", "file": "arm.urdf", "srdf": "arm.srdf"},

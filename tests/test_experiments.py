@@ -44,12 +44,15 @@ def test_tabletop_robot_is_a_14_dof_dual_arm():
 def test_quick_benchmark_writes_csv_figures_and_table(tmp_path):
     out = tmp_path / "bench"
     assert experiments.main(["--quick", "--out", str(out), "--workers", "2"]) == 0
-    for f in ("results.csv", "fig5.png", "fig6.png", "fig7.png", "table1.md", "summary.md"):
+    for f in ("results.csv", "fig5.png", "fig6.png", "fig7.png", "table1.md", "summary.md", "waiting.md"):
         assert (out / f).stat().st_size > 0, f
     rows = list(csv.DictReader(open(out / "results.csv")))
     assert {r["scene"] for r in rows} == {"house", "office"}
-    assert {r["planner"] for r in rows} == {"t2", "t1", "replan"}
-    assert len(rows) == 2 * 2 * 2 * 3  # scenes x seeds x counts x planners
+    assert {r["planner"] for r in rows} == {"t2", "t1", "replan", "t2-wait", "replan-wait"}
+    assert len(rows) == 2 * 2 * 2 * 5  # scenes x seeds x counts x planners
+    for r in rows:  # the paper's planners never wait
+        if r["planner"] in ("t2", "t1", "replan"):
+            assert float(r["wait_time_s"]) == 0.0
     assert sum(int(r["success"]) for r in rows) >= 0.8 * len(rows)
     table = (out / "table1.md").read_text()
     assert "| house | 10 |" in table and "5033 / 5033" in table  # ours beside the paper's
