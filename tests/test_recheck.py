@@ -12,12 +12,14 @@ import pytest
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "benches"))
 
 
-@pytest.mark.parametrize("scene, queries", [("house", 30)])
-def test_returned_paths_pass_the_independent_checker(scene, queries):
+# The house at the planner's own resolution; the arm, whose hand moves centimetres per
+# resolution step, 10x finer: certified motions (the default) hold between the samples too.
+@pytest.mark.parametrize("scene, queries, factor", [("house", 30, 1.0), ("arm", 8, 10.0)])
+def test_returned_paths_pass_the_independent_checker(scene, queries, factor):
     import recheck
     from morseplan.experiments import DEFAULT_PAPER_ENVS
 
-    r = recheck.recheck_scene(scene, queries, seed=7, paper_envs=DEFAULT_PAPER_ENVS, samples=1500)
+    r = recheck.recheck_scene(scene, queries, seed=7, paper_envs=DEFAULT_PAPER_ENVS, samples=1500, factor=factor)
     assert r["queries"] >= queries
     assert r["paths"] >= queries // 2, r
     assert r["invalid"] == 0, r["examples"]
