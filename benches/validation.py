@@ -70,7 +70,10 @@ def table(results: dict, seeds: int) -> str:
             m = by_mode[mode]
             lines.append(f"| {name} | {mode} | {m['build_s']:.2f} | {m['static_ms']:.2f} | {m['repair_ms']:.1f} | {m['query_ms']:.1f} | {m['solved']}/{seeds} | {m['edges']:,} |")
         r, c = by_mode["resolution"], by_mode["certified"]
-        ratio = lambda k: c[k] / r[k] if r[k] > 0 else float("nan")  # noqa: E731
+
+        def ratio(k: str, r: dict = r, c: dict = c) -> float:
+            return c[k] / r[k] if r[k] > 0 else float("nan")
+
         lines.append(f"| {name} | certified / resolution | {ratio('build_s'):.2f}x | {ratio('static_ms'):.2f}x | {ratio('repair_ms'):.2f}x | {ratio('query_ms'):.2f}x | | |")
     return "\n".join(lines) + "\n"
 
