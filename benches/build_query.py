@@ -13,7 +13,6 @@ import time
 import numpy as np
 
 import morseplan as mp
-
 from common import DEFAULT_PAPER_ENVS, load, machine
 
 

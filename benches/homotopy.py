@@ -30,7 +30,6 @@ from typing import Dict, List
 import numpy as np
 
 import morseplan as mp
-
 from common import DEFAULT_PAPER_ENVS, load, machine, median_ms
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
@@ -76,7 +75,7 @@ def classes(seeds: int, paper_envs: str) -> None:
                 available.append(len({p.homotopy for p in within(exact)}))
                 counts, labels = {}, {}
                 for d in DIVERSITY:
-                    paths, dt = timed(lambda: rm.diverse_paths(s, g, k=10, diversity=d))
+                    paths, dt = timed(lambda rm=rm, s=s, g=g, d=d: rm.diverse_paths(s, g, k=10, diversity=d))
                     counts[d] = len(largest_non_homotopic_set([p.configs for p in within(paths)], points))
                     labels[d] = len({p.homotopy for p in within(paths)})
                     rows[d].append(counts[d])

@@ -10,10 +10,9 @@ import numpy as np
 import pytest
 
 import morseplan as mp
-from morseplan.errors import RobotError
-
 from arm_check import Arm, Checker, densify, moving_boxes
 from independent import body_config_at
+from morseplan.errors import RobotError
 
 DATA = os.path.join(os.path.dirname(mp.__file__), "data")
 URDF = os.path.join(DATA, "arm.urdf")

@@ -10,13 +10,13 @@ default), so an animation costs seconds, not minutes.
 from __future__ import annotations
 
 import os
-import tempfile
 import time
 from dataclasses import dataclass
 from typing import Callable, List, Optional, Sequence
 
 import numpy as np
 
+from ._output import atomic_write
 from .errors import ConfigError, field_error
 from .replay import Replay, frame_times, from_result
 
@@ -117,7 +117,7 @@ def _layers(replay: Replay, planar: bool) -> tuple:
 
 
 def _static_triangles(replay: Replay) -> np.ndarray:
-    tris = [_world_vertices(b, b.pose)[b.faces] for b in replay.bodies if b.role == "static"]
+    tris = [_world_vertices(b, b.pose)[b.faces] for b in replay.bodies if b.role == "static" and b.pose is not None]
     return np.concatenate(tris) if tris else np.zeros((0, 3, 3))
 
 
@@ -150,7 +150,7 @@ class _View2D:
 
         ax = fig.add_axes([0.02, 0.02, 0.96, 0.9])
         self.replay = replay
-        ax.add_collection(PolyCollection(_static_triangles(replay)[:, :, :2], facecolors="0.35", edgecolors="none", zorder=2))
+        ax.add_collection(PolyCollection(list(_static_triangles(replay)[:, :, :2]), facecolors="0.35", edgecolors="none", zorder=2))
         ax.set_xlim(replay.lower[0], replay.upper[0])
         ax.set_ylim(replay.lower[1], replay.upper[1])
         ax.set_aspect("equal")
@@ -263,18 +263,9 @@ def _write_gif(path: str, frames: List[np.ndarray], fps: float) -> None:
 
 
 def _atomic(out: str, ext: str, write: Callable[[str], None]) -> None:
-    folder = os.path.dirname(os.path.abspath(out))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=ext, dir=folder)
-    os.close(fd)
-    try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    """Every output file follows the same rules (morseplan._output: atomic, symlinks written
+    through, read-only outputs refused, OutputError on failure)."""
+    atomic_write(out, write, ext)
 
 
 def render(replay: Replay, out: str, fps: float = 20.0) -> AnimationInfo:

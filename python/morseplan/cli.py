@@ -1,4 +1,8 @@
-"""The ``morseplan`` command line: list scenes, build and plan (the main job), draw pictures."""
+"""The ``morseplan`` command line: list scenes, build and plan (the main job), draw pictures.
+
+Exit codes (README, "Command line"): 0 planned (or done), 1 no path found, 2 usage or input
+error, 3 output error (a file could not be written), 130 interrupted (Ctrl-C). User errors
+print one line, never a traceback."""
 
 from __future__ import annotations
 
@@ -8,10 +12,13 @@ import sys
 import time
 from typing import List, Optional, Sequence
 
-import numpy as np
-
 from . import scenes
-from .errors import MorseplanError
+from ._output import check_distinct, check_writable
+from .errors import ConfigError, MorseplanError, OutputError, field_error
+from .planner import PLANNERS
+from .roadmap import DIVERSITY, VALIDATIONS
+
+EXIT_PLANNED, EXIT_NO_PATH, EXIT_INPUT, EXIT_OUTPUT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
 def _pmpl_problem(args: argparse.Namespace) -> "scenes.BuiltinScene":
@@ -21,7 +28,7 @@ def _pmpl_problem(args: argparse.Namespace) -> "scenes.BuiltinScene":
     from .scene import Scene
 
     if not args.robot or not args.query:
-        raise SystemExit("a PMPL scene needs --robot FILE.robot and --query FILE (.query or PMPL .xml)")
+        raise field_error(ConfigError, "--robot/--query", args.scene, "a PMPL scene needs --robot FILE.robot and --query FILE (.query or PMPL .xml)")
     scene = Scene.from_pmpl(args.scene)
     robot = Robot.from_pmpl(args.robot)
     if args.query.endswith(".xml"):
@@ -75,11 +82,11 @@ def build_roadmap(args: argparse.Namespace, scene, robot, samples: int, progress
 
     path = getattr(args, "roadmap", None)
     if not path:
-        return Roadmap.build(scene, robot, samples=args.samples or samples, seed=args.seed, progress=progress, validation=args.validation)
+        # --samples 0 is an error (from the build), not "the scene's default".
+        n = samples if args.samples is None else args.samples
+        return Roadmap.build(scene, robot, samples=n, seed=args.seed, progress=progress, validation=args.validation)
     rm = Roadmap.load(path, scene, robot)
-    from .errors import ConfigError, field_error
-
-    if args.samples and args.samples != rm.params["samples"]:
+    if args.samples is not None and args.samples != rm.params["samples"]:
         raise field_error(ConfigError, "--samples", args.samples, f"the roadmap in {path} was built with {rm.params['samples']} samples (drop --samples or rebuild it)")
     if args.validation != rm.validation:
         raise field_error(ConfigError, "--validation", args.validation, f"the roadmap in {path} was built with validation={rm.validation!r} (pass --validation {rm.validation} or rebuild it)")
@@ -94,12 +101,21 @@ def _builtin_obstacles(args: argparse.Namespace):
     return b.obstacle_robot, b.obstacle_bounds, b.max_obstacles
 
 
+def _inputs(args: argparse.Namespace) -> List[Optional[str]]:
+    """The files a run reads (its outputs must be other files)."""
+    scene = args.scene if os.path.exists(args.scene) else None
+    return [scene, getattr(args, "robot", None), getattr(args, "query", None), getattr(args, "roadmap", None)]
+
+
 def cmd_build(args: argparse.Namespace) -> int:
     """Build a roadmap once and save it, for any number of later runs (--roadmap FILE)."""
     from .roadmap import Roadmap
 
+    check_distinct({"--out": args.out}, _inputs(args))
+    check_writable("--out", args.out)
     name, scene, robot, _, _, samples = _scene_arg(args)
-    rm = Roadmap.build(scene, robot, samples=args.samples or samples, seed=args.seed, progress=sys.stderr.isatty())
+    n = samples if args.samples is None else args.samples
+    rm = Roadmap.build(scene, robot, samples=n, seed=args.seed, progress=sys.stderr.isatty())
     rm.save(args.out)
     topo = rm.topology
     print(f"morseplan build {name}: {robot.dof}-DOF {robot.name}, seed {args.seed}")
@@ -117,6 +133,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .obstacles import MovingObstacles
     from .planner import RecoveryPlanner
 
+    # Outputs are checked before the build: a run never ends by losing its result.
+    outputs = {"--json": args.json, "--trace": args.trace, "--plot": args.plot, "--animate": args.animate}
+    check_distinct(outputs, _inputs(args))
+    for flag, path in outputs.items():
+        if path:
+            check_writable(flag, path)
     if args.animate:
         from .animate import check_output
 
@@ -148,7 +170,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         rows += [
             ("length", f"{m['length']:.3f} (original {m['original_length']:.3f})" if m["original_length"] == m["original_length"] else f"{m['length']:.3f}"),
             ("max deflection", f"{m['max_deflection']:.3f}"),
-            ("arrival time", f"{result.path.times[-1]:.2f} s at speed {args.speed}" + (f", {len(result.path.waits)} waits, {result.path.wait_time_s:.2f} s in all" if result.path.waits else (", no waiting" if not args.no_wait else " (waiting off)"))),
+            ("arrival time", f"{result.path.times[-1] if result.path.times is not None else float('nan'):.2f} s at speed {args.speed}" + (f", {len(result.path.waits)} waits, {result.path.wait_time_s:.2f} s in all" if result.path.waits else (", no waiting" if not args.no_wait else " (waiting off)"))),
         ]
     rows += [
         ("query time", f"{1000 * m['query_time_s']:.2f} ms (diverse paths {1000 * m['prepare_time_s']:.2f} ms, repair {1000 * m['repair_time_s']:.2f} ms)"),
@@ -186,9 +208,11 @@ def _write_animation(args: argparse.Namespace, result) -> None:
 def cmd_show(args: argparse.Namespace) -> int:
     from . import plot
 
+    check_distinct({"--topology": args.topology}, _inputs(args))
+    check_writable("--topology", args.topology)
     name, scene, robot, start, goal, samples = _scene_arg(args)
     if not scene.planar:
-        raise SystemExit(f"'{name}' is not a 2D scene: --topology pictures are drawn from above for planar scenes")
+        raise field_error(ConfigError, "scene", name, "not a 2D scene: --topology pictures are drawn from above for planar scenes")
     rm = build_roadmap(args, scene, robot, samples)
     paths = rm.diverse_paths(start, goal, k=args.k, diversity=args.diversity)
     plot.topology_figure(rm, start, goal, paths, out=args.topology)
@@ -221,13 +245,13 @@ def parser() -> argparse.ArgumentParser:
         sp.add_argument("--samples", type=int, default=None, help="roadmap samples (default: the scene's)")
         sp.add_argument("--seed", type=int, default=1)
         sp.add_argument("-k", type=int, default=10, help="number of diverse paths")
-        sp.add_argument("--diversity", choices=["homotopy", "signature"], default="homotopy", help="homotopy: diverse paths in pairwise different homotopy classes first (default); signature: the paper's rule, every new critical-point signature")
-        sp.add_argument("--validation", choices=["certified", "resolution"], default="certified", help="certified: every motion proven collision-free over its whole continuum (default); resolution: every configuration at the resolution valid (the paper's rule)")
+        sp.add_argument("--diversity", choices=list(DIVERSITY), default=DIVERSITY[0], help="homotopy: diverse paths in pairwise different homotopy classes first (default); signature: the paper's rule, every new critical-point signature")
+        sp.add_argument("--validation", choices=list(VALIDATIONS), default=VALIDATIONS[0], help="certified: every motion proven collision-free over its whole continuum (default); resolution: every configuration at the resolution valid (the paper's rule)")
 
     run = sub.add_parser("run", help="build the roadmap and plan the scene's query among moving obstacles (the main job)")
     common(run)
     run.add_argument("--obstacles", type=int, default=0, help="number of moving obstacles (random walks, as in the paper)")
-    run.add_argument("--planner", choices=["t2", "t1", "replan"], default="t2", help="t2: the paper's recovery planner; t1: traffic-density baseline; replan: space-time search from scratch")
+    run.add_argument("--planner", choices=list(PLANNERS), default=PLANNERS[0], help="t2: the paper's recovery planner; t1: traffic-density baseline; replan: space-time search from scratch")
     run.add_argument("--no-wait", action="store_true", help="the robot never stops (the paper's model); by default it may wait at roadmap vertices while bodies pass")
     run.add_argument("--speed", type=float, default=1.0, help="robot speed (metric units per second)")
     run.add_argument("--obstacle-speed", type=float, default=None, help="moving obstacles' speed (default: the robot's)")
@@ -271,6 +295,12 @@ def main(argv: Optional[List[str]] = None) -> int:
         args = parser().parse_args(argv)
     try:
         return int(args.func(args))
+    except OutputError as e:
+        print(f"morseplan: error: {e}", file=sys.stderr)
+        return EXIT_OUTPUT
     except MorseplanError as e:
         print(f"morseplan: error: {e}", file=sys.stderr)
-        return 2
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("morseplan: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED

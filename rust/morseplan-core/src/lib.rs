@@ -19,6 +19,7 @@ pub mod collision;
 pub mod error;
 pub mod geometry;
 pub mod graph;
+pub mod limits;
 pub mod persist;
 pub mod planning;
 pub mod progress;

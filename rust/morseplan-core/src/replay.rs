@@ -35,7 +35,8 @@ pub fn sample_timed_path(space: &ConfigSpace, configs: &[f64], times: &[f64], at
 pub fn densify_timed(space: &ConfigSpace, configs: &[f64], arrive: &[f64], depart: &[f64], wait_dt: f64) -> Result<(Vec<f64>, Vec<f64>)> {
     let dof = space.dof();
     check_timed_path(dof, configs, arrive)?;
-    if depart.len() != arrive.len() || depart.iter().zip(arrive).any(|(d, a)| !(d >= a)) {
+    // A departure before its arrival, or NaN, is refused.
+    if depart.len() != arrive.len() || depart.iter().zip(arrive).any(|(d, a)| d.partial_cmp(a).is_none_or(|o| o == std::cmp::Ordering::Less)) {
         return Err(CoreError::query("path.departures", depart.len(), "need one departure per waypoint, none before its arrival"));
     }
     crate::error::require_positive("wait_dt", wait_dt)?;

@@ -51,7 +51,10 @@ pub fn vec3(py: Python<'_>, kind: ErrorKind, field: &str, v: &[f64]) -> PyResult
 }
 
 /// (n, 3) float array of vertices and (m, 3) integer array of faces.
-pub fn mesh_arrays(py: Python<'_>, kind: ErrorKind, field: &str, v: &PyReadonlyArray2<f64>, f: &PyReadonlyArray2<i64>) -> PyResult<(Vec<[f64; 3]>, Vec<[u32; 3]>)> {
+/// A mesh's vertices and triangles.
+pub type MeshData = (Vec<[f64; 3]>, Vec<[u32; 3]>);
+
+pub fn mesh_arrays(py: Python<'_>, kind: ErrorKind, field: &str, v: &PyReadonlyArray2<f64>, f: &PyReadonlyArray2<i64>) -> PyResult<MeshData> {
     if v.shape().len() != 2 || v.shape()[1] != 3 {
         return Err(field_error(py, kind, &format!("{field}.vertices"), format!("shape {:?}", v.shape()), "vertices must be an (n, 3) array"));
     }
@@ -73,11 +76,11 @@ pub fn mesh_arrays(py: Python<'_>, kind: ErrorKind, field: &str, v: &PyReadonlyA
 
 /// A flat n x d vector as a numpy (n, d) array.
 pub fn array2<'py>(py: Python<'py>, flat: Vec<f64>, d: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let n = if d == 0 { 0 } else { flat.len() / d };
+    let n = flat.len().checked_div(d).unwrap_or(0);
     PyArray1::from_vec(py, flat).reshape([n, d])
 }
 
 pub fn array2_u32<'py>(py: Python<'py>, flat: Vec<u32>, d: usize) -> PyResult<Bound<'py, PyArray2<u32>>> {
-    let n = if d == 0 { 0 } else { flat.len() / d };
+    let n = flat.len().checked_div(d).unwrap_or(0);
     PyArray1::from_vec(py, flat).reshape([n, d])
 }

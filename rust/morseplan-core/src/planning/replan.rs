@@ -47,6 +47,9 @@ impl Problem<'_> {
         let limit = self.params.labels_per_node.clamp(1, 255) as u8;
         let mut expansions = 0u64;
         while let Some(std::cmp::Reverse((_, li))) = heap.pop() {
+            if self.cancelled() {
+                break;
+            }
             let (v, cost, parent) = (labels[li].node, labels[li].cost, labels[li].parent);
             if settled[v as usize] >= limit {
                 continue;
@@ -67,11 +70,11 @@ impl Problem<'_> {
                 }
                 nodes.reverse();
                 let edges = self.edges_of(&nodes);
-                let path = Timed::uniform(&g, nodes, edges, 0.0, speed);
-                debug_assert!((path.length - cost).abs() <= 1e-9 * (1.0 + cost));
-                return Plan::found(Strategy::Fallback, path, None, vec![], s.checks, expansions);
+                let path = Timed::uniform(&g, nodes, edges, 0.0, speed).with_length(cost);
+                return Plan::found(Strategy::Fallback, path, None, vec![], s.checks, self.expanded.get());
             }
             expansions += 1;
+            self.count_expansion();
             if expansions as usize > self.params.max_expansions {
                 break;
             }
@@ -84,7 +87,7 @@ impl Problem<'_> {
         }
         let mut p = Plan::failed(if expansions as usize > self.params.max_expansions { "expansion budget exhausted" } else { "no space-time path exists in the roadmap" });
         p.checks = s.checks;
-        p.expansions = expansions;
+        p.expansions = self.expanded.get();
         p
     }
 
@@ -104,7 +107,7 @@ impl Problem<'_> {
         let q = Search { from: self.ov.start_node(), t0: 0.0, targets: &targets, allowed: None, blocked: None, h: &h, to_goal: &h, budget: f64::INFINITY, max_validations: self.params.max_expansions };
         let mut intervals = Intervals::default();
         match self.sipp(&q, &mut intervals, s, &mut |_, _| true) {
-            Some(path) => Plan::found(Strategy::Fallback, path, None, vec![], s.checks, 0),
+            Some(path) => Plan::found(Strategy::Fallback, path, None, vec![], s.checks, self.expanded.get()),
             None => {
                 let mut p = Plan::failed("no space-time path exists in the roadmap within the horizon, even waiting (or the validation budget ran out)");
                 p.checks = s.checks;

@@ -40,6 +40,7 @@
 
 use crate::collision::{Checker, Scratch};
 use crate::graph::complex::Complex;
+use crate::progress::Cancel;
 use crate::topology::classes::{cheapest_classes, via_classes, FastMap};
 use crate::topology::homotopy::deformable;
 use crate::topology::morse::Topology;
@@ -78,6 +79,37 @@ pub enum Ranking {
     VertexCount,
 }
 
+impl Ranking {
+    pub const NAMES: [&'static str; 2] = ["paper", "vertex_count"];
+    /// Relative length tolerance of the paper's ranking when none is given.
+    pub const DEFAULT_TOLERANCE: f64 = 0.02;
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Ranking::Paper { .. } => "paper",
+            Ranking::VertexCount => "vertex_count",
+        }
+    }
+
+    pub fn parse(name: &str, tolerance: f64) -> crate::error::Result<Self> {
+        match name {
+            "paper" => {
+                if !(tolerance.is_finite() && tolerance >= 0.0) {
+                    return Err(crate::error::CoreError::config("tolerance", tolerance, "must be finite and >= 0"));
+                }
+                Ok(Ranking::Paper { tolerance })
+            }
+            "vertex_count" => Ok(Ranking::VertexCount),
+            _ => Err(crate::error::CoreError::config("ranking", name, format!("unknown ranking (valid: {})", Self::NAMES.join(", ")))),
+        }
+    }
+}
+
+/// Diverse paths per query when none is said.
+pub const DEFAULT_K: usize = 10;
+/// Shortest-path searches allowed per diverse path asked for.
+pub const SEARCHES_PER_PATH: usize = 25;
+
 /// Which candidates count as diverse (see the module notes).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Diversity {
@@ -115,11 +147,14 @@ pub struct DiverseParams {
     /// N) paths are pairwise non-homotopic, N the roadmap's classes within the budget (k: the
     /// first min(k, N) are the cheapest classes, found exhaustively).
     pub min_classes: usize,
+    /// Polled once per candidate: a set flag stops generation early (the caller then returns
+    /// the "interrupted" error and discards the incomplete set).
+    pub cancel: Cancel,
 }
 
 impl DiverseParams {
     pub fn new(k: usize) -> Self {
-        DiverseParams { k, max_searches: 25 * k, ranking: Ranking::Paper { tolerance: 0.02 }, diversity: Diversity::Homotopy, budget: 1.5, min_classes: 3 }
+        DiverseParams { k, max_searches: k.saturating_mul(SEARCHES_PER_PATH), ranking: Ranking::Paper { tolerance: Ranking::DEFAULT_TOLERANCE }, diversity: Diversity::Homotopy, budget: 1.5, min_classes: 3, cancel: Cancel::default() }
     }
 
     pub fn validate(&self) -> crate::error::Result<()> {
@@ -386,7 +421,7 @@ impl<'a> Generation<'a> {
 
     fn run(&mut self, ws: &mut SearchWs) {
         while let Some(Reverse((_, _, idx))) = self.heap.pop() {
-            if self.kept.len() >= self.p.k || self.filled() {
+            if self.kept.len() >= self.p.k || self.p.cancel.is_set() || self.filled() {
                 break;
             }
             if self.entries[idx].path.is_none() {
