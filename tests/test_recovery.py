@@ -22,10 +22,12 @@ def house_problem(house):
 
 
 def test_main_job_solves_most_seeds_some_by_deflection_and_paths_recheck_clean(tmp_path, house):
+    # Eight moving obstacles: with paths in different homotopy classes six leave a diverse path
+    # valid as it is in every seed, and deflection is part of what this test runs.
     strategies = {}
     for seed in range(1, 11):
         rj, tj = tmp_path / f"r{seed}.json", tmp_path / f"t{seed}.json"
-        code = cli.main(["run", "house", "--obstacles", "6", "--seed", str(seed), "--json", str(rj), "--trace", str(tj)])
+        code = cli.main(["run", "house", "--obstacles", "8", "--seed", str(seed), "--json", str(rj), "--trace", str(tj)])
         result = json.loads(rj.read_text())
         assert result["format"] == "morseplan.result/1"
         strategies[seed] = result["strategy"]
@@ -57,7 +59,8 @@ def test_deflection_keeps_the_homotopy_class_in_2d(house, house_problem):
         deflected += 1
         assert separating_points(r.path.configs, r.original.configs, points) == [], f"seed {seed}"
         assert all(v == 0 for v in r.metrics["winding_change"].values())
-        assert r.metrics["max_deflection"] > 0
+        # A repair moves off the original path, or (the robot may wait) keeps it and waits.
+        assert r.metrics["max_deflection"] > 0 or r.path.waits, f"seed {seed}"
     assert deflected >= 5, f"only {deflected} deflections in 30 problems"
 
 
@@ -84,6 +87,9 @@ def test_t1_t2_and_replanning_return_valid_paths_on_the_same_problems(tmp_path, 
             r.to_json(path)
             doc = json.loads(path.read_text())
             assert check_trace(r.trace(stride=1), doc, house.robot, {house.robot.name: house.robot}) == 0, (seed, name)
+            # Each diverse path carries its winding numbers round the roadmap's label points.
+            assert [tuple(d["homotopy"]) for d in doc["diverse"]] == [p.homotopy for p in planner.diverse]
+            assert all(len(d["homotopy"]) == len(rm.homotopy_points()) for d in doc["diverse"])
 
 
 def test_same_seed_same_result_json(tmp_path, house):
@@ -109,8 +115,12 @@ def test_start_hit_at_time_zero_is_a_failed_result(house, house_problem):
 def test_explicit_waypoints_block_and_the_planner_goes_round(house, house_problem):
     rm, planner = house_problem
     shortest = planner.diverse[0]
-    # A body parked on the middle of the first diverse path for the whole motion.
-    q = shortest.configs[len(shortest.configs) // 2]
+    # A body parked on the first diverse path for the whole motion, where another diverse path
+    # passes farthest from it (not in a door that every route takes).
+    def clearance(w):
+        return max(np.min(np.linalg.norm(p.configs[:, :2] - w[:2], axis=1)) for p in planner.diverse[1:])
+    inner = shortest.configs[len(shortest.configs) // 5: -len(shortest.configs) // 5]
+    q = max(inner, key=clearance)
     parked = mp.MovingBody("parked", house.robot, np.array([q]), np.array([0.0]), repeat="hold")
     r = planner.plan(mp.MovingObstacles(house.scene, [parked]), "t2")
     assert r.success and r.strategy in ("deflected", "direct")

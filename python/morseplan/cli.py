@@ -16,7 +16,7 @@ from . import scenes
 from ._output import check_distinct, check_writable
 from .errors import ConfigError, MorseplanError, OutputError, field_error
 from .planner import PLANNERS
-from .roadmap import VALIDATIONS
+from .roadmap import DIVERSITY, VALIDATIONS
 
 EXIT_PLANNED, EXIT_NO_PATH, EXIT_INPUT, EXIT_OUTPUT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -153,7 +153,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     rm = build_roadmap(args, scene, robot, samples, progress=sys.stderr.isatty())
     st = rm.build_stats
     topo = rm.topology
-    planner = RecoveryPlanner(rm, start, goal, k=args.k)
+    planner = RecoveryPlanner(rm, start, goal, k=args.k, diversity=args.diversity)
     obstacles = MovingObstacles.random(rm, args.obstacles, seed=args.seed, speed=args.obstacle_speed or args.speed, body=body, avoid=start, bounds=bounds)
     result = planner.plan(obstacles, args.planner, speed=args.speed, wait=not args.no_wait)
     m = result.metrics
@@ -214,7 +214,7 @@ def cmd_show(args: argparse.Namespace) -> int:
     if not scene.planar:
         raise field_error(ConfigError, "scene", name, "not a 2D scene: --topology pictures are drawn from above for planar scenes")
     rm = build_roadmap(args, scene, robot, samples)
-    paths = rm.diverse_paths(start, goal, k=args.k)
+    paths = rm.diverse_paths(start, goal, k=args.k, diversity=args.diversity)
     plot.topology_figure(rm, start, goal, paths, out=args.topology)
     print(f"wrote {args.topology}")
     return 0
@@ -245,6 +245,7 @@ def parser() -> argparse.ArgumentParser:
         sp.add_argument("--samples", type=int, default=None, help="roadmap samples (default: the scene's)")
         sp.add_argument("--seed", type=int, default=1)
         sp.add_argument("-k", type=int, default=10, help="number of diverse paths")
+        sp.add_argument("--diversity", choices=list(DIVERSITY), default=DIVERSITY[0], help="homotopy: diverse paths in pairwise different homotopy classes first (default); signature: the paper's rule, every new critical-point signature")
         sp.add_argument("--validation", choices=list(VALIDATIONS), default=VALIDATIONS[0], help="certified: every motion proven collision-free over its whole continuum (default); resolution: every configuration at the resolution valid (the paper's rule)")
 
     run = sub.add_parser("run", help="build the roadmap and plan the scene's query among moving obstacles (the main job)")

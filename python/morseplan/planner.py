@@ -15,7 +15,7 @@ from .errors import ConfigError, ObstacleError, field_error
 from .obstacles import MovingObstacles
 from .path import Path
 from .result import Result, obstacle_points_2d, winding
-from .roadmap import DIVERSE, Roadmap, as_config
+from .roadmap import DIVERSE, DIVERSITY, Roadmap, _budget, _count, as_config
 
 #: Planner names, the default first (from the core's enum).
 PLANNERS = tuple(_core.PLANNERS)
@@ -26,15 +26,36 @@ class RecoveryPlanner:
     """One query on a roadmap: connects start and goal and computes the ranked diverse paths
     once (the static part), then plans against any number of obstacle situations."""
 
-    def __init__(self, roadmap: Roadmap, start: npt.ArrayLike, goal: npt.ArrayLike, k: int = DIVERSE["k"], *, ranking: str = DIVERSE["ranking"], tolerance: float = DIVERSE["tolerance"], defer_variants: bool = True) -> None:
+    def __init__(
+        self,
+        roadmap: Roadmap,
+        start: npt.ArrayLike,
+        goal: npt.ArrayLike,
+        k: int = DIVERSE["k"],
+        *,
+        ranking: str = DIVERSE["ranking"],
+        tolerance: float = DIVERSE["tolerance"],
+        diversity: str = DIVERSITY[0],
+        budget: float = 1.5,
+        min_classes: int = 3,
+    ) -> None:
+        """``diversity``, ``budget`` and ``min_classes`` choose the diverse paths as in
+        Roadmap.diverse_paths ("homotopy": pairwise different homotopy classes first;
+        "signature": the paper's rule)."""
         kk = as_int("k", k, lo=1)
+        if diversity not in DIVERSITY:
+            raise field_error(ConfigError, "diversity", diversity, f"unknown diversity (valid: {', '.join(DIVERSITY)})")
         self.roadmap = roadmap
         self.start = np.asarray(as_config(start, "start", roadmap.dof))
         self.goal = np.asarray(as_config(goal, "goal", roadmap.dof))
+        self.diversity = diversity
         tol = as_float("tolerance", tolerance, positive=False)
-        self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), kk, ranking, tol, as_bool("defer_variants", defer_variants))
+        self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), kk, ranking, tol, diversity, _budget(budget), _count("min_classes", min_classes))
         info = self._q.diverse_info()
-        self.diverse = [Path(np.asarray(c), float(i["length"]), signature=tuple(i["signature"])) for c, i in zip(self._q.diverse_configs(), info)]
+        self.diverse = [
+            Path(np.asarray(c), float(i["length"]), signature=tuple(i["signature"]), homotopy=None if i["homotopy"] is None else tuple(i["homotopy"]))
+            for c, i in zip(self._q.diverse_configs(), info)
+        ]
 
     @property
     def prepare_time_s(self) -> float:

@@ -42,6 +42,10 @@ def _jsonable(x: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
+def _listed(t: Optional[tuple]) -> Optional[List[int]]:
+    return None if t is None else [int(x) for x in t]
+
+
 def _finite(x: Optional[float]) -> Optional[float]:
     return None if x is None or not math.isfinite(float(x)) else float(x)
 
@@ -128,8 +132,8 @@ class Result:
                 "departures": [] if self.path.departures is None else np.asarray(self.path.departures).tolist(),
             },
             "waits": [{"waypoint": k, "t": t, "duration_s": w} for k, t, w in self.path.waits],
-            "original": None if self.original is None else {"configs": self.original.configs.tolist(), "length": self.original.length, "signature": list(self.original.signature)},
-            "diverse": [{"length": p.length, "signature": list(p.signature), "waypoints": len(p)} for p in self.diverse],
+            "original": None if self.original is None else {"configs": self.original.configs.tolist(), "length": self.original.length, "signature": list(self.original.signature), "homotopy": _listed(self.original.homotopy)},
+            "diverse": [{"length": p.length, "signature": list(p.signature), "homotopy": _listed(p.homotopy), "waypoints": len(p)} for p in self.diverse],
             "tried": self.tried,
             "metrics": m,
             "obstacles": [] if self.obstacles is None else [

@@ -10,6 +10,7 @@ use crate::error::{fmt_config, require_positive, CoreError, Result};
 use crate::graph::kdtree::KdTree;
 use crate::limits::{candidate_bytes, obstacle_point_bytes, vertex_bytes, Limits, MAX_EDGES, MAX_VERTICES};
 use crate::topology::morse::{MorseParams, Topology};
+use crate::topology::winding::PlanarLabels;
 use crate::progress::{check_cancelled, report, Progress};
 use crate::sampling::sample_free;
 use crate::graph::search::{shortest_path, GraphPath, Mask, Overlay, QueryGraph, SearchWs};
@@ -313,14 +314,19 @@ impl Roadmap {
 
     /// Ranked diverse paths for a connected query (needs the topology).
     pub fn diverse(&self, ov: &Overlay, p: &DiverseParams, ws: &mut SearchWs) -> Result<DiverseSet> {
-        if p.k == 0 {
-            return Err(CoreError::config("k", 0, "must be > 0"));
-        }
+        p.validate()?;
         let topo = self.topology.as_ref().ok_or_else(|| CoreError::config("topology", "None", "the roadmap was built without topology (topology=False)"))?;
         let g = QueryGraph::new(&self.complex, ov);
-        let set = diverse_paths(&g, topo, &self.checker, p, ws);
+        let labels = self.homotopy_labels();
+        let set = diverse_paths(&g, topo, &self.checker, labels.as_ref(), p, ws);
         p.cancel.check()?;
         Ok(set)
+    }
+
+    /// The winding-number label points of a planar robot (`topology::winding`), None for other
+    /// robots. Cheap (one containment test per obstacle piece and height, a few per mesh).
+    pub fn homotopy_labels(&self) -> Option<PlanarLabels> {
+        PlanarLabels::new(&self.checker)
     }
 
     /// Ranked diverse paths, or why the query has no path at all. Generation finds out by
