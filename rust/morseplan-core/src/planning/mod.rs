@@ -322,17 +322,120 @@ impl<'a> Problem<'a> {
 pub fn max_deflection(space: &crate::space::ConfigSpace, original: &[f64], deflected: &[f64]) -> f64 {
     let (a, _) = space.densify(original);
     let (b, _) = space.densify(deflected);
-    if a.is_empty() || b.is_empty() {
+    directed_hausdorff(space, &a, &b)
+}
+
+/// Points of `a` looked at around a point's neighbour's nearest, for its first upper bound.
+const HAUSDORFF_WINDOW: usize = 32;
+/// Consecutive points of `a` bounded together by one ball.
+const HAUSDORFF_BLOCK: usize = 64;
+
+/// max over b of min over a of the distance, exactly, for point sequences along paths (0 when
+/// either is empty). A kd-tree is the wrong tool here: the samples of a path lie on a curve, and
+/// in a space with wrapping angles the seam images multiply its searches (seconds for the
+/// 16,000 samples of a Pipes path). Instead: an upper bound for every b from a window around
+/// its predecessor's nearest a (consecutive samples are close); then exact minima in decreasing
+/// order of those bounds, all stopping once the bounds fall below the running maximum, each
+/// stopping as soon as it finds an a closer than that maximum (such a b cannot raise it) and
+/// skipping blocks of consecutive a whose bounding ball is farther than its best so far (the
+/// metric, weighted and wrapped, obeys the triangle inequality).
+pub fn directed_hausdorff(space: &crate::space::ConfigSpace, a: &[f64], b: &[f64]) -> f64 {
+    let d = space.dof();
+    if d == 0 || a.is_empty() || b.is_empty() {
         return 0.0;
     }
-    let tree = crate::graph::kdtree::KdTree::new(space, &a);
+    let (na, nb) = (a.len() / d, b.len() / d);
+    let pa = |i: usize| &a[i * d..(i + 1) * d];
+    let pb = |j: usize| &b[j * d..(j + 1) * d];
+    let upper = window_bounds(space, a, b);
+    // Blocks of a: (first, end, centre index, radius).
+    let blocks: Vec<(usize, usize, usize, f64)> = (0..na)
+        .step_by(HAUSDORFF_BLOCK)
+        .map(|lo| {
+            let hi = (lo + HAUSDORFF_BLOCK).min(na);
+            let c = (lo + hi) / 2;
+            let r = (lo..hi).map(|i| space.distance(pa(c), pa(i))).fold(0.0, f64::max);
+            (lo, hi, c, r)
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..nb).collect();
+    order.sort_by(|&x, &y| upper[y].total_cmp(&upper[x]).then(x.cmp(&y)));
+    let mut cmax = 0.0f64;
+    let mut near: Vec<(f64, usize)> = Vec::with_capacity(blocks.len());
+    for j in order {
+        let q = pb(j);
+        let mut cmin = upper[j];
+        if cmin <= cmax {
+            break;
+        }
+        near.clear();
+        near.extend(blocks.iter().enumerate().map(|(k, &(_, _, c, r))| (space.distance(q, pa(c)) - r, k)));
+        near.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        for &(lower, k) in &near {
+            if lower >= cmin || cmin <= cmax {
+                break;
+            }
+            let (lo, hi, _, _) = blocks[k];
+            for i in lo..hi {
+                cmin = cmin.min(space.distance(q, pa(i)));
+            }
+        }
+        cmax = cmax.max(cmin);
+    }
+    cmax
+}
+
+/// For every b, the distance to its nearest a within a window around its predecessor's.
+fn window_bounds(space: &crate::space::ConfigSpace, a: &[f64], b: &[f64]) -> Vec<f64> {
     let d = space.dof();
-    b.chunks(d).map(|q| tree.nearest(q, 1).first().map_or(0.0, |x| x.1)).fold(0.0, f64::max)
+    let na = a.len() / d;
+    let mut hint = 0usize;
+    b.chunks(d)
+        .map(|q| {
+            let (lo, hi) = (hint.saturating_sub(HAUSDORFF_WINDOW), (hint + HAUSDORFF_WINDOW + 1).min(na));
+            let (mut best, mut at) = (f64::INFINITY, hint);
+            for i in lo..hi {
+                let x = space.distance(q, &a[i * d..(i + 1) * d]);
+                if x < best {
+                    best = x;
+                    at = i;
+                }
+            }
+            hint = at;
+            best
+        })
+        .collect()
 }
 
 #[cfg(test)]
 mod tests {
     use super::query::Query;
+
+    #[test]
+    fn directed_hausdorff_matches_brute_force_with_wrapping_angles() {
+        use crate::rng::Rng;
+        use crate::space::{ConfigSpace, DofKind};
+        use std::f64::consts::PI;
+        let space = ConfigSpace {
+            kinds: vec![DofKind::Linear, DofKind::Angular { wrap: true }, DofKind::Angular { wrap: true }],
+            lower: vec![-5.0, -PI, -PI],
+            upper: vec![5.0, PI, PI],
+            weights: vec![1.0, 2.0, 0.5],
+            resolution: vec![0.05, 0.05, 0.05],
+        };
+        let mut rng = Rng::new(7, 0);
+        for case in 0..40 {
+            let path = |n: usize, rng: &mut Rng| -> Vec<f64> { (0..n).flat_map(|_| [10.0 * rng.uniform() - 5.0, PI * (2.0 * rng.uniform() - 1.0), PI * (2.0 * rng.uniform() - 1.0)]).collect() };
+            let original = path(2 + case % 5, &mut rng);
+            // Half the cases share the original's ends and part of its route, as deflections do.
+            let deflected = if case % 2 == 0 { let mut d = original.clone(); let mid = path(1, &mut rng); d.splice(3..3, mid); d } else { path(2 + case % 4, &mut rng) };
+            let (a, _) = space.densify(&original);
+            let (b, _) = space.densify(&deflected);
+            let brute = b.chunks(3).map(|q| a.chunks(3).map(|p| space.distance(q, p)).fold(f64::INFINITY, f64::min)).fold(0.0, f64::max);
+            assert_eq!(max_deflection(&space, &original, &deflected), brute, "case {case}");
+        }
+        assert_eq!(directed_hausdorff(&space, &[], &[1.0, 0.0, 0.0]), 0.0);
+    }
     use super::*;
     use crate::collision::tests::walled_room;
     use crate::collision::Checker;
