@@ -110,3 +110,22 @@ def test_cli_waits_by_default_and_no_wait_is_the_paper_model(tmp_path, capsys):
     assert "waiting off" in capsys.readouterr().out or not doc["success"]
     assert cli.main(["run", "house", "--samples", "1500", "--obstacles", "4", "--seed", "2", "--json", str(out)]) in (0, 1)
     assert json.loads(out.read_text())["metrics"]["wait"] is True
+
+
+def test_waiting_never_arrives_after_the_robot_that_never_waits_on_the_authors_office():
+    """A waiting repair bounded by the plain one can still arrive after it (the bound prunes
+    each segment's search, and a later segment may wait): the earlier of the two is kept.
+    Obstacle seed 4 is a case where keeping the waiting one arrived 1.1 s later."""
+    from conftest import PAPER_ENVS, paper_file
+    from morseplan.experiments import load_scene
+
+    paper_file("Office")
+    scene, robot, start, goal, samples, body, bounds = load_scene("authors-office", PAPER_ENVS)
+    rm = mp.Roadmap.build(scene, robot, samples=samples, seed=1, validation="resolution")
+    planner = mp.RecoveryPlanner(rm, start, goal)
+    for seed in (4, 5):
+        obstacles = mp.MovingObstacles.random(rm, 25, seed=seed, body=body, avoid=start, bounds=bounds)
+        paper = planner.plan(obstacles, "t2", wait=False)
+        waiting = planner.plan(obstacles, "t2")
+        assert paper.success and waiting.success
+        assert waiting.metrics["arrival_time_s"] <= paper.metrics["arrival_time_s"] * (1 + 1e-9), seed

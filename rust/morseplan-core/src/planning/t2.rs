@@ -82,13 +82,20 @@ impl Problem<'_> {
                 Some((Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), 0.0, speed), Strategy::Direct))
             } else {
                 let bound = best.as_ref().map_or(f64::INFINITY, |b| b.0.arrival());
-                // Segment by segment, the earliest arrival at one segment's end can leave the
-                // next one blocked where a robot that never waits gets through: then the path
-                // is repaired without waiting, so waiting never loses a repair.
-                let repaired = self.deflect_waiting(dp, bound, &mut s, &mut intervals).or_else(|| {
-                    let p = self.deflect(dp, bound * speed, &mut s, ws)?;
-                    Some(Timed::uniform(&self.graph(), p.nodes, p.edges, 0.0, speed).with_length(p.cost))
-                });
+                // The repair of a robot that never waits first (T2's own, cheap): the waiting
+                // search then only looks for an earlier arrival, which prunes it to the
+                // near-optimal routes, and where waiting does not help it finds nothing and
+                // costs little. It also makes sure waiting never loses a repair: segment by
+                // segment, the earliest arrival at one segment's end can leave the next one
+                // blocked where a robot that never waits gets through.
+                let plain = self.deflect(dp, bound * speed, &mut s, ws).map(|p| Timed::uniform(&self.graph(), p.nodes, p.edges, 0.0, speed).with_length(p.cost));
+                let to_beat = plain.as_ref().map_or(bound, |p| p.arrival());
+                // The bound prunes the segment searches, but a later segment may still arrive
+                // after it: keep whichever repair arrives first.
+                let repaired = match (self.deflect_waiting(dp, to_beat, &mut s, &mut intervals), plain) {
+                    (Some(w), Some(p)) => Some(if w.arrival() < p.arrival() { w } else { p }),
+                    (w, p) => w.or(p),
+                };
                 tried.push(Tried { index: i, valid: false, deflected_cost: repaired.as_ref().map(|r| r.length), density: None });
                 repaired.map(|r| (r, Strategy::Deflected))
             };
