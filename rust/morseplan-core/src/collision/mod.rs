@@ -273,11 +273,14 @@ impl Checker {
             return result;
         }
         // Self-collision margins count only the joints between the two links (`pair_disp`).
-        let boxes = self.link_boxes(&s.poses);
+        // Piece links' world boxes, made when the first pair of piece links needs them (a robot
+        // of sphere links never does).
+        let mut boxes: Option<Vec<Aabb>> = None;
         for (p, &(a, b)) in robot.self_pairs.iter().enumerate() {
             let m = margins.map_or(0.0, |(mb, f)| mb.pair[p] * f);
             let c = match (&robot.links[a].spheres, &robot.links[b].spheres) {
                 (None, None) => {
+                    let boxes = boxes.get_or_insert_with(|| self.link_boxes(&s.poses));
                     if !boxes[a].loosened(m).intersects(&boxes[b]) {
                         continue;
                     }
