@@ -456,3 +456,18 @@ def test_pmpl_ranges_that_only_look_like_numbers_are_typed(tmp_path):
     robot.write_text(ROBOT.replace("-0.5:0.5", "-0.5-:0.5"))
     with pytest.raises(RobotError, match="two numbers"):
         mp.Robot.from_pmpl(str(robot))
+
+
+def test_a_failed_result_is_written_as_json_with_nulls(tmp_path):
+    """A failed run's metrics hold NaN (no arrival, no length): the JSON says null, as the
+    result format promises, instead of refusing to write (it raised ValueError)."""
+    import json
+
+    s = mp.Scene([0, 0], [10, 10], planar=True)
+    s.add_box("wall", [0.4, 10, 1], mp.pose([5, 5, 0]))
+    rm = mp.Roadmap.build(s, mp.Robot.planar_box([0.5, 0.5, 0.5]), samples=300, seed=1)
+    res = mp.RecoveryPlanner(rm, [1, 1, 0], [9, 9, 0]).plan(mp.MovingObstacles(s, []), "t2")
+    assert not res.success
+    res.to_json(tmp_path / "failed.json")
+    doc = json.loads((tmp_path / "failed.json").read_text())
+    assert doc["success"] is False and doc["metrics"]["arrival_time_s"] is None

@@ -27,11 +27,31 @@ TRACE_FORMAT = "morseplan.trace/1"
 def write_json_atomic(path: "str | os.PathLike[str]", doc: Dict[str, Any]) -> None:
     """Write JSON atomically (see morseplan._output for the rules); OutputError on failure."""
 
+    clean = _nulls_for_non_finite(doc)
+
     def write(tmp: str) -> None:
         with open(tmp, "w", encoding="utf-8") as fh:
-            json.dump(doc, fh, separators=(",", ":"), allow_nan=False, default=_jsonable)
+            json.dump(clean, fh, separators=(",", ":"), allow_nan=False, default=_jsonable)
 
     atomic_write(path, write, ".json")
+
+
+def _nulls_for_non_finite(x: Any) -> Any:
+    """The document with every NaN or infinite number as None (JSON has neither; the formats
+    write `null`, docs/result-format.md), numpy values as plain ones."""
+    if isinstance(x, dict):
+        return {k: _nulls_for_non_finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_nulls_for_non_finite(v) for v in x]
+    if isinstance(x, np.ndarray):
+        if x.dtype.kind in "iub" or (x.dtype.kind == "f" and bool(np.isfinite(x).all())):
+            return x.tolist()
+        return _nulls_for_non_finite(x.tolist())
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(float(x)) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
 
 
 def _jsonable(x: Any) -> Any:
