@@ -471,3 +471,22 @@ def test_a_failed_result_is_written_as_json_with_nulls(tmp_path):
     res.to_json(tmp_path / "failed.json")
     doc = json.loads((tmp_path / "failed.json").read_text())
     assert doc["success"] is False and doc["metrics"]["arrival_time_s"] is None
+
+
+def test_time_scales_no_plan_can_span_are_typed_errors(house, house_roadmap):
+    """Bodies or a robot at 1e308 (or 1e-300) units per second made the safe-interval lists
+    and unrolled trajectories grow without bound: an abort on a 4 GiB allocation, or a search
+    that never ended. Now a typed error naming what to change, before any search."""
+    from morseplan.errors import ConfigError, ObstacleError
+
+    planner = mp.RecoveryPlanner(house_roadmap, house.start, house.goal)
+    fast = mp.MovingObstacles.random(house_roadmap, 2, seed=1, speed=1e308, avoid=house.start)
+    with pytest.raises(ObstacleError, match="cycles"):
+        planner.plan(fast, "t2")
+    normal = mp.MovingObstacles.random(house_roadmap, 2, seed=1, avoid=house.start)
+    for kwargs in ({"speed": 1e308}, {"horizon": 1e308}):
+        with pytest.raises(ConfigError, match="time scales"):
+            planner.plan(normal, "replan", **kwargs)
+    with pytest.raises(ObstacleError, match="far faster than the robot"):
+        planner.plan(normal, "t2", speed=1e-300)
+    assert planner.plan(normal, "t2").success

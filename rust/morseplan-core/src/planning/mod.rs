@@ -28,6 +28,11 @@ use crate::graph::search::{Overlay, QueryGraph, SearchWs};
 /// callers and tests.
 pub const WAIT_BY_DEFAULT: bool = true;
 
+/// Departure steps a plan's horizon may hold (see `Problem::check_time_scales`).
+pub const MAX_TIME_STEPS: f64 = 1e8;
+/// Cycles of one body a plan's horizon may hold.
+pub const MAX_BODY_CYCLES: f64 = 1e6;
+
 /// Configurations per path on which T1 estimates traffic density.
 pub const TRAFFIC_SAMPLES: usize = 400;
 
@@ -263,6 +268,43 @@ impl<'a> Problem<'a> {
         self.invalid_segment(nodes, t0, s).is_none()
     }
 
+    /// Refuse time scales no plan can span: the horizon must be finite and hold at most
+    /// `MAX_TIME_STEPS` departure steps and `MAX_BODY_CYCLES` cycles of any body. A robot or a
+    /// body at 1e-300 or 1e308 units per second would otherwise make the safe-interval lists
+    /// and the unrolled trajectories grow without bound (an abort on a 4 GiB allocation, or
+    /// a search that never ends).
+    pub(crate) fn check_time_scales(&self) -> Result<()> {
+        let (horizon, step) = (self.horizon(), self.wait_step());
+        let robot_field = if self.params.horizon.is_some() { "horizon" } else if self.params.wait_step.is_some() { "wait_step" } else { "speed" };
+        let robot_value = short_number(match robot_field {
+            "horizon" => horizon,
+            "wait_step" => step,
+            _ => self.params.speed,
+        });
+        if !(horizon.is_finite() && step.is_finite() && step > 0.0) {
+            return Err(CoreError::config(robot_field, robot_value, format!("gives a planning horizon of {horizon:.3e} s with departures {step:.3e} s apart: both must be finite")));
+        }
+        if horizon / step > MAX_TIME_STEPS {
+            return Err(CoreError::config(
+                robot_field,
+                robot_value,
+                format!("gives a planning horizon of {horizon:.3e} s in departure steps of {step:.3e} s: {:.3e} steps, above the limit of {MAX_TIME_STEPS:.0e} (the robot's and the bodies' time scales are too far apart: bring the speeds closer, or give horizon / wait_step)", horizon / step),
+            ));
+        }
+        for b in &self.obstacles.bodies {
+            let span = b.traj.times.last().unwrap() - b.traj.times[0];
+            let repeats = b.traj.repeat != crate::spacetime::trajectory::Repeat::Hold;
+            if repeats && span > 0.0 && horizon / span > MAX_BODY_CYCLES {
+                return Err(CoreError::obstacle(
+                    format!("obstacles['{}'].times", b.name),
+                    format!("{span:.3e} s"),
+                    format!("one trajectory takes {span:.3e} s: the planning horizon of {horizon:.3e} s would hold {:.3e} of its cycles, above the limit of {MAX_BODY_CYCLES:.0e} (the body is far faster than the robot: bring the speeds closer)", horizon / span),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// How far ahead waiting planners plan: three times the static shortest path's duration
     /// plus two of the longest body cycles (a robot that must let a crowd pass waits at most
     /// about one cycle of each body), unless given.
@@ -315,6 +357,11 @@ impl<'a> Problem<'a> {
         }
         p
     }
+}
+
+/// A number as a user reads it: plain when moderate, in exponent form when huge or tiny.
+fn short_number(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) { format!("{x:.3e}") } else { format!("{x}") }
 }
 
 /// Maximum deflected distance (paper, eq. 4): over the deflected path's configurations b (at

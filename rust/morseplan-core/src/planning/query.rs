@@ -42,6 +42,7 @@ impl Query {
         // diverse-path generation left behind.
         let to_goal = (!self.to_goal.is_empty() && planner != Planner::Replan).then_some(&self.to_goal[..]);
         let problem = Problem { rm, ov: &self.ov, obstacles, params, to_goal, expanded: Default::default() };
+        problem.check_time_scales()?;
         let mut ws = SearchWs::default();
         let t0 = Instant::now();
         let plan = match (&self.no_path, planner) {
