@@ -13,6 +13,7 @@
 //! wrong; nothing half-read is ever returned. Writes go to a temporary file in the target's
 //! folder, renamed into place.
 
+use rayon::prelude::*;
 use super::fingerprint::dof_code;
 use super::hash::xxh64;
 use crate::collision::{Checker, ValidationMode, World};
@@ -702,7 +703,34 @@ pub fn decode(bytes: &[u8], source: &str, world: Arc<World>, robot: Arc<RobotMod
     check_components(&cx, num_components, &component, source)?;
     let topology = topology.map(|t| Topology::from_parts(n, t));
     let checker = Arc::new(Checker::new(world, robot, space).with_mode(params.validation));
+    check_contents(&cx, &checker, source)?;
     Ok((Roadmap { checker, complex: cx, topology, stats, params }, meta))
+}
+
+/// What the checksums cannot vouch for, since anyone can recompute them: every vertex inside
+/// the bounds and free in this scene, and every edge as long as the distance between its ends
+/// (the planners trust both). Parallel: a few ms for 10,000 vertices of a planar robot, tens
+/// for a 14-DOF one. Whether each edge's motion is free is not re-checked (that is the build's
+/// cost): a roadmap file vouches for its edges, as docs/formats.md says.
+fn check_contents(cx: &Complex, checker: &Checker, source: &str) -> Result<()> {
+    let space = &cx.space;
+    let bad_vertex = (0..cx.num_vertices()).into_par_iter().find_first(|&i| space.check_config("vertex", cx.vertex(i)).is_err());
+    if let Some(i) = bad_vertex {
+        return Err(corrupted(source, format!("vertex {i} lies outside the configuration space's bounds")));
+    }
+    let colliding = (0..cx.num_vertices()).into_par_iter().map_init(|| checker.scratch(), |s, i| (i, checker.is_valid(cx.vertex(i), s))).find_first(|&(_, ok)| !ok);
+    if let Some((i, _)) = colliding {
+        return Err(corrupted(source, format!("vertex {i} is in collision in this scene")));
+    }
+    let wrong = cx.edges.par_iter().zip(cx.edge_len.par_iter()).position_first(|(&(u, v), &len)| {
+        let d = space.distance(cx.vertex(u as usize), cx.vertex(v as usize));
+        (len - d).abs() > 1e-9 * (1.0 + d)
+    });
+    if let Some(e) = wrong {
+        let (u, v) = cx.edges[e];
+        return Err(corrupted(source, format!("edge ({u}, {v}) has length {} but its ends are {} apart", cx.edge_len[e], space.distance(cx.vertex(u as usize), cx.vertex(v as usize)))));
+    }
+    Ok(())
 }
 
 /// Read a roadmap file for `world` and `robot` (see `decode`).
@@ -767,6 +795,27 @@ mod tests {
                 assert!(e.to_string().contains(words), "'{e}' does not say '{words}'");
             }
         }
+    }
+
+    #[test]
+    fn contents_the_checksums_cannot_vouch_for_are_checked() {
+        let rm = small_roadmap(false);
+        assert!(check_contents(&rm.complex, &rm.checker, "ok.mpmap").is_ok());
+        // A shortcut: an edge claiming to be shorter than its ends are apart.
+        let mut bad = small_roadmap(false);
+        bad.complex.edge_len[0] *= 1e-9;
+        let e = check_contents(&bad.complex, &rm.checker, "short.mpmap").unwrap_err();
+        assert!(e.to_string().contains("has length"), "{e}");
+        // A vertex moved into a wall, and one moved out of the bounds.
+        let mut s = rm.checker.scratch();
+        let dof = rm.complex.space.dof();
+        let inside = (0..1000).map(|k| vec![k as f64 * 0.01, 2.5, 0.0]).find(|q| q.len() == dof && !rm.checker.is_valid(q, &mut s)).expect("a colliding configuration");
+        let mut bad = small_roadmap(false);
+        bad.complex.vertices[..dof].copy_from_slice(&inside);
+        assert!(check_contents(&bad.complex, &rm.checker, "wall.mpmap").unwrap_err().to_string().contains("in collision"));
+        let mut bad = small_roadmap(false);
+        bad.complex.vertices[0] = 1e6;
+        assert!(check_contents(&bad.complex, &rm.checker, "far.mpmap").unwrap_err().to_string().contains("outside"));
     }
 
     #[test]
