@@ -490,3 +490,13 @@ def test_time_scales_no_plan_can_span_are_typed_errors(house, house_roadmap):
     with pytest.raises(ObstacleError, match="far faster than the robot"):
         planner.plan(normal, "t2", speed=1e-300)
     assert planner.plan(normal, "t2").success
+
+
+def test_a_sphere_cover_budget_is_bounded():
+    """The cover's grids are sized from max_spheres: 2**63 aborted the process on its allocation."""
+    from morseplan.errors import RobotError
+
+    box = mp.Robot.planar_box([0.1, 0.1, 0.1])
+    with pytest.raises(RobotError, match="max_spheres"):
+        box.spherized(1e-6, max_spheres=2**63)
+    assert box.spherized(0.02).approximation["spheres"] >= 1

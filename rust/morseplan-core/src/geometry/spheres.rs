@@ -372,6 +372,8 @@ pub fn point_segment_distance_sq(p: &V3, a: &V3, b: &V3) -> f64 {
     (a + ab * t - p).norm_squared()
 }
 
+/// The most spheres a link's cover may have.
+pub const MAX_COVER_SPHERES: usize = 100_000;
 
 /// A conservative sphere cover of some solid pieces (a link's): spheres whose union contains
 /// every piece, each reaching at most about `tolerance` beyond the geometry. Returns the spheres
@@ -386,6 +388,10 @@ pub fn point_segment_distance_sq(p: &V3, a: &V3, b: &V3) -> f64 {
 /// distance to the solid past it.
 pub fn cover(pieces: &[Piece], tolerance: f64, max_spheres: usize) -> crate::error::Result<(Vec<(V3, f64)>, f64)> {
     crate::error::require_positive("tolerance", tolerance)?;
+    if max_spheres == 0 || max_spheres > MAX_COVER_SPHERES {
+        // The grids are sized from this budget: 2**63 spheres aborted on its allocation.
+        return Err(crate::error::CoreError::robot("max_spheres", max_spheres, format!("must be between 1 and {MAX_COVER_SPHERES} (a cover of more spheres is slower than the link's own geometry)")));
+    }
     let mut out = Vec::new();
     let mut excess = 0.0f64;
     for p in pieces {
