@@ -456,3 +456,27 @@ def test_pmpl_ranges_that_only_look_like_numbers_are_typed(tmp_path):
     robot.write_text(ROBOT.replace("-0.5:0.5", "-0.5-:0.5"))
     with pytest.raises(RobotError, match="two numbers"):
         mp.Robot.from_pmpl(str(robot))
+
+
+# ----------------------------------------------------------------------------- second hostile round
+
+
+@pytest.mark.parametrize("changes, field", [
+    (dict(query={"start": [1, "x", 0], "goal": [9, 9, 0]}), "query.start[1]"),
+    (dict(query={"start": [1, 1, 0], "goal": "abc"}), "query.goal"),
+    (dict(query={"start": [1, 1, [1, 2]], "goal": [9, 9, 0]}), "query.start[2]"),
+    (dict(query={"start": [1, 1], "goal": [9, 9, 0]}), "query.start"),
+    (dict(defaults="x"), "defaults"),
+    (dict(defaults=[1, 2]), "defaults"),
+    (dict(defaults={"samples": "x"}), "defaults.samples"),
+    (dict(defaults={"samples": 2.5}), "defaults.samples"),
+    (dict(defaults={"obstacle_range": 3}), "defaults.obstacle_range"),
+    (dict(defaults={"obstacle_range": [1]}), "defaults.obstacle_range"),
+    (dict(defaults={"obstacle_range": [5, 2]}), "defaults.obstacle_range[1]"),
+])
+def test_scene_file_query_and_defaults_are_typed(tmp_path, changes, field):
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(_scene_doc(**changes)))
+    with pytest.raises(SceneError) as e:
+        mp.scenes.from_file(str(path))
+    assert e.value.field == field, str(e.value)

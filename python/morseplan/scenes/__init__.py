@@ -77,16 +77,24 @@ def from_file(path: str, name: Optional[str] = None, **override) -> BuiltinScene
     q = doc.get("query")
     if not isinstance(q, dict) or "start" not in q or "goal" not in q:
         raise field_error(SceneError, "query", q, f"{path}: a scene file used as a problem needs a query with a start and a goal")
-    dflt = doc.get("defaults", {})
+    dflt = scenefile._obj(doc.get("defaults", {}), "defaults")
+    start = scenefile._vec(q["start"], robot.dof, "query.start")
+    goal = scenefile._vec(q["goal"], robot.dof, "query.goal")
+    samples = scenefile._int(dflt.get("samples", 10_000), "defaults.samples", 1, 2**64 - 1)
+    rng = scenefile._list(dflt.get("obstacle_range", [2, 10]), "defaults.obstacle_range")
+    if len(rng) != 2:
+        raise field_error(SceneError, "defaults.obstacle_range", rng, "must be two integers [lowest, highest]")
+    lo = scenefile._int(rng[0], "defaults.obstacle_range[0]", 0, 10**6)
+    hi = scenefile._int(rng[1], "defaults.obstacle_range[1]", lo, 10**6)
     body, bounds = scenefile.moving_obstacles_from_dict(doc.get("moving_obstacles"))
     b = BuiltinScene(
         name=name or scene.name,
         scene=scene,
         robot=robot,
-        start=np.asarray(q["start"], dtype=np.float64),
-        goal=np.asarray(q["goal"], dtype=np.float64),
-        samples=int(dflt.get("samples", 10_000)),
-        obstacle_range=tuple(dflt.get("obstacle_range", (2, 10))),
+        start=start,
+        goal=goal,
+        samples=samples,
+        obstacle_range=(lo, hi),
         description=str(doc.get("description", "")),
         obstacle_robot=body,
         obstacle_bounds=bounds,
