@@ -480,3 +480,101 @@ def test_scene_file_query_and_defaults_are_typed(tmp_path, changes, field):
     with pytest.raises(SceneError) as e:
         mp.scenes.from_file(str(path))
     assert e.value.field == field, str(e.value)
+
+
+def _plane():
+    s = mp.Scene([0, 0], [10, 10], planar=True)
+    s.add_box("b", [2, 2, 1], mp.pose([5, 5, 0]))
+    return s
+
+
+def test_meshes_shapes_and_poses_are_checked_when_added():
+    s = _plane()
+    with pytest.raises(SceneError) as e:
+        s.add_mesh("m", (np.zeros(9), np.array([0, 1, 2])))
+    assert e.value.field == "obstacle 'm'.mesh.vertices"
+    with pytest.raises(SceneError) as e:
+        s.add_mesh("m", (np.eye(3), np.array([0, 1, 2])))
+    assert e.value.field == "obstacle 'm'.mesh.faces"
+    with pytest.raises(SceneError, match="whole numbers"):
+        s.add_mesh("m", (np.eye(3), np.array([[0, 1, 2.5]])))
+    s.add_mesh("ok", (np.eye(3), np.array([[0.0, 1.0, 2.0]])))  # whole floats are indices
+    with pytest.raises(SceneError) as e:
+        s.add_shape("x", 42)
+    assert e.value.field == "obstacle 'x'.shape"
+    p = np.eye(4)
+    p[3, 0] = 5
+    with pytest.raises(SceneError, match=r"last row"):
+        s.add_box("c", [1, 1, 1], p)
+    with pytest.raises(RobotError, match=r"last row"):
+        mp.Robot("r", "planar", [mp.Link("a", [mp.Placed(mp.Box((1, 1, 1)))])], base_pose=p)
+
+
+def test_moving_bodies_are_checked():
+    s = _plane()
+    r = mp.Robot.planar_box([0.5, 0.5, 0.5])
+    with pytest.raises(ObstacleError) as e:
+        mp.MovingObstacles(s, [mp.MovingBody("o", "notarobot", [[1, 8, 0]], [0])])
+    assert e.value.field == "obstacle 'o'.robot"
+    with pytest.raises(ObstacleError) as e:
+        mp.MovingObstacles(s, [mp.MovingBody("o", r, np.zeros((2, 3, 1)), [0, 1])])
+    assert e.value.field == "obstacle 'o'.waypoints"
+
+
+@pytest.mark.parametrize("pairs, field", [
+    ([(0, -1)], "ignore_pairs[0][1]"),
+    ([("a", "b")], "ignore_pairs[0][0]"),
+    ([(0, 7)], "ignore_pairs[0][1]"),
+    ([(0,)], "ignore_pairs[0]"),
+])
+def test_robot_ignore_pairs_are_link_indices_in_range(pairs, field):
+    links = [mp.Link("a", [mp.Placed(mp.Box((1, 1, 1)))]), mp.Link("b", [mp.Placed(mp.Box((1, 1, 1)))])]
+    with pytest.raises(RobotError) as e:
+        mp.Robot("x", "planar", links, ignore_pairs=pairs)
+    assert e.value.field == field, str(e.value)
+    assert mp.Robot("x", "planar", links, ignore_pairs=[(0, 1)]).ignore_pairs == [(0, 1)]
+
+
+def test_spherized_arguments_and_nan_link_poses_are_typed():
+    r = mp.Robot.planar_box([0.5, 0.5, 0.5])
+    with pytest.raises(RobotError) as e:
+        r.spherized("a")
+    assert e.value.field == "tolerance"
+    with pytest.raises(RobotError) as e:
+        r.spherized(0.01, max_spheres=-1)
+    assert e.value.field == "max_spheres"
+    with pytest.raises(QueryError) as e:
+        r.link_poses([np.nan, 0, 0])
+    assert e.value.field == "q"
+
+
+URDF_OK = ('<?xml version="1.0"?><robot name="r"><link name="a"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>'
+           '<link name="b"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link><joint name="j" type="revolute">'
+           '<parent link="a"/><child link="b"/><origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+
+
+def test_urdf_files_are_parsed_strictly(tmp_path):
+    ok = tmp_path / "ok.urdf"
+    ok.write_text(URDF_OK)
+    assert mp.Robot.from_urdf(str(ok)).dof == 1
+    bad = tmp_path / "truncated.urdf"
+    bad.write_text(URDF_OK[:120])
+    with pytest.raises(RobotError, match="malformed XML"):
+        mp.Robot.from_urdf(str(bad))
+    xacro = tmp_path / "x.urdf"
+    xacro.write_text('<?xml version="1.0"?><robot name="r" xmlns:xacro="http://www.ros.org/wiki/xacro"><xacro:include filename="foo.xacro"/>'
+                     '<link name="a"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link></robot>')
+    with pytest.raises(RobotError, match="run xacro"):
+        mp.Robot.from_urdf(str(xacro))
+    xacro.write_text(URDF_OK.replace('<link name="a">', '<xacro:property name="x" value="1"/><link name="a">'))
+    with pytest.raises(RobotError, match="run xacro"):
+        mp.Robot.from_urdf(str(xacro))
+    xacro.write_text(URDF_OK.replace('size="0.1 0.1 0.1"', 'size="${x} 1 1"', 1))
+    with pytest.raises(RobotError, match="run xacro"):
+        mp.Robot.from_urdf(str(xacro))
+    (tmp_path / "tri.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    scaled = tmp_path / "scaled.urdf"
+    scaled.write_text(URDF_OK.replace('<box size="0.1 0.1 0.1"/>', '<mesh filename="tri.obj" scale="1 2"/>', 1))
+    with pytest.raises(RobotError) as e:
+        mp.Robot.from_urdf(str(scaled))
+    assert e.value.field == "urdf link 'a'.mesh.scale"

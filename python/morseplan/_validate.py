@@ -57,6 +57,8 @@ def as_bool(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> bo
 
 def as_vector(name: str, q: npt.ArrayLike, n: Optional[int] = None, cls: Type[MorseplanError] = QueryError) -> List[float]:
     """A flat list of floats (of length n when given)."""
+    if q is None or isinstance(q, (str, bytes)):
+        raise field_error(cls, name, q, "must be a sequence of numbers")
     try:
         arr = np.asarray(q, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError, OverflowError):
@@ -64,6 +66,19 @@ def as_vector(name: str, q: npt.ArrayLike, n: Optional[int] = None, cls: Type[Mo
     if n is not None and arr.shape[0] != n:
         raise field_error(cls, name, arr.tolist(), f"has {arr.shape[0]} values but {n} are needed")
     return [float(x) for x in arr]
+
+
+def as_path(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> str:
+    """A file path given as a str or an os.PathLike of str (5, None, bytes refused)."""
+    import os
+
+    if isinstance(v, os.PathLike):
+        v = os.fspath(v)
+    if not isinstance(v, str):
+        raise field_error(cls, name, v, "must be a file path (a str or os.PathLike)")
+    if not v:
+        raise field_error(cls, name, v, "must be a file path, not an empty string")
+    return v
 
 
 def check_name(kind: str, name: Any, field: str, cls: Type[MorseplanError]) -> str:

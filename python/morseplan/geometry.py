@@ -44,6 +44,8 @@ def as_pose(p: object, what: str = "pose", cls: Type[MorseplanError] = SceneErro
         raise field_error(cls, what, p, "a pose must be a 4x4 matrix of numbers") from None
     if m.shape != (4, 4):
         raise field_error(cls, what, m.shape, "a pose must be a 4x4 homogeneous matrix")
+    if not np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
+        raise field_error(cls, what, m[3].tolist(), "the last row of a homogeneous pose must be [0, 0, 0, 1]")
     return np.ascontiguousarray(m)
 
 
@@ -111,10 +113,40 @@ def primitive_args(shape: Shape) -> tuple[str, list[float]]:
     raise TypeError(f"not a primitive: {shape!r}")
 
 
-def mesh_arrays(shape: Mesh) -> tuple[np.ndarray, np.ndarray]:
-    v = np.ascontiguousarray(shape.vertices, dtype=np.float64)
-    f = np.ascontiguousarray(shape.faces, dtype=np.int64)
-    return v, f
+def check_mesh(vertices: object, faces: object, what: str, cls: Type[MorseplanError] = SceneError) -> Mesh:
+    """A Mesh of (n, 3) float vertices and (m, 3) integer faces, or `cls` naming `what`: flat
+    arrays and faces that are not whole numbers (2.5) are refused, never reshaped or truncated."""
+    try:
+        v = np.asarray(vertices, dtype=np.float64)
+        f_in = np.asarray(faces)
+        if f_in.dtype.kind in "fc" or f_in.dtype == object:
+            f_float = np.asarray(f_in, dtype=np.float64)
+            if f_float.size and not (np.all(np.isfinite(f_float)) and np.all(f_float == np.round(f_float))):
+                raise field_error(cls, f"{what}.faces", "non-integer indices", "face indices must be whole numbers")
+            if f_float.size and np.max(np.abs(f_float)) >= 2.0**63:
+                raise field_error(cls, f"{what}.faces", "huge indices", "face index beyond a 64-bit integer")
+        f = np.asarray(f_in, dtype=np.int64)
+    except (TypeError, ValueError, OverflowError) as e:
+        if isinstance(e, MorseplanError):
+            raise
+        raise field_error(cls, what, "(vertices, faces)", "vertices must be numbers and faces integers") from None
+    if v.ndim != 2 or v.shape[1] != 3:
+        raise field_error(cls, f"{what}.vertices", v.shape, "vertices must be an (n, 3) array")
+    if f.ndim != 2 or f.shape[1] != 3:
+        raise field_error(cls, f"{what}.faces", f.shape, "faces must be an (m, 3) array of vertex indices")
+    return Mesh(v, f)
+
+
+def mesh_arrays(shape: Mesh, what: str = "mesh", cls: Type[MorseplanError] = SceneError) -> tuple[np.ndarray, np.ndarray]:
+    m = check_mesh(shape.vertices, shape.faces, what, cls)
+    return np.ascontiguousarray(m.vertices), np.ascontiguousarray(m.faces)
+
+
+def check_shape(shape: object, what: str, cls: Type[MorseplanError] = SceneError) -> Shape:
+    """`shape` when it is a morseplan shape (Box, Sphere, Cylinder, Capsule, Mesh), else `cls`."""
+    if not isinstance(shape, (Box, Sphere, Cylinder, Capsule, Mesh)):
+        raise field_error(cls, what, shape, "must be a shape (Box, Sphere, Cylinder, Capsule or Mesh)")
+    return shape
 
 
 def to_trimesh(shape: Shape) -> Any:

@@ -49,11 +49,18 @@ class MovingObstacles:
         if _core_obj is None:
             spec = []
             for b in self.bodies:
+                if not isinstance(b.robot, Robot):
+                    raise field_error(ObstacleError, f"obstacle '{b.name}'.robot", b.robot, "must be a morseplan Robot")
                 try:
                     w = np.ascontiguousarray(np.atleast_2d(np.asarray(b.waypoints, dtype=np.float64)))
-                    times = [float(t) for t in np.asarray(b.times, dtype=np.float64).reshape(-1)]
+                    t_arr = np.asarray(b.times, dtype=np.float64)
                 except (TypeError, ValueError, OverflowError):
                     raise field_error(ObstacleError, f"obstacle '{b.name}'.waypoints/times", (b.waypoints, b.times), "must be numbers") from None
+                if w.ndim != 2:
+                    raise field_error(ObstacleError, f"obstacle '{b.name}'.waypoints", w.shape, "must be a list of configurations (a 2-D array: waypoints x DOF)")
+                if t_arr.ndim > 1:
+                    raise field_error(ObstacleError, f"obstacle '{b.name}'.times", t_arr.shape, "must be a flat list of times")
+                times = [float(t) for t in t_arr.reshape(-1)]
                 spec.append((b.name, b.robot.core(), w, times, b.repeat))
             _core_obj = _core.ObstaclesCore.from_waypoints(scene.core(), spec)
         self._core = _core_obj
@@ -86,6 +93,8 @@ class MovingObstacles:
         prm_n = as_int("prm_samples", prm_samples, lo=1, cls=ObstacleError)
         speed_ = as_float("speed", speed, cls=ObstacleError)
         body = body or roadmap.robot
+        if not isinstance(body, Robot):
+            raise field_error(ObstacleError, "body", body, "must be a morseplan Robot")
         prm = roadmap._core if body is roadmap.robot and bounds is None else None
         avoid_q = None if avoid is None else as_vector("avoid", avoid, cls=QueryError)
         world = roadmap.scene if bounds is None else roadmap.scene.with_bounds(*bounds)

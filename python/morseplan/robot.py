@@ -15,8 +15,8 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core, pmpl
-from ._validate import as_int, as_vector, check_name
-from .errors import RobotError, field_error
+from ._validate import as_float, as_int, as_path, as_vector, check_name
+from .errors import QueryError, RobotError, field_error
 from .geometry import Box, Cylinder, Mesh, Placed, Sphere, as_pose, mesh_arrays, primitive_args, to_trimesh
 
 #: Base kinds and their DOF (canonical names; the core also accepts the aliases in
@@ -65,7 +65,7 @@ class Robot:
         self.base_pose = as_pose(base_pose, "base_pose", RobotError)
         self.links = list(links)
         self.joints = list(joints)
-        self.ignore_pairs: List[Tuple[int, int]] = [(int(p[0]), int(p[1])) for p in ignore_pairs]
+        self.ignore_pairs: List[Tuple[int, int]] = _index_pairs(ignore_pairs, len(self.links))
         for j in self.joints:
             j.type = check_name("joint", j.type, f"joint '{j.name}'.type", RobotError)
         self._core: Optional[_core.RobotCore] = None
@@ -120,7 +120,10 @@ class Robot:
 
     def link_poses(self, q: npt.ArrayLike) -> np.ndarray:
         """World pose (4x4) of every link at configuration q."""
-        return np.array(self.core().link_poses(as_vector("q", q, self.dof)))
+        qv = as_vector("q", q, self.dof)
+        if not all(math.isfinite(x) for x in qv):
+            raise field_error(QueryError, "q", qv, "must be finite numbers")
+        return np.array(self.core().link_poses(qv))
 
     def link_meshes(self) -> List[List[Any]]:
         """Triangle meshes of each link's geometry, in the link frame."""
@@ -154,7 +157,8 @@ class Robot:
         geometry (anything that misses it misses the link) and reaches at most about
         ``tolerance`` (scene units) past it; ``approximation`` reports the bound actually
         reached and the sphere count. Links that are spheres already are kept as they are."""
-        tol = float(tolerance)
+        tol = as_float("tolerance", tolerance, cls=RobotError)
+        max_n = as_int("max_spheres", max_spheres, lo=1, cls=RobotError)
         links = []
         worst = 0.0
         count = 0
@@ -163,7 +167,7 @@ class Robot:
             if not link.geometry:
                 links.append(Link(link.name, []))
                 continue
-            centres, radii, excess = core.sphere_cover(k, tol, int(max_spheres))
+            centres, radii, excess = core.sphere_cover(k, tol, max_n)
             worst = max(worst, float(excess))
             count += len(radii)
             links.append(Link(link.name, [Placed(Sphere(float(r)), _translation(c)) for c, r in zip(np.asarray(centres), radii)]))
@@ -205,7 +209,7 @@ class Robot:
     @classmethod
     def from_pmpl(cls, robot_path: Union[str, os.PathLike[str]]) -> Robot:
         """Import a PMPL ``.robot`` file (rigid planar/volumetric bodies and revolute chains)."""
-        data = pmpl.read_robot(os.fspath(robot_path))
+        data = pmpl.read_robot(as_path("robot", robot_path, RobotError))
         name = os.path.splitext(os.path.basename(data.path))[0]
         roots = [i for i, b in enumerate(data.bodies) if b.kind != "joint"]
         if len(roots) != 1:
@@ -228,9 +232,11 @@ class Robot:
         axis; ``mimic`` joints follow the joint they name and add no DOF. ``srdf``: a MoveIt SRDF
         whose ``disable_collisions`` pairs are excluded from self-collision checks (added to
         ``ignore_pairs``)."""
-        path = os.fspath(path)
+        path = as_path("urdf", path, RobotError)
+        srdf = None if srdf is None else as_path("srdf", srdf, RobotError)
         if not os.path.isfile(path):
             raise field_error(RobotError, "urdf", path, "file not found")
+        _check_urdf_xml(path)
         try:
             import yourdfpy
 
@@ -290,7 +296,7 @@ class Robot:
             joints.append(Joint(j.name, index[j.parent], index[j.child], jtype, origin, axis, lower, upper, mimic=mimic))
         # Keep the URDF's joint order for DOFs, but parents must be placed before children:
         # the core sorts the tree itself.
-        pairs = list(ignore_pairs) + (read_srdf_disabled_pairs(os.fspath(srdf)) if srdf is not None else [])
+        pairs = list(ignore_pairs) + (read_srdf_disabled_pairs(srdf) if srdf is not None else [])
         ignore = []
         for a, b in pairs:
             if a not in index or b not in index:
@@ -298,6 +304,60 @@ class Robot:
                 raise field_error(RobotError, "srdf" if srdf is not None and (a, b) not in ignore_pairs else "ignore_pairs", (a, b), f"names a link that the URDF does not have: {unknown!r}")
             ignore.append((index[a], index[b]))
         return cls(model.name or os.path.basename(path), "fixed", links, joints, base_pose=base_pose, ignore_pairs=ignore)
+
+
+def _index_pairs(pairs: object, n_links: int) -> List[Tuple[int, int]]:
+    """ignore_pairs as (link index, link index) pairs, each index in [0, n_links) (RobotError
+    otherwise: link names are for Robot.from_urdf)."""
+    try:
+        items = list(pairs)  # type: ignore[call-overload]
+    except TypeError:
+        raise field_error(RobotError, "ignore_pairs", pairs, "must be a sequence of (link index, link index) pairs") from None
+    out = []
+    for k, p in enumerate(items):
+        try:
+            a, b = p
+        except (TypeError, ValueError):
+            raise field_error(RobotError, f"ignore_pairs[{k}]", p, "must be a pair of link indices") from None
+        idx = []
+        for i, x in enumerate((a, b)):
+            if isinstance(x, str):
+                raise field_error(RobotError, f"ignore_pairs[{k}][{i}]", x, "must be a link index (an integer); link names are taken by Robot.from_urdf")
+            idx.append(as_int(f"ignore_pairs[{k}][{i}]", x, lo=0, hi=max(n_links - 1, 0), cls=RobotError))
+            if n_links == 0:
+                raise field_error(RobotError, f"ignore_pairs[{k}][{i}]", x, "the robot has no links")
+        out.append((idx[0], idx[1]))
+    return out
+
+
+#: The xacro XML namespace (an unexpanded .urdf.xacro file).
+XACRO_NS = "http://www.ros.org/wiki/xacro"
+
+
+def _check_urdf_xml(path: str) -> None:
+    """Parse the URDF strictly first (yourdfpy's parser recovers from a truncated file and loads
+    what is left): RobotError for malformed XML and for leftover xacro elements."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+        root = ET.fromstring(data)
+    except ET.ParseError as e:
+        if b"<xacro:" in data:  # an undeclared xacro prefix is a parse error ("unbound prefix")
+            raise field_error(RobotError, "urdf", path, f"has unexpanded xacro elements (<xacro:...>, {e}): run xacro on it first (xacro FILE.urdf.xacro > FILE.urdf)") from None
+        raise field_error(RobotError, "urdf", path, f"malformed XML: {e}") from None
+    except OSError as e:
+        raise field_error(RobotError, "urdf", path, f"could not be read: {e.strerror or e}") from None
+    if root.tag != "robot":
+        raise field_error(RobotError, "urdf", path, f"the root element is <{root.tag}>, not <robot>")
+    for el in root.iter():
+        tag = el.tag if isinstance(el.tag, str) else ""
+        if tag.startswith("{" + XACRO_NS + "}") or tag.startswith("xacro:") or any(k.startswith("{" + XACRO_NS + "}") for k in el.attrib):
+            name = tag.split("}", 1)[-1]
+            raise field_error(RobotError, "urdf", path, f"has unexpanded xacro elements (<xacro:{name}>): run xacro on it first (xacro FILE.urdf.xacro > FILE.urdf)")
+    if any("${" in v for el in root.iter() for v in el.attrib.values()):
+        raise field_error(RobotError, "urdf", path, "has unexpanded xacro expressions (${...}): run xacro on it first (xacro FILE.urdf.xacro > FILE.urdf)")
 
 
 def _translation(c: np.ndarray) -> np.ndarray:
@@ -349,6 +409,12 @@ def _urdf_geometry(link: object, base_dir: str, path: str) -> List[Placed]:
             mesh = pmpl.read_mesh(full, RobotError)
             scale = g.mesh.scale
             if scale is not None:
-                mesh = Mesh(mesh.vertices * np.broadcast_to(np.asarray(scale, dtype=np.float64), (3,)), mesh.faces)
+                try:
+                    sc = np.asarray(scale, dtype=np.float64).reshape(-1)
+                except (TypeError, ValueError):
+                    sc = np.zeros(0)
+                if sc.shape not in ((1,), (3,)) or not np.all(np.isfinite(sc)):
+                    raise field_error(RobotError, f"urdf link '{getattr(link, 'name', '?')}'.mesh.scale", scale, "must be 3 numbers (or 1)")
+                mesh = Mesh(mesh.vertices * np.broadcast_to(sc, (3,)), mesh.faces)
             out.append(Placed(mesh, origin))
     return out

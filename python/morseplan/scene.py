@@ -12,7 +12,7 @@ import numpy.typing as npt
 from . import _core, pmpl
 from ._validate import as_bool, as_float, as_vector
 from .errors import SceneError, field_error
-from .geometry import Box, Cylinder, Mesh, Placed, Shape, Sphere, as_pose, mesh_arrays, primitive_args, to_trimesh
+from .geometry import Box, Cylinder, Mesh, Placed, Shape, Sphere, as_pose, check_mesh, check_shape, mesh_arrays, primitive_args, to_trimesh
 
 
 @dataclass(eq=False)
@@ -38,12 +38,9 @@ MeshLike = Union[Mesh, Any, Tuple[npt.ArrayLike, npt.ArrayLike]]
 
 def _as_mesh(mesh: MeshLike, what: str) -> Mesh:
     if isinstance(mesh, Mesh):
-        return mesh
+        return check_mesh(mesh.vertices, mesh.faces, what)
     if isinstance(mesh, tuple) and len(mesh) == 2:
-        try:
-            return Mesh(np.asarray(mesh[0], dtype=np.float64), np.asarray(mesh[1], dtype=np.int64))
-        except (TypeError, ValueError, OverflowError):
-            raise field_error(SceneError, what, "(vertices, faces)", "vertices must be numbers and faces integers") from None
+        return check_mesh(mesh[0], mesh[1], what)
     if hasattr(mesh, "vertices") and hasattr(mesh, "faces"):
         return Mesh.from_trimesh(mesh)
     raise field_error(SceneError, what, type(mesh).__name__, "expected a trimesh.Trimesh, a morseplan Mesh or (vertices, faces)")
@@ -80,6 +77,9 @@ class Scene:
         return obstacle
 
     def add_shape(self, name: str, shape: Shape, pose: object = None) -> Obstacle:
+        shape = check_shape(shape, f"obstacle '{name}'.shape")
+        if isinstance(shape, Mesh):
+            shape = check_mesh(shape.vertices, shape.faces, f"obstacle '{name}'.mesh")
         return self.add(Obstacle(name, [Placed(shape)], as_pose(pose, f"obstacle '{name}'.pose")))
 
     def add_box(self, name: str, size: npt.ArrayLike, pose: object = None) -> Obstacle:
@@ -132,10 +132,10 @@ class Scene:
     @staticmethod
     def _add_one(builder: "_core.SceneBuilder", name: str, shape: Shape, pose: np.ndarray) -> None:
         if isinstance(shape, Mesh):
-            v, f = mesh_arrays(shape)
+            v, f = mesh_arrays(shape, f"obstacle '{name}'.mesh")
             builder.add_mesh(name, v, f, np.ascontiguousarray(pose))
         else:
-            kind, dims = primitive_args(shape)
+            kind, dims = primitive_args(check_shape(shape, f"obstacle '{name}'.shape"))
             builder.add_primitive(name, kind, dims, np.ascontiguousarray(pose))
 
     # -- reporting
