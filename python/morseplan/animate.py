@@ -12,15 +12,24 @@ from __future__ import annotations
 import os
 import time
 from dataclasses import dataclass
-from typing import Callable, List, Optional, Sequence
+from typing import Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from ._output import atomic_write
+from ._validate import as_float, as_int, as_opt_int, as_path
 from .errors import ConfigError, field_error
 from .replay import Replay, frame_times, from_result
 
 FORMATS = (".gif", ".mp4")
+#: The most frames an animation may have (``frames`` and ``max_frames`` above it are refused).
+MAX_FRAMES = 100_000
+#: The frame rates accepted (a GIF frame lasts 1/fps s, stored in hundredths of a second).
+FPS_RANGE = (0.01, 1000.0)
+#: The most memory the frames of a GIF may take (they are kept until the file is written:
+#: frames x PIXELS x PIXELS x 3 bytes); a larger GIF is refused before any rendering (an MP4 is
+#: streamed frame by frame and only bounded by MAX_FRAMES).
+MAX_GIF_BYTES = 2 * 2**30
 #: Frame size in pixels: a multiple of 16 so that video encoders need not rescale.
 PIXELS = 640
 DPI = 80
@@ -51,9 +60,28 @@ def _plt():
     return plt
 
 
-def check_output(out: str) -> str:
+def check_options(fps: object = 20.0, frames: object = None, max_frames: object = 120, *, names: Tuple[str, str, str] = ("fps", "frames", "max_frames")) -> Tuple[float, Optional[int], int]:
+    """(fps, frames, max_frames) checked (ConfigError naming the one out of range, by `names`):
+    fps in FPS_RANGE, frames None or in [2, MAX_FRAMES], max_frames in [2, MAX_FRAMES]."""
+    f = as_float(names[0], fps)
+    if not FPS_RANGE[0] <= f <= FPS_RANGE[1]:
+        raise field_error(ConfigError, names[0], fps, f"must be between {FPS_RANGE[0]:g} and {FPS_RANGE[1]:g} frames per second")
+    n = as_opt_int(names[1], frames, lo=2, hi=MAX_FRAMES)
+    mx = as_int(names[2], max_frames, lo=2, hi=MAX_FRAMES)
+    return f, n, mx
+
+
+def check_memory(ext: str, frames: int) -> None:
+    """ConfigError when a GIF of `frames` frames would hold more than MAX_GIF_BYTES."""
+    need = frames * PIXELS * PIXELS * 3
+    if ext == ".gif" and need > MAX_GIF_BYTES:
+        raise field_error(ConfigError, "frames", frames, f"a GIF keeps every frame in memory: {need / 2**30:.1f} GiB is more than {MAX_GIF_BYTES / 2**30:g} GiB (at most {MAX_GIF_BYTES // (PIXELS * PIXELS * 3)} frames; or write an .mp4)")
+
+
+def check_output(out: object) -> str:
     """The extension of an animation path, or a ConfigError naming what is wrong."""
-    ext = os.path.splitext(os.fspath(out))[1].lower()
+    out = as_path("animation", out)
+    ext = os.path.splitext(out)[1].lower()
     if ext not in FORMATS:
         raise field_error(ConfigError, "animation", out, f"unknown animation format (valid: {', '.join(FORMATS)})")
     if ext == ".mp4":
@@ -299,9 +327,8 @@ def animate(result, out: str, *, fps: float = 20.0, frames: Optional[int] = None
     per 1/fps seconds of planned time, at most ``max_frames``), played at ``fps``."""
     if not result.success:
         raise field_error(ConfigError, "animation", result.reason, "a failed result has no motion to animate")
-    if not (np.isfinite(fps) and fps > 0):
-        raise field_error(ConfigError, "fps", fps, "must be a finite number > 0")
-    if frames is not None and (isinstance(frames, bool) or not isinstance(frames, (int, np.integer)) or frames < 2):
-        raise field_error(ConfigError, "frames", frames, "must be an integer >= 2")
-    check_output(out)
-    return render(from_result(result, frame_times(result, frames, fps, max_frames)), out, fps)
+    fps, frames, max_frames = check_options(fps, frames, max_frames)
+    ext = check_output(out)
+    times = frame_times(result, frames, fps, max_frames)
+    check_memory(ext, len(times))
+    return render(from_result(result, times), os.fspath(out), fps)

@@ -50,6 +50,7 @@ class RecoveryPlanner:
         self.goal = np.asarray(as_config(goal, "goal", roadmap.dof))
         self.diversity = diversity
         tol = as_float("tolerance", tolerance, positive=False)
+        ranking = check_name("ranking", ranking, "ranking", ConfigError)
         self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), kk, ranking, tol, diversity, _budget(budget), _count("min_classes", min_classes))
         info = self._q.diverse_info()
         self.diverse = [

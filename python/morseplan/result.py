@@ -13,7 +13,7 @@ import numpy as np
 
 from ._output import atomic_write
 from ._types import Metrics, Tried
-from ._validate import as_int
+from ._validate import as_int, as_path
 from .errors import ConfigError, field_error
 from .path import Path
 
@@ -145,7 +145,7 @@ class Result:
     def to_json(self, path: "str | os.PathLike[str]") -> None:
         """Write the result as JSON (format "morseplan.result/1"), atomically; OutputError when
         the file cannot be written."""
-        write_json_atomic(path, self.to_dict())
+        write_json_atomic(as_path("path", path), self.to_dict())
 
     def trace(self, stride: int = 1) -> Dict[str, Any]:
         """The motion as bodies (meshes in their own frames) and frames of world poses at the
@@ -236,11 +236,12 @@ class Result:
         motion (default: one per 1/fps s, at most ``max_frames``)."""
         from .animate import animate
 
-        return animate(self, path, fps=fps, frames=frames, max_frames=max_frames)
+        return animate(self, as_path("path", path), fps=fps, frames=frames, max_frames=max_frames)
 
     def write_trace(self, path: "str | os.PathLike[str]", stride: int = 1) -> None:
         """Write the trace JSON (format "morseplan.trace/1"), atomically; OutputError when the
         file cannot be written."""
+        path = as_path("path", path)
         write_json_atomic(path, self.trace(stride))
 
 

@@ -14,7 +14,7 @@ import numpy.typing as npt
 from . import _core
 from ._output import check_output_path
 from ._types import BuildStats, SpaceInfo
-from ._validate import as_bool, as_float, as_int, as_opt_float, as_opt_int, check_name
+from ._validate import as_bool, as_float, as_int, as_opt_float, as_opt_int, as_path, check_name
 from .errors import ConfigError, OutputError, QueryError, RoadmapFileError, field_error
 from .path import Path
 from .robot import Robot
@@ -26,6 +26,8 @@ LIMITS = _core.LIMIT_DEFAULTS
 
 def as_config(q: npt.ArrayLike, field: str, dof: int) -> List[float]:
     """A configuration as a list of floats, or a QueryError naming the field."""
+    if q is None or isinstance(q, (str, bytes)):
+        raise field_error(QueryError, field, q, "must be a sequence of numbers")
     try:
         arr = np.asarray(q, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError, OverflowError):
@@ -56,9 +58,14 @@ def _budget(v: object) -> float:
     return f
 
 
+#: The largest value of the core's signed 64-bit counts (min_classes).
+I64_MAX = 2**63 - 1
+
+
 def _count(name: str, v: object) -> int:
-    """An integer >= 0, or a ConfigError naming the field."""
-    return as_int(name, v, lo=0)
+    """An integer in [0, 2**63 - 1] (the core takes a signed 64-bit count), or a ConfigError
+    naming the field."""
+    return as_int(name, v, lo=0, hi=I64_MAX)
 
 
 def _build_with_progress(kwargs: Dict[str, Any]) -> _core.RoadmapCore:
@@ -214,7 +221,8 @@ class Roadmap:
         binary file, with the rules of every output (morseplan._output: atomic, a symbolic
         link written through, an existing read-only file or a directory refused); OutputError
         when it cannot be written."""
-        target = check_output_path("roadmap", os.fspath(path))
+        path = as_path("path", path)
+        target = check_output_path("roadmap", path)
         try:
             self._core.save(target, self.scene.name)
         except RoadmapFileError as e:  # the core's write failed: an output error, not a bad file
@@ -227,7 +235,8 @@ class Roadmap:
         scene, robot or configuration space raises SceneError, RobotError or ConfigError.
         Queries on the loaded roadmap give exactly the results of the roadmap saved."""
         t0 = time.perf_counter()
-        core, _meta = _core.RoadmapCore.load(os.fspath(path), scene.core(), robot.core())
+        path = as_path("path", path)
+        core, _meta = _core.RoadmapCore.load(path, scene.core(), robot.core())
         params = dict(core.params())
         rm = cls(core, scene, robot, params)
         rm.source = os.fspath(path)
@@ -358,6 +367,7 @@ class Roadmap:
         tol = as_float("tolerance", tolerance, positive=False)
         if diversity not in DIVERSITY:
             raise field_error(ConfigError, "diversity", diversity, f"unknown diversity (valid: {', '.join(DIVERSITY)})")
+        ranking = check_name("ranking", ranking, "ranking", ConfigError)
         d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), kk, ranking, tol, ms, diversity, _budget(budget), _count("min_classes", min_classes))
         return [Path.from_core(p) for p in d["paths"]]
 

@@ -10,7 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core, pmpl
-from ._validate import as_bool, as_float, as_vector
+from ._validate import as_bool, as_float, as_path, as_vector
 from .errors import SceneError, field_error
 from .geometry import Box, Cylinder, Mesh, Placed, Shape, Sphere, as_pose, check_mesh, check_shape, mesh_arrays, primitive_args, to_trimesh
 
@@ -98,7 +98,7 @@ class Scene:
     @classmethod
     def from_pmpl(cls, env_path: Union[str, os.PathLike[str]]) -> Scene:
         """Import a PMPL ``.env`` file (meshes resolved relative to it)."""
-        env = pmpl.read_env(os.fspath(env_path))
+        env = pmpl.read_env(as_path("env", env_path, SceneError))
         scene = cls(env.lower, env.upper, name=os.path.splitext(os.path.basename(env.path))[0], planar=env.planar)
         if env.planar and env.bodies:
             # A 2D boundary says nothing about z: take it from the obstacles.
