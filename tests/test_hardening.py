@@ -578,3 +578,125 @@ def test_urdf_files_are_parsed_strictly(tmp_path):
     with pytest.raises(RobotError) as e:
         mp.Robot.from_urdf(str(scaled))
     assert e.value.field == "urdf link 'a'.mesh.scale"
+
+
+@pytest.fixture(scope="module")
+def plane_result():
+    s = _plane()
+    rm = mp.Roadmap.build(s, mp.Robot.planar_box([0.5, 0.5, 0.5]), samples=300, seed=1)
+    res = mp.RecoveryPlanner(rm, [1, 1, 0], [9, 9, 0]).plan(mp.MovingObstacles(s, []), "t2")
+    assert res.success
+    return rm, res
+
+
+def test_query_arguments_are_typed(plane_result):
+    rm, _ = plane_result
+    with pytest.raises(ConfigError) as e:
+        rm.diverse_paths([1, 1, 0], [9, 9, 0], k=3, ranking=3)
+    assert e.value.field == "ranking"
+    with pytest.raises(ConfigError) as e:
+        mp.RecoveryPlanner(rm, [1, 1, 0], [9, 9, 0], ranking=3)
+    assert e.value.field == "ranking"
+    with pytest.raises(ConfigError) as e:
+        rm.diverse_paths([1, 1, 0], [9, 9, 0], k=3, min_classes=2**63)
+    assert e.value.field == "min_classes"
+    assert rm.diverse_paths([1, 1, 0], [9, 9, 0], k=3, min_classes=2**63 - 1), "the core's largest count is accepted"
+    with pytest.raises(QueryError, match="sequence of numbers") as e:
+        rm.query(None, [9, 9, 0])
+    assert e.value.field == "start"
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(max_frames=0), "max_frames"),
+    (dict(max_frames=-5), "max_frames"),
+    (dict(fps=1e-300, frames=3), "fps"),
+    (dict(fps=1e9, frames=3), "fps"),
+    (dict(frames=10**9), "frames"),
+    (dict(frames=5000), "frames"),  # a 5.7 GiB GIF: refused before rendering
+])
+def test_animation_options_are_bounded(plane_result, tmp_path, kwargs, field):
+    from morseplan import animate
+
+    _, res = plane_result
+    with pytest.raises(ConfigError) as e:
+        res.animate(str(tmp_path / "a.gif"), **kwargs)
+    assert e.value.field == field, str(e.value)
+    assert animate.MAX_FRAMES == 100_000
+    assert not list(tmp_path.iterdir())
+
+
+def test_path_arguments_must_be_paths(plane_result):
+    rm, res = plane_result
+    for call, cls, field in (
+        (lambda: rm.save(5), ConfigError, "path"),
+        (lambda: res.to_json(None), ConfigError, "path"),
+        (lambda: res.animate(5), ConfigError, "path"),
+        (lambda: res.write_trace(b"x.json"), ConfigError, "path"),
+        (lambda: mp.Robot.from_urdf(5), RobotError, "urdf"),
+        (lambda: mp.Robot.from_urdf("x.urdf", srdf=5), RobotError, "srdf"),
+        (lambda: mp.Scene.from_pmpl(None), SceneError, "env"),
+    ):
+        with pytest.raises(cls) as e:
+            call()
+        assert e.value.field == field, str(e.value)
+
+
+def test_outputs_never_replace_a_fifo(plane_result, tmp_path):
+    import stat
+
+    rm, res = plane_result
+    fifo = tmp_path / "out.fifo"
+    os.mkfifo(fifo)
+    for write in (res.to_json, res.write_trace, rm.save):
+        with pytest.raises(OutputError, match="regular file") as e:
+            write(str(fifo))
+        assert e.value.value == str(fifo)
+        assert stat.S_ISFIFO(os.stat(fifo).st_mode), "the FIFO is still there"
+    gif = tmp_path / "out.gif"
+    os.mkfifo(gif)
+    with pytest.raises(OutputError, match="FIFO"):
+        res.animate(str(gif))
+    assert stat.S_ISFIFO(os.stat(gif).st_mode)
+    link = tmp_path / "link.json"
+    link.symlink_to(fifo)
+    with pytest.raises(OutputError, match="FIFO"):
+        res.to_json(str(link))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.json", "out.fifo", "out.gif"]
+
+
+def test_cli_refuses_special_outputs_before_the_work(tmp_path, capsys):
+    fifo = tmp_path / "out.fifo"
+    os.mkfifo(fifo)
+    code, err = _cli(["run", "house", "--samples", "5", "--json", str(fifo)], capsys)
+    assert code == 3 and "regular file" in err and err.count("\n") == 1, err
+    code, err = _cli(["build", "house", "--samples", "5", "--out", str(fifo)], capsys)
+    assert code == 3 and "regular file" in err, err
+
+
+@pytest.mark.parametrize("extra, flag", [
+    (["--obstacles", "2", "--obstacle-speed", "0"], "--obstacle-speed"),
+    (["--trace", "t.json", "--trace-stride", "0"], "--trace-stride"),
+    (["--animate", "a.gif", "--frames", "0"], "--frames"),
+    (["--animate", "a.gif", "--fps", "0"], "--fps"),
+    (["--speed", "0"], "--speed"),
+])
+def test_cli_options_fail_before_the_work(tmp_path, capsys, monkeypatch, extra, flag):
+    monkeypatch.chdir(tmp_path)
+
+    def no_build(*a, **k):
+        raise AssertionError("the roadmap was built before the options were checked")
+
+    monkeypatch.setattr(cli, "build_roadmap", no_build)
+    code, err = _cli(["run", "house", "--samples", "300"] + extra, capsys)
+    assert code == 2 and f"{flag} = 0" in err, err
+    assert not list(tmp_path.iterdir())
+
+
+def test_cli_broken_pipe_is_quiet(tmp_path):
+    env = dict(os.environ, PYTHONPATH=os.path.dirname(os.path.dirname(mp.__file__)))
+    proc = subprocess.Popen([sys.executable, "-m", "morseplan", "run", "house", "--samples", "300"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # the reader goes away at once (`| head -0`)
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == cli.EXIT_BROKEN_PIPE
+    assert "Traceback" not in err and "BrokenPipe" not in err, err

@@ -6,7 +6,9 @@ Rules (docs/result-format.md, "Writing files"):
   so a reader never sees half a file and a failed write leaves the old file as it was;
 * an output that is a symbolic link is written *through*: the link stays, its target is
   replaced (the rules below then apply to the target);
-* an existing output that is read-only (no write permission bit) or a directory is refused;
+* an existing output that is read-only (no write permission bit), a directory or anything but a
+  regular file (a FIFO, a device such as /dev/null or /dev/stdout, a socket) is refused: the
+  rename would replace it;
 * a replaced file keeps its permission bits; a new file gets those a plain ``open`` would give;
 * every failure (missing or read-only folder, disk full, ...) is an :class:`OutputError` naming
   the path, never a bare OSError.
@@ -19,6 +21,7 @@ import stat
 import tempfile
 from typing import Callable, Dict, Iterable, Optional
 
+from ._validate import as_path
 from .errors import ConfigError, OutputError, field_error
 
 
@@ -27,19 +30,40 @@ def _target(path: str) -> str:
     return os.path.realpath(path) if os.path.islink(path) else os.path.abspath(path)
 
 
+def _special_kind(mode: int) -> Optional[str]:
+    """What a file that is neither a regular file nor a directory is (None for those two)."""
+    if stat.S_ISFIFO(mode):
+        return "a FIFO or pipe"
+    if stat.S_ISCHR(mode):
+        return "a character device (a terminal, /dev/null, /dev/stdout ...)"
+    if stat.S_ISBLK(mode):
+        return "a block device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return None
+    return "not a regular file"
+
+
 def _check_destination(path: str, target: str) -> Optional[int]:
     """The mode to keep when the target exists; OutputError when it must not be replaced."""
+    try:
+        st: Optional[os.stat_result] = os.stat(path)  # through symbolic links (/dev/stdout too)
+    except FileNotFoundError:
+        st = None
+    except OSError as e:
+        raise field_error(OutputError, "output", path, f"cannot be inspected: {e.strerror or e}") from None
+    if st is not None:
+        if stat.S_ISDIR(st.st_mode):
+            raise field_error(OutputError, "output", path, "is a directory")
+        kind = _special_kind(st.st_mode)
+        if kind is not None:
+            raise field_error(OutputError, "output", path, f"is {kind}, not a regular file: outputs are written atomically (a new file renamed into place), which would replace it; give a regular file's path")
     folder = os.path.dirname(target)
     if not os.path.isdir(folder):
         raise field_error(OutputError, "output", path, f"folder {folder!r} does not exist")
-    try:
-        st = os.stat(target)
-    except FileNotFoundError:
+    if st is None:
         return None
-    except OSError as e:
-        raise field_error(OutputError, "output", path, f"cannot be inspected: {e.strerror or e}") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise field_error(OutputError, "output", path, "is a directory")
     if not st.st_mode & 0o222:
         raise field_error(OutputError, "output", path, "is read-only: morseplan does not replace it (remove it or give another path)")
     return stat.S_IMODE(st.st_mode)
@@ -48,7 +72,7 @@ def _check_destination(path: str, target: str) -> Optional[int]:
 def atomic_write(path: "str | os.PathLike[str]", write: Callable[[str], None], suffix: str = "") -> None:
     """Call ``write(tmp)`` to produce the file at a temporary path, then rename it over `path`
     (see the module's rules)."""
-    path = os.fspath(path)
+    path = as_path("output", path)
     target = _target(path)
     mode = _check_destination(path, target)
     try:

@@ -1,8 +1,9 @@
 """The ``morseplan`` command line: list scenes, build and plan (the main job), draw pictures.
 
 Exit codes (README, "Command line"): 0 planned (or done), 1 no path found, 2 usage or input
-error, 3 output error (a file could not be written), 130 interrupted (Ctrl-C). User errors
-print one line, never a traceback."""
+error, 3 output error (a file could not be written), 130 interrupted (Ctrl-C); 1 too, quietly,
+when standard output is closed early (a broken pipe). User errors print one line, never a
+traceback."""
 
 from __future__ import annotations
 
@@ -14,11 +15,15 @@ from typing import List, Optional, Sequence
 
 from . import scenes
 from ._output import check_distinct, check_writable
+from ._validate import as_float, as_int
 from .errors import ConfigError, MorseplanError, OutputError, field_error
 from .planner import PLANNERS
 from .roadmap import DIVERSITY, VALIDATIONS
 
 EXIT_PLANNED, EXIT_NO_PATH, EXIT_INPUT, EXIT_OUTPUT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: Standard output closed by its reader (`morseplan run ... | head -1`): a quiet exit 1, as
+#: Python's own tools do (the recipe of the signal module's documentation).
+EXIT_BROKEN_PIPE = 1
 
 
 def _pmpl_problem(args: argparse.Namespace) -> "scenes.BuiltinScene":
@@ -139,10 +144,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     for flag, path in outputs.items():
         if path:
             check_writable(flag, path)
+    # Every option of the outputs and of the motion fails before the work, not after it.
+    as_int("--trace-stride", args.trace_stride, lo=1)
     if args.animate:
-        from .animate import check_output
+        from .animate import check_options, check_output
 
-        check_output(args.animate)  # a bad output fails before the work, not after it
+        check_options(args.fps, args.frames, names=("--fps", "--frames", "max_frames"))
+        check_output(args.animate)
+    as_float("--speed", args.speed)
+    obstacle_speed = args.speed if args.obstacle_speed is None else as_float("--obstacle-speed", args.obstacle_speed, cls=ObstacleError)
     name, scene, robot, start, goal, samples = _scene_arg(args)
     if args.obstacles < 0:
         raise field_error(ObstacleError, "--obstacles", args.obstacles, "the number of moving obstacles must be >= 0")
@@ -154,7 +164,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     st = rm.build_stats
     topo = rm.topology
     planner = RecoveryPlanner(rm, start, goal, k=args.k, diversity=args.diversity)
-    obstacles = MovingObstacles.random(rm, args.obstacles, seed=args.seed, speed=args.obstacle_speed or args.speed, body=body, avoid=start, bounds=bounds)
+    obstacles = MovingObstacles.random(rm, args.obstacles, seed=args.seed, speed=obstacle_speed, body=body, avoid=start, bounds=bounds)
     result = planner.plan(obstacles, args.planner, speed=args.speed, wait=not args.no_wait)
     m = result.metrics
     print(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static and {len(obstacles)} moving obstacles, planner {args.planner}")
@@ -294,7 +304,16 @@ def main(argv: Optional[List[str]] = None) -> int:
     else:
         args = parser().parse_args(argv)
     try:
-        return int(args.func(args))
+        code = int(args.func(args))
+        sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at exit
+        return code
+    except BrokenPipeError:
+        # `morseplan run ... | head -1`: the reader went away; no traceback, and Python's own
+        # flush at exit must not fail again (the standard recipe: stdout onto /dev/null).
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+        return EXIT_BROKEN_PIPE
     except OutputError as e:
         print(f"morseplan: error: {e}", file=sys.stderr)
         return EXIT_OUTPUT
