@@ -245,9 +245,8 @@ def test_bad_meshes_are_scene_errors():
     with pytest.raises(SceneError, match="finite"):
         scene.core()
     scene = mp.Scene((-1, -1, -1), (1, 1, 1))
-    scene.add_mesh("idx", (np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 9]])))
-    with pytest.raises(SceneError) as e:
-        scene.core()
+    with pytest.raises(SceneError) as e:  # refused when added (it was at core() before)
+        scene.add_mesh("idx", (np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 9]])))
     assert "faces[0]" in e.value.field
     with pytest.raises(SceneError):
         mp.Scene((1, 1, 1), (0, 0, 0))

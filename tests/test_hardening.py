@@ -498,7 +498,13 @@ def test_meshes_shapes_and_poses_are_checked_when_added():
     assert e.value.field == "obstacle 'm'.mesh.faces"
     with pytest.raises(SceneError, match="whole numbers"):
         s.add_mesh("m", (np.eye(3), np.array([[0, 1, 2.5]])))
+    with pytest.raises(SceneError, match="vertex indices in"):
+        s.add_mesh("m", (np.eye(3), np.array([[0, 1, 2**40]])))
     s.add_mesh("ok", (np.eye(3), np.array([[0.0, 1.0, 2.0]])))  # whole floats are indices
+    r = mp.Robot("r", "planar", [mp.Link("a", [mp.Placed(mp.Mesh(np.eye(3), np.array([[0, 1, 7]])))])])
+    with pytest.raises(RobotError) as e:
+        r.core()
+    assert e.value.field == "link 'a'.mesh.faces[0]"
     with pytest.raises(SceneError) as e:
         s.add_shape("x", 42)
     assert e.value.field == "obstacle 'x'.shape"

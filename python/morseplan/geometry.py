@@ -121,10 +121,12 @@ def check_mesh(vertices: object, faces: object, what: str, cls: Type[MorseplanEr
         f_in = np.asarray(faces)
         if f_in.dtype.kind in "fc" or f_in.dtype == object:
             f_float = np.asarray(f_in, dtype=np.float64)
-            if f_float.size and not (np.all(np.isfinite(f_float)) and np.all(f_float == np.round(f_float))):
-                raise field_error(cls, f"{what}.faces", "non-integer indices", "face indices must be whole numbers")
+            bad = ~(np.isfinite(f_float) & (f_float == np.round(f_float)))
+            if np.any(bad):
+                k = int(np.argwhere(bad)[0][0])
+                raise field_error(cls, f"{what}.faces[{k}]", f_float[k].tolist() if f_float.ndim > 1 else float(f_float[k]), "face indices must be whole numbers")
             if f_float.size and np.max(np.abs(f_float)) >= 2.0**63:
-                raise field_error(cls, f"{what}.faces", "huge indices", "face index beyond a 64-bit integer")
+                raise field_error(cls, f"{what}.faces", float(np.max(np.abs(f_float))), "face index beyond a 64-bit integer")
         f = np.asarray(f_in, dtype=np.int64)
     except (TypeError, ValueError, OverflowError) as e:
         if isinstance(e, MorseplanError):
@@ -134,6 +136,10 @@ def check_mesh(vertices: object, faces: object, what: str, cls: Type[MorseplanEr
         raise field_error(cls, f"{what}.vertices", v.shape, "vertices must be an (n, 3) array")
     if f.ndim != 2 or f.shape[1] != 3:
         raise field_error(cls, f"{what}.faces", f.shape, "faces must be an (m, 3) array of vertex indices")
+    out = (f < 0) | (f >= v.shape[0])
+    if np.any(out):
+        k = int(np.argwhere(out)[0][0])
+        raise field_error(cls, f"{what}.faces[{k}]", f[k].tolist(), f"face indices must be vertex indices in [0, {v.shape[0] - 1}] (the mesh has {v.shape[0]} vertices)")
     return Mesh(v, f)
 
 

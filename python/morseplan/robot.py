@@ -100,7 +100,7 @@ class Robot:
                 for p in link.geometry:
                     pose = as_pose(p.pose, f"link '{link.name}'.pose", RobotError)
                     if isinstance(p.shape, Mesh):
-                        v, f = mesh_arrays(p.shape)
+                        v, f = mesh_arrays(p.shape, f"link '{link.name}'.mesh", RobotError)
                         b.add_mesh(idx, v, f, pose)
                     else:
                         kind, dims = primitive_args(p.shape)
