@@ -525,6 +525,10 @@ def test_moving_bodies_are_checked():
     with pytest.raises(ObstacleError) as e:
         mp.MovingObstacles(s, [mp.MovingBody("o", r, np.zeros((2, 3, 1)), [0, 1])])
     assert e.value.field == "obstacle 'o'.waypoints"
+    rm = mp.Roadmap.build(s, r, samples=200, seed=1)
+    with pytest.raises(ObstacleError) as e:
+        mp.MovingObstacles.random(rm, 1, body="notarobot")
+    assert e.value.field == "body"
 
 
 @pytest.mark.parametrize("pairs, field", [
@@ -660,8 +664,15 @@ def test_outputs_never_replace_a_fifo(plane_result, tmp_path):
         assert stat.S_ISFIFO(os.stat(fifo).st_mode), "the FIFO is still there"
     gif = tmp_path / "out.gif"
     os.mkfifo(gif)
-    with pytest.raises(OutputError, match="FIFO"):
-        res.animate(str(gif))
+    import morseplan.animate as animate_mod
+
+    def no_render(*a, **k):
+        raise AssertionError("rendered before the output was checked")
+
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(animate_mod, "render", no_render)
+        with pytest.raises(OutputError, match="FIFO"):
+            res.animate(str(gif))
     assert stat.S_ISFIFO(os.stat(gif).st_mode)
     link = tmp_path / "link.json"
     link.symlink_to(fifo)

@@ -16,7 +16,7 @@ from typing import Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ._output import atomic_write
+from ._output import atomic_write, check_writable
 from ._validate import as_float, as_int, as_opt_int, as_path
 from .errors import ConfigError, field_error
 from .replay import Replay, frame_times, from_result
@@ -329,6 +329,7 @@ def animate(result, out: str, *, fps: float = 20.0, frames: Optional[int] = None
         raise field_error(ConfigError, "animation", result.reason, "a failed result has no motion to animate")
     fps, frames, max_frames = check_options(fps, frames, max_frames)
     ext = check_output(out)
+    check_writable("animation", os.fspath(out))  # a FIFO, a directory, ...: before rendering
     times = frame_times(result, frames, fps, max_frames)
     check_memory(ext, len(times))
     return render(from_result(result, times), os.fspath(out), fps)

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional
 
 import numpy as np
 
-from ._output import atomic_write
+from ._output import atomic_write, check_writable
 from ._types import Metrics, Tried
 from ._validate import as_int, as_path
 from .errors import ConfigError, field_error
@@ -242,6 +242,7 @@ class Result:
         """Write the trace JSON (format "morseplan.trace/1"), atomically; OutputError when the
         file cannot be written."""
         path = as_path("path", path)
+        check_writable("path", path)  # before the trace is computed
         write_json_atomic(path, self.trace(stride))
 
 
