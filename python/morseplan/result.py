@@ -145,7 +145,9 @@ class Result:
     def to_json(self, path: "str | os.PathLike[str]") -> None:
         """Write the result as JSON (format "morseplan.result/1"), atomically; OutputError when
         the file cannot be written."""
-        write_json_atomic(as_path("path", path), self.to_dict())
+        path = as_path("path", path)
+        check_writable("path", path)  # before the document is made
+        write_json_atomic(path, self.to_dict())
 
     def trace(self, stride: int = 1) -> Dict[str, Any]:
         """The motion as bodies (meshes in their own frames) and frames of world poses at the
