@@ -500,3 +500,264 @@ def test_a_sphere_cover_budget_is_bounded():
     with pytest.raises(RobotError, match="max_spheres"):
         box.spherized(1e-6, max_spheres=2**63)
     assert box.spherized(0.02).approximation["spheres"] >= 1
+
+
+# ----------------------------------------------------------------------------- second hostile round
+
+
+@pytest.mark.parametrize("changes, field", [
+    (dict(query={"start": [1, "x", 0], "goal": [9, 9, 0]}), "query.start[1]"),
+    (dict(query={"start": [1, 1, 0], "goal": "abc"}), "query.goal"),
+    (dict(query={"start": [1, 1, [1, 2]], "goal": [9, 9, 0]}), "query.start[2]"),
+    (dict(query={"start": [1, 1], "goal": [9, 9, 0]}), "query.start"),
+    (dict(defaults="x"), "defaults"),
+    (dict(defaults=[1, 2]), "defaults"),
+    (dict(defaults={"samples": "x"}), "defaults.samples"),
+    (dict(defaults={"samples": 2.5}), "defaults.samples"),
+    (dict(defaults={"obstacle_range": 3}), "defaults.obstacle_range"),
+    (dict(defaults={"obstacle_range": [1]}), "defaults.obstacle_range"),
+    (dict(defaults={"obstacle_range": [5, 2]}), "defaults.obstacle_range[1]"),
+])
+def test_scene_file_query_and_defaults_are_typed(tmp_path, changes, field):
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(_scene_doc(**changes)))
+    with pytest.raises(SceneError) as e:
+        mp.scenes.from_file(str(path))
+    assert e.value.field == field, str(e.value)
+
+
+def _plane():
+    s = mp.Scene([0, 0], [10, 10], planar=True)
+    s.add_box("b", [2, 2, 1], mp.pose([5, 5, 0]))
+    return s
+
+
+def test_meshes_shapes_and_poses_are_checked_when_added():
+    s = _plane()
+    with pytest.raises(SceneError) as e:
+        s.add_mesh("m", (np.zeros(9), np.array([0, 1, 2])))
+    assert e.value.field == "obstacle 'm'.mesh.vertices"
+    with pytest.raises(SceneError) as e:
+        s.add_mesh("m", (np.eye(3), np.array([0, 1, 2])))
+    assert e.value.field == "obstacle 'm'.mesh.faces"
+    with pytest.raises(SceneError, match="whole numbers"):
+        s.add_mesh("m", (np.eye(3), np.array([[0, 1, 2.5]])))
+    with pytest.raises(SceneError, match="vertex indices in"):
+        s.add_mesh("m", (np.eye(3), np.array([[0, 1, 2**40]])))
+    s.add_mesh("ok", (np.eye(3), np.array([[0.0, 1.0, 2.0]])))  # whole floats are indices
+    r = mp.Robot("r", "planar", [mp.Link("a", [mp.Placed(mp.Mesh(np.eye(3), np.array([[0, 1, 7]])))])])
+    with pytest.raises(RobotError) as e:
+        r.core()
+    assert e.value.field == "link 'a'.mesh.faces[0]"
+    with pytest.raises(SceneError) as e:
+        s.add_shape("x", 42)
+    assert e.value.field == "obstacle 'x'.shape"
+    p = np.eye(4)
+    p[3, 0] = 5
+    with pytest.raises(SceneError, match=r"last row"):
+        s.add_box("c", [1, 1, 1], p)
+    with pytest.raises(RobotError, match=r"last row"):
+        mp.Robot("r", "planar", [mp.Link("a", [mp.Placed(mp.Box((1, 1, 1)))])], base_pose=p)
+
+
+def test_moving_bodies_are_checked():
+    s = _plane()
+    r = mp.Robot.planar_box([0.5, 0.5, 0.5])
+    with pytest.raises(ObstacleError) as e:
+        mp.MovingObstacles(s, [mp.MovingBody("o", "notarobot", [[1, 8, 0]], [0])])
+    assert e.value.field == "obstacle 'o'.robot"
+    with pytest.raises(ObstacleError) as e:
+        mp.MovingObstacles(s, [mp.MovingBody("o", r, np.zeros((2, 3, 1)), [0, 1])])
+    assert e.value.field == "obstacle 'o'.waypoints"
+    rm = mp.Roadmap.build(s, r, samples=200, seed=1)
+    with pytest.raises(ObstacleError) as e:
+        mp.MovingObstacles.random(rm, 1, body="notarobot")
+    assert e.value.field == "body"
+
+
+@pytest.mark.parametrize("pairs, field", [
+    ([(0, -1)], "ignore_pairs[0][1]"),
+    ([("a", "b")], "ignore_pairs[0][0]"),
+    ([(0, 7)], "ignore_pairs[0][1]"),
+    ([(0,)], "ignore_pairs[0]"),
+])
+def test_robot_ignore_pairs_are_link_indices_in_range(pairs, field):
+    links = [mp.Link("a", [mp.Placed(mp.Box((1, 1, 1)))]), mp.Link("b", [mp.Placed(mp.Box((1, 1, 1)))])]
+    with pytest.raises(RobotError) as e:
+        mp.Robot("x", "planar", links, ignore_pairs=pairs)
+    assert e.value.field == field, str(e.value)
+    assert mp.Robot("x", "planar", links, ignore_pairs=[(0, 1)]).ignore_pairs == [(0, 1)]
+
+
+def test_spherized_arguments_and_nan_link_poses_are_typed():
+    r = mp.Robot.planar_box([0.5, 0.5, 0.5])
+    with pytest.raises(RobotError) as e:
+        r.spherized("a")
+    assert e.value.field == "tolerance"
+    with pytest.raises(RobotError) as e:
+        r.spherized(0.01, max_spheres=-1)
+    assert e.value.field == "max_spheres"
+    with pytest.raises(QueryError) as e:
+        r.link_poses([np.nan, 0, 0])
+    assert e.value.field == "q"
+
+
+URDF_OK = ('<?xml version="1.0"?><robot name="r"><link name="a"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>'
+           '<link name="b"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link><joint name="j" type="revolute">'
+           '<parent link="a"/><child link="b"/><origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+
+
+def test_urdf_files_are_parsed_strictly(tmp_path):
+    ok = tmp_path / "ok.urdf"
+    ok.write_text(URDF_OK)
+    assert mp.Robot.from_urdf(str(ok)).dof == 1
+    bad = tmp_path / "truncated.urdf"
+    bad.write_text(URDF_OK[:120])
+    with pytest.raises(RobotError, match="malformed XML"):
+        mp.Robot.from_urdf(str(bad))
+    xacro = tmp_path / "x.urdf"
+    xacro.write_text('<?xml version="1.0"?><robot name="r" xmlns:xacro="http://www.ros.org/wiki/xacro"><xacro:include filename="foo.xacro"/>'
+                     '<link name="a"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link></robot>')
+    with pytest.raises(RobotError, match="run xacro"):
+        mp.Robot.from_urdf(str(xacro))
+    xacro.write_text(URDF_OK.replace('<link name="a">', '<xacro:property name="x" value="1"/><link name="a">'))
+    with pytest.raises(RobotError, match="run xacro"):
+        mp.Robot.from_urdf(str(xacro))
+    xacro.write_text(URDF_OK.replace('size="0.1 0.1 0.1"', 'size="${x} 1 1"', 1))
+    with pytest.raises(RobotError, match="run xacro"):
+        mp.Robot.from_urdf(str(xacro))
+    (tmp_path / "tri.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    scaled = tmp_path / "scaled.urdf"
+    scaled.write_text(URDF_OK.replace('<box size="0.1 0.1 0.1"/>', '<mesh filename="tri.obj" scale="1 2"/>', 1))
+    with pytest.raises(RobotError) as e:
+        mp.Robot.from_urdf(str(scaled))
+    assert e.value.field == "urdf link 'a'.mesh.scale"
+
+
+@pytest.fixture(scope="module")
+def plane_result():
+    s = _plane()
+    rm = mp.Roadmap.build(s, mp.Robot.planar_box([0.5, 0.5, 0.5]), samples=300, seed=1)
+    res = mp.RecoveryPlanner(rm, [1, 1, 0], [9, 9, 0]).plan(mp.MovingObstacles(s, []), "t2")
+    assert res.success
+    return rm, res
+
+
+def test_query_arguments_are_typed(plane_result):
+    rm, _ = plane_result
+    with pytest.raises(ConfigError) as e:
+        rm.diverse_paths([1, 1, 0], [9, 9, 0], k=3, ranking=3)
+    assert e.value.field == "ranking"
+    with pytest.raises(ConfigError) as e:
+        mp.RecoveryPlanner(rm, [1, 1, 0], [9, 9, 0], ranking=3)
+    assert e.value.field == "ranking"
+    with pytest.raises(ConfigError) as e:
+        rm.diverse_paths([1, 1, 0], [9, 9, 0], k=3, min_classes=2**63)
+    assert e.value.field == "min_classes"
+    assert rm.diverse_paths([1, 1, 0], [9, 9, 0], k=3, min_classes=2**63 - 1), "the core's largest count is accepted"
+    with pytest.raises(QueryError, match="sequence of numbers") as e:
+        rm.query(None, [9, 9, 0])
+    assert e.value.field == "start"
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(max_frames=0), "max_frames"),
+    (dict(max_frames=-5), "max_frames"),
+    (dict(fps=1e-300, frames=3), "fps"),
+    (dict(fps=1e9, frames=3), "fps"),
+    (dict(frames=10**9), "frames"),
+    (dict(frames=5000), "frames"),  # a 5.7 GiB GIF: refused before rendering
+])
+def test_animation_options_are_bounded(plane_result, tmp_path, kwargs, field):
+    from morseplan import animate
+
+    _, res = plane_result
+    with pytest.raises(ConfigError) as e:
+        res.animate(str(tmp_path / "a.gif"), **kwargs)
+    assert e.value.field == field, str(e.value)
+    assert animate.MAX_FRAMES == 100_000
+    assert not list(tmp_path.iterdir())
+
+
+def test_path_arguments_must_be_paths(plane_result):
+    rm, res = plane_result
+    for call, cls, field in (
+        (lambda: rm.save(5), ConfigError, "path"),
+        (lambda: res.to_json(None), ConfigError, "path"),
+        (lambda: res.animate(5), ConfigError, "path"),
+        (lambda: res.write_trace(b"x.json"), ConfigError, "path"),
+        (lambda: mp.Robot.from_urdf(5), RobotError, "urdf"),
+        (lambda: mp.Robot.from_urdf("x.urdf", srdf=5), RobotError, "srdf"),
+        (lambda: mp.Scene.from_pmpl(None), SceneError, "env"),
+    ):
+        with pytest.raises(cls) as e:
+            call()
+        assert e.value.field == field, str(e.value)
+
+
+def test_outputs_never_replace_a_fifo(plane_result, tmp_path):
+    import stat
+
+    rm, res = plane_result
+    fifo = tmp_path / "out.fifo"
+    os.mkfifo(fifo)
+    for write in (res.to_json, res.write_trace, rm.save):
+        with pytest.raises(OutputError, match="regular file") as e:
+            write(str(fifo))
+        assert e.value.value == str(fifo)
+        assert stat.S_ISFIFO(os.stat(fifo).st_mode), "the FIFO is still there"
+    gif = tmp_path / "out.gif"
+    os.mkfifo(gif)
+    import morseplan.animate as animate_mod
+
+    def no_render(*a, **k):
+        raise AssertionError("rendered before the output was checked")
+
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(animate_mod, "render", no_render)
+        with pytest.raises(OutputError, match="FIFO"):
+            res.animate(str(gif))
+    assert stat.S_ISFIFO(os.stat(gif).st_mode)
+    link = tmp_path / "link.json"
+    link.symlink_to(fifo)
+    with pytest.raises(OutputError, match="FIFO"):
+        res.to_json(str(link))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.json", "out.fifo", "out.gif"]
+
+
+def test_cli_refuses_special_outputs_before_the_work(tmp_path, capsys):
+    fifo = tmp_path / "out.fifo"
+    os.mkfifo(fifo)
+    code, err = _cli(["run", "house", "--samples", "5", "--json", str(fifo)], capsys)
+    assert code == 3 and "regular file" in err and err.count("\n") == 1, err
+    code, err = _cli(["build", "house", "--samples", "5", "--out", str(fifo)], capsys)
+    assert code == 3 and "regular file" in err, err
+
+
+@pytest.mark.parametrize("extra, flag", [
+    (["--obstacles", "2", "--obstacle-speed", "0"], "--obstacle-speed"),
+    (["--trace", "t.json", "--trace-stride", "0"], "--trace-stride"),
+    (["--animate", "a.gif", "--frames", "0"], "--frames"),
+    (["--animate", "a.gif", "--fps", "0"], "--fps"),
+    (["--speed", "0"], "--speed"),
+])
+def test_cli_options_fail_before_the_work(tmp_path, capsys, monkeypatch, extra, flag):
+    monkeypatch.chdir(tmp_path)
+
+    def no_build(*a, **k):
+        raise AssertionError("the roadmap was built before the options were checked")
+
+    monkeypatch.setattr(cli, "build_roadmap", no_build)
+    code, err = _cli(["run", "house", "--samples", "300"] + extra, capsys)
+    assert code == 2 and f"{flag} = 0" in err, err
+    assert not list(tmp_path.iterdir())
+
+
+def test_cli_broken_pipe_is_quiet(tmp_path):
+    env = dict(os.environ, PYTHONPATH=os.path.dirname(os.path.dirname(mp.__file__)))
+    proc = subprocess.Popen([sys.executable, "-m", "morseplan", "run", "house", "--samples", "300"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # the reader goes away at once (`| head -0`)
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == cli.EXIT_BROKEN_PIPE
+    assert "Traceback" not in err and "BrokenPipe" not in err, err

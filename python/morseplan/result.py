@@ -11,9 +11,9 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional
 
 import numpy as np
 
-from ._output import atomic_write
+from ._output import atomic_write, check_writable
 from ._types import Metrics, Tried
-from ._validate import as_int
+from ._validate import as_int, as_path
 from .errors import ConfigError, field_error
 from .path import Path
 
@@ -165,6 +165,8 @@ class Result:
     def to_json(self, path: "str | os.PathLike[str]") -> None:
         """Write the result as JSON (format "morseplan.result/1"), atomically; OutputError when
         the file cannot be written."""
+        path = as_path("path", path)
+        check_writable("path", path)  # before the document is made
         write_json_atomic(path, self.to_dict())
 
     def trace(self, stride: int = 1) -> Dict[str, Any]:
@@ -256,11 +258,13 @@ class Result:
         motion (default: one per 1/fps s, at most ``max_frames``)."""
         from .animate import animate
 
-        return animate(self, path, fps=fps, frames=frames, max_frames=max_frames)
+        return animate(self, as_path("path", path), fps=fps, frames=frames, max_frames=max_frames)
 
     def write_trace(self, path: "str | os.PathLike[str]", stride: int = 1) -> None:
         """Write the trace JSON (format "morseplan.trace/1"), atomically; OutputError when the
         file cannot be written."""
+        path = as_path("path", path)
+        check_writable("path", path)  # before the trace is computed
         write_json_atomic(path, self.trace(stride))
 
 
