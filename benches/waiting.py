@@ -91,6 +91,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenes", nargs="+", default=list(GRID), choices=list(GRID))
     ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--first-seed", type=int, default=1, help="run seeds FIRST..FIRST+SEEDS-1 (to add seeds to an earlier run)")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--exhaustive", type=int, default=5_000_000, help="validation budget of the exhaustive search")
     ap.add_argument("--factor", type=float, default=1.0, help="re-check this many times finer than the resolution")
@@ -98,7 +99,7 @@ def main() -> None:
     ap.add_argument("--out", default=".")
     args = ap.parse_args()
     scenes = [s for s in args.scenes if s not in AUTHORS or os.path.isdir(args.paper_envs)]
-    jobs = [(s, seed) for s in scenes for seed in range(1, args.seeds + 1)]
+    jobs = [(s, seed) for s in scenes for seed in range(args.first_seed, args.first_seed + args.seeds)]
     rows: List[Dict[str, Any]] = []
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
@@ -124,7 +125,7 @@ def main() -> None:
 
     atomic_write(os.path.join(args.out, "waiting.csv"), text(buf.getvalue()))
     table = summary(rows)
-    atomic_write(os.path.join(args.out, "waiting-cases.md"), text(f"machine: {machine()}; {args.seeds} roadmap seeds, exhaustive budget {args.exhaustive:,} validations, re-check factor {args.factor:g}\n\n" + table))
+    atomic_write(os.path.join(args.out, "waiting-cases.md"), text(f"machine: {machine()}; roadmap seeds {args.first_seed}-{args.first_seed + args.seeds - 1}, exhaustive budget {args.exhaustive:,} validations, re-check factor {args.factor:g}\n\n" + table))
     print(table)
 
 
