@@ -23,6 +23,11 @@ pub struct MovingBody {
     pub(crate) seg_boxes: Vec<Aabb>,
     /// Their union: the body never leaves it.
     pub(crate) total_box: Aabb,
+    /// The body is known up to this time only (a prediction's horizon; infinity for a body
+    /// whose trajectory is given): planners ignore it at later times. A motion or a wait that
+    /// starts before `until` and ends after it still meets the body, held at its last
+    /// configuration (conservative).
+    pub until: f64,
 }
 
 impl MovingBody {
@@ -58,7 +63,7 @@ impl MovingBody {
             seg_boxes.push(bx.unwrap_or_else(Aabb::new_invalid));
         }
         let total_box = seg_boxes.iter().skip(1).fold(seg_boxes[0], |a, b| a.merged(b));
-        Ok(MovingBody { name, model, space, traj, link_speed, seg_boxes, total_box })
+        Ok(MovingBody { name, model, space, traj, link_speed, seg_boxes, total_box, until: f64::INFINITY })
     }
 
     pub fn poses_at(&self, t: f64, q: &mut [f64], out: &mut [Iso]) {
@@ -83,7 +88,7 @@ impl MovingBody {
     /// Can the body touch `bx` at some time in [t0, t1]? The broad phase of every edge
     /// validation: tests the segment boxes one by one, without merging or allocating.
     pub fn may_reach(&self, t0: f64, t1: f64, bx: &Aabb) -> bool {
-        if !self.total_box.intersects(bx) {
+        if t0 > self.until || !self.total_box.intersects(bx) {
             return false;
         }
         if self.traj.num_waypoints() == 1 {
@@ -95,6 +100,18 @@ impl MovingBody {
 
     pub fn max_link_speed(&self) -> f64 {
         self.link_speed.iter().cloned().fold(0.0, f64::max)
+    }
+
+    /// The body known only up to time `until` (see the field).
+    pub fn known_until(mut self, until: f64) -> Self {
+        self.until = until;
+        self
+    }
+
+    /// Is the body known at time t?
+    #[inline]
+    pub fn known_at(&self, t: f64) -> bool {
+        t <= self.until
     }
 }
 
@@ -159,8 +176,11 @@ impl Obstacles {
 
     /// `hits` for the robot already placed in `s`.
     pub(crate) fn placed_hits(&self, checker: &Checker, t: f64, b: usize, s: &mut DynScratch) -> bool {
-        s.checks += 1;
         let body = &self.bodies[b];
+        if !body.known_at(t) {
+            return false;
+        }
+        s.checks += 1;
         s.place_body(body, b, t);
         robot_vs_body(checker, body, b, s, None, false, ALL_LINKS).0 == Clearance::Colliding
     }

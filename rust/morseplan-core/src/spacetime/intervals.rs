@@ -46,7 +46,10 @@ impl Obstacles {
                 continue;
             }
             let local = self.body_unsafe_local(checker, b, &rbox, from, to, known, s);
-            spans.extend(to_world(&self.bodies[b].traj, &local, to));
+            // Past the time it is known to, a body is ignored (a span that starts before then
+            // keeps it up to then).
+            let until = self.bodies[b].until;
+            spans.extend(to_world(&self.bodies[b].traj, &local, to.min(until)).into_iter().filter(|&(a, _)| a <= until).map(|(a, e)| (a, e.min(until))));
         }
         merge_spans(spans.into_iter().map(|(a, b)| (a.max(from), b.min(to))).filter(|(a, b)| a <= b).collect())
     }

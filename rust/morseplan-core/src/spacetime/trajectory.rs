@@ -109,6 +109,120 @@ impl Trajectory {
         space.interpolate(self.waypoint(k), self.waypoint(k + 1), s, out);
     }
 
+    /// Does the trajectory jump when it starts over (a loop whose last waypoint is not its
+    /// first)?
+    pub fn restarts_with_a_jump(&self, space: &ConfigSpace) -> bool {
+        let n = self.num_waypoints();
+        self.repeat == Repeat::Loop && n >= 2 && space.distance(self.waypoint(0), self.waypoint(n - 1)) > 1e-12
+    }
+
+    /// Every waypoint the body passes during the world times (from, to), in order, as
+    /// (world time, waypoint index); a waypoint it turns at (ping-pong) is passed once. A loop
+    /// that restarts with a jump is followed up to its first restart after `from` only: the
+    /// second value is the time the list stops at (`to`, or that restart).
+    pub fn visits(&self, space: &ConfigSpace, from: f64, to: f64) -> (Vec<(f64, usize)>, f64) {
+        let n = self.num_waypoints();
+        let (t0, t1) = (self.first(), self.last());
+        let span = t1 - t0;
+        let mut out: Vec<(f64, usize)> = Vec::new();
+        if n < 2 || span <= 0.0 || !(to > from) {
+            return (out, to);
+        }
+        let mut stop = to;
+        let push = |out: &mut Vec<(f64, usize)>, t: f64, k: usize, stop: f64| {
+            if t > from && t < stop && out.last().is_none_or(|&(last, _)| t > last) {
+                out.push((t, k));
+            }
+        };
+        match self.repeat {
+            Repeat::Hold => (0..n).for_each(|k| push(&mut out, self.times[k], k, stop)),
+            Repeat::PingPong | Repeat::Loop => {
+                let period = if self.repeat == Repeat::PingPong { 2.0 * span } else { span };
+                if self.restarts_with_a_jump(space) {
+                    let c = ((from.max(t0) - t0) / period).floor() + 1.0;
+                    stop = stop.min(t0 + c * period);
+                }
+                let first_cycle = ((from.max(t0) - t0) / period).floor() as i64;
+                // Bounded: a window of many cycles of a very short trajectory is cut short.
+                const MAX_VISITS: usize = 100_000;
+                let mut c = first_cycle;
+                'cycles: loop {
+                    let base = t0 + c as f64 * period;
+                    if base >= stop {
+                        break;
+                    }
+                    for k in 0..n {
+                        push(&mut out, base + (self.times[k] - t0), k, stop);
+                    }
+                    if self.repeat == Repeat::PingPong {
+                        for k in (0..n - 1).rev() {
+                            push(&mut out, base + 2.0 * span - (self.times[k] - t0), k, stop);
+                        }
+                    }
+                    if out.len() > MAX_VISITS {
+                        stop = out.last().unwrap().0;
+                        break 'cycles;
+                    }
+                    c += 1;
+                }
+                if from < t0 {
+                    // Before it starts the body waits at its first waypoint.
+                    out.retain(|&(t, _)| t >= t0);
+                }
+            }
+        }
+        (out, stop)
+    }
+
+    /// The world time in [lo, hi] at which the body following this trajectory comes closest to
+    /// configuration c (the earliest, on ties), and that distance: the body's progress along
+    /// its trajectory as seen from an observation. Each piece between passed waypoints is
+    /// projected on in the space's metric (angles the short way round).
+    pub fn nearest_time(&self, space: &ConfigSpace, c: &[f64], lo: f64, hi: f64) -> (f64, f64) {
+        let dof = self.dof;
+        let mut a = vec![0.0; dof];
+        self.config_at(space, lo, &mut a);
+        let mut best = (lo, space.distance(&a, c));
+        let (mut b, mut q) = (vec![0.0; dof], vec![0.0; dof]);
+        let mut from = lo;
+        // A loop that restarts with a jump is followed one traversal at a time.
+        while from < hi {
+            let (visits, stop) = self.visits(space, from, hi);
+            self.config_at(space, from, &mut a);
+            let mut ta = from;
+            let ends = visits.iter().map(|&(t, k)| (t, Some(k))).chain(std::iter::once((stop, None)));
+            for (tb, k) in ends {
+                if !(tb > ta) {
+                    continue;
+                }
+                match k {
+                    Some(k) => b.copy_from_slice(self.waypoint(k)),
+                    None if stop < hi => b.copy_from_slice(self.waypoint(self.num_waypoints() - 1)),
+                    None => self.config_at(space, tb, &mut b),
+                }
+                // Closest point of the straight piece a -> b to c: minimise |w (s d - e)|^2.
+                let (mut num, mut den) = (0.0, 0.0);
+                for i in 0..dof {
+                    let w2 = space.weights[i] * space.weights[i];
+                    let d = space.diff(i, a[i], b[i]);
+                    let e = space.diff(i, a[i], c[i]);
+                    num += w2 * d * e;
+                    den += w2 * d * d;
+                }
+                let f = if den > 0.0 { (num / den).clamp(0.0, 1.0) } else { 0.0 };
+                space.interpolate(&a, &b, f, &mut q);
+                let dist = space.distance(&q, c);
+                if dist < best.1 - 1e-12 {
+                    best = (ta + f * (tb - ta), dist);
+                }
+                std::mem::swap(&mut a, &mut b);
+                ta = tb;
+            }
+            from = stop;
+        }
+        best
+    }
+
     /// Ranges of segment indices covering every local time visited during [t0, t1] (at most
     /// two; a fixed array so that the broad phase allocates nothing).
     pub(crate) fn segment_ranges(&self, t0: f64, t1: f64) -> [Option<(usize, usize)>; 2] {

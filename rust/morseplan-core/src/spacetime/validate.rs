@@ -91,8 +91,11 @@ impl Obstacles {
 
     /// `placed_hits` for the robot links in `links` only.
     fn placed_hits_links(&self, checker: &Checker, t: f64, b: usize, links: LinkSet, s: &mut DynScratch) -> bool {
-        s.checks += 1;
         let body = &self.bodies[b];
+        if !body.known_at(t) {
+            return false;
+        }
+        s.checks += 1;
         s.place_body(body, b, t);
         robot_vs_body(checker, body, b, s, None, false, links).0 == Clearance::Colliding
     }
@@ -106,6 +109,9 @@ impl Obstacles {
         let mut still = Vec::new();
         for &(bi, links) in near {
             let body = &self.bodies[bi];
+            if !body.known_at(t_lo) {
+                continue; // unknown over the whole interval: ignored
+            }
             s.checks += 1;
             s.place_body(body, bi, t_mid);
             // A loop that restarts inside the interval jumps: no speed bound holds across it.
