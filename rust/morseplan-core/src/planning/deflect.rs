@@ -23,7 +23,7 @@ impl Problem<'_> {
         let nodes = &dp.path.nodes;
         let keys = self.segment_keys(nodes);
         let blocked = fc_mask(topo, &dp.blocked, self.ov.num_nodes());
-        let (mut cur, mut t, mut cost) = (nodes[0], 0.0, 0.0);
+        let (mut cur, mut t, mut cost) = (nodes[0], self.t0(), 0.0);
         let mut out_nodes = vec![cur];
         let mut out_edges = Vec::new();
         for w in keys.windows(2) {
@@ -70,7 +70,7 @@ impl Problem<'_> {
         let blocked = fc_mask(topo, &dp.blocked, self.ov.num_nodes());
         let speed = self.params.speed;
         let to_goal = |v: u32| self.to_goal.map_or(0.0, |h| h[v as usize]) / speed;
-        let mut out = Timed::uniform(&g, vec![nodes[0]], vec![], 0.0, speed);
+        let mut out = Timed::uniform(&g, vec![nodes[0]], vec![], self.t0(), speed);
         let mut seen = Vec::new();
         for w in keys.windows(2) {
             let (a, b) = (w[0], w[1]);

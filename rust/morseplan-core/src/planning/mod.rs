@@ -50,11 +50,14 @@ pub struct PlanParams {
     pub wait_step: Option<f64>,
     /// The longest wait at one vertex (None: automatic, see `Problem::wait_window`).
     pub wait_window: Option<f64>,
+    /// When the robot leaves its start: 0 for a fresh query; the current time when it
+    /// re-recovers from where it is in the middle of its motion (`execution`).
+    pub start_time: f64,
 }
 
 impl Default for PlanParams {
     fn default() -> Self {
-        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true, wait: false, horizon: None, wait_step: None, wait_window: None }
+        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true, wait: false, horizon: None, wait_step: None, wait_window: None, start_time: 0.0 }
     }
 }
 
@@ -242,9 +245,14 @@ impl<'a> Problem<'a> {
         self.invalid_segment(nodes, t0, s).is_none()
     }
 
+    /// When the robot leaves its start (see `PlanParams::start_time`).
+    pub(crate) fn t0(&self) -> f64 {
+        self.params.start_time
+    }
+
     /// How far ahead waiting planners plan: three times the static shortest path's duration
     /// plus two of the longest body cycles (a robot that must let a crowd pass waits at most
-    /// about one cycle of each body), unless given.
+    /// about one cycle of each body) after the start time, unless given.
     pub(crate) fn horizon(&self) -> f64 {
         if let Some(h) = self.params.horizon {
             return h;
@@ -255,7 +263,7 @@ impl<'a> Problem<'a> {
             _ => 3.0 * g.cx.space.distance(&self.ov.start, &self.ov.goal),
         };
         let cycle = self.obstacles.bodies.iter().map(|b| 2.0 * (b.traj.times.last().unwrap() - b.traj.times[0])).fold(0.0, f64::max);
-        3.0 * shortest / self.params.speed + 2.0 * cycle
+        self.t0() + 3.0 * shortest / self.params.speed + 2.0 * cycle
     }
 
     /// The longest a waiting planner lets the robot stand at one vertex: the time to cross eight
@@ -270,10 +278,11 @@ impl<'a> Problem<'a> {
         self.params.wait_step.unwrap_or(self.rm.complex.radius / self.params.speed / 8.0)
     }
 
-    /// A failed plan when a moving body hits the robot's start at t = 0: no planner can move.
+    /// A failed plan when a moving body hits the robot's start at the start time: no planner
+    /// can move.
     pub(crate) fn start_blocked(&self, s: &mut DynScratch) -> Option<Plan> {
-        let b = self.obstacles.hits_any(&self.rm.checker, &self.ov.start, 0.0, s)?;
-        let mut p = Plan::failed(format!("the start is hit by moving obstacle '{}' at t = 0", self.obstacles.bodies[b].name));
+        let b = self.obstacles.hits_any(&self.rm.checker, &self.ov.start, self.t0(), s)?;
+        let mut p = Plan::failed(format!("the start is hit by moving obstacle '{}' at t = {}", self.obstacles.bodies[b].name, self.t0()));
         p.checks = s.checks;
         Some(p)
     }

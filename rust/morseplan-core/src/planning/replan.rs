@@ -53,7 +53,7 @@ impl Problem<'_> {
             }
             if parent != usize::MAX {
                 let u = labels[parent].node;
-                if !self.valid(&[u, v], labels[parent].cost / speed, s) {
+                if !self.valid(&[u, v], self.t0() + labels[parent].cost / speed, s) {
                     continue;
                 }
             }
@@ -67,7 +67,7 @@ impl Problem<'_> {
                 }
                 nodes.reverse();
                 let edges = self.edges_of(&nodes);
-                let path = Timed::uniform(&g, nodes, edges, 0.0, speed).with_length(cost);
+                let path = Timed::uniform(&g, nodes, edges, self.t0(), speed).with_length(cost);
                 return Plan::found(Strategy::Fallback, path, None, vec![], s.checks, expansions);
             }
             expansions += 1;
@@ -100,7 +100,7 @@ impl Problem<'_> {
         };
         let mut targets = BitSet::new(self.ov.num_nodes());
         targets.insert(goal as usize);
-        let q = Search { from: self.ov.start_node(), t0: 0.0, targets: &targets, allowed: None, blocked: None, h: &h, to_goal: &h, budget: f64::INFINITY, max_validations: self.params.max_expansions };
+        let q = Search { from: self.ov.start_node(), t0: self.t0(), targets: &targets, allowed: None, blocked: None, h: &h, to_goal: &h, budget: f64::INFINITY, max_validations: self.params.max_expansions };
         let mut intervals = Intervals::default();
         match self.sipp(&q, &mut intervals, s, &mut |_, _| true) {
             Some(path) => Plan::found(Strategy::Fallback, path, None, vec![], s.checks, 0),

@@ -23,7 +23,7 @@ impl Problem<'_> {
         let mut best: Option<(f64, Vec<u32>, usize, Strategy)> = None;
         let mut tried = Vec::new();
         for (i, dp) in diverse.iter().enumerate() {
-            let candidate = if self.valid(&dp.path.nodes, 0.0, &mut s) {
+            let candidate = if self.valid(&dp.path.nodes, self.t0(), &mut s) {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: None });
                 Some((dp.path.cost, dp.path.nodes.clone(), Strategy::Direct))
             } else {
@@ -46,7 +46,7 @@ impl Problem<'_> {
         match best {
             Some((cost, nodes, i, strategy)) => {
                 let edges = self.edges_of(&nodes);
-                let path = Timed::uniform(&self.graph(), nodes, edges, 0.0, self.params.speed).with_length(cost);
+                let path = Timed::uniform(&self.graph(), nodes, edges, self.t0(), self.params.speed).with_length(cost);
                 Plan::found(strategy, path, Some(i), tried, s.checks, ws.expanded)
             }
             None => self.fallback(tried, "no diverse path is valid or can be deflected", &mut s, ws),
@@ -65,23 +65,23 @@ impl Problem<'_> {
         let n = diverse.len();
         let mut suffix_lb = vec![f64::INFINITY; n + 1];
         for i in (0..n).rev() {
-            suffix_lb[i] = suffix_lb[i + 1].min(diverse[i].lower_bound / speed);
+            suffix_lb[i] = suffix_lb[i + 1].min(self.t0() + diverse[i].lower_bound / speed);
         }
         let mut intervals = Intervals::default();
         let mut best: Option<(Timed, usize, Strategy)> = None;
         let mut tried = Vec::new();
         for (i, dp) in diverse.iter().enumerate() {
-            let candidate = if self.valid(&dp.path.nodes, 0.0, &mut s) {
+            let candidate = if self.valid(&dp.path.nodes, self.t0(), &mut s) {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: None });
-                Some((Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), 0.0, speed), Strategy::Direct))
+                Some((Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), self.t0(), speed), Strategy::Direct))
             } else {
                 let bound = best.as_ref().map_or(f64::INFINITY, |b| b.0.arrival());
                 // Segment by segment, the earliest arrival at one segment's end can leave the
                 // next one blocked where a robot that never waits gets through: then the path
                 // is repaired without waiting, so waiting never loses a repair.
                 let repaired = self.deflect_waiting(dp, bound, &mut s, &mut intervals).or_else(|| {
-                    let p = self.deflect(dp, bound * speed, &mut s, ws)?;
-                    Some(Timed::uniform(&self.graph(), p.nodes, p.edges, 0.0, speed).with_length(p.cost))
+                    let p = self.deflect(dp, (bound - self.t0()) * speed, &mut s, ws)?;
+                    Some(Timed::uniform(&self.graph(), p.nodes, p.edges, self.t0(), speed).with_length(p.cost))
                 });
                 tried.push(Tried { index: i, valid: false, deflected_cost: repaired.as_ref().map(|r| r.length), density: None });
                 repaired.map(|r| (r, Strategy::Deflected))
