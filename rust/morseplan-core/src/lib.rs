@@ -12,11 +12,13 @@
 //! * `roadmap`: the roadmap a user builds once per scene and queries many times;
 //! * `spacetime`: moving bodies, their trajectories, space-time validation, traffic;
 //! * `planning`: the recovery planner (Algorithms 1 and 2), T1, replanning;
+//! * `execution`: closed-loop execution, re-recovery from the robot's current state;
 //! * `persist`: fingerprints and the saved-roadmap file format;
 //! * `replay`: configurations of a timed path at any time (animations, viewers).
 
 pub mod collision;
 pub mod error;
+pub mod execution;
 pub mod geometry;
 pub mod graph;
 pub mod persist;

@@ -1,0 +1,169 @@
+//! Closed-loop execution: a robot following its timed plan among bodies that do not follow
+//! their prediction, re-recovering from where it is when the rest of its plan stops being
+//! valid under the latest prediction.
+//!
+//! The `Executor` is the robot's side of the loop: the plan in hand (nodes of an overlay of
+//! the prepared query, with their timing), the clock, the motion executed so far, and
+//! re-recovery from the current state (`resume`). The loop itself (observing the bodies,
+//! predicting them, deciding when to re-recover) is the caller's: the Python
+//! `morseplan.Execution` drives it, with predictors on the Python side.
+
+pub mod resume;
+pub mod timed;
+
+use crate::error::{CoreError, Result};
+use crate::graph::search::{Overlay, QueryGraph};
+use crate::planning::query::Query;
+use crate::planning::{Plan, PlanParams, Planner, Strategy};
+use crate::roadmap::Roadmap;
+use crate::spacetime::Obstacles;
+use resume::{resume, Source, State};
+use std::sync::Arc;
+use timed::{Contact, TimedPath};
+
+/// What one re-recovery did.
+#[derive(Clone, Debug)]
+pub struct Recovery {
+    /// When (the robot's time), and from where.
+    pub t: f64,
+    pub strategy: Strategy,
+    pub source: Source,
+    pub reason: String,
+    /// Seconds the re-recovery took (joining the state to the roadmap and planning).
+    pub time_s: f64,
+    pub checks: u64,
+    /// Arrival time of the new plan (NaN when it failed: the plan in hand is kept).
+    pub arrival: f64,
+    /// Diverse paths (and the rest of the plan) examined.
+    pub tried: usize,
+}
+
+pub struct Executor {
+    rm: Arc<Roadmap>,
+    query: Arc<Query>,
+    /// The plan in hand: nodes of `ov` and their timing.
+    ov: Overlay,
+    nodes: Vec<u32>,
+    plan: TimedPath,
+    original: Option<usize>,
+    t: f64,
+    /// The motion executed before the plan in hand was adopted, and when it was.
+    before: TimedPath,
+    adopted: f64,
+}
+
+impl Executor {
+    /// A robot about to follow `plan` (a plan of `query`, leaving its start at its first
+    /// arrival time).
+    pub fn new(rm: Arc<Roadmap>, query: Arc<Query>, plan: &Plan) -> Result<Self> {
+        if plan.strategy == Strategy::Failed || plan.nodes.is_empty() {
+            return Err(CoreError::query("plan", plan.strategy.name(), format!("a failed plan cannot be executed: {}", plan.reason)));
+        }
+        let ov = query.ov.clone();
+        let path = timed_configs(&rm, &ov, &plan.nodes, &plan.arrive, &plan.depart)?;
+        let t = path.start_time();
+        Ok(Executor { rm, query, ov, nodes: plan.nodes.clone(), plan: path, original: plan.original, t, before: TimedPath::default(), adopted: t })
+    }
+
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// When the plan in hand reaches the goal.
+    pub fn arrival(&self) -> f64 {
+        self.plan.arrival()
+    }
+
+    pub fn arrived(&self) -> bool {
+        self.t >= self.plan.arrival()
+    }
+
+    pub fn config(&self) -> Vec<f64> {
+        let mut q = vec![0.0; self.plan.dof];
+        self.plan.config_at(&self.rm.checker.space, self.t, &mut q);
+        q
+    }
+
+    pub fn plan(&self) -> &TimedPath {
+        &self.plan
+    }
+
+    /// The diverse path the plan in hand comes from, if any.
+    pub fn original(&self) -> Option<usize> {
+        self.original
+    }
+
+    /// Follow the plan up to time t (never past its arrival).
+    pub fn advance(&mut self, t: f64) {
+        self.t = t.max(self.t).min(self.plan.arrival());
+    }
+
+    /// The first time, up to `until`, at which the rest of the plan meets a body of
+    /// `obstacles` (None: valid).
+    pub fn conflict(&self, obstacles: &Obstacles, until: f64) -> Option<f64> {
+        let rest = self.plan.slice(&self.rm.checker.space, self.t, until.min(self.plan.end_time()));
+        let mut s = obstacles.scratch(&self.rm.checker);
+        obstacles.first_conflict(&self.rm.checker, &rest, &mut s)
+    }
+
+    /// The body of `obstacles` that touches the robot now, if any.
+    pub fn touching(&self, obstacles: &Obstacles) -> Option<usize> {
+        let mut s = obstacles.scratch(&self.rm.checker);
+        obstacles.hits_any(&self.rm.checker, &self.config(), self.t, &mut s)
+    }
+
+    /// Re-recover from the current state against `obstacles`: on success the new plan is
+    /// adopted from now on; on failure the plan in hand is kept.
+    pub fn recover(&mut self, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> Recovery {
+        let st = State { ov: &self.ov, nodes: &self.nodes, path: &self.plan, original: self.original, t: self.t };
+        let r = resume(&self.rm, &self.query, &st, obstacles, planner, params);
+        let p = &r.plan;
+        let mut rec = Recovery { t: self.t, strategy: p.strategy, source: r.source, reason: p.reason.clone(), time_s: r.elapsed, checks: p.checks, arrival: f64::NAN, tried: p.tried.len() };
+        if p.strategy == Strategy::Failed {
+            return rec;
+        }
+        match timed_configs(&self.rm, &r.ov, &p.nodes, &p.arrive, &p.depart) {
+            Ok(path) => {
+                rec.arrival = path.arrival();
+                self.adopt(r.ov, p, path);
+            }
+            Err(e) => {
+                // Never expected: a plan's timing is made by the planners. Keep the old plan.
+                rec.strategy = Strategy::Failed;
+                rec.reason = format!("the new plan's timing is malformed: {e}");
+            }
+        }
+        rec
+    }
+
+    fn adopt(&mut self, ov: Overlay, p: &Plan, path: TimedPath) {
+        let done = self.plan.slice(&self.rm.checker.space, self.adopted, self.t);
+        self.before.append(&done);
+        self.ov = ov;
+        self.nodes = p.nodes.clone();
+        self.plan = path;
+        self.original = p.original;
+        self.adopted = self.t;
+    }
+
+    /// The motion executed so far.
+    pub fn executed(&self) -> TimedPath {
+        let mut out = self.before.clone();
+        out.append(&self.plan.slice(&self.rm.checker.space, self.adopted, self.t));
+        out
+    }
+}
+
+/// A plan's nodes as a timed path of configurations.
+fn timed_configs(rm: &Roadmap, ov: &Overlay, nodes: &[u32], arrive: &[f64], depart: &[f64]) -> Result<TimedPath> {
+    let g = QueryGraph::new(&rm.complex, ov);
+    let configs = nodes.iter().flat_map(|&v| g.config(v).iter().copied()).collect();
+    TimedPath::new(rm.complex.dof, configs, arrive.to_vec(), depart.to_vec())
+}
+
+/// Every contact of a motion with `obstacles` (the bodies that really move): see
+/// `Obstacles::contacts`.
+pub fn contacts(rm: &Roadmap, path: &TimedPath, obstacles: &Obstacles, wait_dt: f64) -> Vec<Contact> {
+    let mut s = obstacles.scratch(&rm.checker);
+    obstacles.contacts(&rm.checker, path, wait_dt, &mut s)
+}

@@ -1,0 +1,235 @@
+//! Re-recovery from where the robot is: the paper's Algorithms 1 and 2 run from the robot's
+//! current configuration and time (waiting allowed), on the prepared query's diverse paths,
+//! then the space-time search from there when no repair works.
+//!
+//! The robot stands at a node of its plan or moves along one of its edges. It is joined to the
+//! roadmap as the start of a fresh overlay: standing at a vertex, by that vertex's edges;
+//! between two nodes, by the two parts of the edge it is on (it may go on or turn back; both
+//! are parts of a statically valid edge, so nothing is checked). The goal keeps the prepared
+//! query's links, and every node keeps its exact static distance to the goal (the goal tree of
+//! diverse-path generation), so the searches keep their heuristic.
+//!
+//! Candidates, in order: the rest of the plan in hand (its homotopy class, and the FC sets its
+//! diverse path was made to avoid), then every diverse path the rest of the plan meets, taken
+//! from the first node they share ("switch" to another diverse path there), cheapest first.
+//! Each is kept when valid as it is from the current state at full speed, else deflected
+//! (Algorithm 2 from the current state: segments kept when valid at the time the robot reaches
+//! them, blocked ones replaced inside their regions, waiting allowed). As in Algorithm 1 (line
+//! 12), once a repair is found only candidates whose static arrival beats it are examined.
+
+use super::timed::{TimedPath, Where};
+use crate::graph::search::{GraphPath, Overlay, QueryGraph, SearchWs};
+use crate::planning::query::Query;
+use crate::planning::sipp::Intervals;
+use crate::planning::{Plan, PlanParams, Planner, Problem, Strategy, Timed, Tried};
+use crate::roadmap::Roadmap;
+use crate::spacetime::Obstacles;
+use crate::topology::diverse::DiversePath;
+use std::time::Instant;
+
+/// Where a re-recovery's path comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// The rest of the plan in hand, kept or deflected.
+    Remainder,
+    /// The plan in hand up to a node it shares with this diverse path, then that path.
+    Diverse(usize),
+    /// The space-time search (the fallback, or replanning from scratch).
+    Search,
+    None,
+}
+
+impl Source {
+    pub fn name(self) -> String {
+        match self {
+            Source::Remainder => "remainder".into(),
+            Source::Diverse(i) => format!("diverse {i}"),
+            Source::Search => "search".into(),
+            Source::None => "none".into(),
+        }
+    }
+}
+
+/// The robot's state: the plan it follows (nodes of `ov`, and their timing) and the time.
+pub struct State<'a> {
+    pub ov: &'a Overlay,
+    pub nodes: &'a [u32],
+    pub path: &'a TimedPath,
+    /// The diverse path the plan comes from, if any.
+    pub original: Option<usize>,
+    pub t: f64,
+}
+
+/// A re-recovery's outcome: the plan (nodes of `ov`) and what it took.
+pub struct Resumed {
+    pub ov: Overlay,
+    pub plan: Plan,
+    pub source: Source,
+    pub elapsed: f64,
+}
+
+/// The robot joined to the roadmap where it is: a fresh overlay whose start is the robot's
+/// configuration, and the rest of its plan as nodes of that overlay (None when the rest of the
+/// plan goes through the previous overlay's start, which is no node of the new one).
+pub fn join(rm: &Roadmap, query: &Query, st: &State) -> (Overlay, Option<Vec<u32>>) {
+    let cx = &rm.complex;
+    let (start, goal) = (st.ov.start_node(), st.ov.goal_node());
+    let mut q = vec![0.0; cx.dof];
+    st.path.config_at(&rm.checker.space, st.t, &mut q);
+    let space = &rm.checker.space;
+    let goal_link = |v: u32| query.ov.goal_links.iter().find(|l| l.0 == v).map(|l| l.1);
+    let (links, direct, rest): (Vec<(u32, f64)>, Option<f64>, &[u32]) = match st.path.locate(st.t) {
+        Where::At(k) if st.nodes[k] == start => return (st.ov.clone(), Some(st.nodes[k..].to_vec())),
+        Where::At(k) => {
+            let v = st.nodes[k] as usize;
+            let links = if v < cx.num_vertices() { cx.neighbours(v).iter().zip(&cx.adj_len[cx.offsets[v] as usize..]).map(|(&u, &w)| (u, w)).collect() } else { vec![] };
+            (links, if v < cx.num_vertices() { goal_link(v as u32) } else { None }, &st.nodes[k + 1..])
+        }
+        Where::Moving(k, _) => {
+            let mut links = Vec::new();
+            let mut direct = None;
+            for e in [st.nodes[k + 1], st.nodes[k]] {
+                if e == goal {
+                    direct = Some(space.distance(&q, &query.ov.goal));
+                } else if e != start {
+                    links.push((e, space.distance(&q, cx.vertex(e as usize))));
+                }
+            }
+            (links, direct, &st.nodes[k + 1..])
+        }
+    };
+    let ov = Overlay::new(cx, q, query.ov.goal.clone(), links, query.ov.goal_links.clone(), direct);
+    let usable = !rest.contains(&start) && !rest.is_empty();
+    let remainder = usable.then(|| std::iter::once(ov.start_node()).chain(rest.iter().copied()).collect());
+    (ov, remainder)
+}
+
+/// The prepared query's exact static distances to the goal, with the new start's.
+fn distances(query: &Query, ov: &Overlay) -> Vec<f64> {
+    if query.to_goal.is_empty() {
+        return Vec::new();
+    }
+    let mut d = query.to_goal.clone();
+    let s = ov.start_node() as usize;
+    d[s] = ov.start_links.iter().map(|&(u, w)| w + query.to_goal[u as usize]).chain(ov.direct).fold(f64::INFINITY, f64::min);
+    d
+}
+
+/// Re-recover from the state `st` against `obstacles` with `planner` (T2: Algorithms 1 and 2
+/// from the state, then the fallback; Replan: the space-time search from the state, with its
+/// own heuristic). `params.start_time` is set to the state's time.
+pub fn resume(rm: &Roadmap, query: &Query, st: &State, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> Resumed {
+    let t0 = Instant::now();
+    let (ov, remainder) = join(rm, query, st);
+    let to_goal = distances(query, &ov);
+    let params = PlanParams { start_time: st.t, ..params.clone() };
+    let heuristic = (!to_goal.is_empty() && planner != Planner::Replan).then_some(&to_goal[..]);
+    let problem = Problem { rm, ov: &ov, obstacles, params: &params, to_goal: heuristic };
+    let mut ws = SearchWs::default();
+    let (plan, source) = match planner {
+        Planner::Replan => {
+            let p = problem.replan(&mut ws);
+            let src = if p.strategy == Strategy::Failed { Source::None } else { Source::Search };
+            (p, src)
+        }
+        _ => problem.recover_from_state(query, remainder, st.original, &mut ws),
+    };
+    Resumed { ov, plan, source, elapsed: t0.elapsed().as_secs_f64() }
+}
+
+/// One candidate of a re-recovery: a path of the new overlay from the robot's state.
+struct Candidate {
+    path: DiversePath,
+    source: Source,
+    original: Option<usize>,
+}
+
+impl Problem<'_> {
+    /// Algorithm 1 from the state: the candidates (see the module) kept, or deflected, best
+    /// arrival first examined by static arrival; the fallback when none works.
+    fn recover_from_state(&self, query: &Query, remainder: Option<Vec<u32>>, original: Option<usize>, ws: &mut SearchWs) -> (Plan, Source) {
+        let mut s = self.obstacles.scratch(&self.rm.checker);
+        if let Some(p) = self.start_blocked(&mut s) {
+            return (p, Source::None);
+        }
+        let (t, speed) = (self.t0(), self.params.speed);
+        let g = self.graph();
+        let candidates = match (&remainder, query.diverse.first()) {
+            (Some(rest), Some(template)) => self.candidates(query, rest, original, template),
+            _ => Vec::new(),
+        };
+        let mut intervals = Intervals::default();
+        let mut best: Option<(Timed, Source, Option<usize>, Strategy)> = None;
+        let mut tried = Vec::new();
+        for c in &candidates {
+            let static_arrival = t + c.path.path.cost / speed;
+            if best.as_ref().is_some_and(|b| static_arrival >= b.0.arrival()) {
+                continue; // Algorithm 1, line 12: it cannot beat the repair in hand
+            }
+            let nodes = &c.path.path.nodes;
+            let index = c.original.unwrap_or(usize::MAX);
+            let found = if self.valid(nodes, t, &mut s) {
+                tried.push(Tried { index, valid: true, deflected_cost: None, density: None });
+                Some((Timed::uniform(&g, nodes.clone(), c.path.path.edges.clone(), t, speed), Strategy::Direct))
+            } else {
+                let bound = best.as_ref().map_or(f64::INFINITY, |b| b.0.arrival());
+                let repaired = if self.params.wait {
+                    self.deflect_waiting(&c.path, bound, &mut s, &mut intervals)
+                } else {
+                    None
+                }
+                .or_else(|| {
+                    let p = self.deflect(&c.path, (bound - t) * speed, &mut s, ws)?;
+                    Some(Timed::uniform(&g, p.nodes, p.edges, t, speed).with_length(p.cost))
+                });
+                tried.push(Tried { index, valid: false, deflected_cost: repaired.as_ref().map(|r| r.length), density: None });
+                repaired.map(|r| (r, Strategy::Deflected))
+            };
+            if let Some((path, strategy)) = found {
+                if best.as_ref().is_none_or(|b| path.arrival() < b.0.arrival()) {
+                    best = Some((path, c.source, c.original, strategy));
+                }
+            }
+        }
+        match best {
+            Some((path, source, original, strategy)) => (Plan::found(strategy, path, original, tried, s.checks, ws.expanded), source),
+            None => {
+                let why = if candidates.is_empty() { "no diverse path to follow from here" } else { "no candidate from here is valid or can be deflected" };
+                let p = self.fallback(tried, why, &mut s, ws);
+                let src = if p.strategy == Strategy::Failed { Source::None } else { Source::Search };
+                (p, src)
+            }
+        }
+    }
+
+    /// The rest of the plan, then each diverse path it meets from their first shared node,
+    /// cheapest first (duplicates dropped).
+    fn candidates(&self, query: &Query, rest: &[u32], original: Option<usize>, template: &DiversePath) -> Vec<Candidate> {
+        let g = self.graph();
+        let blocked_of = |i: Option<usize>| i.map_or_else(Vec::new, |i| query.diverse[i].blocked.clone());
+        let make = |nodes: Vec<u32>, blocked: Vec<u32>| -> DiversePath {
+            let edges = self.edges_of(&nodes);
+            let cost = path_length(&g, &nodes);
+            DiversePath { path: GraphPath { nodes, edges, cost }, blocked, signature: Vec::new(), lower_bound: 0.0, ..template.clone() }
+        };
+        let mut out = vec![Candidate { path: make(rest.to_vec(), blocked_of(original)), source: Source::Remainder, original }];
+        let mut switches: Vec<Candidate> = Vec::new();
+        for (j, dp) in query.diverse.iter().enumerate() {
+            let on_path = &dp.path.nodes;
+            // The first node of the rest of the plan (after the robot's own) on diverse path j.
+            let Some((i, k)) = rest.iter().enumerate().skip(1).find_map(|(i, v)| on_path.iter().skip(1).position(|u| u == v).map(|k| (i, k + 1))) else { continue };
+            let nodes: Vec<u32> = rest[..=i].iter().chain(&on_path[k + 1..]).copied().collect();
+            if nodes == rest || out.iter().chain(&switches).any(|c| c.path.path.nodes == nodes) {
+                continue;
+            }
+            switches.push(Candidate { path: make(nodes, dp.blocked.clone()), source: Source::Diverse(j), original: Some(j) });
+        }
+        switches.sort_by(|a, b| a.path.path.cost.total_cmp(&b.path.path.cost));
+        out.extend(switches);
+        out
+    }
+}
+
+fn path_length(g: &QueryGraph, nodes: &[u32]) -> f64 {
+    nodes.windows(2).map(|w| g.cx.space.distance(g.config(w[0]), g.config(w[1]))).sum()
+}
