@@ -7,13 +7,21 @@ origin lies inside the obstacle's footprint."""
 from __future__ import annotations
 
 import math
-from typing import List, Sequence
+from typing import List, Optional, Sequence
 
 import numpy as np
 
 
 def wrap(d: np.ndarray) -> np.ndarray:
     return (d + math.pi) % (2 * math.pi) - math.pi
+
+
+def wrapping_dofs(robot) -> List[bool]:
+    """Which DOFs live on a circle, from the robot description (docs/conventions.md): base
+    rotations and continuous joints. Revolute joints keep their limits and interpolate straight,
+    even across more than pi."""
+    base = {"fixed": [], "planar2": [False, False], "planar": [False, False, True], "free": [False] * 3 + [True] * 3}[robot.base]
+    return base + [j.type == "continuous" for j in robot.joints if j.type != "fixed" and getattr(j, "mimic", None) is None]
 
 
 def densify(configs: np.ndarray, angular: Sequence[bool], resolution: Sequence[float], factor: float = 2.0) -> np.ndarray:
@@ -71,9 +79,14 @@ def forward_kinematics(robot, q: np.ndarray) -> List[np.ndarray]:
     poses[0] = robot.base_pose @ base
     values = {}
     for j in robot.joints:
-        if j.type != "fixed":
+        if j.type != "fixed" and getattr(j, "mimic", None) is None:
             values[j.name] = q[k]
             k += 1
+    for j in robot.joints:
+        # A mimic joint follows the joint it names: value = multiplier * followed + offset.
+        if j.type != "fixed" and getattr(j, "mimic", None) is not None:
+            followed, mult, off = j.mimic
+            values[j.name] = mult * values[followed] + off
     pending = list(robot.joints)
     while pending:
         rest = []
@@ -121,7 +134,7 @@ class FclChecker:
     def __init__(self, scene, robot):
         import fcl
 
-        from morseplan.geometry import Box, Cylinder, Mesh, Sphere, to_trimesh
+        from morseplan.geometry import Box, Cylinder, Sphere, to_trimesh
 
         def geom(shape):
             if isinstance(shape, Box):
@@ -171,7 +184,7 @@ def checker_for(scene, robot):
 
 def count_collisions(scene, robot, configs: np.ndarray, resolution: Sequence[float]) -> int:
     """Number of colliding configurations along the path, densified finer than `resolution`."""
-    dense = densify(np.asarray(configs, dtype=float), robot.angular_dofs, resolution)
+    dense = densify(np.asarray(configs, dtype=float), wrapping_dofs(robot), resolution)
     chk = checker_for(scene, robot)
     return sum(1 for q in dense if chk.collides(q))
 
@@ -259,9 +272,9 @@ def check_trace(trace: dict, result: dict, robot, bodies_robots: dict, factor: f
         moving.append((ob, brobot, geoms))
     configs = np.asarray(result["path"]["configs"], dtype=float)
     res = trace["resolution"]
-    ang = np.asarray(robot.angular_dofs)
+    ang = np.asarray(wrapping_dofs(robot))
     dense, times = timed_motion(configs, np.asarray(result["path"]["times"], dtype=float), np.asarray(result["path"].get("departures") or result["path"]["times"], dtype=float), ang, res, factor)
-    body_configs = [np.array([body_config_at(np.asarray(ob["waypoints"]), np.asarray(ob["times"]), ob["repeat"], brobot.angular_dofs, t) for t in times]) for ob, brobot, _ in moving]
+    body_configs = [np.array([body_config_at(np.asarray(ob["waypoints"]), np.asarray(ob["times"]), ob["repeat"], wrapping_dofs(brobot), t) for t in times]) for ob, brobot, _ in moving]
     colliding = 0
     for f, q in enumerate(dense):
         rposes = forward_kinematics(robot, q)
@@ -300,3 +313,168 @@ def check_trace(trace: dict, result: dict, robot, bodies_robots: dict, factor: f
                     break
         colliding += hit
     return colliding
+
+
+# ----------------------------------------------------------------------------- re-check campaign
+
+
+def _fcl_geom(shape):
+    """An FCL geometry for a morseplan shape description (primitives solid, meshes surfaces)."""
+    import fcl
+
+    from morseplan.geometry import Box, Cylinder, Sphere, to_trimesh
+
+    if isinstance(shape, Box):
+        return fcl.Box(*shape.size)
+    if isinstance(shape, Sphere):
+        return fcl.Sphere(shape.radius)
+    if isinstance(shape, Cylinder):
+        return fcl.Cylinder(shape.radius, shape.length)
+    m = to_trimesh(shape)
+    bvh = fcl.BVHModel()
+    bvh.beginModel(len(m.vertices), len(m.faces))
+    bvh.addSubModel(np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int32))
+    bvh.endModel()
+    return bvh
+
+
+def _link_parts(robot):
+    """Per link: [(fcl geometry, local pose, bounding radius about the link origin)]."""
+    from morseplan.geometry import to_trimesh
+
+    out = []
+    for link in robot.links:
+        parts = []
+        for p in link.geometry:
+            v = np.asarray(to_trimesh(p.shape).vertices, dtype=float)
+            v = (p.pose[:3, :3] @ v.T).T + p.pose[:3, 3]
+            parts.append((_fcl_geom(p.shape), p.pose, float(np.max(np.linalg.norm(v, axis=1)))))
+        out.append(parts)
+    return out
+
+
+class SpaceTimeChecker:
+    """Re-checks paths of one scene and robot, statically and among moving bodies, with its own
+    kinematics, interpolation and timing (weighted metric, uniform speed) and python-fcl; the
+    geometry is prepared once for many paths (the re-check campaign, benches/recheck.py)."""
+
+    def __init__(self, scene, robot, weights: Sequence[float], resolution: Sequence[float], factor: float = 2.0):
+        self.static = FclChecker(scene, robot)
+        self.robot = robot
+        self.weights = np.asarray(weights, dtype=float)
+        self.resolution = list(resolution)
+        self.factor = factor
+        self.parts = _link_parts(robot)
+        self._bodies: dict = {}
+
+    def _dense(self, configs: np.ndarray):
+        dense = densify(np.asarray(configs, dtype=float), wrapping_dofs(self.robot), self.resolution, self.factor)
+        steps = np.diff(dense, axis=0)
+        ang = np.asarray(wrapping_dofs(self.robot), dtype=bool)
+        steps[:, ang] = wrap(steps[:, ang])
+        arc = np.concatenate([[0.0], np.cumsum(np.sqrt(np.sum((self.weights * steps) ** 2, axis=1)))])
+        return dense, arc
+
+    def static_collisions(self, configs: np.ndarray) -> int:
+        """Colliding configurations along the path (finer than the planner's resolution)."""
+        dense, _ = self._dense(configs)
+        return sum(1 for q in dense if self.static.collides(q))
+
+    def _body_parts(self, robot):
+        key = id(robot)
+        if key not in self._bodies:
+            self._bodies[key] = (robot, _link_parts(robot))
+        return self._bodies[key][1]
+
+    def moving_collisions(self, configs: np.ndarray, arrive: np.ndarray, depart: Optional[np.ndarray], bodies: Sequence[tuple]) -> int:
+        """Colliding configurations of the path among moving bodies, each (robot, waypoints,
+        times, repeat), the robot at waypoint k from arrive[k] to depart[k] (waiting there) and
+        moving straight to the next one until arrive[k + 1]; static collisions count too. A
+        body is tested in detail only at the times its bounding sphere (about its base, of its
+        largest reach) meets a robot link's bounding sphere (computed for all times at once)."""
+        import fcl
+
+        arrive = np.asarray(arrive, dtype=float)
+        depart = arrive if depart is None else np.asarray(depart, dtype=float)
+        dense, times = timed_motion(np.asarray(configs, dtype=float), arrive, depart, wrapping_dofs(self.robot), self.resolution, self.factor)
+        hit = np.array([self.static.collides(q) for q in dense], dtype=bool)
+        rposes = [forward_kinematics(self.robot, q) for q in dense]
+        link_radius = np.array([max((rad for _, _, rad in parts), default=-np.inf) for parts in self.parts])
+        centres = np.array([[pose[:3, 3] for pose in poses] for poses in rposes])  # T x L x 3
+        for brobot, w, ts, rep in bodies:
+            bparts = self._body_parts(brobot)
+            bq_all = body_configs_at(np.asarray(w, dtype=float), np.asarray(ts, dtype=float), rep, wrapping_dofs(brobot), times)
+            near = np.linalg.norm(centres - base_origins(brobot, bq_all)[:, None, :], axis=2) <= link_radius[None, :] + reach(brobot, bparts)
+            for f in np.nonzero(near.any(axis=1) & ~hit)[0]:
+                hit[f] = self._body_hits(fcl, rposes[f], forward_kinematics(brobot, bq_all[f]), bparts)
+        return int(hit.sum())
+
+    def _body_hits(self, fcl, rposes, bposes, bparts) -> bool:
+        robot_parts = [(g, pose @ local, rad, pose[:3, 3]) for pose, parts in zip(rposes, self.parts) for g, local, rad in parts]
+        for bpose, parts in zip(bposes, bparts):
+            for bg, blocal, brad in parts:
+                bt = bpose @ blocal
+                for rg, rt, rrad, rc in robot_parts:
+                    # Bounding spheres about the link origins apart: no contact possible.
+                    if np.linalg.norm(rc - bpose[:3, 3]) > rrad + brad:
+                        continue
+                    a = fcl.CollisionObject(rg, fcl.Transform(rt[:3, :3], rt[:3, 3]))
+                    b = fcl.CollisionObject(bg, fcl.Transform(bt[:3, :3], bt[:3, 3]))
+                    if fcl.collide(a, b, fcl.CollisionRequest(), fcl.CollisionResult()):
+                        return True
+        return False
+
+
+def body_configs_at(waypoints: np.ndarray, times: np.ndarray, repeat: str, wrapping: Sequence[bool], t: np.ndarray) -> np.ndarray:
+    """`body_config_at` for many times at once (same definition, vectorised)."""
+    w, ts, t = np.asarray(waypoints, dtype=float), np.asarray(times, dtype=float), np.asarray(t, dtype=float)
+    if len(ts) == 1:
+        return np.repeat(w[:1], len(t), axis=0)
+    t0, t1 = ts[0], ts[-1]
+    span = t1 - t0
+    if repeat == "hold":
+        lt = np.minimum(t, t1)
+    elif repeat == "loop":
+        lt = t0 + np.fmod(np.maximum(t - t0, 0.0), span)
+    else:  # pingpong
+        u = np.fmod(np.maximum(t - t0, 0.0), 2 * span)
+        lt = t0 + np.where(u <= span, u, 2 * span - u)
+    lt = np.where(t <= t0, t0, lt)
+    k = np.clip(np.searchsorted(ts, lt, side="right") - 1, 0, len(ts) - 2)
+    f = (lt - ts[k]) / (ts[k + 1] - ts[k])
+    d = w[k + 1] - w[k]
+    ang = np.asarray(wrapping, dtype=bool)
+    d[:, ang] = wrap(d[:, ang])
+    out = w[k] + f[:, None] * d
+    out[t <= t0] = w[0]
+    return out
+
+
+def base_origins(robot, q: np.ndarray) -> np.ndarray:
+    """World position of the root link's origin for each configuration (n x 3)."""
+    p = np.zeros((len(q), 3))
+    if robot.base in ("planar", "planar2"):
+        p[:, :2] = q[:, :2]
+    elif robot.base == "free":
+        p = q[:, :3].copy()
+    bp = robot.base_pose
+    return p @ bp[:3, :3].T + bp[:3, 3]
+
+
+def reach(robot, parts) -> float:
+    """An upper bound on the distance from the root link's origin to any point of the robot,
+    whatever its joints: translations along the tree plus each link's bounding radius."""
+    bound = {0: 0.0}
+    pending = list(robot.joints)
+    while pending:
+        rest = []
+        for j in pending:
+            if j.parent not in bound:
+                rest.append(j)
+                continue
+            extra = max(abs(j.lower), abs(j.upper)) * float(np.linalg.norm(j.axis)) if j.type == "prismatic" else 0.0
+            bound[j.child] = bound[j.parent] + float(np.linalg.norm(j.origin[:3, 3]) + np.linalg.norm(j.post[:3, 3])) + extra
+        if len(rest) == len(pending):
+            break
+        pending = rest
+    return max((bound.get(i, 0.0) + max((rad for _, _, rad in p), default=0.0) for i, p in enumerate(parts)), default=0.0)

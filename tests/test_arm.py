@@ -10,10 +10,9 @@ import numpy as np
 import pytest
 
 import morseplan as mp
-from morseplan.errors import RobotError
-
 from arm_check import Arm, Checker, densify, moving_boxes
-from independent import body_config_at
+from independent import body_config_at, timed_motion, wrapping_dofs
+from morseplan.errors import RobotError
 
 DATA = os.path.join(os.path.dirname(mp.__file__), "data")
 URDF = os.path.join(DATA, "arm.urdf")
@@ -104,7 +103,10 @@ def recheck(result, factor: float = 10.0) -> int:
     rm = result.roadmap
     chk = Checker(URDF, SCENE, pair_names(rm.robot))
     res = min(rm.space["resolution"])
-    dense, times = densify(np.asarray(result.path.configs), np.asarray(result.path.times), res, factor)
+    # The robot may wait (the default): stand at waypoint k from its arrival to its departure.
+    arrive = np.asarray(result.path.times)
+    depart = arrive if result.path.departures is None else np.asarray(result.path.departures)
+    dense, times = timed_motion(np.asarray(result.path.configs), arrive, depart, wrapping_dofs(rm.robot), [res] * rm.dof, factor)
     doc = result.to_dict()
     boxes = moving_boxes(doc, [0.08, 0.08, 0.08], times, body_config_at) if doc["obstacles"] else []
     return int(chk.colliding(dense, boxes).sum())

@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 
 import morseplan as mp
-from morseplan import cli
-
 from independent import check_trace
+from morseplan import cli
 
 
 @pytest.fixture(scope="module")

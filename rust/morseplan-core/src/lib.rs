@@ -21,6 +21,7 @@ pub mod error;
 pub mod execution;
 pub mod geometry;
 pub mod graph;
+pub mod limits;
 pub mod persist;
 pub mod planning;
 pub mod progress;

@@ -124,7 +124,7 @@ pub fn resume(rm: &Roadmap, query: &Query, st: &State, obstacles: &Obstacles, pl
     let to_goal = distances(query, &ov);
     let params = PlanParams { start_time: st.t, ..params.clone() };
     let heuristic = (!to_goal.is_empty() && planner != Planner::Replan).then_some(&to_goal[..]);
-    let problem = Problem { rm, ov: &ov, obstacles, params: &params, to_goal: heuristic };
+    let problem = Problem { rm, ov: &ov, obstacles, params: &params, to_goal: heuristic, expanded: Default::default() };
     let mut ws = SearchWs::default();
     let (plan, source) = match planner {
         Planner::Replan => {
@@ -192,7 +192,7 @@ impl Problem<'_> {
             }
         }
         match best {
-            Some((path, source, original, strategy)) => (Plan::found(strategy, path, original, tried, s.checks, ws.expanded), source),
+            Some((path, source, original, strategy)) => (Plan::found(strategy, path, original, tried, s.checks, self.expanded.get()), source),
             None => {
                 let why = if candidates.is_empty() { "no diverse path to follow from here" } else { "no candidate from here is valid or can be deflected" };
                 let p = self.fallback(tried, why, &mut s, ws);

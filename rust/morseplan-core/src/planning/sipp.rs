@@ -31,10 +31,13 @@ use std::collections::{BinaryHeap, HashMap, HashSet};
 /// the last interval or appends new ones: an interval's index never changes within a search
 /// (a search first asks for a node at its earliest arrival there; a later search that arrives
 /// earlier gets the node's intervals computed afresh from then).
+/// The times a node's interval list covers, and the list.
+type Covered = (f64, f64, Vec<(f64, f64)>);
+
 #[derive(Default)]
 pub struct Intervals {
     /// Per node: the times the list covers, and the list.
-    of: HashMap<u32, (f64, f64, Vec<(f64, f64)>)>,
+    of: HashMap<u32, Covered>,
     /// Per node: what is known of the bodies around it (reused by every window).
     standing: HashMap<u32, Standing>,
 }
@@ -175,6 +178,9 @@ impl Problem<'_> {
         let mut validated = 0usize;
         self.push_successors(q, &mut labels, &mut heap, 0, start_end);
         while let Some(Reverse((_, li))) = heap.pop() {
+            if self.cancelled() {
+                return None;
+            }
             let v = labels[li].node;
             if labels[li].iv == NONE {
                 if !iv.known(v) && !blind.contains_key(&v) {
@@ -188,6 +194,7 @@ impl Problem<'_> {
                     if self.label_edge_valid(&labels, li, s) {
                         labels[li].pending = false;
                         blind.insert(v, li);
+                        self.count_expansion();
                         if labels[li].direct {
                             settled.insert((v, DIRECT));
                         }
@@ -268,6 +275,7 @@ impl Problem<'_> {
                 labels[li].pending = false;
             }
             settled.insert((v, vi));
+            self.count_expansion();
             if direct {
                 settled.insert((v, DIRECT));
             }
@@ -435,7 +443,7 @@ mod tests {
         let obstacles = bodies(&rm, &mut rng, 4);
         let ov = rm.overlay(&[-8.0, 0.0, 0.0], &[8.0, 1.0, 0.0]).unwrap();
         let params = PlanParams { wait: true, horizon: Some(50.0), wait_window: Some(3.0), ..Default::default() };
-        let p = Problem { rm: &rm, ov: &ov, obstacles: &obstacles, params: &params, to_goal: None };
+        let p = Problem { rm: &rm, ov: &ov, obstacles: &obstacles, params: &params, to_goal: None, expanded: Default::default() };
         let mut s = obstacles.scratch(&rm.checker);
         let mut iv = super::Intervals::default();
         let mut cut = 0;
@@ -472,7 +480,7 @@ mod tests {
             let Ok(ov) = rm.overlay(&start, &goal) else { continue };
             let (dt, horizon) = (0.2, 40.0);
             let params = PlanParams { speed: 1.0, wait: true, wait_step: Some(dt), horizon: Some(horizon), wait_window: Some(horizon), max_expansions: 1_000_000, ..Default::default() };
-            let p = Problem { rm: &rm, ov: &ov, obstacles: &obstacles, params: &params, to_goal: None };
+            let p = Problem { rm: &rm, ov: &ov, obstacles: &obstacles, params: &params, to_goal: None, expanded: Default::default() };
             let plan = p.replan(&mut SearchWs::default());
             let lattice = lattice_search(&p, dt, horizon);
             match (plan.strategy, lattice) {

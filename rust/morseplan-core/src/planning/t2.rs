@@ -23,6 +23,9 @@ impl Problem<'_> {
         let mut best: Option<(f64, Vec<u32>, usize, Strategy)> = None;
         let mut tried = Vec::new();
         for (i, dp) in diverse.iter().enumerate() {
+            if self.cancelled() {
+                break;
+            }
             let candidate = if self.valid(&dp.path.nodes, self.t0(), &mut s) {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: None });
                 Some((dp.path.cost, dp.path.nodes.clone(), Strategy::Direct))
@@ -47,7 +50,7 @@ impl Problem<'_> {
             Some((cost, nodes, i, strategy)) => {
                 let edges = self.edges_of(&nodes);
                 let path = Timed::uniform(&self.graph(), nodes, edges, self.t0(), self.params.speed).with_length(cost);
-                Plan::found(strategy, path, Some(i), tried, s.checks, ws.expanded)
+                Plan::found(strategy, path, Some(i), tried, s.checks, self.expanded.get())
             }
             None => self.fallback(tried, "no diverse path is valid or can be deflected", &mut s, ws),
         }
@@ -71,6 +74,9 @@ impl Problem<'_> {
         let mut best: Option<(Timed, usize, Strategy)> = None;
         let mut tried = Vec::new();
         for (i, dp) in diverse.iter().enumerate() {
+            if self.cancelled() {
+                break;
+            }
             let candidate = if self.valid(&dp.path.nodes, self.t0(), &mut s) {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: None });
                 Some((Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), self.t0(), speed), Strategy::Direct))
@@ -96,7 +102,7 @@ impl Problem<'_> {
             }
         }
         match best {
-            Some((path, i, strategy)) => Plan::found(strategy, path, Some(i), tried, s.checks, ws.expanded),
+            Some((path, i, strategy)) => Plan::found(strategy, path, Some(i), tried, s.checks, self.expanded.get()),
             None => self.fallback(tried, "no diverse path is valid or can be deflected, even waiting", &mut s, ws),
         }
     }

@@ -63,7 +63,7 @@ pub fn deviate(body: &MovingBody, index: u64, checker: &Checker, deviation: f64,
         tr.config_at(space, stop, &mut q);
         ends.push((stop, q));
         for (t, q) in ends {
-            if !(t > prev_t) || out.t >= until {
+            if t.partial_cmp(&prev_t) != Some(std::cmp::Ordering::Greater) || out.t >= until {
                 continue;
             }
             let draws = Draws::new(&mut rng, dof);

@@ -83,7 +83,7 @@ mod tests {
                 b.traj.config_at(&b.space, phase, &mut q);
                 assert!(b.space.distance(&q, &c) < 1e-9);
                 let pred = b.retimed(&c, t, t, t + 15.0).unwrap();
-                let restart = b.traj.restarts_with_a_jump(&b.space).then(|| 9.0 * ((t / 9.0).floor() + 1.0)).unwrap_or(f64::INFINITY);
+                let restart = if b.traj.restarts_with_a_jump(&b.space) { 9.0 * ((t / 9.0).floor() + 1.0) } else { f64::INFINITY };
                 assert!((pred.until - (t + 15.0).min(restart)).abs() < 1e-9, "{repeat:?}: {} at t = {t}", pred.until);
                 for k in 0..=60 {
                     let tt = t + (pred.until - t) * k as f64 / 60.0;

@@ -16,13 +16,24 @@ pub enum Repeat {
 }
 
 impl Repeat {
-    pub fn parse(s: &str) -> Result<Self> {
-        match s {
-            "hold" => Ok(Repeat::Hold),
-            "pingpong" | "ping-pong" | "back-and-forth" => Ok(Repeat::PingPong),
-            "loop" => Ok(Repeat::Loop),
-            _ => Err(CoreError::obstacle("repeat", s, "unknown repeat mode (valid: hold, pingpong, loop)")),
+    pub const ALL: [Repeat; 3] = [Repeat::Hold, Repeat::PingPong, Repeat::Loop];
+    /// Other spellings `parse` accepts.
+    pub const ALIASES: [(&'static str, Repeat); 2] = [("ping-pong", Repeat::PingPong), ("back-and-forth", Repeat::PingPong)];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Repeat::Hold => "hold",
+            Repeat::PingPong => "pingpong",
+            Repeat::Loop => "loop",
         }
+    }
+
+    pub fn parse(s: &str) -> Result<Self> {
+        let named = Self::ALL.into_iter().find(|r| r.name() == s);
+        named.or_else(|| Self::ALIASES.iter().find(|a| a.0 == s).map(|a| a.1)).ok_or_else(|| {
+            let valid: Vec<&str> = Self::ALL.iter().map(|r| r.name()).chain(Self::ALIASES.iter().map(|a| a.0)).collect();
+            CoreError::obstacle("repeat", s, format!("unknown repeat mode (valid: {})", valid.join(", ")))
+        })
     }
 }
 
@@ -44,7 +55,8 @@ impl Trajectory {
             return Err(CoreError::obstacle(format!("{field}.waypoints[{}]", i / dof), configs[i], "must be finite"));
         }
         for (i, w) in times.windows(2).enumerate() {
-            if !(w[1] > w[0]) {
+            // Not greater: equal, smaller or NaN.
+            if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) {
                 return Err(CoreError::obstacle(format!("{field}.times[{}]", i + 1), w[1], format!("times must increase strictly (previous {})", w[0])));
             }
         }
@@ -125,7 +137,7 @@ impl Trajectory {
         let (t0, t1) = (self.first(), self.last());
         let span = t1 - t0;
         let mut out: Vec<(f64, usize)> = Vec::new();
-        if n < 2 || span <= 0.0 || !(to > from) {
+        if n < 2 || span <= 0.0 || to.partial_cmp(&from) != Some(std::cmp::Ordering::Greater) {
             return (out, to);
         }
         let mut stop = to;
@@ -192,7 +204,7 @@ impl Trajectory {
             let mut ta = from;
             let ends = visits.iter().map(|&(t, k)| (t, Some(k))).chain(std::iter::once((stop, None)));
             for (tb, k) in ends {
-                if !(tb > ta) {
+                if tb.partial_cmp(&ta) != Some(std::cmp::Ordering::Greater) {
                     continue;
                 }
                 match k {
