@@ -9,6 +9,7 @@
 //! `morseplan.Execution` drives it, with predictors on the Python side.
 
 pub mod resume;
+pub mod run;
 pub mod timed;
 
 use crate::error::{CoreError, Result};

@@ -340,7 +340,7 @@ pub fn max_deflection(space: &crate::space::ConfigSpace, original: &[f64], defle
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::query::Query;
     use super::*;
     use crate::collision::tests::walled_room;
@@ -355,18 +355,18 @@ mod tests {
     use crate::topology::diverse::DiverseParams;
     use std::sync::Arc;
 
-    fn planar_box(hx: f64, hy: f64) -> Arc<RobotModel> {
+    pub(crate) fn planar_box(hx: f64, hy: f64) -> Arc<RobotModel> {
         Arc::new(RobotModel::new("box", BaseKind::Planar3, Iso::identity(), vec![box_link("body", hx, hy, 0.5, V3::zeros())], vec![], &[]).unwrap())
     }
 
-    fn roadmap(robot: Arc<RobotModel>, samples: usize, seed: u64) -> Roadmap {
+    pub(crate) fn roadmap(robot: Arc<RobotModel>, samples: usize, seed: u64) -> Roadmap {
         let world = Arc::new(walled_room());
         let space = robot.space(&world.bounds, 0.02, 0.05);
         Roadmap::build(Arc::new(Checker::new(world, robot, space)), &BuildParams::new(samples, seed)).unwrap()
     }
 
     /// A body on random timed waypoints through free vertices of the roadmap (or parked).
-    fn random_body(rm: &Roadmap, rng: &mut Rng, name: String) -> MovingBody {
+    pub(crate) fn random_body(rm: &Roadmap, rng: &mut Rng, name: String) -> MovingBody {
         let model = planar_box(rng.range(0.15, 0.6), rng.range(0.15, 0.6));
         let space = model.space(&rm.checker.world.bounds, 0.02, 0.05);
         let n = rm.complex.num_vertices();

@@ -35,7 +35,7 @@ impl MovingBody {
         let mut configs = c.to_vec();
         let mut times = vec![t];
         for &(tv, k) in &visits {
-            if tv + shift > t + 1e-9 {
+            if tv + shift > times.last().unwrap() + 1e-9 {
                 configs.extend_from_slice(self.traj.waypoint(k));
                 times.push(tv + shift);
             }
