@@ -14,12 +14,15 @@ __all__ = [
     "BASE_ALIASES",
     "DEFAULT_SAMPLES",
     "DIVERSE_DEFAULTS",
+    "EXECUTION_DEFAULTS",
+    "EXECUTION_STRATEGIES",
     "JOINT_TYPES",
     "LIMIT_DEFAULTS",
     "OBSTACLE_DEFAULTS",
     "ObstaclesCore",
     "PLANNERS",
     "PLAN_DEFAULTS",
+    "PREDICTORS",
     "ProgressCore",
     "QueryCore",
     "RANKINGS",
@@ -53,6 +56,9 @@ PLAN_DEFAULTS: Dict[str, Any]
 DIVERSE_DEFAULTS: Dict[str, Any]
 OBSTACLE_DEFAULTS: Dict[str, Any]
 LIMIT_DEFAULTS: Dict[str, int]
+EXECUTION_DEFAULTS: Dict[str, Any]
+EXECUTION_STRATEGIES: Tuple[str, ...]
+PREDICTORS: Tuple[str, ...]
 DEFAULT_SAMPLES: int
 
 def canonical_name(kind: str, name: str) -> str: ...
@@ -225,6 +231,7 @@ class ObstaclesCore:
     def trajectories(self) -> List[Tuple[_F64, _F64, str]]: ...
     def configs_at(self, times: Sequence[float]) -> List[List[List[float]]]: ...
     def link_poses_at(self, times: Sequence[float]) -> List[List[List[List[float]]]]: ...
+    def deviated(self, roadmap: RoadmapCore, deviation: float, seed: int, until: float) -> ObstaclesCore: ...
 
 @final
 class QueryCore:
@@ -252,4 +259,17 @@ class QueryCore:
         wait: Optional[bool] = None,
         horizon: Optional[float] = None,
         wait_step: Optional[float] = None,
+    ) -> Dict[str, Any]: ...
+    def execute(
+        self,
+        obstacles: ObstaclesCore,
+        truth: ObstaclesCore,
+        strategy: Optional[str] = None,
+        predictor: Optional[str] = None,
+        control_period: Optional[float] = None,
+        horizon: Optional[float] = None,
+        max_time: Optional[float] = None,
+        speed: Optional[float] = None,
+        wait: Optional[bool] = None,
+        margin: Optional[float] = None,
     ) -> Dict[str, Any]: ...

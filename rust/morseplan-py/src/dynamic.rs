@@ -5,6 +5,7 @@ use crate::errors::{field_error, guard, interruptible, IntoPyResult};
 use crate::roadmap::RoadmapCore;
 use crate::scene::{RobotCore, SceneCore};
 use morseplan_core::geometry::Iso;
+use morseplan_core::execution::run::{deviated, execute, ExecParams, Predictor, Replanning};
 use morseplan_core::planning::query::Query;
 use morseplan_core::limits::Limits;
 use morseplan_core::planning::{max_deflection, Plan, PlanParams, Planner, Strategy, WAIT_BY_DEFAULT};
@@ -121,6 +122,20 @@ impl ObstaclesCore {
         })
     }
 
+    /// The same bodies as they really move: each deviating from its trajectory by `deviation`
+    /// (speed factors, pauses, detours; seeded by `seed`) over world times [0, until], detours
+    /// kept clear of the roadmap's static scene. Trajectories of timed waypoints, held at the end.
+    fn deviated(&self, py: Python<'_>, roadmap: &RoadmapCore, deviation: f64, seed: u64, until: f64) -> PyResult<ObstaclesCore> {
+        if roadmap.scene_id != self.scene_id {
+            return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's"));
+        }
+        let (rm, given) = (roadmap.rm.clone(), self.obstacles.clone());
+        guard(py, || {
+            let truth = py.detach(|| deviated(&rm, &given, deviation, seed, until)).py(py)?;
+            Ok(ObstaclesCore { obstacles: Arc::new(truth), scene_id: self.scene_id })
+        })
+    }
+
     #[getter]
     fn num_bodies(&self) -> usize {
         self.obstacles.bodies.len()
@@ -163,7 +178,7 @@ impl ObstaclesCore {
 #[pyclass(module = "morseplan._core", frozen)]
 pub struct QueryCore {
     rm: Arc<Roadmap>,
-    q: Query,
+    q: Arc<Query>,
     scene_id: u64,
 }
 
@@ -172,7 +187,7 @@ impl RoadmapCore {
         let rm = self.rm.clone();
         guard(py, || {
             let q = interruptible(py, &p.cancel, || Query::prepare(&rm, &start, &goal, &p))?.py(py)?;
-            Ok(QueryCore { rm, q, scene_id: self.scene_id })
+            Ok(QueryCore { rm, q: Arc::new(q), scene_id: self.scene_id })
         })
     }
 }
@@ -251,6 +266,93 @@ impl QueryCore {
         guard(py, || {
             let (plan, elapsed) = interruptible(py, &params.cancel, || self.q.plan(&self.rm, &obs, kind, &params))?.py(py)?;
             self.plan_dict(py, &plan, elapsed, kind)
+        })
+    }
+
+    /// Execute the query in closed loop (`execution::run`): plan once against `obstacles` (the
+    /// given trajectories) with the strategy's planner, then follow the plan among `truth`
+    /// (the same bodies as they really move), observing them every `control_period` seconds,
+    /// predicting them with `predictor` over `horizon` seconds, and re-recovering from the
+    /// current state with `strategy` ("t2", "replan" or "none") when the rest of the plan is no
+    /// longer valid. The whole loop runs in the core, without the GIL.
+    #[pyo3(signature = (obstacles, truth, strategy=None, predictor=None, control_period=None, horizon=None, max_time=None, speed=None, wait=None, margin=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn execute<'py>(
+        &self,
+        py: Python<'py>,
+        obstacles: &ObstaclesCore,
+        truth: &ObstaclesCore,
+        strategy: Option<&str>,
+        predictor: Option<&str>,
+        control_period: Option<f64>,
+        horizon: Option<f64>,
+        max_time: Option<f64>,
+        speed: Option<f64>,
+        wait: Option<bool>,
+        margin: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        for o in [obstacles, truth] {
+            if o.scene_id != self.scene_id {
+                return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's"));
+            }
+        }
+        let d = ExecParams::default();
+        let ep = ExecParams {
+            control_period: control_period.unwrap_or(d.control_period),
+            horizon,
+            predictor: predictor.map_or(Ok(d.predictor), Predictor::parse).py(py)?,
+            replanning: strategy.map_or(Ok(d.replanning), Replanning::parse).py(py)?,
+            max_time,
+            margin,
+        };
+        ep.check().py(py)?;
+        let mut params = plan_params(py, speed, None, None, None, None, None, None)?;
+        params.wait = wait.unwrap_or(true);
+        let (given, real) = (obstacles.obstacles.clone(), truth.obstacles.clone());
+        let (rm, q) = (self.rm.clone(), self.q.clone());
+        guard(py, || {
+            let out = interruptible(py, &params.cancel, || execute(&rm, &q, &given, &real, &params, &ep))?.py(py)?;
+            let dof = rm.complex.dof;
+            let x = PyDict::new(py);
+            x.set_item("success", out.success)?;
+            x.set_item("arrived", out.arrived)?;
+            x.set_item("reason", out.reason.clone())?;
+            x.set_item("strategy", ep.replanning.name())?;
+            x.set_item("predictor", ep.predictor.name())?;
+            x.set_item("control_period", ep.control_period)?;
+            x.set_item("horizon", ep.horizon())?;
+            x.set_item("margin", ep.margin())?;
+            x.set_item("initial", self.plan_dict(py, &out.initial, out.initial_time_s, ep.replanning.planner())?)?;
+            let e = &out.executed;
+            x.set_item("configs", array2(py, e.configs.clone(), dof)?)?;
+            x.set_item("times", PyArray1::from_vec(py, e.arrive.clone()))?;
+            x.set_item("departures", PyArray1::from_vec(py, e.depart.clone()))?;
+            let recs = PyList::empty(py);
+            for r in &out.recoveries {
+                let y = PyDict::new(py);
+                y.set_item("t", r.t)?;
+                y.set_item("strategy", r.strategy.name())?;
+                y.set_item("source", r.source.name())?;
+                y.set_item("time_s", r.time_s)?;
+                y.set_item("collision_checks", r.checks)?;
+                y.set_item("arrival_time_s", r.arrival)?;
+                y.set_item("reason", r.reason.clone())?;
+                recs.append(y)?;
+            }
+            x.set_item("recoveries", recs)?;
+            let contacts = PyList::empty(py);
+            for c in &out.contacts {
+                let y = PyDict::new(py);
+                y.set_item("body", c.body.map(|b| real.bodies[b].name.clone()))?;
+                y.set_item("t0", c.t0)?;
+                y.set_item("t1", c.t1)?;
+                contacts.append(y)?;
+            }
+            x.set_item("contacts", contacts)?;
+            x.set_item("arrival_time_s", out.arrival)?;
+            x.set_item("steps", out.steps)?;
+            x.set_item("check_time_s", out.check_time_s)?;
+            Ok(x)
         })
     }
 }

@@ -15,6 +15,7 @@ use morseplan_core::spacetime::walks::RandomObstacles;
 use morseplan_core::spacetime::Repeat;
 use morseplan_core::topology::diverse::{Ranking, DEFAULT_K, SEARCHES_PER_PATH};
 use morseplan_core::ErrorKind;
+use morseplan_core::execution::run::{ExecParams, Predictor, Replanning};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
@@ -85,6 +86,14 @@ fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
     limits.set_item("max_memory_bytes", l.max_memory_bytes)?;
     limits.set_item("max_steps_per_edge", l.max_steps_per_edge)?;
     m.add("LIMIT_DEFAULTS", limits)?;
+    let ed = ExecParams::default();
+    let exec = PyDict::new(py);
+    exec.set_item("strategy", ed.replanning.name())?;
+    exec.set_item("predictor", ed.predictor.name())?;
+    exec.set_item("control_period", ed.control_period)?;
+    m.add("EXECUTION_DEFAULTS", exec)?;
+    m.add("EXECUTION_STRATEGIES", PyTuple::new(py, Replanning::ALL.map(|r| r.name()))?)?;
+    m.add("PREDICTORS", PyTuple::new(py, Predictor::ALL.map(|p| p.name()))?)?;
     m.add("DEFAULT_SAMPLES", morseplan_core::roadmap::DEFAULT_SAMPLES)?;
     Ok(())
 }

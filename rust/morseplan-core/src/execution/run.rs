@@ -90,11 +90,16 @@ pub struct ExecParams {
     /// The loop gives up (failure) when the robot has not arrived by then (None: ten times
     /// the first plan's arrival plus 60 s).
     pub max_time: Option<f64>,
+    /// Seconds a body may be late or early on its prediction before the next observation: a
+    /// re-recovery plans against each predicted body and two copies of it, one `margin` seconds
+    /// behind and one ahead (both start where the body is seen), and against the prediction
+    /// alone when that fails. None: twice the control period; 0: no copies.
+    pub margin: Option<f64>,
 }
 
 impl Default for ExecParams {
     fn default() -> Self {
-        ExecParams { control_period: 0.1, horizon: None, predictor: Predictor::Retimed, replanning: Replanning::T2, max_time: None }
+        ExecParams { control_period: 0.1, horizon: None, predictor: Predictor::Retimed, replanning: Replanning::T2, max_time: None, margin: None }
     }
 }
 
@@ -107,7 +112,15 @@ impl ExecParams {
         if let Some(m) = self.max_time {
             crate::error::require_positive("max_time", m)?;
         }
+        if let Some(m) = self.margin {
+            if !(m.is_finite() && m >= 0.0) {
+                return Err(CoreError::config("margin", m, "must be a finite number >= 0"));
+            }
+        }
         Ok(())
+    }
+    pub fn margin(&self) -> f64 {
+        self.margin.unwrap_or(2.0 * self.control_period)
     }
     pub fn horizon(&self) -> f64 {
         self.horizon.unwrap_or(self.predictor.default_horizon())
@@ -134,21 +147,24 @@ struct Predictions<'a> {
     kind: Predictor,
     horizon: f64,
     period: f64,
+    margin: f64,
     /// Per body: the last observation (time, configuration) and phase.
     last: Vec<(f64, Vec<f64>, f64)>,
 }
 
 impl<'a> Predictions<'a> {
-    fn new(given: &'a Obstacles, truth: &'a Obstacles, kind: Predictor, horizon: f64, period: f64) -> Self {
+    fn new(given: &'a Obstacles, truth: &'a Obstacles, kind: Predictor, horizon: f64, period: f64, margin: f64) -> Self {
         // Before it starts, the robot has seen each body one period earlier (its sensors run
         // before it moves): a first velocity for the constant-velocity predictor.
         let last = truth.bodies.iter().map(|b| (-period, observe(b, -period), -period)).collect();
-        Predictions { given, truth, kind, horizon, period, last }
+        Predictions { given, truth, kind, horizon, period, margin, last }
     }
 
-    /// The bodies as predicted from their observation at time t.
-    fn at(&mut self, t: f64) -> Result<Obstacles> {
+    /// The bodies as predicted from their observation at time t: with their late and early
+    /// copies (when there is a margin), and alone.
+    fn at(&mut self, t: f64) -> Result<(Option<Obstacles>, Obstacles)> {
         let mut bodies = Vec::with_capacity(self.truth.bodies.len());
+        let mut with_margin = Vec::new();
         for (i, b) in self.truth.bodies.iter().enumerate() {
             let c = observe(b, t);
             let g = &self.given.bodies[i];
@@ -178,10 +194,45 @@ impl<'a> Predictions<'a> {
             };
             self.last[i].0 = t;
             self.last[i].1 = c;
+            if self.margin > 0.0 {
+                with_margin.extend(shifted(&p, t, self.margin)?);
+                with_margin.push(MovingBody::new(p.name.clone(), p.model.clone(), p.space.clone(), p.traj.clone())?.known_until(p.until));
+            }
             bodies.push(p);
         }
-        Ok(Obstacles { bodies })
+        let with_margin = (self.margin > 0.0).then_some(Obstacles { bodies: with_margin });
+        Ok((with_margin, Obstacles { bodies }))
     }
+}
+
+/// A predicted body `margin` seconds late and `margin` seconds early: both start where the
+/// body is seen at time t; the late one stands there `margin` seconds, then follows the
+/// prediction that much later; the early one heads straight for the first waypoint the
+/// prediction passes after t + margin and passes every later one `margin` seconds early.
+fn shifted(p: &MovingBody, t: f64, margin: f64) -> Result<[MovingBody; 2]> {
+    let tr = &p.traj;
+    let dof = tr.dof;
+    let n = tr.num_waypoints();
+    let c = tr.waypoint(0).to_vec();
+    let (mut late_q, mut late_t) = (c.clone(), vec![t]);
+    let (mut early_q, mut early_t) = (c.clone(), vec![t]);
+    for k in 0..n {
+        let tk = tr.times[k];
+        if tk + margin > *late_t.last().unwrap() + 1e-9 {
+            late_q.extend_from_slice(tr.waypoint(k));
+            late_t.push(tk + margin);
+        }
+        if tk - margin > *early_t.last().unwrap() + 1e-9 {
+            early_q.extend_from_slice(tr.waypoint(k));
+            early_t.push(tk - margin);
+        }
+    }
+    let until = p.until;
+    let make = |q: Vec<f64>, ts: Vec<f64>, until: f64, what: &str| -> Result<MovingBody> {
+        let traj = Trajectory::new(dof, q, ts, Repeat::Hold, &format!("{what} '{}'", p.name))?;
+        Ok(MovingBody::new(p.name.clone(), p.model.clone(), p.space.clone(), traj)?.known_until(until))
+    };
+    Ok([make(late_q, late_t, until + margin, "late copy of")?, make(early_q, early_t, until, "early copy of")?])
 }
 
 fn observe(b: &MovingBody, t: f64) -> Vec<f64> {
@@ -230,7 +281,7 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
     let mut ex = Executor::new(rm.clone(), query.clone(), &initial)?;
     let max_time = ep.max_time.unwrap_or(10.0 * ex.arrival() + 60.0);
     let horizon = ep.horizon();
-    let mut predictions = Predictions::new(given, truth, ep.predictor, horizon, ep.control_period);
+    let mut predictions = Predictions::new(given, truth, ep.predictor, horizon, ep.control_period, ep.margin());
     let mut recoveries = Vec::new();
     let mut steps = 0;
     let mut check_time_s = 0.0;
@@ -243,12 +294,23 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
             break;
         }
         if ep.replanning != Replanning::None {
-            let predicted = predictions.at(t)?;
+            let (with_margin, predicted) = predictions.at(t)?;
+            let cautious = with_margin.as_ref().unwrap_or(&predicted);
             let c0 = std::time::Instant::now();
+            // The plan in hand is re-recovered when the prediction itself blocks it; the new
+            // plan keeps the margin when it can.
             let conflict = ex.conflict(&predicted, t + horizon);
             check_time_s += c0.elapsed().as_secs_f64();
             if conflict.is_some() {
-                recoveries.push(ex.recover(&predicted, planner, params));
+                let mut r = ex.recover(cautious, planner, params);
+                if r.strategy == crate::planning::Strategy::Failed && with_margin.is_some() {
+                    // No plan keeps the margin: one valid against the prediction itself. (Its
+                    // time counts in the re-recovery's.)
+                    let first = r.time_s;
+                    r = ex.recover(&predicted, planner, params);
+                    r.time_s += first;
+                }
+                recoveries.push(r);
             }
         }
         steps += 1;
