@@ -12,6 +12,7 @@ from . import scenes
 from ._core import __version__
 from ._types import BuildStats, Metrics, SpaceInfo, Tried
 from .errors import ConfigError, InternalError, MorseplanError, ObstacleError, OutputError, QueryError, RoadmapFileError, RobotError, SceneError
+from .execution import Execution
 from .geometry import Box, Capsule, Cylinder, Mesh, Placed, Sphere, pose
 from .obstacles import MovingBody, MovingObstacles
 from .path import Path
@@ -28,6 +29,7 @@ __all__ = [
     "Capsule",
     "ConfigError",
     "Cylinder",
+    "Execution",
     "InternalError",
     "Joint",
     "Link",

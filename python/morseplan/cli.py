@@ -146,6 +146,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     name, scene, robot, start, goal, samples = _scene_arg(args)
     if args.obstacles < 0:
         raise field_error(ObstacleError, "--obstacles", args.obstacles, "the number of moving obstacles must be >= 0")
+    # Closed-loop settings are checked before the build too (typed errors naming the flag).
+    if args.deviation is not None and not (args.deviation >= 0 and args.deviation != float("inf")):
+        raise field_error(ObstacleError, "--deviation", args.deviation, "must be a finite number >= 0")
+    if args.control_period is not None and not (args.control_period > 0 and args.control_period != float("inf")):
+        raise field_error(ConfigError, "--control-period", args.control_period, "must be a finite number > 0")
     body, bounds, capacity = _builtin_obstacles(args)
     if capacity is not None and args.obstacles > capacity:
         raise field_error(ObstacleError, "--obstacles", args.obstacles, f"the '{name}' scene holds at most {capacity} moving obstacles")
@@ -155,7 +160,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     topo = rm.topology
     planner = RecoveryPlanner(rm, start, goal, k=args.k)
     obstacles = MovingObstacles.random(rm, args.obstacles, seed=args.seed, speed=args.obstacle_speed or args.speed, body=body, avoid=start, bounds=bounds)
-    result = planner.plan(obstacles, args.planner, speed=args.speed, wait=not args.no_wait)
+    execution = None
+    if args.deviation is not None or args.control_period is not None:
+        from .execution import EXECUTION, Execution
+
+        if args.planner == "t1":
+            raise field_error(ConfigError, "--planner", args.planner, "closed-loop execution (--deviation) re-recovers with t2 or replans with replan (SIPP); t1 has no re-recovery")
+        period = EXECUTION["control_period"] if args.control_period is None else args.control_period
+        deviation = 0.0 if args.deviation is None else args.deviation
+        strategy = "none" if args.no_replan else args.planner
+        execution = Execution(planner, obstacles, deviation=deviation, seed=args.seed, strategy=strategy, control_period=period, speed=args.speed, wait=not args.no_wait)
+        result = execution.run()
+    else:
+        result = planner.plan(obstacles, args.planner, speed=args.speed, wait=not args.no_wait)
     m = result.metrics
     print(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static and {len(obstacles)} moving obstacles, planner {args.planner}")
     rows = [("loaded", f"{rm.source} in {1000 * rm.load_time_s:.1f} ms")] if rm.source else []
@@ -166,11 +183,20 @@ def cmd_run(args: argparse.Namespace) -> int:
         ("diverse paths", f"{len(planner.diverse)} (" + ", ".join(f"{p.length:.1f}" for p in planner.diverse) + ")"),
         ("result", f"{result.strategy}" + (f": {result.reason}" if result.reason else "")),
     ]
-    if result.success:
+    if result.success and result.execution is None:
         rows += [
             ("length", f"{m['length']:.3f} (original {m['original_length']:.3f})" if m["original_length"] == m["original_length"] else f"{m['length']:.3f}"),
             ("max deflection", f"{m['max_deflection']:.3f}"),
             ("arrival time", f"{result.path.times[-1] if result.path.times is not None else float('nan'):.2f} s at speed {args.speed}" + (f", {len(result.path.waits)} waits, {result.path.wait_time_s:.2f} s in all" if result.path.waits else (", no waiting" if not args.no_wait else " (waiting off)"))),
+        ]
+    if result.execution is not None:
+        e = result.execution
+        rt = e["recovery_time_s"]
+        rows += [
+            ("execution", f"{'success' if e['success'] else 'FAILED'}: deviation {e['deviation']:g}, control period {e['control_period']:g} s, {e['strategy']} re-recovery, {e['predictor']} predictor" + (f" ({e['reason']})" if e["reason"] else "")),
+            ("executed arrival", f"{e['arrival_time_s']:.2f} s (planned {e['planned_arrival_time_s']:.2f} s)" if e["arrival_time_s"] is not None and e["planned_arrival_time_s"] is not None else "not at the goal"),
+            ("re-recoveries", f"{len(e['recoveries'])}" + (f", median {1000 * rt['median']:.2f} ms, p99 {1000 * rt['p99']:.2f} ms" if e["recoveries"] else "")),
+            ("true-body collisions", f"{e['collisions']}"),
         ]
     rows += [
         ("query time", f"{1000 * m['query_time_s']:.2f} ms (diverse paths {1000 * m['prepare_time_s']:.2f} ms, repair {1000 * m['repair_time_s']:.2f} ms)"),
@@ -182,7 +208,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         result.to_json(args.json)
         print(f"wrote {args.json}")
     if args.trace:
-        if result.success:
+        if result.success or (result.execution is not None and len(result.path.configs)):
             result.write_trace(args.trace, stride=args.trace_stride)
             print(f"wrote {args.trace}")
         else:
@@ -254,6 +280,9 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--no-wait", action="store_true", help="the robot never stops (the paper's model); by default it may wait at roadmap vertices while bodies pass")
     run.add_argument("--speed", type=float, default=1.0, help="robot speed (metric units per second)")
     run.add_argument("--obstacle-speed", type=float, default=None, help="moving obstacles' speed (default: the robot's)")
+    run.add_argument("--deviation", type=float, default=None, metavar="D", help="execute the plan in closed loop among bodies that deviate from their trajectories by D >= 0 (speeds off by up to D, pauses, detours; docs/execution.md), re-recovering when the rest of the plan becomes invalid")
+    run.add_argument("--control-period", type=float, default=None, metavar="S", help="seconds between two observations of the bodies in closed-loop execution (default 0.1; implies --deviation 0 when given alone)")
+    run.add_argument("--no-replan", action="store_true", help="in closed-loop execution, follow the first plan whatever happens (the baseline)")
     run.add_argument("--json", metavar="FILE", help="write the result (docs/result-format.md)")
     run.add_argument("--trace", metavar="FILE", help="write the motion trace (docs/result-format.md)")
     run.add_argument("--trace-stride", type=int, default=1, metavar="N", help="keep every N-th frame of the trace (traces at full resolution can be large for 3D scenes)")

@@ -101,6 +101,8 @@ class Result:
     robot: Any = field(repr=False, default=None)
     obstacles: Any = field(repr=False, default=None)
     roadmap: Any = field(repr=False, default=None)
+    #: A closed-loop execution's outcome (morseplan.Execution; docs/result-format.md), else None.
+    execution: Optional[Dict[str, Any]] = None
 
     def __repr__(self) -> str:
         m = self.metrics
@@ -110,8 +112,9 @@ class Result:
 
     def to_dict(self) -> Dict[str, Any]:
         m: Dict[str, Any] = dict(self.metrics)
-        for k in ("length", "original_length"):
+        for k in ("length", "original_length", "arrival_time_s"):
             m[k] = _finite(m.get(k))
+        extra = {} if self.execution is None else {"execution": self.execution}
         return {
             "format": RESULT_FORMAT,
             "success": bool(self.success),
@@ -136,6 +139,7 @@ class Result:
                 {"name": b.name, "robot": b.robot.name, "repeat": b.repeat, "waypoints": np.asarray(b.waypoints).tolist(), "times": np.asarray(b.times).tolist()}
                 for b in self.obstacles.bodies
             ],
+            **extra,
         }
 
     def to_json(self, path: "str | os.PathLike[str]") -> None:
@@ -150,7 +154,7 @@ class Result:
         from .geometry import to_trimesh
 
         stride = as_int("stride", stride, lo=1)
-        if not self.success:
+        if not self.success and not (self.execution is not None and len(self.path.configs)):
             raise field_error(ConfigError, "trace", self.reason, "a failed result has no motion to trace")
         rm = self.roadmap
         bodies = []

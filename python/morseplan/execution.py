@@ -1,0 +1,195 @@
+"""Closed-loop execution: the robot follows its plan among bodies that do not follow their
+prediction, and re-recovers from where it is when the rest of its plan stops being valid
+(docs/execution.md).
+
+The loop (observe the true bodies every control period, predict them, check the rest of the
+plan, re-recover) runs entirely in the core, without the GIL and without Python callbacks; the
+predictor is chosen by name (``PREDICTORS``)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+
+from . import _core
+from ._validate import as_bool, as_float, as_int
+from .errors import ConfigError, ObstacleError, field_error
+from .obstacles import MovingBody, MovingObstacles
+from .path import Path
+from .planner import RecoveryPlanner
+from .result import Result
+
+#: Re-recovery strategies: "t2" (Algorithms 1 and 2 from the current state, then the
+#: fallback), "replan" (SIPP from scratch in the same loop), "none" (the first plan only).
+STRATEGIES = tuple(_core.EXECUTION_STRATEGIES)
+#: Predictors: "retimed" (the given trajectory re-timed from the observed state) and
+#: "constant-velocity" (the last observed velocity held over the horizon).
+PREDICTORS = tuple(_core.PREDICTORS)
+EXECUTION = _core.EXECUTION_DEFAULTS
+#: How long an execution may last by default (seconds of robot time); the true bodies are
+#: generated over this window.
+DEFAULT_MAX_TIME = 600.0
+
+
+def _choice(name: str, v: object, choices: "tuple[str, ...]") -> str:
+    if not isinstance(v, str) or v not in choices:
+        raise field_error(ConfigError, name, v, f"must be one of {', '.join(choices)}")
+    return v
+
+
+def percentile(xs: List[float], q: float) -> float:
+    """The q-th percentile (nearest rank) of xs; NaN when empty."""
+    if not xs:
+        return float("nan")
+    s = sorted(xs)
+    return float(s[min(len(s) - 1, max(0, math.ceil(q / 100.0 * len(s)) - 1))])
+
+
+class Execution:
+    """One closed-loop execution of a query among moving obstacles.
+
+    The robot plans once against the bodies' given trajectories (``obstacles``), then follows
+    its plan while the bodies really move as ``truth``: the same bodies deviating from their
+    trajectories by ``deviation`` D >= 0 (speeds off by up to D, pauses and detours of a
+    comparable share of the trajectory, drawn from ``seed``; D = 0 is the given motion exactly,
+    see docs/execution.md). Every ``control_period`` seconds it observes the true bodies,
+    predicts them (``predictor``: "retimed" or "constant-velocity", over ``horizon`` seconds,
+    the predictor's default when None), checks the rest of its plan against the prediction
+    and, when it is no longer valid, re-recovers from its current configuration and time with
+    ``strategy``: "t2" (deflection inside the regions, waiting allowed, then the fallback),
+    "replan" (the space-time search from scratch) or "none" (never). It gives up at
+    ``max_time`` seconds. Each predicted body is also checked ``margin`` seconds late and early
+    (default: two control periods; 0 for none), the prediction's error until the next
+    observation. Bad values are ConfigError (ObstacleError for ``deviation``) naming
+    the field and the value."""
+
+    def __init__(
+        self,
+        planner: RecoveryPlanner,
+        obstacles: MovingObstacles,
+        *,
+        deviation: float = 0.0,
+        seed: int = 0,
+        strategy: str = EXECUTION["strategy"],
+        predictor: str = EXECUTION["predictor"],
+        control_period: float = EXECUTION["control_period"],
+        horizon: Optional[float] = None,
+        max_time: float = DEFAULT_MAX_TIME,
+        speed: float = 1.0,
+        wait: bool = True,
+        margin: Optional[float] = None,
+    ) -> None:
+        if not isinstance(planner, RecoveryPlanner):
+            raise field_error(ConfigError, "planner", type(planner).__name__, "must be a RecoveryPlanner")
+        if not isinstance(obstacles, MovingObstacles):
+            raise field_error(ObstacleError, "obstacles", type(obstacles).__name__, "must be a MovingObstacles")
+        d = as_float("deviation", deviation, positive=False, cls=ObstacleError)
+        if d < 0:
+            raise field_error(ObstacleError, "deviation", deviation, "must be a finite number >= 0")
+        self.planner = planner
+        self.obstacles = obstacles
+        self.deviation = d
+        self.seed = as_int("seed", seed)
+        self.strategy = _choice("strategy", strategy, STRATEGIES)
+        self.predictor = _choice("predictor", predictor, PREDICTORS)
+        self.control_period = as_float("control_period", control_period)
+        self.horizon = None if horizon is None else as_float("horizon", horizon)
+        self.max_time = as_float("max_time", max_time)
+        self.speed = as_float("speed", speed)
+        self.wait = as_bool("wait", wait)
+        self.margin = None if margin is None else as_float("margin", margin, positive=False)
+        if self.margin is not None and self.margin < 0:
+            raise field_error(ConfigError, "margin", margin, "must be a finite number >= 0")
+        self._truth: Optional[MovingObstacles] = None
+
+    @property
+    def truth(self) -> MovingObstacles:
+        """The bodies as they really move (timed waypoints over [0, max_time], held after)."""
+        if self._truth is None:
+            rm = self.planner.roadmap
+            core = self.obstacles._core.deviated(rm._core, self.deviation, self.seed, self.max_time)
+            bodies = [MovingBody(b.name, b.robot, w, t, rep) for b, (w, t, rep) in zip(self.obstacles.bodies, core.trajectories())]
+            self._truth = MovingObstacles(self.obstacles.scene, bodies, _core_obj=core)
+        return self._truth
+
+    def run(self) -> Result:
+        """Execute: a Result whose ``path`` is the executed motion, whose ``obstacles`` are the
+        true bodies (so ``write_trace`` writes what really happened), and whose ``execution``
+        holds success, collisions with the true bodies, the re-recoveries and the arrival
+        (docs/result-format.md)."""
+        truth = self.truth
+        d = self.planner._q.execute(self.obstacles._core, truth._core, self.strategy, self.predictor, self.control_period, self.horizon, self.max_time, self.speed, self.wait, self.margin)
+        rm = self.planner.roadmap
+        configs = np.asarray(d["configs"])
+        length = float("nan")
+        if len(configs) > 1:
+            _, arc = rm._core.densify(np.ascontiguousarray(configs, dtype=np.float64))
+            length = float(arc[-1])
+        elif len(configs) == 1:
+            length = 0.0
+        times, departures = np.asarray(d["times"]), np.asarray(d["departures"])
+        executed = len(configs) > 0
+        path = Path(configs, length, -np.ones(len(configs), dtype=np.int64), success=executed, reason=d["reason"], times=times, departures=departures)
+        initial = d["initial"]
+        recoveries = [
+            {"t": r["t"], "strategy": r["strategy"], "planner": self.strategy, "source": r["source"], "time_s": r["time_s"], "collision_checks": r["collision_checks"], "arrival_time_s": r["arrival_time_s"] if math.isfinite(r["arrival_time_s"]) else None, "reason": r["reason"]}
+            for r in d["recoveries"]
+        ]
+        rtimes = [r["time_s"] for r in recoveries]
+        execution: Dict[str, Any] = {
+            "success": bool(d["success"]),
+            "arrived": bool(d["arrived"]),
+            "reason": d["reason"],
+            "deviation": self.deviation,
+            "seed": self.seed,
+            "strategy": self.strategy,
+            "predictor": self.predictor,
+            "control_period": self.control_period,
+            "horizon": d["horizon"],
+            "margin": d["margin"],
+            "collisions": len(d["contacts"]),
+            "contacts": list(d["contacts"]),
+            "recoveries": recoveries,
+            "recovery_time_s": {"median": percentile(rtimes, 50) if rtimes else None, "p99": percentile(rtimes, 99) if rtimes else None, "max": max(rtimes) if rtimes else None},
+            "arrival_time_s": d["arrival_time_s"] if math.isfinite(d["arrival_time_s"]) else None,
+            "planned_arrival_time_s": float(initial["times"][-1]) if initial["success"] else None,
+            "initial_strategy": initial["strategy"],
+            "initial_time_s": initial["repair_time_s"],
+            "steps": d["steps"],
+            "check_time_s": d["check_time_s"],
+        }
+        metrics = {
+            "query_time_s": initial["query_time_s"],
+            "prepare_time_s": initial["prepare_time_s"],
+            "repair_time_s": initial["repair_time_s"],
+            "build_time_s": rm.build_time_s,
+            "length": length,
+            "original_length": float("nan"),
+            "max_deflection": 0.0,
+            "collision_checks": initial["collision_checks"] + sum(r["collision_checks"] for r in recoveries),
+            "paths_tried": initial["paths_tried"],
+            "expansions": initial["expansions"],
+            "obstacles": len(self.obstacles),
+            "wait": self.wait,
+            "arrival_time_s": d["arrival_time_s"],
+            "wait_time_s": path.wait_time_s if executed else 0.0,
+        }
+        return Result(
+            success=bool(d["success"]),
+            strategy=initial["strategy"],
+            planner=initial["planner"],
+            reason=d["reason"],
+            path=path,
+            original=None,
+            diverse=self.planner.diverse,
+            tried=[],
+            metrics=metrics,  # type: ignore[arg-type]
+            speed=self.speed,
+            scene=rm.scene,
+            robot=rm.robot,
+            obstacles=truth,
+            roadmap=rm,
+            execution=execution,
+        )
