@@ -11,7 +11,7 @@ import pytest
 
 import morseplan as mp
 from arm_check import Arm, Checker, densify, moving_boxes
-from independent import body_config_at, timed_motion, wrapping_dofs
+from independent import body_config_at
 from morseplan.errors import RobotError
 
 DATA = os.path.join(os.path.dirname(mp.__file__), "data")
@@ -97,16 +97,16 @@ def test_mimic_joints_follow_the_joint_they_name(tmp_path):
     assert rel[1, 3] == pytest.approx(-0.02 - 0.03 + 0.001)
 
 
-def recheck(result, factor: float = 10.0) -> int:
+def recheck(result, factor: float = 10.0, speed: float = 0.3) -> int:
     """Colliding configurations of a result's path at `factor` times finer than the resolution,
     with the moving cubes where its trajectories put them."""
     rm = result.roadmap
     chk = Checker(URDF, SCENE, pair_names(rm.robot))
     res = min(rm.space["resolution"])
-    # The robot may wait (the default): stand at waypoint k from its arrival to its departure.
-    arrive = np.asarray(result.path.times)
-    depart = arrive if result.path.departures is None else np.asarray(result.path.departures)
-    dense, times = timed_motion(np.asarray(result.path.configs), arrive, depart, wrapping_dofs(rm.robot), [res] * rm.dof, factor)
+    # The path as a function of time: a wait is its waypoint repeated, sampled in time while
+    # the cubes move (at most `speed` per second).
+    configs, times = result.path.timed_waypoints()
+    dense, times = densify(configs, times, res, factor, wait_step=res / factor / speed)
     doc = result.to_dict()
     boxes = moving_boxes(doc, [0.08, 0.08, 0.08], times, body_config_at) if doc["obstacles"] else []
     return int(chk.colliding(dense, boxes).sum())

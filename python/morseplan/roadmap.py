@@ -39,6 +39,28 @@ def as_config(q: npt.ArrayLike, field: str, dof: int) -> List[float]:
 VALIDATIONS = tuple(_core.VALIDATIONS)
 
 
+#: Diversity rules of diverse paths, the default first (see Roadmap.diverse_paths).
+DIVERSITY = ("homotopy", "signature")
+
+
+def _budget(v: object) -> float:
+    """A length budget (a multiple of the shortest length): a finite number >= 1."""
+    if isinstance(v, bool):
+        raise field_error(ConfigError, "budget", v, "must be a number >= 1")
+    try:
+        f = float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise field_error(ConfigError, "budget", v, "must be a number >= 1") from None
+    if not np.isfinite(f) or f < 1.0:
+        raise field_error(ConfigError, "budget", v, "must be a finite number >= 1 (a multiple of the shortest length)")
+    return f
+
+
+def _count(name: str, v: object) -> int:
+    """An integer >= 0, or a ConfigError naming the field."""
+    return as_int(name, v, lo=0)
+
+
 def _build_with_progress(kwargs: Dict[str, Any]) -> _core.RoadmapCore:
     """Run the core build in a thread (it releases the GIL) and draw its progress; Ctrl-C in
     the waiting thread cancels the build (the core polls the progress' flag) and is re-raised
@@ -312,20 +334,38 @@ class Roadmap:
         ranking: str = DIVERSE["ranking"],
         tolerance: float = DIVERSE["tolerance"],
         max_searches: Optional[int] = None,
-        defer_variants: bool = True,
+        diversity: str = DIVERSITY[0],
+        budget: float = 1.5,
+        min_classes: int = 3,
     ) -> List[Path]:
-        """Up to k paths with distinct critical-point signatures, ranked (paper's ranking:
-        length, then node visibility within ``tolerance``, then edge expansiveness; or
-        ``ranking="vertex_count"``, the authors' code). A candidate that can be deformed into a kept path
-        (visibility deformation: a homotopic variant) is used only to fill up the k slots;
-        ``defer_variants=False`` keeps every new signature in cost order (the plain rule).
-        ``max_searches`` caps the shortest-path searches (default 25 per path asked for).
-        An empty list when start and goal cannot be joined. Ctrl-C stops it (KeyboardInterrupt)."""
+        """Up to k diverse paths, ranked (paper's ranking: length, then node visibility within
+        ``tolerance``, then edge expansiveness; or ``ranking="vertex_count"``, the authors' code).
+
+        ``diversity="homotopy"`` (default): the paths kept first are in pairwise different
+        homotopy classes and no longer than ``budget`` times the shortest; variants with new
+        signatures fill the remaining slots, after them. For a planar robot the classes are
+        exact (winding numbers around the obstacles, ``Path.homotopy``): the first
+        min(``min_classes``, N) paths are pairwise non-homotopic, N the classes of roadmap paths
+        within the budget (an exhaustive search runs when cheaper candidates give fewer;
+        ``min_classes=k`` makes the first min(k, N) the cheapest classes). In other dimensions a
+        candidate that can be deformed into a kept path (visibility deformation) is a variant.
+        ``diversity="signature"``: the paper's plain rule, every new critical-point signature in
+        cost order. ``max_searches`` caps the shortest-path searches (default 25 per path asked
+        for). An empty list when start and goal cannot be joined. Ctrl-C stops it
+        (KeyboardInterrupt)."""
         kk = as_int("k", k, lo=1)
         ms = as_opt_int("max_searches", max_searches)
         tol = as_float("tolerance", tolerance, positive=False)
-        d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), kk, ranking, tol, ms, as_bool("defer_variants", defer_variants))
+        if diversity not in DIVERSITY:
+            raise field_error(ConfigError, "diversity", diversity, f"unknown diversity (valid: {', '.join(DIVERSITY)})")
+        d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), kk, ranking, tol, ms, diversity, _budget(budget), _count("min_classes", min_classes))
         return [Path.from_core(p) for p in d["paths"]]
+
+    def homotopy_points(self) -> Optional[np.ndarray]:
+        """The points (m, 2) in the plane of a planar robot's (x, y) around which
+        ``Path.homotopy`` counts winding numbers: one inside each static obstacle piece that
+        blocks the robot at every orientation. None for other robots."""
+        return self._core.homotopy_points()
 
     @property
     def topology(self) -> Topology:
