@@ -70,6 +70,26 @@ def run_scene(name: str, seed: int, levels: List[float], control_period: float, 
     return rows
 
 
+def read_rows(d: str) -> List[Dict[str, Any]]:
+    """The rows of a run written into d (execution.csv, with each execution's re-recovery times
+    from execution-recoveries.csv)."""
+    times: Dict[tuple, List[float]] = {}
+    with open(os.path.join(d, "execution-recoveries.csv")) as fh:
+        for x in csv.DictReader(fh):
+            times.setdefault((x["scene"], int(x["seed"]), float(x["deviation"]), x["strategy"]), []).append(float(x["time_s"]))
+    rows = []
+    with open(os.path.join(d, "execution.csv")) as fh:
+        for x in csv.DictReader(fh):
+            r: Dict[str, Any] = dict(x)
+            r["seed"], r["deviation"] = int(x["seed"]), float(x["deviation"])
+            for k in ("success", "arrived", "collisions", "recoveries"):
+                r[k] = int(x[k])
+            r["recheck_collisions"] = int(x["recheck_collisions"]) if x["recheck_collisions"] != "" else ""
+            r["_times"] = times.get((r["scene"], r["seed"], r["deviation"], r["strategy"]), [])
+            rows.append(r)
+    return rows
+
+
 def summary(rows: List[Dict[str, Any]], levels: List[float]) -> List[Dict[str, Any]]:
     out = []
     for scene in SCENES:
@@ -126,11 +146,17 @@ def main(argv: "List[str] | None" = None) -> int:
     ap.add_argument("--middle", type=float, default=0.3, help="the deviation level whose executions are re-checked independently")
     ap.add_argument("--control-period", type=float, default=0.1)
     ap.add_argument("--out", default=os.path.join(HERE, "..", "docs", "results"))
+    ap.add_argument("--combine", nargs="+", metavar="DIR", help="no runs: read execution.csv and execution-recoveries.csv from each DIR (runs made in parts) and write the combined files, table and figure into --out")
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     rows: List[Dict[str, Any]] = []
     t0 = time.perf_counter()
-    for scene in args.scenes:
+    if args.combine:
+        for d in args.combine:
+            rows += read_rows(d)
+        args.scenes = [s for s in SCENES if any(r["scene"] == s for r in rows)]
+        args.levels = sorted({r["deviation"] for r in rows})
+    for scene in [] if args.combine else args.scenes:
         n = args.seeds if scene in ("office", "house") else args.seeds_3d
         for seed in range(1, n + 1):
             ts = time.perf_counter()
@@ -140,6 +166,12 @@ def main(argv: "List[str] | None" = None) -> int:
         w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
+    with open(os.path.join(args.out, "execution-recoveries.csv"), "w", newline="") as fh:
+        w2 = csv.writer(fh)
+        w2.writerow(["scene", "seed", "deviation", "strategy", "time_s"])
+        for r in rows:
+            for t in r["_times"]:
+                w2.writerow([r["scene"], r["seed"], r["deviation"], r["strategy"], t])
     summ = summary(rows, args.levels)
     figure(summ, args.levels, os.path.join(args.out, "execution.png"))
     print("| scene | D | strategy | runs | success | collisions (core) | re-checked / collisions | re-recoveries | median ms | p99 ms |")

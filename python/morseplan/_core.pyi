@@ -285,4 +285,5 @@ class QueryCore:
         speed: Optional[float] = None,
         wait: Optional[bool] = None,
         margin: Optional[float] = None,
+        recovery_expansions: Optional[int] = None,
     ) -> Dict[str, Any]: ...

@@ -276,7 +276,7 @@ impl QueryCore {
     /// predicting them with `predictor` over `horizon` seconds, and re-recovering from the
     /// current state with `strategy` ("t2", "replan" or "none") when the rest of the plan is no
     /// longer valid. The whole loop runs in the core, without the GIL.
-    #[pyo3(signature = (obstacles, truth, strategy=None, predictor=None, control_period=None, horizon=None, max_time=None, speed=None, wait=None, margin=None))]
+    #[pyo3(signature = (obstacles, truth, strategy=None, predictor=None, control_period=None, horizon=None, max_time=None, speed=None, wait=None, margin=None, recovery_expansions=None))]
     #[allow(clippy::too_many_arguments)]
     fn execute<'py>(
         &self,
@@ -291,6 +291,7 @@ impl QueryCore {
         speed: Option<f64>,
         wait: Option<bool>,
         margin: Option<f64>,
+        recovery_expansions: Option<u64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         for o in [obstacles, truth] {
             if o.scene_id != self.scene_id {
@@ -305,6 +306,7 @@ impl QueryCore {
             replanning: strategy.map_or(Ok(d.replanning), Replanning::parse).py(py)?,
             max_time,
             margin,
+            recovery_expansions: recovery_expansions.map_or(d.recovery_expansions, |n| usize::try_from(n).unwrap_or(usize::MAX)),
         };
         ep.check().py(py)?;
         let mut params = plan_params(py, speed, None, None, None, None, None, None)?;

@@ -91,6 +91,7 @@ fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
     exec.set_item("strategy", ed.replanning.name())?;
     exec.set_item("predictor", ed.predictor.name())?;
     exec.set_item("control_period", ed.control_period)?;
+    exec.set_item("recovery_expansions", ed.recovery_expansions)?;
     m.add("EXECUTION_DEFAULTS", exec)?;
     m.add("EXECUTION_STRATEGIES", PyTuple::new(py, Replanning::ALL.map(|r| r.name()))?)?;
     m.add("PREDICTORS", PyTuple::new(py, Predictor::ALL.map(|p| p.name()))?)?;

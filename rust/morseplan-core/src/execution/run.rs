@@ -95,11 +95,21 @@ pub struct ExecParams {
     /// behind and one ahead (both start where the body is seen), and against the prediction
     /// alone when that fails. None: twice the control period; 0: no copies.
     pub margin: Option<f64>,
+    /// The search budget of a re-recovery (`PlanParams::max_expansions` of its deflections and
+    /// fallback): a re-recovery must answer within about a control period, the first plan may
+    /// take its time.
+    pub recovery_expansions: usize,
 }
+
+/// Default `ExecParams::recovery_expansions`.
+pub const RECOVERY_EXPANSIONS: usize = 20_000;
+/// After a failed re-recovery the next one is tried 1, 2, 4, ... up to this many control
+/// periods later (the situation has to change for it to succeed).
+const MAX_BACKOFF: usize = 8;
 
 impl Default for ExecParams {
     fn default() -> Self {
-        ExecParams { control_period: 0.1, horizon: None, predictor: Predictor::Retimed, replanning: Replanning::T2, max_time: None, margin: None }
+        ExecParams { control_period: 0.1, horizon: None, predictor: Predictor::Retimed, replanning: Replanning::T2, max_time: None, margin: None, recovery_expansions: RECOVERY_EXPANSIONS }
     }
 }
 
@@ -111,6 +121,9 @@ impl ExecParams {
         }
         if let Some(m) = self.max_time {
             crate::error::require_positive("max_time", m)?;
+        }
+        if self.recovery_expansions == 0 {
+            return Err(CoreError::config("recovery_expansions", 0, "must be > 0"));
         }
         if let Some(m) = self.margin {
             if !(m.is_finite() && m >= 0.0) {
@@ -287,6 +300,8 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
     let mut check_time_s = 0.0;
     let mut t = ex.time();
     let mut reason = String::new();
+    let recovery_params = PlanParams { max_expansions: ep.recovery_expansions, ..params.clone() };
+    let (mut backoff, mut next_try) = (0usize, 0usize);
     while !ex.arrived() {
         params.cancel.check()?;
         if t > max_time {
@@ -301,14 +316,20 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
             // plan keeps the margin when it can.
             let conflict = ex.conflict(&predicted, t + horizon);
             check_time_s += c0.elapsed().as_secs_f64();
-            if conflict.is_some() {
-                let mut r = ex.recover(cautious, planner, params);
+            if conflict.is_some() && steps >= next_try {
+                let mut r = ex.recover(cautious, planner, &recovery_params);
                 if r.strategy == crate::planning::Strategy::Failed && with_margin.is_some() {
                     // No plan keeps the margin: one valid against the prediction itself. (Its
                     // time counts in the re-recovery's.)
                     let first = r.time_s;
-                    r = ex.recover(&predicted, planner, params);
+                    r = ex.recover(&predicted, planner, &recovery_params);
                     r.time_s += first;
+                }
+                if r.strategy == crate::planning::Strategy::Failed {
+                    backoff = (2 * backoff).clamp(1, MAX_BACKOFF);
+                    next_try = steps + backoff;
+                } else {
+                    backoff = 0;
                 }
                 recoveries.push(r);
             }
