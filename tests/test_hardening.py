@@ -456,3 +456,37 @@ def test_pmpl_ranges_that_only_look_like_numbers_are_typed(tmp_path):
     robot.write_text(ROBOT.replace("-0.5:0.5", "-0.5-:0.5"))
     with pytest.raises(RobotError, match="two numbers"):
         mp.Robot.from_pmpl(str(robot))
+
+
+def test_a_failed_result_is_written_as_json_with_nulls(tmp_path):
+    """A failed run's metrics hold NaN (no arrival, no length): the JSON says null, as the
+    result format promises, instead of refusing to write (it raised ValueError)."""
+    import json
+
+    s = mp.Scene([0, 0], [10, 10], planar=True)
+    s.add_box("wall", [0.4, 10, 1], mp.pose([5, 5, 0]))
+    rm = mp.Roadmap.build(s, mp.Robot.planar_box([0.5, 0.5, 0.5]), samples=300, seed=1)
+    res = mp.RecoveryPlanner(rm, [1, 1, 0], [9, 9, 0]).plan(mp.MovingObstacles(s, []), "t2")
+    assert not res.success
+    res.to_json(tmp_path / "failed.json")
+    doc = json.loads((tmp_path / "failed.json").read_text())
+    assert doc["success"] is False and doc["metrics"]["arrival_time_s"] is None
+
+
+def test_time_scales_no_plan_can_span_are_typed_errors(house, house_roadmap):
+    """Bodies or a robot at 1e308 (or 1e-300) units per second made the safe-interval lists
+    and unrolled trajectories grow without bound: an abort on a 4 GiB allocation, or a search
+    that never ended. Now a typed error naming what to change, before any search."""
+    from morseplan.errors import ConfigError, ObstacleError
+
+    planner = mp.RecoveryPlanner(house_roadmap, house.start, house.goal)
+    fast = mp.MovingObstacles.random(house_roadmap, 2, seed=1, speed=1e308, avoid=house.start)
+    with pytest.raises(ObstacleError, match="cycles"):
+        planner.plan(fast, "t2")
+    normal = mp.MovingObstacles.random(house_roadmap, 2, seed=1, avoid=house.start)
+    for kwargs in ({"speed": 1e308}, {"horizon": 1e308}):
+        with pytest.raises(ConfigError, match="time scales"):
+            planner.plan(normal, "replan", **kwargs)
+    with pytest.raises(ObstacleError, match="far faster than the robot"):
+        planner.plan(normal, "t2", speed=1e-300)
+    assert planner.plan(normal, "t2").success
