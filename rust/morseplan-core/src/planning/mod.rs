@@ -65,11 +65,14 @@ pub struct PlanParams {
     /// Polled by every search of the planners: a set flag stops the call (Query::plan then
     /// returns the "interrupted" error, never a partial plan).
     pub cancel: Cancel,
+    /// When the robot leaves its start: 0 for a fresh query; the current time when it
+    /// re-recovers from where it is in the middle of its motion (`execution`).
+    pub start_time: f64,
 }
 
 impl Default for PlanParams {
     fn default() -> Self {
-        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true, wait: false, horizon: None, wait_step: None, wait_window: None, cancel: Cancel::default() }
+        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true, wait: false, horizon: None, wait_step: None, wait_window: None, cancel: Cancel::default(), start_time: 0.0 }
     }
 }
 
@@ -268,6 +271,11 @@ impl<'a> Problem<'a> {
         self.invalid_segment(nodes, t0, s).is_none()
     }
 
+    /// When the robot leaves its start (see `PlanParams::start_time`).
+    pub(crate) fn t0(&self) -> f64 {
+        self.params.start_time
+    }
+
     /// Refuse time scales no plan can span: the horizon must be finite and hold at most
     /// `MAX_TIME_STEPS` departure steps and `MAX_BODY_CYCLES` cycles of any body. A robot or a
     /// body at 1e-300 or 1e308 units per second would otherwise make the safe-interval lists
@@ -307,7 +315,7 @@ impl<'a> Problem<'a> {
 
     /// How far ahead waiting planners plan: three times the static shortest path's duration
     /// plus two of the longest body cycles (a robot that must let a crowd pass waits at most
-    /// about one cycle of each body), unless given.
+    /// about one cycle of each body) after the start time, unless given.
     pub(crate) fn horizon(&self) -> f64 {
         if let Some(h) = self.params.horizon {
             return h;
@@ -318,7 +326,7 @@ impl<'a> Problem<'a> {
             _ => 3.0 * g.cx.space.distance(&self.ov.start, &self.ov.goal),
         };
         let cycle = self.obstacles.bodies.iter().map(|b| 2.0 * (b.traj.times.last().unwrap() - b.traj.times[0])).fold(0.0, f64::max);
-        3.0 * shortest / self.params.speed + 2.0 * cycle
+        self.t0() + 3.0 * shortest / self.params.speed + 2.0 * cycle
     }
 
     /// The longest a waiting planner lets the robot stand at one vertex: the time to cross eight
@@ -333,10 +341,11 @@ impl<'a> Problem<'a> {
         self.params.wait_step.unwrap_or(self.rm.complex.radius / self.params.speed / 8.0)
     }
 
-    /// A failed plan when a moving body hits the robot's start at t = 0: no planner can move.
+    /// A failed plan when a moving body hits the robot's start at the start time: no planner
+    /// can move.
     pub(crate) fn start_blocked(&self, s: &mut DynScratch) -> Option<Plan> {
-        let b = self.obstacles.hits_any(&self.rm.checker, &self.ov.start, 0.0, s)?;
-        let mut p = Plan::failed(format!("the start is hit by moving obstacle '{}' at t = 0", self.obstacles.bodies[b].name));
+        let b = self.obstacles.hits_any(&self.rm.checker, &self.ov.start, self.t0(), s)?;
+        let mut p = Plan::failed(format!("the start is hit by moving obstacle '{}' at t = {}", self.obstacles.bodies[b].name, self.t0()));
         p.checks = s.checks;
         Some(p)
     }
@@ -455,7 +464,7 @@ fn window_bounds(space: &crate::space::ConfigSpace, a: &[f64], b: &[f64]) -> Vec
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::query::Query;
 
     #[test]
@@ -496,18 +505,18 @@ mod tests {
     use crate::topology::diverse::DiverseParams;
     use std::sync::Arc;
 
-    fn planar_box(hx: f64, hy: f64) -> Arc<RobotModel> {
+    pub(crate) fn planar_box(hx: f64, hy: f64) -> Arc<RobotModel> {
         Arc::new(RobotModel::new("box", BaseKind::Planar3, Iso::identity(), vec![box_link("body", hx, hy, 0.5, V3::zeros())], vec![], &[]).unwrap())
     }
 
-    fn roadmap(robot: Arc<RobotModel>, samples: usize, seed: u64) -> Roadmap {
+    pub(crate) fn roadmap(robot: Arc<RobotModel>, samples: usize, seed: u64) -> Roadmap {
         let world = Arc::new(walled_room());
         let space = robot.space(&world.bounds, 0.02, 0.05);
         Roadmap::build(Arc::new(Checker::new(world, robot, space)), &BuildParams::new(samples, seed)).unwrap()
     }
 
     /// A body on random timed waypoints through free vertices of the roadmap (or parked).
-    fn random_body(rm: &Roadmap, rng: &mut Rng, name: String) -> MovingBody {
+    pub(crate) fn random_body(rm: &Roadmap, rng: &mut Rng, name: String) -> MovingBody {
         let model = planar_box(rng.range(0.15, 0.6), rng.range(0.15, 0.6));
         let space = model.space(&rm.checker.world.bounds, 0.02, 0.05);
         let n = rm.complex.num_vertices();
