@@ -761,3 +761,20 @@ def test_cli_broken_pipe_is_quiet(tmp_path):
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) == cli.EXIT_BROKEN_PIPE
     assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+def test_repeated_link_or_joint_names_are_refused():
+    """Mimic joints and SRDF pairs name links and joints: a repeated name was accepted and
+    silently meant whichever came first."""
+    from morseplan.errors import RobotError
+    from morseplan.robot import Joint, Link
+
+    body = [mp.Placed(mp.Box((0.1, 0.1, 0.1)))]
+    links = [Link("base", body), Link("arm", body), Link("arm", body)]
+    joints = [Joint("j", 0, 1, "revolute", lower=-1, upper=1), Joint("k", 1, 2, "revolute", lower=-1, upper=1)]
+    with pytest.raises(RobotError, match="two links have this name"):
+        mp.Robot("r", "fixed", links, joints).core()
+    links[2] = Link("hand", body)
+    joints[1] = Joint("j", 1, 2, "revolute", lower=-1, upper=1)
+    with pytest.raises(RobotError, match="two joints have this name"):
+        mp.Robot("r", "fixed", links, joints).core()

@@ -237,6 +237,14 @@ impl RobotModel {
         if links.is_empty() {
             return Err(CoreError::robot("links", 0, "a robot needs at least one link"));
         }
+        // Mimic joints and SRDF pairs refer to links and joints by name: a repeated name is
+        // ambiguous (URDF requires them unique).
+        if let Some(name) = first_repeated(links.iter().map(|l| l.name.as_str())) {
+            return Err(CoreError::robot("links", name, "two links have this name (names must be unique)"));
+        }
+        if let Some(name) = first_repeated(joints.iter().map(|j| j.name.as_str())) {
+            return Err(CoreError::robot("joints", name, "two joints have this name (names must be unique)"));
+        }
         let n = links.len();
         let mut parent_of = vec![None; n];
         for (j, joint) in joints.iter().enumerate() {
@@ -673,6 +681,13 @@ pub fn default_position_resolution(robot: &RobotModel) -> f64 {
 
 /// Default angular resolution: 3 degrees.
 pub const DEFAULT_ANGULAR_RESOLUTION: f64 = 3.0 * std::f64::consts::PI / 180.0;
+
+
+/// The first name met twice, if any.
+fn first_repeated<'a>(names: impl Iterator<Item = &'a str>) -> Option<&'a str> {
+    let mut seen = std::collections::HashSet::new();
+    names.into_iter().find(|&n| !seen.insert(n))
+}
 
 #[cfg(test)]
 pub(crate) mod tests {
