@@ -778,3 +778,29 @@ def test_repeated_link_or_joint_names_are_refused():
     joints[1] = Joint("j", 1, 2, "revolute", lower=-1, upper=1)
     with pytest.raises(RobotError, match="two joints have this name"):
         mp.Robot("r", "fixed", links, joints).core()
+
+
+def test_urdf_package_uris_resolve_to_the_package_folder(tmp_path):
+    """package://PKG/REST means REST under package PKG's folder (ROS): with the URDF in
+    PKG/urdf/ and meshes in PKG/meshes/ (the usual layout; example-robot-data's Panda), the mesh
+    was looked for in PKG/urdf/meshes/ and not found."""
+    import trimesh
+
+    pkg = tmp_path / "share" / "my_robot"
+    (pkg / "urdf").mkdir(parents=True)
+    (pkg / "meshes").mkdir()
+    trimesh.creation.box(extents=(0.1, 0.1, 0.1)).export(pkg / "meshes" / "link.stl")
+    (pkg / "urdf" / "r.urdf").write_text(
+        '<robot name="r"><link name="base"><collision><geometry><mesh filename="package://my_robot/meshes/link.stl"/>'
+        "</geometry></collision></link></robot>"
+    )
+    robot = mp.Robot.from_urdf(pkg / "urdf" / "r.urdf")
+    assert len(robot.links) == 1 and robot.links[0].geometry
+    (pkg / "urdf" / "bad.urdf").write_text(
+        '<robot name="r"><link name="base"><collision><geometry><mesh filename="package://other_pkg/meshes/missing.stl"/>'
+        "</geometry></collision></link></robot>"
+    )
+    from morseplan.errors import RobotError
+
+    with pytest.raises(RobotError, match="package 'other_pkg' not found"):
+        mp.Robot.from_urdf(pkg / "urdf" / "bad.urdf")

@@ -385,6 +385,31 @@ def read_srdf_disabled_pairs(path: str) -> List[Tuple[str, str]]:
     return pairs
 
 
+def _mesh_file(fname: str, base_dir: str, field: str) -> str:
+    """The file a URDF mesh name means. ``package://PKG/REST`` is looked for where ROS would
+    find package PKG: a folder named PKG among the URDF's ancestors (a package's share folder,
+    as installed by pip, colcon or cmeel), a PKG folder beside one of them, the entries of
+    ROS_PACKAGE_PATH and the share folders of AMENT_PREFIX_PATH; then REST relative to the URDF's
+    folder and its ancestors (a URDF shipped inside its package). ``file://`` and plain names
+    are paths (relative to the URDF's folder)."""
+    if fname.startswith("file://"):
+        fname = fname[len("file://"):]
+    if not fname.startswith("package://"):
+        return fname if os.path.isabs(fname) else os.path.join(base_dir, fname)
+    pkg, _, rest = fname[len("package://"):].partition("/")
+    ancestors = [base_dir]
+    while os.path.dirname(ancestors[-1]) != ancestors[-1]:
+        ancestors.append(os.path.dirname(ancestors[-1]))
+    roots = [a for a in ancestors if os.path.basename(a) == pkg] + [os.path.join(a, pkg) for a in ancestors]
+    for var, sub in (("ROS_PACKAGE_PATH", ""), ("AMENT_PREFIX_PATH", "share")):
+        roots += [os.path.join(e, sub, pkg) for e in os.environ.get(var, "").split(os.pathsep) if e]
+    tried = [os.path.join(r, rest) for r in roots] + [os.path.join(a, rest) for a in ancestors]
+    for t in tried:
+        if os.path.isfile(t):
+            return t
+    raise field_error(RobotError, field, fname, f"package '{pkg}' not found: looked for {rest} under a folder named {pkg} above the URDF, beside its ancestors, in ROS_PACKAGE_PATH and AMENT_PREFIX_PATH, and above the URDF")
+
+
 def _urdf_geometry(link: object, base_dir: str, path: str) -> List[Placed]:
     items = list(getattr(link, "collisions", []) or []) or list(getattr(link, "visuals", []) or [])
     out = []
@@ -400,12 +425,7 @@ def _urdf_geometry(link: object, base_dir: str, path: str) -> List[Placed]:
         elif g.sphere is not None:
             out.append(Placed(Sphere(float(g.sphere.radius)), origin))
         elif g.mesh is not None:
-            fname = g.mesh.filename
-            if fname.startswith("package://"):
-                fname = fname[len("package://"):].split("/", 1)[-1]
-            if fname.startswith("file://"):
-                fname = fname[len("file://"):]
-            full = fname if os.path.isabs(fname) else os.path.join(base_dir, fname)
+            full = _mesh_file(g.mesh.filename, base_dir, f"urdf link '{getattr(link, 'name', '?')}'.mesh.filename")
             mesh = pmpl.read_mesh(full, RobotError)
             scale = g.mesh.scale
             if scale is not None:
