@@ -64,7 +64,7 @@ class Execution:
     (default: two control periods; 0 for none), the prediction's error until the next
     observation. A re-recovery's searches stop after ``recovery_expansions`` expansions (it
     must answer within about a control period); after a failed one the next is tried 1, 2, 4,
-    up to 8 control periods later. Bad values are ConfigError (ObstacleError for ``deviation``) naming
+    up to 8 control periods later (after 16 failures in a row, doubling on up to 256). Bad values are ConfigError (ObstacleError for ``deviation``) naming
     the field and the value."""
 
     def __init__(

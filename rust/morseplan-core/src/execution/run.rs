@@ -106,6 +106,21 @@ pub const RECOVERY_EXPANSIONS: usize = 20_000;
 /// After a failed re-recovery the next one is tried 1, 2, 4, ... up to this many control
 /// periods later (the situation has to change for it to succeed).
 const MAX_BACKOFF: usize = 8;
+/// After this many re-recoveries in a row have failed the robot is taken to be blocked for
+/// long: the back-off goes on doubling, up to `MAX_LONG_BACKOFF` control periods, so that a
+/// robot blocked for the whole execution runs a few dozen futile re-recoveries, not one every
+/// `MAX_BACKOFF` periods (on Tabletop, where one takes about half a second, several CPU-minutes).
+/// A success resets it. Deterministic (counts, not times): executions stay reproducible.
+const PATIENT_FAILURES: usize = 16;
+/// The longest back-off (control periods) of a robot blocked for long.
+const MAX_LONG_BACKOFF: usize = 256;
+
+/// The back-off (control periods) after the `failures`-th failed re-recovery in a row, the last
+/// back-off having been `backoff`.
+fn next_backoff(backoff: usize, failures: usize) -> usize {
+    let cap = if failures > PATIENT_FAILURES { MAX_LONG_BACKOFF } else { MAX_BACKOFF };
+    (2 * backoff).clamp(1, cap)
+}
 
 impl Default for ExecParams {
     fn default() -> Self {
@@ -301,7 +316,7 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
     let mut t = ex.time();
     let mut reason = String::new();
     let recovery_params = PlanParams { max_expansions: ep.recovery_expansions, ..params.clone() };
-    let (mut backoff, mut next_try) = (0usize, 0usize);
+    let (mut backoff, mut next_try, mut failures) = (0usize, 0usize, 0usize);
     while !ex.arrived() {
         params.cancel.check()?;
         if t > max_time {
@@ -326,10 +341,11 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
                     r.time_s += first;
                 }
                 if r.strategy == crate::planning::Strategy::Failed {
-                    backoff = (2 * backoff).clamp(1, MAX_BACKOFF);
+                    failures += 1;
+                    backoff = next_backoff(backoff, failures);
                     next_try = steps + backoff;
                 } else {
-                    backoff = 0;
+                    (backoff, failures) = (0, 0);
                 }
                 recoveries.push(r);
             }
@@ -460,6 +476,20 @@ mod tests {
             }
         }
         assert!(runs > 0 && recoveries > 0, "{runs} {recoveries}");
+    }
+
+    /// The back-off: 1, 2, 4, 8, 8, ... periods, then doubling up to 256 once the robot has
+    /// failed `PATIENT_FAILURES` times in a row.
+    #[test]
+    fn back_off_grows_when_blocked_for_long() {
+        let mut b = 0;
+        let seq: Vec<usize> = (1..=24).map(|f| {
+            b = next_backoff(b, f);
+            b
+        }).collect();
+        assert_eq!(&seq[..5], &[1, 2, 4, 8, 8]);
+        assert!(seq[..PATIENT_FAILURES].iter().all(|&x| x <= MAX_BACKOFF));
+        assert_eq!(&seq[PATIENT_FAILURES..PATIENT_FAILURES + 6], &[16, 32, 64, 128, 256, 256]);
     }
 
     #[test]
