@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import morseplan as mp
+from fuzz_targets import CUBE_G
 from morseplan import _core, cli
 from morseplan.errors import ConfigError, ObstacleError, OutputError, QueryError, RobotError, SceneError
 
@@ -126,29 +127,6 @@ def test_ctrl_c_interrupts_long_calls(call):
 # ----------------------------------------------------------------------------- wrong answers
 
 
-CUBE_G = """      1       8      12      36
-      1      12
--1 -1 -1
-1 -1 -1
-1 1 -1
--1 1 -1
--1 -1 1
-1 -1 1
-1 1 1
--1 1 1
-1 2 -3
-1 3 -4
-5 7 -6
-5 8 -7
-1 6 -2
-1 5 -6
-2 7 -3
-2 6 -7
-3 8 -4
-3 7 -8
-4 5 -1
-4 8 -5
-"""
 
 
 def test_truncated_byu_meshes_are_refused(tmp_path):
