@@ -15,11 +15,7 @@ impl Problem<'_> {
         if let Some(p) = self.start_blocked(&mut s) {
             return p;
         }
-        let n = diverse.len();
-        let mut suffix_lb = vec![f64::INFINITY; n + 1];
-        for i in (0..n).rev() {
-            suffix_lb[i] = suffix_lb[i + 1].min(diverse[i].lower_bound);
-        }
+        let suffix_lb = suffix_lower_bounds(diverse, |lb| lb);
         let mut best: Option<(f64, Vec<u32>, usize, Strategy)> = None;
         let mut tried = Vec::new();
         for (i, dp) in diverse.iter().enumerate() {
@@ -65,11 +61,7 @@ impl Problem<'_> {
             return p;
         }
         let speed = self.params.speed;
-        let n = diverse.len();
-        let mut suffix_lb = vec![f64::INFINITY; n + 1];
-        for i in (0..n).rev() {
-            suffix_lb[i] = suffix_lb[i + 1].min(self.t0() + diverse[i].lower_bound / speed);
-        }
+        let suffix_lb = suffix_lower_bounds(diverse, |lb| self.t0() + lb / speed);
         let mut intervals = Intervals::default();
         let mut best: Option<(Timed, usize, Strategy)> = None;
         let mut tried = Vec::new();
@@ -113,4 +105,14 @@ impl Problem<'_> {
             None => self.fallback(tried, "no diverse path is valid or can be deflected, even waiting", &mut s, ws),
         }
     }
+}
+
+/// Entry i: the least cost, by `cost_of` a path's lower bound, that paths i.. can still reach
+/// (Algorithm 1's early stop compares the best so far with entry i + 1).
+fn suffix_lower_bounds(diverse: &[DiversePath], cost_of: impl Fn(f64) -> f64) -> Vec<f64> {
+    let mut out = vec![f64::INFINITY; diverse.len() + 1];
+    for i in (0..diverse.len()).rev() {
+        out[i] = out[i + 1].min(cost_of(diverse[i].lower_bound));
+    }
+    out
 }
