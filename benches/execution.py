@@ -142,6 +142,7 @@ def main(argv: "List[str] | None" = None) -> int:
     ap.add_argument("--scenes", nargs="+", default=list(SCENES), choices=list(SCENES))
     ap.add_argument("--seeds", type=int, default=5, help="roadmap and obstacle seeds 1..N on the 2D scenes")
     ap.add_argument("--seeds-3d", type=int, default=2, help="seeds on Pipes and Tabletop")
+    ap.add_argument("--first-seed", type=int, default=1, help="run seeds FIRST..FIRST+N-1 (runs made in parts; see --combine)")
     ap.add_argument("--levels", type=float, nargs="+", default=[0.0, 0.15, 0.3, 0.5])
     ap.add_argument("--middle", type=float, default=0.3, help="the deviation level whose executions are re-checked independently")
     ap.add_argument("--control-period", type=float, default=0.1)
@@ -158,7 +159,7 @@ def main(argv: "List[str] | None" = None) -> int:
         args.levels = sorted({r["deviation"] for r in rows})
     for scene in [] if args.combine else args.scenes:
         n = args.seeds if scene in ("office", "house") else args.seeds_3d
-        for seed in range(1, n + 1):
+        for seed in range(args.first_seed, args.first_seed + n):
             ts = time.perf_counter()
             rows += run_scene(scene, seed, args.levels, args.control_period, args.middle)
             print(f"{scene} seed {seed}: {time.perf_counter() - ts:.1f} s", file=sys.stderr, flush=True)

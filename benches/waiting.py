@@ -35,7 +35,7 @@ PLANNERS = (("t2", False), ("t2-wait", True), ("replan-wait", True))
 COLUMNS = ["scene", "seed", "obstacles", "planner", "success", "strategy", "query_time_s", "arrival_time_s", "wait_time_s", "collision_checks", "recheck_collisions"]
 
 
-def run_case(scene_name: str, seed: int, paper_envs: str, exhaustive: int, factor: float) -> List[Dict[str, Any]]:
+def run_case(scene_name: str, seed: int, paper_envs: str, exhaustive: int, factor: float, skip: tuple = ()) -> List[Dict[str, Any]]:
     import morseplan as mp
     from independent import SpaceTimeChecker
     from morseplan.experiments import GRID, load_scene
@@ -50,6 +50,8 @@ def run_case(scene_name: str, seed: int, paper_envs: str, exhaustive: int, facto
     checker = SpaceTimeChecker(scene, robot, space["weights"], space["resolution"], factor=factor)
     rows = []
     for name, wait in PLANNERS:
+        if name in skip:
+            continue
         core_name = name.replace("-wait", "")
         kwargs = {"max_expansions": exhaustive} if name == "replan-wait" else {}
         r = planner.plan(obstacles, core_name, wait=wait, **kwargs)
@@ -63,7 +65,7 @@ def run_case(scene_name: str, seed: int, paper_envs: str, exhaustive: int, facto
 
 def summary(rows: List[Dict[str, Any]]) -> str:
     lines = [
-        "| scene | obstacles | solved T2 / T2-wait / exhaustive | T2-wait solves all the exhaustive search solves | median query ms T2 / T2-wait / exhaustive | T2-wait / T2 | exhaustive / T2-wait | arrival T2-wait / exhaustive (median, max) | re-check collisions |",
+        "| scene | obstacles | solved T2 / T2-wait / exhaustive | T2-wait solves all the exhaustive search solves | median query ms T2 / T2-wait / exhaustive | T2-wait / T2 (medians; median per case) | exhaustive / T2-wait | arrival T2-wait / exhaustive (median, max) | re-check collisions |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for scene in dict.fromkeys(r["scene"] for r in rows):
@@ -76,10 +78,11 @@ def summary(rows: List[Dict[str, Any]]) -> str:
         both = [s for s in ex_solved if by["t2-wait"][s]["success"]]
         arr = [by["t2-wait"][s]["arrival_time_s"] / by["replan-wait"][s]["arrival_time_s"] for s in both]
         arr_txt = f"{np.median(arr):.3f}, {max(arr):.3f}" if arr else "-"
+        per_case = float(np.median([by["t2-wait"][s]["query_time_s"] / by["t2"][s]["query_time_s"] for s in seeds]))
         hits = sum(r["recheck_collisions"] for r in rows if r["scene"] == scene)
         ok = "yes" if not missed else f"no (seeds {missed})"
         lines.append(f"| {scene} | {by['t2'][seeds[0]]['obstacles']} | {solved[0]} / {solved[1]} / {solved[2]} of {len(seeds)} | {ok} | {med[0]:.1f} / {med[1]:.1f} / {med[2]:.1f} | "
-                     f"{med[1] / med[0]:.2f}x | {med[2] / med[1]:.1f}x | {arr_txt} | {hits} |")
+                     f"{med[1] / med[0]:.2f}x; {per_case:.2f}x | {med[2] / med[1]:.1f}x | {arr_txt} | {hits} |")
     return "\n".join(lines) + "\n"
 
 
@@ -97,17 +100,28 @@ def main() -> None:
     ap.add_argument("--factor", type=float, default=1.0, help="re-check this many times finer than the resolution")
     ap.add_argument("--paper-envs", default=DEFAULT_PAPER_ENVS)
     ap.add_argument("--out", default=".")
+    ap.add_argument("--reuse-exhaustive", metavar="CSV", help="take the exhaustive search's rows from an earlier waiting.csv (same roadmaps and bodies: its result does not depend on T2) instead of running it again")
     args = ap.parse_args()
+    reused: Dict[tuple, Dict[str, Any]] = {}
+    if args.reuse_exhaustive:
+        with open(args.reuse_exhaustive, newline="", encoding="utf-8") as fh:
+            for r in csv.DictReader(fh):
+                if r["planner"] == "replan-wait":
+                    typed = {k: (int(v) if k in ("seed", "obstacles", "success", "collision_checks", "recheck_collisions") else float(v) if k.endswith("_s") else v) for k, v in r.items()}
+                    reused[(r["scene"], int(r["seed"]))] = typed
     scenes = [s for s in args.scenes if s not in AUTHORS or os.path.isdir(args.paper_envs)]
     jobs = [(s, seed) for s in scenes for seed in range(args.first_seed, args.first_seed + args.seeds)]
     rows: List[Dict[str, Any]] = []
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(run_case, s, seed, args.paper_envs, args.exhaustive, args.factor): (s, seed) for s, seed in jobs}
+        futures = {pool.submit(run_case, s, seed, args.paper_envs, args.exhaustive, args.factor, ("replan-wait",) if (s, seed) in reused else ()): (s, seed) for s, seed in jobs}
         for f in as_completed(futures):
-            rows.extend(f.result())
+            case = f.result()
             s, seed = futures[f]
-            got = {r["planner"]: r for r in rows[-len(PLANNERS):]}
+            if (s, seed) in reused:
+                case.append(reused[(s, seed)])
+            rows.extend(case)
+            got = {r["planner"]: r for r in case}
             print(f"{s} seed {seed}: " + ", ".join(f"{p} {'ok' if r['success'] else 'failed'} {1000 * r['query_time_s']:.0f} ms" for p, r in got.items()) + f"  ({time.perf_counter() - t0:.0f} s)", flush=True)
     order = {s: i for i, s in enumerate(GRID)}
     rows.sort(key=lambda r: (order[r["scene"]], r["seed"], [p for p, _ in PLANNERS].index(r["planner"])))

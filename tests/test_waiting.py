@@ -129,3 +129,27 @@ def test_waiting_never_arrives_after_the_robot_that_never_waits_on_the_authors_o
         waiting = planner.plan(obstacles, "t2")
         assert paper.success and waiting.success
         assert waiting.metrics["arrival_time_s"] <= paper.metrics["arrival_time_s"] * (1 + 1e-9), seed
+
+
+def test_improvement_effort_trades_query_time_for_arrival(house, problem):
+    """improve_effort bounds T2-wait's search for an earlier arrival than its repair without
+    waiting: 0 is that repair itself (the paper's robot's path, wherever it succeeds), more
+    effort never arrives later, and a bad value is a typed error naming the field."""
+    rm, planner = problem
+    compared = 0
+    for seed in (1, 2, 4, 5):
+        obstacles = mp.MovingObstacles.random(rm, 10, seed=seed, avoid=house.start)
+        paper = planner.plan(obstacles, "t2", wait=False)
+        runs = [planner.plan(obstacles, "t2", improve_effort=e) for e in (0.0, 1.0, float("inf"))]
+        if not paper.success:
+            continue
+        compared += 1
+        assert np.array_equal(runs[0].path.configs, paper.path.configs)
+        arrivals = [r.metrics["arrival_time_s"] for r in runs]
+        assert arrivals[2] <= arrivals[1] * (1 + 1e-12) and arrivals[1] <= arrivals[0] * (1 + 1e-12), arrivals
+        assert all(recheck(r, house.robot) == 0 for r in runs)
+    assert compared >= 2
+    obstacles = mp.MovingObstacles.random(rm, 2, seed=1, avoid=house.start)
+    for bad in (-1.0, float("nan"), "lots", True):
+        with pytest.raises(mp.ConfigError, match="improve_effort"):
+            planner.plan(obstacles, "t2", improve_effort=bad)

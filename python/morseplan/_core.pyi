@@ -272,6 +272,7 @@ class QueryCore:
         wait: Optional[bool] = None,
         horizon: Optional[float] = None,
         wait_step: Optional[float] = None,
+        improve_effort: Optional[float] = None,
     ) -> Dict[str, Any]: ...
     def execute(
         self,
@@ -286,4 +287,5 @@ class QueryCore:
         wait: Optional[bool] = None,
         margin: Optional[float] = None,
         recovery_expansions: Optional[int] = None,
+        recovery_checks: Optional[int] = None,
     ) -> Dict[str, Any]: ...

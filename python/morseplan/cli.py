@@ -14,6 +14,7 @@ import time
 from typing import List, Optional, Sequence
 
 from . import scenes
+from ._core import PLAN_DEFAULTS
 from ._output import check_distinct, check_writable
 from ._validate import as_float, as_int
 from .errors import ConfigError, MorseplanError, OutputError, field_error
@@ -182,7 +183,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         execution = Execution(planner, obstacles, deviation=deviation, seed=args.seed, strategy=strategy, control_period=period, speed=args.speed, wait=not args.no_wait)
         result = execution.run()
     else:
-        result = planner.plan(obstacles, args.planner, speed=args.speed, wait=not args.no_wait)
+        result = planner.plan(obstacles, args.planner, speed=args.speed, wait=not args.no_wait, improve_effort=args.improve_effort)
     m = result.metrics
     print(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static and {len(obstacles)} moving obstacles, planner {args.planner}")
     rows = [("loaded", f"{rm.source} in {1000 * rm.load_time_s:.1f} ms")] if rm.source else []
@@ -289,6 +290,8 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--obstacles", type=int, default=0, help="number of moving obstacles (random walks, as in the paper)")
     run.add_argument("--planner", choices=list(PLANNERS), default=PLANNERS[0], help="t2: the paper's recovery planner; t1: traffic-density baseline; replan: space-time search from scratch")
     run.add_argument("--no-wait", action="store_true", help="the robot never stops (the paper's model); by default it may wait at roadmap vertices while bodies pass")
+    run.add_argument("--improve-effort", type=float, default=PLAN_DEFAULTS["improve_effort"], metavar="X",
+                     help="T2 with waiting looks for an earlier arrival than its repair without waiting with at most X times the collision checks that repair took (default %(default)s; inf: unbounded; 0: none)")
     run.add_argument("--speed", type=float, default=1.0, help="robot speed (metric units per second)")
     run.add_argument("--obstacle-speed", type=float, default=None, help="moving obstacles' speed (default: the robot's)")
     run.add_argument("--deviation", type=float, default=None, metavar="D", help="execute the plan in closed loop among bodies that deviate from their trajectories by D >= 0 (speeds off by up to D, pauses, detours; docs/execution.md), re-recovering when the rest of the plan becomes invalid")

@@ -62,8 +62,8 @@ class Execution:
     "replan" (the space-time search from scratch) or "none" (never). It gives up at
     ``max_time`` seconds. Each predicted body is also checked ``margin`` seconds late and early
     (default: two control periods; 0 for none), the prediction's error until the next
-    observation. A re-recovery's searches stop after ``recovery_expansions`` expansions (it
-    must answer within about a control period); after a failed one the next is tried 1, 2, 4,
+    observation. A re-recovery's searches stop after ``recovery_expansions`` expansions or
+    ``recovery_checks`` collision checks (it must answer within about a control period); after a failed one the next is tried 1, 2, 4,
     up to 8 control periods later (after 16 failures in a row, doubling on up to 256). Bad values are ConfigError (ObstacleError for ``deviation``) naming
     the field and the value."""
 
@@ -83,6 +83,7 @@ class Execution:
         wait: bool = True,
         margin: Optional[float] = None,
         recovery_expansions: int = EXECUTION["recovery_expansions"],
+        recovery_checks: int = EXECUTION["recovery_checks"],
     ) -> None:
         if not isinstance(planner, RecoveryPlanner):
             raise field_error(ConfigError, "planner", type(planner).__name__, "must be a RecoveryPlanner")
@@ -106,6 +107,7 @@ class Execution:
         if self.margin is not None and self.margin < 0:
             raise field_error(ConfigError, "margin", margin, "must be a finite number >= 0")
         self.recovery_expansions = as_int("recovery_expansions", recovery_expansions, lo=1)
+        self.recovery_checks = as_int("recovery_checks", recovery_checks, lo=1)
         self._truth: Optional[MovingObstacles] = None
 
     @property
@@ -124,7 +126,7 @@ class Execution:
         holds success, collisions with the true bodies, the re-recoveries and the arrival
         (docs/result-format.md)."""
         truth = self.truth
-        d = self.planner._q.execute(self.obstacles._core, truth._core, self.strategy, self.predictor, self.control_period, self.horizon, self.max_time, self.speed, self.wait, self.margin, self.recovery_expansions)
+        d = self.planner._q.execute(self.obstacles._core, truth._core, self.strategy, self.predictor, self.control_period, self.horizon, self.max_time, self.speed, self.wait, self.margin, self.recovery_expansions, self.recovery_checks)
         rm = self.planner.roadmap
         configs = np.asarray(d["configs"])
         length = float("nan")

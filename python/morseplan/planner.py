@@ -3,6 +3,7 @@ baseline) and full space-time replanning."""
 
 from __future__ import annotations
 
+import math
 from typing import Any, Optional, cast
 
 import numpy as np
@@ -72,6 +73,7 @@ class RecoveryPlanner:
         wait: bool = PLAN["wait"],
         horizon: Optional[float] = None,
         wait_step: Optional[float] = None,
+        improve_effort: float = PLAN["improve_effort"],
         fallback: bool = PLAN["fallback"],
         labels_per_node: int = PLAN["labels_per_node"],
         max_expansions: int = PLAN["max_expansions"],
@@ -86,7 +88,11 @@ class RecoveryPlanner:
         waiting robot is kept safe while it waits. ``wait=False`` is the paper's model (uniform
         motion, never waiting), which the experiments use. Waiting planners plan arrivals up to
         `horizon` seconds and try departures `wait_step` seconds apart (both chosen from the
-        problem when None). A failure is a Result with ``success=False`` and a reason, never an
+        problem when None). T2 with waiting first repairs each path as the robot that never
+        waits does, waiting only where that fails, then looks for an earlier arrival by
+        waiting with at most `improve_effort` times the collision checks that first pass made
+        (1: at most about twice T2's time; ``float("inf")``: unbounded, the earliest arrival
+        its deflections find; 0: no such search). A failure is a Result with ``success=False`` and a reason, never an
         exception.
 
         Deflection's search keeps up to `deflect_labels` arrival times per roadmap vertex and
@@ -102,6 +108,7 @@ class RecoveryPlanner:
             obstacles._core, planner, as_float("speed", speed), as_bool("fallback", fallback), as_int("labels_per_node", labels_per_node, lo=1, hi=255),
             as_int("max_expansions", max_expansions, lo=1), as_bool("early_stop", early_stop), as_int("deflect_labels", deflect_labels, lo=1, hi=255),
             as_int("deflect_budget", deflect_budget, lo=1), as_bool("wait", wait), as_opt_float("horizon", horizon), as_opt_float("wait_step", wait_step),
+            as_effort(improve_effort),
         )
         rm = self.roadmap
         path = Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]), departures=np.asarray(d["departures"]))
@@ -151,3 +158,16 @@ class RecoveryPlanner:
 def plan(roadmap: Roadmap, start: npt.ArrayLike, goal: npt.ArrayLike, obstacles: MovingObstacles, planner: str = PLAN["planner"], *, speed: float = PLAN["speed"], k: int = DIVERSE["k"], **kwargs: Any) -> Result:
     """One-shot planning: RecoveryPlanner(roadmap, start, goal, k).plan(obstacles, planner)."""
     return RecoveryPlanner(roadmap, start, goal, k).plan(obstacles, planner, speed=speed, **kwargs)
+
+
+def as_effort(v: object) -> float:
+    """`improve_effort`: a number >= 0, infinity allowed."""
+    if isinstance(v, bool):
+        raise field_error(ConfigError, "improve_effort", v, "must be a number >= 0 (inf: unbounded)")
+    try:
+        f = float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError, OverflowError):
+        raise field_error(ConfigError, "improve_effort", v, "must be a number >= 0 (inf: unbounded)") from None
+    if math.isnan(f) or f < 0:
+        raise field_error(ConfigError, "improve_effort", v, "must be a number >= 0 (inf: unbounded)")
+    return f

@@ -23,7 +23,7 @@ impl DofKind {
     }
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ConfigSpace {
     pub kinds: Vec<DofKind>,
     pub lower: Vec<f64>,

@@ -232,7 +232,7 @@ impl QueryCore {
 
     /// Plan among moving obstacles: planner "t2" (Algorithms 1 and 2), "t1" (traffic density
     /// baseline) or "replan" (space-time search over the whole roadmap).
-    #[pyo3(signature = (obstacles, planner=None, speed=None, fallback=None, labels_per_node=None, max_expansions=None, early_stop=None, deflect_labels=None, deflect_budget=None, wait=None, horizon=None, wait_step=None))]
+    #[pyo3(signature = (obstacles, planner=None, speed=None, fallback=None, labels_per_node=None, max_expansions=None, early_stop=None, deflect_labels=None, deflect_budget=None, wait=None, horizon=None, wait_step=None, improve_effort=None))]
     #[allow(clippy::too_many_arguments)]
     fn plan<'py>(
         &self,
@@ -249,6 +249,7 @@ impl QueryCore {
         wait: Option<bool>,
         horizon: Option<f64>,
         wait_step: Option<f64>,
+        improve_effort: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
         if obstacles.scene_id != self.scene_id {
@@ -263,6 +264,12 @@ impl QueryCore {
         params.wait = wait.unwrap_or(WAIT_BY_DEFAULT);
         params.horizon = horizon;
         params.wait_step = wait_step;
+        if let Some(e) = improve_effort {
+            if e.is_nan() || e < 0.0 {
+                return Err(field_error(py, ErrorKind::Config, "improve_effort", e, "must be a number >= 0 (inf: unbounded)"));
+            }
+            params.improve_effort = e;
+        }
         let obs = obstacles.obstacles.clone();
         guard(py, || {
             let (plan, elapsed) = interruptible(py, &params.cancel, || self.q.plan(&self.rm, &obs, kind, &params))?.py(py)?;
@@ -276,7 +283,7 @@ impl QueryCore {
     /// predicting them with `predictor` over `horizon` seconds, and re-recovering from the
     /// current state with `strategy` ("t2", "replan" or "none") when the rest of the plan is no
     /// longer valid. The whole loop runs in the core, without the GIL.
-    #[pyo3(signature = (obstacles, truth, strategy=None, predictor=None, control_period=None, horizon=None, max_time=None, speed=None, wait=None, margin=None, recovery_expansions=None))]
+    #[pyo3(signature = (obstacles, truth, strategy=None, predictor=None, control_period=None, horizon=None, max_time=None, speed=None, wait=None, margin=None, recovery_expansions=None, recovery_checks=None))]
     #[allow(clippy::too_many_arguments)]
     fn execute<'py>(
         &self,
@@ -292,6 +299,7 @@ impl QueryCore {
         wait: Option<bool>,
         margin: Option<f64>,
         recovery_expansions: Option<u64>,
+        recovery_checks: Option<u64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         for o in [obstacles, truth] {
             if o.scene_id != self.scene_id {
@@ -307,6 +315,7 @@ impl QueryCore {
             max_time,
             margin,
             recovery_expansions: recovery_expansions.map_or(d.recovery_expansions, |n| usize::try_from(n).unwrap_or(usize::MAX)),
+            recovery_checks: recovery_checks.unwrap_or(d.recovery_checks),
         };
         ep.check().py(py)?;
         let mut params = plan_params(py, speed, None, None, None, None, None, None)?;

@@ -69,6 +69,7 @@ fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
     plan.set_item("deflect_labels", d.deflect_labels)?;
     plan.set_item("deflect_budget", d.deflect_budget)?;
     plan.set_item("wait", morseplan_core::planning::WAIT_BY_DEFAULT)?;
+    plan.set_item("improve_effort", d.improve_effort)?;
     m.add("PLAN_DEFAULTS", plan)?;
     let diverse = PyDict::new(py);
     diverse.set_item("k", DEFAULT_K)?;
@@ -92,6 +93,7 @@ fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
     exec.set_item("predictor", ed.predictor.name())?;
     exec.set_item("control_period", ed.control_period)?;
     exec.set_item("recovery_expansions", ed.recovery_expansions)?;
+    exec.set_item("recovery_checks", ed.recovery_checks)?;
     m.add("EXECUTION_DEFAULTS", exec)?;
     m.add("EXECUTION_STRATEGIES", PyTuple::new(py, Replanning::ALL.map(|r| r.name()))?)?;
     m.add("PREDICTORS", PyTuple::new(py, Predictor::ALL.map(|p| p.name()))?)?;

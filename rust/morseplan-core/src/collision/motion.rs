@@ -130,6 +130,16 @@ impl Bisection {
 }
 
 impl Bisection {
+    /// The units below which `sweep` no longer splits a colliding interval at this grain.
+    pub fn coarse(&self, grain: f64) -> u64 {
+        (grain * self.units as f64).floor() as u64
+    }
+
+    /// What the result of `sweep` depends on besides the test: (units, certified, coarse).
+    pub fn sweep_key(&self, grain: f64) -> [u64; 3] {
+        [self.units, self.certified as u64, self.coarse(grain)]
+    }
+
     /// Where does `test` fail? The spans (fractions of the motion, sorted and merged) that are
     /// not proven free: around every colliding sample from the sample before it to the sample
     /// after it, and, certified, every interval still unproven at the finest level. Unlike
@@ -146,7 +156,7 @@ impl Bisection {
             return out;
         }
         let unit = 1.0 / n as f64;
-        let coarse = (grain * n as f64).floor() as u64;
+        let coarse = self.coarse(grain);
         let mut queue = VecDeque::new();
         queue.push_back((0u64, n));
         while let Some((lo, hi)) = queue.pop_front() {

@@ -124,7 +124,7 @@ pub fn resume(rm: &Roadmap, query: &Query, st: &State, obstacles: &Obstacles, pl
     let to_goal = distances(query, &ov);
     let params = PlanParams { start_time: st.t, ..params.clone() };
     let heuristic = (!to_goal.is_empty() && planner != Planner::Replan).then_some(&to_goal[..]);
-    let problem = Problem { rm, ov: &ov, obstacles, params: &params, to_goal: heuristic, expanded: Default::default() };
+    let problem = Problem { rm, ov: &ov, obstacles, params: &params, to_goal: heuristic, expanded: Default::default(), horizon_memo: Default::default() };
     let mut ws = SearchWs::default();
     let (plan, source) = match planner {
         Planner::Replan => {
@@ -161,7 +161,16 @@ impl Problem<'_> {
         let mut intervals = Intervals::default();
         let mut best: Option<(Timed, Source, Option<usize>, Strategy)> = None;
         let mut tried = Vec::new();
+        // Once a repair is in hand, looking for an earlier one may cost `improve_effort` times
+        // what finding it did (as in T2 with waiting): a re-recovery must answer fast.
+        let mut max_checks = u64::MAX;
         for c in &candidates {
+            if best.is_some() && max_checks == u64::MAX && self.params.improve_effort.is_finite() {
+                max_checks = s.checks.saturating_add((self.params.improve_effort * s.checks as f64).min(u64::MAX as f64 / 2.0) as u64);
+            }
+            if s.checks >= max_checks.min(self.params.max_checks) {
+                break;
+            }
             let static_arrival = t + c.path.path.cost / speed;
             if best.as_ref().is_some_and(|b| static_arrival >= b.0.arrival()) {
                 continue; // Algorithm 1, line 12: it cannot beat the repair in hand
@@ -174,7 +183,15 @@ impl Problem<'_> {
             } else {
                 let bound = best.as_ref().map_or(f64::INFINITY, |b| b.0.arrival());
                 let repaired = if self.params.wait {
-                    self.deflect_waiting(&c.path, bound, &mut s, &mut intervals)
+                    // The rest of the plan as it is with waits (the robot lets the body pass:
+                    // cheap), then deflected inside its regions if that arrives earlier.
+                    let along = self.wait_along(&c.path, bound, max_checks, &mut s, &mut intervals).filter(|w| w.arrival() < bound);
+                    let bound = along.as_ref().map_or(bound, |w| w.arrival());
+                    let limit = match (&along, self.params.improve_effort.is_finite()) {
+                        (Some(_), true) if max_checks == u64::MAX => s.checks.saturating_add((self.params.improve_effort * s.checks as f64).min(u64::MAX as f64 / 2.0) as u64),
+                        _ => max_checks,
+                    };
+                    self.deflect_waiting(&c.path, bound, limit, &mut s, &mut intervals).filter(|w| w.arrival() < bound).or(along)
                 } else {
                     None
                 }

@@ -10,6 +10,7 @@ use crate::planning::query::Query;
 use crate::planning::{Plan, PlanParams, Planner};
 use crate::roadmap::Roadmap;
 use crate::spacetime::deviate::deviate;
+use crate::spacetime::intervals::StandingMemo;
 use crate::spacetime::{MovingBody, Obstacles, Repeat, Trajectory};
 use std::sync::Arc;
 
@@ -99,10 +100,17 @@ pub struct ExecParams {
     /// fallback): a re-recovery must answer within about a control period, the first plan may
     /// take its time.
     pub recovery_expansions: usize,
+    /// The collision checks one re-recovery attempt may make before it gives up
+    /// (`PlanParams::max_checks`): the expansion budget does not bound an edge's validations
+    /// against many bodies (on Tabletop a failing attempt took 30 s within its expansions).
+    pub recovery_checks: u64,
 }
 
 /// Default `ExecParams::recovery_expansions`.
 pub const RECOVERY_EXPANSIONS: usize = 20_000;
+/// Default `ExecParams::recovery_checks` (about 1.5 s of checks against Tabletop's 54
+/// predicted bodies with their copies; far above what a 2D re-recovery makes).
+pub const RECOVERY_CHECKS: u64 = 1_000_000;
 /// After a failed re-recovery the next one is tried 1, 2, 4, ... up to this many control
 /// periods later (the situation has to change for it to succeed).
 const MAX_BACKOFF: usize = 8;
@@ -124,7 +132,7 @@ fn next_backoff(backoff: usize, failures: usize) -> usize {
 
 impl Default for ExecParams {
     fn default() -> Self {
-        ExecParams { control_period: 0.1, horizon: None, predictor: Predictor::Retimed, replanning: Replanning::T2, max_time: None, margin: None, recovery_expansions: RECOVERY_EXPANSIONS }
+        ExecParams { control_period: 0.1, horizon: None, predictor: Predictor::Retimed, replanning: Replanning::T2, max_time: None, margin: None, recovery_expansions: RECOVERY_EXPANSIONS, recovery_checks: RECOVERY_CHECKS }
     }
 }
 
@@ -139,6 +147,9 @@ impl ExecParams {
         }
         if self.recovery_expansions == 0 {
             return Err(CoreError::config("recovery_expansions", 0, "must be > 0"));
+        }
+        if self.recovery_checks == 0 {
+            return Err(CoreError::config("recovery_checks", 0, "must be > 0"));
         }
         if let Some(m) = self.margin {
             if !(m.is_finite() && m >= 0.0) {
@@ -189,14 +200,18 @@ impl<'a> Predictions<'a> {
     }
 
     /// The bodies as predicted from their observation at time t: with their late and early
-    /// copies (when there is a margin), and alone.
-    fn at(&mut self, t: f64) -> Result<(Option<Obstacles>, Obstacles)> {
+    /// copies and their drifting ones (when there is a margin), alone, and the copies that
+    /// also trigger a re-recovery when the plan meets them (`Watched`).
+    fn at(&mut self, t: f64) -> Result<(Option<Obstacles>, Obstacles, Obstacles)> {
         let mut bodies = Vec::with_capacity(self.truth.bodies.len());
         let mut with_margin = Vec::new();
+        let mut drift = Vec::new();
+        let mut standing = Vec::new();
         for (i, b) in self.truth.bodies.iter().enumerate() {
             let c = observe(b, t);
             let g = &self.given.bodies[i];
-            let (t_last, ref c_last, phase_last) = self.last[i];
+            let (t_last, phase_last) = (self.last[i].0, self.last[i].2);
+            let c_last = self.last[i].1.clone();
             let p = match self.kind {
                 Predictor::Retimed => {
                     // A body moves on along its trajectory: its phase is searched from the last
@@ -208,8 +223,15 @@ impl<'a> Predictions<'a> {
                     let expected = phase_last + dt;
                     let mut q = vec![0.0; c.len()];
                     g.traj.config_at(&g.space, expected, &mut q);
-                    let phase = if g.space.distance(&q, &c) <= 1e-9 { expected } else { g.phase(&c, phase_last, phase_last + 2.0 * dt + self.period).0 };
+                    let on_schedule = g.space.distance(&q, &c) <= 1e-9;
+                    let (phase, off) = if on_schedule { (expected, 0.0) } else { g.phase(&c, phase_last, phase_last + 2.0 * dt + self.period) };
                     self.last[i].2 = phase;
+                    if !on_schedule && self.margin > 0.0 {
+                        standing.push(stands(g, &c, t, self.margin)?);
+                    }
+                    if off > OFF_TRACK && self.margin > 0.0 && dt > 0.0 {
+                        drift.push(drifting(g, &c_last, &c, dt, t, DRIFT_MARGINS * self.margin)?);
+                    }
                     g.retimed(&c, t, phase, t + self.horizon)?
                 }
                 Predictor::ConstantVelocity => {
@@ -224,13 +246,40 @@ impl<'a> Predictions<'a> {
             self.last[i].1 = c;
             if self.margin > 0.0 {
                 with_margin.extend(shifted(&p, t, self.margin)?);
-                with_margin.push(MovingBody::new(p.name.clone(), p.model.clone(), p.space.clone(), p.traj.clone())?.known_until(p.until));
+                with_margin.push(p.clone());
             }
             bodies.push(p);
         }
-        let with_margin = (self.margin > 0.0).then_some(Obstacles { bodies: with_margin });
-        Ok((with_margin, Obstacles { bodies }))
+        let with_margin = (self.margin > 0.0).then(|| Obstacles { bodies: with_margin.into_iter().chain(drift.iter().cloned()).collect() });
+        Ok((with_margin, Obstacles { bodies }, Obstacles { bodies: drift.into_iter().chain(standing).collect() }))
     }
+}
+
+/// A body seen off its schedule (late, paused, early) may stay where it is seen: the re-timed
+/// prediction has it leave at once, so a plan that enters where it stands within `margin`
+/// seconds is re-recovered (the late copy, which stands there that long, is what the new plan
+/// avoids). Known only over those seconds.
+fn stands(g: &MovingBody, c: &[f64], t: f64, margin: f64) -> Result<MovingBody> {
+    let traj = Trajectory::new(c.len(), [c.to_vec(), c.to_vec()].concat(), vec![t, t + margin], Repeat::Hold, &format!("standing copy of '{}'", g.name))?;
+    Ok(MovingBody::new(g.name.clone(), g.model.clone(), g.space.clone(), traj)?.known_until(t + margin))
+}
+
+/// A body seen this far (configuration-space distance) from every point of its trajectory is
+/// off its track (a detour): the re-timed prediction, which heads back to the track, is then
+/// doubled by a drifting copy.
+const OFF_TRACK: f64 = 1e-6;
+/// A drifting copy is predicted over this many margins.
+const DRIFT_MARGINS: f64 = 5.0;
+
+/// A body seen off its track, predicted to drift on at the velocity between its last two
+/// observations (`c_last`, `dt` seconds before, and `c` at time t) for `horizon` seconds, and
+/// unknown after: the re-timed prediction heads straight back to the track, while a body on a
+/// detour goes on sideways for a while, which a time margin does not cover.
+fn drifting(g: &MovingBody, c_last: &[f64], c: &[f64], dt: f64, t: f64, horizon: f64) -> Result<MovingBody> {
+    let space = &g.space;
+    let end: Vec<f64> = (0..c.len()).map(|k| (c[k] + space.diff(k, c_last[k], c[k]) / dt * horizon).clamp(space.lower[k], space.upper[k])).collect();
+    let traj = Trajectory::new(c.len(), [c.to_vec(), end].concat(), vec![t, t + horizon], Repeat::Hold, &format!("drifting copy of '{}'", g.name))?;
+    Ok(MovingBody::new(g.name.clone(), g.model.clone(), g.space.clone(), traj)?.known_until(t + horizon))
 }
 
 /// A predicted body `margin` seconds late and `margin` seconds early: both start where the
@@ -315,7 +364,10 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
     let mut check_time_s = 0.0;
     let mut t = ex.time();
     let mut reason = String::new();
-    let recovery_params = PlanParams { max_expansions: ep.recovery_expansions, ..params.clone() };
+    // Re-recoveries meet the same vertices and the same predicted segments period after
+    // period: what one finds of them, the next reuses.
+    let memo = Arc::new(StandingMemo::new(rm.clone()));
+    let recovery_params = PlanParams { max_expansions: ep.recovery_expansions, max_checks: ep.recovery_checks, standing_memo: Some(memo), ..params.clone() };
     let (mut backoff, mut next_try, mut failures) = (0usize, 0usize, 0usize);
     while !ex.arrived() {
         params.cancel.check()?;
@@ -324,12 +376,13 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
             break;
         }
         if ep.replanning != Replanning::None {
-            let (with_margin, predicted) = predictions.at(t)?;
+            let (with_margin, predicted, watched) = predictions.at(t)?;
             let cautious = with_margin.as_ref().unwrap_or(&predicted);
             let c0 = std::time::Instant::now();
-            // The plan in hand is re-recovered when the prediction itself blocks it; the new
-            // plan keeps the margin when it can.
-            let conflict = ex.conflict(&predicted, t + horizon);
+            // The plan in hand is re-recovered when the prediction itself blocks it, or it
+            // enters where a body off its schedule stands, or a body seen off its track would
+            // drift into it; the new plan keeps the margin when it can.
+            let conflict = ex.conflict(&predicted, t + horizon).or_else(|| if watched.bodies.is_empty() { None } else { ex.conflict(&watched, t + horizon) });
             check_time_s += c0.elapsed().as_secs_f64();
             if conflict.is_some() && steps >= next_try {
                 let mut r = ex.recover(cautious, planner, &recovery_params);
@@ -476,6 +529,43 @@ mod tests {
             }
         }
         assert!(runs > 0 && recoveries > 0, "{runs} {recoveries}");
+    }
+
+    /// A body on its track and its schedule gets no watched copy (so exact predictions trigger
+    /// nothing); one seen off its track (sideways of it, moving further off) gets a drifting
+    /// copy, heading on the way it was seen going, known only over its short horizon, and a
+    /// standing one (it is off its schedule too).
+    #[test]
+    fn bodies_off_their_track_get_a_drifting_copy() {
+        use crate::spacetime::body::tests::zigzag;
+        let given = Obstacles { bodies: vec![zigzag(Repeat::Hold)] };
+        let on_track = Obstacles { bodies: vec![zigzag(Repeat::Hold)] };
+        let mut p = Predictions::new(&given, &on_track, Predictor::Retimed, 60.0, 0.1, 0.2);
+        for k in 0..20 {
+            let (with_margin, alone, drift) = p.at(0.1 * k as f64).unwrap();
+            assert!(drift.bodies.is_empty(), "step {k}");
+            assert_eq!(with_margin.unwrap().bodies.len(), 3 * alone.bodies.len());
+        }
+        // The same body 0.5 further along y every second than its track (a detour).
+        let b = &given.bodies[0];
+        let times: Vec<f64> = b.traj.times.clone();
+        let configs: Vec<f64> = b.traj.configs.chunks(3).zip(&times).flat_map(|(q, t)| [q[0], q[1] + 0.5 * t, q[2]]).collect();
+        let off = MovingBody::new("z".into(), b.model.clone(), b.space.clone(), Trajectory::new(3, configs, times, Repeat::Hold, "b").unwrap()).unwrap();
+        let truth = Obstacles { bodies: vec![off] };
+        let mut p = Predictions::new(&given, &truth, Predictor::Retimed, 60.0, 0.1, 0.2);
+        let (_, _, _) = p.at(1.0).unwrap();
+        let (with_margin, _, watched) = p.at(1.1).unwrap();
+        assert_eq!(watched.bodies.len(), 2);
+        assert_eq!(with_margin.unwrap().bodies.len(), 4, "the drifting copy is planned against, the standing one is the late copy's start");
+        let (d, st) = (&watched.bodies[0], &watched.bodies[1]);
+        assert_eq!(st.traj.waypoint(0), st.traj.waypoint(1));
+        assert!((st.until - 1.3).abs() < 1e-9);
+        assert!((d.until - (1.1 + 1.0)).abs() < 1e-9, "{}", d.until);
+        let (a, e) = (d.traj.waypoint(0), d.traj.waypoint(1));
+        let mut seen = vec![0.0; 3];
+        truth.bodies[0].traj.config_at(&truth.bodies[0].space, 1.1, &mut seen);
+        assert!(b.space.distance(a, &seen) < 1e-9);
+        assert!(e[1] > a[1], "drifts on the way it was going: {a:?} -> {e:?}");
     }
 
     /// The back-off: 1, 2, 4, 8, 8, ... periods, then doubling up to 256 once the robot has

@@ -64,8 +64,9 @@ impl Problem<'_> {
     /// Algorithm 2 with waiting: the same segments, each kept when valid as it is at the time
     /// the robot reaches it, else replaced by the earliest-arriving timed path (safe-interval
     /// search, waiting allowed) inside the regions it crosses that is deformable into it. The
-    /// cost is the arrival time; `bound` an arrival time the repair must beat.
-    pub fn deflect_waiting(&self, dp: &DiversePath, bound: f64, s: &mut DynScratch, intervals: &mut Intervals) -> Option<Timed> {
+    /// cost is the arrival time; `bound` an arrival time the repair must beat. Gives up (None)
+    /// once the scratch's collision-check count passes `max_checks`.
+    pub fn deflect_waiting(&self, dp: &DiversePath, bound: f64, max_checks: u64, s: &mut DynScratch, intervals: &mut Intervals) -> Option<Timed> {
         let topo = self.rm.topology.as_ref()?;
         let g = self.graph();
         let nodes = &dp.path.nodes;
@@ -92,12 +93,36 @@ impl Problem<'_> {
                 is_target.insert(v as usize);
             }
             let h = |v: u32| self.segment_heuristic(&g, v, &targets, target_cp) / speed;
-            let q = Search { from: cur, t0: t, targets: &is_target, allowed: Some(&allowed), blocked: None, h: &h, to_goal: &to_goal, budget: bound, max_validations: self.params.deflect_budget };
+            let q = Search { from: cur, t0: t, targets: &is_target, allowed: Some(&allowed), blocked: None, h: &h, to_goal: &to_goal, budget: bound, max_validations: self.params.deflect_budget, max_checks };
             let original = &nodes[a..=b];
             let mut deformable = |p: &Timed, s: &mut DynScratch| self.deformation_block(&g, original, &p.nodes, &mut seen, &mut s.robot).is_none();
             out.extend(self.sipp(&q, intervals, s, &mut deformable)?);
         }
         Some(out)
+    }
+
+    /// The path as it is, waiting where it must: a safe-interval search over the path's own
+    /// nodes (the robot stops before a body that crosses it, then goes on), the earliest
+    /// arrival before `bound` that is deformable into the path. Cheap next to deflection with
+    /// waiting (a few dozen nodes' safe intervals), and often what a robot among people should
+    /// do. Gives up once the scratch's collision-check count passes `max_checks`.
+    pub fn wait_along(&self, dp: &DiversePath, bound: f64, max_checks: u64, s: &mut DynScratch, intervals: &mut Intervals) -> Option<Timed> {
+        let g = self.graph();
+        let nodes = &dp.path.nodes;
+        let (&from, &goal) = (nodes.first()?, nodes.last()?);
+        let mut allowed = BitSet::new(self.ov.num_nodes());
+        for &v in nodes {
+            allowed.insert(v as usize);
+        }
+        let mut targets = BitSet::new(self.ov.num_nodes());
+        targets.insert(goal as usize);
+        let speed = self.params.speed;
+        let goal_cfg = g.config(goal).to_vec();
+        let to_goal = |v: u32| self.to_goal.map_or_else(|| self.rm.checker.space.distance(g.config(v), &goal_cfg), |h| h[v as usize]) / speed;
+        let q = Search { from, t0: self.t0(), targets: &targets, allowed: Some(&allowed), blocked: None, h: &to_goal, to_goal: &to_goal, budget: bound, max_validations: self.params.deflect_budget, max_checks };
+        let mut seen = Vec::new();
+        let mut deformable = |p: &Timed, s: &mut DynScratch| self.deformation_block(&g, nodes, &p.nodes, &mut seen, &mut s.robot).is_none();
+        self.sipp(&q, intervals, s, &mut deformable)
     }
 
     /// FC set (critical point) of a node, NONE for the query's start and goal.
@@ -217,8 +242,8 @@ impl Problem<'_> {
             }
             if parent != usize::MAX {
                 validated += 1;
-                if validated > self.params.deflect_budget {
-                    return None; // congested: give this segment up
+                if validated > self.params.deflect_budget || s.checks > self.params.max_checks {
+                    return None; // congested (or out of checks): give this segment up
                 }
                 let u = labels[parent].node;
                 let tu = t + labels[parent].cost / speed;

@@ -18,6 +18,8 @@ mod t2;
 use crate::error::{CoreError, Result};
 use crate::progress::Cancel;
 use std::cell::Cell;
+use std::sync::Arc;
+use crate::spacetime::intervals::StandingMemo;
 
 use crate::spacetime::{DynScratch, Obstacles};
 use crate::roadmap::Roadmap;
@@ -68,11 +70,23 @@ pub struct PlanParams {
     /// When the robot leaves its start: 0 for a fresh query; the current time when it
     /// re-recovers from where it is in the middle of its motion (`execution`).
     pub start_time: f64,
+    /// What earlier problems on the same roadmap found of the bodies' segments around standing
+    /// configurations (the closed loop's re-recoveries share one); None: nothing shared.
+    pub standing_memo: Option<Arc<StandingMemo>>,
+    /// T2 with waiting: the search for an earlier arrival than a repair found without waiting
+    /// may make this many times the collision checks that finding it made (its first pass; see
+    /// `Problem::recover_waiting`). INFINITY: unbounded, the earliest arrival the deflections
+    /// can find; 0: waiting only where a path cannot be repaired without it.
+    pub improve_effort: f64,
+    /// The planners give up (fail) once they have made this many collision checks (u64::MAX:
+    /// no limit; the closed loop's re-recoveries set one, since a re-recovery must answer
+    /// within about a control period). Counts, not time: plans stay reproducible.
+    pub max_checks: u64,
 }
 
 impl Default for PlanParams {
     fn default() -> Self {
-        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true, wait: false, horizon: None, wait_step: None, wait_window: None, cancel: Cancel::default(), start_time: 0.0 }
+        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true, wait: false, horizon: None, wait_step: None, wait_window: None, cancel: Cancel::default(), start_time: 0.0, standing_memo: None, improve_effort: 1.0, max_checks: u64::MAX }
     }
 }
 
@@ -234,6 +248,8 @@ pub struct Problem<'a> {
     pub to_goal: Option<&'a [f64]>,
     /// Nodes settled so far by the searches of this call (deflection and space-time search).
     pub expanded: Cell<u64>,
+    /// `horizon()`, once computed (the safe-interval lookups ask for it at every step).
+    pub horizon_memo: Cell<Option<f64>>,
 }
 
 impl<'a> Problem<'a> {
@@ -317,6 +333,15 @@ impl<'a> Problem<'a> {
     /// plus two of the longest body cycles (a robot that must let a crowd pass waits at most
     /// about one cycle of each body) after the start time, unless given.
     pub(crate) fn horizon(&self) -> f64 {
+        if let Some(h) = self.horizon_memo.get() {
+            return h;
+        }
+        let h = self.compute_horizon();
+        self.horizon_memo.set(Some(h));
+        h
+    }
+
+    fn compute_horizon(&self) -> f64 {
         if let Some(h) = self.params.horizon {
             return h;
         }
@@ -586,6 +611,40 @@ pub(crate) mod tests {
         }
         assert!(solved > 30, "the test needs solved problems, got {solved}");
         assert!(deflected_or_fallback > 3, "the test needs repairs, got {deflected_or_fallback}");
+    }
+
+    /// T2 with waiting at improvement effort 0 is T2 wherever T2 succeeds (the same path, with
+    /// its uniform timing, be it a repair or T2's fallback); more effort never arrives later (the second pass with a budget is a
+    /// prefix of the pass without); and at every effort it solves whatever effort 0 solves.
+    #[test]
+    fn more_improvement_effort_never_arrives_later() {
+        let mut rng = Rng::new(78, 1);
+        let (mut compared, mut improved) = (0, 0);
+        for seed in 0..2 {
+            let rm = roadmap(planar_box(0.5, 0.25), 700, seed);
+            let n = rm.complex.num_vertices();
+            for _ in 0..8 {
+                let (start, goal) = (rm.complex.vertex(rng.below(n)).to_vec(), rm.complex.vertex(rng.below(n)).to_vec());
+                let q = Query::prepare(&rm, &start, &goal, &DiverseParams::new(6)).unwrap();
+                let obstacles = Obstacles { bodies: (0..1 + rng.below(6)).map(|i| random_body(&rm, &mut rng, format!("b{i}"))).collect() };
+                let plan = |wait: bool, improve_effort: f64| q.plan(&rm, &obstacles, Planner::T2, &PlanParams { wait, improve_effort, ..Default::default() }).unwrap().0;
+                let t2 = plan(false, 1.0);
+                let [none, one, all] = [0.0, 1.0, f64::INFINITY].map(|e| plan(true, e));
+                if t2.strategy != Strategy::Failed {
+                    assert_eq!(none.nodes, t2.nodes, "effort 0 is T2's own repair (or fallback)");
+                    assert_eq!(none.arrive, t2.arrive);
+                }
+                if none.strategy == Strategy::Failed {
+                    continue;
+                }
+                assert!(one.strategy != Strategy::Failed && all.strategy != Strategy::Failed);
+                let arrival = |p: &Plan| *p.arrive.last().unwrap();
+                assert!(arrival(&all) <= arrival(&one) + 1e-9 && arrival(&one) <= arrival(&none) + 1e-9, "{} {} {}", arrival(&all), arrival(&one), arrival(&none));
+                compared += 1;
+                improved += (arrival(&all) < arrival(&none) - 1e-9) as usize;
+            }
+        }
+        assert!(compared > 8 && improved > 0, "{compared} compared, {improved} improved by waiting");
     }
 
     /// T1's traffic estimate looks at a few hundred configurations of a path: a small parked

@@ -41,7 +41,7 @@ impl Query {
         // "Replan from scratch" computes its own heuristic: it does not get the goal tree that
         // diverse-path generation left behind.
         let to_goal = (!self.to_goal.is_empty() && planner != Planner::Replan).then_some(&self.to_goal[..]);
-        let problem = Problem { rm, ov: &self.ov, obstacles, params, to_goal, expanded: Default::default() };
+        let problem = Problem { rm, ov: &self.ov, obstacles, params, to_goal, expanded: Default::default(), horizon_memo: Default::default() };
         problem.check_time_scales()?;
         let mut ws = SearchWs::default();
         let t0 = Instant::now();

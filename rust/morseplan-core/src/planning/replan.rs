@@ -26,6 +26,20 @@ impl Problem<'_> {
         if self.params.wait {
             return self.safe_interval_search(s, ws);
         }
+        match self.uniform_search(s) {
+            Ok(path) => Plan::found(Strategy::Fallback, path, None, vec![], s.checks, self.expanded.get()),
+            Err(why) => {
+                let mut p = Plan::failed(why);
+                p.checks = s.checks;
+                p.expansions = self.expanded.get();
+                p
+            }
+        }
+    }
+
+    /// The space-time search of a robot that never waits (see `space_time_search`): the path,
+    /// or why there is none.
+    pub(crate) fn uniform_search(&self, s: &mut DynScratch) -> Result<Timed, &'static str> {
         let g = self.graph();
         let space = &self.rm.checker.space;
         let speed = self.params.speed;
@@ -70,12 +84,11 @@ impl Problem<'_> {
                 }
                 nodes.reverse();
                 let edges = self.edges_of(&nodes);
-                let path = Timed::uniform(&g, nodes, edges, self.t0(), speed).with_length(cost);
-                return Plan::found(Strategy::Fallback, path, None, vec![], s.checks, self.expanded.get());
+                return Ok(Timed::uniform(&g, nodes, edges, self.t0(), speed).with_length(cost));
             }
             expansions += 1;
             self.count_expansion();
-            if expansions as usize > self.params.max_expansions {
+            if expansions as usize > self.params.max_expansions || s.checks > self.params.max_checks {
                 break;
             }
             g.for_each_neighbour(v, |u, w, _| {
@@ -85,10 +98,7 @@ impl Problem<'_> {
                 }
             });
         }
-        let mut p = Plan::failed(if expansions as usize > self.params.max_expansions { "expansion budget exhausted" } else { "no space-time path exists in the roadmap" });
-        p.checks = s.checks;
-        p.expansions = self.expanded.get();
-        p
+        Err(if expansions as usize > self.params.max_expansions { "expansion budget exhausted" } else if s.checks > self.params.max_checks { "collision-check budget exhausted" } else { "no space-time path exists in the roadmap" })
     }
 
     /// The default planner with waiting: SIPP over the whole roadmap, earliest arrival at the
@@ -104,7 +114,7 @@ impl Problem<'_> {
         };
         let mut targets = BitSet::new(self.ov.num_nodes());
         targets.insert(goal as usize);
-        let q = Search { from: self.ov.start_node(), t0: self.t0(), targets: &targets, allowed: None, blocked: None, h: &h, to_goal: &h, budget: f64::INFINITY, max_validations: self.params.max_expansions };
+        let q = Search { from: self.ov.start_node(), t0: self.t0(), targets: &targets, allowed: None, blocked: None, h: &h, to_goal: &h, budget: f64::INFINITY, max_validations: self.params.max_expansions, max_checks: u64::MAX };
         let mut intervals = Intervals::default();
         match self.sipp(&q, &mut intervals, s, &mut |_, _| true) {
             Some(path) => Plan::found(Strategy::Fallback, path, None, vec![], s.checks, self.expanded.get()),

@@ -48,7 +48,7 @@ impl Intervals {
     pub fn get(&mut self, p: &Problem, node: u32, from: f64, until: f64, s: &mut DynScratch) -> &[(f64, f64)] {
         let horizon = p.horizon();
         let q = p.graph().config(node).to_vec();
-        let known = self.standing.entry(node).or_insert_with(|| Standing::with_grain(p.wait_step()));
+        let known = self.standing.entry(node).or_insert_with(|| Standing::with_grain(p.wait_step()).with_memo(p.params.standing_memo.clone().filter(|m| m.is_for(p.rm))));
         let mut fresh = |s: &mut DynScratch| {
             let to = horizon.min(from + p.wait_window());
             (from, to, p.obstacles.safe_intervals_known(&p.rm.checker, &q, from, to, known, s))
@@ -138,6 +138,9 @@ pub struct Search<'a> {
     pub budget: f64,
     /// Edge validations before the search gives up (congestion).
     pub max_validations: usize,
+    /// The search gives up when the scratch's collision-check count passes this (an effort
+    /// budget of the caller's; u64::MAX: none).
+    pub max_checks: u64,
 }
 
 struct Label {
@@ -176,6 +179,7 @@ impl Problem<'_> {
         // expanded once, their intervals computed only if the search comes back to them.
         let mut blind: HashMap<u32, usize> = HashMap::new();
         let mut validated = 0usize;
+        let max_checks = q.max_checks.min(self.params.max_checks);
         self.push_successors(q, &mut labels, &mut heap, 0, start_end);
         while let Some(Reverse((_, li))) = heap.pop() {
             if self.cancelled() {
@@ -188,7 +192,7 @@ impl Problem<'_> {
                     // intervals at all (the robot is safe at v on arrival: the edge's end is
                     // checked with it).
                     validated += 1;
-                    if validated > q.max_validations {
+                    if validated > q.max_validations || s.checks > max_checks {
                         return None;
                     }
                     if self.label_edge_valid(&labels, li, s) {
@@ -256,7 +260,7 @@ impl Problem<'_> {
             }
             if labels[li].pending {
                 validated += 1;
-                if validated > q.max_validations {
+                if validated > q.max_validations || s.checks > max_checks {
                     return None;
                 }
                 if !self.label_edge_valid(&labels, li, s) {
@@ -443,7 +447,7 @@ mod tests {
         let obstacles = bodies(&rm, &mut rng, 4);
         let ov = rm.overlay(&[-8.0, 0.0, 0.0], &[8.0, 1.0, 0.0]).unwrap();
         let params = PlanParams { wait: true, horizon: Some(50.0), wait_window: Some(3.0), ..Default::default() };
-        let p = Problem { rm: &rm, ov: &ov, obstacles: &obstacles, params: &params, to_goal: None, expanded: Default::default() };
+        let p = Problem { rm: &rm, ov: &ov, obstacles: &obstacles, params: &params, to_goal: None, expanded: Default::default(), horizon_memo: Default::default() };
         let mut s = obstacles.scratch(&rm.checker);
         let mut iv = super::Intervals::default();
         let mut cut = 0;
@@ -480,7 +484,7 @@ mod tests {
             let Ok(ov) = rm.overlay(&start, &goal) else { continue };
             let (dt, horizon) = (0.2, 40.0);
             let params = PlanParams { speed: 1.0, wait: true, wait_step: Some(dt), horizon: Some(horizon), wait_window: Some(horizon), max_expansions: 1_000_000, ..Default::default() };
-            let p = Problem { rm: &rm, ov: &ov, obstacles: &obstacles, params: &params, to_goal: None, expanded: Default::default() };
+            let p = Problem { rm: &rm, ov: &ov, obstacles: &obstacles, params: &params, to_goal: None, expanded: Default::default(), horizon_memo: Default::default() };
             let plan = p.replan(&mut SearchWs::default());
             let lattice = lattice_search(&p, dt, horizon);
             match (plan.strategy, lattice) {

@@ -52,19 +52,32 @@ impl Problem<'_> {
         }
     }
 
-    /// Algorithm 1 with waiting: the same walk over the ranked diverse paths, each invalid one
-    /// deflected by safe-interval searches (the robot may wait), the cost being the arrival
-    /// time; the early stop compares it with the paths' lower bounds at full speed.
+    /// Algorithm 1 with waiting, the cost being the arrival time, in two passes. First T2's
+    /// own walk (each path kept when valid, else deflected without waiting) and, when it
+    /// repairs nothing, T2's fallback (the space-time search of a robot that never waits):
+    /// cheap, and the best arrival of a robot that never waits. Then each path found invalid whose
+    /// lower bound beats the best arrival is deflected by safe-interval searches (the robot may
+    /// wait), bounded by the best arrival of *every* path: a later path valid as it is prunes
+    /// the waiting searches of the earlier ones to the routes that could beat it. Waiting
+    /// costs (edge validations at many departures, safe intervals), so when the first pass
+    /// found a path the second improves it with at most `improve_effort` times the first
+    /// pass's collision checks; when it found none, the second pass is unbounded, and the
+    /// waiting fallback follows if it fails too (they solve what T2 cannot). The result is the best of both passes: T2 with waiting never
+    /// arrives after T2, and the early stop (the paths' lower bounds at full speed) holds for
+    /// both.
     pub fn recover_waiting(&self, diverse: &[DiversePath], ws: &mut SearchWs) -> Plan {
         let mut s = self.obstacles.scratch(&self.rm.checker);
         if let Some(p) = self.start_blocked(&mut s) {
             return p;
         }
         let speed = self.params.speed;
+        let arrival_bound = |i: usize| self.t0() + diverse[i].lower_bound / speed;
         let suffix_lb = suffix_lower_bounds(diverse, |lb| self.t0() + lb / speed);
-        let mut intervals = Intervals::default();
-        let mut best: Option<(Timed, usize, Strategy)> = None;
+        let best_arrival = |best: &Option<(Timed, Option<usize>, Strategy)>| best.as_ref().map_or(f64::INFINITY, |b| b.0.arrival());
+        let mut best: Option<(Timed, Option<usize>, Strategy)> = None;
         let mut tried = Vec::new();
+        // Paths found invalid, with their entry in `tried`.
+        let mut invalid = Vec::new();
         for (i, dp) in diverse.iter().enumerate() {
             if self.cancelled() {
                 break;
@@ -73,35 +86,59 @@ impl Problem<'_> {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: None });
                 Some((Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), self.t0(), speed), Strategy::Direct))
             } else {
-                let bound = best.as_ref().map_or(f64::INFINITY, |b| b.0.arrival());
-                // The repair of a robot that never waits first (T2's own, cheap): the waiting
-                // search then only looks for an earlier arrival, which prunes it to the
-                // near-optimal routes, and where waiting does not help it finds nothing and
-                // costs little. It also makes sure waiting never loses a repair: segment by
-                // segment, the earliest arrival at one segment's end can leave the next one
-                // blocked where a robot that never waits gets through.
+                let bound = best_arrival(&best);
                 let plain = self.deflect(dp, (bound - self.t0()) * speed, &mut s, ws).map(|p| Timed::uniform(&self.graph(), p.nodes, p.edges, self.t0(), speed).with_length(p.cost));
-                let to_beat = plain.as_ref().map_or(bound, |p| p.arrival());
-                // The bound prunes the segment searches, but a later segment may still arrive
-                // after it: keep whichever repair arrives first.
-                let repaired = match (self.deflect_waiting(dp, to_beat, &mut s, &mut intervals), plain) {
-                    (Some(w), Some(p)) => Some(if w.arrival() < p.arrival() { w } else { p }),
-                    (w, p) => w.or(p),
-                };
-                tried.push(Tried { index: i, valid: false, deflected_cost: repaired.as_ref().map(|r| r.length), density: None });
-                repaired.map(|r| (r, Strategy::Deflected))
+                invalid.push((i, tried.len()));
+                tried.push(Tried { index: i, valid: false, deflected_cost: plain.as_ref().map(|r| r.length), density: None });
+                plain.map(|r| (r, Strategy::Deflected))
             };
             if let Some((path, strategy)) = candidate {
-                if best.as_ref().is_none_or(|b| path.arrival() <= b.0.arrival()) {
-                    best = Some((path, i, strategy));
+                if path.arrival() <= best_arrival(&best) {
+                    best = Some((path, Some(i), strategy));
                 }
             }
-            if self.params.early_stop && best.as_ref().is_some_and(|b| b.0.arrival() <= suffix_lb[i + 1]) {
+            if self.params.early_stop && best_arrival(&best) <= suffix_lb[i + 1] {
                 break;
             }
         }
+        if best.is_none() && self.params.fallback && !self.cancelled() {
+            // Nothing repaired: T2's own fallback (the space-time search of a robot that never
+            // waits), cheap next to the waiting one, gives the second pass a repair to beat.
+            if let Ok(path) = self.uniform_search(&mut s) {
+                best = Some((path, None, Strategy::Fallback));
+            }
+        }
+        let first_pass = s.checks;
+        let effort = self.params.improve_effort;
+        let max_checks = if best.is_some() && effort.is_finite() { first_pass.saturating_add((effort * first_pass as f64).min(u64::MAX as f64 / 2.0) as u64) } else { u64::MAX };
+        let mut intervals = Intervals::default();
+        // Most promising first: the effort may run out before the last.
+        invalid.sort_by(|x, y| arrival_bound(x.0).total_cmp(&arrival_bound(y.0)));
+        for (i, entry) in invalid {
+            let bound = best_arrival(&best);
+            if self.cancelled() || s.checks >= max_checks || arrival_bound(i) >= bound {
+                continue; // no repair of path i can arrive before the best in hand (or no effort left)
+            }
+            // The path as it is with waits first (cheap), then deflected with waiting inside
+            // its regions, each bounded by the best so far. The bound prunes the segment
+            // searches, but a later segment may still arrive after it: kept only when it
+            // arrives first.
+            if let Some(w) = self.wait_along(&diverse[i], bound, max_checks, &mut s, &mut intervals).filter(|w| w.arrival() < bound) {
+                tried[entry].deflected_cost = Some(w.length);
+                best = Some((w, Some(i), Strategy::Deflected));
+            }
+            let bound = best_arrival(&best);
+            if s.checks >= max_checks || arrival_bound(i) >= bound {
+                continue;
+            }
+            let Some(w) = self.deflect_waiting(&diverse[i], bound, max_checks, &mut s, &mut intervals) else { continue };
+            if w.arrival() < bound {
+                tried[entry].deflected_cost = Some(w.length);
+                best = Some((w, Some(i), Strategy::Deflected));
+            }
+        }
         match best {
-            Some((path, i, strategy)) => Plan::found(strategy, path, Some(i), tried, s.checks, self.expanded.get()),
+            Some((path, i, strategy)) => Plan::found(strategy, path, i, tried, s.checks, self.expanded.get()),
             None => self.fallback(tried, "no diverse path is valid or can be deflected, even waiting", &mut s, ws),
         }
     }

@@ -12,6 +12,7 @@ use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use std::sync::Arc;
 
 /// A moving body: a robot model (rigid or articulated) following a trajectory.
+#[derive(Clone)]
 pub struct MovingBody {
     pub name: String,
     pub model: Arc<RobotModel>,
