@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import csv
 import os
+import signal
 import sys
 import time
 from typing import Any, Dict, List
@@ -31,10 +32,19 @@ sys.path.insert(0, os.path.join(HERE, "..", "tests"))
 
 SCENES = {"office": 25, "house": 10, "pipes": 25, "tabletop": 18}
 STRATEGIES = ("t2", "replan", "none")
-COLUMNS = ["scene", "seed", "obstacles", "deviation", "strategy", "success", "arrived", "collisions", "recheck_collisions", "recoveries", "recovery_median_s", "recovery_p99_s", "recovery_max_s", "arrival_time_s", "planned_arrival_time_s", "initial_strategy", "wall_s"]
+COLUMNS = ["scene", "seed", "obstacles", "deviation", "strategy", "success", "arrived", "collisions", "recheck_collisions", "recoveries", "recovery_median_s", "recovery_p99_s", "recovery_max_s", "arrival_time_s", "planned_arrival_time_s", "initial_strategy", "wall_s", "note"]
 
 
-def run_scene(name: str, seed: int, levels: List[float], control_period: float, middle: float, samples: int = 0) -> List[Dict[str, Any]]:
+class WallLimit(Exception):
+    """An execution ran past --wall-limit seconds of wall-clock time (the loop runs in
+    simulated time, so slow re-recoveries make a long run, not a late robot)."""
+
+
+def _alarm(signum: int, frame: Any) -> None:
+    raise WallLimit()
+
+
+def run_scene(name: str, seed: int, levels: List[float], control_period: float, middle: float, samples: int = 0, wall_limit: int = 0) -> List[Dict[str, Any]]:
     import morseplan as mp
     from independent import SpaceTimeChecker
 
@@ -50,7 +60,18 @@ def run_scene(name: str, seed: int, levels: List[float], control_period: float, 
         for strategy in STRATEGIES:
             t0 = time.perf_counter()
             ex = mp.Execution(planner, obstacles, deviation=level, seed=seed, strategy=strategy, control_period=control_period)
-            r = ex.run()
+            if wall_limit:
+                signal.signal(signal.SIGALRM, _alarm)
+                signal.alarm(wall_limit)
+            try:
+                r = ex.run()
+            except WallLimit:
+                rows.append({"scene": name, "seed": seed, "obstacles": count, "deviation": level, "strategy": strategy, "success": 0, "arrived": 0, "collisions": 0,
+                             "recheck_collisions": "", "recoveries": 0, "recovery_median_s": "", "recovery_p99_s": "", "recovery_max_s": "", "arrival_time_s": "",
+                             "planned_arrival_time_s": "", "initial_strategy": "", "wall_s": round(time.perf_counter() - t0, 3), "note": f"stopped at the wall limit ({wall_limit} s)", "_times": []})
+                continue
+            finally:
+                signal.alarm(0)
             wall = time.perf_counter() - t0
             e = r.execution
             assert e is not None
@@ -64,7 +85,7 @@ def run_scene(name: str, seed: int, levels: List[float], control_period: float, 
                 "success": int(e["success"]), "arrived": int(e["arrived"]), "collisions": e["collisions"], "recheck_collisions": recheck,
                 "recoveries": len(ts), "recovery_median_s": float(np.median(ts)) if ts else "", "recovery_p99_s": float(np.percentile(ts, 99)) if ts else "",
                 "recovery_max_s": max(ts) if ts else "", "arrival_time_s": e["arrival_time_s"] if e["arrival_time_s"] is not None else "",
-                "planned_arrival_time_s": e["planned_arrival_time_s"] if e["planned_arrival_time_s"] is not None else "", "initial_strategy": e["initial_strategy"], "wall_s": round(wall, 3),
+                "planned_arrival_time_s": e["planned_arrival_time_s"] if e["planned_arrival_time_s"] is not None else "", "initial_strategy": e["initial_strategy"], "wall_s": round(wall, 3), "note": "",
                 "_times": ts,
             })
     return rows
@@ -85,6 +106,7 @@ def read_rows(d: str) -> List[Dict[str, Any]]:
             for k in ("success", "arrived", "collisions", "recoveries"):
                 r[k] = int(x[k])
             r["recheck_collisions"] = int(x["recheck_collisions"]) if x["recheck_collisions"] != "" else ""
+            r["note"] = x.get("note") or ""
             r["_times"] = times.get((r["scene"], r["seed"], r["deviation"], r["strategy"]), [])
             rows.append(r)
     return rows
@@ -101,7 +123,7 @@ def summary(rows: List[Dict[str, Any]], levels: List[float]) -> List[Dict[str, A
                 ts = [t for r in sel for t in r["_times"]]
                 rechecked = [r["recheck_collisions"] for r in sel if r["recheck_collisions"] != ""]
                 out.append({
-                    "scene": scene, "deviation": level, "strategy": strategy, "runs": len(sel),
+                    "scene": scene, "deviation": level, "strategy": strategy, "runs": len(sel), "stopped": sum(1 for r in sel if r.get("note")),
                     "success": sum(r["success"] for r in sel) / len(sel), "collisions": sum(r["collisions"] for r in sel),
                     "rechecked": len(rechecked), "recheck_collisions": sum(rechecked) if rechecked else None,
                     "recoveries": len(ts), "median_ms": 1000 * float(np.median(ts)) if ts else float("nan"), "p99_ms": 1000 * float(np.percentile(ts, 99)) if ts else float("nan"),
@@ -137,6 +159,32 @@ def figure(summ: List[Dict[str, Any]], levels: List[float], path: str) -> None:
     fig.savefig(path, dpi=110)
 
 
+def write_rows(out: str, rows: List[Dict[str, Any]]) -> None:
+    """execution.csv and execution-recoveries.csv into out, each written whole or not at all."""
+    from morseplan._output import atomic_write
+
+    def text(make: Any) -> Any:
+        def write(tmp: str) -> None:
+            with open(tmp, "w", newline="", encoding="utf-8") as fh:
+                make(fh)
+        return write
+
+    def executions(fh: Any) -> None:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+
+    def recoveries(fh: Any) -> None:
+        w = csv.writer(fh)
+        w.writerow(["scene", "seed", "deviation", "strategy", "time_s"])
+        for r in rows:
+            for t in r["_times"]:
+                w.writerow([r["scene"], r["seed"], r["deviation"], r["strategy"], t])
+
+    atomic_write(os.path.join(out, "execution.csv"), text(executions))
+    atomic_write(os.path.join(out, "execution-recoveries.csv"), text(recoveries))
+
+
 def main(argv: "List[str] | None" = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenes", nargs="+", default=list(SCENES), choices=list(SCENES))
@@ -147,6 +195,7 @@ def main(argv: "List[str] | None" = None) -> int:
     ap.add_argument("--middle", type=float, default=0.3, help="the deviation level whose executions are re-checked independently")
     ap.add_argument("--control-period", type=float, default=0.1)
     ap.add_argument("--out", default=os.path.join(HERE, "..", "docs", "results"))
+    ap.add_argument("--wall-limit", type=int, default=0, metavar="S", help="stop an execution after S seconds of wall-clock time (reported as unfinished; 0: no limit)")
     ap.add_argument("--combine", nargs="+", metavar="DIR", help="no runs: read execution.csv and execution-recoveries.csv from each DIR (runs made in parts) and write the combined files, table and figure into --out")
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
@@ -161,25 +210,18 @@ def main(argv: "List[str] | None" = None) -> int:
         n = args.seeds if scene in ("office", "house") else args.seeds_3d
         for seed in range(args.first_seed, args.first_seed + n):
             ts = time.perf_counter()
-            rows += run_scene(scene, seed, args.levels, args.control_period, args.middle)
+            rows += run_scene(scene, seed, args.levels, args.control_period, args.middle, wall_limit=args.wall_limit)
             print(f"{scene} seed {seed}: {time.perf_counter() - ts:.1f} s", file=sys.stderr, flush=True)
-    with open(os.path.join(args.out, "execution.csv"), "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
-    with open(os.path.join(args.out, "execution-recoveries.csv"), "w", newline="") as fh:
-        w2 = csv.writer(fh)
-        w2.writerow(["scene", "seed", "deviation", "strategy", "time_s"])
-        for r in rows:
-            for t in r["_times"]:
-                w2.writerow([r["scene"], r["seed"], r["deviation"], r["strategy"], t])
+            write_rows(args.out, rows)  # after every seed: a long run stopped keeps what it did
+    write_rows(args.out, rows)
     summ = summary(rows, args.levels)
     figure(summ, args.levels, os.path.join(args.out, "execution.png"))
-    print("| scene | D | strategy | runs | success | collisions (core) | re-checked / collisions | re-recoveries | median ms | p99 ms |")
+    print("| scene | D | strategy | runs (stopped at the wall limit) | success | collisions (core) | re-checked / collisions | re-recoveries | median ms | p99 ms |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in summ:
         rc = f"{r['rechecked']} / {r['recheck_collisions']}" if r["rechecked"] else "-"
-        print(f"| {r['scene']} | {r['deviation']:g} | {r['strategy']} | {r['runs']} | {100 * r['success']:.0f}% | {r['collisions']} | {rc} | {r['recoveries']} | {r['median_ms']:.2f} | {r['p99_ms']:.2f} |")
+        runs = f"{r['runs']} ({r['stopped']})" if r["stopped"] else f"{r['runs']}"
+        print(f"| {r['scene']} | {r['deviation']:g} | {r['strategy']} | {runs} | {100 * r['success']:.0f}% | {r['collisions']} | {rc} | {r['recoveries']} | {r['median_ms']:.2f} | {r['p99_ms']:.2f} |")
     for scene in args.scenes:
         a = [r for r in summ if r["scene"] == scene and r["strategy"] == "t2" and r["recoveries"]]
         b = [r for r in summ if r["scene"] == scene and r["strategy"] == "replan" and r["recoveries"]]
