@@ -165,8 +165,8 @@ impl Problem<'_> {
         // what finding it did (as in T2 with waiting): a re-recovery must answer fast.
         let mut max_checks = u64::MAX;
         for c in &candidates {
-            if best.is_some() && max_checks == u64::MAX && self.params.improve_effort.is_finite() {
-                max_checks = s.checks.saturating_add((self.params.improve_effort * s.checks as f64).min(u64::MAX as f64 / 2.0) as u64);
+            if best.is_some() && max_checks == u64::MAX {
+                max_checks = self.improvement_limit(s.checks);
             }
             if s.checks >= max_checks.min(self.params.max_checks) {
                 break;
@@ -187,10 +187,7 @@ impl Problem<'_> {
                     // cheap), then deflected inside its regions if that arrives earlier.
                     let along = self.wait_along(&c.path, bound, max_checks, &mut s, &mut intervals).filter(|w| w.arrival() < bound);
                     let bound = along.as_ref().map_or(bound, |w| w.arrival());
-                    let limit = match (&along, self.params.improve_effort.is_finite()) {
-                        (Some(_), true) if max_checks == u64::MAX => s.checks.saturating_add((self.params.improve_effort * s.checks as f64).min(u64::MAX as f64 / 2.0) as u64),
-                        _ => max_checks,
-                    };
+                    let limit = if along.is_some() && max_checks == u64::MAX { self.improvement_limit(s.checks) } else { max_checks };
                     self.deflect_waiting(&c.path, bound, limit, &mut s, &mut intervals).filter(|w| w.arrival() < bound).or(along)
                 } else {
                     None

@@ -354,6 +354,14 @@ impl<'a> Problem<'a> {
         self.t0() + 3.0 * shortest / self.params.speed + 2.0 * cycle
     }
 
+    /// The collision-check count up to which a search for an earlier arrival may go, once a
+    /// path found with `spent` checks is in hand (`PlanParams::improve_effort`; u64::MAX when the
+    /// effort is unbounded).
+    pub(crate) fn improvement_limit(&self, spent: u64) -> u64 {
+        let effort = self.params.improve_effort;
+        if effort.is_finite() { spent.saturating_add((effort * spent as f64).min(u64::MAX as f64 / 2.0) as u64) } else { u64::MAX }
+    }
+
     /// The longest a waiting planner lets the robot stand at one vertex: the time to cross eight
     /// roadmap radii, unless given.
     pub(crate) fn wait_window(&self) -> f64 {

@@ -108,9 +108,7 @@ impl Problem<'_> {
                 best = Some((path, None, Strategy::Fallback));
             }
         }
-        let first_pass = s.checks;
-        let effort = self.params.improve_effort;
-        let max_checks = if best.is_some() && effort.is_finite() { first_pass.saturating_add((effort * first_pass as f64).min(u64::MAX as f64 / 2.0) as u64) } else { u64::MAX };
+        let max_checks = if best.is_some() { self.improvement_limit(s.checks) } else { u64::MAX };
         let mut intervals = Intervals::default();
         // Most promising first: the effort may run out before the last.
         invalid.sort_by(|x, y| arrival_bound(x.0).total_cmp(&arrival_bound(y.0)));
