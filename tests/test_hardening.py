@@ -103,15 +103,16 @@ CHILD = textwrap.dedent(
 
 
 @pytest.mark.parametrize("call", [
-    "mp.Roadmap.build(h.scene, h.robot, samples=30_000_000, seed=1)",
-    "mp.Roadmap.build(h.scene, h.robot, samples=30_000_000, seed=1, progress=True)",
-    "mp.MovingObstacles.random(mp.Roadmap.build(h.scene, h.robot, samples=300, topology=False), 2, body=mp.Robot.planar_box([6, 4, 1]), prm_samples=30_000_000)",
+    "mp.Roadmap.build(h.scene, h.robot, samples=300_000, seed=1)",
+    "mp.Roadmap.build(h.scene, h.robot, samples=300_000, seed=1, progress=True)",
+    "mp.MovingObstacles.random(mp.Roadmap.build(h.scene, h.robot, samples=300, topology=False), 2, body=mp.Robot.planar_box([6, 4, 1]), prm_samples=1_000_000)",
 ])
 def test_ctrl_c_interrupts_long_calls(call):
-    """SIGINT during a call that would run for minutes raises KeyboardInterrupt (the timeout is
-    a hang guard, not a speed assertion). The calls sample far longer than the second before
-    the signal even on a fast machine: with 3,000,000 samples a loaded runner saw the sampling
-    end and the next step's memory limit answer first."""
+    """SIGINT during a call that would run for many seconds raises KeyboardInterrupt (the
+    timeout is a hang guard, not a speed assertion). The calls are builds that pass every limit
+    and take far longer than the second before the signal (300,000 House samples: 30 times the
+    default roadmap, about 7 s here; a walk PRM of 1,000,000 for the bodies, about 10 s); with 3,000,000 the sampling alone could end within that second and the
+    memory limit on the candidate edges answer before the signal."""
     child = subprocess.Popen([sys.executable, "-c", CHILD.format(call=call)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert child.stdout is not None
