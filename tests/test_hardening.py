@@ -87,8 +87,11 @@ def test_limits_are_parameters_with_the_cores_defaults(house):
 
 CHILD = textwrap.dedent(
     """
-    import sys, time
+    import signal, sys, time
     import morseplan as mp
+    # A shell that starts the tests in the background makes its children ignore SIGINT, and
+    # Python then installs no KeyboardInterrupt handler: restore it, as a terminal has it.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     h = mp.scenes.load("house")
     print("ready", flush=True)
     t0 = time.perf_counter()
