@@ -238,8 +238,7 @@ impl<'a> Predictions<'a> {
                     let dt = t - t_last;
                     let space = &g.space;
                     let end: Vec<f64> = (0..c.len()).map(|k| c[k] + space.diff(k, c_last[k], c[k]) / dt * self.horizon).collect();
-                    let traj = Trajectory::new(c.len(), [c.clone(), end].concat(), vec![t, t + self.horizon], Repeat::Hold, &format!("prediction of '{}'", g.name))?;
-                    MovingBody::new(g.name.clone(), g.model.clone(), g.space.clone(), traj)?.known_until(t + self.horizon)
+                    copy_of(g, [c.clone(), end].concat(), vec![t, t + self.horizon], t + self.horizon, "prediction of")?
                 }
             };
             self.last[i].0 = t;
@@ -260,8 +259,7 @@ impl<'a> Predictions<'a> {
 /// seconds is re-recovered (the late copy, which stands there that long, is what the new plan
 /// avoids). Known only over those seconds.
 fn stands(g: &MovingBody, c: &[f64], t: f64, margin: f64) -> Result<MovingBody> {
-    let traj = Trajectory::new(c.len(), [c.to_vec(), c.to_vec()].concat(), vec![t, t + margin], Repeat::Hold, &format!("standing copy of '{}'", g.name))?;
-    Ok(MovingBody::new(g.name.clone(), g.model.clone(), g.space.clone(), traj)?.known_until(t + margin))
+    copy_of(g, [c, c].concat(), vec![t, t + margin], t + margin, "standing copy of")
 }
 
 /// A body seen this far (configuration-space distance) from every point of its trajectory is
@@ -278,8 +276,7 @@ const DRIFT_MARGINS: f64 = 5.0;
 fn drifting(g: &MovingBody, c_last: &[f64], c: &[f64], dt: f64, t: f64, horizon: f64) -> Result<MovingBody> {
     let space = &g.space;
     let end: Vec<f64> = (0..c.len()).map(|k| (c[k] + space.diff(k, c_last[k], c[k]) / dt * horizon).clamp(space.lower[k], space.upper[k])).collect();
-    let traj = Trajectory::new(c.len(), [c.to_vec(), end].concat(), vec![t, t + horizon], Repeat::Hold, &format!("drifting copy of '{}'", g.name))?;
-    Ok(MovingBody::new(g.name.clone(), g.model.clone(), g.space.clone(), traj)?.known_until(t + horizon))
+    copy_of(g, [c.to_vec(), end].concat(), vec![t, t + horizon], t + horizon, "drifting copy of")
 }
 
 /// A predicted body `margin` seconds late and `margin` seconds early: both start where the
@@ -288,7 +285,6 @@ fn drifting(g: &MovingBody, c_last: &[f64], c: &[f64], dt: f64, t: f64, horizon:
 /// prediction passes after t + margin and passes every later one `margin` seconds early.
 fn shifted(p: &MovingBody, t: f64, margin: f64) -> Result<[MovingBody; 2]> {
     let tr = &p.traj;
-    let dof = tr.dof;
     let n = tr.num_waypoints();
     let c = tr.waypoint(0).to_vec();
     let (mut late_q, mut late_t) = (c.clone(), vec![t]);
@@ -304,12 +300,14 @@ fn shifted(p: &MovingBody, t: f64, margin: f64) -> Result<[MovingBody; 2]> {
             early_t.push(tk - margin);
         }
     }
-    let until = p.until;
-    let make = |q: Vec<f64>, ts: Vec<f64>, until: f64, what: &str| -> Result<MovingBody> {
-        let traj = Trajectory::new(dof, q, ts, Repeat::Hold, &format!("{what} '{}'", p.name))?;
-        Ok(MovingBody::new(p.name.clone(), p.model.clone(), p.space.clone(), traj)?.known_until(until))
-    };
-    Ok([make(late_q, late_t, until + margin, "late copy of")?, make(early_q, early_t, until, "early copy of")?])
+    Ok([copy_of(p, late_q, late_t, p.until + margin, "late copy of")?, copy_of(p, early_q, early_t, p.until, "early copy of")?])
+}
+
+/// Body `g` (its model and space) on the waypoints `configs` at `times`, held at the last,
+/// known up to `until`: the predictions and their copies.
+fn copy_of(g: &MovingBody, configs: Vec<f64>, times: Vec<f64>, until: f64, what: &str) -> Result<MovingBody> {
+    let traj = Trajectory::new(g.model.dof(), configs, times, Repeat::Hold, &format!("{what} '{}'", g.name))?;
+    Ok(MovingBody::new(g.name.clone(), g.model.clone(), g.space.clone(), traj)?.known_until(until))
 }
 
 fn observe(b: &MovingBody, t: f64) -> Vec<f64> {
