@@ -65,7 +65,7 @@ def run_case(scene_name: str, seed: int, paper_envs: str, exhaustive: int, facto
 
 def summary(rows: List[Dict[str, Any]]) -> str:
     lines = [
-        "| scene | obstacles | solved T2 / T2-wait / exhaustive | T2-wait solves all the exhaustive search solves | median query ms T2 / T2-wait / exhaustive | T2-wait / T2 (medians; median per case) | exhaustive / T2-wait | arrival T2-wait / exhaustive (median, max) | re-check collisions |",
+        "| scene | obstacles | solved T2 / T2-wait / exhaustive | T2-wait solves all the exhaustive search solves | median query ms T2 / T2-wait / exhaustive | T2-wait / T2: medians (all cases; both solve), median per case | exhaustive / T2-wait | arrival T2-wait / exhaustive (median, max) | re-check collisions |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for scene in dict.fromkeys(r["scene"] for r in rows):
@@ -78,11 +78,15 @@ def summary(rows: List[Dict[str, Any]]) -> str:
         both = [s for s in ex_solved if by["t2-wait"][s]["success"]]
         arr = [by["t2-wait"][s]["arrival_time_s"] / by["replan-wait"][s]["arrival_time_s"] for s in both]
         arr_txt = f"{np.median(arr):.3f}, {max(arr):.3f}" if arr else "-"
-        per_case = float(np.median([by["t2-wait"][s]["query_time_s"] / by["t2"][s]["query_time_s"] for s in seeds]))
+        # A failed query's time is not the time of a plan: the fair comparison is over the
+        # queries both planners answer (the medians of all cases are given too).
+        answered = [s for s in seeds if by["t2"][s]["success"] and by["t2-wait"][s]["success"]]
+        med_both = [float(np.median([by[p][s]["query_time_s"] for s in answered])) if answered else float("nan") for p in ("t2", "t2-wait")]
+        per_case = float(np.median([by["t2-wait"][s]["query_time_s"] / by["t2"][s]["query_time_s"] for s in answered])) if answered else float("nan")
         hits = sum(r["recheck_collisions"] for r in rows if r["scene"] == scene)
         ok = "yes" if not missed else f"no (seeds {missed})"
         lines.append(f"| {scene} | {by['t2'][seeds[0]]['obstacles']} | {solved[0]} / {solved[1]} / {solved[2]} of {len(seeds)} | {ok} | {med[0]:.1f} / {med[1]:.1f} / {med[2]:.1f} | "
-                     f"{med[1] / med[0]:.2f}x; {per_case:.2f}x | {med[2] / med[1]:.1f}x | {arr_txt} | {hits} |")
+                     f"{med[1] / med[0]:.2f}x; {med_both[1] / med_both[0]:.2f}x, {per_case:.2f}x | {med[2] / med[1]:.1f}x | {arr_txt} | {hits} |")
     return "\n".join(lines) + "\n"
 
 

@@ -91,8 +91,9 @@ class RecoveryPlanner:
         problem when None). T2 with waiting first repairs each path as the robot that never
         waits does, waiting only where that fails, then looks for an earlier arrival by
         waiting with at most `improve_effort` times the collision checks that first pass made
-        (1: at most about twice T2's time; ``float("inf")``: unbounded, the earliest arrival
-        its deflections find; 0: no such search). A failure is a Result with ``success=False`` and a reason, never an
+        (the default 0.5: about 1.5x T2's time where it finds nothing earlier;
+        ``float("inf")``: unbounded, the earliest arrival its deflections find; 0: no such
+        search). A failure is a Result with ``success=False`` and a reason, never an
         exception.
 
         Deflection's search keeps up to `deflect_labels` arrival times per roadmap vertex and

@@ -76,7 +76,10 @@ pub struct PlanParams {
     /// T2 with waiting: the search for an earlier arrival than a repair found without waiting
     /// may make this many times the collision checks that finding it made (its first pass; see
     /// `Problem::recover_waiting`). INFINITY: unbounded, the earliest arrival the deflections
-    /// can find; 0: waiting only where a path cannot be repaired without it.
+    /// can find; 0: waiting only where a path cannot be repaired without it. The default, 0.5,
+    /// keeps T2 with waiting within about 1.5x T2's time where no earlier arrival exists (a
+    /// waiting check costs more than a plain one) and finds most earlier arrivals that effort
+    /// 1 finds (docs/decisions.md, "Waiting, third round").
     pub improve_effort: f64,
     /// The planners give up (fail) once they have made this many collision checks (u64::MAX:
     /// no limit; the closed loop's re-recoveries set one, since a re-recovery must answer
@@ -86,7 +89,7 @@ pub struct PlanParams {
 
 impl Default for PlanParams {
     fn default() -> Self {
-        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true, wait: false, horizon: None, wait_step: None, wait_window: None, cancel: Cancel::default(), start_time: 0.0, standing_memo: None, improve_effort: 1.0, max_checks: u64::MAX }
+        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true, wait: false, horizon: None, wait_step: None, wait_window: None, cancel: Cancel::default(), start_time: 0.0, standing_memo: None, improve_effort: 0.5, max_checks: u64::MAX }
     }
 }
 

@@ -56,8 +56,9 @@ impl Problem<'_> {
     /// own walk (each path kept when valid, else deflected without waiting) and, when it
     /// repairs nothing, T2's fallback (the space-time search of a robot that never waits):
     /// cheap, and the best arrival of a robot that never waits. Then each path found invalid whose
-    /// lower bound beats the best arrival is deflected by safe-interval searches (the robot may
-    /// wait), bounded by the best arrival of *every* path: a later path valid as it is prunes
+    /// lower bound beats the best arrival is repaired by safe-interval searches (the robot may
+    /// wait): every such path as it is with waits, then every one deflected with waiting, each
+    /// bounded by the best arrival of *every* path: a later path valid as it is prunes
     /// the waiting searches of the earlier ones to the routes that could beat it. Waiting
     /// costs (edge validations at many departures, safe intervals), so when the first pass
     /// found a path the second improves it with at most `improve_effort` times the first
@@ -112,27 +113,21 @@ impl Problem<'_> {
         let mut intervals = Intervals::default();
         // Most promising first: the effort may run out before the last.
         invalid.sort_by(|x, y| arrival_bound(x.0).total_cmp(&arrival_bound(y.0)));
-        for (i, entry) in invalid {
-            let bound = best_arrival(&best);
-            if self.cancelled() || s.checks >= max_checks || arrival_bound(i) >= bound {
-                continue; // no repair of path i can arrive before the best in hand (or no effort left)
-            }
-            // The path as it is with waits first (cheap), then deflected with waiting inside
-            // its regions, each bounded by the best so far. The bound prunes the segment
-            // searches, but a later segment may still arrive after it: kept only when it
-            // arrives first.
-            if let Some(w) = self.wait_along(&diverse[i], bound, max_checks, &mut s, &mut intervals).filter(|w| w.arrival() < bound) {
-                tried[entry].deflected_cost = Some(w.length);
-                best = Some((w, Some(i), Strategy::Deflected));
-            }
-            let bound = best_arrival(&best);
-            if s.checks >= max_checks || arrival_bound(i) >= bound {
-                continue;
-            }
-            let Some(w) = self.deflect_waiting(&diverse[i], bound, max_checks, &mut s, &mut intervals) else { continue };
-            if w.arrival() < bound {
-                tried[entry].deflected_cost = Some(w.length);
-                best = Some((w, Some(i), Strategy::Deflected));
+        // Every path as it is with waits first (a few dozen nodes' safe intervals each), then
+        // deflection with waiting (a search of the path's regions): the cheap stage finds
+        // most of the earlier arrivals and its best bounds the costly one.
+        for stage in [Self::wait_along, Self::deflect_waiting] {
+            for &(i, entry) in &invalid {
+                let bound = best_arrival(&best);
+                if self.cancelled() || s.checks >= max_checks || arrival_bound(i) >= bound {
+                    continue; // no repair of path i can arrive before the best in hand (or no effort left)
+                }
+                // The bound prunes the searches, but a later segment may still arrive after
+                // it: a repair is kept only when it arrives first.
+                if let Some(w) = stage(self, &diverse[i], bound, max_checks, &mut s, &mut intervals).filter(|w| w.arrival() < bound) {
+                    tried[entry].deflected_cost = Some(w.length);
+                    best = Some((w, Some(i), Strategy::Deflected));
+                }
             }
         }
         match best {
