@@ -20,6 +20,7 @@
 use super::{Problem, Timed};
 use crate::graph::search::{BitSet, NONE};
 use crate::spacetime::intervals::Standing;
+use crate::spacetime::validate::Hit;
 use crate::spacetime::DynScratch;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap, HashSet};
@@ -159,6 +160,8 @@ struct Label {
     /// never waits, which is kept whole inside this one (settled once per node, by its own key),
     /// so that waiting never loses a path a non-waiting robot finds, whatever the departure step.
     direct: bool,
+    /// Where the edge from the parent met a body at an earlier departure (tested first).
+    hint: Option<Hit>,
 }
 
 impl Problem<'_> {
@@ -170,7 +173,7 @@ impl Problem<'_> {
             Ok(j) => (j as u32, iv.end(self, q.from, j, s)),
             Err(gap) => (PASS + gap as u32, q.t0),
         };
-        let mut labels = vec![Label { node: q.from, iv: start_iv, arrive: q.t0, depart: q.t0, depart_max: q.t0, parent: usize::MAX, edge: NONE, pending: false, direct: true }];
+        let mut labels = vec![Label { node: q.from, iv: start_iv, arrive: q.t0, depart: q.t0, depart_max: q.t0, parent: usize::MAX, edge: NONE, pending: false, direct: true, hint: None }];
         let mut heap: BinaryHeap<Reverse<(u64, usize)>> = BinaryHeap::new();
         let mut settled: HashSet<(u32, u32)> = HashSet::new();
         settled.insert((q.from, start_iv));
@@ -195,7 +198,9 @@ impl Problem<'_> {
                     if validated > q.max_validations || s.checks > max_checks {
                         return None;
                     }
-                    if self.label_edge_valid(&labels, li, s) {
+                    let hit = self.label_edge_hit(&labels, li, s);
+                    labels[li].hint = hit;
+                    if hit.is_none() {
                         labels[li].pending = false;
                         blind.insert(v, li);
                         self.count_expansion();
@@ -230,7 +235,7 @@ impl Problem<'_> {
                     let key = (v, PASS + gap as u32);
                     if !settled.contains(&key) && labels[li].arrive + gv < q.budget {
                         let l = &labels[li];
-                        let pass = Label { node: v, iv: key.1, arrive: l.arrive, depart: dep0, depart_max: dep0, parent: l.parent, edge: l.edge, pending: true, direct: l.direct };
+                        let pass = Label { node: v, iv: key.1, arrive: l.arrive, depart: dep0, depart_max: dep0, parent: l.parent, edge: l.edge, pending: true, direct: l.direct, hint: l.hint };
                         labels.push(pass);
                         heap.push(Reverse(((labels[li].arrive + hv).to_bits(), labels.len() - 1)));
                     }
@@ -247,7 +252,7 @@ impl Problem<'_> {
                     if dep > dep_max || settled.contains(&key) || dep + dur + gv >= q.budget {
                         continue;
                     }
-                    let next = Label { node: v, iv: j as u32, arrive: dep + dur, depart: dep, depart_max: dep_max, parent: l.parent, edge: l.edge, pending: true, direct };
+                    let next = Label { node: v, iv: j as u32, arrive: dep + dur, depart: dep, depart_max: dep_max, parent: l.parent, edge: l.edge, pending: true, direct, hint: l.hint };
                     labels.push(next);
                     heap.push(Reverse(((dep + dur + hv).to_bits(), labels.len() - 1)));
                 }
@@ -263,13 +268,13 @@ impl Problem<'_> {
                 if validated > q.max_validations || s.checks > max_checks {
                     return None;
                 }
-                if !self.label_edge_valid(&labels, li, s) {
+                if let Some(hit) = self.label_edge_hit(&labels, li, s) {
                     // Leave later, if the intervals allow it.
                     let later = labels[li].depart + step;
                     if later <= labels[li].depart_max {
                         let l = &labels[li];
                         let dur = l.arrive - l.depart;
-                        let retry = Label { node: l.node, iv: l.iv, arrive: later + dur, depart: later, depart_max: l.depart_max, parent: l.parent, edge: l.edge, pending: true, direct: false };
+                        let retry = Label { node: l.node, iv: l.iv, arrive: later + dur, depart: later, depart_max: l.depart_max, parent: l.parent, edge: l.edge, pending: true, direct: false, hint: Some(hit) };
                         labels.push(retry);
                         let k = labels.len() - 1;
                         heap.push(Reverse(((labels[k].arrive + (q.h)(v)).to_bits(), k)));
@@ -310,17 +315,18 @@ impl Problem<'_> {
             if arrive + dur + (q.to_goal)(u) >= q.budget {
                 return;
             }
-            labels.push(Label { node: u, iv: NONE, arrive: arrive + dur, depart: arrive, depart_max: end, parent: li, edge: e, pending: true, direct });
+            labels.push(Label { node: u, iv: NONE, arrive: arrive + dur, depart: arrive, depart_max: end, parent: li, edge: e, pending: true, direct, hint: None });
             heap.push(Reverse(((arrive + dur + (q.h)(u)).to_bits(), labels.len() - 1)));
         });
     }
 
-    /// Is the edge into label `li` free when it leaves its parent at its departure time?
-    fn label_edge_valid(&self, labels: &[Label], li: usize, s: &mut DynScratch) -> bool {
+    /// Where the edge into label `li`, leaving its parent at its departure time, meets a body
+    /// (None: it is free).
+    fn label_edge_hit(&self, labels: &[Label], li: usize, s: &mut DynScratch) -> Option<Hit> {
         let g = self.graph();
         let l = &labels[li];
         let (a, b) = (g.config(labels[l.parent].node), g.config(l.node));
-        self.obstacles.edge_valid(&self.rm.checker, a, b, l.depart, (l.arrive - l.depart).max(0.0), false, s)
+        self.obstacles.edge_hit(&self.rm.checker, a, b, l.depart, (l.arrive - l.depart).max(0.0), false, l.hint, s)
     }
 
     /// The latest departure from label `li`'s parent: the end of the parent's safe interval,

@@ -139,6 +139,8 @@ pub struct DynScratch {
     pub checks: u64,
     /// Space-time edge validations performed.
     pub edges: u64,
+    /// The body the last failed interval test met (`Obstacles::interval_step`).
+    pub(crate) collider: usize,
 }
 
 impl DynScratch {
@@ -166,6 +168,7 @@ impl Obstacles {
             centres: Points::default(),
             checks: 0,
             edges: 0,
+            collider: usize::MAX,
         }
     }
 

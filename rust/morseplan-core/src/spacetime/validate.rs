@@ -11,6 +11,14 @@ use super::body::{robot_vs_body, DynScratch, LinkSet, Obstacles, ALL_LINKS};
 use crate::collision::{Bisection, Checker, Clearance, MotionBound, Step};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 
+/// Where a motion met a body: the body, and the fraction of the motion (a configuration the
+/// validation tests).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub body: usize,
+    pub fraction: f64,
+}
+
 impl Obstacles {
     /// The first segment of `path` (flat waypoints) on which the robot, leaving the first
     /// waypoint at time `t0` and moving at `speed`, meets a moving body (None: the whole path is
@@ -35,34 +43,59 @@ impl Obstacles {
     /// start where the previous one ended).
     #[allow(clippy::too_many_arguments)]
     pub fn edge_valid(&self, checker: &Checker, a: &[f64], b: &[f64], t: f64, dur: f64, include_start: bool, s: &mut DynScratch) -> bool {
+        self.edge_hit(checker, a, b, t, dur, include_start, None, s).is_none()
+    }
+
+    /// `edge_valid`, saying where the motion meets a body (None: it is free). `hint`, where the
+    /// same motion met a body at another departure, is tested first: a body that blocks an edge
+    /// mostly still blocks it a departure step later, and one check then settles what a
+    /// validation would take dozens for. It is a configuration the validation itself tests (a
+    /// resolution sample, or a real contact when certified), so the answer is the same.
+    #[allow(clippy::too_many_arguments)]
+    pub fn edge_hit(&self, checker: &Checker, a: &[f64], b: &[f64], t: f64, dur: f64, include_start: bool, hint: Option<Hit>, s: &mut DynScratch) -> Option<Hit> {
         s.edges += 1;
         let space = &checker.space;
+        let mut q = std::mem::take(&mut s.robot_q);
+        let at = |f: f64| t + dur * f;
+        if let Some(h) = hint.filter(|h| h.body < self.bodies.len() && (include_start || h.fraction > 0.0)) {
+            space.interpolate(a, b, h.fraction, &mut q);
+            s.place_robot(checker, &q);
+            if self.placed_hits_links(checker, at(h.fraction), h.body, ALL_LINKS, s) {
+                s.robot_q = q;
+                return Some(h);
+            }
+        }
         let dq: Vec<f64> = (0..a.len()).map(|i| space.diff(i, a[i], b[i])).collect();
         let bound = MotionBound::new(&checker.robot, &dq);
-        let mut q = std::mem::take(&mut s.robot_q);
         space.interpolate(a, b, 0.5, &mut q);
         s.place_robot(checker, &q);
         let near = self.near_pairs(s, &bound, t, t + dur);
-        let at = |f: f64| t + dur * f;
         // The ends first: cheap, and often where a crowd is met.
-        let mut ok = true;
+        let mut hit = None;
         for f in [Some(1.0), include_start.then_some(0.0)].into_iter().flatten() {
-            if near.is_empty() || !ok {
+            if near.is_empty() || hit.is_some() {
                 break;
             }
             space.interpolate(a, b, f, &mut q);
             s.place_robot(checker, &q);
-            ok = !near.iter().any(|&(bi, links)| self.placed_hits_links(checker, at(f), bi, links, s));
+            hit = near.iter().find(|&&(bi, links)| self.placed_hits_links(checker, at(f), bi, links, s)).map(|&(body, _)| Hit { body, fraction: f });
         }
-        if ok && !near.is_empty() {
-            ok = Bisection::new(space.steps(a, b), checker.mode).run(near, |mid, half, near| {
+        if hit.is_none() && !near.is_empty() {
+            let mut last_mid = f64::NAN;
+            let free = Bisection::new(space.steps(a, b), checker.mode).run(near, |mid, half, near| {
+                last_mid = mid;
                 space.interpolate(a, b, mid, &mut q);
                 s.place_robot(checker, &q);
                 self.interval_step(checker, near, (at(mid - half), at(mid), at(mid + half)), dur * half, Some((&bound, half)), s)
             });
+            if !free {
+                // Refused unproven at the finest certified level, or met: a hint either way
+                // (tested plainly next time, it only short-cuts a real contact).
+                hit = Some(Hit { body: s.collider, fraction: last_mid });
+            }
         }
         s.robot_q = q;
-        ok
+        hit
     }
 
     /// (body, robot links) pairs that may meet while the robot, placed in `s` at the middle of a
@@ -127,7 +160,10 @@ impl Obstacles {
                 }
             };
             match c {
-                Clearance::Colliding => return Step::Collides,
+                Clearance::Colliding => {
+                    s.collider = bi;
+                    return Step::Collides;
+                }
                 Clearance::Near => still.push((bi, near_links)),
                 Clearance::Clear => {}
             }
@@ -186,6 +222,39 @@ mod tests {
             hits += first.is_some() as usize;
         }
         assert!(hits > 5, "the test needs collisions, got {hits}");
+    }
+
+    /// A hint (where the motion met a body at another departure, or any sample of it) never
+    /// changes the answer, in either mode, and saves checks on retries a step later.
+    #[test]
+    fn hints_change_no_answer_and_save_checks() {
+        use crate::collision::ValidationMode;
+        for mode in [ValidationMode::Resolution, ValidationMode::Certified] {
+            let c = room_checker().with_mode(mode);
+            let obstacles = Obstacles { bodies: vec![zigzag(Repeat::PingPong), zigzag(Repeat::Loop)] };
+            let mut s = obstacles.scratch(&c);
+            let mut rng = Rng::new(9, 2);
+            let (mut met, mut plain, mut hinted) = (0, 0u64, 0u64);
+            for _ in 0..400 {
+                let a = [rng.range(-9.0, -1.5), rng.range(-9.0, 9.0), rng.range(-3.0, 3.0)];
+                let b = [rng.range(-9.0, -1.5), rng.range(-9.0, 9.0), rng.range(-3.0, 3.0)];
+                let (t, dur, step) = (rng.range(0.0, 5.0), rng.range(0.5, 3.0), rng.range(0.01, 0.2));
+                let Some(before) = obstacles.edge_hit(&c, &a, &b, t - step, dur, false, None, &mut s) else { continue };
+                met += 1;
+                let c0 = s.checks;
+                let valid = obstacles.edge_valid(&c, &a, &b, t, dur, false, &mut s);
+                plain += s.checks - c0;
+                let c1 = s.checks;
+                assert_eq!(obstacles.edge_hit(&c, &a, &b, t, dur, false, Some(before), &mut s).is_none(), valid, "{mode:?}: the hint changed the answer");
+                hinted += s.checks - c1;
+                // Any sample of the motion as a hint, and a body that does not exist.
+                let n = c.space.steps(&a, &b).max(1);
+                let junk = Hit { body: rng.below(3), fraction: rng.below(n + 1) as f64 / n as f64 };
+                assert_eq!(obstacles.edge_hit(&c, &a, &b, t, dur, false, Some(junk), &mut s).is_none(), valid, "{mode:?}: a junk hint changed the answer");
+            }
+            assert!(met > 40, "{mode:?}: the test needs blocked motions, got {met}");
+            assert!(hinted < plain, "{mode:?}: hints should save checks ({hinted} vs {plain})");
+        }
     }
 
     /// Certified space-time validation never accepts a motion on which a moving ball comes
