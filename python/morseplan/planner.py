@@ -97,8 +97,9 @@ class RecoveryPlanner:
         exception.
 
         Deflection's search keeps up to `deflect_labels` arrival times per roadmap vertex and
-        declares a segment congested after validating `deflect_budget` edges; the
-        space-time search (`fallback`, called when no diverse path works, and the "replan"
+        declares a segment congested after validating `deflect_budget` edges (with waiting,
+        where nothing is repaired yet, after `max_expansions`: waiting is how a robot gets
+        through a crowd); the space-time search (`fallback`, called when no diverse path works, and the "replan"
         planner) up to `labels_per_node`, stopping after `max_expansions`; `early_stop=False`
         scans every diverse path (same cost, slower). The obstacles must move in this
         roadmap's scene (ObstacleError otherwise); Ctrl-C stops planning (KeyboardInterrupt)."""

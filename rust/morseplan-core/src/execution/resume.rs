@@ -185,10 +185,10 @@ impl Problem<'_> {
                 let repaired = if self.params.wait {
                     // The rest of the plan as it is with waits (the robot lets the body pass:
                     // cheap), then deflected inside its regions if that arrives earlier.
-                    let along = self.wait_along(&c.path, bound, max_checks, &mut s, &mut intervals).filter(|w| w.arrival() < bound);
+                    let along = self.wait_along(&c.path, bound, self.deflection_effort(max_checks), &mut s, &mut intervals).filter(|w| w.arrival() < bound);
                     let bound = along.as_ref().map_or(bound, |w| w.arrival());
                     let limit = if along.is_some() && max_checks == u64::MAX { self.improvement_limit(s.checks) } else { max_checks };
-                    self.deflect_waiting(&c.path, bound, limit, &mut s, &mut intervals).filter(|w| w.arrival() < bound).or(along)
+                    self.deflect_waiting(&c.path, bound, self.deflection_effort(limit), &mut s, &mut intervals).filter(|w| w.arrival() < bound).or(along)
                 } else {
                     None
                 }

@@ -1,7 +1,7 @@
 //! Algorithm 2 of the paper: local deflection of the blocked segments of a path inside the
 //! regions they cross, keeping the homotopy class.
 
-use super::sipp::{Intervals, Search};
+use super::sipp::{Effort, Intervals, Search};
 use super::{Problem, Timed};
 use crate::graph::search::{BitSet, GraphPath, QueryGraph, SearchWs, NONE};
 use crate::spacetime::DynScratch;
@@ -17,6 +17,11 @@ impl Problem<'_> {
     /// (congestion: the deflection fails). FC sets blocked to produce the path stay blocked, so a
     /// repair never costs less than the path's lower bound.
     pub fn deflect(&self, dp: &DiversePath, bound: f64, s: &mut DynScratch, ws: &mut SearchWs) -> Option<GraphPath> {
+        self.deflect_within(dp, bound, self.params.deflect_budget, s, ws)
+    }
+
+    /// `deflect`, a segment congested after `validations` edge validations.
+    pub(crate) fn deflect_within(&self, dp: &DiversePath, bound: f64, validations: usize, s: &mut DynScratch, ws: &mut SearchWs) -> Option<GraphPath> {
         let rm = self.rm;
         let topo = rm.topology.as_ref()?;
         let g = self.graph();
@@ -51,7 +56,7 @@ impl Problem<'_> {
             }
             let allowed = self.sub_complex(&nodes[a..=b], &targets, cur, &blocked);
             let budget = bound - cost;
-            let repl = self.replace_segment(&g, cur, &targets, target_cp, &allowed, &nodes[a..=b], t, budget, s, ws)?;
+            let repl = self.replace_segment(&g, cur, &targets, target_cp, &allowed, &nodes[a..=b], t, (budget, validations), s, ws)?;
             out_nodes.extend_from_slice(&repl.nodes[1..]);
             out_edges.extend_from_slice(&repl.edges);
             cost += repl.cost;
@@ -65,8 +70,8 @@ impl Problem<'_> {
     /// the robot reaches it, else replaced by the earliest-arriving timed path (safe-interval
     /// search, waiting allowed) inside the regions it crosses that is deformable into it. The
     /// cost is the arrival time; `bound` an arrival time the repair must beat. Gives up (None)
-    /// once the scratch's collision-check count passes `max_checks`.
-    pub fn deflect_waiting(&self, dp: &DiversePath, bound: f64, max_checks: u64, s: &mut DynScratch, intervals: &mut Intervals) -> Option<Timed> {
+    /// when a segment's search or the whole repair spends more than `effort` allows.
+    pub fn deflect_waiting(&self, dp: &DiversePath, bound: f64, effort: Effort, s: &mut DynScratch, intervals: &mut Intervals) -> Option<Timed> {
         let topo = self.rm.topology.as_ref()?;
         let g = self.graph();
         let nodes = &dp.path.nodes;
@@ -93,7 +98,7 @@ impl Problem<'_> {
                 is_target.insert(v as usize);
             }
             let h = |v: u32| self.segment_heuristic(&g, v, &targets, target_cp) / speed;
-            let q = Search { from: cur, t0: t, targets: &is_target, allowed: Some(&allowed), blocked: None, h: &h, to_goal: &to_goal, budget: bound, max_validations: self.params.deflect_budget, max_checks };
+            let q = Search { from: cur, t0: t, targets: &is_target, allowed: Some(&allowed), blocked: None, h: &h, to_goal: &to_goal, budget: bound, max_validations: effort.validations, max_checks: effort.checks, max_edges: effort.edges };
             let original = &nodes[a..=b];
             let mut deformable = |p: &Timed, s: &mut DynScratch| self.deformation_block(&g, original, &p.nodes, &mut seen, &mut s.robot).is_none();
             out.extend(self.sipp(&q, intervals, s, &mut deformable)?);
@@ -105,8 +110,8 @@ impl Problem<'_> {
     /// nodes (the robot stops before a body that crosses it, then goes on), the earliest
     /// arrival before `bound` that is deformable into the path. Cheap next to deflection with
     /// waiting (a few dozen nodes' safe intervals), and often what a robot among people should
-    /// do. Gives up once the scratch's collision-check count passes `max_checks`.
-    pub fn wait_along(&self, dp: &DiversePath, bound: f64, max_checks: u64, s: &mut DynScratch, intervals: &mut Intervals) -> Option<Timed> {
+    /// do. Gives up when its search spends more than `effort` allows.
+    pub fn wait_along(&self, dp: &DiversePath, bound: f64, effort: Effort, s: &mut DynScratch, intervals: &mut Intervals) -> Option<Timed> {
         let g = self.graph();
         let nodes = &dp.path.nodes;
         let (&from, &goal) = (nodes.first()?, nodes.last()?);
@@ -119,7 +124,7 @@ impl Problem<'_> {
         let speed = self.params.speed;
         let goal_cfg = g.config(goal).to_vec();
         let to_goal = |v: u32| self.to_goal.map_or_else(|| self.rm.checker.space.distance(g.config(v), &goal_cfg), |h| h[v as usize]) / speed;
-        let q = Search { from, t0: self.t0(), targets: &targets, allowed: Some(&allowed), blocked: None, h: &to_goal, to_goal: &to_goal, budget: bound, max_validations: self.params.deflect_budget, max_checks };
+        let q = Search { from, t0: self.t0(), targets: &targets, allowed: Some(&allowed), blocked: None, h: &to_goal, to_goal: &to_goal, budget: bound, max_validations: effort.validations, max_checks: effort.checks, max_edges: effort.edges };
         let mut seen = Vec::new();
         let mut deformable = |p: &Timed, s: &mut DynScratch| self.deformation_block(&g, nodes, &p.nodes, &mut seen, &mut s.robot).is_none();
         self.sipp(&q, intervals, s, &mut deformable)
@@ -207,10 +212,10 @@ impl Problem<'_> {
     /// staying inside the segment's regions does not by itself keep the homotopy class when a
     /// region wraps round a small obstacle, and the paper's Theorem 1 promises the class is
     /// kept. Paths that cannot end below `budget` (cost so far plus the exact distance left) are
-    /// not explored, and a segment whose search validates more than `deflect_budget` edges is
+    /// not explored, and a segment whose search validates more than `validations` edges is
     /// declared congested.
     #[allow(clippy::too_many_arguments)]
-    fn replace_segment(&self, g: &QueryGraph, from: u32, targets: &[u32], target_cp: Option<&[f64]>, allowed: &BitSet, original: &[u32], t: f64, budget: f64, s: &mut DynScratch, _ws: &mut SearchWs) -> Option<GraphPath> {
+    fn replace_segment(&self, g: &QueryGraph, from: u32, targets: &[u32], target_cp: Option<&[f64]>, allowed: &BitSet, original: &[u32], t: f64, (budget, validations): (f64, usize), s: &mut DynScratch, _ws: &mut SearchWs) -> Option<GraphPath> {
         let remaining = |v: u32| self.to_goal.map_or(0.0, |h| h[v as usize]);
         let mut is_target = BitSet::new(self.ov.num_nodes());
         for &v in targets {
@@ -242,7 +247,7 @@ impl Problem<'_> {
             }
             if parent != usize::MAX {
                 validated += 1;
-                if validated > self.params.deflect_budget || s.checks > self.params.max_checks {
+                if validated > validations || s.checks > self.params.max_checks {
                     return None; // congested (or out of checks): give this segment up
                 }
                 let u = labels[parent].node;

@@ -658,6 +658,34 @@ pub(crate) mod tests {
         assert!(compared > 8 && improved > 0, "{compared} compared, {improved} improved by waiting");
     }
 
+    /// Where T2 with waiting repairs nothing within deflection's congestion budget, it tries
+    /// again at growing budgets, up to the space-time search's (`Problem::rescue`): so with
+    /// that budget cut to one validation (and no fallback), it still solves what it solves
+    /// with the default.
+    #[test]
+    fn waiting_rescues_do_not_depend_on_the_congestion_budget() {
+        let mut rng = Rng::new(79, 3);
+        let (mut rescued, mut cases) = (0, 0);
+        for seed in 0..3 {
+            let rm = roadmap(planar_box(0.5, 0.25), 700, seed);
+            let n = rm.complex.num_vertices();
+            for _ in 0..10 {
+                let (start, goal) = (rm.complex.vertex(rng.below(n)).to_vec(), rm.complex.vertex(rng.below(n)).to_vec());
+                let q = Query::prepare(&rm, &start, &goal, &DiverseParams::new(6)).unwrap();
+                let obstacles = Obstacles { bodies: (0..3 + rng.below(8)).map(|i| random_body(&rm, &mut rng, format!("b{i}"))).collect() };
+                let plan = |wait: bool, deflect_budget: usize| q.plan(&rm, &obstacles, Planner::T2, &PlanParams { wait, deflect_budget, fallback: false, ..Default::default() }).unwrap().0;
+                if plan(false, 2_000).strategy != Strategy::Failed {
+                    continue; // T2 repairs it: not a rescue
+                }
+                cases += 1;
+                let (default, starved) = (plan(true, 2_000), plan(true, 1));
+                assert_eq!(default.strategy == Strategy::Failed, starved.strategy == Strategy::Failed, "the congestion budget decided a rescue");
+                rescued += (starved.strategy == Strategy::Deflected) as usize;
+            }
+        }
+        assert!(rescued > 0, "{cases} cases T2 fails, none rescued by waiting");
+    }
+
     /// T1's traffic estimate looks at a few hundred configurations of a path: a small parked
     /// body between two of them has density 0 but blocks the path. T1 must still refuse it.
     #[test]

@@ -114,7 +114,7 @@ impl Problem<'_> {
         };
         let mut targets = BitSet::new(self.ov.num_nodes());
         targets.insert(goal as usize);
-        let q = Search { from: self.ov.start_node(), t0: self.t0(), targets: &targets, allowed: None, blocked: None, h: &h, to_goal: &h, budget: f64::INFINITY, max_validations: self.params.max_expansions, max_checks: u64::MAX };
+        let q = Search { from: self.ov.start_node(), t0: self.t0(), targets: &targets, allowed: None, blocked: None, h: &h, to_goal: &h, budget: f64::INFINITY, max_validations: self.params.max_expansions, max_checks: u64::MAX, max_edges: u64::MAX };
         let mut intervals = Intervals::default();
         match self.sipp(&q, &mut intervals, s, &mut |_, _| true) {
             Some(path) => Plan::found(Strategy::Fallback, path, None, vec![], s.checks, self.expanded.get()),

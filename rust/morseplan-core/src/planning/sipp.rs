@@ -142,6 +142,25 @@ pub struct Search<'a> {
     /// The search gives up when the scratch's collision-check count passes this (an effort
     /// budget of the caller's; u64::MAX: none).
     pub max_checks: u64,
+    /// The same for the scratch's count of edge validations.
+    pub max_edges: u64,
+}
+
+/// What a waiting repair may spend: collision checks and edge validations in all (limits on
+/// the scratch's counts; u64::MAX: none) and edge validations per safe-interval search (past
+/// them a segment is congested).
+#[derive(Clone, Copy, Debug)]
+pub struct Effort {
+    pub checks: u64,
+    pub edges: u64,
+    pub validations: usize,
+}
+
+impl Problem<'_> {
+    /// Deflection's budget (`deflect_budget` validations per search), up to `checks`.
+    pub(crate) fn deflection_effort(&self, checks: u64) -> Effort {
+        Effort { checks, edges: u64::MAX, validations: self.params.deflect_budget }
+    }
 }
 
 struct Label {
@@ -195,7 +214,7 @@ impl Problem<'_> {
                     // intervals at all (the robot is safe at v on arrival: the edge's end is
                     // checked with it).
                     validated += 1;
-                    if validated > q.max_validations || s.checks > max_checks {
+                    if validated > q.max_validations || s.checks > max_checks || s.edges > q.max_edges {
                         return None;
                     }
                     let hit = self.label_edge_hit(&labels, li, s);
@@ -265,7 +284,7 @@ impl Problem<'_> {
             }
             if labels[li].pending {
                 validated += 1;
-                if validated > q.max_validations || s.checks > max_checks {
+                if validated > q.max_validations || s.checks > max_checks || s.edges > q.max_edges {
                     return None;
                 }
                 if let Some(hit) = self.label_edge_hit(&labels, li, s) {

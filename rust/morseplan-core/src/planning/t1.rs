@@ -40,7 +40,7 @@ impl Problem<'_> {
                 return Plan::found(Strategy::Direct, path, Some(i), tried, s.checks, self.expanded.get());
             }
             let repaired = if self.params.wait {
-                self.deflect_waiting(dp, f64::INFINITY, u64::MAX, &mut s, &mut intervals)
+                self.deflect_waiting(dp, f64::INFINITY, self.deflection_effort(u64::MAX), &mut s, &mut intervals)
             } else {
                 self.deflect(dp, f64::INFINITY, &mut s, ws).map(|r| Timed::uniform(&self.graph(), r.nodes, r.edges, 0.0, self.params.speed).with_length(r.cost))
             };

@@ -1,6 +1,7 @@
 //! Algorithm 1 of the paper: the recovery planner (T2).
 
 use super::sipp::Intervals;
+use crate::spacetime::DynScratch;
 use super::{Plan, Problem, Strategy, Timed, Tried};
 use crate::graph::search::SearchWs;
 use crate::topology::diverse::DiversePath;
@@ -62,8 +63,9 @@ impl Problem<'_> {
     /// the waiting searches of the earlier ones to the routes that could beat it. Waiting
     /// costs (edge validations at many departures, safe intervals), so when the first pass
     /// found a path the second improves it with at most `improve_effort` times the first
-    /// pass's collision checks; when it found none, the second pass is unbounded, and the
-    /// waiting fallback follows if it fails too (they solve what T2 cannot). The result is the best of both passes: T2 with waiting never
+    /// pass's collision checks; when it found none, the second pass is unbounded, then the
+    /// deflections get larger congestion budgets (`rescue`), and the waiting fallback follows
+    /// if they fail too (they solve what T2 cannot). The result is the best of both passes: T2 with waiting never
     /// arrives after T2, and the early stop (the paths' lower bounds at full speed) holds for
     /// both.
     pub fn recover_waiting(&self, diverse: &[DiversePath], ws: &mut SearchWs) -> Plan {
@@ -109,7 +111,7 @@ impl Problem<'_> {
                 best = Some((path, None, Strategy::Fallback));
             }
         }
-        let max_checks = if best.is_some() { self.improvement_limit(s.checks) } else { u64::MAX };
+        let effort = self.deflection_effort(if best.is_some() { self.improvement_limit(s.checks) } else { u64::MAX });
         let mut intervals = Intervals::default();
         // Most promising first: the effort may run out before the last.
         invalid.sort_by(|x, y| arrival_bound(x.0).total_cmp(&arrival_bound(y.0)));
@@ -119,21 +121,66 @@ impl Problem<'_> {
         for stage in [Self::wait_along, Self::deflect_waiting] {
             for &(i, entry) in &invalid {
                 let bound = best_arrival(&best);
-                if self.cancelled() || s.checks >= max_checks || arrival_bound(i) >= bound {
+                if self.cancelled() || s.checks >= effort.checks || arrival_bound(i) >= bound {
                     continue; // no repair of path i can arrive before the best in hand (or no effort left)
                 }
                 // The bound prunes the searches, but a later segment may still arrive after
                 // it: a repair is kept only when it arrives first.
-                if let Some(w) = stage(self, &diverse[i], bound, max_checks, &mut s, &mut intervals).filter(|w| w.arrival() < bound) {
+                if let Some(w) = stage(self, &diverse[i], bound, effort, &mut s, &mut intervals).filter(|w| w.arrival() < bound) {
                     tried[entry].deflected_cost = Some(w.length);
                     best = Some((w, Some(i), Strategy::Deflected));
                 }
             }
         }
+        if best.is_none() {
+            best = self.rescue(diverse, &invalid, &mut tried, &mut s, ws, &mut intervals).map(|(w, i)| (w, Some(i), Strategy::Deflected));
+        }
         match best {
             Some((path, i, strategy)) => Plan::found(strategy, path, i, tried, s.checks, self.expanded.get()),
             None => self.fallback(tried, "no diverse path is valid or can be deflected, even waiting", &mut s, ws),
         }
+    }
+}
+
+impl Problem<'_> {
+    /// Nothing repaired, even waiting, within deflection's congestion budget: a crowd that
+    /// congests a segment may still be got through, by a longer detour or by letting it pass
+    /// (one edge validation per departure tried), at more validations than the paper's
+    /// budget allows, and cheaper than the space-time search over the whole roadmap. So the
+    /// invalid paths are deflected again, without and then with waiting, at congestion
+    /// budgets growing fourfold, up to the space-time search's budget (`max_expansions`
+    /// validations) in all, before that search runs. The earliest arrival among the repairs
+    /// of the first budget that repairs any.
+    fn rescue(&self, diverse: &[DiversePath], invalid: &[(usize, usize)], tried: &mut [Tried], s: &mut DynScratch, ws: &mut SearchWs, intervals: &mut Intervals) -> Option<(Timed, usize)> {
+        let speed = self.params.speed;
+        let total = s.edges.saturating_add(self.params.max_expansions as u64);
+        let mut effort = self.deflection_effort(u64::MAX);
+        effort.edges = total;
+        let mut best: Option<(Timed, usize)> = None;
+        let arrival = |best: &Option<(Timed, usize)>| best.as_ref().map_or(f64::INFINITY, |b| b.0.arrival());
+        while best.is_none() && effort.validations < self.params.max_expansions && s.edges < total && !self.cancelled() {
+            effort.validations = effort.validations.max(1).saturating_mul(4).min(self.params.max_expansions);
+            for &(i, entry) in invalid {
+                let out_of_reach = |best: &Option<(Timed, usize)>, s: &DynScratch| self.cancelled() || s.edges >= total || self.t0() + diverse[i].lower_bound / speed >= arrival(best);
+                if out_of_reach(&best, s) {
+                    continue;
+                }
+                let plain = self.deflect_within(&diverse[i], (arrival(&best) - self.t0()) * speed, effort.validations, s, ws);
+                if let Some(p) = plain {
+                    tried[entry].deflected_cost = Some(p.cost);
+                    best = Some((Timed::uniform(&self.graph(), p.nodes, p.edges, self.t0(), speed).with_length(p.cost), i));
+                }
+                if out_of_reach(&best, s) {
+                    continue;
+                }
+                let bound = arrival(&best);
+                if let Some(w) = self.deflect_waiting(&diverse[i], bound, effort, s, intervals).filter(|w| w.arrival() < bound) {
+                    tried[entry].deflected_cost = Some(w.length);
+                    best = Some((w, i));
+                }
+            }
+        }
+        best
     }
 }
 
