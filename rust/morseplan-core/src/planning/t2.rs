@@ -1,9 +1,9 @@
 //! Algorithm 1 of the paper: the recovery planner (T2).
 
 use super::sipp::Intervals;
-use crate::spacetime::DynScratch;
 use super::{Plan, Problem, Strategy, Timed, Tried};
 use crate::graph::search::SearchWs;
+use crate::spacetime::DynScratch;
 use crate::topology::diverse::DiversePath;
 
 impl Problem<'_> {
@@ -65,9 +65,9 @@ impl Problem<'_> {
     /// found a path the second improves it with at most `improve_effort` times the first
     /// pass's collision checks; when it found none, the second pass is unbounded, then the
     /// deflections get larger congestion budgets (`rescue`), and the waiting fallback follows
-    /// if they fail too (they solve what T2 cannot). The result is the best of both passes: T2 with waiting never
-    /// arrives after T2, and the early stop (the paths' lower bounds at full speed) holds for
-    /// both.
+    /// if they fail too (they solve what T2 cannot). The result is the best of both passes:
+    /// T2 with waiting never arrives after T2, and the early stop (the paths' lower bounds at
+    /// full speed) holds for both.
     pub fn recover_waiting(&self, diverse: &[DiversePath], ws: &mut SearchWs) -> Plan {
         let mut s = self.obstacles.scratch(&self.rm.checker);
         if let Some(p) = self.start_blocked(&mut s) {
