@@ -248,6 +248,7 @@ impl Problem<'_> {
             if parent != usize::MAX {
                 validated += 1;
                 if validated > validations || s.checks > self.params.max_checks {
+                    s.gave_up += 1;
                     return None; // congested (or out of checks): give this segment up
                 }
                 let u = labels[parent].node;

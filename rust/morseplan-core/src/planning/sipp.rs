@@ -215,6 +215,7 @@ impl Problem<'_> {
                     // checked with it).
                     validated += 1;
                     if validated > q.max_validations || s.checks > max_checks || s.edges > q.max_edges {
+                        s.gave_up += 1;
                         return None;
                     }
                     let hit = self.label_edge_hit(&labels, li, s);
@@ -285,6 +286,7 @@ impl Problem<'_> {
             if labels[li].pending {
                 validated += 1;
                 if validated > q.max_validations || s.checks > max_checks || s.edges > q.max_edges {
+                    s.gave_up += 1;
                     return None;
                 }
                 if let Some(hit) = self.label_edge_hit(&labels, li, s) {

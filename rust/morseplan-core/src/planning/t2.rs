@@ -149,8 +149,8 @@ impl Problem<'_> {
     /// budget allows, and cheaper than the space-time search over the whole roadmap. So the
     /// invalid paths are deflected again, without and then with waiting, at congestion
     /// budgets growing fourfold, up to the space-time search's budget (`max_expansions`
-    /// validations) in all, before that search runs. The earliest arrival among the repairs
-    /// of the first budget that repairs any.
+    /// validations) in all, before that search runs, for as long as a search gives up on its
+    /// budget. The earliest arrival among the repairs of the first budget that repairs any.
     fn rescue(&self, diverse: &[DiversePath], invalid: &[(usize, usize)], tried: &mut [Tried], s: &mut DynScratch, ws: &mut SearchWs, intervals: &mut Intervals) -> Option<(Timed, usize)> {
         let speed = self.params.speed;
         let total = s.edges.saturating_add(self.params.max_expansions as u64);
@@ -158,8 +158,12 @@ impl Problem<'_> {
         effort.edges = total;
         let mut best: Option<(Timed, usize)> = None;
         let arrival = |best: &Option<(Timed, usize)>| best.as_ref().map_or(f64::INFINITY, |b| b.0.arrival());
-        while best.is_none() && effort.validations < self.params.max_expansions && s.edges < total && !self.cancelled() {
+        // A round helps only if a search before it gave up on its budget rather than finding
+        // no path.
+        let mut gave_up = s.gave_up > 0;
+        while best.is_none() && gave_up && effort.validations < self.params.max_expansions && s.edges < total && !self.cancelled() {
             effort.validations = effort.validations.max(1).saturating_mul(4).min(self.params.max_expansions);
+            let before = s.gave_up;
             for &(i, entry) in invalid {
                 let out_of_reach = |best: &Option<(Timed, usize)>, s: &DynScratch| self.cancelled() || s.edges >= total || self.t0() + diverse[i].lower_bound / speed >= arrival(best);
                 if out_of_reach(&best, s) {
@@ -179,6 +183,7 @@ impl Problem<'_> {
                     best = Some((w, i));
                 }
             }
+            gave_up = s.gave_up > before;
         }
         best
     }

@@ -141,6 +141,8 @@ pub struct DynScratch {
     pub edges: u64,
     /// The body the last failed interval test met (`Obstacles::interval_step`).
     pub(crate) collider: usize,
+    /// Searches that gave up on their budget (rather than finding no path).
+    pub gave_up: u64,
 }
 
 impl DynScratch {
@@ -169,6 +171,7 @@ impl Obstacles {
             checks: 0,
             edges: 0,
             collider: usize::MAX,
+            gave_up: 0,
         }
     }
 
