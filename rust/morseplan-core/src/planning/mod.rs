@@ -567,6 +567,22 @@ pub(crate) mod tests {
         MovingBody::new(name, model, space, Trajectory::new(3, configs, times, repeat, "body").unwrap()).unwrap()
     }
 
+    /// Random problems on the walled room: `roadmaps` random roadmaps, `per_roadmap` queries
+    /// on each between random free samples, among `min + rng.below(span)` random bodies.
+    fn random_problems(rng: &mut Rng, roadmaps: u64, per_roadmap: usize, (min, span): (usize, usize), mut each: impl FnMut(&Roadmap, &Query, &Obstacles, &mut Rng)) {
+        for seed in 0..roadmaps {
+            let rm = roadmap(planar_box(0.5, 0.25), 700, seed);
+            let n = rm.complex.num_vertices();
+            for _ in 0..per_roadmap {
+                let (start, goal) = (rm.complex.vertex(rng.below(n)).to_vec(), rm.complex.vertex(rng.below(n)).to_vec());
+                let q = Query::prepare(&rm, &start, &goal, &DiverseParams::new(6)).unwrap();
+                let count = min + rng.below(span);
+                let obstacles = Obstacles { bodies: (0..count).map(|i| random_body(&rm, rng, format!("b{i}"))).collect() };
+                each(&rm, &q, &obstacles, rng);
+            }
+        }
+    }
+
     /// The path a plan returns, checked by the space-time validator and by brute force: every
     /// resolution sample of every edge, statically and against every body at the time the
     /// robot is there.
@@ -597,64 +613,50 @@ pub(crate) mod tests {
     fn planners_never_return_invalid_paths() {
         let mut rng = Rng::new(77, 1);
         let (mut solved, mut deflected_or_fallback) = (0, 0);
-        for seed in 0..3 {
-            let rm = roadmap(planar_box(0.5, 0.25), 700, seed);
-            let n = rm.complex.num_vertices();
-            for _ in 0..6 {
-                let (start, goal) = (rm.complex.vertex(rng.below(n)).to_vec(), rm.complex.vertex(rng.below(n)).to_vec());
-                let q = Query::prepare(&rm, &start, &goal, &DiverseParams::new(6)).unwrap();
-                let count = 1 + rng.below(6);
-                let obstacles = Obstacles { bodies: (0..count).map(|i| random_body(&rm, &mut rng, format!("b{i}"))).collect() };
-                let params = PlanParams { speed: rng.range(0.5, 3.0), ..Default::default() };
-                for planner in Planner::ALL {
-                    let (plan, _) = q.plan(&rm, &obstacles, planner, &params).unwrap();
-                    if plan.strategy == Strategy::Failed {
-                        continue;
-                    }
-                    assert_valid(&rm, &q, &obstacles, &plan, params.speed);
-                    solved += 1;
-                    if matches!(plan.strategy, Strategy::Deflected | Strategy::Fallback) {
-                        deflected_or_fallback += 1;
-                        assert!(plan.expansions > 0, "{:?} by {planner:?} settled nodes: expansions must count them", plan.strategy);
-                    }
+        random_problems(&mut rng, 3, 6, (1, 6), |rm, q, obstacles, rng| {
+            let params = PlanParams { speed: rng.range(0.5, 3.0), ..Default::default() };
+            for planner in Planner::ALL {
+                let (plan, _) = q.plan(rm, obstacles, planner, &params).unwrap();
+                if plan.strategy == Strategy::Failed {
+                    continue;
+                }
+                assert_valid(rm, q, obstacles, &plan, params.speed);
+                solved += 1;
+                if matches!(plan.strategy, Strategy::Deflected | Strategy::Fallback) {
+                    deflected_or_fallback += 1;
+                    assert!(plan.expansions > 0, "{:?} by {planner:?} settled nodes: expansions must count them", plan.strategy);
                 }
             }
-        }
+        });
         assert!(solved > 30, "the test needs solved problems, got {solved}");
         assert!(deflected_or_fallback > 3, "the test needs repairs, got {deflected_or_fallback}");
     }
 
     /// T2 with waiting at improvement effort 0 is T2 wherever T2 succeeds (the same path, with
-    /// its uniform timing, be it a repair or T2's fallback); more effort never arrives later (the second pass with a budget is a
-    /// prefix of the pass without); and at every effort it solves whatever effort 0 solves.
+    /// its uniform timing, be it a repair or T2's fallback); more effort never arrives later
+    /// (the second pass with a budget is a prefix of the pass without); and at every effort it
+    /// solves whatever effort 0 solves.
     #[test]
     fn more_improvement_effort_never_arrives_later() {
         let mut rng = Rng::new(78, 1);
         let (mut compared, mut improved) = (0, 0);
-        for seed in 0..2 {
-            let rm = roadmap(planar_box(0.5, 0.25), 700, seed);
-            let n = rm.complex.num_vertices();
-            for _ in 0..8 {
-                let (start, goal) = (rm.complex.vertex(rng.below(n)).to_vec(), rm.complex.vertex(rng.below(n)).to_vec());
-                let q = Query::prepare(&rm, &start, &goal, &DiverseParams::new(6)).unwrap();
-                let obstacles = Obstacles { bodies: (0..1 + rng.below(6)).map(|i| random_body(&rm, &mut rng, format!("b{i}"))).collect() };
-                let plan = |wait: bool, improve_effort: f64| q.plan(&rm, &obstacles, Planner::T2, &PlanParams { wait, improve_effort, ..Default::default() }).unwrap().0;
-                let t2 = plan(false, 1.0);
-                let [none, one, all] = [0.0, 1.0, f64::INFINITY].map(|e| plan(true, e));
-                if t2.strategy != Strategy::Failed {
-                    assert_eq!(none.nodes, t2.nodes, "effort 0 is T2's own repair (or fallback)");
-                    assert_eq!(none.arrive, t2.arrive);
-                }
-                if none.strategy == Strategy::Failed {
-                    continue;
-                }
-                assert!(one.strategy != Strategy::Failed && all.strategy != Strategy::Failed);
-                let arrival = |p: &Plan| *p.arrive.last().unwrap();
-                assert!(arrival(&all) <= arrival(&one) + 1e-9 && arrival(&one) <= arrival(&none) + 1e-9, "{} {} {}", arrival(&all), arrival(&one), arrival(&none));
-                compared += 1;
-                improved += (arrival(&all) < arrival(&none) - 1e-9) as usize;
+        random_problems(&mut rng, 2, 8, (1, 6), |rm, q, obstacles, _| {
+            let plan = |wait: bool, improve_effort: f64| q.plan(rm, obstacles, Planner::T2, &PlanParams { wait, improve_effort, ..Default::default() }).unwrap().0;
+            let t2 = plan(false, 1.0);
+            let [none, one, all] = [0.0, 1.0, f64::INFINITY].map(|e| plan(true, e));
+            if t2.strategy != Strategy::Failed {
+                assert_eq!(none.nodes, t2.nodes, "effort 0 is T2's own repair (or fallback)");
+                assert_eq!(none.arrive, t2.arrive);
             }
-        }
+            if none.strategy == Strategy::Failed {
+                return;
+            }
+            assert!(one.strategy != Strategy::Failed && all.strategy != Strategy::Failed);
+            let arrival = |p: &Plan| *p.arrive.last().unwrap();
+            assert!(arrival(&all) <= arrival(&one) + 1e-9 && arrival(&one) <= arrival(&none) + 1e-9, "{} {} {}", arrival(&all), arrival(&one), arrival(&none));
+            compared += 1;
+            improved += (arrival(&all) < arrival(&none) - 1e-9) as usize;
+        });
         assert!(compared > 8 && improved > 0, "{compared} compared, {improved} improved by waiting");
     }
 
@@ -666,23 +668,16 @@ pub(crate) mod tests {
     fn waiting_rescues_do_not_depend_on_the_congestion_budget() {
         let mut rng = Rng::new(79, 3);
         let (mut rescued, mut cases) = (0, 0);
-        for seed in 0..3 {
-            let rm = roadmap(planar_box(0.5, 0.25), 700, seed);
-            let n = rm.complex.num_vertices();
-            for _ in 0..10 {
-                let (start, goal) = (rm.complex.vertex(rng.below(n)).to_vec(), rm.complex.vertex(rng.below(n)).to_vec());
-                let q = Query::prepare(&rm, &start, &goal, &DiverseParams::new(6)).unwrap();
-                let obstacles = Obstacles { bodies: (0..3 + rng.below(8)).map(|i| random_body(&rm, &mut rng, format!("b{i}"))).collect() };
-                let plan = |wait: bool, deflect_budget: usize| q.plan(&rm, &obstacles, Planner::T2, &PlanParams { wait, deflect_budget, fallback: false, ..Default::default() }).unwrap().0;
-                if plan(false, 2_000).strategy != Strategy::Failed {
-                    continue; // T2 repairs it: not a rescue
-                }
-                cases += 1;
-                let (default, starved) = (plan(true, 2_000), plan(true, 1));
-                assert_eq!(default.strategy == Strategy::Failed, starved.strategy == Strategy::Failed, "the congestion budget decided a rescue");
-                rescued += (starved.strategy == Strategy::Deflected) as usize;
+        random_problems(&mut rng, 3, 10, (3, 8), |rm, q, obstacles, _| {
+            let plan = |wait: bool, deflect_budget: usize| q.plan(rm, obstacles, Planner::T2, &PlanParams { wait, deflect_budget, fallback: false, ..Default::default() }).unwrap().0;
+            if plan(false, 2_000).strategy != Strategy::Failed {
+                return; // T2 repairs it: not a rescue
             }
-        }
+            cases += 1;
+            let (default, starved) = (plan(true, 2_000), plan(true, 1));
+            assert_eq!(default.strategy == Strategy::Failed, starved.strategy == Strategy::Failed, "the congestion budget decided a rescue");
+            rescued += (starved.strategy == Strategy::Deflected) as usize;
+        });
         assert!(rescued > 0, "{cases} cases T2 fails, none rescued by waiting");
     }
 
