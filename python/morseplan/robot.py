@@ -38,7 +38,9 @@ class Joint:
 
     A ``fixed`` joint has no axis (whatever ``axis`` holds is ignored). ``mimic`` = (name of the
     joint followed, multiplier, offset): the joint's value is multiplier * value + offset and it
-    adds no DOF (URDF ``<mimic>``)."""
+    adds no DOF (URDF ``<mimic>``); its own limits narrow the followed joint's range in the
+    configuration space (every configuration keeps it within them), and limits that leave no
+    value are a RobotError."""
 
     name: str
     parent: int
@@ -229,7 +231,8 @@ class Robot:
         """Load a URDF (with yourdfpy) as a fixed-base tree. Collision geometry is used (visual
         geometry when a link has none); meshes are loaded with trimesh; a link whose collision
         geometry is all spheres is checked as spheres (the fast path). Fixed joints ignore their
-        axis; ``mimic`` joints follow the joint they name and add no DOF. ``srdf``: a MoveIt SRDF
+        axis; ``mimic`` joints follow the joint they name, add no DOF, and keep within their own
+        limits (they narrow the followed joint's range). ``srdf``: a MoveIt SRDF
         whose ``disable_collisions`` pairs are excluded from self-collision checks (added to
         ``ignore_pairs``)."""
         path = as_path("urdf", path, RobotError)

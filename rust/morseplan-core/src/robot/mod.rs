@@ -424,22 +424,18 @@ impl RobotModel {
                 }
             }
         }
-        for (j, d) in self.joints.iter().zip(&self.joint_dof) {
+        for (k, (j, d)) in self.joints.iter().zip(&self.joint_dof).enumerate() {
             if d.is_none() {
                 continue; // fixed and mimic joints add no DOF
             }
             match j.kind {
                 JointKind::Fixed => {}
                 JointKind::Continuous => ang(&mut kinds, &mut lower, &mut upper),
-                JointKind::Revolute => {
-                    kinds.push(DofKind::Angular { wrap: false });
-                    lower.push(j.lower);
-                    upper.push(j.upper);
-                }
-                JointKind::Prismatic => {
-                    kinds.push(DofKind::Linear);
-                    lower.push(j.lower);
-                    upper.push(j.upper);
+                JointKind::Revolute | JointKind::Prismatic => {
+                    kinds.push(if j.kind == JointKind::Revolute { DofKind::Angular { wrap: false } } else { DofKind::Linear });
+                    let (lo, hi) = followed_limits(&self.joints, k);
+                    lower.push(lo);
+                    upper.push(hi);
                 }
             }
         }
@@ -633,8 +629,41 @@ fn check_mimics(joints: &[Joint]) -> Result<()> {
         if !(m.multiplier.is_finite() && m.offset.is_finite()) {
             return Err(CoreError::robot(field, format!("multiplier {}, offset {}", m.multiplier, m.offset), "must be finite"));
         }
+        let bounded = joint.kind == JointKind::Revolute || joint.kind == JointKind::Prismatic;
+        if bounded && m.multiplier == 0.0 && !(joint.lower..=joint.upper).contains(&m.offset) {
+            return Err(CoreError::robot(field, format!("offset {}", m.offset), format!("a mimic with multiplier 0 stands at its offset, outside its limits [{}, {}]", joint.lower, joint.upper)));
+        }
+    }
+    for (j, joint) in joints.iter().enumerate() {
+        let (lo, hi) = followed_limits(joints, j);
+        if lo > hi {
+            return Err(CoreError::robot(format!("joints[{j}].limits"), format!("[{}, {}]", joint.lower, joint.upper), "no value of this joint keeps every joint that mimics it within its own limits"));
+        }
     }
     Ok(())
+}
+
+/// The limits of joint j (revolute or prismatic) narrowed to the values that keep every
+/// bounded joint mimicking it within its own limits: a URDF gives each mimic joint its limits,
+/// and a configuration that drives one past them is not one the robot can take. Other joints:
+/// their own limits.
+fn followed_limits(joints: &[Joint], j: usize) -> (f64, f64) {
+    let master = &joints[j];
+    let (mut lo, mut hi) = (master.lower, master.upper);
+    if !(master.kind == JointKind::Revolute || master.kind == JointKind::Prismatic) {
+        return (lo, hi);
+    }
+    for joint in joints {
+        let Some(m) = joint.mimic.filter(|m| m.joint == j && m.multiplier != 0.0) else { continue };
+        if !(joint.kind == JointKind::Revolute || joint.kind == JointKind::Prismatic) {
+            continue; // a continuous mimic has no limits
+        }
+        // lower <= multiplier * q + offset <= upper, for q.
+        let (a, b) = ((joint.lower - m.offset) / m.multiplier, (joint.upper - m.offset) / m.multiplier);
+        lo = lo.max(a.min(b));
+        hi = hi.min(a.max(b));
+    }
+    (lo, hi)
 }
 
 fn topological_order(joints: &[Joint], n: usize) -> Option<Vec<usize>> {
@@ -846,6 +875,35 @@ pub(crate) mod tests {
         assert_eq!(bad(Mimic { joint: 9, multiplier: 1.0, offset: 0.0 }).as_deref(), Some("joints[5].mimic"));
         assert!(bad(Mimic { joint: 2, multiplier: 1.0, offset: 0.0 }).is_some(), "a rotation cannot mimic a slide");
         assert!(bad(Mimic { joint: 5, multiplier: 1.0, offset: 0.0 }).is_some(), "not itself");
+    }
+
+    /// A mimic joint's own limits narrow the joint it follows: every configuration of the space
+    /// keeps it within them, and limits no value satisfies are a typed error.
+    #[test]
+    fn mimic_limits_narrow_the_followed_joint() {
+        let with_limits = |lower: f64, upper: f64| {
+            let mut a = sphere_arm();
+            (a.joints[5].lower, a.joints[5].upper) = (lower, upper);
+            let joints = std::mem::take(&mut a.joints);
+            RobotModel::new("arm", BaseKind::Fixed, Iso::identity(), a.links, joints, &[])
+        };
+        let bounds = Aabb::new(P3::new(-1.0, -1.0, -1.0), P3::new(1.0, 1.0, 1.0));
+        // finger_b = -finger_a + 0.1 within [-0.2, 0.05]: finger_a within [0.05, 0.3].
+        let r = with_limits(-0.2, 0.05).unwrap();
+        let space = r.space(&bounds, 0.01, 0.01);
+        let d = r.joint_dof[4].unwrap();
+        assert!((space.lower[d] - 0.05).abs() < 1e-12 && (space.upper[d] - 0.3).abs() < 1e-12, "{} {}", space.lower[d], space.upper[d]);
+        // The fixture's own finger_b, within [-0.5, 0.5], keeps finger_a above -0.4.
+        let default = sphere_arm().space(&bounds, 0.01, 0.01);
+        assert!((default.lower[d] + 0.4).abs() < 1e-12 && default.upper[d] == 0.5, "{} {}", default.lower[d], default.upper[d]);
+        let mut rng = Rng::new(15, 0);
+        for _ in 0..200 {
+            let q: Vec<f64> = (0..r.dof()).map(|i| rng.range(space.lower[i], space.upper[i])).collect();
+            let v = r.joint_value(5, &q).unwrap();
+            assert!((-0.2 - 1e-12..=0.05 + 1e-12).contains(&v), "finger_b at {v}");
+        }
+        // finger_b within [0.7, 0.9] needs finger_a within [-0.8, -0.6]: outside its [-0.5, 0.5].
+        assert_eq!(with_limits(0.7, 0.9).err().map(|e| e.field).as_deref(), Some("joints[4].limits"));
     }
 
     /// The per-sphere bounds really bound how far every sphere centre moves, and never exceed
