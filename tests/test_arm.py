@@ -97,6 +97,22 @@ def test_mimic_joints_follow_the_joint_they_name(tmp_path):
     assert rel[1, 3] == pytest.approx(-0.02 - 0.03 + 0.001)
 
 
+def test_mimic_limits_narrow_the_joint_they_follow(tmp_path):
+    """right_slide = -left_slide + 0.001 within [-0.02, 0]: left_slide within [0.001, 0.021] of
+    its [0, 0.04], in the roadmap's space and every vertex; limits no value meets: RobotError."""
+    path = tmp_path / "gripper.urdf"
+    path.write_text(MIMIC_URDF.replace('lower="-0.04" upper="0"', 'lower="-0.02" upper="0"'))
+    scene = mp.Scene([-1, -1, -1], [1, 1, 1])
+    rm = mp.Roadmap.build(scene, mp.Robot.from_urdf(str(path)), samples=200, seed=1)
+    lower, upper = rm.space["lower"], rm.space["upper"]
+    assert lower[1] == pytest.approx(0.001) and upper[1] == pytest.approx(0.021)
+    right = -rm.vertices()[:, 1] + 0.001
+    assert len(right) > 50 and right.min() >= -0.02 - 1e-12 and right.max() <= 1e-12
+    path.write_text(MIMIC_URDF.replace('lower="-0.04" upper="0"', 'lower="-0.3" upper="-0.2"'))
+    with pytest.raises(RobotError, match="left_slide' in \\[0, 0.04\\]: no value of this joint keeps every joint that mimics it"):
+        mp.Roadmap.build(scene, mp.Robot.from_urdf(str(path)), samples=50, seed=1)
+
+
 def recheck(result, factor: float = 10.0, speed: float = 0.3) -> int:
     """Colliding configurations of a result's path at `factor` times finer than the resolution,
     with the moving cubes where its trajectories put them."""

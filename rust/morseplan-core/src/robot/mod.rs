@@ -637,7 +637,7 @@ fn check_mimics(joints: &[Joint]) -> Result<()> {
     for (j, joint) in joints.iter().enumerate() {
         let (lo, hi) = followed_limits(joints, j);
         if lo > hi {
-            return Err(CoreError::robot(format!("joints[{j}].limits"), format!("[{}, {}]", joint.lower, joint.upper), "no value of this joint keeps every joint that mimics it within its own limits"));
+            return Err(CoreError::robot(format!("joints[{j}].limits"), format!("'{}' in [{}, {}]", joint.name, joint.lower, joint.upper), "no value of this joint keeps every joint that mimics it within its own limits"));
         }
     }
     Ok(())
