@@ -280,8 +280,14 @@ def test_bad_robots_are_robot_errors(tmp_path):
 def test_no_free_space_is_a_scene_error():
     scene = mp.Scene((-1, -1, -1), (1, 1, 1), planar=True)
     scene.add_box("block", (10, 10, 10))
-    with pytest.raises(SceneError, match="free"):
+    with pytest.raises(SceneError, match="free.*without the scene's obstacles 256 of 256 samples are valid"):
         mp.Roadmap.build(scene, mp.Robot.planar_box((0.5, 0.5, 0.5)), samples=10, seed=0)
+    # A robot that meets itself everywhere (its first and last links overlap at every angle)
+    # is told apart from a crowded scene.
+    links = [mp.Link(n, [mp.Placed(mp.Box((0.4, 0.4, 0.4)))]) for n in "abc"]
+    joints = [mp.Joint("j1", 0, 1, "revolute"), mp.Joint("j2", 1, 2, "revolute")]
+    with pytest.raises(SceneError, match="256 of 256 samples are invalid: the robot meets itself"):
+        mp.Roadmap.build(mp.Scene((-2, -2, -2), (2, 2, 2)), mp.Robot("r", "fixed", links, joints), samples=10, seed=0)
 
 
 def test_bad_diverse_parameters(small):

@@ -14,6 +14,24 @@ const BLOCK: usize = 512;
 const STREAM_FREE: u64 = 0x1000_0000;
 const STREAM_UOBPRM: u64 = 0x2000_0000;
 
+/// What to check when no sample is free: whether the robot is valid at all with the scene's
+/// obstacles taken away (a robot that meets itself everywhere, such as a URDF's gripper links
+/// that overlap without their SRDF, is not a crowded scene).
+fn why_nothing_is_free(checker: &Checker, seed: u64) -> String {
+    let empty = Checker::new(std::sync::Arc::new(crate::collision::World::new(checker.world.bounds, vec![])), checker.robot.clone(), checker.space.clone());
+    let (mut s, mut rng) = (empty.scratch(), Rng::new(seed, STREAM_FREE - 1));
+    let mut q = vec![0.0; checker.space.dof()];
+    const TRIES: usize = 256;
+    let invalid = (0..TRIES).filter(|_| {
+        checker.space.sample_uniform(&mut rng, &mut q);
+        !empty.is_valid(&q, &mut s)
+    });
+    match invalid.count() {
+        TRIES => format!("without the scene's obstacles too, {TRIES} of {TRIES} samples are invalid: the robot meets itself (give its SRDF or ignore_pairs for links that touch by design) or does not fit the bounds"),
+        k => format!("without the scene's obstacles {} of {TRIES} samples are valid: the obstacles fill the space the robot can reach (check the robot's size, the bounds and the obstacles)", TRIES - k),
+    }
+}
+
 /// `n` valid configurations drawn uniformly from the space (flat, n x dof).
 pub fn sample_free(checker: &Checker, n: usize, seed: u64, max_attempts: usize, progress: Option<&Progress>) -> Result<(Vec<f64>, usize)> {
     let dof = checker.space.dof();
@@ -53,7 +71,7 @@ pub fn sample_free(checker: &Checker, n: usize, seed: u64, max_attempts: usize, 
         report(progress, |x| x.set((out.len() / dof.max(1)).min(n) as u64));
     }
     if out.is_empty() {
-        return Err(CoreError::scene("free space", format!("0 of {attempts} samples"), "no collision-free configuration found: check the robot's size, the bounds and the obstacles"));
+        return Err(CoreError::scene("free space", format!("0 of {attempts} samples"), format!("no collision-free configuration found: {}", why_nothing_is_free(checker, seed))));
     }
     out.truncate(n * dof);
     Ok((out, attempts))

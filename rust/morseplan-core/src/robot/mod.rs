@@ -94,6 +94,12 @@ impl JointKind {
             CoreError::robot("joint.type", s, format!("unsupported joint type (valid: {})", valid.join(", ")))
         })
     }
+
+    /// Does the joint have limits (revolute or prismatic)?
+    pub fn is_bounded(self) -> bool {
+        matches!(self, JointKind::Revolute | JointKind::Prismatic)
+    }
+
     pub fn is_movable(self) -> bool {
         !matches!(self, JointKind::Fixed)
     }
@@ -260,7 +266,7 @@ impl RobotModel {
                 return Err(CoreError::robot(format!("joints[{j}].child"), joint.child, "link already has a parent joint"));
             }
             parent_of[joint.child] = Some(j);
-            let bounded = joint.kind == JointKind::Revolute || joint.kind == JointKind::Prismatic;
+            let bounded = joint.kind.is_bounded();
             if bounded && !(joint.lower.is_finite() && joint.upper.is_finite() && joint.lower <= joint.upper) {
                 return Err(CoreError::robot(format!("joints[{j}].limits"), format!("[{}, {}]", joint.lower, joint.upper), "limits must be finite with lower <= upper"));
             }
@@ -629,7 +635,7 @@ fn check_mimics(joints: &[Joint]) -> Result<()> {
         if !(m.multiplier.is_finite() && m.offset.is_finite()) {
             return Err(CoreError::robot(field, format!("multiplier {}, offset {}", m.multiplier, m.offset), "must be finite"));
         }
-        let bounded = joint.kind == JointKind::Revolute || joint.kind == JointKind::Prismatic;
+        let bounded = joint.kind.is_bounded();
         if bounded && m.multiplier == 0.0 && !(joint.lower..=joint.upper).contains(&m.offset) {
             return Err(CoreError::robot(field, format!("offset {}", m.offset), format!("a mimic with multiplier 0 stands at its offset, outside its limits [{}, {}]", joint.lower, joint.upper)));
         }
@@ -650,12 +656,12 @@ fn check_mimics(joints: &[Joint]) -> Result<()> {
 fn followed_limits(joints: &[Joint], j: usize) -> (f64, f64) {
     let master = &joints[j];
     let (mut lo, mut hi) = (master.lower, master.upper);
-    if !(master.kind == JointKind::Revolute || master.kind == JointKind::Prismatic) {
+    if !master.kind.is_bounded() {
         return (lo, hi);
     }
     for joint in joints {
         let Some(m) = joint.mimic.filter(|m| m.joint == j && m.multiplier != 0.0) else { continue };
-        if !(joint.kind == JointKind::Revolute || joint.kind == JointKind::Prismatic) {
+        if !joint.kind.is_bounded() {
             continue; // a continuous mimic has no limits
         }
         // lower <= multiplier * q + offset <= upper, for q.
