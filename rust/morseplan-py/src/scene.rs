@@ -372,7 +372,7 @@ impl RobotCore {
         let Some(l) = self.robot.links.get(link) else {
             return Err(field_error(py, ErrorKind::Robot, "link", link, &format!("no such link (robot has {})", self.robot.links.len())));
         };
-        let (spheres, excess) = guard(py, || py.detach(|| morseplan_core::geometry::spheres::cover(&l.pieces, tolerance, max_spheres)).py(py))?;
+        let (spheres, excess) = guard(py, || py.detach(|| morseplan_core::geometry::cover::cover(&l.pieces, tolerance, max_spheres)).py(py))?;
         let flat: Vec<f64> = spheres.iter().flat_map(|(c, _)| [c.x, c.y, c.z]).collect();
         Ok((crate::convert::array2(py, flat, 3)?, spheres.iter().map(|s| s.1).collect(), excess))
     }

@@ -258,8 +258,11 @@ impl Checker {
         let robot = &*self.robot;
         let mut result = Clearance::Clear;
         for (l, link) in robot.links.iter().enumerate() {
-            let c = match (&link.spheres, margins) {
-                (Some(_), _) => spheres::link_world(&self.world, robot, l, s, margins),
+            let c = match (link.sphere_set(), margins) {
+                (Some(_), _) => {
+                    let c = spheres::link_world(&self.world, robot, l, s, margins);
+                    if link.is_covered() && c != Clearance::Clear { refine_link_world(&self.world, link, &s.poses[l], margins.map(|(b, f)| b.link[l] * f)) } else { c }
+                }
                 (None, None) => if link_hits_world(&self.world, link, &s.poses[l]) { Clearance::Colliding } else { Clearance::Clear },
                 (None, Some((b, f))) => link_world_clearance(&self.world, link, &s.poses[l], b.link[l] * f),
             };
@@ -278,17 +281,14 @@ impl Checker {
         let mut boxes: Option<Vec<Aabb>> = None;
         for (p, &(a, b)) in robot.self_pairs.iter().enumerate() {
             let m = margins.map_or(0.0, |(mb, f)| mb.pair[p] * f);
-            let c = match (&robot.links[a].spheres, &robot.links[b].spheres) {
+            let (la, lb) = (&robot.links[a], &robot.links[b]);
+            let c = match (la.sphere_set(), lb.sphere_set()) {
                 (None, None) => {
                     let boxes = boxes.get_or_insert_with(|| self.link_boxes(&s.poses));
                     if !boxes[a].loosened(m).intersects(&boxes[b]) {
                         continue;
                     }
-                    let (la, lb) = (&robot.links[a].pieces, &robot.links[b].pieces);
-                    match margins {
-                        None => if links_intersect(la, &s.poses[a], lb, &s.poses[b]) { Clearance::Colliding } else { Clearance::Clear },
-                        Some(_) => links_clearance(la, &s.poses[a], lb, &s.poses[b], m),
-                    }
+                    pieces_pair(la, &s.poses[a], lb, &s.poses[b], margins.map(|_| m))
                 }
                 (sa, sb) => {
                     if let (Some(sa), Some(sb)) = (sa, sb) {
@@ -299,11 +299,17 @@ impl Checker {
                         }
                     }
                     for l in [a, b] {
-                        if robot.links[l].spheres.is_some() {
+                        if robot.links[l].sphere_set().is_some() {
                             s.ensure_centres(robot, l);
                         }
                     }
-                    link_vs_link(&Placed::robot_link_moving(robot, a, s, m), &Placed::robot_link_moving(robot, b, s, 0.0))
+                    let c = link_vs_link(&Placed::robot_link_moving(robot, a, s, m), &Placed::robot_link_moving(robot, b, s, 0.0));
+                    if c != Clearance::Clear && (la.is_covered() || lb.is_covered()) {
+                        // The covers meet: the links' own geometry decides.
+                        link_vs_link_exact(robot, a, b, s, margins.map(|_| m))
+                    } else {
+                        c
+                    }
                 }
             };
             match c {
@@ -323,7 +329,7 @@ impl Checker {
             .links
             .iter()
             .enumerate()
-            .map(|(l, link)| match (link.aabb, &link.spheres) {
+            .map(|(l, link)| match (link.aabb, link.sphere_set()) {
                 (Some(b), None) => b.transform_by(&poses[l]),
                 _ => Aabb::new_invalid(),
             })
@@ -338,6 +344,49 @@ impl Checker {
             self.space.interpolate(a, b, k as f64 / n as f64, &mut q);
             self.is_valid(&q, s)
         })
+    }
+}
+
+/// A covered link whose spheres are not clear of the world: its pieces decide. With margins,
+/// a link with a non-convex mesh piece is only tested for contact (a mesh's clearance is a
+/// costly closest-points query): free but unproven is `Near`, which splits the interval.
+fn refine_link_world(world: &World, link: &Link, pose: &Iso, margin: Option<f64>) -> Clearance {
+    match margin {
+        Some(m) if !has_mesh(&link.pieces) => link_world_clearance(world, link, pose, m),
+        Some(_) => if link_hits_world(world, link, pose) { Clearance::Colliding } else { Clearance::Near },
+        None => if link_hits_world(world, link, pose) { Clearance::Colliding } else { Clearance::Clear },
+    }
+}
+
+fn has_mesh(pieces: &[Piece]) -> bool {
+    pieces.iter().any(|p| p.solid.mesh().is_some())
+}
+
+/// Two piece sets against each other: contact without margin, clearance with one (for meshes,
+/// contact only, as in `refine_link_world`).
+fn pieces_pair(la: &Link, pa: &Iso, lb: &Link, pb: &Iso, margin: Option<f64>) -> Clearance {
+    let hit = || links_intersect(&la.pieces, pa, &lb.pieces, pb);
+    match margin {
+        None | Some(0.0) => if hit() { Clearance::Colliding } else { Clearance::Clear },
+        Some(m) if !has_mesh(&la.pieces) && !has_mesh(&lb.pieces) => links_clearance(&la.pieces, pa, &lb.pieces, pb, m),
+        Some(_) => if hit() { Clearance::Colliding } else { Clearance::Near },
+    }
+}
+
+/// A self-collision pair of which at least one link is covered and whose spheres meet: each
+/// link as its exact model (its own spheres, or its pieces).
+fn link_vs_link_exact(robot: &RobotModel, a: usize, b: usize, s: &Scratch, margin: Option<f64>) -> Clearance {
+    let (la, lb) = (&robot.links[a], &robot.links[b]);
+    match (la.spheres.is_some(), lb.spheres.is_some()) {
+        (false, false) => pieces_pair(la, &s.poses[a], lb, &s.poses[b], margin),
+        _ if margin.is_some_and(|m| m > 0.0) && (has_mesh(&la.pieces) || has_mesh(&lb.pieces)) => {
+            let exact = |l: usize| Placed::robot_link_exact(robot, l, s, 0.0);
+            if link_vs_link(&exact(a), &exact(b)) == Clearance::Colliding { Clearance::Colliding } else { Clearance::Near }
+        }
+        _ => {
+            let m = margin.unwrap_or(0.0);
+            link_vs_link(&Placed::robot_link_exact(robot, a, s, m), &Placed::robot_link_exact(robot, b, s, 0.0))
+        }
     }
 }
 
@@ -369,10 +418,12 @@ fn place_robot(robot: &RobotModel, q: &[f64], poses: &mut [Iso], frames: &mut [F
     }
     robot.frames(q, frames);
     for (l, link) in robot.links.iter().enumerate() {
-        match &link.spheres {
-            Some(_) => bounds[l] = frames[robot.spheres.anchor[l] as usize].apply(&robot.spheres.bound_anchored[l]),
-            None if !link.pieces.is_empty() => poses[l] = frames[l].to_iso(),
-            None => {}
+        if link.sphere_set().is_some() {
+            bounds[l] = frames[robot.spheres.anchor[l] as usize].apply(&robot.spheres.bound_anchored[l]);
+        }
+        // Piece links, and covered links (their pieces decide where their spheres are not clear).
+        if link.spheres.is_none() && !link.pieces.is_empty() {
+            poses[l] = frames[l].to_iso();
         }
     }
 }

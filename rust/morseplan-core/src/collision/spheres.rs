@@ -48,7 +48,7 @@ impl SphereMargins<'_> {
 
 /// Sphere link `l` of `robot` (placed in `s`) against the static world.
 pub fn link_world(world: &World, robot: &RobotModel, l: usize, s: &mut Scratch, margins: Option<(&MotionBound, f64)>) -> Clearance {
-    let set = robot.links[l].spheres.as_ref().expect("a sphere link");
+    let set = robot.links[l].sphere_set().expect("a sphere link");
     let link_margin = margins.map_or(0.0, |(b, f)| b.link[l] * f);
     let centre = s.bounds[l];
     let reach = set.bound_radius + link_margin;
@@ -106,6 +106,7 @@ impl<'a> Placed<'a> {
     /// Link `l` of the robot placed in `s`.
     pub fn robot_link(robot: &'a RobotModel, l: usize, s: &'a Scratch, margins: Option<(&'a MotionBound, f64)>) -> Placed<'a> {
         let link_margin = margins.map_or(0.0, |(b, f)| b.link[l] * f);
+        // A covered link meets moving bodies as its pieces (the exact model).
         match &robot.links[l].spheres {
             Some(set) => {
                 let range = robot.spheres.range[l].clone();
@@ -123,9 +124,10 @@ impl<'a> Placed<'a> {
         }
     }
 
-    /// Link `l` of the robot placed in `s`, every point of which may move by `margin`.
+    /// Link `l` of the robot placed in `s`, every point of which may move by `margin`: its
+    /// sphere set (its own spheres, or its cover).
     pub fn robot_link_moving(robot: &'a RobotModel, l: usize, s: &'a Scratch, margin: f64) -> Placed<'a> {
-        match &robot.links[l].spheres {
+        match robot.links[l].sphere_set() {
             Some(set) => {
                 let range = robot.spheres.range[l].clone();
                 Placed::Spheres {
@@ -137,6 +139,15 @@ impl<'a> Placed<'a> {
                     margin,
                 }
             }
+            None => Placed::Pieces { pieces: &robot.links[l].pieces, pose: s.poses[l], margin },
+        }
+    }
+
+    /// Link `l` of the robot placed in `s` as its exact model: its own spheres, or its pieces
+    /// (for a covered link).
+    pub fn robot_link_exact(robot: &'a RobotModel, l: usize, s: &'a Scratch, margin: f64) -> Placed<'a> {
+        match &robot.links[l].spheres {
+            Some(_) => Self::robot_link_moving(robot, l, s, margin),
             None => Placed::Pieces { pieces: &robot.links[l].pieces, pose: s.poses[l], margin },
         }
     }

@@ -12,6 +12,7 @@
 //! anything else a `MeshSolid`. The shape of the geometry is never approximated.
 
 pub mod bvh;
+pub mod cover;
 pub mod spheres;
 
 use crate::error::{CoreError, Result};

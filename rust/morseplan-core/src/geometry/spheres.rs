@@ -203,6 +203,16 @@ impl SphereSet {
         Some(set)
     }
 
+    /// A set of the given spheres (centre, radius) (None when empty).
+    pub fn from_spheres(spheres: &[(V3, f64)]) -> Option<SphereSet> {
+        if spheres.is_empty() {
+            return None;
+        }
+        let mut set = SphereSet { centres: spheres.iter().map(|s| s.0).collect(), radii: spheres.iter().map(|s| s.1).collect(), ..Default::default() };
+        set.bound();
+        Some(set)
+    }
+
     fn bound(&mut self) {
         // Centre of the centres' box: simple, and within a few percent of the tightest sphere for
         // the chains of spheres links are made of.
@@ -372,87 +382,6 @@ pub fn point_segment_distance_sq(p: &V3, a: &V3, b: &V3) -> f64 {
     (a + ab * t - p).norm_squared()
 }
 
-/// The most spheres a link's cover may have.
-pub const MAX_COVER_SPHERES: usize = 100_000;
-
-/// A conservative sphere cover of some solid pieces (a link's): spheres whose union contains
-/// every piece, each reaching at most about `tolerance` beyond the geometry. Returns the spheres
-/// (centre in the pieces' frame, radius) and the largest distance from a point of a sphere to
-/// the geometry (an upper bound, reported to the user as the approximation made).
-///
-/// Balls are kept as they are. A box is cut into a grid of equal cells, each covered by its
-/// circumscribed sphere: a sphere reaches R - c_i past the box along axis i (R its radius, c the
-/// cell's half sizes), so cells are refined along their longest side until R - min(c) <=
-/// tolerance. Other solids are cut the same way over their own bounding box, keeping the cells
-/// that meet the solid (an exact test); such a sphere reaches at most R plus its centre's
-/// distance to the solid past it.
-pub fn cover(pieces: &[Piece], tolerance: f64, max_spheres: usize) -> crate::error::Result<(Vec<(V3, f64)>, f64)> {
-    crate::error::require_positive("tolerance", tolerance)?;
-    if max_spheres == 0 || max_spheres > MAX_COVER_SPHERES {
-        // The grids are sized from this budget: 2**63 spheres aborted on its allocation.
-        return Err(crate::error::CoreError::robot("max_spheres", max_spheres, format!("must be between 1 and {MAX_COVER_SPHERES} (a cover of more spheres is slower than the link's own geometry)")));
-    }
-    let mut out = Vec::new();
-    let mut excess = 0.0f64;
-    for p in pieces {
-        if let Solid::Ball(b) = &p.solid {
-            out.push((p.pose.translation.vector, b.radius));
-            continue;
-        }
-        let local = p.solid.shape().compute_local_aabb();
-        let half = local.half_extents();
-        let exact_box = matches!(p.solid, Solid::Cuboid(_));
-        // A box's cells lie inside it: their spheres reach R - min(c) past it. Another solid's
-        // kept cells may stick out of it: their spheres reach up to 2R past it.
-        let fits = |r: f64, min: f64| if exact_box { r - min <= tolerance } else { 2.0 * r <= tolerance };
-        let n = grid_for(&half, fits, max_spheres.saturating_sub(out.len()), tolerance)?;
-        let cell = V3::new(half.x / n[0] as f64, half.y / n[1] as f64, half.z / n[2] as f64);
-        let radius = cell.norm();
-        let cell_piece = Piece::cuboid(cell, Iso::identity())?;
-        for i in 0..n[0] {
-            for j in 0..n[1] {
-                for k in 0..n[2] {
-                    let c = local.mins.coords + V3::new((2 * i + 1) as f64 * cell.x, (2 * j + 1) as f64 * cell.y, (2 * k + 1) as f64 * cell.z);
-                    let reach = if exact_box {
-                        radius - cell.min()
-                    } else {
-                        let at = Iso::translation(c.x, c.y, c.z);
-                        if !super::pieces_intersect(&cell_piece, &at, p, &Iso::identity()) {
-                            continue;
-                        }
-                        radius + exact_distance(p, &Iso::identity(), &c)
-                    };
-                    excess = excess.max(reach);
-                    if out.len() >= max_spheres {
-                        return Err(crate::error::CoreError::robot("tolerance", tolerance, format!("the cover needs more than max_spheres = {max_spheres} spheres: raise the tolerance or max_spheres")));
-                    }
-                    out.push(((p.pose * P3::from(c)).coords, radius));
-                }
-            }
-        }
-    }
-    Ok((out, excess))
-}
-
-/// Cells per axis over a box of half extents `half`: refine the longest cell side until
-/// `fits(R, min c)` holds for the cells' circumscribed spheres.
-fn grid_for(half: &V3, fits: impl Fn(f64, f64) -> bool, budget: usize, tolerance: f64) -> crate::error::Result<[usize; 3]> {
-    let mut n = [1usize; 3];
-    loop {
-        let c = [half.x / n[0] as f64, half.y / n[1] as f64, half.z / n[2] as f64];
-        let r = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
-        let min = c.iter().cloned().fold(f64::INFINITY, f64::min);
-        if fits(r, min) {
-            return Ok(n);
-        }
-        let k = (0..3).max_by(|&a, &b| c[a].total_cmp(&c[b])).unwrap();
-        n[k] += 1;
-        if n[0] * n[1] * n[2] > budget {
-            return Err(crate::error::CoreError::robot("tolerance", tolerance, format!("the cover needs more than max_spheres = {} spheres: raise the tolerance or max_spheres", budget)));
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -529,43 +458,6 @@ mod tests {
             assert!((f.inverse_apply(&f.apply(&p)) - p).norm() < 1e-12);
             assert!((f.to_iso() * P3::from(p) - expect).norm() < 1e-9);
         }
-    }
-
-    /// Every point of every piece lies in some sphere of its cover, and the spheres stay within
-    /// the reported excess of the geometry (checked on sampled points).
-    #[test]
-    fn covers_contain_the_geometry() {
-        let mut rng = Rng::new(9, 3);
-        for kind in 0..5 {
-            let piece = random_piece(&mut rng, kind);
-            let pose = random_pose(&mut rng);
-            let moved = match kind {
-                0 => Piece::cuboid(match &piece.solid { Solid::Cuboid(c) => c.half_extents, _ => unreachable!() }, pose).unwrap(),
-                _ => piece,
-            };
-            let (spheres, excess) = cover(std::slice::from_ref(&moved), 0.3, 20_000).unwrap();
-            assert!(!spheres.is_empty());
-            let world = moved.pose;
-            let shape = moved.solid.shape();
-            let bb = moved.aabb;
-            let mut inside = 0;
-            for _ in 0..4000 {
-                let p = V3::new(rng.range(bb.mins.x, bb.maxs.x), rng.range(bb.mins.y, bb.maxs.y), rng.range(bb.mins.z, bb.maxs.z));
-                if shape.distance_to_point(&world, &P3::from(p), true) == 0.0 {
-                    inside += 1;
-                    assert!(spheres.iter().any(|(c, r)| (c - p).norm() <= r + 1e-9), "kind {kind}: {p:?} not covered");
-                }
-            }
-            assert!(inside > 100, "kind {kind}: test needs points inside, got {inside}");
-            for (c, r) in &spheres {
-                for e in [V3::x(), V3::y(), V3::z(), -V3::x(), -V3::y(), -V3::z()] {
-                    let d = shape.distance_to_point(&world, &P3::from(c + e * *r), true);
-                    assert!(d <= excess + 1e-9, "kind {kind}: sphere point {d} beyond the reported excess {excess}");
-                }
-            }
-            assert!(excess <= 0.3 + 1e-12, "kind {kind}: excess {excess} above the tolerance");
-        }
-        assert!(cover(&[Piece::cuboid(V3::new(1.0, 1.0, 1.0), Iso::identity()).unwrap()], 1e-4, 100).is_err(), "too fine a cover is refused");
     }
 
     #[test]

@@ -159,6 +159,32 @@ pub struct Link {
     /// The link's geometry as spheres, when every piece is a ball: checked by the sphere fast
     /// path (exact for that model).
     pub spheres: Option<SphereSet>,
+    /// For a link of meshes or convex pieces: spheres whose union contains its pieces (the fast
+    /// model). The sphere path tests them first; only where they are not clear are the pieces
+    /// themselves consulted, so answers stay those of the pieces (see `collision`).
+    pub cover: Option<Cover>,
+}
+
+/// A link's fast model: a conservative sphere cover of its pieces.
+#[derive(Clone, Debug)]
+pub struct Cover {
+    pub spheres: SphereSet,
+    /// How far at most a sphere reaches past the pieces.
+    pub excess: f64,
+    /// The tolerance the cover was fitted to (the default, or larger when the sphere budget
+    /// needed it).
+    pub tolerance: f64,
+}
+
+/// Spheres a link's automatic cover may have: beyond a few hundred, testing the pieces is as
+/// fast.
+pub const COVER_MAX_SPHERES: usize = 256;
+
+/// Tolerance of a link's automatic cover: 4% of the half-diagonal of its box. Answers do not
+/// depend on it (the pieces decide wherever the spheres are not clear); a tighter cover is
+/// clear of more configurations and costs more spheres.
+pub fn default_cover_tolerance(aabb: &Aabb) -> f64 {
+    0.04 * aabb.half_extents().norm()
 }
 
 impl Link {
@@ -168,7 +194,36 @@ impl Link {
         let spheres = SphereSet::from_pieces(&pieces);
         // Sphere links are tested sphere by sphere: a hull would only add work.
         let hull = if spheres.is_some() { None } else { crate::geometry::enclosing_hull(&pieces) };
-        Link { name: name.into(), pieces, aabb, reach, hull, spheres }
+        let cover = match aabb {
+            Some(bb) if spheres.is_none() && needs_cover(&pieces) => Cover::fit(&pieces, default_cover_tolerance(&bb)),
+            _ => None,
+        };
+        Link { name: name.into(), pieces, aabb, reach, hull, spheres, cover }
+    }
+
+    /// The spheres the sphere path tests for this link: its own (exact) or its cover.
+    pub fn sphere_set(&self) -> Option<&SphereSet> {
+        self.spheres.as_ref().or(self.cover.as_ref().map(|c| &c.spheres))
+    }
+
+    /// Is this link tested through a cover (spheres first, then its pieces)?
+    pub fn is_covered(&self) -> bool {
+        self.cover.is_some()
+    }
+}
+
+/// Links with a mesh or convex piece gain from a cover; links of primitives only have exact
+/// closed-form and box tests already as fast as spheres.
+fn needs_cover(pieces: &[Piece]) -> bool {
+    use crate::geometry::Solid;
+    pieces.iter().any(|p| matches!(p.solid, Solid::Convex(_) | Solid::Mesh(_)))
+}
+
+impl Cover {
+    fn fit(pieces: &[Piece], tolerance: f64) -> Option<Cover> {
+        let (spheres, excess, tolerance) = crate::geometry::cover::auto_cover(pieces, tolerance, COVER_MAX_SPHERES).ok()?;
+        let set = SphereSet::from_spheres(&spheres)?;
+        Some(Cover { spheres: set, excess, tolerance })
     }
 }
 
@@ -336,7 +391,7 @@ impl RobotModel {
         for (l, link) in self.links.iter().enumerate() {
             let start = m.centre.len();
             m.bound_anchored.push(V3::zeros());
-            if let Some(set) = &link.spheres {
+            if let Some(set) = link.sphere_set() {
                 for (c, r) in set.centres.iter().zip(&set.radii) {
                     m.link.push(l as u32);
                     m.centre.push(*c);
@@ -372,9 +427,11 @@ impl RobotModel {
     fn links_with_geometry_below(&self) -> Vec<bool> {
         let mut placed = vec![false; self.links.len()];
         for (l, link) in self.links.iter().enumerate() {
-            if link.spheres.is_some() {
+            if link.sphere_set().is_some() {
                 placed[self.spheres.anchor[l] as usize] = true;
-            } else if !link.pieces.is_empty() {
+            }
+            // A covered link's pieces are tested where its spheres are not clear: its own frame.
+            if link.spheres.is_none() && !link.pieces.is_empty() {
                 placed[l] = true;
             }
         }
