@@ -64,5 +64,12 @@ class Metrics(TypedDict):
     wait: bool
     arrival_time_s: float
     wait_time_s: float
+    speed: float
+    speed_requested: "float | None"
+    timing: str
+    speed_limited_by: "str | None"
+    velocity_scale: float
+    velocity_limits: "List[float | None]"
+    peak_joint_speed: List[float]
     winding_numbers: NotRequired[Dict[str, float]]
     winding_change: NotRequired[Dict[str, int]]

@@ -20,6 +20,7 @@ from ._validate import as_float, as_int
 from .errors import ConfigError, MorseplanError, OutputError, field_error
 from .planner import PLANNERS
 from .roadmap import DIVERSITY, VALIDATIONS
+from .timing import TIMINGS
 
 EXIT_PLANNED, EXIT_NO_PATH, EXIT_INPUT, EXIT_OUTPUT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Standard output closed by its reader (`morseplan run ... | head -1`): a quiet exit 1, as
@@ -152,8 +153,17 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         check_options(args.fps, args.frames, names=("--fps", "--frames", "max_frames"))
         check_output(args.animate)
-    as_float("--speed", args.speed)
-    obstacle_speed = args.speed if args.obstacle_speed is None else as_float("--obstacle-speed", args.obstacle_speed, cls=ObstacleError)
+    from .timing import DEFAULT_SPEED, as_velocity_scale
+
+    if args.speed is not None:
+        as_float("--speed", args.speed)
+    try:
+        as_velocity_scale(args.velocity_scale)
+    except ConfigError as err:
+        raise field_error(ConfigError, "--velocity-scale", args.velocity_scale, str(err).split(": ", 1)[-1]) from None
+    # The bodies move at the speed asked for (1.0 by default), not at the one the robot's
+    # velocity limits leave it.
+    obstacle_speed = (DEFAULT_SPEED if args.speed is None else args.speed) if args.obstacle_speed is None else as_float("--obstacle-speed", args.obstacle_speed, cls=ObstacleError)
     name, scene, robot, start, goal, samples = _scene_arg(args)
     if args.obstacles < 0:
         raise field_error(ObstacleError, "--obstacles", args.obstacles, "the number of moving obstacles must be >= 0")
@@ -180,10 +190,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         period = EXECUTION["control_period"] if args.control_period is None else args.control_period
         deviation = 0.0 if args.deviation is None else args.deviation
         strategy = "none" if args.no_replan else args.planner
-        execution = Execution(planner, obstacles, deviation=deviation, seed=args.seed, strategy=strategy, control_period=period, speed=args.speed, wait=not args.no_wait)
+        execution = Execution(planner, obstacles, deviation=deviation, seed=args.seed, strategy=strategy, control_period=period, speed=args.speed, velocity_scale=args.velocity_scale, timing=args.timing, wait=not args.no_wait)
         result = execution.run()
     else:
-        result = planner.plan(obstacles, args.planner, speed=args.speed, wait=not args.no_wait, improve_effort=args.improve_effort)
+        result = planner.plan(obstacles, args.planner, speed=args.speed, velocity_scale=args.velocity_scale, timing=args.timing, wait=not args.no_wait, improve_effort=args.improve_effort)
     m = result.metrics
     print(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static and {len(obstacles)} moving obstacles, planner {args.planner}")
     rows = [("loaded", f"{rm.source} in {1000 * rm.load_time_s:.1f} ms")] if rm.source else []
@@ -193,12 +203,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         ("build (DMT) time", f"{st['build_time_s']:.3f} s"),
         ("diverse paths", f"{len(planner.diverse)} (" + ", ".join(f"{p.length:.1f}" for p in planner.diverse) + ")"),
         ("result", f"{result.strategy}" + (f": {result.reason}" if result.reason else "")),
+        ("speed", _speed_row(m)),
     ]
     if result.success and result.execution is None:
         rows += [
             ("length", f"{m['length']:.3f} (original {m['original_length']:.3f})" if m["original_length"] == m["original_length"] else f"{m['length']:.3f}"),
             ("max deflection", f"{m['max_deflection']:.3f}"),
-            ("arrival time", f"{result.path.times[-1] if result.path.times is not None else float('nan'):.2f} s at speed {args.speed}" + (f", {len(result.path.waits)} waits, {result.path.wait_time_s:.2f} s in all" if result.path.waits else (", no waiting" if not args.no_wait else " (waiting off)"))),
+            ("arrival time", f"{result.path.times[-1] if result.path.times is not None else float('nan'):.2f} s at speed {result.speed:.4g}" + (f", {len(result.path.waits)} waits, {result.path.wait_time_s:.2f} s in all" if result.path.waits else (", no waiting" if not args.no_wait else " (waiting off)"))),
         ]
     if result.execution is not None:
         e = result.execution
@@ -232,6 +243,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.animate:
         _write_animation(args, result)
     return 0 if result.success else 1
+
+
+def _speed_row(m) -> str:
+    """How the robot's speed was chosen: the timing rule and the joint whose limit binds."""
+    row = f"{m['speed']:.4g} ({m['timing']} timing"
+    if m["speed_limited_by"] is not None:
+        req = "" if m["speed_requested"] is None else f", {m['speed_requested']:g} asked"
+        row += f": limited by joint {m['speed_limited_by']}'s velocity limit x {m['velocity_scale']:g}{req}"
+    return row + ")"
 
 
 def _write_animation(args: argparse.Namespace, result) -> None:
@@ -292,7 +312,9 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--no-wait", action="store_true", help="the robot never stops (the paper's model); by default it may wait at roadmap vertices while bodies pass")
     run.add_argument("--improve-effort", type=float, default=PLAN_DEFAULTS["improve_effort"], metavar="X",
                      help="T2 with waiting looks for an earlier arrival than its repair without waiting with at most X times the collision checks that repair took (default %(default)s; inf: unbounded; 0: none)")
-    run.add_argument("--speed", type=float, default=1.0, help="robot speed (metric units per second)")
+    run.add_argument("--speed", type=float, default=None, help="robot speed (metric units per second; default 1.0, or for a robot with joint velocity limits the fastest speed that keeps them)")
+    run.add_argument("--velocity-scale", type=float, default=1.0, metavar="S", help="keep every joint within S times its velocity limit, S in (0, 1] (default 1)")
+    run.add_argument("--timing", choices=list(TIMINGS), default=None, help="limits: the speed is lowered so that every joint keeps within its velocity limit (default for robots with limits); uniform: exactly --speed (the paper's rule)")
     run.add_argument("--obstacle-speed", type=float, default=None, help="moving obstacles' speed (default: the robot's)")
     run.add_argument("--deviation", type=float, default=None, metavar="D", help="execute the plan in closed loop among bodies that deviate from their trajectories by D >= 0 (speeds off by up to D, pauses, detours; docs/execution.md), re-recovering when the rest of the plan becomes invalid")
     run.add_argument("--control-period", type=float, default=None, metavar="S", help="seconds between two observations of the bodies in closed-loop execution (default 0.1; implies --deviation 0 when given alone)")

@@ -20,6 +20,7 @@ from .obstacles import MovingBody, MovingObstacles
 from .path import Path
 from .planner import RecoveryPlanner
 from .result import Result
+from .timing import peak_joint_speed
 
 #: Re-recovery strategies: "t2" (Algorithms 1 and 2 from the current state, then the
 #: fallback), "replan" (SIPP from scratch in the same loop), "none" (the first plan only).
@@ -64,8 +65,11 @@ class Execution:
     (default: two control periods; 0 for none), the prediction's error until the next
     observation. A re-recovery's searches stop after ``recovery_expansions`` expansions or
     ``recovery_checks`` collision checks (it must answer within about a control period); after a failed one the next is tried 1, 2, 4,
-    up to 8 control periods later (after 16 failures in a row, doubling on up to 256). Bad values are ConfigError (ObstacleError for ``deviation``) naming
-    the field and the value."""
+    up to 8 control periods later (after 16 failures in a row, doubling on up to 256). The
+    robot's speed is chosen as in RecoveryPlanner.plan from ``speed``, ``velocity_scale`` and
+    ``timing`` (its joint velocity limits hold by default) and is the same for the first plan,
+    every re-recovery and the executed motion. Bad values are ConfigError (ObstacleError for
+    ``deviation``) naming the field and the value."""
 
     def __init__(
         self,
@@ -79,7 +83,9 @@ class Execution:
         control_period: float = EXECUTION["control_period"],
         horizon: Optional[float] = None,
         max_time: float = DEFAULT_MAX_TIME,
-        speed: float = 1.0,
+        speed: Optional[float] = None,
+        velocity_scale: float = 1.0,
+        timing: Optional[str] = None,
         wait: bool = True,
         margin: Optional[float] = None,
         recovery_expansions: int = EXECUTION["recovery_expansions"],
@@ -101,7 +107,8 @@ class Execution:
         self.control_period = as_float("control_period", control_period)
         self.horizon = None if horizon is None else as_float("horizon", horizon)
         self.max_time = as_float("max_time", max_time)
-        self.speed = as_float("speed", speed)
+        self.speed_choice = planner._speed(speed, velocity_scale, timing)
+        self.speed = float(self.speed_choice["speed"])
         self.wait = as_bool("wait", wait)
         self.margin = None if margin is None else as_float("margin", margin, positive=False)
         if self.margin is not None and self.margin < 0:
@@ -181,6 +188,8 @@ class Execution:
             "wait": self.wait,
             "arrival_time_s": d["arrival_time_s"],
             "wait_time_s": path.wait_time_s if executed else 0.0,
+            **self.speed_choice,
+            "peak_joint_speed": peak_joint_speed(configs, times, departures, rm.space["kinds"]) if executed else [],
         }
         return Result(
             success=bool(d["success"]),

@@ -128,7 +128,8 @@ def run_job(scene_name: str, seed: int, counts: Sequence[int], planners: Sequenc
         obstacles = mp.MovingObstacles.random(rm, count, seed=seed, body=body, avoid=start, bounds=bounds)
         for p in planners:
             name, wait = planner_and_wait(p)
-            r = planner.plan(obstacles, name, wait=wait, max_expansions=max_expansions)
+            # timing="uniform": the paper's rule (speed 1.0, whatever the joint velocity limits).
+            r = planner.plan(obstacles, name, wait=wait, max_expansions=max_expansions, timing="uniform")
             m = r.metrics
             rows.append({
                 "scene": scene_name, "dof": robot.dof, "seed": seed, "obstacles": count, "planner": p, "success": int(r.success), "strategy": r.strategy,

@@ -17,6 +17,7 @@ from .obstacles import MovingObstacles
 from .path import Path
 from .result import Result, obstacle_points_2d, winding
 from .roadmap import DIVERSE, DIVERSITY, Roadmap, _budget, _count, as_config
+from .timing import as_timing, as_velocity_scale, choose_speed, peak_joint_speed
 
 #: Planner names, the default first (from the core's enum).
 PLANNERS = tuple(_core.PLANNERS)
@@ -69,7 +70,9 @@ class RecoveryPlanner:
         obstacles: MovingObstacles,
         planner: str = PLAN["planner"],
         *,
-        speed: float = PLAN["speed"],
+        speed: Optional[float] = None,
+        velocity_scale: float = 1.0,
+        timing: Optional[str] = None,
         wait: bool = PLAN["wait"],
         horizon: Optional[float] = None,
         wait_step: Optional[float] = None,
@@ -82,7 +85,7 @@ class RecoveryPlanner:
         deflect_budget: int = PLAN["deflect_budget"],
     ) -> Result:
         """Plan among `obstacles` with `planner` ("t2", "t1" or "replan"); the robot moves at
-        `speed` (its maximum speed, metric units per second) and, with ``wait=True`` (the
+        `speed` (its maximum speed, metric units per second; see below) and, with ``wait=True`` (the
         default), may stand still at roadmap vertices while bodies pass: deflection and the
         fallback are then safe-interval searches (SIPP) whose cost is the arrival time, and a
         waiting robot is kept safe while it waits. ``wait=False`` is the paper's model (uniform
@@ -102,17 +105,28 @@ class RecoveryPlanner:
         through a crowd); the space-time search (`fallback`, called when no diverse path works, and the "replan"
         planner) up to `labels_per_node`, stopping after `max_expansions`; `early_stop=False`
         scans every diverse path (same cost, slower). The obstacles must move in this
-        roadmap's scene (ObstacleError otherwise); Ctrl-C stops planning (KeyboardInterrupt)."""
+        roadmap's scene (ObstacleError otherwise); Ctrl-C stops planning (KeyboardInterrupt).
+
+        Velocity limits: with ``timing="limits"`` (the default for a robot with joint velocity
+        limits, ``Robot.velocity_limits``) the speed is min(`speed`, `velocity_scale` * min_i
+        w_i v_i) over the limited DOFs (w: the roadmap's metric weights), so every joint keeps
+        within `velocity_scale` times its limit on every motion; without `speed` it is that
+        bound (1.0 for a robot without limits). ``timing="uniform"`` is exactly `speed`
+        (default 1.0), limits or not: the paper's rule, which its experiments use. The metrics
+        say the effective ``speed``, ``speed_requested``, ``timing``, ``speed_limited_by`` (the
+        DOF that binds, or None) and the ``peak_joint_speed`` the plan reaches."""
         planner = check_name("planner", planner, "planner", ConfigError)
         if not isinstance(obstacles, MovingObstacles):
             raise field_error(ObstacleError, "obstacles", type(obstacles).__name__, "must be a MovingObstacles")
+        rm = self.roadmap
+        chosen = self._speed(speed, velocity_scale, timing)
+        eff = chosen["speed"]
         d = self._q.plan(
-            obstacles._core, planner, as_float("speed", speed), as_bool("fallback", fallback), as_int("labels_per_node", labels_per_node, lo=1, hi=255),
+            obstacles._core, planner, eff, as_bool("fallback", fallback), as_int("labels_per_node", labels_per_node, lo=1, hi=255),
             as_int("max_expansions", max_expansions, lo=1), as_bool("early_stop", early_stop), as_int("deflect_labels", deflect_labels, lo=1, hi=255),
             as_int("deflect_budget", deflect_budget, lo=1), as_bool("wait", wait), as_opt_float("horizon", horizon), as_opt_float("wait_step", wait_step),
             as_effort(improve_effort),
         )
-        rm = self.roadmap
         path = Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]), departures=np.asarray(d["departures"]))
         original = self.diverse[d["original"]] if d["original"] is not None else None
         metrics: Metrics = {
@@ -130,6 +144,13 @@ class RecoveryPlanner:
             "wait": bool(wait),
             "arrival_time_s": float(path.times[-1]) if d["success"] and path.times is not None else float("nan"),
             "wait_time_s": path.wait_time_s if d["success"] else 0.0,
+            "speed": eff,
+            "speed_requested": chosen["speed_requested"],
+            "timing": chosen["timing"],
+            "speed_limited_by": chosen["speed_limited_by"],
+            "velocity_scale": chosen["velocity_scale"],
+            "velocity_limits": chosen["velocity_limits"],
+            "peak_joint_speed": peak_joint_speed(path.configs, path.times, path.departures, rm.space["kinds"]) if d["success"] else [],
         }
         if rm.scene.planar and d["success"]:
             pts = obstacle_points_2d(rm.scene)
@@ -149,16 +170,23 @@ class RecoveryPlanner:
             diverse=self.diverse,
             tried=[cast(Tried, dict(t)) for t in d["tried"]],
             metrics=metrics,
-            speed=as_float("speed", speed),
+            speed=eff,
             scene=rm.scene,
             robot=rm.robot,
             obstacles=obstacles,
             roadmap=rm,
         )
 
+    def _speed(self, speed: Optional[float], velocity_scale: float, timing: Optional[str]) -> "dict[str, Any]":
+        """The effective speed and how it was chosen (timing.choose_speed), arguments checked."""
+        rm = self.roadmap
+        req = None if speed is None else as_float("speed", speed)
+        return choose_speed(rm.robot, rm.space["weights"], req, as_velocity_scale(velocity_scale), as_timing(timing, rm.robot))
 
-def plan(roadmap: Roadmap, start: npt.ArrayLike, goal: npt.ArrayLike, obstacles: MovingObstacles, planner: str = PLAN["planner"], *, speed: float = PLAN["speed"], k: int = DIVERSE["k"], **kwargs: Any) -> Result:
-    """One-shot planning: RecoveryPlanner(roadmap, start, goal, k).plan(obstacles, planner)."""
+
+def plan(roadmap: Roadmap, start: npt.ArrayLike, goal: npt.ArrayLike, obstacles: MovingObstacles, planner: str = PLAN["planner"], *, speed: Optional[float] = None, k: int = DIVERSE["k"], **kwargs: Any) -> Result:
+    """One-shot planning: RecoveryPlanner(roadmap, start, goal, k).plan(obstacles, planner,
+    speed=speed, **kwargs) (``velocity_scale`` and ``timing`` among them)."""
     return RecoveryPlanner(roadmap, start, goal, k).plan(obstacles, planner, speed=speed, **kwargs)
 
 

@@ -40,7 +40,9 @@ class Joint:
     joint followed, multiplier, offset): the joint's value is multiplier * value + offset and it
     adds no DOF (URDF ``<mimic>``); its own limits narrow the followed joint's range in the
     configuration space (every configuration keeps it within them), and limits that leave no
-    value are a RobotError."""
+    value are a RobotError. ``velocity``: the joint's speed limit (rad/s or units/s; None or
+    inf: none), kept by every timed plan (``Robot.velocity_limits``, docs/conventions.md); a
+    mimic's limits the joint it follows to velocity / |multiplier|."""
 
     name: str
     parent: int
@@ -52,6 +54,7 @@ class Joint:
     upper: float = math.pi
     post: np.ndarray = field(default_factory=lambda: np.eye(4))
     mimic: Optional[Tuple[str, float, float]] = None
+    velocity: Optional[float] = None
 
     @property
     def is_dof(self) -> bool:
@@ -70,6 +73,8 @@ class Robot:
         self.ignore_pairs: List[Tuple[int, int]] = _index_pairs(ignore_pairs, len(self.links))
         for j in self.joints:
             j.type = check_name("joint", j.type, f"joint '{j.name}'.type", RobotError)
+            if j.velocity is not None and (isinstance(j.velocity, bool) or not isinstance(j.velocity, (int, float, np.integer, np.floating)) or not float(j.velocity) > 0):
+                raise field_error(RobotError, f"joint '{j.name}'.velocity", j.velocity, "must be a number > 0 (inf or None: no limit)")
         self._core: Optional[_core.RobotCore] = None
         #: None for the robot as described; for an approximation of it (``spherized``), what
         #: was approximated and how far the approximation reaches past the original.
@@ -89,6 +94,32 @@ class Robot:
     def angular_dofs(self) -> List[bool]:
         base = {"fixed": [], "planar2": [False, False], "planar": [False, False, True], "free": [False] * 3 + [True] * 3}[self.base]
         return base + [j.type in ("revolute", "continuous") for j in self.joints if j.is_dof]
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """The speed limit of each DOF (rad/s for angles, units/s otherwise; inf where there is
+        none: base DOFs, joints without ``velocity``). A mimic joint with multiplier m and its
+        own limit v limits the joint it follows (through any chain of mimics) to v / |m|."""
+        lim = np.full(self.dof, np.inf)
+        base = BASES[self.base]
+        dof_of = {j.name: base + k for k, j in enumerate(j for j in self.joints if j.is_dof)}
+        by_name = {j.name: j for j in self.joints}
+        for j in self.joints:
+            if j.type == "fixed" or j.velocity is None:
+                continue
+            v, cur, seen = float(j.velocity), j, set()
+            while cur.mimic is not None and cur.name not in seen:  # follow mimics to a DOF
+                seen.add(cur.name)
+                m = abs(float(cur.mimic[1]))
+                v = v / m if m > 0 else math.inf  # a mimic with multiplier 0 does not move
+                nxt = by_name.get(cur.mimic[0])
+                if nxt is None:
+                    break
+                cur = nxt
+            k = dof_of.get(cur.name)
+            if k is not None:
+                lim[k] = min(lim[k], v)
+        return lim
 
     @property
     def is_planar(self) -> bool:
@@ -296,7 +327,7 @@ class Robot:
                 mult = 1.0 if j.mimic.multiplier is None else float(j.mimic.multiplier)
                 off = 0.0 if j.mimic.offset is None else float(j.mimic.offset)
                 mimic = (str(j.mimic.joint), mult, off)
-            joints.append(Joint(j.name, index[j.parent], index[j.child], jtype, origin, axis, lower, upper, mimic=mimic))
+            joints.append(Joint(j.name, index[j.parent], index[j.child], jtype, origin, axis, lower, upper, mimic=mimic, velocity=_urdf_velocity(j)))
         # Keep the URDF's joint order for DOFs, but parents must be placed before children:
         # the core sorts the tree itself.
         pairs = list(ignore_pairs) + (read_srdf_disabled_pairs(srdf) if srdf is not None else [])
@@ -307,6 +338,18 @@ class Robot:
                 raise field_error(RobotError, "srdf" if srdf is not None and (a, b) not in ignore_pairs else "ignore_pairs", (a, b), f"names a link that the URDF does not have: {unknown!r}")
             ignore.append((index[a], index[b]))
         return cls(model.name or os.path.basename(path), "fixed", links, joints, base_pose=base_pose, ignore_pairs=ignore)
+
+
+def _urdf_velocity(j: Any) -> Optional[float]:
+    """A URDF joint's ``<limit velocity=...>``, None for no limit. The URDF spec requires it on
+    revolute and prismatic joints, but many files leave it out or write 0 (and yourdfpy reads
+    a missing one as None): a missing, zero, negative or non-finite value means no limit."""
+    v = None if j.limit is None else getattr(j.limit, "velocity", None)
+    try:
+        f = float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return f if math.isfinite(f) and f > 0 else None
 
 
 def _index_pairs(pairs: object, n_links: int) -> List[Tuple[int, int]]:
