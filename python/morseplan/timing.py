@@ -28,7 +28,7 @@ DEFAULT_SPEED: float = float(_core.PLAN_DEFAULTS["speed"])
 
 def as_velocity_scale(v: object) -> float:
     """`velocity_scale`: a number in (0, 1]."""
-    if isinstance(v, bool):
+    if isinstance(v, (bool, str, bytes)):  # float("0.5") would take a string
         raise field_error(ConfigError, "velocity_scale", v, "must be a number in (0, 1]")
     try:
         f = float(v)  # type: ignore[arg-type]
