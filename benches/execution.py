@@ -59,7 +59,8 @@ def run_scene(name: str, seed: int, levels: List[float], control_period: float, 
     for level in levels:
         for strategy in STRATEGIES:
             t0 = time.perf_counter()
-            ex = mp.Execution(planner, obstacles, deviation=level, seed=seed, strategy=strategy, control_period=control_period)
+            # timing="uniform": speed 1.0 as in the recorded results (Tabletop's URDF has velocity limits).
+            ex = mp.Execution(planner, obstacles, deviation=level, seed=seed, strategy=strategy, control_period=control_period, timing="uniform")
             if wall_limit:
                 signal.signal(signal.SIGALRM, _alarm)
                 signal.alarm(wall_limit)

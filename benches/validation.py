@@ -52,7 +52,8 @@ def measure(name: str, mode: str, seeds: int, speed: float) -> dict:
     repair, query, solved = [], [], 0
     for seed in range(1, seeds + 1):
         obstacles = mp.MovingObstacles.random(rm, COUNTS[name], seed=seed, body=body, avoid=start, bounds=bounds, speed=speed)
-        r = planner.plan(obstacles, "t2", wait=False, speed=speed)
+        # timing="uniform": the given speed, as in the recorded results (the URDF arms have velocity limits).
+        r = planner.plan(obstacles, "t2", wait=False, speed=speed, timing="uniform")
         repair.append(r.metrics["repair_time_s"])
         query.append(r.metrics["query_time_s"])
         solved += int(r.success)
