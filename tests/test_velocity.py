@@ -308,3 +308,19 @@ def test_cli_run_reports_the_limited_speed(tmp_path, capsys):
     assert json.loads(out.read_text())["speed"] == 10.0
     assert cli.main(["run", str(tmp_path / "three.json"), "--velocity-scale", "0"]) == 2
     assert "--velocity-scale" in capsys.readouterr().err
+
+
+def test_peak_joint_speed_takes_wrapping_angles_the_short_way_and_meets_the_bound(house):
+    from morseplan.timing import peak_joint_speed
+
+    # 3.1 -> -3.1 across the seam is 0.083 rad; a wait (repeated time) does not move.
+    q = [[0.0, 3.1], [1.0, -3.1], [1.0, -3.1]]
+    assert peak_joint_speed(q, [0.0, 1.0, 3.0], [0.0, 2.0, 3.0], ["linear", "angle-wrap"]) == pytest.approx([1.0, 2 * math.pi - 6.2])
+    assert peak_joint_speed(q, [0.0, 0.0, 0.0], None, ["linear", "angle"])[0] == math.inf
+    # The house robot's theta wraps: every DOF moves at most speed / w_i (the rule's bound).
+    rm = mp.Roadmap.build(house.scene, house.robot, samples=500, seed=1)
+    r = mp.RecoveryPlanner(rm, house.start, house.goal, k=3).plan(mp.MovingObstacles(rm.scene, []), "t2", speed=2.0)
+    assert r.success and r.metrics["timing"] == "uniform" and r.speed == 2.0
+    w = np.asarray(rm.space["weights"])
+    assert "angle-wrap" in rm.space["kinds"]
+    assert (np.asarray(r.metrics["peak_joint_speed"]) <= 2.0 / w * (1 + 1e-9)).all()
