@@ -9,12 +9,13 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _core, pmpl
+from . import srdf as _srdf
 from ._validate import as_float, as_int, as_path, as_vector, check_name
 from .errors import QueryError, RobotError, field_error
 from .geometry import Box, Cylinder, Mesh, Placed, Sphere, as_pose, mesh_arrays, primitive_args, to_trimesh
@@ -74,6 +75,10 @@ class Robot:
         #: None for the robot as described; for an approximation of it (``spherized``), what
         #: was approximated and how far the approximation reaches past the original.
         self.approximation: Optional[Dict[str, object]] = None
+        #: The SRDF planning group planned for (``from_urdf(group=)``), or None.
+        self.group: Optional[str] = None
+        #: Joints held fixed by ``from_urdf(group=, locked=, group_state=)``: name -> value.
+        self.locked: Dict[str, float] = {}
 
     # -- structure
     @property
@@ -151,7 +156,7 @@ class Robot:
             pts = np.concatenate([m.vertices for m in meshes])
             v, f = _core.convex_hull(np.ascontiguousarray(pts, dtype=np.float64))
             links.append(Link(link.name, [Placed(Mesh(np.asarray(v), np.asarray(f, dtype=np.int64)))]))
-        return Robot(f"{self.name} (convex hulls)", self.base, links, self.joints, base_pose=self.base_pose, ignore_pairs=self.ignore_pairs)
+        return self._copy_selection(Robot(f"{self.name} (convex hulls)", self.base, links, self.joints, base_pose=self.base_pose, ignore_pairs=self.ignore_pairs))
 
     def spherized(self, tolerance: float, *, max_spheres: int = 4096) -> "Robot":
         """A copy whose every link is a conservative cover of spheres, so that the whole robot
@@ -173,9 +178,13 @@ class Robot:
             worst = max(worst, float(excess))
             count += len(radii)
             links.append(Link(link.name, [Placed(Sphere(float(r)), _translation(c)) for c, r in zip(np.asarray(centres), radii)]))
-        out = Robot(f"{self.name} (spheres)", self.base, links, self.joints, base_pose=self.base_pose, ignore_pairs=self.ignore_pairs)
+        out = self._copy_selection(Robot(f"{self.name} (spheres)", self.base, links, self.joints, base_pose=self.base_pose, ignore_pairs=self.ignore_pairs))
         out.approximation = {"kind": "sphere cover", "tolerance": tol, "max_excess": worst, "spheres": count}
         return out
+
+    def _copy_selection(self, other: "Robot") -> "Robot":
+        other.group, other.locked = self.group, dict(self.locked)
+        return other
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, base={self.base}, {len(self.links)} links, {self.dof} DOF)"
@@ -227,14 +236,53 @@ class Robot:
         return cls(name, data.bodies[root].kind, links, joints)
 
     @classmethod
-    def from_urdf(cls, path: Union[str, os.PathLike[str]], *, srdf: Optional[Union[str, os.PathLike[str]]] = None, base_pose: object = None, ignore_pairs: Sequence[Tuple[str, str]] = ()) -> Robot:
+    def from_urdf(
+        cls,
+        path: Union[str, os.PathLike[str]],
+        *,
+        srdf: Optional[Union[str, os.PathLike[str]]] = None,
+        base_pose: object = None,
+        ignore_pairs: Sequence[Tuple[str, str]] = (),
+        group: Optional[str] = None,
+        locked: Optional[Mapping[str, float]] = None,
+        group_state: Optional[str] = None,
+    ) -> Robot:
         """Load a URDF (with yourdfpy) as a fixed-base tree. Collision geometry is used (visual
         geometry when a link has none); meshes are loaded with trimesh; a link whose collision
         geometry is all spheres is checked as spheres (the fast path). Fixed joints ignore their
         axis; ``mimic`` joints follow the joint they name, add no DOF, and keep within their own
         limits (they narrow the followed joint's range). ``srdf``: a MoveIt SRDF
         whose ``disable_collisions`` pairs are excluded from self-collision checks (added to
-        ``ignore_pairs``)."""
+        ``ignore_pairs``).
+
+        Planning groups (``morseplan.srdf``): ``group="arm"`` plans for the joints of that SRDF
+        ``<group>`` only (given by joints, links, chains and subgroups, as MoveIt reads them;
+        fixed joints in it are ignored). Its DOF order is the URDF's joint order restricted to
+        the group's joints; ``dof_names`` lists them. Every other movable joint is held fixed,
+        at the value in ``locked={"joint": value}``, else at its value in the SRDF
+        ``group_state=`` (a state of any group, ``"GROUP/NAME"`` when several groups have one
+        of that name; its entries for planned, fixed and mimic joints and for the SRDF's
+        virtual joints are not used), else at 0 clamped into the joint's limits (narrowed by
+        the limits of the joints mimicking it). ``locked`` also works without ``group``: the
+        joints it names are held, all others planned. A mimic joint follows its leader: planned
+        with it, held with it at multiplier * value + offset. Values must lie within the
+        joint's limits (continuous joints take any finite value). RobotError, naming the field
+        and value, for: an unknown group (the valid ones listed), subgroup, group state, joint
+        or link; a subgroup cycle; a group state naming a joint the URDF lacks; a mimic joint
+        in the group whose leader is not; a locked joint that is in the group, fixed, or a
+        mimic; a value outside the limits (also a mimic's); ``group``/``group_state`` without
+        ``srdf``, ``group_state`` without ``group``.
+
+        A held joint becomes a fixed joint whose origin absorbs its motion (origin @
+        Rot(axis, v), or origin @ Trans(axis * v) for a prismatic joint), so link poses are
+        the full robot's at those values; ``robot.group`` and ``robot.locked`` (every held
+        joint, mimics included: name -> value) record the choice. Self-collision then follows
+        the core's rule for fixed joints: links joined by fixed joints form one rigid group,
+        never checked against each other, nor against a link whose parent link is in the group.
+        So a locked arm is no longer checked against the link it hangs from *or against the
+        first link of any other chain hanging from that rigid group* (e.g. the planned arm's
+        shoulder vs the locked arm); pairs between the locked links and every other planned
+        link are still checked."""
         path = as_path("urdf", path, RobotError)
         srdf = None if srdf is None else as_path("srdf", srdf, RobotError)
         if not os.path.isfile(path):
@@ -306,7 +354,10 @@ class Robot:
                 unknown = a if a not in index else b
                 raise field_error(RobotError, "srdf" if srdf is not None and (a, b) not in ignore_pairs else "ignore_pairs", (a, b), f"names a link that the URDF does not have: {unknown!r}")
             ignore.append((index[a], index[b]))
-        return cls(model.name or os.path.basename(path), "fixed", links, joints, base_pose=base_pose, ignore_pairs=ignore)
+        joints, held = _srdf.select(joints, order, srdf, group=group, locked=locked, group_state=group_state)
+        robot = cls(model.name or os.path.basename(path), "fixed", links, joints, base_pose=base_pose, ignore_pairs=ignore)
+        robot.group, robot.locked = group, held
+        return robot
 
 
 def _index_pairs(pairs: object, n_links: int) -> List[Tuple[int, int]]:
