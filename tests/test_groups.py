@@ -18,7 +18,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import morseplan as mp
-from morseplan.errors import RobotError
+from morseplan import scenefile
+from morseplan.errors import RobotError, SceneError
 
 
 def _arm(side: str, y: float, j3: str = "revolute") -> str:
@@ -279,6 +280,41 @@ def test_a_small_roadmap_plans_for_the_group(files):
     np.testing.assert_allclose(path.configs[0], start) and np.testing.assert_allclose(path.configs[-1], goal)
 
 
+# -- scene files
+
+
+def _scene_doc(files, **robot):
+    return {"kind": "urdf", "file": os.path.basename(files[0]), "srdf": os.path.basename(files[1]), **robot}
+
+
+def test_scene_file_robot_takes_group_locked_and_group_state(files):
+    base = os.path.dirname(files[0])
+    r = scenefile.robot_from_dict(_scene_doc(files, group="left_arm", group_state="home", locked={"r_j2": 0.1}), base)
+    assert r.group == "left_arm" and r.dof_names == ["l_j1", "l_j2", "l_j3"] and r.locked["r_j2"] == 0.1 and r.locked["r_j1"] == -0.5
+
+
+@pytest.mark.parametrize(
+    "extra, field",
+    [
+        ({"group": 3}, "robot.group"),
+        ({"group_state": ["home"]}, "robot.group_state"),
+        ({"locked": [["r_j1", 0.1]]}, "robot.locked"),
+        ({"locked": {"r_j1": "0.1"}}, "robot.locked.r_j1"),
+        ({"locked": {"r_j1": True}}, "robot.locked.r_j1"),
+        ({"grup": "left_arm"}, "robot.grup"),
+    ],
+)
+def test_scene_file_robot_fields_are_type_checked(files, extra, field):
+    with pytest.raises(SceneError) as e:
+        scenefile.robot_from_dict(_scene_doc(files, **extra), os.path.dirname(files[0]))
+    assert e.value.field == field
+
+
+def test_scene_file_robot_errors_from_the_srdf_are_robot_errors(files):
+    with pytest.raises(RobotError, match="left_ram"):
+        scenefile.robot_from_dict(_scene_doc(files, group="left_ram"), os.path.dirname(files[0]))
+
+
 # -- real robots (example-robot-data), kept tiny: their meshes are slow in the current core
 
 
@@ -291,21 +327,40 @@ def _robots_dir():
     pytest.skip("example-robot-data not installed: pip install example-robot-data")
 
 
-def _plan_tiny(robot, q0, q1, samples=40):
+def _plan(robot, q0, q1):
+    """A 300-sample roadmap of the robot's convex hulls (meshes are slow in the current core:
+    15 mesh samples of PR2 take over a minute, its hulls 300 in 4 s) among two boxes, and a
+    query between two configurations free for the meshes too."""
     scene = mp.Scene([-2, -2, -0.5], [2, 2, 2.5], name="two boxes")
     scene.add_box("far_box", [0.2, 0.2, 0.2], mp.geometry.pose([1.6, 1.6, 0.2]))
     scene.add_box("other_box", [0.2, 0.2, 0.2], mp.geometry.pose([-1.6, 1.6, 0.2]))
-    rm = mp.Roadmap.build(scene, robot, samples=samples, seed=1, topology=False)
-    assert rm.is_valid(q0) and rm.is_valid(q1), "the chosen configurations are free"
-    return rm.query(q0, q1)
+    meshes = mp.Roadmap.build(scene, robot, samples=1, seed=1, topology=False)
+    assert meshes.is_valid(q0) and meshes.is_valid(q1), "the chosen configurations are free"
+    hulls = robot.simplified()
+    assert hulls.locked == robot.locked and hulls.dof_names == robot.dof_names
+    rm = mp.Roadmap.build(scene, hulls, samples=300, seed=1, topology=False)
+    path = rm.query(q0, q1)
+    assert path is not None and path.configs.shape[1] == robot.dof
+    np.testing.assert_allclose(path.configs[0], q0)
+    np.testing.assert_allclose(path.configs[-1], q1)
 
 
-def _assert_links_still(robot, q0, q1, moving):
+def _assert_links_still(robot, q0, q1, planned_prefix):
+    """Links below no planned joint keep their pose; the planned joints' links are all named
+    with planned_prefix (and move)."""
+    moves = set()
+    for j in robot.joints:  # parents are listed before children in a URDF's breadth-first links
+        if j.type != "fixed" or j.parent in moves:
+            moves.add(j.child)
+    for _ in robot.joints:  # joints in any order: propagate to a fixed point
+        moves |= {j.child for j in robot.joints if j.parent in moves}
     names = [l.name for l in robot.links]
     a, b = robot.link_poses(q0), robot.link_poses(q1)
-    for i, n in enumerate(names):
-        if not any(n.startswith(p) for p in moving):
-            np.testing.assert_array_equal(a[i], b[i], err_msg=n)
+    assert moves and all(names[i].startswith(planned_prefix) for i in moves)
+    still = [i for i in range(len(names)) if i not in moves]
+    assert len(still) > 10
+    for i in still:
+        np.testing.assert_array_equal(a[i], b[i], err_msg=names[i])
 
 
 def test_pr2_right_arm_by_group(tmp_path):
@@ -314,9 +369,8 @@ def test_pr2_right_arm_by_group(tmp_path):
     assert r.dof_names == ["r_shoulder_pan_joint", "r_shoulder_lift_joint", "r_upper_arm_roll_joint", "r_forearm_roll_joint", "r_elbow_flex_joint", "r_wrist_flex_joint", "r_wrist_roll_joint"]
     assert r.locked["l_elbow_flex_joint"] == -1.68339
     q0, q1 = np.zeros(7), np.array([-0.5, 0.3, -0.5, 0.5, -0.6, -0.5, 0.5])
-    _assert_links_still(r, q0, q1, moving=("r_shoulder_lift", "r_upper_arm", "r_elbow", "r_forearm", "r_wrist", "r_gripper"))
-    path = _plan_tiny(r, q0, q1)
-    assert path is None or path.configs.shape[1] == 7
+    _assert_links_still(r, q0, q1, "r_")
+    _plan(r, q0, q1)
 
 
 def test_baxter_left_arm_by_group(tmp_path):
@@ -325,13 +379,12 @@ def test_baxter_left_arm_by_group(tmp_path):
     # that the URDF does not use ("left_s0"): its disabled pairs are used, the group is ours.
     pairs = [l for l in open(os.path.join(d, "srdf", "baxter_manipulation.srdf")) if "disable_collisions" in l]
     srdf = tmp_path / "baxter.srdf"
-    srdf.write_text('<robot name="baxter"><group name="left_arm"><chain base_link="torso" tip_link="left_hand"/></group>' + "".join(pairs) + "</robot>")
+    srdf.write_text('<robot name="baxter"><group name="left_arm"><chain base_link="torso" tip_link="left_gripper"/></group>' + "".join(pairs) + "</robot>")
     urdf = os.path.join(d, "urdf", "baxter.urdf")
     with pytest.raises(RobotError, match="baxter/head_pan"):
         mp.Robot.from_urdf(urdf, srdf=os.path.join(d, "srdf", "baxter_manipulation.srdf"), group="whole_body")
     r = mp.Robot.from_urdf(urdf, srdf=str(srdf), group="left_arm", locked={"right_s1": -0.5})
     assert r.dof_names == ["left_s0", "left_s1", "left_e0", "left_e1", "left_w0", "left_w1", "left_w2"]
     q0, q1 = np.zeros(7), np.array([0.3, -0.3, 0.3, 0.5, 0.3, 0.3, 0.3])
-    _assert_links_still(r, q0, q1, moving=("left_upper", "left_lower", "left_wrist", "left_hand", "left_gripper", "l_gripper"))
-    path = _plan_tiny(r, q0, q1)
-    assert path is None or path.configs.shape[1] == 7
+    _assert_links_still(r, q0, q1, ("left_", "l_gripper"))
+    _plan(r, q0, q1)

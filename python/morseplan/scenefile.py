@@ -22,6 +22,10 @@ from .scene import Scene
 
 FORMAT = "morseplan.scene/1"
 
+#: The keys of a ``"kind": "urdf"`` robot entry (any other is refused: a misspelt "group"
+#: would otherwise plan for the whole robot).
+URDF_KEYS = frozenset({"kind", "name", "file", "srdf", "ignore_pairs", "group", "locked", "group_state"})
+
 
 def _obj(v: Any, where: str) -> Dict[str, Any]:
     if not isinstance(v, dict):
@@ -145,8 +149,17 @@ def robot_from_dict(r: Any, base_dir: str = ".", where: str = "robot") -> Robot:
             if len(pair) != 2:
                 raise field_error(SceneError, f"{where}.ignore_pairs[{k}]", p, "must be two link names")
             pairs.append((_str(pair[0], f"{where}.ignore_pairs[{k}][0]"), _str(pair[1], f"{where}.ignore_pairs[{k}][1]")))
+        allowed = URDF_KEYS | ({"bounds"} if where == "moving_obstacles" else set())
+        for key in r:
+            if key not in allowed:
+                raise field_error(SceneError, f"{where}.{key}", r[key], f"unknown key for a urdf robot ({', '.join(sorted(allowed))})")
         srdf = os.path.join(base_dir, _str(r["srdf"], f"{where}.srdf")) if r.get("srdf") is not None else None
-        return Robot.from_urdf(os.path.join(base_dir, _str(_get(r, "file", where), f"{where}.file")), srdf=srdf, ignore_pairs=pairs)
+        group = None if r.get("group") is None else _str(r["group"], f"{where}.group")
+        state = None if r.get("group_state") is None else _str(r["group_state"], f"{where}.group_state")
+        locked = None
+        if r.get("locked") is not None:
+            locked = {_str(k, f"{where}.locked"): _num(v, f"{where}.locked.{k}") for k, v in _obj(r["locked"], f"{where}.locked").items()}
+        return Robot.from_urdf(os.path.join(base_dir, _str(_get(r, "file", where), f"{where}.file")), srdf=srdf, ignore_pairs=pairs, group=group, locked=locked, group_state=state)
     if kind == "pmpl":
         return Robot.from_pmpl(os.path.join(base_dir, _str(_get(r, "file", where), f"{where}.file")))
     raise field_error(SceneError, f"{where}.kind", kind, "unknown robot kind (planar_box, free_box, free_chain, urdf, pmpl)")
