@@ -376,7 +376,7 @@ def bench_arm(name: str, args, out_row: dict) -> None:
                 builds.append(rm.build_time_s)
             st = rm.build_stats
             row.update(build_s=float(np.median(builds)), vertices=rm.num_vertices, edges_rm=rm.num_edges, components=rm.num_components, critical=rm.topology.num_critical, build_checks=st["collision_checks"])
-            print(f"  (c) roadmap {args.samples} samples: build with topology {np.median(builds):.2f} s (median of {len(builds)}; complex {st['complex_s']:.2f} s, UOBPRM {st['obstacle_points_s']:.2f} s), {rm.num_vertices} vertices, {rm.num_edges} edges, {rm.num_components} components, {rm.topology.num_critical} critical points, {st['collision_checks']} collision checks", flush=True)
+            print(f"  (c) roadmap {args.samples} samples: build with topology {np.median(builds):.2f} s (median of {len(builds)}; complex {st['complex_s']:.2f} s, UOBPRM {st['obstacle_points_s']:.2f} s), {rm.num_vertices} vertices, {rm.num_edges} edges, {rm.num_components} components, {rm.topology.num_critical} critical points, {st['collision_checks']} collision checks (build_stats; {1e3 * st['complex_s'] / max(st['collision_checks'], 1):.2f} ms of the complex's time each)", flush=True)
             step = "(d) static query"
             qs = []
             for s, g in problems(rm, args.queries):
