@@ -26,7 +26,7 @@ cubes. Per arm:
     python benches/robots.py --arms ur5,panda --out DIR      # CSV + markdown table in DIR
 
 An arm's remaining measurements are skipped, with a note, once its ``--budget-s`` is spent (a
-long core call is interrupted). Medians over ``--seeds`` runs.
+long core call is interrupted; the budget starts after (a) and the cell are done). Medians over ``--seeds`` runs.
 """
 
 from __future__ import annotations
