@@ -144,7 +144,7 @@ class Execution:
             length = 0.0
         times, departures = np.asarray(d["times"]), np.asarray(d["departures"])
         executed = len(configs) > 0
-        path = Path(configs, length, -np.ones(len(configs), dtype=np.int64), success=executed, reason=d["reason"], times=times, departures=departures)
+        path = rm._own(Path(configs, length, -np.ones(len(configs), dtype=np.int64), success=executed, reason=d["reason"], times=times, departures=departures))
         initial = d["initial"]
         recoveries = [
             {"t": r["t"], "strategy": r["strategy"], "planner": self.strategy, "source": r["source"], "time_s": r["time_s"], "collision_checks": r["collision_checks"], "arrival_time_s": r["arrival_time_s"] if math.isfinite(r["arrival_time_s"]) else None, "reason": r["reason"]}

@@ -56,7 +56,7 @@ class RecoveryPlanner:
         self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), kk, ranking, tol, diversity, _budget(budget), _count("min_classes", min_classes))
         info = self._q.diverse_info()
         self.diverse = [
-            Path(np.asarray(c), float(i["length"]), signature=tuple(i["signature"]), homotopy=None if i["homotopy"] is None else tuple(i["homotopy"]))
+            roadmap._own(Path(np.asarray(c), float(i["length"]), signature=tuple(i["signature"]), homotopy=None if i["homotopy"] is None else tuple(i["homotopy"])))
             for c, i in zip(self._q.diverse_configs(), info)
         ]
 
@@ -127,7 +127,7 @@ class RecoveryPlanner:
             as_int("deflect_budget", deflect_budget, lo=1), as_bool("wait", wait), as_opt_float("horizon", horizon), as_opt_float("wait_step", wait_step),
             as_effort(improve_effort),
         )
-        path = Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]), departures=np.asarray(d["departures"]))
+        path = rm._own(Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]), departures=np.asarray(d["departures"])))
         original = self.diverse[d["original"]] if d["original"] is not None else None
         metrics: Metrics = {
             "query_time_s": d["query_time_s"],

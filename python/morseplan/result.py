@@ -107,9 +107,10 @@ class Result:
 
     ``strategy`` is "direct" (a diverse path was valid), "deflected" (one was repaired
     locally), "fallback" (the space-time search found the path) or "failed". ``path`` carries
-    the time of each waypoint (``path.times``); ``original`` is the diverse path the solution
-    comes from; ``diverse`` every ranked diverse path; ``tried`` what happened to each path
-    examined; ``metrics`` the figures of docs/result-format.md."""
+    the time of each waypoint (``path.times``) and is a trajectory (``path.at(t)``, ``path.to_joint_trajectory()``);
+    ``original`` is the diverse path the solution comes from; ``diverse`` every ranked diverse
+    path; ``tried`` what happened to each path examined; ``metrics`` the figures of
+    docs/result-format.md."""
 
     success: bool
     strategy: str
@@ -127,6 +128,21 @@ class Result:
     roadmap: Any = field(repr=False, default=None)
     #: A closed-loop execution's outcome (morseplan.Execution; docs/result-format.md), else None.
     execution: Optional[Dict[str, Any]] = None
+
+    @property
+    def dof_names(self) -> List[str]:
+        """The robot's DOF names (``Robot.dof_names``), in configuration order."""
+        if self.robot is not None:
+            return list(self.robot.dof_names)
+        return list(self.path.dof_names)
+
+    def _trajectory(self) -> Optional[Dict[str, Any]]:
+        """The path's waypoints as a joint trajectory (Path.to_joint_trajectory), None when the
+        path is not a timed motion."""
+        p = self.path
+        if not p.success or len(p.configs) == 0 or p.times is None or len(p.times) != len(p.configs) or p.sampler is None:
+            return None
+        return p.to_joint_trajectory()
 
     def __repr__(self) -> str:
         m = self.metrics
@@ -149,11 +165,13 @@ class Result:
             "scene": getattr(self.scene, "name", None),
             "robot": getattr(self.robot, "name", None),
             "dof": int(self.path.configs.shape[1]) if self.path.configs.ndim == 2 and self.path.configs.size else (self.robot.dof if self.robot else None),
+            "dof_names": self.dof_names,
             "path": {
                 "configs": np.asarray(self.path.configs).tolist(),
                 "times": [] if self.path.times is None else np.asarray(self.path.times).tolist(),
                 "departures": [] if self.path.departures is None else np.asarray(self.path.departures).tolist(),
             },
+            "trajectory": self._trajectory(),
             "waits": [{"waypoint": k, "t": t, "duration_s": w} for k, t, w in self.path.waits],
             "original": None if self.original is None else {"configs": self.original.configs.tolist(), "length": self.original.length, "signature": list(self.original.signature), "homotopy": _listed(self.original.homotopy)},
             "diverse": [{"length": p.length, "signature": list(p.signature), "homotopy": _listed(p.homotopy), "waypoints": len(p)} for p in self.diverse],

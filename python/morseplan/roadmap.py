@@ -327,12 +327,18 @@ class Roadmap:
     def distance(self, a: npt.ArrayLike, b: npt.ArrayLike) -> float:
         return self._core.distance(as_config(a, "a", self.dof), as_config(b, "b", self.dof))
 
+    def _own(self, path: Path) -> Path:
+        """The path with this roadmap's DOF names and interpolator (Path.at, Path.sample)."""
+        path.dof_names = list(self.robot.dof_names)
+        path.sampler = self._core
+        return path
+
     # -- queries
     def query(self, start: npt.ArrayLike, goal: npt.ArrayLike) -> Path:
         """Shortest path in the roadmap (A*). A path that cannot be found is a Path with
         ``success=False`` and a reason; a bad or colliding start/goal raises QueryError."""
         d = self._core.query(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof))
-        return Path.from_core(d) if d["success"] else Path.failed(self.dof, d["reason"])
+        return self._own(Path.from_core(d) if d["success"] else Path.failed(self.dof, d["reason"]))
 
     def diverse_paths(
         self,
@@ -369,7 +375,7 @@ class Roadmap:
             raise field_error(ConfigError, "diversity", diversity, f"unknown diversity (valid: {', '.join(DIVERSITY)})")
         ranking = check_name("ranking", ranking, "ranking", ConfigError)
         d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), kk, ranking, tol, ms, diversity, _budget(budget), _count("min_classes", min_classes))
-        return [Path.from_core(p) for p in d["paths"]]
+        return [self._own(Path.from_core(p)) for p in d["paths"]]
 
     def homotopy_points(self) -> Optional[np.ndarray]:
         """The points (m, 2) in the plane of a planar robot's (x, y) around which
