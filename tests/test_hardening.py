@@ -247,7 +247,7 @@ def test_expansions_count_the_nodes_repairs_settle(small, house):
         obstacles = mp.MovingObstacles.random(rm, 10, seed=seed, avoid=house.start)
         for name in _core.PLANNERS:
             r = planner.plan(obstacles, name)
-            if r.strategy in ("deflected", "fallback"):
+            if r.strategy in ("deflected", "waited", "fallback"):
                 repaired += 1
                 assert r.metrics["expansions"] > 0, (name, r.strategy)
     assert repaired >= 4

@@ -205,6 +205,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         ("result", f"{result.strategy}" + (f": {result.reason}" if result.reason else "")),
         ("speed", _speed_row(m)),
     ]
+    if result.failure is not None:
+        rows.insert(-1, ("failure", f"{result.failure['cause']}: {result.failure['detail']}"))
     if result.success and result.execution is None:
         rows += [
             ("length", f"{m['length']:.3f} (original {m['original_length']:.3f})" if m["original_length"] == m["original_length"] else f"{m['length']:.3f}"),

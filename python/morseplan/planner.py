@@ -13,6 +13,7 @@ from . import _core
 from ._types import Metrics, Tried
 from ._validate import as_bool, as_float, as_int, as_opt_float, check_name
 from .errors import ConfigError, ObstacleError, field_error
+from .failure import diagnose
 from .obstacles import MovingObstacles
 from .path import Path
 from .result import Result, obstacle_points_2d, winding
@@ -129,6 +130,12 @@ class RecoveryPlanner:
         )
         path = rm._own(Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]), departures=np.asarray(d["departures"])))
         original = self.diverse[d["original"]] if d["original"] is not None else None
+        strategy = d["strategy"]
+        if strategy == "deflected" and original is not None and path.waits and np.array_equal(path.configs, original.configs):
+            # The core calls every repair "deflected"; one that keeps the original path's
+            # waypoints exactly (the same roadmap vertices) and only waits on it is "waited".
+            strategy = "waited"
+        failure = None if d["success"] else diagnose(rm, self.start, self.goal, d["reason"], self._q.static_failure)
         metrics: Metrics = {
             "query_time_s": d["query_time_s"],
             "prepare_time_s": d["prepare_time_s"],
@@ -162,7 +169,7 @@ class RecoveryPlanner:
                 metrics["winding_change"] = {name: int(round(winding(np.vstack([loop, loop[:1]]), p))) for name, p in pts}
         return Result(
             success=bool(d["success"]),
-            strategy=d["strategy"],
+            strategy=strategy,
             planner=planner,
             reason=d["reason"],
             path=path,
@@ -175,6 +182,7 @@ class RecoveryPlanner:
             robot=rm.robot,
             obstacles=obstacles,
             roadmap=rm,
+            failure=failure,
         )
 
     def _speed(self, speed: Optional[float], velocity_scale: float, timing: Optional[str]) -> "dict[str, Any]":

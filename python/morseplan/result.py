@@ -106,11 +106,13 @@ class Result:
     """The outcome of planning one query among moving obstacles.
 
     ``strategy`` is "direct" (a diverse path was valid), "deflected" (one was repaired
-    locally), "fallback" (the space-time search found the path) or "failed". ``path`` carries
-    the time of each waypoint (``path.times``) and is a trajectory (``path.at(t)``, ``path.to_joint_trajectory()``);
+    locally), "waited" (one was kept exactly, the robot waiting on it), "fallback" (the
+    space-time search found the path) or "failed". ``path`` carries the time of each waypoint
+    (``path.times``) and is a trajectory (``path.at(t)``, ``path.to_joint_trajectory()``);
     ``original`` is the diverse path the solution comes from; ``diverse`` every ranked diverse
     path; ``tried`` what happened to each path examined; ``metrics`` the figures of
-    docs/result-format.md."""
+    docs/result-format.md. A failed plan has a ``reason`` (free text) and a ``failure``: a
+    dict {"cause", "detail", "body", "time"} naming what blocks it (morseplan.failure)."""
 
     success: bool
     strategy: str
@@ -128,6 +130,9 @@ class Result:
     roadmap: Any = field(repr=False, default=None)
     #: A closed-loop execution's outcome (morseplan.Execution; docs/result-format.md), else None.
     execution: Optional[Dict[str, Any]] = None
+    #: Why a plan failed: {"cause", "detail", "body", "time"} (morseplan.failure.CAUSES); None
+    #: on success and for executions (their ``execution["reason"]`` says).
+    failure: Optional[Dict[str, Any]] = None
 
     @property
     def dof_names(self) -> List[str]:
@@ -166,6 +171,7 @@ class Result:
             "robot": getattr(self.robot, "name", None),
             "dof": int(self.path.configs.shape[1]) if self.path.configs.ndim == 2 and self.path.configs.size else (self.robot.dof if self.robot else None),
             "dof_names": self.dof_names,
+            "failure": self.failure,
             "path": {
                 "configs": np.asarray(self.path.configs).tolist(),
                 "times": [] if self.path.times is None else np.asarray(self.path.times).tolist(),

@@ -1,0 +1,99 @@
+"""Why a plan failed, as a cause a user can act on (``Result.failure``; docs/result-format.md).
+
+Everything here is decided from what Python sees: the core's failure message (its wording is
+fixed in the core: the start hit by a body, the static query's failures, the searches'
+budgets), the static query's own verdict (``QueryCore.static_failure``), the roadmap's
+components and the plan's counts. Not decided here, for want of a core call that checks a
+configuration against the moving bodies at a time t: whether the *goal* is occupied by a body
+(``goal_blocked`` is a reserved cause, never produced yet), and whether the start is hit at
+any time other than the start time (the core checks that one itself)."""
+
+from __future__ import annotations
+
+import re
+from typing import Any, Dict, Optional
+
+import numpy as np
+
+#: The causes, in the order they are tested.
+CAUSES = (
+    "start_blocked",  # a moving body hits the robot where it stands at the start time
+    "goal_blocked",  # reserved: needs a core check of a configuration at a time (see above)
+    "start_not_connected",  # no valid edge joins the start to the roadmap
+    "goal_not_connected",  # no valid edge joins the goal to the roadmap
+    "disconnected",  # start and goal join different components of the roadmap
+    "budget",  # a search ran out of its expansion or collision-check budget
+    "no_path",  # no path among the bodies was found (within the horizon, and, for the waiting search, possibly its budget)
+    "unknown",  # a failure message this module does not know
+)
+
+_START_HIT = re.compile(r"the start is hit by moving obstacle '(?P<body>.*)' at t = (?P<t>[-+0-9.eE]+|inf|NaN)")
+_STATIC = {
+    "the start could not be joined to the roadmap by a valid edge": "start_not_connected",
+    "the goal could not be joined to the roadmap by a valid edge": "goal_not_connected",
+    "start and goal are in different connected components of the roadmap": "disconnected",
+}
+
+#: The neighbours of an endpoint whose components ``disconnected`` reports (the core joins an
+#: endpoint to the vertices within the radius and its 16 nearest, by valid edges).
+NEAREST = 16
+
+
+def failure(cause: str, detail: str, body: Optional[str] = None, time: Optional[float] = None) -> Dict[str, Any]:
+    return {"cause": cause, "detail": detail, "body": body, "time": time}
+
+
+def diagnose(roadmap: Any, start: np.ndarray, goal: np.ndarray, reason: str, static_failure: str) -> Dict[str, Any]:
+    """The ``failure`` dict of a failed plan on `roadmap` from `start` to `goal`, given the
+    core's `reason` and the static query's verdict `static_failure` ("" when start and goal
+    are joined in the roadmap)."""
+    n = int(roadmap._core.num_vertices)
+    more = f"raise `samples` (now {n} vertices) or the connection radius so that the roadmap reaches further"
+    m = _START_HIT.search(reason)
+    if m:
+        t = float(m.group("t"))
+        return failure("start_blocked", f"moving body '{m.group('body')}' overlaps the robot at its start at t = {t:g} s: no planner can move it; start elsewhere or later, or move that body", m.group("body"), t)
+    static = _STATIC.get(static_failure)
+    if static == "start_not_connected":
+        return failure(static, f"{static_failure}: the start is in a narrow or cluttered place of the static scene; {more}")
+    if static == "goal_not_connected":
+        return failure(static, f"{static_failure}: the goal is in a narrow or cluttered place of the static scene; {more}")
+    if static == "disconnected":
+        return failure(static, f"{static_failure} ({_components(roadmap, start, goal)}); {more}")
+    if "budget exhausted" in reason:
+        return failure("budget", f"{reason}: raise `max_expansions` (the search's budget)")
+    if "no space-time path" in reason or "no diverse path" in reason:
+        hint = "raise `horizon` or `max_expansions`, allow waiting (wait=True), or plan with fewer or slower bodies"
+        if "fallback disabled" in reason:
+            hint = "enable the space-time search (fallback=True), " + hint
+        return failure("no_path", f"{reason}: {hint}")
+    return failure("unknown", reason)
+
+
+def _components(roadmap: Any, start: np.ndarray, goal: np.ndarray) -> str:
+    """The roadmap's components near the start and the goal, and how many there are."""
+    comp = np.asarray(roadmap.components())
+    verts = np.asarray(roadmap.vertices())
+    if len(comp) == 0:
+        return "the roadmap is empty"
+    sizes = np.bincount(comp)
+    near_s, near_g = (_nearest_components(roadmap, verts, comp, q) for q in (start, goal))
+
+    def say(ids: np.ndarray) -> str:
+        return ", ".join(f"{int(c)} ({int(sizes[c])} vertices)" for c in ids)
+
+    return f"the roadmap has {len(sizes)} components, the largest of {int(sizes.max())} of {len(comp)} vertices; the start's {NEAREST} nearest vertices are in component {say(near_s)}, the goal's in {say(near_g)}"
+
+
+def _nearest_components(roadmap: Any, verts: np.ndarray, comp: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Components of the NEAREST vertices nearest to q in the roadmap's metric (weighted,
+    wrapping angles the short way round), nearest first, each once."""
+    space = roadmap.space
+    d = verts - np.asarray(q, dtype=np.float64)[None, :]
+    wrap = np.array([k == "angle-wrap" for k in space["kinds"]], dtype=bool)
+    if wrap.any():
+        d[:, wrap] = d[:, wrap] - 2 * np.pi * np.floor((d[:, wrap] + np.pi) / (2 * np.pi))
+    dist = np.sqrt(((d * np.asarray(space["weights"])[None, :]) ** 2).sum(axis=1))
+    order = np.argsort(dist)[:NEAREST]
+    _, first = np.unique(comp[order], return_index=True)
+    return np.asarray(comp[order][np.sort(first)])
