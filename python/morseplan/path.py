@@ -139,7 +139,7 @@ class Path:
         its last time (the goal, velocity 0): what a controller running at 1/dt Hz commands
         (``at`` at each time). ConfigError for a `dt` that is not a finite number > 0 or that
         would make more than MAX_SAMPLES (10**7) samples."""
-        if isinstance(dt, bool):
+        if isinstance(dt, (bool, str, bytes)):  # float("0.1") would take a string
             raise field_error(ConfigError, "dt", dt, "must be a finite number > 0")
         try:
             step = float(dt)
