@@ -33,7 +33,7 @@ def run(name: str, count: int, seeds: int, paper_envs: str) -> dict:
             rows[p]["query"].append(r.metrics["query_time_s"])
             rows[p]["repair"].append(r.metrics["repair_time_s"])
             rows[p]["success"] += r.success
-            rows[p]["deflected"] += r.strategy == "deflected"
+            rows[p]["deflected"] += r.strategy in ("deflected", "waited")  # repaired (waiting only: "waited")
             if r.success:
                 rows[p]["length"].append(r.metrics["length"])
     return {"name": name, "count": count, "build_s": rm.build_time_s, "prepare_ms": 1000 * planner.prepare_time_s, "rows": rows}

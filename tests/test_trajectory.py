@@ -224,6 +224,7 @@ def test_result_json_carries_the_trajectory_and_dof_names(waiting, tmp_path):
     f = tmp_path / "r.json"
     waiting.to_json(f)
     doc = json.loads(f.read_text())
+    assert json.loads(json.dumps(waiting.to_dict())) == doc  # to_dict is plain JSON already
     assert doc["dof_names"] == ["x", "y", "theta"] and doc["failure"] is None
     jt = waiting.path.to_joint_trajectory()
     t = doc["trajectory"]

@@ -172,7 +172,10 @@ class Path:
         velocity of the segment leaving it. Waypoints at a repeated time are merged, the later
         kept (time_from_start increases strictly, as ROS requires). A controller that
         interpolates linearly between points follows the plan exactly; a cubic one only where
-        consecutive points share a velocity: sample with a small ``dt`` for it."""
+        consecutive points share a velocity: sample with a small ``dt`` for it. No
+        acceleration limit is kept: the velocity jumps at waypoints (smoothing the corners
+        needs the smoothed motion re-validated among the moving bodies, a core change; see
+        docs/result-format.md)."""
         if dt is not None:
             times, pos, vel = self.sample(dt)
         else:

@@ -142,12 +142,12 @@ class Result:
         return list(self.path.dof_names)
 
     def _trajectory(self) -> Optional[Dict[str, Any]]:
-        """The path's waypoints as a joint trajectory (Path.to_joint_trajectory), None when the
-        path is not a timed motion."""
+        """The path's waypoints as a joint trajectory (Path.to_joint_trajectory) in plain lists,
+        None when the path is not a timed motion."""
         p = self.path
         if not p.success or len(p.configs) == 0 or p.times is None or len(p.times) != len(p.configs) or p.sampler is None:
             return None
-        return p.to_joint_trajectory()
+        return {k: np.asarray(v).tolist() if isinstance(v, np.ndarray) else v for k, v in p.to_joint_trajectory().items()}
 
     def __repr__(self) -> str:
         m = self.metrics
