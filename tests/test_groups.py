@@ -193,10 +193,10 @@ def test_robot_copies_keep_the_selection(files):
         assert c.group == "right_arm" and c.locked == r.locked and c.dof_names == r.dof_names
 
 
-def test_self_collision_pairs_follow_the_cores_rigid_group_rule(files, full):
-    """What the core does with joints turned fixed (documented in from_urdf): links joined by
-    fixed joints form one rigid group, never checked against each other nor against a link
-    whose parent link is in the group; every other pair is still checked."""
+def test_locked_joints_are_not_welds_for_self_collision(files, full):
+    """Links that no longer move relative to each other are not checked against each other;
+    every other pair is checked as with the joints free: a held joint is not a weld, so the
+    planned arm's first link is still checked against the locked arm beside it."""
     r = load(files, group="left_arm")  # torso and the whole right arm: one rigid group
     before, after = pair_names(full), pair_names(r)
     assert after < before
@@ -204,13 +204,11 @@ def test_self_collision_pairs_follow_the_cores_rigid_group_rule(files, full):
     # Inside the rigid group: no pair left (torso/r_link2 was checked before locking).
     assert ("r_link2", "torso") in before
     assert not any(a in rigid and b in rigid for a, b in after)
-    # The planned arm's first link hangs from the rigid group: not checked against any of it
-    # (it was checked against the right arm's outer links before).
-    assert ("l_link1", "r_link3") in before and ("l_link1", "r_link3") not in after
-    # The planned arm's other links still are checked against the locked arm.
-    for locked_link in ("r_link2", "r_link3", "r_tool", "r_finger_a"):
-        for planned_link in ("l_link2", "l_link3", "l_tool"):
-            assert tuple(sorted((locked_link, planned_link))) in after
+    # Every pair between a planned link and a locked one that was checked before still is.
+    planned = {"l_link1", "l_link2", "l_link3", "l_tool", "l_finger_a", "l_finger_b"}
+    lost = {p for p in before - after if (p[0] in planned) != (p[1] in planned)}
+    assert not lost, lost
+    assert ("l_link1", "r_link3") in after
     # A locked joint's own two links were never a checked pair (parent and child).
     assert ("r_link1", "torso") not in before
 

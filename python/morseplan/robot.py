@@ -56,6 +56,10 @@ class Joint:
     post: np.ndarray = field(default_factory=lambda: np.eye(4))
     mimic: Optional[Tuple[str, float, float]] = None
     velocity: Optional[float] = None
+    #: A movable joint held at one value (``Robot.from_urdf(group=, locked=)``), made fixed:
+    #: self-collision still checks the links beyond it against the links before it, as with
+    #: the joint free (a weld, an ordinary fixed joint, makes its links adjacent).
+    locked: bool = False
 
     @property
     def is_dof(self) -> bool:
@@ -64,8 +68,12 @@ class Joint:
 
 
 class Robot:
-    def __init__(self, name: str, base: str, links: Sequence[Link], joints: Sequence[Joint] = (), *, base_pose: object = None, ignore_pairs: Sequence[Tuple[int, int]] = ()) -> None:
+    def __init__(self, name: str, base: str, links: Sequence[Link], joints: Sequence[Joint] = (), *, base_pose: object = None, ignore_pairs: Sequence[Tuple[int, int]] = (), mesh_tolerance: Optional[float] = None) -> None:
+        """``mesh_tolerance``: None tests non-convex meshes exactly (slow); a length makes each
+        such mesh convex pieces reaching at most about that far past it (its hull, else a
+        convex decomposition): conservative, and fast (see ``collision_model``)."""
         self.name = name
+        self.mesh_tolerance = None if mesh_tolerance is None else as_float("mesh_tolerance", mesh_tolerance, cls=RobotError)
         # The core's parser decides (aliases included); the robot keeps the canonical name.
         self.base = check_name("base", base, "base", RobotError)
         self.base_pose = as_pose(base_pose, "base_pose", RobotError)
@@ -139,17 +147,30 @@ class Robot:
                     pose = as_pose(p.pose, f"link '{link.name}'.pose", RobotError)
                     if isinstance(p.shape, Mesh):
                         v, f = mesh_arrays(p.shape, f"link '{link.name}'.mesh", RobotError)
-                        b.add_mesh(idx, v, f, pose)
+                        b.add_mesh(idx, v, f, pose, self.mesh_tolerance)
                     else:
                         kind, dims = primitive_args(p.shape)
                         b.add_primitive(idx, kind, dims, pose)
             for j in self.joints:
                 mimic = None if j.mimic is None or j.type == "fixed" else (str(j.mimic[0]), float(j.mimic[1]), float(j.mimic[2]))
-                b.add_joint(j.name, int(j.parent), int(j.child), j.type, as_pose(j.origin, f"joint '{j.name}'.origin", RobotError), [float(x) for x in j.axis], as_pose(j.post, f"joint '{j.name}'.post", RobotError), float(j.lower), float(j.upper), mimic)
+                b.add_joint(j.name, int(j.parent), int(j.child), j.type, as_pose(j.origin, f"joint '{j.name}'.origin", RobotError), [float(x) for x in j.axis], as_pose(j.post, f"joint '{j.name}'.post", RobotError), float(j.lower), float(j.upper), mimic, bool(j.locked))
             for a, c in self.ignore_pairs:
                 b.ignore_pair(int(a), int(c))
             self._core = b.build()
         return self._core
+
+    @property
+    def collision_model(self) -> List[Dict[str, object]]:
+        """Per link, how it is checked: ``pieces`` (kinds of its solid pieces), ``model_excess``
+        (how far at most the pieces reach past the meshes given: 0 for exact geometry, up to
+        about ``mesh_tolerance`` for meshes made convex), and its fast model: ``cover_spheres``
+        spheres containing the pieces, reaching at most ``cover_excess`` past them (fitted to
+        ``cover_tolerance``). The spheres are tested first and the pieces decide wherever the
+        spheres are not clear, so a configuration is valid exactly when the pieces say so."""
+        out = []
+        for link, (kinds, n, excess, tol, model_excess) in zip(self.links, self.core().collision_model()):
+            out.append({"link": link.name, "pieces": list(kinds), "model_excess": float(model_excess), "cover_spheres": int(n), "cover_excess": float(excess), "cover_tolerance": float(tol)})
+        return out
 
     def fingerprint(self) -> int:
         """64-bit fingerprint of the robot's geometry, joints, limits and self-collision pairs
@@ -277,6 +298,7 @@ class Robot:
         group: Optional[str] = None,
         locked: Optional[Mapping[str, float]] = None,
         group_state: Optional[str] = None,
+        mesh_tolerance: Optional[float] = 0.01,
     ) -> Robot:
         """Load a URDF (with yourdfpy) as a fixed-base tree. Collision geometry is used (visual
         geometry when a link has none); meshes are loaded with trimesh; a link whose collision
@@ -284,7 +306,11 @@ class Robot:
         axis; ``mimic`` joints follow the joint they name, add no DOF, and keep within their own
         limits (they narrow the followed joint's range). ``srdf``: a MoveIt SRDF
         whose ``disable_collisions`` pairs are excluded from self-collision checks (added to
-        ``ignore_pairs``).
+        ``ignore_pairs``). ``mesh_tolerance`` (metres, default 1 cm): each non-convex collision
+        mesh is tested as convex pieces that contain its surface and reach at most about that
+        far past it (its convex hull when that is close enough, else a convex decomposition;
+        ``collision_model`` reports the reach per link); None tests the meshes exactly, which
+        is much slower.
 
         Planning groups (``morseplan.srdf``): ``group="arm"`` plans for the joints of that SRDF
         ``<group>`` only (given by joints, links, chains and subgroups, as MoveIt reads them;
@@ -307,13 +333,10 @@ class Robot:
         A held joint becomes a fixed joint whose origin absorbs its motion (origin @
         Rot(axis, v), or origin @ Trans(axis * v) for a prismatic joint), so link poses are
         the full robot's at those values; ``robot.group`` and ``robot.locked`` (every held
-        joint, mimics included: name -> value) record the choice. Self-collision then follows
-        the core's rule for fixed joints: links joined by fixed joints form one rigid group,
-        never checked against each other, nor against a link whose parent link is in the group.
-        So a locked arm is no longer checked against the link it hangs from *or against the
-        first link of any other chain hanging from that rigid group* (e.g. the planned arm's
-        shoulder vs the locked arm); pairs between the locked links and every other planned
-        link are still checked."""
+        joint, mimics included: name -> value) record the choice. Self-collision: links that
+        no longer move relative to each other are not checked against each other; every
+        other pair is checked as with the joints free (a held joint is not a weld: the planned
+        arm's shoulder is still checked against a locked arm hanging from the same torso)."""
         path = as_path("urdf", path, RobotError)
         srdf = None if srdf is None else as_path("srdf", srdf, RobotError)
         if not os.path.isfile(path):
@@ -386,7 +409,7 @@ class Robot:
                 raise field_error(RobotError, "srdf" if srdf is not None and (a, b) not in ignore_pairs else "ignore_pairs", (a, b), f"names a link that the URDF does not have: {unknown!r}")
             ignore.append((index[a], index[b]))
         joints, held = _srdf.select(joints, order, srdf, group=group, locked=locked, group_state=group_state)
-        robot = cls(model.name or os.path.basename(path), "fixed", links, joints, base_pose=base_pose, ignore_pairs=ignore)
+        robot = cls(model.name or os.path.basename(path), "fixed", links, joints, base_pose=base_pose, ignore_pairs=ignore, mesh_tolerance=mesh_tolerance)
         robot.group, robot.locked = group, held
         return robot
 

@@ -279,7 +279,7 @@ def lock_joint(j: Joint, value: float) -> Joint:
     else:
         k = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
         motion[:3, :3] = np.eye(3) + math.sin(value) * k + (1.0 - math.cos(value)) * (k @ k)
-    return replace(j, type="fixed", origin=np.asarray(j.origin, dtype=np.float64) @ motion, mimic=None)
+    return replace(j, type="fixed", origin=np.asarray(j.origin, dtype=np.float64) @ motion, mimic=None, locked=True)
 
 
 def _locked_values(locked: Optional[Mapping[str, object]], by_name: Mapping[str, Joint]) -> Dict[str, float]:

@@ -62,6 +62,7 @@ fn arm_model() -> RobotModel {
             lower: j.get("lower").and_then(Value::as_f64).unwrap_or(0.0),
             upper: j.get("upper").and_then(Value::as_f64).unwrap_or(0.0),
             mimic: None,
+            locked: false,
         })
         .collect();
     let ignore: Vec<(usize, usize)> = m["srdf_pairs"].as_array().unwrap().iter().map(|p| (index(&p[0]), index(&p[1]))).collect();

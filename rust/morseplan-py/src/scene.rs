@@ -4,7 +4,7 @@
 use crate::convert::{iso_from, iso_to_matrix, mesh_arrays, vec3};
 use crate::errors::{field_error, guard, IntoPyResult};
 use morseplan_core::collision::World;
-use morseplan_core::geometry::{Iso, Piece};
+use morseplan_core::geometry::{Iso, MeshModel, Piece};
 use morseplan_core::robot::{BaseKind, Joint, JointKind, Link, Mimic, RobotModel};
 use morseplan_core::ErrorKind;
 use nalgebra::{Point3, Unit};
@@ -193,6 +193,7 @@ struct PendingJoint {
     upper: f64,
     /// (name of the joint followed, multiplier, offset).
     mimic: Option<(String, f64, f64)>,
+    locked: bool,
 }
 
 /// Collects links, geometry and joints; `build()` checks the tree and freezes a `RobotCore`.
@@ -201,7 +202,8 @@ pub struct RobotBuilder {
     name: String,
     base: BaseKind,
     base_pose: Iso,
-    links: Vec<(String, Vec<Piece>)>,
+    /// Per link: its name, pieces and how far the pieces reach past the meshes given.
+    links: Vec<(String, Vec<Piece>, f64)>,
     joints: Vec<PendingJoint>,
     ignore: Vec<(usize, usize)>,
     built: bool,
@@ -218,7 +220,7 @@ impl RobotBuilder {
 
     fn add_link(&mut self, py: Python<'_>, name: String) -> PyResult<usize> {
         self.unbuilt(py)?;
-        self.links.push((name, Vec::new()));
+        self.links.push((name, Vec::new(), 0.0));
         Ok(self.links.len() - 1)
     }
 
@@ -231,25 +233,32 @@ impl RobotBuilder {
         Ok(())
     }
 
-    fn add_mesh(&mut self, py: Python<'_>, link: usize, vertices: PyReadonlyArray2<f64>, faces: PyReadonlyArray2<i64>, pose: PyReadonlyArray2<f64>) -> PyResult<()> {
+    /// Add a triangle mesh to a link. `tolerance`: make a non-convex mesh convex pieces that
+    /// reach at most about that far past it (its hull, else a convex decomposition); None
+    /// keeps it exact (see `MeshModel`).
+    #[pyo3(signature = (link, vertices, faces, pose, tolerance=None))]
+    fn add_mesh(&mut self, py: Python<'_>, link: usize, vertices: PyReadonlyArray2<f64>, faces: PyReadonlyArray2<i64>, pose: PyReadonlyArray2<f64>, tolerance: Option<f64>) -> PyResult<()> {
         self.unbuilt(py)?;
         let field = self.link_field(py, link)?;
         let pose = iso_from(py, ErrorKind::Robot, &format!("{field}.pose"), &pose)?;
         let (v, f) = mesh_arrays(py, ErrorKind::Robot, &field, &vertices, &faces)?;
-        let pieces = guard(py, || {
-            Piece::from_mesh(&field, &v, &f, pose).map_err(|mut e| {
+        let model = tolerance.map_or(MeshModel::Exact, |tolerance| MeshModel::Convex { tolerance });
+        let (pieces, excess) = guard(py, || {
+            py.detach(|| Piece::from_mesh_with(&field, &v, &f, pose, model)).map_err(|mut e| {
                 e.kind = ErrorKind::Robot;
                 e
             }).py(py)
         })?;
         self.links[link].1.extend(pieces);
+        self.links[link].2 = self.links[link].2.max(excess);
         Ok(())
     }
 
     /// Add a joint. A fixed joint has no axis (whatever is given is ignored, as URDF allows
-    /// `<axis xyz="0 0 0"/>` there); `mimic` = (name of the joint followed, multiplier, offset).
+    /// `<axis xyz="0 0 0"/>` there); `mimic` = (name of the joint followed, multiplier, offset);
+    /// `locked`: a fixed joint that holds a movable one at a value (see `Joint::locked`).
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (name, parent, child, kind, origin, axis, post, lower, upper, mimic=None))]
+    #[pyo3(signature = (name, parent, child, kind, origin, axis, post, lower, upper, mimic=None, locked=false))]
     fn add_joint(
         &mut self,
         py: Python<'_>,
@@ -263,6 +272,7 @@ impl RobotBuilder {
         lower: f64,
         upper: f64,
         mimic: Option<(String, f64, f64)>,
+        locked: bool,
     ) -> PyResult<()> {
         self.unbuilt(py)?;
         let field = format!("joint '{name}'");
@@ -278,7 +288,7 @@ impl RobotBuilder {
             }
             Unit::new_normalize(a)
         };
-        self.joints.push(PendingJoint { name, parent, child, kind, origin, axis, post, lower, upper, mimic });
+        self.joints.push(PendingJoint { name, parent, child, kind, origin, axis, post, lower, upper, mimic, locked });
         Ok(())
     }
 
@@ -300,11 +310,16 @@ impl RobotBuilder {
                     None => return Err(field_error(py, ErrorKind::Robot, &format!("joint '{}'.mimic", j.name), followed, "no joint of that name to follow")),
                 },
             };
-            joints.push(Joint { name: j.name.clone(), parent: j.parent, child: j.child, kind: j.kind, origin: j.origin, axis: j.axis, post: j.post, lower: j.lower, upper: j.upper, mimic });
+            joints.push(Joint { name: j.name.clone(), parent: j.parent, child: j.child, kind: j.kind, origin: j.origin, axis: j.axis, post: j.post, lower: j.lower, upper: j.upper, mimic, locked: j.locked });
         }
         self.joints.clear();
         self.built = true;
-        let links = std::mem::take(&mut self.links).into_iter().map(|(n, p)| Link::new(n, p)).collect();
+        let links = py.detach(|| {
+            std::mem::take(&mut self.links)
+                .into_iter()
+                .map(|(n, p, excess)| Link { model_excess: excess, ..Link::new(n, p) })
+                .collect()
+        });
         let robot = RobotModel::new(self.name.clone(), self.base, self.base_pose, links, joints, &self.ignore).py(py)?;
         Ok(RobotCore { robot: Arc::new(robot) })
     }
@@ -320,7 +335,7 @@ impl RobotBuilder {
 
     fn link_field(&self, py: Python<'_>, link: usize) -> PyResult<String> {
         match self.links.get(link) {
-            Some((name, _)) => Ok(format!("link '{name}'")),
+            Some((name, _, _)) => Ok(format!("link '{name}'")),
             None => Err(field_error(py, ErrorKind::Robot, "link", link, &format!("no such link (robot has {})", self.links.len()))),
         }
     }
@@ -358,6 +373,22 @@ impl RobotCore {
     #[getter]
     fn sphere_links(&self) -> Vec<bool> {
         self.robot.links.iter().map(|l| l.spheres.is_some()).collect()
+    }
+    /// Per link, its collision model: (piece kinds, cover spheres, cover excess, cover
+    /// tolerance, how far the pieces reach past the meshes given). The cover is 0 spheres for
+    /// links tested as their pieces alone (primitives) or as their own spheres.
+    fn collision_model(&self) -> Vec<(Vec<&'static str>, usize, f64, f64, f64)> {
+        self.robot
+            .links
+            .iter()
+            .map(|l| {
+                let kinds = l.pieces.iter().map(|p| solid_kind(&p.solid)).collect();
+                match &l.cover {
+                    Some(c) => (kinds, c.spheres.len(), c.excess, c.tolerance, l.model_excess),
+                    None => (kinds, 0, 0.0, 0.0, l.model_excess),
+                }
+            })
+            .collect()
     }
     /// Spheres of the sphere links, all together.
     #[getter]

@@ -117,6 +117,10 @@ pub struct Joint {
     pub upper: f64,
     /// A URDF `mimic`: this joint follows another one and adds no DOF.
     pub mimic: Option<Mimic>,
+    /// A movable joint held at one value (an SRDF planning group's other joints): fixed for
+    /// kinematics, but not a weld for self-collision adjacency (its links are checked against
+    /// the links beyond it as they were with the joint free).
+    pub locked: bool,
 }
 
 /// value = multiplier * value(joint) + offset.
@@ -163,6 +167,9 @@ pub struct Link {
     /// model). The sphere path tests them first; only where they are not clear are the pieces
     /// themselves consulted, so answers stay those of the pieces (see `collision`).
     pub cover: Option<Cover>,
+    /// How far at most the pieces reach past the geometry they were made from (convex pieces
+    /// of a mesh: see `geometry::MeshModel`); 0 when they are that geometry.
+    pub model_excess: f64,
 }
 
 /// A link's fast model: a conservative sphere cover of its pieces.
@@ -176,15 +183,15 @@ pub struct Cover {
     pub tolerance: f64,
 }
 
-/// Spheres a link's automatic cover may have: beyond a few hundred, testing the pieces is as
-/// fast.
-pub const COVER_MAX_SPHERES: usize = 256;
+/// Spheres a link's automatic cover may have: a pair of covers costs the product of their
+/// counts where their bounding spheres meet, and the pieces decide the rest.
+pub const COVER_MAX_SPHERES: usize = 48;
 
-/// Tolerance of a link's automatic cover: 4% of the half-diagonal of its box. Answers do not
+/// Tolerance of a link's automatic cover: 10% of the half-diagonal of its box. Answers do not
 /// depend on it (the pieces decide wherever the spheres are not clear); a tighter cover is
 /// clear of more configurations and costs more spheres.
 pub fn default_cover_tolerance(aabb: &Aabb) -> f64 {
-    0.04 * aabb.half_extents().norm()
+    0.1 * aabb.half_extents().norm()
 }
 
 impl Link {
@@ -198,7 +205,7 @@ impl Link {
             Some(bb) if spheres.is_none() && needs_cover(&pieces) => Cover::fit(&pieces, default_cover_tolerance(&bb)),
             _ => None,
         };
-        Link { name: name.into(), pieces, aabb, reach, hull, spheres, cover }
+        Link { name: name.into(), pieces, aabb, reach, hull, spheres, cover, model_excess: 0.0 }
     }
 
     /// The spheres the sphere path tests for this link: its own (exact) or its cover.
@@ -544,22 +551,31 @@ impl RobotModel {
         }
     }
 
-    fn default_self_pairs(&self, parent_of: &[Option<usize>], ignore: &[(usize, usize)]) -> Vec<(usize, usize)> {
-        let n = self.links.len();
-        // Links joined by fixed joints move as one rigid group: collisions inside it never change.
-        let mut group: Vec<usize> = (0..n).collect();
+    /// Group of every link when the fixed joints that `counts` accepts join links into one.
+    fn fixed_groups(&self, counts: impl Fn(&Joint) -> bool) -> Vec<usize> {
+        let mut group: Vec<usize> = (0..self.links.len()).collect();
         for &j in &self.order {
             let joint = &self.joints[j];
-            if joint.kind == JointKind::Fixed {
+            if joint.kind == JointKind::Fixed && counts(joint) {
                 group[joint.child] = group[joint.parent];
             }
         }
+        group
+    }
+
+    fn default_self_pairs(&self, parent_of: &[Option<usize>], ignore: &[(usize, usize)]) -> Vec<(usize, usize)> {
+        let n = self.links.len();
+        // Links joined by fixed joints move as one rigid group: collisions inside it never change.
+        // Adjacency counts only the robot's own welds (fixed joints that are not locked ones):
+        // a link beside a locked arm is checked against it as against the arm free.
+        let rigid = self.fixed_groups(|_| true);
+        let weld = self.fixed_groups(|j| !j.locked);
         let adjacent = |a: usize, b: usize| {
             let pa = parent_of[a].map(|j| self.joints[j].parent);
             let pb = parent_of[b].map(|j| self.joints[j].parent);
-            pa == Some(b) || pb == Some(a) || group[a] == group[b]
-                || pa.map(|p| group[p] == group[b]).unwrap_or(false)
-                || pb.map(|p| group[p] == group[a]).unwrap_or(false)
+            pa == Some(b) || pb == Some(a) || rigid[a] == rigid[b]
+                || pa.map(|p| weld[p] == weld[b]).unwrap_or(false)
+                || pb.map(|p| weld[p] == weld[a]).unwrap_or(false)
         };
         let mut pairs = Vec::new();
         for a in 0..n {
@@ -806,6 +822,7 @@ pub(crate) mod tests {
                 lower: -2.0,
                 upper: 2.0,
                 mimic: None,
+                locked: false,
             })
             .collect();
         RobotModel::new("chain", BaseKind::Free6, Iso::identity(), links, joints, &[]).unwrap()
@@ -879,6 +896,7 @@ pub(crate) mod tests {
             lower,
             upper,
             mimic: None,
+            locked: false,
         };
         let mut joints = vec![
             j("shoulder", 0, 1, JointKind::Revolute, Iso::translation(0.0, 0.0, 0.1), V3::z(), -2.5, 2.5),
