@@ -55,14 +55,36 @@ def as_bool(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> bo
     raise field_error(cls, name, v, "must be True or False")
 
 
-def as_vector(name: str, q: npt.ArrayLike, n: Optional[int] = None, cls: Type[MorseplanError] = QueryError) -> List[float]:
-    """A flat list of floats (of length n when given)."""
+def _has_bool(q: object) -> bool:
+    """Does a (nested) list or tuple hold a bool? (numpy reads [True, 2] as integers.)"""
+    if isinstance(q, (bool, np.bool_)):
+        return True
+    return isinstance(q, (list, tuple)) and any(_has_bool(x) for x in q)
+
+
+def as_real_array(name: str, q: object, cls: Type[MorseplanError] = QueryError, what: str = "a sequence of numbers") -> np.ndarray:
+    """`q` as a float64 array, accepting real numbers only: integers and floats (numpy's kinds
+    'i', 'u', 'f'); strings, bytes, booleans, complex numbers, None and objects are refused
+    with `cls` naming the field (numpy would read "1.5" or True as numbers)."""
     if q is None or isinstance(q, (str, bytes)):
-        raise field_error(cls, name, q, "must be a sequence of numbers")
+        raise field_error(cls, name, q, f"must be {what}")
     try:
-        arr = np.asarray(q, dtype=np.float64).reshape(-1)
+        raw = np.asarray(q)
     except (TypeError, ValueError, OverflowError):
-        raise field_error(cls, name, q, "must be a sequence of numbers") from None
+        raise field_error(cls, name, q, f"must be {what}") from None
+    if raw.dtype.kind not in "iuf" or _has_bool(q):
+        kinds = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes", "O": "objects", "V": "records", "M": "dates", "m": "time spans"}
+        got = "booleans" if _has_bool(q) else kinds.get(raw.dtype.kind, raw.dtype.name)
+        raise field_error(cls, name, q, f"must be {what} (real numbers: integers or floats), not {got}")
+    try:
+        return raw.astype(np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise field_error(cls, name, q, f"must be {what}") from None
+
+
+def as_vector(name: str, q: npt.ArrayLike, n: Optional[int] = None, cls: Type[MorseplanError] = QueryError) -> List[float]:
+    """A flat list of floats (of length n when given); real numbers only (as_real_array)."""
+    arr = as_real_array(name, q, cls).reshape(-1)
     if n is not None and arr.shape[0] != n:
         raise field_error(cls, name, arr.tolist(), f"has {arr.shape[0]} values but {n} are needed")
     return [float(x) for x in arr]
@@ -79,6 +101,25 @@ def as_path(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> st
     if not v:
         raise field_error(cls, name, v, "must be a file path, not an empty string")
     return v
+
+
+def missing_file_reason(path: str) -> Optional[str]:
+    """Why `path` cannot be read as an input file (None when it is a file): "file not found",
+    "is a directory, not a file"."""
+    import os
+
+    if os.path.isfile(path):
+        return None
+    if os.path.isdir(path):
+        return "is a directory, not a file"
+    return "file not found"
+
+
+def check_input_file(name: str, path: str, cls: Type[MorseplanError]) -> None:
+    """A typed error naming the field and path unless `path` is an existing file."""
+    reason = missing_file_reason(path)
+    if reason is not None:
+        raise field_error(cls, name, path, reason)
 
 
 def check_name(kind: str, name: Any, field: str, cls: Type[MorseplanError]) -> str:

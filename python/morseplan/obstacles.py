@@ -9,7 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._validate import as_float, as_int, as_vector, check_name
+from ._validate import as_float, as_int, as_real_array, as_vector, check_name
 from .errors import ObstacleError, QueryError, field_error
 from .robot import Robot
 from .scene import Scene
@@ -48,14 +48,19 @@ class MovingObstacles:
             b.repeat = check_name("repeat", b.repeat, f"obstacle '{b.name}'.repeat", ObstacleError)
         if _core_obj is None:
             spec = []
+            seen = set()
             for b in self.bodies:
+                # Traces, replays and animations key each body's motion by its name: two bodies
+                # of one name would lose one body's motion there.
+                if not isinstance(b.name, str):
+                    raise field_error(ObstacleError, "obstacle name", b.name, "must be a string")
+                if b.name in seen:
+                    raise field_error(ObstacleError, f"obstacle '{b.name}'.name", b.name, "two moving bodies have this name (names must be unique: traces and animations tell bodies apart by name)")
+                seen.add(b.name)
                 if not isinstance(b.robot, Robot):
                     raise field_error(ObstacleError, f"obstacle '{b.name}'.robot", b.robot, "must be a morseplan Robot")
-                try:
-                    w = np.ascontiguousarray(np.atleast_2d(np.asarray(b.waypoints, dtype=np.float64)))
-                    t_arr = np.asarray(b.times, dtype=np.float64)
-                except (TypeError, ValueError, OverflowError):
-                    raise field_error(ObstacleError, f"obstacle '{b.name}'.waypoints/times", (b.waypoints, b.times), "must be numbers") from None
+                w = np.ascontiguousarray(np.atleast_2d(as_real_array(f"obstacle '{b.name}'.waypoints", b.waypoints, ObstacleError, "a list of configurations of numbers")))
+                t_arr = as_real_array(f"obstacle '{b.name}'.times", b.times, ObstacleError, "a list of times (numbers)")
                 if w.ndim != 2:
                     raise field_error(ObstacleError, f"obstacle '{b.name}'.waypoints", w.shape, "must be a list of configurations (a 2-D array: waypoints x DOF)")
                 if t_arr.ndim > 1:

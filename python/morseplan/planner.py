@@ -44,6 +44,9 @@ class RecoveryPlanner:
         """``diversity``, ``budget`` and ``min_classes`` choose the diverse paths as in
         Roadmap.diverse_paths ("homotopy": pairwise different homotopy classes first;
         "signature": the paper's rule)."""
+        if not isinstance(roadmap, Roadmap):
+            raise field_error(ConfigError, "roadmap", type(roadmap).__name__, "must be a morseplan Roadmap")
+        roadmap.require_topology("RecoveryPlanner's diverse paths (every planner: t2, t1 and replan start from them)")
         kk = as_int("k", k, lo=1)
         if diversity not in DIVERSITY:
             raise field_error(ConfigError, "diversity", diversity, f"unknown diversity (valid: {', '.join(DIVERSITY)})")

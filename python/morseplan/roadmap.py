@@ -14,7 +14,7 @@ import numpy.typing as npt
 from . import _core
 from ._output import check_output_path
 from ._types import BuildStats, SpaceInfo
-from ._validate import as_bool, as_float, as_int, as_opt_float, as_opt_int, as_path, check_name
+from ._validate import as_bool, as_float, as_int, as_opt_float, as_opt_int, as_path, as_real_array, check_name
 from .errors import ConfigError, OutputError, QueryError, RoadmapFileError, field_error
 from .path import Path
 from .robot import Robot
@@ -25,13 +25,9 @@ LIMITS = _core.LIMIT_DEFAULTS
 
 
 def as_config(q: npt.ArrayLike, field: str, dof: int) -> List[float]:
-    """A configuration as a list of floats, or a QueryError naming the field."""
-    if q is None or isinstance(q, (str, bytes)):
-        raise field_error(QueryError, field, q, "must be a sequence of numbers")
-    try:
-        arr = np.asarray(q, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError, OverflowError):
-        raise field_error(QueryError, field, q, "must be a sequence of numbers") from None
+    """A configuration as a list of floats (real numbers only: _validate.as_real_array), or a
+    QueryError naming the field."""
+    arr = as_real_array(field, q, QueryError).reshape(-1)
     if arr.shape[0] != dof:
         raise field_error(QueryError, field, arr.tolist(), f"has {arr.shape[0]} values but the robot has {dof} DOF")
     return [float(x) for x in arr]
@@ -173,8 +169,8 @@ class Roadmap:
         max_steps_per_edge: Optional[int] = None,
     ) -> Roadmap:
         """Sample ``samples`` free configurations (seeded), join those within ``radius`` (chosen
-        from the data when None: the median distance to the PRM* k-th neighbour) by validated
-        straight edges, and compute the Morse topology unless ``topology=False``.
+        from the data when None: the median distance to the k-th nearest neighbour, k =
+        ``neighbours``, 1 <= k <= samples - 1, PRM*'s k by default) by validated straight edges, and compute the Morse topology unless ``topology=False``.
         ``progress=True`` draws a progress bar on stderr while the core works.
 
         ``validation`` says when a motion is valid, for every motion the roadmap and its
@@ -189,6 +185,12 @@ class Roadmap:
         than ``max_steps_per_edge`` resolution steps (default 100,000). Ctrl-C stops the build
         within a fraction of a second (KeyboardInterrupt)."""
         n = as_int("samples", samples, lo=1)
+        if neighbours is not None:
+            # The radius is the median distance to the k-th nearest neighbour: among n samples
+            # there are n - 1 (a larger k gave radius 0 and a roadmap without edges).
+            k = as_int("neighbours", neighbours, lo=1)
+            if k > n - 1:
+                raise field_error(ConfigError, "neighbours", neighbours, f"must be at most samples - 1 = {n - 1}: the radius is the median distance to the k-th nearest of the other samples")
         params: Dict[str, Any] = dict(
             samples=n, seed=as_int("seed", seed), radius=as_opt_float("radius", radius), neighbours=as_opt_int("neighbours", neighbours),
             omega=as_opt_float("omega", omega), critical_radius=as_opt_float("critical_radius", critical_radius),
@@ -213,6 +215,12 @@ class Roadmap:
         kwargs: Dict[str, Any] = dict(scene=scene.core(), robot=robot.core(), samples=n, resolution=res, weights=w, **{k: params[k] for k in keys})
         core = _build_with_progress(kwargs) if as_bool("progress", progress) else _core.RoadmapCore.build(**kwargs)
         return cls(core, scene, robot, dict(core.params()))
+
+    def require_topology(self, what: str) -> None:
+        """ConfigError, before any work, when the roadmap was built with ``topology=False``:
+        `what` (diverse paths, and so every RecoveryPlanner) needs the Morse topology."""
+        if not self.params.get("topology", True):
+            raise field_error(ConfigError, "topology", False, f"the roadmap has no topology (built with topology=False): {what} need it; build the roadmap with topology=True (Roadmap.query plans without it)")
 
     # -- saved roadmaps (format: docs/formats.md)
     def save(self, path: Union[str, os.PathLike[str]]) -> None:
@@ -313,10 +321,7 @@ class Roadmap:
     def valid(self, configs: npt.ArrayLike) -> np.ndarray:
         """Validity of many configurations at once: (n, dof) in, n booleans out (one core call;
         far cheaper per configuration than ``is_valid`` in a loop)."""
-        try:
-            arr = np.ascontiguousarray(np.atleast_2d(np.asarray(configs, dtype=np.float64)))
-        except (TypeError, ValueError, OverflowError):
-            raise field_error(QueryError, "configs", configs, "must be an (n, dof) array of numbers") from None
+        arr = np.ascontiguousarray(np.atleast_2d(as_real_array("configs", configs, QueryError, "an (n, dof) array of numbers")))
         if arr.ndim != 2 or arr.shape[1] != self.dof:
             raise field_error(QueryError, "configs", arr.shape, f"must be an (n, {self.dof}) array")
         return np.asarray(self._core.valid_configs(arr))
@@ -362,6 +367,7 @@ class Roadmap:
         cost order. ``max_searches`` caps the shortest-path searches (default 25 per path asked
         for). An empty list when start and goal cannot be joined. Ctrl-C stops it
         (KeyboardInterrupt)."""
+        self.require_topology("diverse paths")
         kk = as_int("k", k, lo=1)
         ms = as_opt_int("max_searches", max_searches)
         tol = as_float("tolerance", tolerance, positive=False)
