@@ -419,7 +419,7 @@ def test_cli_never_writes_over_an_input(tmp_path, capsys):
     robot = tmp_path / "r.robot"
     robot.write_text("1\ncube.g Planar Rotational\n")
     query = tmp_path / "q.query"
-    query.write_text("-8 -8 0\n8 8 0\n")
+    query.write_text("0 -8 -8 0\n0 8 8 0\n")
     before = query.read_text()
     code, err = _cli(["run", str(env), "--robot", str(robot), "--query", str(query), "--json", str(query)], capsys)
     assert code == 2 and "input" in err, err

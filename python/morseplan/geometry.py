@@ -27,7 +27,10 @@ def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
 
 
 def pose(xyz: npt.ArrayLike = (0.0, 0.0, 0.0), rpy: npt.ArrayLike = (0.0, 0.0, 0.0)) -> np.ndarray:
-    """A 4x4 pose from a translation and roll, pitch, yaw angles (radians)."""
+    """A 4x4 homogeneous pose (``mp.pose``) from a translation ``xyz`` and roll, pitch, yaw
+    angles ``rpy`` in radians (R = Rz(yaw) Ry(pitch) Rx(roll), docs/conventions.md): where
+    obstacles, link geometry and a fixed base are placed, e.g.
+    ``scene.add_box("desk", [10, 10, 2], mp.pose([-40, 58, 0], [0, 0, 0.26]))``."""
     m = np.eye(4)
     r = np.asarray(rpy, dtype=np.float64).reshape(3)
     m[:3, :3] = rotation_rpy(float(r[0]), float(r[1]), float(r[2]))
@@ -44,6 +47,8 @@ def as_pose(p: object, what: str = "pose", cls: Type[MorseplanError] = SceneErro
         raise field_error(cls, what, p, "a pose must be a 4x4 matrix of numbers") from None
     if m.shape != (4, 4):
         raise field_error(cls, what, m.shape, "a pose must be a 4x4 homogeneous matrix")
+    if not np.all(np.isfinite(m)):
+        raise field_error(cls, what, m.tolist(), "a pose must hold finite numbers (NaN or infinity found)")
     if not np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
         raise field_error(cls, what, m[3].tolist(), "the last row of a homogeneous pose must be [0, 0, 0, 1]")
     return np.ascontiguousarray(m)

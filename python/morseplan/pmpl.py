@@ -19,6 +19,7 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from ._validate import missing_file_reason
 from .errors import MorseplanError, QueryError, RobotError, SceneError
 from .geometry import Mesh, rotation_rpy
 
@@ -30,8 +31,8 @@ def _fail(cls: "type[MorseplanError]", path: str, line: Optional[int], text: str
 
 def _lines(path: str, cls: type) -> List[Tuple[int, str]]:
     """(line number, text) of the non-empty lines with comments removed."""
-    if not os.path.isfile(path):
-        raise _fail(cls, path, None, path, "file not found")
+    if missing_file_reason(path) is not None:
+        raise _fail(cls, path, None, path, missing_file_reason(path) or "")
     try:
         with open(path, "r", encoding="utf-8", errors="replace") as fh:
             raw = fh.read().splitlines()
@@ -143,8 +144,8 @@ def read_mesh(path: str, cls: type = SceneError) -> Mesh:
         return read_byu(path, cls)
     if ext == ".obj":
         return read_obj(path, cls)
-    if not os.path.isfile(path):
-        raise _fail(cls, path, None, path, "file not found")
+    if missing_file_reason(path) is not None:
+        raise _fail(cls, path, None, path, missing_file_reason(path) or "")
     try:
         import trimesh
 
@@ -424,15 +425,15 @@ def denormalise(values: Sequence[float], angular: Sequence[bool]) -> np.ndarray:
 
 
 def read_query(path: str, dof: int) -> List[List[float]]:
-    """Configurations of a .query file (normalised, leading robot index dropped)."""
+    """Configurations of a .query file (normalised, leading robot index dropped). Every line is
+    the robot index and then exactly `dof` values (1 + dof numbers): a line with one number
+    missing is refused, not read with its robot index as a coordinate."""
     out = []
     for ln, text in _lines(path, QueryError):
         vals = _floats(path, ln, text.split(), QueryError)
-        if len(vals) == dof + 1:
-            vals = vals[1:]
-        if len(vals) != dof:
-            raise _fail(QueryError, path, ln, text, f"expected {dof} values (after the robot index)")
-        out.append(vals)
+        if len(vals) != dof + 1:
+            raise _fail(QueryError, path, ln, text, f"a query line is the robot index and {dof} values ({dof + 1} numbers), this one has {len(vals)}")
+        out.append(vals[1:])
     if len(out) < 2:
         raise _fail(QueryError, path, None, f"{len(out)} configurations", "a query needs a start and at least one goal")
     return out
@@ -440,12 +441,14 @@ def read_query(path: str, dof: int) -> List[List[float]]:
 
 def read_xml_query(path: str, dof: int) -> Tuple[List[float], List[float]]:
     """Start and goal from the CSpaceConstraint points of a PMPL XML run configuration."""
-    if not os.path.isfile(path):
-        raise _fail(QueryError, path, None, path, "file not found")
+    if missing_file_reason(path) is not None:
+        raise _fail(QueryError, path, None, path, missing_file_reason(path) or "")
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as e:
         raise _fail(QueryError, path, None, str(e), "malformed XML") from e
+    except OSError as e:
+        raise _fail(QueryError, path, None, str(e), "file could not be read") from None
 
     def point(tag: str) -> List[float]:
         node = root.find(f".//{tag}/CSpaceConstraint")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+import posixpath
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
@@ -16,7 +17,7 @@ import numpy.typing as npt
 
 from . import _core, pmpl
 from . import srdf as _srdf
-from ._validate import as_float, as_int, as_path, as_vector, check_name
+from ._validate import as_float, as_int, as_path, as_vector, check_input_file, check_name
 from .errors import QueryError, RobotError, field_error
 from .geometry import Box, Cylinder, Mesh, Placed, Sphere, as_pose, mesh_arrays, primitive_args, to_trimesh
 
@@ -74,6 +75,11 @@ class Robot:
         self.ignore_pairs: List[Tuple[int, int]] = _index_pairs(ignore_pairs, len(self.links))
         for j in self.joints:
             j.type = check_name("joint", j.type, f"joint '{j.name}'.type", RobotError)
+            for role in ("parent", "child"):
+                # A link index: -1 or 2**64 reached the core as an OverflowError.
+                if not self.links:
+                    raise field_error(RobotError, f"joint '{j.name}'.{role}", getattr(j, role), "the robot has no links")
+                as_int(f"joint '{j.name}'.{role}", getattr(j, role), lo=0, hi=len(self.links) - 1, cls=RobotError)
             if j.velocity is not None and (isinstance(j.velocity, bool) or not isinstance(j.velocity, (int, float, np.integer, np.floating)) or not float(j.velocity) > 0):
                 raise field_error(RobotError, f"joint '{j.name}'.velocity", j.velocity, "must be a number > 0 (inf or None: no limit)")
         self._core: Optional[_core.RobotCore] = None
@@ -316,8 +322,7 @@ class Robot:
         link are still checked."""
         path = as_path("urdf", path, RobotError)
         srdf = None if srdf is None else as_path("srdf", srdf, RobotError)
-        if not os.path.isfile(path):
-            raise field_error(RobotError, "urdf", path, "file not found")
+        check_input_file("urdf", path, RobotError)
         _check_urdf_xml(path)
         try:
             import yourdfpy
@@ -370,6 +375,8 @@ class Robot:
                 raise field_error(RobotError, f"urdf joint '{j.name}'.axis", ax, "must be 3 numbers")
             axis = (ax[0], ax[1], ax[2])
             origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=np.float64)
+            if not np.all(np.isfinite(origin)):
+                raise field_error(RobotError, f"urdf joint '{j.name}'.origin", _origin_text(origin), "xyz and rpy must be finite numbers (NaN or infinity found)")
             mimic = None
             if j.mimic is not None and jtype != "fixed":
                 mult = 1.0 if j.mimic.multiplier is None else float(j.mimic.multiplier)
@@ -427,15 +434,29 @@ def _index_pairs(pairs: object, n_links: int) -> List[Tuple[int, int]]:
     return out
 
 
-#: The xacro XML namespace (an unexpanded .urdf.xacro file).
+#: The xacro XML namespace as xacro's documentation writes it; files use several spellings
+#: (``http://ros.org/wiki/xacro``, ``http://wiki.ros.org/xacro``, ...): see _is_xacro_ns.
 XACRO_NS = "http://www.ros.org/wiki/xacro"
+
+
+def _is_xacro_ns(uri: str) -> bool:
+    """Is an XML namespace URI xacro's (any spelling: ending in /xacro or naming wiki/xacro)?"""
+    u = uri.strip().rstrip("/#").lower()
+    return u.endswith("/xacro") or "wiki/xacro" in u
+
+
+def _ns_of(name: str) -> Optional[str]:
+    return name[1:].split("}", 1)[0] if name.startswith("{") else None
 
 
 def _check_urdf_xml(path: str) -> None:
     """Parse the URDF strictly first (yourdfpy's parser recovers from a truncated file and loads
-    what is left): RobotError for malformed XML and for leftover xacro elements."""
+    what is left): RobotError for malformed XML, for leftover xacro elements (any spelling of
+    the xacro namespace: yourdfpy drops what it does not know), for an empty ``<geometry/>``
+    and for an ``<origin>`` whose xyz or rpy is not finite numbers."""
     import xml.etree.ElementTree as ET
 
+    data = b""
     try:
         with open(path, "rb") as fh:
             data = fh.read()
@@ -450,11 +471,36 @@ def _check_urdf_xml(path: str) -> None:
         raise field_error(RobotError, "urdf", path, f"the root element is <{root.tag}>, not <robot>")
     for el in root.iter():
         tag = el.tag if isinstance(el.tag, str) else ""
-        if tag.startswith("{" + XACRO_NS + "}") or tag.startswith("xacro:") or any(k.startswith("{" + XACRO_NS + "}") for k in el.attrib):
+        ns = _ns_of(tag)
+        if (ns is not None and _is_xacro_ns(ns)) or tag.startswith("xacro:") or any(_is_xacro_ns(_ns_of(k) or "") for k in el.attrib):
             name = tag.split("}", 1)[-1]
-            raise field_error(RobotError, "urdf", path, f"has unexpanded xacro elements (<xacro:{name}>): run xacro on it first (xacro FILE.urdf.xacro > FILE.urdf)")
+            raise field_error(RobotError, "urdf", path, f"has unexpanded xacro elements (<xacro:{name}>, namespace {ns or 'xacro'}): run xacro on it first (xacro FILE.urdf.xacro > FILE.urdf)")
     if any("${" in v for el in root.iter() for v in el.attrib.values()):
         raise field_error(RobotError, "urdf", path, "has unexpanded xacro expressions (${...}): run xacro on it first (xacro FILE.urdf.xacro > FILE.urdf)")
+    for kind in ("link", "joint"):
+        for owner in root.iter(kind):
+            where = f"urdf {kind} '{owner.get('name', '?')}'"
+            for part in ([owner] if kind == "joint" else list(owner.iter("collision")) + list(owner.iter("visual"))):
+                sub = "" if kind == "joint" else f".{part.tag}"
+                for g in part.findall("geometry"):
+                    if len([c for c in g if isinstance(c.tag, str)]) == 0:
+                        raise field_error(RobotError, f"{where}{sub}.geometry", ET.tostring(g, encoding="unicode").strip(), "is empty: it needs one of <box>, <cylinder>, <sphere>, <mesh>")
+                for o in part.findall("origin"):
+                    for attr in ("xyz", "rpy"):
+                        text = o.get(attr)
+                        if text is None:
+                            continue
+                        try:
+                            vals = [float(x) for x in text.split()]
+                        except ValueError:
+                            raise field_error(RobotError, f"{where}{sub}.origin.{attr}", text, "must be numbers") from None
+                        if not all(math.isfinite(v) for v in vals):
+                            raise field_error(RobotError, f"{where}{sub}.origin.{attr}", text, "must be 3 finite numbers")
+
+
+def _origin_text(m: np.ndarray) -> str:
+    """An origin matrix as the translation and rotation rows it holds (for error messages)."""
+    return "xyz " + " ".join(f"{x:g}" for x in m[:3, 3]) + ", rotation " + str(np.round(m[:3, :3], 6).tolist())
 
 
 def _translation(c: np.ndarray) -> np.ndarray:
@@ -467,12 +513,13 @@ def read_srdf_disabled_pairs(path: str) -> List[Tuple[str, str]]:
     """The ``<disable_collisions link1=... link2=...>`` pairs of a MoveIt SRDF file."""
     import xml.etree.ElementTree as ET
 
-    if not os.path.isfile(path):
-        raise field_error(RobotError, "srdf", path, "file not found")
+    check_input_file("srdf", path, RobotError)
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as e:
         raise field_error(RobotError, "srdf", path, f"malformed XML: {e}") from e
+    except OSError as e:
+        raise field_error(RobotError, "srdf", path, f"could not be read: {e.strerror or e}") from None
     pairs = []
     for k, el in enumerate(root.iter("disable_collisions")):
         a, b = el.get("link1"), el.get("link2")
@@ -494,6 +541,12 @@ def _mesh_file(fname: str, base_dir: str, field: str) -> str:
     if not fname.startswith("package://"):
         return fname if os.path.isabs(fname) else os.path.join(base_dir, fname)
     pkg, _, rest = fname[len("package://"):].partition("/")
+    if pkg in ("", ".", "..") or "\\" in pkg:
+        raise field_error(RobotError, field, fname, "a package:// URI is package://PACKAGE/PATH, with a package name")
+    norm = posixpath.normpath(rest.replace("\\", "/")) if rest else ""
+    if not norm or norm == "." or norm == ".." or norm.startswith("../") or posixpath.isabs(norm):
+        raise field_error(RobotError, field, fname, f"the path {rest!r} leads outside package '{pkg}' (.. above its root, or absolute): a package:// file must lie inside its package (use file:// or a relative path for other files)")
+    rest = norm
     ancestors = [base_dir]
     while os.path.dirname(ancestors[-1]) != ancestors[-1]:
         ancestors.append(os.path.dirname(ancestors[-1]))
@@ -515,6 +568,8 @@ def _urdf_geometry(link: object, base_dir: str, path: str) -> List[Placed]:
         origin = np.eye(4) if c.origin is None else np.asarray(c.origin, dtype=np.float64)
         if g is None:
             continue
+        if not np.all(np.isfinite(origin)):
+            raise field_error(RobotError, f"urdf link '{getattr(link, 'name', '?')}'.origin", _origin_text(origin), "xyz and rpy must be finite numbers (NaN or infinity found)")
         if g.box is not None:
             out.append(Placed(Box(tuple(float(s) for s in g.box.size)), origin))
         elif g.cylinder is not None:

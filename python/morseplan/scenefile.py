@@ -15,6 +15,7 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
+from ._validate import check_input_file
 from .errors import SceneError, field_error
 from .geometry import Box, Capsule, Cylinder, Sphere, pose
 from .robot import Robot
@@ -27,6 +28,66 @@ FORMAT = "morseplan.scene/1"
 URDF_KEYS = frozenset({"kind", "name", "file", "srdf", "ignore_pairs", "group", "locked", "group_state"})
 
 
+#: The keys of every object of a scene file (docs/formats.md); any other is refused, listing
+#: these: a typo ("rpy" for "rpy_deg") would otherwise be ignored silently.
+SCENE_KEYS = frozenset({"format", "name", "description", "planar", "bounds", "robot", "query", "defaults", "obstacles", "moving_obstacles"})
+BOUNDS_KEYS = frozenset({"lower", "upper"})
+QUERY_KEYS = frozenset({"start", "goal"})
+DEFAULTS_KEYS = frozenset({"samples", "obstacle_range"})
+OBSTACLE_KEYS = frozenset({"name", "shape", "xyz", "rpy_deg"})
+SHAPE_KEYS = {"box": frozenset({"size"}), "sphere": frozenset({"radius"}), "cylinder": frozenset({"radius", "length"}), "capsule": frozenset({"radius", "length"}), "mesh": frozenset({"file"})}
+ROBOT_KEYS = {
+    "planar_box": frozenset({"kind", "name", "size"}),
+    "free_box": frozenset({"kind", "name", "size"}),
+    "free_chain": frozenset({"kind", "name", "links", "link_size", "limit"}),
+    "urdf": URDF_KEYS,
+    "pmpl": frozenset({"kind", "name", "file"}),
+}
+
+
+def check_keys(d: Dict[str, Any], allowed: "frozenset[str] | set[str]", where: str, what: str) -> None:
+    """SceneError naming the first key of `d` not in `allowed`, listing the valid ones."""
+    for key in d:
+        if key not in allowed:
+            raise field_error(SceneError, f"{where}.{key}" if where else str(key), d[key], f"unknown key for {what} (valid: {', '.join(sorted(allowed))})")
+
+
+class _Object(dict):
+    """A JSON object as parsed, remembering the keys it was given more than once."""
+
+    duplicates: List[str]
+
+
+def _pairs(pairs: List[Tuple[str, Any]]) -> "_Object":
+    d = _Object()
+    d.duplicates = []
+    for k, v in pairs:
+        if k in d:
+            d.duplicates.append(k)
+        d[k] = v
+    return d
+
+
+def _check_duplicates(v: Any, where: str, path: str) -> None:
+    """SceneError naming the first key given twice in one object (JSON keeps the last value
+    silently), with where it is (``obstacles[2].rpy_deg``)."""
+    if isinstance(v, _Object):
+        for k in v.duplicates:
+            raise field_error(SceneError, f"{where}.{k}" if where else k, v[k], f"duplicate key in {path}: the object gives {k!r} more than once (JSON would keep the last value silently); give each key once")
+        for k, x in v.items():
+            _check_duplicates(x, f"{where}.{k}" if where else k, path)
+    elif isinstance(v, list):
+        for i, x in enumerate(v):
+            _check_duplicates(x, f"{where}[{i}]", path)
+
+
+def parse_json(text: str, path: str) -> Any:
+    """A scene file's JSON, refusing duplicate keys (SceneError naming the key and where)."""
+    doc = json.loads(text, object_pairs_hook=_pairs)
+    _check_duplicates(doc, "", path)
+    return doc
+
+
 def _obj(v: Any, where: str) -> Dict[str, Any]:
     if not isinstance(v, dict):
         raise field_error(SceneError, where, v, f"must be a JSON object, not {_kind(v)}")
@@ -34,6 +95,8 @@ def _obj(v: Any, where: str) -> Dict[str, Any]:
 
 
 def _kind(v: Any) -> str:
+    if isinstance(v, dict):
+        return "an object"
     names = {dict: "an object", list: "a list", str: "a string", bool: "a boolean", int: "a number", float: "a number", type(None): "null"}
     return names.get(type(v), type(v).__name__)
 
@@ -96,8 +159,10 @@ def _obstacle_pose(o: Dict[str, Any], where: str) -> np.ndarray:
 def _add_obstacle(scene: Scene, o: Dict[str, Any], i: int, base_dir: str) -> None:
     where = f"obstacles[{i}]"
     name = _str(o.get("name", f"obstacle{i}"), f"{where}.name")
-    p = _obstacle_pose(o, where)
     shape = _str(_get(o, "shape", where), f"{where}.shape")
+    if shape in SHAPE_KEYS:
+        check_keys(o, OBSTACLE_KEYS | SHAPE_KEYS[shape], where, f"a {shape} obstacle")
+    p = _obstacle_pose(o, where)
     num = lambda key: _num(_get(o, key, where), f"{where}.{key}", positive=True)  # noqa: E731
     if shape == "box":
         size = _vec(_get(o, "size", where), 3, f"{where}.size")
@@ -121,7 +186,9 @@ def scene_from_dict(d: Any, base_dir: str = ".") -> Scene:
     d = _obj(d, "scene")
     if d.get("format") != FORMAT:
         raise field_error(SceneError, "format", d.get("format"), f"expected {FORMAT!r}")
+    check_keys(d, SCENE_KEYS, "", "a scene file")
     b = _obj(_get(d, "bounds", "scene"), "bounds")
+    check_keys(b, BOUNDS_KEYS, "bounds", "bounds")
     planar = _bool(d.get("planar", False), "planar")
     name = _str(d.get("name", "scene"), "name")
     scene = Scene(_vec(_get(b, "lower", "bounds"), 3, "bounds.lower"), _vec(_get(b, "upper", "bounds"), 3, "bounds.upper"), name=name, planar=planar)
@@ -133,6 +200,8 @@ def scene_from_dict(d: Any, base_dir: str = ".") -> Scene:
 def robot_from_dict(r: Any, base_dir: str = ".", where: str = "robot") -> Robot:
     r = _obj(r, where)
     kind = _str(_get(r, "kind", where), f"{where}.kind")
+    if kind in ROBOT_KEYS:
+        check_keys(r, ROBOT_KEYS[kind] | ({"bounds"} if where == "moving_obstacles" else set()), where, f"a {kind} robot")
     name = _str(r.get("name", kind), f"{where}.name")
     if kind == "planar_box":
         return Robot.planar_box(_vec(_get(r, "size", where), 3, f"{where}.size"), name=name)
@@ -149,10 +218,6 @@ def robot_from_dict(r: Any, base_dir: str = ".", where: str = "robot") -> Robot:
             if len(pair) != 2:
                 raise field_error(SceneError, f"{where}.ignore_pairs[{k}]", p, "must be two link names")
             pairs.append((_str(pair[0], f"{where}.ignore_pairs[{k}][0]"), _str(pair[1], f"{where}.ignore_pairs[{k}][1]")))
-        allowed = URDF_KEYS | ({"bounds"} if where == "moving_obstacles" else set())
-        for key in r:
-            if key not in allowed:
-                raise field_error(SceneError, f"{where}.{key}", r[key], f"unknown key for a urdf robot ({', '.join(sorted(allowed))})")
         srdf = os.path.join(base_dir, _str(r["srdf"], f"{where}.srdf")) if r.get("srdf") is not None else None
         group = None if r.get("group") is None else _str(r["group"], f"{where}.group")
         state = None if r.get("group_state") is None else _str(r["group_state"], f"{where}.group_state")
@@ -167,11 +232,11 @@ def robot_from_dict(r: Any, base_dir: str = ".", where: str = "robot") -> Robot:
 
 def load(path: str) -> Tuple[Scene, Robot, Dict[str, Any]]:
     """(scene, robot, the whole document) of a scene file."""
-    if not os.path.isfile(path):
-        raise field_error(SceneError, "scene file", path, "file not found")
+    check_input_file("scene file", path, SceneError)
     try:
         with open(path, encoding="utf-8") as fh:
-            d = json.load(fh)
+            text = fh.read()
+        d = parse_json(text, path)
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise field_error(SceneError, "scene file", path, f"malformed JSON: {e}") from e
     except RecursionError:
@@ -193,5 +258,6 @@ def moving_obstacles_from_dict(d: Optional[Any]) -> Tuple[Optional[Robot], Optio
     if b is None:
         return body, None
     b = _obj(b, "moving_obstacles.bounds")
+    check_keys(b, BOUNDS_KEYS, "moving_obstacles.bounds", "bounds")
     bounds = (_vec(_get(b, "lower", "moving_obstacles.bounds"), 3, "moving_obstacles.bounds.lower"), _vec(_get(b, "upper", "moving_obstacles.bounds"), 3, "moving_obstacles.bounds.upper"))
     return body, bounds

@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import difflib
 import math
-import os
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Dict, List, Mapping, Optional, Sequence, Set, Tuple
 
 import numpy as np
 
+from ._validate import check_input_file
 from .errors import RobotError, field_error
 
 if TYPE_CHECKING:
@@ -65,12 +65,13 @@ def read_srdf(path: str) -> Srdf:
     group state value that is not numbers)."""
     import xml.etree.ElementTree as ET
 
-    if not os.path.isfile(path):
-        raise field_error(RobotError, "srdf", path, "file not found")
+    check_input_file("srdf", path, RobotError)
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as e:
         raise field_error(RobotError, "srdf", path, f"malformed XML: {e}") from e
+    except OSError as e:
+        raise field_error(RobotError, "srdf", path, f"could not be read: {e.strerror or e}") from None
     doc = Srdf(path)
 
     def attr(el: ET.Element, key: str, where: str) -> str:

@@ -77,7 +77,9 @@ def from_file(path: str, name: Optional[str] = None, **override) -> BuiltinScene
     q = doc.get("query")
     if not isinstance(q, dict) or "start" not in q or "goal" not in q:
         raise field_error(SceneError, "query", q, f"{path}: a scene file used as a problem needs a query with a start and a goal")
+    scenefile.check_keys(q, scenefile.QUERY_KEYS, "query", "a query")
     dflt = scenefile._obj(doc.get("defaults", {}), "defaults")
+    scenefile.check_keys(dflt, scenefile.DEFAULTS_KEYS, "defaults", "defaults")
     start = scenefile._vec(q["start"], robot.dof, "query.start")
     goal = scenefile._vec(q["goal"], robot.dof, "query.goal")
     samples = scenefile._int(dflt.get("samples", 10_000), "defaults.samples", 1, 2**64 - 1)
