@@ -10,6 +10,9 @@ Rules (docs/result-format.md, "Writing files"):
   regular file (a FIFO, a device such as /dev/null or /dev/stdout, a socket) is refused: the
   rename would replace it;
 * a replaced file keeps its permission bits; a new file gets those a plain ``open`` would give;
+* an output that is the file standard output or standard error goes to (``--json
+  /dev/stdout`` with stdout redirected to a file, ``/proc/self/fd/1``, ``/dev/fd/2``, or that
+  file's own path) is refused: the rename would replace the file holding the report;
 * every failure (missing or read-only folder, disk full, ...) is an :class:`OutputError` naming
   the path, never a bare OSError.
 """
@@ -45,6 +48,39 @@ def _special_kind(mode: int) -> Optional[str]:
     return "not a regular file"
 
 
+def _std_streams() -> Dict[str, os.stat_result]:
+    """The files behind standard output and standard error (fd 1 and 2, and sys.stdout's and
+    sys.stderr's own descriptors when they differ), by name; closed ones are left out."""
+    import sys
+
+    out: Dict[str, os.stat_result] = {}
+    for name, fd, stream in (("standard output", 1, sys.stdout), ("standard error", 2, sys.stderr)):
+        fds = {fd}
+        try:
+            fds.add(stream.fileno())
+        except (AttributeError, OSError, ValueError):  # None, closed, or a capture without fd
+            pass
+        for f in sorted(fds):
+            try:
+                out[f"{name} (fd {f})" if f != fd else name] = os.fstat(f)
+            except OSError:
+                pass
+    return out
+
+
+def std_stream_of(path: str) -> Optional[str]:
+    """"standard output" or "standard error" when `path` (through links, /dev/stdout,
+    /proc/self/fd/N and /dev/fd/N included) is the file that stream writes to, else None."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    for name, s in _std_streams().items():
+        if (st.st_dev, st.st_ino) == (s.st_dev, s.st_ino):
+            return name
+    return None
+
+
 def _check_destination(path: str, target: str) -> Optional[int]:
     """The mode to keep when the target exists; OutputError when it must not be replaced."""
     try:
@@ -54,6 +90,9 @@ def _check_destination(path: str, target: str) -> Optional[int]:
     except OSError as e:
         raise field_error(OutputError, "output", path, f"cannot be inspected: {e.strerror or e}") from None
     if st is not None:
+        stream = std_stream_of(path)
+        if stream is not None:
+            raise field_error(OutputError, "output", path, f"is the file {stream} goes to: writing it would replace what is printed there; give another path")
         if stat.S_ISDIR(st.st_mode):
             raise field_error(OutputError, "output", path, "is a directory")
         kind = _special_kind(st.st_mode)
@@ -128,6 +167,10 @@ def check_distinct(outputs: Dict[str, Optional[str]], inputs: Iterable[Optional[
     """Refuse (ConfigError: a usage error) two outputs of one run that name the same file, or
     an output that is one of the run's inputs: either would silently lose something."""
     given = [(flag, p) for flag, p in outputs.items() if p]
+    for flag, p in given:
+        stream = std_stream_of(p)
+        if stream is not None:
+            raise field_error(ConfigError, flag, p, f"is the file {stream} goes to: writing it would replace what is printed there; give another path")
     for i, (fa, pa) in enumerate(given):
         for fb, pb in given[i + 1:]:
             if _same(pa, pb):

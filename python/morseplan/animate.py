@@ -323,9 +323,10 @@ def render(replay: Replay, out: str, fps: float = 20.0) -> AnimationInfo:
 
 
 def animate(result, out: str, *, fps: float = 20.0, frames: Optional[int] = None, max_frames: int = 120) -> AnimationInfo:
-    """Animate a successful result: ``frames`` frames evenly over the motion (default: one
+    """Animate a successful result, or what a failed closed-loop execution executed (up to
+    where it failed): ``frames`` frames evenly over the motion (default: one
     per 1/fps seconds of planned time, at most ``max_frames``), played at ``fps``."""
-    if not result.success:
+    if not result.has_motion:
         raise field_error(ConfigError, "animation", result.reason, "a failed result has no motion to animate")
     fps, frames, max_frames = check_options(fps, frames, max_frames)
     ext = check_output(out)

@@ -1,9 +1,10 @@
 """The ``morseplan`` command line: list scenes, build and plan (the main job), draw pictures.
 
 Exit codes (README, "Command line"): 0 planned (or done), 1 no path found, 2 usage or input
-error, 3 output error (a file could not be written), 130 interrupted (Ctrl-C); 1 too, quietly,
-when standard output is closed early (a broken pipe). User errors print one line, never a
-traceback."""
+error, 3 output error (a file or standard output could not be written: /dev/full), 130
+interrupted (Ctrl-C); 1 too, quietly, when standard output is closed (a broken pipe, or started
+with it closed: ``>&-``). User errors print one line, never a traceback; user text in what is
+printed (names, paths) has its control characters escaped (errors.printable)."""
 
 from __future__ import annotations
 
@@ -11,13 +12,13 @@ import argparse
 import os
 import sys
 import time
-from typing import List, Optional, Sequence
+from typing import List, NoReturn, Optional, Sequence
 
 from . import scenes
 from ._core import PLAN_DEFAULTS
 from ._output import check_distinct, check_writable
 from ._validate import as_float, as_int
-from .errors import ConfigError, MorseplanError, OutputError, field_error
+from .errors import ConfigError, MorseplanError, OutputError, field_error, printable
 from .planner import PLANNERS
 from .roadmap import DIVERSITY, VALIDATIONS
 from .timing import TIMINGS
@@ -26,6 +27,77 @@ EXIT_PLANNED, EXIT_NO_PATH, EXIT_INPUT, EXIT_OUTPUT, EXIT_INTERRUPTED = 0, 1, 2,
 #: Standard output closed by its reader (`morseplan run ... | head -1`): a quiet exit 1, as
 #: Python's own tools do (the recipe of the signal module's documentation).
 EXIT_BROKEN_PIPE = 1
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the one-line usage errors the README promises: ``morseplan: error: ...``
+    and a hint, exit 2 (argparse's own prints the whole usage block)."""
+
+    #: The subcommands' parsers by name (for errors about a subcommand's arguments).
+    subcommands: "dict[str, argparse.ArgumentParser]" = {}
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_INPUT, f"morseplan: error: {printable(message)} (try '{self.prog} --help')\n")
+
+
+def _path_arg(text: str) -> str:
+    """A path option's value: an empty string is refused (it was ignored: `--json ""` wrote
+    nothing and said nothing)."""
+    if not text:
+        raise argparse.ArgumentTypeError("a file path is needed, not an empty string")
+    return text
+
+
+class _ClosedStdout:
+    """Standard output when the process started with it closed (``morseplan scenes >&-``):
+    writing is a broken pipe, handled as one (a quiet exit 1)."""
+
+    def write(self, s: str) -> int:
+        raise BrokenPipeError(9, "standard output is closed")
+
+    def flush(self) -> None:
+        pass
+
+    def isatty(self) -> bool:
+        return False
+
+
+class _Stdout:
+    """Standard output whose write failures (other than a closed pipe) are OutputErrors:
+    ``morseplan run ... > /dev/full`` exits 3 with one line, not a traceback."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+
+    def _fail(self, e: OSError) -> OutputError:
+        return OutputError(f"standard output could not be written: {e.strerror or e}", "standard output", None)
+
+    def write(self, s: str) -> int:
+        try:
+            return self._stream.write(s)
+        except BrokenPipeError:
+            raise
+        except OSError as e:
+            raise self._fail(e) from None
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            raise
+        except OSError as e:
+            raise self._fail(e) from None
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+def _silence_stdout() -> None:
+    """Point fd 1 at /dev/null, so that Python's flush at exit cannot fail again (the standard
+    recipe for a broken pipe)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.close(devnull)
 
 
 def _pmpl_problem(args: argparse.Namespace) -> "scenes.BuiltinScene":
@@ -69,7 +141,7 @@ def _scene_arg(args: argparse.Namespace):
 
 def _table(rows: Sequence[Sequence[object]]) -> str:
     width = max(len(str(r[0])) for r in rows)
-    return "\n".join(f"  {str(k).ljust(width)}  {v}" for k, v in rows)
+    return "\n".join(f"  {str(k).ljust(width)}  {printable(v)}" for k, v in rows)
 
 
 def cmd_scenes(args: argparse.Namespace) -> int:
@@ -125,7 +197,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     rm = Roadmap.build(scene, robot, samples=n, seed=args.seed, progress=sys.stderr.isatty())
     rm.save(args.out)
     topo = rm.topology
-    print(f"morseplan build {name}: {robot.dof}-DOF {robot.name}, seed {args.seed}")
+    print(printable(f"morseplan build {name}: {robot.dof}-DOF {robot.name}, seed {args.seed}"))
     print(_table([
         ("roadmap", f"{rm.num_vertices} vertices, {rm.num_edges} edges, radius {rm.radius:.3f}, {rm.num_components} components"),
         ("topology", f"{len(topo.obstacle_points)} obstacle points, {topo.num_critical} critical points, {topo.num_regions} regions"),
@@ -153,6 +225,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         check_options(args.fps, args.frames, names=("--fps", "--frames", "max_frames"))
         check_output(args.animate)
+    if args.plot:
+        from .plot import picture_format
+
+        picture_format(args.plot, "--plot", ConfigError)
     from .timing import DEFAULT_SPEED, as_velocity_scale
 
     if args.speed is not None:
@@ -165,6 +241,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     # velocity limits leave it.
     obstacle_speed = (DEFAULT_SPEED if args.speed is None else args.speed) if args.obstacle_speed is None else as_float("--obstacle-speed", args.obstacle_speed, cls=ObstacleError)
     name, scene, robot, start, goal, samples = _scene_arg(args)
+    if args.plot and not scene.planar:
+        raise field_error(ConfigError, "--plot", args.plot, f"'{name}' is not a 2D scene: --plot pictures are drawn from above for planar scenes (--animate draws 3D scenes)")
     if args.obstacles < 0:
         raise field_error(ObstacleError, "--obstacles", args.obstacles, "the number of moving obstacles must be >= 0")
     # Closed-loop settings are checked before the build too (typed errors naming the flag).
@@ -195,7 +273,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     else:
         result = planner.plan(obstacles, args.planner, speed=args.speed, velocity_scale=args.velocity_scale, timing=args.timing, wait=not args.no_wait, improve_effort=args.improve_effort)
     m = result.metrics
-    print(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static and {len(obstacles)} moving obstacles, planner {args.planner}")
+    print(printable(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static and {len(obstacles)} moving obstacles, planner {args.planner}"))
     rows = [("loaded", f"{rm.source} in {1000 * rm.load_time_s:.1f} ms")] if rm.source else []
     rows += [
         ("roadmap", f"{rm.num_vertices} vertices, {rm.num_edges} edges, radius {rm.radius:.3f} ({'auto' if st['radius_auto'] else 'given'}), {rm.num_components} components"),
@@ -209,7 +287,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         rows += [
             ("length", f"{m['length']:.3f} (original {m['original_length']:.3f})" if m["original_length"] == m["original_length"] else f"{m['length']:.3f}"),
             ("max deflection", f"{m['max_deflection']:.3f}"),
-            ("arrival time", f"{result.path.times[-1] if result.path.times is not None else float('nan'):.2f} s at speed {result.speed:.4g}" + (f", {len(result.path.waits)} waits, {result.path.wait_time_s:.2f} s in all" if result.path.waits else (", no waiting" if not args.no_wait else " (waiting off)"))),
+            ("arrival time", f"{result.path.times[-1] if result.path.times is not None else float('nan'):.2f} s at speed {result.speed:.4g}" + (f", {_count_of(len(result.path.waits), 'wait')}, {result.path.wait_time_s:.2f} s in all" if result.path.waits else (", no waiting" if not args.no_wait else " (waiting off)"))),
         ]
     if result.execution is not None:
         e = result.execution
@@ -228,21 +306,26 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(_table(rows))
     if args.json:
         result.to_json(args.json)
-        print(f"wrote {args.json}")
+        print(printable(f"wrote {args.json}"))
     if args.trace:
         if result.success or (result.execution is not None and len(result.path.configs)):
             result.write_trace(args.trace, stride=args.trace_stride)
-            print(f"wrote {args.trace}")
+            print(printable(f"wrote {args.trace}"))
         else:
-            print(f"no trace written: {result.reason}", file=sys.stderr)
+            print(printable(f"no trace written: {result.reason}"), file=sys.stderr)
     if args.plot:
         from . import plot
 
         plot.result_figure(result, out=args.plot)
-        print(f"wrote {args.plot}")
+        print(printable(f"wrote {args.plot}"))
     if args.animate:
         _write_animation(args, result)
     return 0 if result.success else 1
+
+
+def _count_of(n: int, noun: str) -> str:
+    """ "1 wait", "3 waits"."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 def _speed_row(m) -> str:
@@ -255,11 +338,11 @@ def _speed_row(m) -> str:
 
 
 def _write_animation(args: argparse.Namespace, result) -> None:
-    if not result.success:
-        print(f"no animation written: {result.reason}", file=sys.stderr)
+    if not result.has_motion:
+        print(printable(f"no animation written: {result.reason}"), file=sys.stderr)
         return
     info = result.animate(args.animate, fps=args.fps, frames=args.frames)
-    print(f"wrote {args.animate} ({info.frames} frames at {info.fps:g} fps, {info.duration_s:.1f} s of motion, rendered in {info.render_s:.1f} s)")
+    print(printable(f"wrote {args.animate} ({info.frames} frames at {info.fps:g} fps, {info.duration_s:.1f} s of motion, rendered in {info.render_s:.1f} s)"))
 
 
 def cmd_show(args: argparse.Namespace) -> int:
@@ -273,7 +356,7 @@ def cmd_show(args: argparse.Namespace) -> int:
     rm = build_roadmap(args, scene, robot, samples)
     paths = rm.diverse_paths(start, goal, k=args.k, diversity=args.diversity)
     plot.topology_figure(rm, start, goal, paths, out=args.topology)
-    print(f"wrote {args.topology}")
+    print(printable(f"wrote {args.topology}"))
     return 0
 
 
@@ -289,15 +372,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return experiments.main(args.rest)
 
 
-def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="morseplan", description="Topology-driven recovery path planning among moving obstacles.")
+def parser() -> _Parser:
+    p = _Parser(prog="morseplan", description="Topology-driven recovery path planning among moving obstacles.")
     sub = p.add_subparsers(dest="command", required=True)
     sub.add_parser("scenes", help="list the built-in scenes").set_defaults(func=cmd_scenes)
 
     def common(sp: argparse.ArgumentParser) -> None:
-        sp.add_argument("scene", help="a built-in scene name (see 'morseplan scenes'), a morseplan scene file (.json, docs/formats.md) or a PMPL .env file")
-        sp.add_argument("--robot", help="PMPL .robot file (with a .env scene)")
-        sp.add_argument("--query", help="PMPL .query or run-configuration .xml (with a .env scene)")
+        sp.add_argument("scene", type=_path_arg, help="a built-in scene name (see 'morseplan scenes'), a morseplan scene file (.json, docs/formats.md) or a PMPL .env file")
+        sp.add_argument("--robot", type=_path_arg, help="PMPL .robot file (with a .env scene)")
+        sp.add_argument("--query", type=_path_arg, help="PMPL .query or run-configuration .xml (with a .env scene)")
         sp.add_argument("--hulls", action="store_true", help="check robot links as their convex hulls (faster for detailed meshes; conservative)")
         sp.add_argument("--samples", type=int, default=None, help="roadmap samples (default: the scene's)")
         sp.add_argument("--seed", type=int, default=1)
@@ -319,44 +402,69 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--deviation", type=float, default=None, metavar="D", help="execute the plan in closed loop among bodies that deviate from their trajectories by D >= 0 (speeds off by up to D, pauses, detours; docs/execution.md), re-recovering when the rest of the plan becomes invalid")
     run.add_argument("--control-period", type=float, default=None, metavar="S", help="seconds between two observations of the bodies in closed-loop execution (default 0.1; implies --deviation 0 when given alone)")
     run.add_argument("--no-replan", action="store_true", help="in closed-loop execution, follow the first plan whatever happens (the baseline)")
-    run.add_argument("--json", metavar="FILE", help="write the result (docs/result-format.md)")
-    run.add_argument("--trace", metavar="FILE", help="write the motion trace (docs/result-format.md)")
+    run.add_argument("--json", metavar="FILE", type=_path_arg, help="write the result (docs/result-format.md)")
+    run.add_argument("--trace", metavar="FILE", type=_path_arg, help="write the motion trace (docs/result-format.md)")
     run.add_argument("--trace-stride", type=int, default=1, metavar="N", help="keep every N-th frame of the trace (traces at full resolution can be large for 3D scenes)")
-    run.add_argument("--plot", metavar="FILE", help="draw the scene, the paths and the obstacles' trajectories")
-    run.add_argument("--roadmap", metavar="FILE", help="plan on a roadmap saved by 'morseplan build' instead of building one")
-    run.add_argument("--animate", metavar="FILE", help="write an animation of the motion (.gif, or .mp4 with the 'video' extra)")
+    run.add_argument("--plot", metavar="FILE", type=_path_arg, help="draw the scene, the paths and the obstacles' trajectories")
+    run.add_argument("--roadmap", metavar="FILE", type=_path_arg, help="plan on a roadmap saved by 'morseplan build' instead of building one")
+    run.add_argument("--animate", metavar="FILE", type=_path_arg, help="write an animation of the motion (.gif, or .mp4 with the 'video' extra)")
     run.add_argument("--frames", type=int, default=None, help="animation frames (default: one per 1/fps s of motion, at most 120)")
     run.add_argument("--fps", type=float, default=20.0, help="animation frame rate (default 20)")
     run.set_defaults(func=cmd_run)
     build = sub.add_parser("build", help="build a scene's roadmap and Morse topology once and save it (for 'run --roadmap')")
     common(build)
-    build.add_argument("--out", required=True, metavar="FILE", help="where to write the roadmap (.mpmap, docs/formats.md)")
+    build.add_argument("--out", required=True, metavar="FILE", type=_path_arg, help="where to write the roadmap (.mpmap, docs/formats.md)")
     build.set_defaults(func=cmd_build)
     view = sub.add_parser("view", help="interactive 3D viewer of a motion trace (needs the 'viewer' extra: pip install \"morseplan[viewer]\")")
-    view.add_argument("trace", help="a trace written by 'morseplan run ... --trace FILE' (docs/result-format.md)")
+    view.add_argument("trace", type=_path_arg, help="a trace written by 'morseplan run ... --trace FILE' (docs/result-format.md)")
     view.add_argument("--host", default="127.0.0.1", help="address to serve on (default: this machine only)")
     view.add_argument("--port", type=int, default=8080)
     view.add_argument("--max-frames", type=int, default=600, help="frames kept from the trace for the time slider")
     view.set_defaults(func=cmd_view)
     show = sub.add_parser("show", help="draw a 2D scene with its roadmap, Morse topology and diverse paths")
     common(show)
-    show.add_argument("--topology", required=True, metavar="OUT.png", help="where to write the picture")
-    show.add_argument("--roadmap", metavar="FILE", help="draw a roadmap saved by 'morseplan build' instead of building one")
+    show.add_argument("--topology", required=True, metavar="OUT.png", type=_path_arg, help="where to write the picture")
+    show.add_argument("--roadmap", metavar="FILE", type=_path_arg, help="draw a roadmap saved by 'morseplan build' instead of building one")
     show.set_defaults(func=cmd_show)
     bench = sub.add_parser("bench", help="the paper's experiments: CSV, Figures 5-7, Table 1 (see 'morseplan bench --help')", add_help=False)
     bench.add_argument("rest", nargs=argparse.REMAINDER)
     bench.set_defaults(func=cmd_bench)
+    p.subcommands = dict(sub.choices)
     return p
 
 
 def main(argv: Optional[List[str]] = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    saved = sys.stdout
+    try:
+        os.fstat(1)
+        fd1_open = True
+    except OSError:
+        fd1_open = False
+    if sys.stdout is None or not fd1_open:
+        # Started with standard output closed (`>&-`): fd 1 onto /dev/null, so no file opened
+        # later takes its place, and writing the report is a closed pipe (a quiet exit 1).
+        if not fd1_open:
+            _silence_stdout()
+        sys.stdout = _ClosedStdout()
+    else:
+        sys.stdout = _Stdout(sys.stdout)
+    try:
+        return _main(argv)
+    finally:
+        sys.stdout = saved
+
+
+def _main(argv: List[str]) -> int:
     if argv[:1] == ["bench"]:
         # Everything after "bench" belongs to the benchmark's own parser (argparse's REMAINDER
         # does not take options such as --quick when they come first).
         args = argparse.Namespace(func=cmd_bench, rest=argv[1:])
     else:
-        args = parser().parse_args(argv)
+        p = parser()
+        args, extra = p.parse_known_args(argv)
+        if extra:  # said by the subcommand's parser, whose --help lists its options
+            p.subcommands.get(args.command, p).error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         code = int(args.func(args))
         sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at exit
@@ -364,15 +472,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     except BrokenPipeError:
         # `morseplan run ... | head -1`: the reader went away; no traceback, and Python's own
         # flush at exit must not fail again (the standard recipe: stdout onto /dev/null).
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        os.close(devnull)
+        _silence_stdout()
         return EXIT_BROKEN_PIPE
     except OutputError as e:
-        print(f"morseplan: error: {e}", file=sys.stderr)
+        if e.field == "standard output":  # /dev/full: what is left in the buffer is lost
+            _silence_stdout()
+        print(printable(f"morseplan: error: {e}"), file=sys.stderr)
         return EXIT_OUTPUT
     except MorseplanError as e:
-        print(f"morseplan: error: {e}", file=sys.stderr)
+        print(printable(f"morseplan: error: {e}"), file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
         print("morseplan: interrupted", file=sys.stderr)

@@ -53,6 +53,19 @@ class InternalError(MorseplanError):
     """A bug inside morseplan's core (a Rust panic caught before it reached Python)."""
 
 
+def printable(text: object) -> str:
+    """`text` safe to show on a terminal: every character that is not printable (control
+    characters such as ESC or a newline, bidirectional overrides, ...) written as its Python
+    escape (``\\x1b``, ``\\n``, ``\\u202e``), so that a name or path from the user can neither
+    send terminal escape sequences nor forge a second line. Used by every error message
+    (field_error) and by everything the command line prints from user input."""
+    s = str(text)
+    if s.isprintable():
+        return s
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in s)
+
+
 def field_error(cls: "type[MorseplanError]", field: str, value: Any, reason: str) -> MorseplanError:
-    """Build an error whose message names the field and the value."""
-    return cls(f"{field} = {value!r}: {reason}", field, value)
+    """Build an error whose message names the field and the value (user text in the field
+    and the reason escaped by :func:`printable`; the value is shown by its repr)."""
+    return cls(printable(f"{field} = {value!r}: {reason}"), field, value)

@@ -384,7 +384,9 @@ def waiting_summary(rows: List[dict]) -> str:
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="morseplan bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    from .cli import _Parser  # one-line usage errors, as every morseplan command
+
+    ap = _Parser(prog="morseplan bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="a reduced grid (House and Office, 2 counts, 2 seeds, 3000 samples): seconds")
     ap.add_argument("--out", default="bench-out", help="output folder")
     ap.add_argument("--seeds", type=int, default=None, help="seeds 1..N (default 10, quick 2)")

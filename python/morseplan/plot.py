@@ -9,7 +9,7 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from ._output import atomic_write
-from .errors import OutputError, field_error
+from .errors import ConfigError, MorseplanError, OutputError, field_error
 
 REGION_CMAP = "tab20"
 
@@ -108,13 +108,24 @@ def topology_figure(roadmap, start=None, goal=None, paths: Sequence = (), title:
     return fig
 
 
+def picture_format(out: str, field: str = "output", cls: "type[MorseplanError]" = OutputError) -> str:
+    """The extension of a picture path (".png" when it has none), or `cls` naming `field`
+    when matplotlib cannot write that format; cheap enough to check before the work."""
+    ext = os.path.splitext(out)[1] or ".png"
+    fig = _plt().figure()
+    try:
+        supported = fig.canvas.get_supported_filetypes()
+    finally:
+        _plt().close(fig)
+    if ext[1:].lower() not in supported:
+        raise field_error(cls, field, out, f"unknown picture format {ext!r} (valid: {', '.join('.' + k for k in sorted(supported))})")
+    return ext
+
+
 def save(fig, out: str, dpi: int = 90) -> None:
     """Write a figure atomically (morseplan._output's rules; OutputError on failure)."""
-    ext = os.path.splitext(out)[1] or ".png"
-    supported = fig.canvas.get_supported_filetypes()
     try:
-        if ext[1:].lower() not in supported:
-            raise field_error(OutputError, "output", out, f"unknown picture format {ext!r} (valid: {', '.join('.' + k for k in sorted(supported))})")
+        ext = picture_format(out)
         atomic_write(out, lambda tmp: fig.savefig(tmp, dpi=dpi, format=ext[1:].lower()), ext)
     finally:
         _plt().close(fig)
@@ -122,7 +133,10 @@ def save(fig, out: str, dpi: int = 90) -> None:
 
 def result_figure(result, out: Optional[str] = None, size: float = 9.0):
     """A planning result from above: static obstacles, the obstacles' trajectories (and their
-    bodies at t = 0), the original diverse path, and the solution."""
+    bodies at t = 0), the original diverse path, and the solution. 2D scenes only (ConfigError
+    otherwise: a 3D scene seen from above is a grey square)."""
+    if result.scene is not None and not result.scene.planar:
+        raise field_error(ConfigError, "plot", result.scene.name, "not a 2D scene: result pictures are drawn from above for planar scenes (use an animation, which draws 3D scenes)")
     plt = _plt()
     fig, ax = plt.subplots(figsize=(size, size * 0.92))
     scene = result.scene

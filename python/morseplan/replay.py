@@ -166,8 +166,9 @@ def _runs(mask: np.ndarray) -> List[tuple]:
 
 def events(result) -> List[Event]:
     """Deflections (where the solution leaves the original path and where it rejoins it) and
-    waits (a waypoint repeated at a later time) of a successful result."""
-    if not result.success or len(result.path.configs) == 0:
+    waits (a waypoint repeated at a later time) of a result with a motion (a successful one,
+    or the executed part of a failed execution)."""
+    if not result.has_motion or len(result.path.configs) == 0:
         return []
     c, t = timed(result.path)
     out: List[Event] = []

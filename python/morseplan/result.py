@@ -128,6 +128,12 @@ class Result:
     #: A closed-loop execution's outcome (morseplan.Execution; docs/result-format.md), else None.
     execution: Optional[Dict[str, Any]] = None
 
+    @property
+    def has_motion(self) -> bool:
+        """Is there a motion to trace or animate: a successful plan, or the executed part of a
+        closed-loop execution that failed (its ``path`` is what the robot did)?"""
+        return bool(self.success) or (self.execution is not None and len(self.path.configs) > 0)
+
     def __repr__(self) -> str:
         m = self.metrics
         if not self.success:
@@ -180,7 +186,7 @@ class Result:
         from .geometry import to_trimesh
 
         stride = as_int("stride", stride, lo=1)
-        if not self.success and not (self.execution is not None and len(self.path.configs)):
+        if not self.has_motion:
             raise field_error(ConfigError, "trace", self.reason, "a failed result has no motion to trace")
         rm = self.roadmap
         bodies = []
