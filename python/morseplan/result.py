@@ -149,6 +149,12 @@ class Result:
             return None
         return {k: np.asarray(v).tolist() if isinstance(v, np.ndarray) else v for k, v in p.to_joint_trajectory().items()}
 
+    @property
+    def has_motion(self) -> bool:
+        """Is there a motion to trace or animate: a successful plan, or the executed part of a
+        closed-loop execution that failed (its ``path`` is what the robot did)?"""
+        return bool(self.success) or (self.execution is not None and len(self.path.configs) > 0)
+
     def __repr__(self) -> str:
         m = self.metrics
         if not self.success:
@@ -204,7 +210,7 @@ class Result:
         from .geometry import to_trimesh
 
         stride = as_int("stride", stride, lo=1)
-        if not self.success and not (self.execution is not None and len(self.path.configs)):
+        if not self.has_motion:
             raise field_error(ConfigError, "trace", self.reason, "a failed result has no motion to trace")
         rm = self.roadmap
         bodies = []
