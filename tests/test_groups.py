@@ -326,17 +326,13 @@ def _robots_dir():
 
 
 def _plan(robot, q0, q1):
-    """A 300-sample roadmap of the robot's convex hulls (meshes are slow in the current core:
-    15 mesh samples of PR2 take over a minute, its hulls 300 in 4 s) among two boxes, and a
-    query between two configurations free for the meshes too."""
+    """A 300-sample roadmap of the robot as loaded (its meshes as convex pieces) among two
+    boxes, and a query between two free configurations."""
     scene = mp.Scene([-2, -2, -0.5], [2, 2, 2.5], name="two boxes")
     scene.add_box("far_box", [0.2, 0.2, 0.2], mp.geometry.pose([1.6, 1.6, 0.2]))
     scene.add_box("other_box", [0.2, 0.2, 0.2], mp.geometry.pose([-1.6, 1.6, 0.2]))
-    meshes = mp.Roadmap.build(scene, robot, samples=1, seed=1, topology=False)
-    assert meshes.is_valid(q0) and meshes.is_valid(q1), "the chosen configurations are free"
-    hulls = robot.simplified()
-    assert hulls.locked == robot.locked and hulls.dof_names == robot.dof_names
-    rm = mp.Roadmap.build(scene, hulls, samples=300, seed=1, topology=False)
+    rm = mp.Roadmap.build(scene, robot, samples=300, seed=1, topology=False)
+    assert rm.is_valid(q0) and rm.is_valid(q1), "the chosen configurations are free"
     path = rm.query(q0, q1)
     assert path is not None and path.configs.shape[1] == robot.dof
     np.testing.assert_allclose(path.configs[0], q0)
