@@ -682,6 +682,85 @@ pub(crate) mod tests {
         eprintln!("sphere motions: {seen:?} (invalid, valid, valid at resolution but colliding between samples)");
     }
 
+    /// A chain whose links are a convex hull, a non-convex mesh and the convex pieces of that
+    /// mesh (`MeshModel::Convex`): every link is covered, and the checker's answers (world and
+    /// self-collision) are exactly those of the pieces, tested one by one with parry, on random
+    /// configurations with enough of both answers.
+    #[test]
+    fn covered_links_answer_as_their_pieces() {
+        use crate::geometry::MeshModel;
+        use crate::robot::{Joint, JointKind};
+        let l_prism = |s: f64| {
+            let outline = [(0.0, 0.0), (4.0, 0.0), (4.0, 1.0), (1.0, 1.0), (1.0, 4.0), (0.0, 4.0)];
+            let mut v = Vec::new();
+            for z in [0.0, 1.0] {
+                v.extend(outline.iter().map(|&(x, y)| [x * s, y * s, z * s]));
+            }
+            let mut f: Vec<[u32; 3]> = Vec::new();
+            for t in [[0u32, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5]] {
+                f.push([t[0], t[2], t[1]]);
+                f.push([t[0] + 6, t[1] + 6, t[2] + 6]);
+            }
+            for i in 0..6u32 {
+                let j = (i + 1) % 6;
+                f.push([i, j, j + 6]);
+                f.push([i, j + 6, i + 6]);
+            }
+            (v, f)
+        };
+        let (v, f) = l_prism(0.05);
+        let mesh = Piece::from_mesh("l", &v, &f, Iso::translation(0.0, 0.0, -0.025)).unwrap();
+        let (convex, excess) = Piece::from_mesh_with("l", &v, &f, Iso::translation(0.0, 0.0, -0.025), MeshModel::Convex { tolerance: 0.01 }).unwrap();
+        assert!(convex.iter().all(|p| matches!(p.solid, crate::geometry::Solid::Convex(_))) && excess <= 0.05, "{excess}");
+        let hull = {
+            let pts: Vec<Point3<f64>> = [[0.0, -0.03, -0.03], [0.25, -0.02, -0.02], [0.25, 0.02, 0.02], [0.0, 0.03, 0.03], [0.1, 0.04, -0.03], [0.12, -0.04, 0.03]].iter().map(|p| Point3::new(p[0], p[1], p[2])).collect();
+            let (hv, hf) = parry3d_f64::transformation::convex_hull(&pts);
+            let hv: Vec<[f64; 3]> = hv.iter().map(|p| [p.x, p.y, p.z]).collect();
+            Piece::from_mesh("hull", &hv, &hf, Iso::identity()).unwrap()
+        };
+        let links = vec![Link::new("base", hull), Link::new("mesh", mesh), Link::new("convex", convex), Link::new("tip", Piece::from_mesh_with("l", &v, &f, Iso::identity(), MeshModel::Convex { tolerance: 0.01 }).unwrap().0)];
+        assert!(links.iter().all(|l| l.is_covered()), "every link of meshes or convex pieces gets a cover");
+        let joint = |i: usize, axis: V3| Joint { name: format!("j{i}"), parent: i, child: i + 1, kind: JointKind::Revolute, origin: Iso::translation(0.22, 0.0, 0.0), axis: nalgebra::Unit::new_normalize(axis), post: Iso::identity(), lower: -2.8, upper: 2.8, mimic: None, locked: false };
+        let joints = vec![joint(0, V3::z()), joint(1, V3::y()), joint(2, V3::new(1.0, 1.0, 0.0))];
+        let robot = Arc::new(RobotModel::new("covered", BaseKind::Fixed, Iso::translation(0.0, 0.0, 0.3), links, joints, &[]).unwrap());
+        let world = Arc::new(arm_world());
+        let space = robot.space(&world.bounds, 0.01, 0.05);
+        let c = Checker::new(world.clone(), robot.clone(), space.clone());
+        let mut s = c.scratch();
+        let mut rng = Rng::new(33, 0);
+        let (mut q, mut poses) = (vec![0.0; robot.dof()], vec![Iso::identity(); robot.links.len()]);
+        let mut counts = [0usize; 2];
+        for _ in 0..20_000 {
+            space.sample_uniform(&mut rng, &mut q);
+            let fast = c.is_valid(&q, &mut s);
+            robot.link_poses(&q, &mut poses);
+            let world_hit = robot.links.iter().enumerate().any(|(l, link)| link_hits_world(&world, link, &poses[l]));
+            let self_hit = robot.self_pairs.iter().any(|&(a, b)| links_intersect(&robot.links[a].pieces, &poses[a], &robot.links[b].pieces, &poses[b]));
+            assert_eq!(fast, !(world_hit || self_hit), "q = {q:?}");
+            counts[fast as usize] += 1;
+        }
+        assert!(counts[0] > 1000 && counts[1] > 1000, "{counts:?}");
+        // Certified motions of covered links never pass through a collision found 50 times finer.
+        let cert = Checker::new(world, robot.clone(), space.clone()).with_mode(ValidationMode::Certified);
+        let (mut a, mut b) = (vec![0.0; robot.dof()], vec![0.0; robot.dof()]);
+        let mut checked = 0;
+        while checked < 150 {
+            space.sample_uniform(&mut rng, &mut a);
+            for i in 0..a.len() {
+                b[i] = (a[i] + rng.range(-0.6, 0.6)).clamp(-2.8, 2.8);
+            }
+            if !c.is_valid(&a, &mut s) || !c.is_valid(&b, &mut s) || !cert.motion_valid(&a, &b, false, &mut s) {
+                continue;
+            }
+            let n = 50 * space.steps(&a, &b);
+            assert!((1..n).all(|k| {
+                space.interpolate(&a, &b, k as f64 / n as f64, &mut q);
+                c.is_valid(&q, &mut s)
+            }), "certified a colliding motion {a:?} -> {b:?}");
+            checked += 1;
+        }
+    }
+
     #[test]
     fn self_collision_of_a_folded_chain() {
         let world = Arc::new(World::new(Aabb::new(Point3::new(-20.0, -20.0, -20.0), Point3::new(20.0, 20.0, 20.0)), vec![]));
