@@ -261,7 +261,7 @@ impl Checker {
             let c = match (link.sphere_set(), margins) {
                 (Some(_), _) => {
                     let c = spheres::link_world(&self.world, robot, l, s, margins);
-                    if link.is_covered() && c != Clearance::Clear { refine_link_world(&self.world, link, &s.poses[l], margins.map(|(b, f)| b.link[l] * f)) } else { c }
+                    if link.is_covered() && c != Clearance::Clear { refine_link_world(&self.world, link, &s.poses[l], margins.map(|(b, f)| b.link[l] * f), c) } else { c }
                 }
                 (None, None) => if link_hits_world(&self.world, link, &s.poses[l]) { Clearance::Colliding } else { Clearance::Clear },
                 (None, Some((b, f))) => link_world_clearance(&self.world, link, &s.poses[l], b.link[l] * f),
@@ -306,7 +306,7 @@ impl Checker {
                     let c = link_vs_link(&Placed::robot_link_moving(robot, a, s, m), &Placed::robot_link_moving(robot, b, s, 0.0));
                     if c != Clearance::Clear && (la.is_covered() || lb.is_covered()) {
                         // The covers meet: the links' own geometry decides.
-                        link_vs_link_exact(robot, a, b, s, margins.map(|_| m))
+                        link_vs_link_exact(robot, a, b, s, margins.map(|_| m), c)
                     } else {
                         c
                     }
@@ -347,15 +347,29 @@ impl Checker {
     }
 }
 
-/// A covered link whose spheres are not clear of the world: its pieces decide. With margins,
-/// a link with a non-convex mesh piece is only tested for contact (a mesh's clearance is a
-/// costly closest-points query): free but unproven is `Near`, which splits the interval.
-fn refine_link_world(world: &World, link: &Link, pose: &Iso, margin: Option<f64>) -> Clearance {
-    match margin {
-        Some(m) if !has_mesh(&link.pieces) => link_world_clearance(world, link, pose, m),
-        Some(_) => if link_hits_world(world, link, pose) { Clearance::Colliding } else { Clearance::Near },
-        None => if link_hits_world(world, link, pose) { Clearance::Colliding } else { Clearance::Clear },
+/// A covered link whose spheres are not clear of the world (`cover` is what they found): its
+/// pieces decide. The spheres contain the pieces, so spheres that only come within the margin
+/// leave the pieces free. A clearance proof on the pieces (closest points, costly) is tried
+/// only where it can succeed where the spheres' failed: when the margin is within a few times
+/// how far the spheres reach past the pieces. Elsewhere `Near` splits the interval, and the
+/// halves' smaller margins come back here (an interval the pieces prove has halves they
+/// prove). With a non-convex mesh piece, contact only.
+fn refine_link_world(world: &World, link: &Link, pose: &Iso, margin: Option<f64>, cover: Clearance) -> Clearance {
+    if cover == Clearance::Colliding && link_hits_world(world, link, pose) {
+        return Clearance::Colliding;
     }
+    match margin {
+        None => Clearance::Clear,
+        Some(m) if worth_proving(m, link.cover.as_ref().map_or(0.0, |c| c.excess)) && !has_mesh(&link.pieces) => link_world_clearance(world, link, pose, m),
+        Some(_) => Clearance::Near,
+    }
+}
+
+/// Can the pieces prove a clearance of `margin` that spheres reaching `excess` past them
+/// could not?
+#[inline]
+fn worth_proving(margin: f64, excess: f64) -> bool {
+    margin <= 4.0 * excess
 }
 
 fn has_mesh(pieces: &[Piece]) -> bool {
@@ -373,20 +387,21 @@ fn pieces_pair(la: &Link, pa: &Iso, lb: &Link, pb: &Iso, margin: Option<f64>) ->
     }
 }
 
-/// A self-collision pair of which at least one link is covered and whose spheres meet: each
-/// link as its exact model (its own spheres, or its pieces).
-fn link_vs_link_exact(robot: &RobotModel, a: usize, b: usize, s: &Scratch, margin: Option<f64>) -> Clearance {
+/// A self-collision pair of which at least one link is covered and whose spheres meet (`cover`
+/// is what they found): each link as its exact model (its own spheres, or its pieces), under
+/// the rule of `refine_link_world`.
+fn link_vs_link_exact(robot: &RobotModel, a: usize, b: usize, s: &Scratch, margin: Option<f64>, cover: Clearance) -> Clearance {
     let (la, lb) = (&robot.links[a], &robot.links[b]);
-    match (la.spheres.is_some(), lb.spheres.is_some()) {
-        (false, false) => pieces_pair(la, &s.poses[a], lb, &s.poses[b], margin),
-        _ if margin.is_some_and(|m| m > 0.0) && (has_mesh(&la.pieces) || has_mesh(&lb.pieces)) => {
-            let exact = |l: usize| Placed::robot_link_exact(robot, l, s, 0.0);
-            if link_vs_link(&exact(a), &exact(b)) == Clearance::Colliding { Clearance::Colliding } else { Clearance::Near }
-        }
-        _ => {
-            let m = margin.unwrap_or(0.0);
-            link_vs_link(&Placed::robot_link_exact(robot, a, s, m), &Placed::robot_link_exact(robot, b, s, 0.0))
-        }
+    let exact = |l: usize, m: f64| Placed::robot_link_exact(robot, l, s, m);
+    if cover == Clearance::Colliding && link_vs_link(&exact(a, 0.0), &exact(b, 0.0)) == Clearance::Colliding {
+        return Clearance::Colliding;
+    }
+    let excess = [la, lb].iter().map(|l| l.cover.as_ref().map_or(0.0, |c| c.excess)).fold(0.0, f64::max);
+    match margin {
+        None => Clearance::Clear,
+        Some(m) if m > 0.0 && worth_proving(m, excess) && !has_mesh(&la.pieces) && !has_mesh(&lb.pieces) => link_vs_link(&exact(a, m), &exact(b, 0.0)),
+        Some(m) if m > 0.0 => Clearance::Near,
+        Some(_) => Clearance::Clear,
     }
 }
 

@@ -2,7 +2,7 @@
 //! the robot, or of the robot and a moving body) against each other, spheres or pieces.
 
 use super::{fmax, links_clearance, links_intersect, Clearance, MotionBound, Scratch, World};
-use crate::geometry::spheres::{exact_distance, Frame, Points, PointsRef, SphereSet, Target};
+use crate::geometry::spheres::{exact_distance, Cluster, Frame, Points, PointsRef, SphereSet, Target};
 use crate::geometry::{Iso, Piece, P3, V3};
 use crate::robot::RobotModel;
 use parry3d_f64::bounding_volume::Aabb;
@@ -37,12 +37,18 @@ pub struct SphereMargins<'a> {
     pub uniform: f64,
 }
 
-impl SphereMargins<'_> {
+impl<'a> SphereMargins<'a> {
     pub const NONE: SphereMargins<'static> = SphereMargins { full: None, frac: 0.0, uniform: 0.0 };
 
     #[inline]
     fn at(&self, k: usize) -> f64 {
         self.full.map_or(self.uniform, |f| f[k] * self.frac)
+    }
+
+    /// The margins of spheres `r`.
+    #[inline]
+    fn sub(&self, r: std::ops::Range<usize>) -> SphereMargins<'a> {
+        SphereMargins { full: self.full.map(|f| &f[r]), frac: self.frac, uniform: self.uniform }
     }
 }
 
@@ -97,7 +103,7 @@ pub fn link_world(world: &World, robot: &RobotModel, l: usize, s: &mut Scratch, 
 pub enum Placed<'a> {
     /// Sphere centres (world), radii, the bounding sphere (world centre, radius) and margins
     /// (the bounding sphere's margin must be at least every sphere's).
-    Spheres { centres: PointsRef<'a>, radii: &'a [f64], centre: V3, radius: f64, margins: SphereMargins<'a>, margin: f64 },
+    Spheres { centres: PointsRef<'a>, radii: &'a [f64], clusters: &'a [Cluster], centre: V3, radius: f64, margins: SphereMargins<'a>, margin: f64 },
     /// Solid pieces at a link pose.
     Pieces { pieces: &'a [Piece], pose: Iso, margin: f64 },
 }
@@ -114,6 +120,7 @@ impl<'a> Placed<'a> {
                 Placed::Spheres {
                     centres: s.centres.slice(range.clone()),
                     radii: &robot.spheres.radius[range],
+                    clusters: &set.clusters,
                     centre: s.bounds[l],
                     radius: set.bound_radius,
                     margins: sm,
@@ -133,6 +140,7 @@ impl<'a> Placed<'a> {
                 Placed::Spheres {
                     centres: s.centres.slice(range.clone()),
                     radii: &robot.spheres.radius[range],
+                    clusters: &set.clusters,
                     centre: s.bounds[l],
                     radius: set.bound_radius,
                     margins: SphereMargins { full: None, frac: 0.0, uniform: margin },
@@ -162,7 +170,7 @@ impl<'a> Placed<'a> {
                     centres.push((pose * P3::from(*c)).coords);
                 }
                 let centre = (pose * P3::from(set.bound_centre)).coords;
-                Placed::Spheres { centres: centres.all(), radii: &set.radii, centre, radius: set.bound_radius, margins: SphereMargins { full: None, frac: 0.0, uniform: margin }, margin }
+                Placed::Spheres { centres: centres.all(), radii: &set.radii, clusters: &set.clusters, centre, radius: set.bound_radius, margins: SphereMargins { full: None, frac: 0.0, uniform: margin }, margin }
             }
             None => Placed::Pieces { pieces, pose, margin },
         }
@@ -182,22 +190,33 @@ pub fn link_vs_link(a: &Placed, b: &Placed) -> Clearance {
         }
         (Placed::Spheres { .. }, Placed::Pieces { .. }) => spheres_vs_pieces(a, b),
         (Placed::Pieces { .. }, Placed::Spheres { .. }) => spheres_vs_pieces(b, a),
-        (Placed::Spheres { centres: ca, radii: ra, centre: ba, radius: rba, margins: sa, margin: ma }, Placed::Spheres { centres: cb, radii: rb, centre: bb, radius: rbb, margins: sb, margin: mb }) => {
+        (Placed::Spheres { centres: ca, radii: ra, clusters: ka, centre: ba, radius: rba, margins: sa, margin: ma }, Placed::Spheres { centres: cb, radii: rb, clusters: kb, centre: bb, radius: rbb, margins: sb, margin: mb }) => {
             let sq = |x: f64| x * x;
-            if (ba - bb).norm_squared() > sq(rba + rbb + ma + mb) {
+            let m = ma + mb; // at least any two spheres' margins: the link margins bound them
+            if (ba - bb).norm_squared() > sq(rba + rbb + m) {
                 return Clearance::Clear;
             }
             let mut result = Clearance::Clear;
-            for i in 0..ca.len() {
-                // Spheres of a out of reach of b's bounding sphere cannot touch any of b's.
-                let (pi, mi) = (ca.get(i), sa.at(i));
-                if (pi - bb).norm_squared() > sq(ra[i] + rbb + mi + mb) {
+            for x in ka.iter() {
+                let px = ca.get(x.rep as usize);
+                // A cluster of a out of reach of b's bounding sphere, or of one of b's clusters,
+                // cannot touch those spheres.
+                if (px - bb).norm_squared() > sq(x.radius + rbb + m) {
                     continue;
                 }
-                match ball_vs_spheres(&pi, ra[i], mi, *cb, rb, *sb) {
-                    Clearance::Colliding => return Clearance::Colliding,
-                    Clearance::Near => result = Clearance::Near,
-                    Clearance::Clear => {}
+                for y in kb.iter() {
+                    if (px - cb.get(y.rep as usize)).norm_squared() > sq(x.radius + y.radius + m) {
+                        continue;
+                    }
+                    let ys = y.start as usize..y.end as usize;
+                    let (pts, rads, mars) = (cb.sub(ys.clone()), &rb[ys.clone()], sb.sub(ys));
+                    for i in x.start as usize..x.end as usize {
+                        match ball_vs_spheres(&ca.get(i), ra[i], sa.at(i), pts, rads, mars) {
+                            Clearance::Colliding => return Clearance::Colliding,
+                            Clearance::Near => result = Clearance::Near,
+                            Clearance::Clear => {}
+                        }
+                    }
                 }
             }
             result
@@ -206,7 +225,7 @@ pub fn link_vs_link(a: &Placed, b: &Placed) -> Clearance {
 }
 
 fn spheres_vs_pieces(sph: &Placed, pcs: &Placed) -> Clearance {
-    let (Placed::Spheres { centres, radii, centre, radius, margins, margin }, Placed::Pieces { pieces, pose, margin: pm }) = (sph, pcs) else {
+    let (Placed::Spheres { centres, radii, centre, radius, margins, margin, .. }, Placed::Pieces { pieces, pose, margin: pm }) = (sph, pcs) else {
         unreachable!("called with a sphere link and a piece link")
     };
     let mut result = Clearance::Clear;

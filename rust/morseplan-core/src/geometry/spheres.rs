@@ -160,7 +160,13 @@ impl Points {
     }
 }
 
-impl PointsRef<'_> {
+impl<'a> PointsRef<'a> {
+    /// Points `r` of this slice.
+    #[inline]
+    pub fn sub(&self, r: std::ops::Range<usize>) -> PointsRef<'a> {
+        PointsRef { x: &self.x[r.clone()], y: &self.y[r.clone()], z: &self.z[r] }
+    }
+
     #[inline]
     pub fn len(&self) -> usize {
         self.x.len()
@@ -178,39 +184,79 @@ impl PointsRef<'_> {
 }
 
 /// Spheres of one link in its own frame, in struct-of-arrays form, with a sphere that bounds
-/// them all (the link's broad phase).
+/// them all (the link's broad phase) and clusters of neighbouring spheres (the middle level of
+/// pair tests: two links' spheres meet only where two of their clusters do).
 #[derive(Clone, Debug, Default)]
 pub struct SphereSet {
     pub centres: Vec<V3>,
     pub radii: Vec<f64>,
     pub bound_centre: V3,
     pub bound_radius: f64,
+    pub clusters: Vec<Cluster>,
 }
+
+/// Consecutive spheres `start..end` of a set, all within `radius` of the centre of sphere `rep`
+/// (one of them, so the cluster is placed with its spheres: no centre of its own to move).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cluster {
+    pub start: u32,
+    pub end: u32,
+    pub rep: u32,
+    pub radius: f64,
+}
+
+/// Spheres per cluster.
+pub const CLUSTER_SIZE: usize = 8;
 
 impl SphereSet {
     /// The spheres of `pieces` when every piece is a ball (None otherwise, or when empty).
     pub fn from_pieces(pieces: &[Piece]) -> Option<SphereSet> {
-        if pieces.is_empty() {
-            return None;
-        }
-        let mut set = SphereSet::default();
+        let mut spheres = Vec::with_capacity(pieces.len());
         for p in pieces {
             let Solid::Ball(b) = &p.solid else { return None };
-            set.centres.push(p.pose.translation.vector);
-            set.radii.push(b.radius);
+            spheres.push((p.pose.translation.vector, b.radius));
         }
-        set.bound();
-        Some(set)
+        Self::from_spheres(&spheres)
     }
 
-    /// A set of the given spheres (centre, radius) (None when empty).
+    /// A set of the given spheres (centre, radius) (None when empty). The spheres are
+    /// reordered along the set's longest extent so that clusters are runs of neighbours.
     pub fn from_spheres(spheres: &[(V3, f64)]) -> Option<SphereSet> {
         if spheres.is_empty() {
             return None;
         }
-        let mut set = SphereSet { centres: spheres.iter().map(|s| s.0).collect(), radii: spheres.iter().map(|s| s.1).collect(), ..Default::default() };
+        let mut lo = spheres[0].0;
+        let mut hi = lo;
+        for (c, _) in spheres {
+            lo = lo.inf(c);
+            hi = hi.sup(c);
+        }
+        let axis = (hi - lo).imax();
+        let mut order: Vec<usize> = (0..spheres.len()).collect();
+        order.sort_by(|&a, &b| spheres[a].0[axis].total_cmp(&spheres[b].0[axis]));
+        let mut set = SphereSet { centres: order.iter().map(|&k| spheres[k].0).collect(), radii: order.iter().map(|&k| spheres[k].1).collect(), ..Default::default() };
         set.bound();
+        set.cluster();
         Some(set)
+    }
+
+    fn cluster(&mut self) {
+        self.clusters = (0..self.centres.len())
+            .step_by(CLUSTER_SIZE)
+            .map(|start| {
+                let end = (start + CLUSTER_SIZE).min(self.centres.len());
+                // The member nearest the members' box centre represents the cluster.
+                let (mut lo, mut hi) = (self.centres[start], self.centres[start]);
+                for c in &self.centres[start..end] {
+                    lo = lo.inf(c);
+                    hi = hi.sup(c);
+                }
+                let mid = (lo + hi) * 0.5;
+                let rep = (start..end).min_by(|&a, &b| (self.centres[a] - mid).norm_squared().total_cmp(&(self.centres[b] - mid).norm_squared())).unwrap_or(start);
+                let radius = (start..end).map(|k| (self.centres[k] - self.centres[rep]).norm() + self.radii[k]).fold(0.0, f64::max);
+                Cluster { start: start as u32, end: end as u32, rep: rep as u32, radius }
+            })
+            .collect();
     }
 
     fn bound(&mut self) {

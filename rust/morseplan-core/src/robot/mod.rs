@@ -226,6 +226,20 @@ fn needs_cover(pieces: &[Piece]) -> bool {
     pieces.iter().any(|p| matches!(p.solid, Solid::Convex(_) | Solid::Mesh(_)))
 }
 
+/// In a robot with a covered link, the links of primitives are covered too: a pair of covers
+/// meets through the sphere path (bounding spheres, clusters), where a cover against a link of
+/// pieces would place and test every piece.
+fn cover_all_if_any(mut links: Vec<Link>) -> Vec<Link> {
+    if links.iter().any(Link::is_covered) {
+        for l in links.iter_mut() {
+            if let (None, None, Some(bb)) = (&l.cover, &l.spheres, l.aabb) {
+                l.cover = Cover::fit(&l.pieces, default_cover_tolerance(&bb));
+            }
+        }
+    }
+    links
+}
+
 impl Cover {
     fn fit(pieces: &[Piece], tolerance: f64) -> Option<Cover> {
         let (spheres, excess, tolerance) = crate::geometry::cover::auto_cover(pieces, tolerance, COVER_MAX_SPHERES).ok()?;
@@ -313,6 +327,7 @@ impl RobotModel {
         if let Some(name) = first_repeated(joints.iter().map(|j| j.name.as_str())) {
             return Err(CoreError::robot("joints", name, "two joints have this name (names must be unique)"));
         }
+        let links = cover_all_if_any(links);
         let n = links.len();
         let mut parent_of = vec![None; n];
         for (j, joint) in joints.iter().enumerate() {
