@@ -321,7 +321,7 @@ def test_64_bit_seeds_are_accepted_and_larger_integers_typed(house):
 def test_huge_counts_are_typed_errors(small, house):
     rm, planner, obstacles, _ = small
     # Limits are ConfigErrors, whatever they limit.
-    with pytest.raises(ConfigError, match="max_memory_bytes"):
+    with pytest.raises(ConfigError, match="max_moving_obstacles"):  # a stated count limit first (issue #24)
         mp.MovingObstacles.random(rm, 10**18)
     with pytest.raises(ConfigError, match="max_memory_bytes"):
         mp.MovingObstacles.random(rm, 2, steps=10**18)

@@ -602,3 +602,262 @@ def test_every_skip_says_why():
                 assert node.args or "reason" in kw, (name, node.lineno)
             elif attr == "importorskip" or attr == "skipif" or (attr == "skip" and isinstance(node.func.value, ast.Attribute)):
                 assert "reason" in kw or (attr == "skip" and node.args), (name, node.lineno, attr)
+
+
+# ----------------------------------------------------------------------------- URDF structure: cycles, two parents, huge chains
+
+
+def _joint(name, parent, child):
+    return f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/><limit lower="-1" upper="1"/></joint>'
+
+
+def _links(*names):
+    return "".join(f'<link name="{n}"/>' for n in names)
+
+
+def _load_within(seconds, call):
+    """Run `call` under an alarm: a Python loop that never ends fails the test instead of
+    hanging the suite."""
+    import signal
+
+    def timeout(*_):
+        raise AssertionError(f"did not return within {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, timeout)
+    signal.alarm(seconds)
+    try:
+        return call()
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
+@pytest.mark.parametrize("body, field, names", [
+    # a joint whose parent is its own child
+    (_links("base", "a") + _joint("j0", "base", "a") + _joint("loop", "a", "a"), "urdf joint 'loop'", ["loop"]),
+    # a cycle below the root: base -> a -> b -> c -> a (a then has two parents)
+    (_links("base", "a", "b", "c") + _joint("j0", "base", "a") + _joint("j1", "a", "b") + _joint("j2", "b", "c") + _joint("back", "c", "a"), "urdf joint 'back'.child", ["back", "j0"]),
+    # a cycle apart from the root: a -> b -> c -> a, each link one parent
+    (_links("base", "a", "b", "c") + _joint("j1", "a", "b") + _joint("j2", "b", "c") + _joint("j3", "c", "a"), "urdf joints", ["j1", "j2", "j3"]),
+    # a link with two parent joints (no cycle)
+    (_links("base", "a", "b") + _joint("j0", "base", "a") + _joint("j1", "base", "b") + _joint("j2", "a", "b"), "urdf joint 'j2'.child", ["j2", "j1"]),
+])
+def test_urdf_joints_that_are_not_a_tree_are_robot_errors(tmp_path, body, field, names):
+    """A joint whose parent is its own child, or any cycle below the root, looped forever in
+    the breadth-first order of Robot.from_urdf; now a RobotError naming the joints."""
+    p = _urdf(tmp_path, body)
+    with pytest.raises(RobotError) as e:
+        _load_within(20, lambda: mp.Robot.from_urdf(p))
+    assert e.value.field == field, str(e.value)
+    for n in names:
+        assert f"'{n}'" in str(e.value), str(e.value)
+    assert "tree" in str(e.value)
+
+
+def test_a_urdf_tree_still_loads_in_any_joint_order(tmp_path):
+    p = _urdf(tmp_path, _links("c", "b", "base", "a") + _joint("j2", "b", "c") + _joint("j0", "base", "a") + _joint("j1", "a", "b"))
+    r = mp.Robot.from_urdf(p)
+    assert [link.name for link in r.links] == ["base", "a", "b", "c"] and r.dof == 3
+
+
+def _chain_urdf(tmp_path, n):
+    body = _links(*[f"l{i}" for i in range(n)]) + "".join(_joint(f"j{i}", f"l{i}", f"l{i + 1}") for i in range(n - 1))
+    return _urdf(tmp_path, body, name=f"chain{n}.urdf")
+
+
+def test_a_huge_chain_is_refused_at_the_stated_link_limit(tmp_path):
+    """A 1,000-link chain made Robot.core() take minutes and gigabytes (the core's
+    self-collision bounds cost about links^3.4): a RobotError stating the limit, at once."""
+    from morseplan._validate import INPUT_LIMITS
+
+    limit = INPUT_LIMITS["max_links"]
+    p = _chain_urdf(tmp_path, 1000)
+    with pytest.raises(RobotError) as e:
+        _load_within(20, lambda: mp.Robot.from_urdf(p))
+    assert e.value.field == "urdf" and "1,000 links" in str(e.value) and f"limit of {limit}" in str(e.value)
+    with pytest.raises(RobotError) as e:
+        mp.Robot("r", "fixed", [Link(f"l{i}") for i in range(limit + 1)])
+    assert e.value.field == "links" and e.value.value == limit + 1
+    with pytest.raises(RobotError):
+        mp.Robot.free_chain(limit + 1)
+    assert "512 links" in open(os.path.join(HERE, "..", "README.md")).read()
+
+
+def test_a_chain_within_the_limit_loads(tmp_path):
+    r = mp.Robot.from_urdf(_chain_urdf(tmp_path, 60))
+    assert len(r.links) == 60 and r.dof == 59
+    r.core()
+
+
+# ----------------------------------------------------------------------------- loops over user counts, checked before they start
+
+
+@pytest.fixture(scope="module")
+def small_problem(small, house):
+    planner = mp.RecoveryPlanner(small, house.start, house.goal)
+    obstacles = mp.MovingObstacles.random(small, 3, seed=1, avoid=house.start)
+    return planner, obstacles
+
+
+def test_a_tiny_control_period_is_refused_before_the_run(small_problem):
+    """Execution(control_period=1e-9) ran 6e11 control steps with no step limit."""
+    planner, obstacles = small_problem
+    for kw in ({"control_period": 1e-9}, {"control_period": 1e-3, "max_time": 1e5}):
+        with pytest.raises(ConfigError) as e:
+            _load_within(20, lambda kw=kw: mp.Execution(planner, obstacles, **kw))
+        assert e.value.field == "control_period" and "control steps" in str(e.value) and "10,000,000" in str(e.value), str(e.value)
+    mp.Execution(planner, obstacles, control_period=1e-4, max_time=1000)  # 10**7 steps: allowed
+
+
+def test_a_tiny_control_period_on_the_command_line_is_refused_before_the_build(capsys, monkeypatch):
+    def no_build(*a, **k):
+        raise AssertionError("the roadmap was built before --control-period was checked")
+
+    monkeypatch.setattr(cli, "build_roadmap", no_build)
+    code, _, err = _cli(["run", "house", "--control-period", "1e-9", "--obstacles", "2"], capsys)
+    assert code == cli.EXIT_INPUT and "--control-period" in err and "control steps" in err, err
+
+
+def test_a_long_max_time_is_checked_against_the_memory_limit(small_problem):
+    """Execution(max_time=1e7): the true bodies' trajectories over max_time were generated
+    whatever their size; now their memory is estimated first."""
+    planner, obstacles = small_problem
+    with pytest.raises(ConfigError) as e:
+        _load_within(20, lambda: mp.Execution(planner, obstacles, max_time=1e7, control_period=10.0, max_memory_bytes=10**8))
+    assert e.value.field == "max_time" and "max_memory_bytes = 100,000,000" in str(e.value), str(e.value)
+    with pytest.raises(ConfigError) as e:
+        _load_within(20, lambda: mp.Execution(planner, obstacles, max_time=1e10, control_period=1e4))
+    assert e.value.field == "max_time" and "max_memory_bytes = 4,294,967,296" in str(e.value)
+
+
+def test_the_truth_estimate_bounds_the_real_trajectories(small_problem):
+    from morseplan.execution import truth_bytes
+
+    planner, obstacles = small_problem
+    for d, t in ((0.0, 300.0), (0.5, 3000.0)):
+        truth = mp.Execution(planner, obstacles, deviation=d, max_time=t, seed=2).truth
+        real = sum(len(b.times) * (np.atleast_2d(b.waypoints).shape[1] + 1) * 8 for b in truth.bodies)
+        assert real <= truth_bytes(obstacles.bodies, d, t) <= 20 * real + 10_000
+
+
+def test_moving_obstacle_counts_have_a_stated_limit(small, capsys, monkeypatch, tmp_path):
+    """--obstacles 1000000 on a scene file allowing it drew a million walks (minutes, GBs)."""
+    from morseplan._validate import INPUT_LIMITS
+
+    limit = INPUT_LIMITS["max_moving_obstacles"]
+    with pytest.raises(ConfigError) as e:
+        mp.MovingObstacles.random(small, 10**6)
+    assert e.value.field == "obstacles" and f"limit of {limit:,}" in str(e.value)
+    doc = _house_doc()
+    doc["defaults"] = dict(doc.get("defaults", {}), obstacle_range=[2, 10**6])
+    path = tmp_path / "big.json"
+    path.write_text(json.dumps(doc))
+
+    def no_build(*a, **k):
+        raise AssertionError("the roadmap was built before --obstacles was checked")
+
+    monkeypatch.setattr(cli, "build_roadmap", no_build)
+    code, _, err = _cli(["run", str(path), "--obstacles", "1000000"], capsys)
+    assert code == cli.EXIT_INPUT and "--obstacles" in err and f"{limit:,}" in err, err
+
+
+def test_link_poses_at_many_times_is_checked_against_the_memory_limit(small_problem):
+    """link_poses_at with 10**7 times built nested lists of 10**7 x bodies x links x 7 floats
+    (an abort for lack of memory); now a ConfigError naming times, before the core call."""
+    _, obstacles = small_problem
+    times = np.linspace(0, 100, 10**7)
+    with pytest.raises(ConfigError) as e:
+        _load_within(20, lambda: obstacles.link_poses_at(times))
+    assert e.value.field == "times" and "max_memory_bytes" in str(e.value)
+    with pytest.raises(ConfigError):
+        obstacles.link_poses_at(np.zeros(1000), max_memory_bytes=1000)
+    assert obstacles.link_poses_at([0.0, 1.5]).shape == (2, 3, 1, 7)
+    with pytest.raises(QueryError):
+        obstacles.link_poses_at([0.0, float("nan")])
+
+
+# ----------------------------------------------------------------------------- reads bounded: special files and sizes
+
+
+def _fifo(tmp_path, name="pipe"):
+    if not hasattr(os, "mkfifo"):
+        pytest.skip("os.mkfifo is not available on this system")
+    p = tmp_path / name
+    os.mkfifo(p)
+    return p
+
+
+def _loaders(house, p):
+    """Every loader of a user file, as (error class, call on path p)."""
+    from morseplan import viewer
+
+    s = str(p)
+    return [
+        (RoadmapFileError, lambda: mp.Roadmap.load(s, house.scene, house.robot)),
+        (SceneError, lambda: scenefile.load(s)),
+        (SceneError, lambda: mp.scenes.from_file(s)),
+        (RobotError, lambda: mp.Robot.from_urdf(s)),
+        (RobotError, lambda: mp.Robot.from_pmpl(s)),
+        (SceneError, lambda: mp.Scene.from_pmpl(s)),
+        (SceneError, lambda: pmpl.read_mesh(s)),
+        (SceneError, lambda: pmpl.read_byu(s)),
+        (SceneError, lambda: pmpl.read_obj(s)),
+        (QueryError, lambda: pmpl.read_query(s, 3)),
+        (QueryError, lambda: pmpl.read_xml_query(s, 3)),
+        (ConfigError, lambda: viewer._read_json(s)),
+    ]
+
+
+def test_a_fifo_is_refused_by_every_loader_without_blocking(tmp_path, house):
+    """Roadmap.load on a FIFO blocked forever (deaf to Ctrl-C): every loader now refuses
+    anything but a regular file from os.stat, before opening it."""
+    p = _fifo(tmp_path)
+    for cls, call in _loaders(house, p):
+        with pytest.raises(cls) as e:
+            _load_within(10, call)
+        assert "FIFO" in str(e.value) and str(p) in str(e.value), str(e.value)
+    urdf = _urdf(tmp_path, '<link name="base"/>')
+    with pytest.raises(RobotError, match="FIFO") as e:
+        _load_within(10, lambda: mp.Robot.from_urdf(urdf, srdf=p))
+    assert e.value.field == "srdf"
+    mesh = _urdf(tmp_path, _mesh_link(str(p)), name="m.urdf")
+    with pytest.raises(RobotError, match="FIFO"):
+        _load_within(10, lambda: mp.Robot.from_urdf(mesh))
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/zero"), reason="/dev/zero does not exist on this system")
+def test_dev_zero_and_links_to_it_are_refused(tmp_path, house):
+    """Roadmap.load('/dev/zero') read 7 GB in 12 s."""
+    link = tmp_path / "zero.mpmap"
+    link.symlink_to("/dev/zero")
+    for p in ("/dev/zero", link):
+        for cls, call in _loaders(house, p):
+            with pytest.raises(cls) as e:
+                _load_within(10, call)
+            assert "character device" in str(e.value) and str(p) in str(e.value), str(e.value)
+    code = cli.main(["run", "house", "--roadmap", "/dev/zero"])
+    assert code == cli.EXIT_INPUT
+
+
+def test_the_cli_refuses_a_fifo_roadmap_with_one_line(tmp_path, capsys):
+    p = _fifo(tmp_path)
+    code, _, err = _load_within(20, lambda: _cli(["run", "house", "--roadmap", str(p)], capsys))
+    assert code == cli.EXIT_INPUT and err.count("\n") == 1 and "FIFO" in err, err
+
+
+def test_files_above_the_size_limit_are_refused_before_reading(tmp_path, house, monkeypatch):
+    from morseplan import _validate
+
+    big = tmp_path / "big.json"
+    with open(big, "wb") as fh:  # sparse: no disk used
+        fh.truncate(_validate.INPUT_LIMITS["max_input_file_bytes"] + 1)
+    for cls, call in _loaders(house, big)[1:]:
+        with pytest.raises(cls) as e:
+            call()
+        assert "above the input file limit" in str(e.value) and str(big) in str(e.value), str(e.value)
+    huge = tmp_path / "huge.mpmap"
+    with open(huge, "wb") as fh:
+        fh.truncate(mp._core.LIMIT_DEFAULTS["max_memory_bytes"] + 1)
+    with pytest.raises(RoadmapFileError, match="above the input file limit"):
+        mp.Roadmap.load(str(huge), house.scene, house.robot)
+    assert "max_input_file_bytes" in open(os.path.join(HERE, "..", "README.md")).read()

@@ -103,23 +103,75 @@ def as_path(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> st
     return v
 
 
-def missing_file_reason(path: str) -> Optional[str]:
-    """Why `path` cannot be read as an input file (None when it is a file): "file not found",
-    "is a directory, not a file"."""
+#: Limits of what Python checks before the core or a loop starts (README, "Limits and Ctrl-C";
+#: the core's own are ``_core.LIMIT_DEFAULTS``). ``max_links``: links of one robot (the core's
+#: self-collision bounds cost about N^3.4: 512 links take about 9 s and 0.6 GB to build, 1,000
+#: links over a minute and several GB). ``max_moving_obstacles``: bodies of one
+#: ``MovingObstacles.random`` draw. ``max_control_steps``: control periods of one closed-loop
+#: execution (max_time / control_period). ``max_input_file_bytes``: any text or mesh file a
+#: loader reads (scene files, URDF, SRDF, meshes, PMPL files, traces); roadmap files may be as
+#: large as the memory limit of a build (``LIMIT_DEFAULTS["max_memory_bytes"]``).
+INPUT_LIMITS = {
+    "max_links": 512,
+    "max_moving_obstacles": 10_000,
+    "max_control_steps": 10**7,
+    "max_input_file_bytes": 256 * 2**20,
+}
+
+
+def _kind_of(mode: int) -> str:
+    import stat
+
+    for test, what in ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return what
+    return "not a regular file"
+
+
+def input_file_reason(path: str, max_bytes: Optional[int] = None) -> Optional[str]:
+    """Why `path` cannot be read as an input file, None when it can: missing, a directory, a
+    special file (a FIFO, a device such as /dev/zero, a socket: refused from os.stat, before
+    anything opens it, so a FIFO never blocks) or larger than `max_bytes` (default
+    ``INPUT_LIMITS["max_input_file_bytes"]``). Symbolic links are followed."""
     import os
+    import stat
 
-    if os.path.isfile(path):
-        return None
-    if os.path.isdir(path):
+    limit = INPUT_LIMITS["max_input_file_bytes"] if max_bytes is None else max_bytes
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return "file not found"
+    except NotADirectoryError:
+        return "file not found (a part of the path is not a directory)"
+    except OSError as e:
+        return f"could not be read: {e.strerror or e}"
+    if stat.S_ISDIR(st.st_mode):
         return "is a directory, not a file"
-    return "file not found"
+    if not stat.S_ISREG(st.st_mode):
+        return f"is {_kind_of(st.st_mode)}, not a regular file (inputs must be regular files)"
+    if st.st_size > limit:
+        return f"is {st.st_size:,} bytes, above the input file limit of {limit:,} bytes"
+    return None
 
 
-def check_input_file(name: str, path: str, cls: Type[MorseplanError]) -> None:
-    """A typed error naming the field and path unless `path` is an existing file."""
-    reason = missing_file_reason(path)
+def missing_file_reason(path: str) -> Optional[str]:
+    """Why `path` cannot be read as an input file (None when it can): see input_file_reason."""
+    return input_file_reason(path)
+
+
+def check_input_file(name: str, path: str, cls: Type[MorseplanError], max_bytes: Optional[int] = None) -> None:
+    """A typed error naming the field and path unless `path` is a regular file within the size
+    limit (input_file_reason): every loader calls it before opening a user's file."""
+    reason = input_file_reason(path, max_bytes)
     if reason is not None:
         raise field_error(cls, name, path, reason)
+
+
+def check_memory(name: str, value: object, estimate: int, limit: int, what: str, cls: Type[MorseplanError] = ConfigError) -> None:
+    """A typed error naming `name` when `estimate` bytes (what: how it is counted) exceed
+    `limit` (``max_memory_bytes``)."""
+    if estimate > limit:
+        raise field_error(cls, name, value, f"needs about {estimate:,} bytes ({what}), above max_memory_bytes = {limit:,}")
 
 
 def check_name(kind: str, name: Any, field: str, cls: Type[MorseplanError]) -> str:

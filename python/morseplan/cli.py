@@ -17,7 +17,7 @@ from typing import List, NoReturn, Optional, Sequence
 from . import scenes
 from ._core import PLAN_DEFAULTS
 from ._output import check_distinct, check_writable
-from ._validate import as_float, as_int
+from ._validate import INPUT_LIMITS, as_float, as_int
 from .errors import ConfigError, MorseplanError, OutputError, field_error, printable
 from .planner import PLANNERS
 from .roadmap import DIVERSITY, VALIDATIONS
@@ -252,6 +252,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise field_error(ConfigError, "--control-period", args.control_period, "must be a finite number > 0")
     if (args.deviation is not None or args.control_period is not None) and args.planner == "t1":
         raise field_error(ConfigError, "--planner", args.planner, "closed-loop execution (--deviation) re-recovers with t2 or replans with replan (SIPP); t1 has no re-recovery")
+    if args.obstacles > INPUT_LIMITS["max_moving_obstacles"]:
+        raise field_error(ConfigError, "--obstacles", args.obstacles, f"above the limit of {INPUT_LIMITS['max_moving_obstacles']:,} moving obstacles (INPUT_LIMITS['max_moving_obstacles'])")
+    if args.control_period is not None:
+        from .execution import DEFAULT_MAX_TIME, check_control_steps
+
+        check_control_steps("--control-period", args.control_period, DEFAULT_MAX_TIME)
     body, bounds, capacity = _builtin_obstacles(args)
     if capacity is not None and args.obstacles > capacity:
         raise field_error(ObstacleError, "--obstacles", args.obstacles, f"the '{name}' scene holds at most {capacity} moving obstacles")

@@ -14,7 +14,8 @@ from typing import Any, Dict, List, Optional
 import numpy as np
 
 from . import _core
-from ._validate import as_bool, as_float, as_int
+from ._core import LIMIT_DEFAULTS
+from ._validate import INPUT_LIMITS, as_bool, as_float, as_int, check_memory
 from .errors import ConfigError, ObstacleError, field_error
 from .obstacles import MovingBody, MovingObstacles
 from .path import Path
@@ -32,6 +33,38 @@ EXECUTION = _core.EXECUTION_DEFAULTS
 #: How long an execution may last by default (seconds of robot time); the true bodies are
 #: generated over this window.
 DEFAULT_MAX_TIME = 600.0
+
+
+def check_control_steps(name: str, control_period: float, max_time: float) -> int:
+    """The number of control periods of an execution (max_time / control_period), checked
+    against ``INPUT_LIMITS["max_control_steps"]`` (10**7) before the run: ConfigError naming
+    `name` (the control period) and the count beyond it."""
+    steps = max_time / control_period
+    limit = INPUT_LIMITS["max_control_steps"]
+    if not steps <= limit:
+        raise field_error(ConfigError, name, control_period, f"max_time / control_period = {max_time:g} / {control_period:g} = {steps:.3g} control steps, above the limit of {limit:,} (INPUT_LIMITS['max_control_steps']): a longer control period or a shorter max_time")
+    return int(math.ceil(steps))
+
+
+def truth_bytes(bodies: List[MovingBody], deviation: float, max_time: float) -> int:
+    """An upper estimate of the memory of the true bodies' trajectories over [0, max_time]
+    (``Execution.truth``): per body, each piece of its given trajectory (between two
+    waypoints) becomes at most 3 timed waypoints ((DOF + 1) x 8 bytes each), and over
+    max_time it runs through max_time x (1 + deviation) / (mean piece duration) pieces (a
+    deviating body runs up to 1 + deviation times faster), all of them for a repeating body
+    and those of one pass for a holding one."""
+    total = 0
+    for b in bodies:
+        t = np.asarray(b.times, dtype=np.float64).reshape(-1)
+        w = np.atleast_2d(np.asarray(b.waypoints, dtype=np.float64))
+        n = max(len(t) - 1, 1)
+        span = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+        if b.repeat == "hold" or span <= 0:
+            pieces = float(n)
+        else:
+            pieces = max_time * (1.0 + deviation) / (span / n) + 2 * n
+        total += int(min(3 * pieces + 1, 2.0**62) * (w.shape[1] + 1) * 8)
+    return total
 
 
 def _choice(name: str, v: object, choices: "tuple[str, ...]") -> str:
@@ -66,6 +99,10 @@ class Execution:
     observation. A re-recovery's searches stop after ``recovery_expansions`` expansions or
     ``recovery_checks`` collision checks (it must answer within about a control period); after a failed one the next is tried 1, 2, 4,
     up to 8 control periods later (after 16 failures in a row, doubling on up to 256). The
+    Before anything runs, ``max_time / control_period`` must be at most
+    ``INPUT_LIMITS["max_control_steps"]`` (10**7) control steps, and the true bodies'
+    trajectories over ``max_time`` must fit in ``max_memory_bytes`` (default
+    ``_core.LIMIT_DEFAULTS``; estimated by ``truth_bytes``): ConfigError otherwise. The
     robot's speed is chosen as in RecoveryPlanner.plan from ``speed``, ``velocity_scale`` and
     ``timing`` (its joint velocity limits hold by default) and is the same for the first plan,
     every re-recovery and the executed motion. Bad values are ConfigError (ObstacleError for
@@ -90,6 +127,7 @@ class Execution:
         margin: Optional[float] = None,
         recovery_expansions: int = EXECUTION["recovery_expansions"],
         recovery_checks: int = EXECUTION["recovery_checks"],
+        max_memory_bytes: int = LIMIT_DEFAULTS["max_memory_bytes"],
     ) -> None:
         if not isinstance(planner, RecoveryPlanner):
             raise field_error(ConfigError, "planner", type(planner).__name__, "must be a RecoveryPlanner")
@@ -107,6 +145,11 @@ class Execution:
         self.control_period = as_float("control_period", control_period)
         self.horizon = None if horizon is None else as_float("horizon", horizon)
         self.max_time = as_float("max_time", max_time)
+        # Loops and allocations that max_time and control_period drive, checked before any
+        # of them starts: the control loop's steps, the true bodies' trajectories.
+        check_control_steps("control_period", self.control_period, self.max_time)
+        limit = as_int("max_memory_bytes", max_memory_bytes, lo=1)
+        check_memory("max_time", self.max_time, truth_bytes(obstacles.bodies, d, self.max_time), limit, "the true bodies' trajectories over max_time: per body, 3 waypoints of (DOF + 1) x 8 bytes per piece of its trajectory it runs through")
         self.speed_choice = planner._speed(speed, velocity_scale, timing)
         self.speed = float(self.speed_choice["speed"])
         self.wait = as_bool("wait", wait)

@@ -9,8 +9,9 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._validate import as_float, as_int, as_real_array, as_vector, check_name
-from .errors import ObstacleError, QueryError, field_error
+from ._core import LIMIT_DEFAULTS
+from ._validate import INPUT_LIMITS, as_float, as_int, as_real_array, as_vector, check_memory, check_name
+from .errors import ConfigError, ObstacleError, QueryError, field_error
 from .robot import Robot
 from .scene import Scene
 
@@ -91,8 +92,13 @@ class MovingObstacles:
         roadmap's robot, QueryError otherwise), walks whose body touches the robot there before
         it could cross one roadmap edge are redrawn. ``bounds`` (lower, upper) limits where the
         bodies' bases go (default: the scene's bounds). The roadmap's limits apply to the body's
-        own roadmap and to the walks; Ctrl-C stops it (KeyboardInterrupt)."""
+        own roadmap and to the walks; ``count`` is at most
+        ``INPUT_LIMITS["max_moving_obstacles"]`` (10,000); Ctrl-C stops it (KeyboardInterrupt)."""
+        # Each body costs its walk's waypoints here and a trajectory in every later check:
+        # a stated limit, not a draw of 10**6 bodies that runs for minutes and fills memory.
         n = as_int("obstacles", count, cls=ObstacleError)
+        if n > INPUT_LIMITS["max_moving_obstacles"]:  # a limit: a ConfigError, as all limits
+            raise field_error(ConfigError, "obstacles", count, f"above the limit of {INPUT_LIMITS['max_moving_obstacles']:,} moving obstacles (INPUT_LIMITS['max_moving_obstacles'])")
         seed_ = as_int("seed", seed)
         steps_ = as_int("steps", steps, lo=1, cls=ObstacleError)
         prm_n = as_int("prm_samples", prm_samples, lo=1, cls=ObstacleError)
@@ -115,10 +121,22 @@ class MovingObstacles:
         tt = as_float("t", t, positive=False, cls=QueryError)
         return [np.asarray(q) for q in self._core.configs_at([tt])[0]]
 
-    def link_poses_at(self, times: npt.ArrayLike) -> np.ndarray:
+    def link_poses_at(self, times: npt.ArrayLike, *, max_memory_bytes: int = LIMIT_DEFAULTS["max_memory_bytes"]) -> np.ndarray:
         """(len(times), bodies, links) of [x, y, z, qw, qx, qy, qz] (bodies must share a link
-        count for the array form; otherwise use the core call)."""
-        return np.asarray(self._core.link_poses_at(as_vector("times", times)))
+        count for the array form; otherwise use the core call). The answer's size (times x
+        bodies x links x 7 x 8 bytes, and as much again while it is converted) is checked
+        against ``max_memory_bytes`` (default ``_core.LIMIT_DEFAULTS``) first: ConfigError
+        naming ``times`` beyond it."""
+        limit = as_int("max_memory_bytes", max_memory_bytes, lo=1)
+        arr = as_real_array("times", times, QueryError, "a sequence of times (numbers)").reshape(-1)
+        links = sum(len(b.robot.links) for b in self.bodies)
+        # The core's nested lists (a Python float per value, 32 bytes with its list slot) and
+        # the array made of them: 40 bytes per value at the peak.
+        estimate = int(arr.shape[0]) * links * 7 * 40
+        check_memory("times", f"{arr.shape[0]:,} times", estimate, limit, f"{arr.shape[0]:,} times x {links:,} links of {len(self.bodies):,} bodies x 7 values x 40 bytes")
+        if not np.all(np.isfinite(arr)):
+            raise field_error(QueryError, "times", arr.tolist() if arr.shape[0] <= 10 else f"{arr.shape[0]} times", "must be finite numbers")
+        return np.asarray(self._core.link_poses_at([float(x) for x in arr]))
 
     def __repr__(self) -> str:
         return f"MovingObstacles({len(self.bodies)} bodies)"

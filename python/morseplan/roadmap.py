@@ -14,7 +14,7 @@ import numpy.typing as npt
 from . import _core
 from ._output import check_output_path
 from ._types import BuildStats, SpaceInfo
-from ._validate import as_bool, as_float, as_int, as_opt_float, as_opt_int, as_path, as_real_array, check_name
+from ._validate import as_bool, as_float, as_int, as_opt_float, as_opt_int, as_path, as_real_array, check_input_file, check_name
 from .errors import ConfigError, OutputError, QueryError, RoadmapFileError, field_error
 from .path import Path
 from .robot import Robot
@@ -239,11 +239,18 @@ class Roadmap:
     @classmethod
     def load(cls, path: Union[str, os.PathLike[str]], scene: Scene, robot: Robot) -> Roadmap:
         """Read a roadmap saved by :meth:`save` for this scene and robot. A missing,
-        truncated or corrupted file raises RoadmapFileError; a roadmap built for another
+        truncated or corrupted file raises RoadmapFileError, as does anything but a regular
+        file (a FIFO, a device: refused before it is opened) and a file larger than
+        ``LIMIT_DEFAULTS["max_memory_bytes"]``; a roadmap built for another
         scene, robot or configuration space raises SceneError, RobotError or ConfigError.
         Queries on the loaded roadmap give exactly the results of the roadmap saved."""
         t0 = time.perf_counter()
         path = as_path("path", path)
+        # Refused before the core opens it: a FIFO would block (deaf to Ctrl-C), /dev/zero be
+        # read without end, a file beyond the memory limit be read whole.
+        # (A missing file is left to the core, which says so.)
+        if os.path.exists(path):
+            check_input_file("roadmap", path, RoadmapFileError, max_bytes=int(_core.LIMIT_DEFAULTS["max_memory_bytes"]))
         core, _meta = _core.RoadmapCore.load(path, scene.core(), robot.core())
         params = dict(core.params())
         rm = cls(core, scene, robot, params)

@@ -17,7 +17,7 @@ import numpy.typing as npt
 
 from . import _core, pmpl
 from . import srdf as _srdf
-from ._validate import as_float, as_int, as_path, as_vector, check_input_file, check_name
+from ._validate import INPUT_LIMITS, as_float, as_int, as_path, as_vector, check_input_file, check_name
 from .errors import QueryError, RobotError, field_error
 from .geometry import Box, Cylinder, Mesh, Placed, Sphere, as_pose, mesh_arrays, primitive_args, to_trimesh
 
@@ -80,6 +80,8 @@ class Robot:
         self.base_pose = as_pose(base_pose, "base_pose", RobotError)
         self.links = list(links)
         self.joints = list(joints)
+        if len(self.links) > INPUT_LIMITS["max_links"]:
+            raise field_error(RobotError, "links", len(self.links), _too_many_links(len(self.links)))
         self.ignore_pairs: List[Tuple[int, int]] = _index_pairs(ignore_pairs, len(self.links))
         for j in self.joints:
             j.type = check_name("joint", j.type, f"joint '{j.name}'.type", RobotError)
@@ -262,7 +264,7 @@ class Robot:
     def free_chain(cls, links: int = 4, link_size: npt.ArrayLike = (1.6, 0.2, 0.2), limit: float = math.pi, name: str = "chain") -> Robot:
         """A free-flying chain of boxes joined end to end by revolute joints about z (the paper's
         9-DOF four-link robot with the defaults). Link frames sit at the link centres."""
-        links = as_int("links", links, lo=1, hi=10_000, cls=RobotError)
+        links = as_int("links", links, lo=1, hi=INPUT_LIMITS["max_links"], cls=RobotError)
         size = as_vector("link_size", link_size, 3, RobotError)
         lx = size[0]
         ls = [Link(f"link{i}", [Placed(Box(tuple(size)))]) for i in range(links)]
@@ -361,12 +363,12 @@ class Robot:
             for role, link_name in (("parent", j.parent), ("child", j.child)):
                 if link_name not in names:
                     raise field_error(RobotError, f"urdf joint '{j.name}'.{role}", link_name, "no link of that name")
-        children = {j.child for j in model.joints}
-        roots = [l.name for l in model.links if l.name not in children]
-        if len(roots) != 1:
-            raise field_error(RobotError, "urdf", path, f"needs exactly one root link, found {roots}")
-        # Links in breadth-first order from the root, so parents come first.
-        order = [roots[0]]
+        if len(model.links) > INPUT_LIMITS["max_links"]:
+            raise field_error(RobotError, "urdf", path, _too_many_links(len(model.links)))
+        root = _urdf_tree_root(model.links, model.joints, path)
+        # Links in breadth-first order from the root, so parents come first (a tree: every
+        # link has one parent joint at most and no joint chain loops, so each is met once).
+        order = [root]
         by_parent: dict = {}
         for j in model.joints:
             by_parent.setdefault(j.parent, []).append(j)
@@ -419,6 +421,43 @@ class Robot:
         robot = cls(model.name or os.path.basename(path), "fixed", links, joints, base_pose=base_pose, ignore_pairs=ignore, mesh_tolerance=mesh_tolerance)
         robot.group, robot.locked = group, held
         return robot
+
+
+def _too_many_links(n: int) -> str:
+    return (f"{n:,} links is above the limit of {INPUT_LIMITS['max_links']} (morseplan._validate.INPUT_LIMITS['max_links']: "
+            "the core's self-collision bounds cost about links^3.4, 9 s and 0.6 GB at 512 links)")
+
+
+def _urdf_tree_root(links: Sequence[Any], joints: Sequence[Any], path: str) -> str:
+    """The root link of a URDF's joints, after checking that they form a tree (RobotError
+    naming the joints otherwise): no joint joins a link to itself, no link is the child of two
+    joints, no chain of joints loops (the breadth-first order of the links looped forever on a
+    cycle below the root), and exactly one link is no joint's child."""
+    parent_joint: Dict[str, Any] = {}
+    for j in joints:
+        if j.parent == j.child:
+            raise field_error(RobotError, f"urdf joint '{j.name}'", j.child, "joins the link to itself (its parent is its own child): the joints must form a tree")
+        if j.child in parent_joint:
+            first = parent_joint[j.child]
+            raise field_error(RobotError, f"urdf joint '{j.name}'.child", j.child, f"the link is already the child of joint '{first.name}': a link has one parent joint at most (the joints must form a tree)")
+        parent_joint[j.child] = j
+    done: set = set()
+    for start in parent_joint:
+        seen: Dict[str, int] = {}
+        chain: List[Any] = []
+        cur = start
+        while cur in parent_joint and cur not in done and cur not in seen:
+            seen[cur] = len(chain)
+            chain.append(parent_joint[cur])
+            cur = parent_joint[cur].parent
+        if cur in seen:  # the walk up from `start` came back to `cur`: a cycle
+            cycle = [j.name for j in chain[seen[cur]:]][::-1]
+            raise field_error(RobotError, "urdf joints", cycle, "form a cycle (" + " -> ".join(f"'{n}'" for n in cycle) + f" -> '{cycle[0]}'): the joints must form a tree")
+        done.update(seen)
+    roots = [l.name for l in links if l.name not in parent_joint]
+    if len(roots) != 1:
+        raise field_error(RobotError, "urdf", path, f"needs exactly one root link, found {roots}")
+    return roots[0]
 
 
 def _urdf_velocity(j: Any) -> Optional[float]:

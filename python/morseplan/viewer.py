@@ -9,13 +9,13 @@ The server listens on the loopback address by default; open the printed URL in a
 from __future__ import annotations
 
 import json
-import os
 import threading
 import time
 from typing import Any, Dict, List, Optional
 
 import numpy as np
 
+from ._validate import input_file_reason
 from .errors import ConfigError, field_error
 from .replay import Body, Event, Replay, matrices
 
@@ -37,13 +37,16 @@ def _trace_error(path: str, reason: str) -> ConfigError:
 
 
 def _read_json(path: str) -> Dict[str, Any]:
-    if not os.path.isfile(path):
-        raise _trace_error(path, "file not found")
+    reason = input_file_reason(path)
+    if reason is not None:
+        raise _trace_error(path, reason)
     try:
         with open(path, "r", encoding="utf-8") as fh:
             doc = json.load(fh)
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise _trace_error(path, f"malformed JSON: {e}") from None
+    except OSError as e:
+        raise _trace_error(path, f"could not be read: {e.strerror or e}") from None
     if not isinstance(doc, dict) or doc.get("format") != TRACE_FORMAT:
         raise _trace_error(path, f"not a motion trace (expected \"format\": {TRACE_FORMAT!r}; write one with 'morseplan run ... --trace FILE')")
     return doc
