@@ -8,7 +8,7 @@ segments locally. The heavy lifting happens in the Rust core (``morseplan._core`
 
 from __future__ import annotations
 
-from . import scenes
+from . import robots, scenes
 from ._core import __version__
 from ._types import BuildStats, Metrics, SpaceInfo, Tried
 from .errors import ConfigError, InternalError, MorseplanError, ObstacleError, OutputError, QueryError, RoadmapFileError, RobotError, SceneError
@@ -58,5 +58,6 @@ __all__ = [
     "Tried",
     "plan",
     "pose",
+    "robots",
     "scenes",
 ]
