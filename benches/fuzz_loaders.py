@@ -1,5 +1,8 @@
 """Long fuzz run of the loaders (tests/fuzz_targets.py): PMPL .env/.g/.obj/.robot/.query/XML,
-URDF and scene JSON, mutated from small valid files and loaded through to the core.
+URDF and scene JSON, mutated from small valid files and loaded through to the core; URDF trees
+mutated in their structure (cycles, two parents, missing links, chains beyond the link limit);
+every loader handed a FIFO, a directory, /dev/zero, links to them or a file above the size
+limit.
 
     python benches/fuzz_loaders.py --executions 100000
 

@@ -2,8 +2,10 @@
 few hundred examples) and the long run (benches/fuzz_loaders.py).
 
 Each target writes a mutated copy of a small valid file (PMPL .env with its .g mesh, .g, .obj,
-.robot, .query, PMPL XML, URDF, morseplan scene JSON) into a folder and loads it the way a user
-would, through to the core (``Scene.core()``, ``Robot.core()``). The contract: the load returns
+.robot, .query, PMPL XML, URDF, morseplan scene JSON, and URDF trees mutated in their structure:
+cycles, two parents, missing links, chains beyond the link limit) into a folder, or hands a
+loader something that is not a regular file (a FIFO, a directory, /dev/zero, links to them, a
+file above the size limit), and loads it the way a user would, through to the core (``Scene.core()``, ``Robot.core()``). The contract: the load returns
 a valid object or raises a typed morseplan error (MorseplanError, but not InternalError, which
 is a caught Rust panic); any other exception, a hang or a crash breaks it."""
 
@@ -280,6 +282,115 @@ def _scene_json(folder: str, rng: random.Random, ops: int) -> Any:
     return scene.core(), robot.core()
 
 
+def _tree_urdf(rng: random.Random, ops: int) -> str:
+    """A URDF of a random tree of links (a chain when short), then `ops` structural edits: a
+    joint's parent made its own child, a cycle (a joint from a descendant back up), a second
+    parent joint, a joint naming a missing link, a link dropped, a chain beyond the link
+    limit (INPUT_LIMITS["max_links"]; chains within it stay short: a robot of hundreds of
+    links takes seconds to build, a cost that is not the loader's), or a new leaf (valid)."""
+    n = rng.randrange(1, 12)
+    links = [f"l{i}" for i in range(n)]
+    joints = [(f"j{i}", f"l{rng.randrange(i)}", f"l{i}") for i in range(1, n)]
+    for _ in range(ops):
+        op = rng.randrange(7)
+        k = len(joints)
+        if op == 0 and links:
+            c = rng.choice(links)
+            joints.append((f"self{k}", c, c))
+        elif op == 1 and len(links) > 1:
+            a, b = sorted(rng.sample(range(len(links)), 2))
+            joints.append((f"back{k}", links[b], links[a]))  # from a later link back up
+        elif op == 2 and len(links) > 2:
+            c = rng.choice(links[1:])
+            joints.append((f"second{k}", rng.choice([x for x in links if x != c]), c))
+        elif op == 3:
+            joints.append((f"missing{k}", rng.choice(links + ["nowhere"]), rng.choice(["ghost", *links])))
+        elif op == 4 and links:
+            del links[rng.randrange(len(links))]
+        elif op == 5:
+            from morseplan._validate import INPUT_LIMITS
+
+            m = INPUT_LIMITS["max_links"] + 1 + rng.randrange(1500)
+            links = [f"c{i}" for i in range(m)]
+            joints = [(f"cj{i}", f"c{i}", f"c{i + 1}") for i in range(m - 1)]
+        elif op == 6 and links:  # a valid edit: a new leaf
+            links.append(f"leaf{k}")
+            joints.append((f"leafj{k}", rng.choice(links[:-1]), links[-1]))
+    body = "".join(f'<link name="{x}"><collision><geometry><sphere radius="0.05"/></geometry></collision></link>' for x in links)
+    body += "".join(f'<joint name="{j}" type="revolute"><parent link="{a}"/><child link="{b}"/><origin xyz="0 0 0.1"/><limit lower="-1" upper="1"/></joint>' for j, a, b in joints)
+    return f'<?xml version="1.0"?>\n<robot name="tree">{body}</robot>\n'
+
+
+def _urdf_structure(folder: str, rng: random.Random, ops: int) -> Any:
+    import morseplan as mp
+
+    return mp.Robot.from_urdf(_write(folder, "tree.urdf", _tree_urdf(rng, ops))).core()
+
+
+def _loaders(folder: str) -> Dict[str, Callable[[str], Any]]:
+    """Every loader of a user file, by name, as a call on a path (the scene file and meshes
+    it needs beside it)."""
+    import morseplan as mp
+    from morseplan import pmpl, scenefile, viewer
+
+    house = mp.scenes.load("house")
+    return {
+        "roadmap": lambda p: mp.Roadmap.load(p, house.scene, house.robot),
+        "scene-json": lambda p: scenefile.load(p),
+        "urdf": lambda p: mp.Robot.from_urdf(p).core(),
+        "srdf": lambda p: mp.Robot.from_urdf(_write(folder, "base.urdf", '<robot name="r"><link name="base"/></robot>'), srdf=p),
+        "urdf-mesh": lambda p: mp.Robot.from_urdf(_write(folder, "mesh.urdf", f'<robot name="r"><link name="base"><collision><geometry><mesh filename="{p}"/></geometry></collision></link></robot>')).core(),
+        "env": lambda p: mp.Scene.from_pmpl(p).core(),
+        "robot": lambda p: mp.Robot.from_pmpl(p).core(),
+        "g": lambda p: pmpl.read_byu(p),
+        "obj": lambda p: pmpl.read_obj(p),
+        "stl": lambda p: pmpl.read_mesh(p),
+        "query": lambda p: pmpl.read_query(p, 3),
+        "xml": lambda p: pmpl.read_xml_query(p, 3),
+        "trace": lambda p: viewer._read_json(p),
+    }
+
+
+def _special_file(folder: str, rng: random.Random, ops: int) -> Any:
+    """A loader given what is not a regular file: a FIFO (which must not block: nothing
+    writes to it), a directory, /dev/zero or a symbolic link to it or to a FIFO, a file above
+    the size limit (sparse). Each must be a typed error at once; ops = 0 (the seed) gives a
+    small valid file (a URDF) to the URDF loader."""
+    import stat
+
+    loaders = _loaders(folder)
+    if ops == 0:
+        return loaders["urdf"](_write(folder, "ok.urdf", URDF))
+    name = rng.choice(sorted(loaders))
+    kind = rng.choice(["fifo", "dir", "zero", "link-zero", "link-fifo", "big"])
+    path = os.path.join(folder, f"special-{kind}")
+    if os.path.lexists(path):
+        if os.path.isdir(path) and not os.path.islink(path):
+            os.rmdir(path)
+        else:
+            os.unlink(path)
+    fifo = os.path.join(folder, "the-fifo")
+    if kind in ("fifo", "link-fifo") and not (os.path.exists(fifo) and stat.S_ISFIFO(os.stat(fifo).st_mode)):
+        os.mkfifo(fifo)
+    if kind == "fifo":
+        path = fifo
+    elif kind == "dir":
+        os.mkdir(path)
+    elif kind == "zero":
+        path = "/dev/zero"
+    elif kind == "link-zero":
+        os.symlink("/dev/zero", path)
+    elif kind == "link-fifo":
+        os.symlink(fifo, path)
+    else:
+        from morseplan._core import LIMIT_DEFAULTS
+        from morseplan._validate import INPUT_LIMITS
+
+        with open(path, "wb") as fh:
+            fh.truncate((LIMIT_DEFAULTS["max_memory_bytes"] if name == "roadmap" else INPUT_LIMITS["max_input_file_bytes"]) + 1)
+    return loaders[name](path)
+
+
 TARGETS: Dict[str, Callable[[str, random.Random, int], Any]] = {
     "env": _env,
     "g": _mesh("m.g", CUBE_G),
@@ -289,6 +400,8 @@ TARGETS: Dict[str, Callable[[str, random.Random, int], Any]] = {
     "xml": _xml,
     "urdf": _urdf,
     "scene-json": _scene_json,
+    "urdf-structure": _urdf_structure,
+    "special-file": _special_file,
 }
 
 
