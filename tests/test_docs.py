@@ -11,16 +11,16 @@ import pytest
 
 
 def test_the_api_reference_builds_without_warnings(tmp_path):
-    pdoc = pytest.importorskip("pdoc", reason="pdoc is not installed (pip install pdoc, or the test extra): the API reference is not built")
-    import pdoc.render
+    pytest.importorskip("pdoc", reason="pdoc is not installed (pip install pdoc, or the test extra): the API reference is not built")
+    from pdoc import pdoc, render
 
-    pdoc.render.configure(docformat="restructuredtext")
+    render.configure(docformat="restructuredtext")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error")  # pdoc reports what it cannot render as warnings
-            pdoc.pdoc("morseplan", output_directory=tmp_path)
+            pdoc("morseplan", output_directory=tmp_path)
     finally:
-        pdoc.render.configure()
+        render.configure()
     page = (tmp_path / "morseplan.html").read_text(encoding="utf-8")
     for anchor in ("Roadmap.build", "Roadmap.load", "RecoveryPlanner", "Execution", "MovingObstacles.random", "Robot.from_urdf", "ConfigError"):
         assert f'id="{anchor}"' in page, anchor
