@@ -197,11 +197,12 @@ class Checker:
         return hit
 
 
-def moving_boxes(result: dict, size: Sequence[float], times: np.ndarray, body_config_at) -> List[Tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Poses of the result's free-flying boxes (x, y, z, roll, pitch, yaw) at `times`."""
+def moving_boxes(result: dict, size: Sequence[float], times: np.ndarray, body_configs_at) -> List[Tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Poses of the result's free-flying boxes (x, y, z, roll, pitch, yaw) at `times`
+    (`body_configs_at`: the independent checker's interpolation, all times at once)."""
     out = []
     for ob in result["obstacles"]:
-        qs = np.array([body_config_at(np.asarray(ob["waypoints"]), np.asarray(ob["times"]), ob["repeat"], [False] * 3 + [True] * 3, t) for t in times])
+        qs = body_configs_at(np.asarray(ob["waypoints"]), np.asarray(ob["times"]), ob["repeat"], [False] * 3 + [True] * 3, np.asarray(times, dtype=float))
         rots = np.array([rpy_matrix(*x[3:6]) for x in qs])
         out.append((qs[:, :3], rots, np.asarray(size, dtype=float) / 2))
     return out

@@ -162,8 +162,32 @@ class FclChecker:
         self.robot = robot
         self.links = [[(geom(p.shape), p.pose) for p in link.geometry] for link in robot.links]
         self.footprints = Footprints(scene) if scene.planar else None
+        # The robot's pieces as objects of a second broad-phase manager, moved to each
+        # configuration and tested against the scene's in one call.
+        self.pieces = [(k, fcl.CollisionObject(g, fcl.Transform()), local) for k, parts in enumerate(self.links) for g, local in parts]
+        self.robot_manager = fcl.DynamicAABBTreeCollisionManager()
+        self.robot_manager.registerObjects([o for _, o, _ in self.pieces])
+        self.robot_manager.setup()
 
     def collides(self, q: np.ndarray) -> bool:
+        fcl = self.fcl
+        poses = forward_kinematics(self.robot, q)
+        if self.footprints is not None:
+            for pose, parts in zip(poses, self.links):
+                if parts and self.footprints.contains(pose[0, 3], pose[1, 3]):
+                    return True
+        if not self.pieces:
+            return False
+        for k, obj, local in self.pieces:
+            t = poses[k] @ local
+            obj.setTransform(fcl.Transform(t[:3, :3], t[:3, 3]))
+        self.robot_manager.update()
+        data = fcl.CollisionData(request=fcl.CollisionRequest())
+        self.manager.collide(self.robot_manager, data, fcl.defaultCollisionCallback)
+        return bool(data.result.is_collision)
+
+    def collides_piecewise(self, q: np.ndarray) -> bool:
+        """collides, one piece at a time (the reference for the broad-phase form)."""
         fcl = self.fcl
         for pose, parts in zip(forward_kinematics(self.robot, q), self.links):
             if self.footprints is not None and parts and self.footprints.contains(pose[0, 3], pose[1, 3]):
@@ -269,12 +293,14 @@ def check_trace(trace: dict, result: dict, robot, bodies_robots: dict, factor: f
     for ob in result["obstacles"]:
         brobot = bodies_robots[ob["robot"]]
         geoms = {l.name: bvh(by_name[f"{ob['name']}/{l.name}"]) for l in brobot.links if f"{ob['name']}/{l.name}" in by_name}
-        moving.append((ob, brobot, geoms))
+        rigid = brobot.base in ("planar", "planar2", "free") and not brobot.joints and geoms
+        reach_of = max(radius[f"{ob['name']}/{l.name}"] for l in brobot.links if l.name in geoms) if rigid else None
+        moving.append((ob, brobot, geoms, reach_of))
     configs = np.asarray(result["path"]["configs"], dtype=float)
     res = trace["resolution"]
     ang = np.asarray(wrapping_dofs(robot))
     dense, times = timed_motion(configs, np.asarray(result["path"]["times"], dtype=float), np.asarray(result["path"].get("departures") or result["path"]["times"], dtype=float), ang, res, factor)
-    body_configs = [np.array([body_config_at(np.asarray(ob["waypoints"]), np.asarray(ob["times"]), ob["repeat"], wrapping_dofs(brobot), t) for t in times]) for ob, brobot, _ in moving]
+    body_configs = [body_configs_at(np.asarray(ob["waypoints"]), np.asarray(ob["times"]), ob["repeat"], wrapping_dofs(brobot), times) for ob, brobot, _, _ in moving]
     colliding = 0
     for f, q in enumerate(dense):
         rposes = forward_kinematics(robot, q)
@@ -289,11 +315,10 @@ def check_trace(trace: dict, result: dict, robot, bodies_robots: dict, factor: f
                 hit = True
                 break
         if not hit:
-            for (ob, brobot, geoms), bq_all in zip(moving, body_configs):
+            for (ob, brobot, geoms, reach), bq_all in zip(moving, body_configs):
                 bq = bq_all[f]
                 # Cheap reject on the bodies' base positions before any kinematics.
-                if brobot.base in ("planar", "planar2", "free") and not brobot.joints:
-                    reach = max(radius[f"{ob['name']}/{l.name}"] for l in brobot.links if l.name in geoms)
+                if reach is not None:
                     base = np.array([bq[0], bq[1], bq[2] if brobot.base == "free" else 0.0])
                     if all(np.linalg.norm(rc - base) > rr + reach for rc, rr in rcentres):
                         continue

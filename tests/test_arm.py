@@ -11,7 +11,7 @@ import pytest
 
 import morseplan as mp
 from arm_check import Arm, Checker, densify, moving_boxes
-from independent import body_config_at
+from independent import body_configs_at
 from morseplan.errors import RobotError
 
 DATA = os.path.join(os.path.dirname(mp.__file__), "data")
@@ -124,7 +124,7 @@ def recheck(result, factor: float = 10.0, speed: float = 0.3) -> int:
     configs, times = result.path.timed_waypoints()
     dense, times = densify(configs, times, res, factor, wait_step=res / factor / speed)
     doc = result.to_dict()
-    boxes = moving_boxes(doc, [0.08, 0.08, 0.08], times, body_config_at) if doc["obstacles"] else []
+    boxes = moving_boxes(doc, [0.08, 0.08, 0.08], times, body_configs_at) if doc["obstacles"] else []
     return int(chk.colliding(dense, boxes).sum())
 
 

@@ -24,3 +24,23 @@ def test_returned_paths_pass_the_independent_checker(scene, queries, factor):
     assert r["paths"] >= queries // 2, r
     assert r["invalid"] == 0, r["examples"]
     assert {"static", "diverse"} <= set(r["by_kind"]), r["by_kind"]
+
+
+@pytest.mark.parametrize("scene", ["arm", "tabletop", "pipes", "house"])
+def test_the_broad_phase_checker_agrees_with_the_piece_by_piece_one(scene):
+    """FclChecker.collides moves the robot's pieces in a broad-phase manager and tests it
+    against the scene's in one call; collides_piecewise (one fcl call per piece) is the
+    reference: they agree on free and colliding configurations."""
+    import numpy as np
+
+    import morseplan as mp
+    from independent import FclChecker
+
+    b = mp.scenes.load(scene)
+    chk = FclChecker(b.scene, b.robot)
+    rm = mp.Roadmap.build(b.scene, b.robot, samples=60, seed=1, topology=False)
+    lo, hi = np.asarray(rm.space["lower"]), np.asarray(rm.space["upper"])
+    qs = np.vstack([np.asarray(rm.vertices()), lo + (hi - lo) * np.random.default_rng(1).random((120, len(lo)))])
+    got = [chk.collides(q) for q in qs]
+    assert got == [chk.collides_piecewise(q) for q in qs]
+    assert 0 < sum(got) < len(got)
