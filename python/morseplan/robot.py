@@ -318,7 +318,9 @@ class Robot:
         mesh is tested as convex pieces that contain its surface and reach at most about that
         far past it (its convex hull when that is close enough, else a convex decomposition;
         ``collision_model`` reports the reach per link); None tests the meshes exactly, which
-        is much slower.
+        is much slower. The joints must form a tree (RobotError naming the joints of a cycle,
+        of a joint joining a link to itself, or of a link with two parent joints) of at most
+        ``INPUT_LIMITS["max_links"]`` (512) links.
 
         Planning groups (``morseplan.srdf``): ``group="arm"`` plans for the joints of that SRDF
         ``<group>`` only (given by joints, links, chains and subgroups, as MoveIt reads them;
