@@ -486,14 +486,15 @@ fn link_world_clearance(world: &World, link: &Link, pose: &Iso, margin: f64) -> 
 
 /// Do two placed sets of pieces intersect?
 pub fn links_intersect(a: &[Piece], pa: &Iso, b: &[Piece], pb: &Iso) -> bool {
+    let (boxes, all) = world_boxes(b, pb);
     for x in a {
-        let wx = pa * x.pose;
         let bx = x.aabb.transform_by(pa);
-        for y in b {
-            if !bx.intersects(&y.aabb.transform_by(pb)) {
-                continue;
-            }
-            if pieces_intersect(x, &wx, y, &(pb * y.pose)) {
+        if !bx.intersects(&all) {
+            continue;
+        }
+        let wx = pa * x.pose;
+        for (y, by) in b.iter().zip(&boxes) {
+            if bx.intersects(by) && pieces_intersect(x, &wx, y, &(pb * y.pose)) {
                 return true;
             }
         }
@@ -501,13 +502,25 @@ pub fn links_intersect(a: &[Piece], pa: &Iso, b: &[Piece], pb: &Iso) -> bool {
     false
 }
 
+/// World boxes of pieces placed at `pose`, and the box around them all: made once per pair of
+/// links, not once per pair of pieces (links of convex decompositions have dozens).
+fn world_boxes(pieces: &[Piece], pose: &Iso) -> (Vec<Aabb>, Aabb) {
+    let boxes: Vec<Aabb> = pieces.iter().map(|p| p.aabb.transform_by(pose)).collect();
+    let all = boxes.iter().copied().reduce(|u, b| u.merged(&b)).unwrap_or_else(Aabb::new_invalid);
+    (boxes, all)
+}
+
 pub fn links_clearance(a: &[Piece], pa: &Iso, b: &[Piece], pb: &Iso, margin: f64) -> Clearance {
     let mut near = false;
+    let (boxes, all) = world_boxes(b, pb);
     for x in a {
-        let wx = pa * x.pose;
         let bx = x.aabb.transform_by(pa).loosened(margin);
-        for y in b {
-            if !bx.intersects(&y.aabb.transform_by(pb)) {
+        if !bx.intersects(&all) {
+            continue;
+        }
+        let wx = pa * x.pose;
+        for (y, by) in b.iter().zip(&boxes) {
+            if !bx.intersects(by) {
                 continue;
             }
             let wy = pb * y.pose;

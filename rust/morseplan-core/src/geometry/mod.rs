@@ -185,8 +185,39 @@ impl Piece {
                 pieces.push(Piece::new(Solid::Convex(h), pose, c, reach));
             }
         }
-        Ok((pieces, excess))
+        Ok((drop_nested(pieces), excess))
     }
+}
+
+/// Convex pieces that lie inside another convex piece of the same mesh (a screw head inside a
+/// housing's hull) add nothing to the solid and cost a test each: drop them.
+fn drop_nested(mut pieces: Vec<Piece>) -> Vec<Piece> {
+    let volume = |p: &Piece| p.box_half.x * p.box_half.y * p.box_half.z;
+    pieces.sort_by(|a, b| volume(b).total_cmp(&volume(a)));
+    let mut kept: Vec<Piece> = Vec::with_capacity(pieces.len());
+    for p in pieces {
+        let Solid::Convex(c) = &p.solid else {
+            kept.push(p);
+            continue;
+        };
+        let inside = |k: &Piece| -> bool {
+            let Solid::Convex(h) = &k.solid else { return false };
+            let to_k = k.pose.inverse() * p.pose;
+            let tol = 1e-9 * (k.box_half.norm() + 1e-300);
+            c.points().iter().all(|v| {
+                let q = to_k * v;
+                h.faces().iter().all(|f| {
+                    let n = f.normal.into_inner();
+                    let on = h.points()[h.vertices_adj_to_face()[f.first_vertex_or_edge as usize] as usize];
+                    n.dot(&(q - on)) <= tol
+                })
+            })
+        };
+        if !kept.iter().any(inside) {
+            kept.push(p);
+        }
+    }
+    kept
 }
 
 /// V-HACD of one component: at most 16 parts, voxels of half the tolerance (24 to 64 along its
