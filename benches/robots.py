@@ -46,17 +46,12 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+import morseplan as mp
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-#: name -> (URDF, SRDF) under example-robot-data's robots/ folder.
-ARMS: Dict[str, Tuple[str, str]] = {
-    "ur5": ("ur_description/urdf/ur5_robot.urdf", "ur_description/srdf/ur5.srdf"),
-    "ur3_gripper": ("ur_description/urdf/ur3_gripper.urdf", "ur_description/srdf/ur3_gripper.srdf"),
-    "panda": ("panda_description/urdf/panda.urdf", "panda_description/srdf/panda.srdf"),
-    "xarm7": ("xarm_description/urdf/xarm7.urdf", "xarm_description/srdf/xarm7.srdf"),
-    "z1": ("z1_description/urdf/z1.urdf", "z1_description/srdf/z1.srdf"),
-    "kinova": ("kinova_description/robots/kinova.urdf", "kinova_description/srdf/kinova.srdf"),
-}
+#: name -> (URDF, SRDF) under example-robot-data's robots/ folder: the package's own table, arms only.
+ARMS: Dict[str, Tuple[str, str]] = {k: v for k, v in mp.robots.EXAMPLE_ROBOTS.items() if k not in ("pr2", "baxter")}
 
 CUBE = 0.08
 SPEED = 0.3
@@ -64,25 +59,10 @@ SPEED = 0.3
 
 def robots_dir() -> str:
     """example-robot-data's robots/ folder (SystemExit with the install hint when absent)."""
-    import site
-
-    cands = []
     try:
-        import importlib.metadata as md
-
-        for f in md.files("example-robot-data") or []:
-            s = str(f)
-            if s.endswith("ur_description/urdf/ur5_robot.urdf"):
-                cands.append(str(f.locate())[: -len("/ur_description/urdf/ur5_robot.urdf")])
-                break
-    except Exception:  # not installed, or no RECORD
-        pass
-    for sp in site.getsitepackages() + [site.getusersitepackages()]:
-        cands.append(os.path.join(sp, "cmeel.prefix", "share", "example-robot-data", "robots"))
-    for c in cands:
-        if os.path.isdir(c):
-            return c
-    raise SystemExit("robots.py: the arms come from example-robot-data: pip install example-robot-data")
+        return mp.robots.example_robot_data_dir()
+    except mp.RobotError:
+        raise SystemExit("robots.py: the arms come from example-robot-data: pip install example-robot-data") from None
 
 
 def arm_files(name: str) -> Tuple[str, str]:

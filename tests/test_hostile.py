@@ -861,3 +861,92 @@ def test_files_above_the_size_limit_are_refused_before_reading(tmp_path, house, 
     with pytest.raises(RoadmapFileError, match="above the input file limit"):
         mp.Roadmap.load(str(huge), house.scene, house.robot)
     assert "max_input_file_bytes" in open(os.path.join(HERE, "..", "README.md")).read()
+
+
+# -- A roadmap file that was modified and re-checksummed ------------------------------------------
+
+_M = 2**64 - 1
+_P1, _P2, _P3, _P4, _P5 = 0x9E3779B185EBCA87, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9, 0x85EBCA77C2B2AE63, 0x27D4EB2F165667C5
+
+
+def _rotl(x, r):
+    return ((x << r) | (x >> (64 - r))) & _M
+
+
+def _xxh64(data: bytes) -> int:
+    """XXH64 with seed 0 (docs/formats.md), written from the specification: the test forges
+    files the way an attacker would, without morseplan's code."""
+    import struct
+
+    def rnd(acc, lane):
+        return (_rotl((acc + lane * _P2) & _M, 31) * _P1) & _M
+
+    n, i = len(data), 0
+    if n >= 32:
+        v = [(_P1 + _P2) & _M, _P2, 0, (-_P1) & _M]
+        while i + 32 <= n:
+            for k in range(4):
+                v[k] = rnd(v[k], struct.unpack_from("<Q", data, i + 8 * k)[0])
+            i += 32
+        h = (_rotl(v[0], 1) + _rotl(v[1], 7) + _rotl(v[2], 12) + _rotl(v[3], 18)) & _M
+        for k in range(4):
+            h = ((h ^ rnd(0, v[k])) * _P1 + _P4) & _M
+    else:
+        h = _P5
+    h = (h + n) & _M
+    while i + 8 <= n:
+        h = (_rotl(h ^ rnd(0, struct.unpack_from("<Q", data, i)[0]), 27) * _P1 + _P4) & _M
+        i += 8
+    if i + 4 <= n:
+        h = (_rotl(h ^ (struct.unpack_from("<I", data, i)[0] * _P1) & _M, 23) * _P2 + _P3) & _M
+        i += 4
+    while i < n:
+        h = (_rotl(h ^ (data[i] * _P5) & _M, 11) * _P1) & _M
+        i += 1
+    h ^= h >> 33
+    h = (h * _P2) & _M
+    h ^= h >> 29
+    h = (h * _P3) & _M
+    return h ^ (h >> 32)
+
+
+def test_a_forged_edge_through_a_wall_is_never_returned(tmp_path):
+    """A roadmap file whose first edge is replaced by one through a wall (its true length, the
+    checksums recomputed) loads, but no path through that edge is returned: the loaded roadmap
+    validates the motions of the edges it hands out (RoadmapFileError)."""
+    import struct
+
+    house = mp.scenes.load("house")
+    rm = mp.Roadmap.build(house.scene, house.robot, samples=300, seed=1, topology=False)
+    assert _xxh64(b"") == 0xEF46DB3751D8E999
+    verts = rm.vertices()
+    # Two vertices far apart whose straight motion collides: the forged edge is a shortcut.
+    pick = np.random.default_rng(0).choice(len(verts), 40, replace=False)
+    pairs = sorted(((rm.distance(verts[a], verts[b]), int(min(a, b)), int(max(a, b))) for k, a in enumerate(pick) for b in pick[k + 1:]), reverse=True)
+    comp = rm.components()  # within one component, so the stored components stay right
+    _, u, v = next(p for p in pairs if comp[p[1]] == comp[p[2]] and not rm.motion_valid(verts[p[1]], verts[p[2]]))
+    path = tmp_path / "house.mpmap"
+    rm.save(path)
+    data = bytearray(path.read_bytes())
+    body = data[48:]
+    assert struct.unpack_from("<Q", data, 24)[0] == _xxh64(bytes(body)), "the test's XXH64 is the file's"
+    i = 0
+    while i < len(body):
+        tag, length = bytes(body[i:i + 4]), struct.unpack_from("<Q", body, i + 4)[0]
+        if tag == b"EDGE":
+            p = i + 12
+            m = struct.unpack_from("<Q", body, p)[0]
+            struct.pack_into("<II", body, p + 8, u, v)
+            struct.pack_into("<d", body, p + 8 + 8 * m, float(rm.distance(verts[u], verts[v])))
+        i += 12 + length
+    data[48:] = body
+    struct.pack_into("<Q", data, 24, _xxh64(bytes(body)))
+    struct.pack_into("<Q", data, 40, _xxh64(bytes(data[:40])))
+    path.write_bytes(bytes(data))
+    forged = mp.Roadmap.load(path, house.scene, house.robot)
+    with pytest.raises(RoadmapFileError, match="not valid in this scene"):
+        forged.query(verts[u], verts[v])
+    # The untouched file's roadmap returns the same query's path, its edges all valid.
+    rm.save(tmp_path / "plain.mpmap")
+    plain = mp.Roadmap.load(tmp_path / "plain.mpmap", house.scene, house.robot).query(verts[u], verts[v])
+    assert plain.success and all(rm.motion_valid(a, b) for a, b in zip(plain.configs[:-1], plain.configs[1:]))

@@ -340,7 +340,14 @@ class Roadmap:
         return self._core.distance(as_config(a, "a", self.dof), as_config(b, "b", self.dof))
 
     def _own(self, path: Path) -> Path:
-        """The path with this roadmap's DOF names and interpolator (Path.at, Path.sample)."""
+        """The path with this roadmap's DOF names and interpolator (Path.at, Path.sample), its
+        roadmap edges' motions validated first (a no-op for a roadmap built here; for one read
+        from a file, each edge once: RoadmapFileError for an edge through an obstacle, so a
+        modified file with recomputed checksums cannot hand out such a motion)."""
+        if path.success and len(path.vertices) > 1:
+            bad = self._core.verify_path([int(v) for v in path.vertices])
+            if bad is not None:
+                raise field_error(RoadmapFileError, "roadmap", f"edge {bad[0]}-{bad[1]}", "its motion is not valid in this scene (the file does not hold the roadmap its fingerprints name: modified after it was written?)")
         path.dof_names = list(self.robot.dof_names)
         path.sampler = self._core
         return path

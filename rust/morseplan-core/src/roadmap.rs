@@ -165,6 +165,30 @@ pub struct Roadmap {
     pub topology: Option<Topology>,
     pub stats: BuildStats,
     pub params: BuildParams,
+    /// Edges whose motions this process has validated: every edge of a roadmap it built, and of
+    /// a roadmap read from a file those checked since (`verify_motions`); a file vouches for
+    /// its edges only until one of them is returned in a path.
+    pub verified: EdgeProof,
+}
+
+/// Which edges' motions are known valid.
+#[derive(Debug, Default)]
+pub struct EdgeProof {
+    /// All of them (a roadmap built here).
+    all: bool,
+    checked: std::sync::Mutex<std::collections::HashSet<(u32, u32)>>,
+}
+
+impl EdgeProof {
+    /// Every edge validated (the build validated them).
+    pub fn all() -> Self {
+        EdgeProof { all: true, ..Default::default() }
+    }
+
+    /// None validated yet (a roadmap read from a file).
+    pub fn none() -> Self {
+        EdgeProof::default()
+    }
 }
 
 /// Why a query found no path (a result, not an error).
@@ -192,6 +216,29 @@ pub const DEFAULT_SAMPLES: usize = 10_000;
 const CONNECT_K: usize = 16;
 
 impl Roadmap {
+    /// The first of the roadmap edges (u, v) given whose motion is invalid, validating those not
+    /// validated yet (in the checker's mode) and remembering the valid ones. A roadmap read from
+    /// a file calls this on the edges of every path it returns, so a modified file cannot
+    /// hand out a motion through an obstacle.
+    pub fn verify_motions(&self, edges: &[(u32, u32)]) -> Option<(u32, u32)> {
+        if self.verified.all {
+            return None;
+        }
+        let todo: Vec<(u32, u32)> = {
+            let done = self.verified.checked.lock().unwrap_or_else(|e| e.into_inner());
+            edges.iter().map(|&(u, v)| (u.min(v), u.max(v))).filter(|e| !done.contains(e)).collect()
+        };
+        let mut s = self.checker.scratch();
+        let n = self.complex.num_vertices() as u32;
+        for &(u, v) in &todo {
+            if v >= n || !self.checker.motion_valid(self.complex.vertex(u as usize), self.complex.vertex(v as usize), true, &mut s) {
+                return Some((u, v));
+            }
+            self.verified.checked.lock().unwrap_or_else(|e| e.into_inner()).insert((u, v));
+        }
+        None
+    }
+
     pub fn build(checker: Arc<Checker>, p: &BuildParams) -> Result<Roadmap> {
         p.validate()?;
         let t0 = Instant::now();
@@ -250,7 +297,7 @@ impl Roadmap {
         };
         let mut params = p.clone();
         params.validation = checker.mode;
-        Ok(Roadmap { checker, complex, topology, stats, params })
+        Ok(Roadmap { checker, complex, topology, stats, params, verified: EdgeProof::all() })
     }
 
     /// Check a query endpoint: length, finiteness, bounds, collision.

@@ -277,6 +277,14 @@ impl RoadmapCore {
         Ok(d)
     }
 
+    /// The first motion between consecutive roadmap vertices of `vertices` (ids; -1 for a
+    /// query's own start or goal, skipped) that is invalid, validating those not validated
+    /// yet: None when all are valid (always, for a roadmap built in this process).
+    fn verify_path(&self, py: Python<'_>, vertices: Vec<i64>) -> Option<(u32, u32)> {
+        let pairs: Vec<(u32, u32)> = vertices.windows(2).filter(|w| w[0] >= 0 && w[1] >= 0 && w[0] != w[1]).map(|w| (w[0] as u32, w[1] as u32)).collect();
+        py.detach(|| self.rm.verify_motions(&pairs))
+    }
+
     fn is_valid(&self, py: Python<'_>, q: Vec<f64>) -> PyResult<bool> {
         self.rm.checker.space.check_config("q", &q).py(py)?;
         let mut s = self.rm.checker.scratch();

@@ -606,21 +606,7 @@ pub(crate) mod tests {
     pub fn arm_world() -> World {
         let bounds = Aabb::new(Point3::new(-2.0, -2.0, -1.0), Point3::new(2.0, 2.0, 2.0));
         let l_prism = {
-            let outline = [(0.0, 0.0), (0.4, 0.0), (0.4, 0.1), (0.1, 0.1), (0.1, 0.4), (0.0, 0.4)];
-            let mut v = Vec::new();
-            for z in [0.0, 0.1] {
-                v.extend(outline.iter().map(|&(x, y)| [x, y, z]));
-            }
-            let mut f: Vec<[u32; 3]> = Vec::new();
-            for t in [[0u32, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5]] {
-                f.push([t[0], t[2], t[1]]);
-                f.push([t[0] + 6, t[1] + 6, t[2] + 6]);
-            }
-            for i in 0..6u32 {
-                let j = (i + 1) % 6;
-                f.push([i, j, j + 6]);
-                f.push([i, j + 6, i + 6]);
-            }
+            let (v, f) = crate::geometry::tests::l_prism_scaled(0.1);
             Piece::from_mesh("l", &v, &f, Iso::identity()).unwrap()
         };
         let hull = {
@@ -718,25 +704,7 @@ pub(crate) mod tests {
     fn covered_links_answer_as_their_pieces() {
         use crate::geometry::MeshModel;
         use crate::robot::{Joint, JointKind};
-        let l_prism = |s: f64| {
-            let outline = [(0.0, 0.0), (4.0, 0.0), (4.0, 1.0), (1.0, 1.0), (1.0, 4.0), (0.0, 4.0)];
-            let mut v = Vec::new();
-            for z in [0.0, 1.0] {
-                v.extend(outline.iter().map(|&(x, y)| [x * s, y * s, z * s]));
-            }
-            let mut f: Vec<[u32; 3]> = Vec::new();
-            for t in [[0u32, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5]] {
-                f.push([t[0], t[2], t[1]]);
-                f.push([t[0] + 6, t[1] + 6, t[2] + 6]);
-            }
-            for i in 0..6u32 {
-                let j = (i + 1) % 6;
-                f.push([i, j, j + 6]);
-                f.push([i, j + 6, i + 6]);
-            }
-            (v, f)
-        };
-        let (v, f) = l_prism(0.05);
+        let (v, f) = crate::geometry::tests::l_prism_scaled(0.05);
         let mesh = Piece::from_mesh("l", &v, &f, Iso::translation(0.0, 0.0, -0.025)).unwrap();
         let (convex, excess) = Piece::from_mesh_with("l", &v, &f, Iso::translation(0.0, 0.0, -0.025), MeshModel::Convex { tolerance: 0.01 }).unwrap();
         assert!(convex.iter().all(|p| matches!(p.solid, crate::geometry::Solid::Convex(_))) && excess <= 0.05, "{excess}");

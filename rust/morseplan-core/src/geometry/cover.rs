@@ -437,24 +437,9 @@ mod tests {
         Iso::new(V3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)), V3::new(rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), rng.range(-3.0, 3.0)))
     }
 
-    /// An L-shaped prism (non-convex, closed).
-    pub fn l_prism_pub(pose: Iso) -> Piece { l_prism(pose) }
+    /// An L-shaped prism (non-convex, closed), legs 0.4 x 0.1.
     fn l_prism(pose: Iso) -> Piece {
-        let outline = [(0.0, 0.0), (0.4, 0.0), (0.4, 0.1), (0.1, 0.1), (0.1, 0.4), (0.0, 0.4)];
-        let mut v = Vec::new();
-        for z in [0.0, 0.1] {
-            v.extend(outline.iter().map(|&(x, y)| [x, y, z]));
-        }
-        let mut f: Vec<[u32; 3]> = Vec::new();
-        for t in [[0u32, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5]] {
-            f.push([t[0], t[2], t[1]]);
-            f.push([t[0] + 6, t[1] + 6, t[2] + 6]);
-        }
-        for i in 0..6u32 {
-            let j = (i + 1) % 6;
-            f.push([i, j, j + 6]);
-            f.push([i, j + 6, i + 6]);
-        }
+        let (v, f) = crate::geometry::tests::l_prism_scaled(0.1);
         Piece::from_mesh("l", &v, &f, pose).unwrap().remove(0)
     }
 
@@ -521,23 +506,5 @@ mod tests {
         assert!(cover(&[Piece::cuboid(V3::new(1.0, 1.0, 1.0), Iso::identity()).unwrap()], 1e-4, 100).is_err(), "too fine a cover is refused");
         let (s2, _, tol) = auto_cover(&[Piece::cuboid(V3::new(1.0, 1.0, 1.0), Iso::identity()).unwrap()], 1e-4, 100).unwrap();
         assert!(s2.len() <= 100 && tol > 1e-4);
-    }
-}
-#[cfg(test)]
-mod debug_tests {
-    use super::*;
-    #[test]
-    fn debug_l() {
-        let p = super::tests::l_prism_pub(Iso::identity());
-        for tol in [0.05, 0.02, 0.01] {
-            match cover(std::slice::from_ref(&p), tol, 20000) {
-                Ok((s, e)) => eprintln!("tol {tol}: {} spheres excess {e}", s.len()),
-                Err(e) => eprintln!("tol {tol}: {e}"),
-            }
-        }
-        let t = target(&p).unwrap();
-        for c in [V3::new(0.05, 0.05, 0.05), V3::new(0.3, 0.05, 0.05), V3::new(0.3, 0.3, 0.05)] {
-            eprintln!("sd {c:?} = {}", t.signed_distance(&c, &[]));
-        }
     }
 }

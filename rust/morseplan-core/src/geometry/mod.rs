@@ -754,7 +754,7 @@ pub fn pieces_separated_by(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso, margin: f64
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     fn cube_mesh(half: f64) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
@@ -770,18 +770,22 @@ mod tests {
         (v, f)
     }
 
-    /// An L-shaped prism (non-convex), closed.
+    /// An L-shaped prism (non-convex), closed: legs 4 x 1, height 1.
     fn l_prism() -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
+        l_prism_scaled(1.0)
+    }
+
+    /// The L-shaped prism of `l_prism` scaled by `s` (the tests' non-convex mesh everywhere).
+    pub(crate) fn l_prism_scaled(s: f64) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
         let outline = [(0.0, 0.0), (4.0, 0.0), (4.0, 1.0), (1.0, 1.0), (1.0, 4.0), (0.0, 4.0)];
         let mut v = Vec::new();
         for z in [0.0, 1.0] {
             for (x, y) in outline {
-                v.push([x, y, z]);
+                v.push([x * s, y * s, z * s]);
             }
         }
         let n = outline.len() as u32;
-        // Bottom and top as a fan from the reflex-free vertex 0 does not work for an L; use
-        // an explicit triangulation of the L: (0,1,2),(0,2,3),(0,3,4),(0,4,5).
+        // An explicit triangulation of the L: (0,1,2),(0,2,3),(0,3,4),(0,4,5).
         let mut f = vec![];
         for t in [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5]] {
             f.push([t[0], t[2], t[1]]);

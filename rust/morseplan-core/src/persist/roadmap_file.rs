@@ -704,7 +704,7 @@ pub fn decode(bytes: &[u8], source: &str, world: Arc<World>, robot: Arc<RobotMod
     let topology = topology.map(|t| Topology::from_parts(n, t));
     let checker = Arc::new(Checker::new(world, robot, space).with_mode(params.validation));
     check_contents(&cx, &checker, source)?;
-    Ok((Roadmap { checker, complex: cx, topology, stats, params }, meta))
+    Ok((Roadmap { checker, complex: cx, topology, stats, params, verified: crate::roadmap::EdgeProof::none() }, meta))
 }
 
 /// What the checksums cannot vouch for, since anyone can recompute them: every vertex inside
