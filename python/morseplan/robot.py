@@ -575,15 +575,7 @@ def _translation(c: np.ndarray) -> np.ndarray:
 
 def read_srdf_disabled_pairs(path: str) -> List[Tuple[str, str]]:
     """The ``<disable_collisions link1=... link2=...>`` pairs of a MoveIt SRDF file."""
-    import xml.etree.ElementTree as ET
-
-    check_input_file("srdf", path, RobotError)
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as e:
-        raise field_error(RobotError, "srdf", path, f"malformed XML: {e}") from e
-    except OSError as e:
-        raise field_error(RobotError, "srdf", path, f"could not be read: {e.strerror or e}") from None
+    root = _srdf.srdf_root(path)
     pairs = []
     for k, el in enumerate(root.iter("disable_collisions")):
         a, b = el.get("link1"), el.get("link2")

@@ -27,6 +27,8 @@ from ._validate import check_input_file
 from .errors import RobotError, field_error
 
 if TYPE_CHECKING:
+    import xml.etree.ElementTree
+
     from .robot import Joint
 
 
@@ -59,19 +61,27 @@ class Srdf:
     virtual_joints: Set[str] = field(default_factory=set)
 
 
+def srdf_root(path: str) -> "xml.etree.ElementTree.Element":
+    """The root element of an SRDF file (RobotError for a special, oversized, unreadable or
+    malformed file): the one reader of SRDF files."""
+    import xml.etree.ElementTree as ET
+
+    check_input_file("srdf", path, RobotError)
+    try:
+        return ET.parse(path).getroot()
+    except ET.ParseError as e:
+        raise field_error(RobotError, "srdf", path, f"malformed XML: {e}") from e
+    except OSError as e:
+        raise field_error(RobotError, "srdf", path, f"could not be read: {e.strerror or e}") from None
+
+
 def read_srdf(path: str) -> Srdf:
     """The groups, group states and virtual joints of a MoveIt SRDF file (RobotError for a
     missing or malformed file, an element without its attributes, a group defined twice or a
     group state value that is not numbers)."""
     import xml.etree.ElementTree as ET
 
-    check_input_file("srdf", path, RobotError)
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as e:
-        raise field_error(RobotError, "srdf", path, f"malformed XML: {e}") from e
-    except OSError as e:
-        raise field_error(RobotError, "srdf", path, f"could not be read: {e.strerror or e}") from None
+    root = srdf_root(path)
     doc = Srdf(path)
 
     def attr(el: ET.Element, key: str, where: str) -> str:
