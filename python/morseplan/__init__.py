@@ -15,6 +15,7 @@ from .errors import ConfigError, InternalError, MorseplanError, ObstacleError, O
 from .execution import Execution
 from .geometry import Box, Capsule, Cylinder, Mesh, Placed, Sphere, pose
 from .obstacles import MovingBody, MovingObstacles
+from .online import OnlinePlanner
 from .path import Path
 from .planner import RecoveryPlanner, plan
 from .result import Result
@@ -40,6 +41,7 @@ __all__ = [
     "MorseplanError",
     "Obstacle",
     "ObstacleError",
+    "OnlinePlanner",
     "OutputError",
     "Path",
     "Placed",

@@ -16,6 +16,9 @@ __all__ = [
     "DIVERSE_DEFAULTS",
     "EXECUTION_DEFAULTS",
     "EXECUTION_STRATEGIES",
+    "ONLINE_DEFAULTS",
+    "OnlineCore",
+    "OnlineUpdate",
     "JOINT_TYPES",
     "LIMIT_DEFAULTS",
     "OBSTACLE_DEFAULTS",
@@ -57,6 +60,7 @@ DIVERSE_DEFAULTS: Dict[str, Any]
 OBSTACLE_DEFAULTS: Dict[str, Any]
 LIMIT_DEFAULTS: Dict[str, int]
 EXECUTION_DEFAULTS: Dict[str, Any]
+ONLINE_DEFAULTS: Dict[str, Any]
 EXECUTION_STRATEGIES: Tuple[str, ...]
 PREDICTORS: Tuple[str, ...]
 DEFAULT_SAMPLES: int
@@ -247,6 +251,7 @@ class ObstaclesCore:
     def configs_at(self, times: Sequence[float]) -> List[List[List[float]]]: ...
     def link_poses_at(self, times: Sequence[float]) -> List[List[List[List[float]]]]: ...
     def deviated(self, roadmap: RoadmapCore, deviation: float, seed: int, until: float) -> ObstaclesCore: ...
+    def constant_velocity(self, t: float, now: Sequence[Sequence[float]], before: Sequence[Sequence[float]], dt: float, horizon: float) -> ObstaclesCore: ...
 
 @final
 class QueryCore:
@@ -291,3 +296,55 @@ class QueryCore:
         recovery_expansions: Optional[int] = None,
         recovery_checks: Optional[int] = None,
     ) -> Dict[str, Any]: ...
+    def online(
+        self,
+        obstacles: ObstaclesCore,
+        planner: Optional[str] = None,
+        speed: Optional[float] = None,
+        wait: Optional[bool] = None,
+        t0: float = 0.0,
+        tolerance: Optional[float] = None,
+        recovery_expansions: Optional[int] = None,
+        recovery_checks: Optional[int] = None,
+    ) -> Tuple[OnlineCore, Dict[str, Any]]: ...
+
+@final
+class OnlineCore:
+    def update(self, t: float, q: Optional[Sequence[float]], predictions: ObstaclesCore, horizon: Optional[float] = None, margin: float = 0.0) -> OnlineUpdate: ...
+    @property
+    def tolerance(self) -> float: ...
+
+@final
+class OnlineUpdate:
+    @property
+    def answer(self) -> str: ...
+    @property
+    def t(self) -> float: ...
+    @property
+    def conflict_t(self) -> Optional[float]: ...
+    @property
+    def off_plan(self) -> Optional[float]: ...
+    @property
+    def reason(self) -> str: ...
+    @property
+    def strategy(self) -> Optional[str]: ...
+    @property
+    def source(self) -> Optional[str]: ...
+    @property
+    def recovery_time_s(self) -> float: ...
+    @property
+    def collision_checks(self) -> int: ...
+    @property
+    def paths_tried(self) -> int: ...
+    @property
+    def check_time_s(self) -> float: ...
+    @property
+    def time_s(self) -> float: ...
+    @property
+    def configs(self) -> _F64: ...
+    @property
+    def times(self) -> _F64: ...
+    @property
+    def departures(self) -> _F64: ...
+    @property
+    def vertices(self) -> npt.NDArray[np.int64]: ...

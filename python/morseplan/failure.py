@@ -24,6 +24,8 @@ CAUSES = (
     "disconnected",  # start and goal join different components of the roadmap
     "budget",  # a search ran out of its expansion or collision-check budget
     "no_path",  # no path among the bodies was found (within the horizon, and, for the waiting search, possibly its budget)
+    "blocked",  # online: the plan in hand meets a predicted body and re-recovery is backing off
+    "in_collision",  # online: the robot's configuration is in collision with the static scene
     "unknown",  # a failure message this module does not know
 )
 
@@ -53,6 +55,10 @@ def diagnose(roadmap: Any, start: np.ndarray, goal: np.ndarray, reason: str, sta
     if m:
         t = float(m.group("t"))
         return failure("start_blocked", f"moving body '{m.group('body')}' overlaps the robot at its start at t = {t:g} s: no planner can move it; start elsewhere or later, or move that body", m.group("body"), t)
+    if "is in collision with the static scene" in reason:
+        return failure("in_collision", f"{reason}: the robot is where no plan can start (inside a static obstacle); check its reported configuration and the scene")
+    if "the next is tried in" in reason:
+        return failure("blocked", f"{reason}: a re-recovery is tried after a back-off (the situation has to change for it to succeed); stop the robot or keep it clear meanwhile")
     static = _STATIC.get(static_failure)
     if static == "start_not_connected":
         return failure(static, f"{static_failure}: the start is in a narrow or cluttered place of the static scene; {more}")

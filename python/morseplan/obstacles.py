@@ -113,6 +113,21 @@ class MovingObstacles:
         bodies = [MovingBody(name, body, w, t, rep) for name, (w, t, rep) in zip(core.names(), core.trajectories())]
         return cls(roadmap.scene, bodies, _core_obj=core)
 
+    def constant_velocity(self, t: float, now: npt.ArrayLike, before: npt.ArrayLike, dt: float, horizon: float = 2.0) -> "MovingObstacles":
+        """Predictions of these bodies from a tracker's last two observations: `before` (one
+        configuration per body, in order), then `now` `dt` seconds later at time `t`; each body
+        goes on at the velocity between them (angles the short way round) for `horizon`
+        seconds, and is unknown after (the planners ignore it then). The bodies keep their
+        names and robots; positions outside the scene's bounds are allowed (a person walking
+        in). ObstacleError names a bad value."""
+        n = len(self.bodies)
+        rows = []
+        for name, v in (("now", now), ("before", before)):
+            rows.append([as_real_array(f"{name}[{i}]", c, ObstacleError, "a configuration of numbers").reshape(-1).tolist() for i, c in enumerate(_per_body(name, v, n))])
+        core = self._core.constant_velocity(as_float("t", t, positive=False, cls=ObstacleError), rows[0], rows[1], as_float("dt", dt, cls=ObstacleError), as_float("horizon", horizon, cls=ObstacleError))
+        bodies = [MovingBody(b.name, b.robot, w, ts, rep) for b, (w, ts, rep) in zip(self.bodies, core.trajectories())]
+        return MovingObstacles(self.scene, bodies, _core_obj=core)
+
     def __len__(self) -> int:
         return len(self.bodies)
 
@@ -140,3 +155,14 @@ class MovingObstacles:
 
     def __repr__(self) -> str:
         return f"MovingObstacles({len(self.bodies)} bodies)"
+
+
+def _per_body(name: str, v: npt.ArrayLike, n: int) -> list:
+    """One configuration per body (a sequence of n rows), else ObstacleError naming `name`."""
+    try:
+        rows = list(v)  # type: ignore[arg-type]
+    except TypeError:
+        raise field_error(ObstacleError, name, v, "must be a list of configurations, one per body") from None
+    if len(rows) != n:
+        raise field_error(ObstacleError, name, f"{len(rows)} configurations", f"needs one configuration per body ({n})")
+    return rows

@@ -4,7 +4,7 @@ baseline) and full space-time replanning."""
 from __future__ import annotations
 
 import math
-from typing import Any, Optional, cast
+from typing import TYPE_CHECKING, Any, Optional, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -19,6 +19,9 @@ from .path import Path
 from .result import Result, obstacle_points_2d, winding
 from .roadmap import DIVERSE, DIVERSITY, Roadmap, _budget, _count, as_config
 from .timing import as_timing, as_velocity_scale, choose_speed, peak_joint_speed
+
+if TYPE_CHECKING:
+    from .online import OnlinePlanner
 
 #: Planner names, the default first (from the core's enum).
 PLANNERS = tuple(_core.PLANNERS)
@@ -122,7 +125,6 @@ class RecoveryPlanner:
         planner = check_name("planner", planner, "planner", ConfigError)
         if not isinstance(obstacles, MovingObstacles):
             raise field_error(ObstacleError, "obstacles", type(obstacles).__name__, "must be a MovingObstacles")
-        rm = self.roadmap
         chosen = self._speed(speed, velocity_scale, timing)
         eff = chosen["speed"]
         d = self._q.plan(
@@ -131,6 +133,21 @@ class RecoveryPlanner:
             as_int("deflect_budget", deflect_budget, lo=1), as_bool("wait", wait), as_opt_float("horizon", horizon), as_opt_float("wait_step", wait_step),
             as_effort(improve_effort),
         )
+        return self._result(d, obstacles, planner, chosen, bool(wait))
+
+    def online(self, obstacles: MovingObstacles, **kwargs: Any) -> "OnlinePlanner":
+        """An online planner for this query (morseplan.OnlinePlanner: its keywords, e.g.
+        ``t0``, ``strategy``, ``speed``, ``horizon``, ``margin``, ``tolerance``, the recovery
+        budgets): plans from the start at ``t0`` against `obstacles`, then answers
+        ``update(t, q, predictions)`` from a control loop."""
+        from .online import OnlinePlanner
+
+        return OnlinePlanner(self, obstacles, **kwargs)
+
+    def _result(self, d: "dict[str, Any]", obstacles: MovingObstacles, planner: str, chosen: "dict[str, Any]", wait: bool) -> Result:
+        """The Result of a core plan dict (QueryCore.plan's), its metrics computed here."""
+        rm = self.roadmap
+        eff = chosen["speed"]
         path = rm._own(Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]), departures=np.asarray(d["departures"])))
         original = self.diverse[d["original"]] if d["original"] is not None else None
         strategy = d["strategy"]
@@ -151,7 +168,7 @@ class RecoveryPlanner:
             "paths_tried": d["paths_tried"],
             "expansions": d["expansions"],
             "obstacles": len(obstacles),
-            "wait": bool(wait),
+            "wait": wait,
             "arrival_time_s": float(path.times[-1]) if d["success"] and path.times is not None else float("nan"),
             "wait_time_s": path.wait_time_s if d["success"] else 0.0,
             "speed": eff,

@@ -133,6 +133,8 @@ class Result:
     #: Why a plan failed: {"cause", "detail", "body", "time"} (morseplan.failure.CAUSES); None
     #: on success and for executions (their ``execution["reason"]`` says).
     failure: Optional[Dict[str, Any]] = None
+    #: An online update's outcome (OnlinePlanner.update; docs/result-format.md), else None.
+    online: Optional[Dict[str, Any]] = None
 
     @property
     def dof_names(self) -> List[str]:
@@ -166,6 +168,8 @@ class Result:
         for k in ("length", "original_length", "arrival_time_s"):
             m[k] = _finite(m.get(k))
         extra = {} if self.execution is None else {"execution": self.execution}
+        if self.online is not None:
+            extra["online"] = self.online
         return {
             "format": RESULT_FORMAT,
             "success": bool(self.success),

@@ -5,7 +5,10 @@ use crate::errors::{field_error, guard, interruptible, IntoPyResult};
 use crate::roadmap::RoadmapCore;
 use crate::scene::{RobotCore, SceneCore};
 use morseplan_core::geometry::Iso;
+use crate::online::OnlineCore;
+use morseplan_core::execution::online::Online;
 use morseplan_core::execution::run::{deviated, execute, ExecParams, Predictor, Replanning};
+use morseplan_core::spacetime::intervals::StandingMemo;
 use morseplan_core::planning::query::Query;
 use morseplan_core::limits::Limits;
 use morseplan_core::planning::{max_deflection, Plan, PlanParams, Planner, Strategy, WAIT_BY_DEFAULT};
@@ -134,6 +137,36 @@ impl ObstaclesCore {
             let truth = py.detach(|| deviated(&rm, &given, deviation, seed, until)).py(py)?;
             Ok(ObstaclesCore { obstacles: Arc::new(truth), scene_id: self.scene_id })
         })
+    }
+
+    /// Constant-velocity predictions of these bodies (`execution::online::constant_velocity`)
+    /// from two observations: configurations `before`, then `now` `dt` seconds later at time
+    /// `t` (one per body, in order), each body's velocity held for `horizon` seconds and known
+    /// over those seconds only.
+    fn constant_velocity(&self, py: Python<'_>, t: f64, now: Vec<Vec<f64>>, before: Vec<Vec<f64>>, dt: f64, horizon: f64) -> PyResult<ObstaclesCore> {
+        let n = self.obstacles.bodies.len();
+        for (name, v) in [("now", now.len()), ("before", before.len())] {
+            if v != n {
+                return Err(field_error(py, ErrorKind::Obstacle, name, v, &format!("needs one configuration per body ({n})")));
+            }
+        }
+        for (name, v) in [("t", t), ("dt", dt), ("horizon", horizon)] {
+            let ok = v.is_finite() && (name == "t" || v > 0.0);
+            if !ok {
+                return Err(field_error(py, ErrorKind::Obstacle, name, v, if name == "t" { "must be a finite time" } else { "must be a finite number > 0" }));
+            }
+        }
+        let mut bodies = Vec::with_capacity(n);
+        for (i, b) in self.obstacles.bodies.iter().enumerate() {
+            // Where a tracker sees a body is not bounded by the scene (people walk in).
+            for (name, c) in [("now", &now[i]), ("before", &before[i])] {
+                if c.len() != b.model.dof() || c.iter().any(|x| !x.is_finite()) {
+                    return Err(field_error(py, ErrorKind::Obstacle, &format!("{name}[{i}]"), format!("{c:?}"), &format!("must be {} finite numbers (body '{}')", b.model.dof(), b.name)));
+                }
+            }
+            bodies.push(morseplan_core::execution::online::constant_velocity(b, &before[i], &now[i], dt, t, horizon).py(py)?);
+        }
+        Ok(ObstaclesCore { obstacles: Arc::new(Obstacles { bodies }), scene_id: self.scene_id })
     }
 
     #[getter]
@@ -274,6 +307,48 @@ impl QueryCore {
         guard(py, || {
             let (plan, elapsed) = interruptible(py, &params.cancel, || self.q.plan(&self.rm, &obs, kind, &params))?.py(py)?;
             self.plan_dict(py, &plan, elapsed, kind)
+        })
+    }
+
+    /// An online planner for this query (`execution::online`): plans from the start at time
+    /// `t0` against `obstacles` with `planner` ("t2" or "replan"; full budgets for this first
+    /// plan), then re-recovers within `recovery_expansions` and `recovery_checks` at each
+    /// update. Returns the planner and the first plan (as `plan` gives it).
+    #[pyo3(signature = (obstacles, planner=None, speed=None, wait=None, t0=0.0, tolerance=None, recovery_expansions=None, recovery_checks=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn online<'py>(
+        &self,
+        py: Python<'py>,
+        obstacles: &ObstaclesCore,
+        planner: Option<&str>,
+        speed: Option<f64>,
+        wait: Option<bool>,
+        t0: f64,
+        tolerance: Option<f64>,
+        recovery_expansions: Option<u64>,
+        recovery_checks: Option<u64>,
+    ) -> PyResult<(OnlineCore, Bound<'py, PyDict>)> {
+        if obstacles.scene_id != self.scene_id {
+            return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's"));
+        }
+        let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
+        let mut params = plan_params(py, speed, None, None, None, None, None, None)?;
+        params.wait = wait.unwrap_or(WAIT_BY_DEFAULT);
+        let d = ExecParams::default();
+        let rec = ExecParams {
+            recovery_expansions: recovery_expansions.map_or(d.recovery_expansions, |n| usize::try_from(n).unwrap_or(usize::MAX)),
+            recovery_checks: recovery_checks.unwrap_or(d.recovery_checks),
+            ..d
+        };
+        rec.check().py(py)?;
+        let recovery = PlanParams { max_expansions: rec.recovery_expansions, max_checks: rec.recovery_checks, standing_memo: Some(Arc::new(StandingMemo::new(self.rm.clone()))), ..params.clone() };
+        let mut online = Online::new(self.rm.clone(), self.q.clone(), kind, recovery, tolerance).py(py)?;
+        let obs = obstacles.obstacles.clone();
+        let cancel = params.cancel.clone();
+        guard(py, || {
+            let ((plan, elapsed), online) = interruptible(py, &cancel, move || online.start(t0, &obs, &params).map(|r| (r, online)))?.py(py)?;
+            let first = self.plan_dict(py, &plan, elapsed, kind)?;
+            Ok((OnlineCore { online, scene_id: self.scene_id, dof: self.rm.complex.dof }, first))
         })
     }
 

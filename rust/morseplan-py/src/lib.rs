@@ -4,6 +4,7 @@
 mod convert;
 mod dynamic;
 mod errors;
+mod online;
 mod roadmap;
 mod scene;
 
@@ -95,6 +96,12 @@ fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
     exec.set_item("recovery_expansions", ed.recovery_expansions)?;
     exec.set_item("recovery_checks", ed.recovery_checks)?;
     m.add("EXECUTION_DEFAULTS", exec)?;
+    let online = PyDict::new(py);
+    online.set_item("margin", morseplan_core::execution::online::DEFAULT_MARGIN)?;
+    online.set_item("recovery_expansions", ed.recovery_expansions)?;
+    online.set_item("recovery_checks", ed.recovery_checks)?;
+    online.set_item("strategies", PyTuple::new(py, [Planner::T2.name(), Planner::Replan.name()])?)?;
+    m.add("ONLINE_DEFAULTS", online)?;
     m.add("EXECUTION_STRATEGIES", PyTuple::new(py, Replanning::ALL.map(|r| r.name()))?)?;
     m.add("PREDICTORS", PyTuple::new(py, Predictor::ALL.map(|p| p.name()))?)?;
     m.add("DEFAULT_SAMPLES", morseplan_core::roadmap::DEFAULT_SAMPLES)?;
@@ -111,6 +118,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<roadmap::ProgressCore>()?;
     m.add_class::<dynamic::ObstaclesCore>()?;
     m.add_class::<dynamic::QueryCore>()?;
+    m.add_class::<online::OnlineCore>()?;
+    m.add_class::<online::OnlineUpdate>()?;
     m.add_function(wrap_pyfunction!(scene::convex_hull, m)?)?;
     m.add_function(wrap_pyfunction!(canonical_name, m)?)?;
     add_names_and_defaults(m)?;

@@ -8,6 +8,7 @@
 //! predicting them, deciding when to re-recover) is the caller's: the Python
 //! `morseplan.Execution` drives it, with predictors on the Python side.
 
+pub mod online;
 pub mod resume;
 pub mod run;
 pub mod timed;
@@ -18,9 +19,9 @@ use crate::planning::query::Query;
 use crate::planning::{Plan, PlanParams, Planner, Strategy};
 use crate::roadmap::Roadmap;
 use crate::spacetime::Obstacles;
-use resume::{resume, Source, State};
+use resume::{resume, resume_at, Resumed, Source, State};
 use std::sync::Arc;
-use timed::{Contact, TimedPath};
+use timed::{Contact, TimedPath, Where};
 
 /// What one re-recovery did.
 #[derive(Clone, Debug)]
@@ -118,6 +119,44 @@ impl Executor {
     pub fn recover(&mut self, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> Recovery {
         let st = State { ov: &self.ov, nodes: &self.nodes, path: &self.plan, original: self.original, t: self.t };
         let r = resume(&self.rm, &self.query, &st, obstacles, planner, params);
+        self.take(r)
+    }
+
+    /// Re-recover a robot found at `q` (not where the plan in hand has it) against
+    /// `obstacles`: joined to the roadmap there (`resume::join_config`); on success the new
+    /// plan is adopted from now on, on failure the plan in hand is kept.
+    pub fn recover_at(&mut self, q: &[f64], obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> Recovery {
+        let st = State { ov: &self.ov, nodes: &self.nodes, path: &self.plan, original: self.original, t: self.t };
+        let r = resume_at(&self.rm, &self.query, Some(&st), q, self.t, obstacles, planner, params);
+        self.take(r)
+    }
+
+    /// A robot without a plan, at `q` at time `t`, re-recovered as by `recover_at` (no plan in
+    /// hand to come back to: the diverse paths only). The executor following the new plan, or
+    /// None when there is none.
+    pub fn recovered_at(rm: Arc<Roadmap>, query: Arc<Query>, q: &[f64], t: f64, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> (Option<Self>, Recovery) {
+        let r = resume_at(&rm, &query, None, q, t, obstacles, planner, params);
+        let p = &r.plan;
+        let mut rec = Recovery { t, strategy: p.strategy, source: r.source, reason: p.reason.clone(), time_s: r.elapsed, checks: p.checks, arrival: f64::NAN, tried: p.tried.len() };
+        if p.strategy == Strategy::Failed {
+            return (None, rec);
+        }
+        match timed_configs(&rm, &r.ov, &p.nodes, &p.arrive, &p.depart) {
+            Ok(path) => {
+                rec.arrival = path.arrival();
+                let ex = Executor { rm, query, ov: r.ov, nodes: p.nodes.clone(), plan: path, original: p.original, t, before: TimedPath::default(), adopted: t };
+                (Some(ex), rec)
+            }
+            Err(e) => {
+                rec.strategy = Strategy::Failed;
+                rec.reason = format!("the new plan's timing is malformed: {e}");
+                (None, rec)
+            }
+        }
+    }
+
+    /// Adopt a re-recovery's plan when it found one.
+    fn take(&mut self, r: Resumed) -> Recovery {
         let p = &r.plan;
         let mut rec = Recovery { t: self.t, strategy: p.strategy, source: r.source, reason: p.reason.clone(), time_s: r.elapsed, checks: p.checks, arrival: f64::NAN, tried: p.tried.len() };
         if p.strategy == Strategy::Failed {
@@ -135,6 +174,20 @@ impl Executor {
             }
         }
         rec
+    }
+
+    /// The rest of the plan in hand from now: its timed motion, and the roadmap vertex of
+    /// each of its waypoints (-1 for the robot's own place, the start and the goal).
+    pub fn remainder(&self) -> (TimedPath, Vec<i64>) {
+        let rest = self.plan.slice(&self.rm.checker.space, self.t, self.plan.end_time());
+        let n = self.ov.n;
+        let vertex = |v: u32| if (v as usize) < n { v as i64 } else { -1 };
+        let mut ids: Vec<i64> = match self.plan.locate(self.t) {
+            Where::At(k) => self.nodes[k..].iter().map(|&v| vertex(v)).collect(),
+            Where::Moving(k, _) => std::iter::once(-1).chain(self.nodes[k + 1..].iter().map(|&v| vertex(v))).collect(),
+        };
+        ids.truncate(rest.len());
+        (rest, ids)
     }
 
     fn adopt(&mut self, ov: Overlay, p: &Plan, path: TimedPath) {

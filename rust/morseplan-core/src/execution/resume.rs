@@ -121,8 +121,105 @@ fn distances(query: &Query, ov: &Overlay) -> Vec<f64> {
 pub fn resume(rm: &Roadmap, query: &Query, st: &State, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> Resumed {
     let t0 = Instant::now();
     let (ov, remainder) = join(rm, query, st);
+    resume_joined(rm, query, Joined { ov, remainder, original: st.original, t: st.t }, obstacles, planner, params, t0)
+}
+
+/// Re-recover a robot that is at configuration `q` at time `t`, not where its plan (`st`, if
+/// it has one) says: it is joined to the roadmap there (`join_config`), then planned for as by
+/// `resume`. A `q` in collision with the static scene fails without planning.
+#[allow(clippy::too_many_arguments)]
+pub fn resume_at(rm: &Roadmap, query: &Query, st: Option<&State>, q: &[f64], t: f64, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> Resumed {
+    let t0 = Instant::now();
+    let mut s = rm.checker.scratch();
+    if !rm.checker.is_valid(q, &mut s) {
+        let ov = Overlay::new(&rm.complex, q.to_vec(), query.ov.goal.clone(), Vec::new(), query.ov.goal_links.clone(), None);
+        let plan = Plan::failed(format!("the robot's configuration at t = {t} is in collision with the static scene"));
+        return Resumed { ov, plan, source: Source::None, elapsed: t0.elapsed().as_secs_f64() };
+    }
+    let joined = join_config(rm, query, st, q, t);
+    resume_joined(rm, query, joined, obstacles, planner, params, t0)
+}
+
+/// The robot joined to the roadmap: the overlay whose start is where it is, the path it
+/// follows from there (nodes of that overlay, if any) and the diverse path that comes from.
+pub struct Joined {
+    pub ov: Overlay,
+    pub remainder: Option<Vec<u32>>,
+    pub original: Option<usize>,
+    pub t: f64,
+}
+
+/// The robot at `q` (anywhere statically free) joined to the roadmap as a fresh start: linked
+/// to the roadmap's vertices near it by statically valid motions (`Roadmap::links`, and the
+/// goal when the straight motion to it is), the goal keeping the prepared query's links. The
+/// path it follows from there is the cheapest way (static length) back onto the rest of its
+/// plan or onto one of the diverse paths: through a linked node of it, then along it.
+pub fn join_config(rm: &Roadmap, query: &Query, st: Option<&State>, q: &[f64], t: f64) -> Joined {
+    let cx = &rm.complex;
+    let space = &rm.checker.space;
+    let goal = &query.ov.goal;
+    let mut s = rm.checker.scratch();
+    let direct = (rm.params.limits.motion_allowed(space, q, goal) && rm.checker.motion_valid(q, goal, false, &mut s)).then(|| space.distance(q, goal));
+    let ov = Overlay::new(cx, q.to_vec(), goal.clone(), rm.links(q), query.ov.goal_links.clone(), direct);
+    let g = QueryGraph::new(cx, &ov);
+    let link_to = |v: u32| -> Option<f64> {
+        if v == ov.goal_node() {
+            return ov.direct;
+        }
+        ov.start_links.iter().find(|l| l.0 == v).map(|l| l.1)
+    };
+    // Rest of the plan in hand from the node the robot was last at (it may turn back to it).
+    let plan_rest: Option<(&[u32], Option<usize>)> = st.map(|st| {
+        let k = match st.path.locate(st.t) {
+            Where::At(k) | Where::Moving(k, _) => k,
+        };
+        (&st.nodes[k..], st.original)
+    });
+    let diverse = query.diverse.iter().enumerate().map(|(j, dp)| (&dp.path.nodes[..], Some(j)));
+    let mut best: Option<(f64, Vec<u32>, Option<usize>)> = None;
+    for (nodes, original) in plan_rest.into_iter().chain(diverse) {
+        if let Some((cost, entry)) = cheapest_entry(&g, nodes, &link_to) {
+            if best.as_ref().is_none_or(|b| cost < b.0) {
+                let path = std::iter::once(ov.start_node()).chain(nodes[entry..].iter().copied()).collect();
+                best = Some((cost, path, original));
+            }
+        }
+    }
+    let (remainder, original) = match best {
+        Some((_, path, original)) => (Some(path), original),
+        None => (None, None),
+    };
+    Joined { ov, remainder, original, t }
+}
+
+/// The node of `nodes` (a path ending at the goal) through which a robot linked to the nodes
+/// `link_to` knows gets to the goal soonest along the path (link plus the rest of the path),
+/// with that static length; start nodes (of this or an earlier overlay) are never entries.
+fn cheapest_entry(g: &QueryGraph, nodes: &[u32], link_to: &impl Fn(u32) -> Option<f64>) -> Option<(f64, usize)> {
+    let start = g.ov.start_node();
+    let mut rest = 0.0;
+    let mut best: Option<(f64, usize)> = None;
+    for i in (0..nodes.len()).rev() {
+        if i + 1 < nodes.len() {
+            rest += g.cx.space.distance(g.config(nodes[i]), g.config(nodes[i + 1]));
+        }
+        if nodes[i] == start {
+            break; // the nodes before it belong to another start
+        }
+        if let Some(w) = link_to(nodes[i]) {
+            if best.is_none_or(|b| w + rest < b.0) {
+                best = Some((w + rest, i));
+            }
+        }
+    }
+    best
+}
+
+/// Plan from a joined robot (see `resume`).
+fn resume_joined(rm: &Roadmap, query: &Query, joined: Joined, obstacles: &Obstacles, planner: Planner, params: &PlanParams, t0: Instant) -> Resumed {
+    let Joined { ov, remainder, original, t } = joined;
     let to_goal = distances(query, &ov);
-    let params = PlanParams { start_time: st.t, ..params.clone() };
+    let params = PlanParams { start_time: t, ..params.clone() };
     let heuristic = (!to_goal.is_empty() && planner != Planner::Replan).then_some(&to_goal[..]);
     let problem = Problem { rm, ov: &ov, obstacles, params: &params, to_goal: heuristic, expanded: Default::default(), horizon_memo: Default::default() };
     let mut ws = SearchWs::default();
@@ -132,7 +229,7 @@ pub fn resume(rm: &Roadmap, query: &Query, st: &State, obstacles: &Obstacles, pl
             let src = if p.strategy == Strategy::Failed { Source::None } else { Source::Search };
             (p, src)
         }
-        _ => problem.recover_from_state(query, remainder, st.original, &mut ws),
+        _ => problem.recover_from_state(query, remainder, original, &mut ws),
     };
     Resumed { ov, plan, source, elapsed: t0.elapsed().as_secs_f64() }
 }

@@ -3,7 +3,8 @@
 //! re-recovers from where it is when it is no longer valid (`Replanning`). The executed motion
 //! is then checked against the true bodies (`contacts`).
 
-use super::{contacts, Executor, Recovery};
+use super::online::{constant_velocity, copy_of, shifted, Online, Predicted};
+use super::{contacts, Recovery};
 use crate::collision::Checker;
 use crate::error::{CoreError, Result};
 use crate::planning::query::Query;
@@ -11,7 +12,7 @@ use crate::planning::{Plan, PlanParams, Planner};
 use crate::roadmap::Roadmap;
 use crate::spacetime::deviate::deviate;
 use crate::spacetime::intervals::StandingMemo;
-use crate::spacetime::{MovingBody, Obstacles, Repeat, Trajectory};
+use crate::spacetime::{MovingBody, Obstacles};
 use std::sync::Arc;
 
 use super::timed::{Contact, TimedPath};
@@ -111,25 +112,6 @@ pub const RECOVERY_EXPANSIONS: usize = 20_000;
 /// Default `ExecParams::recovery_checks` (about 1.5 s of checks against Tabletop's 54
 /// predicted bodies with their copies; far above what a 2D re-recovery makes).
 pub const RECOVERY_CHECKS: u64 = 1_000_000;
-/// After a failed re-recovery the next one is tried 1, 2, 4, ... up to this many control
-/// periods later (the situation has to change for it to succeed).
-const MAX_BACKOFF: usize = 8;
-/// After this many re-recoveries in a row have failed the robot is taken to be blocked for
-/// long: the back-off goes on doubling, up to `MAX_LONG_BACKOFF` control periods, so that a
-/// robot blocked for the whole execution runs a few dozen futile re-recoveries, not one every
-/// `MAX_BACKOFF` periods (on Tabletop, where one takes about half a second, several CPU-minutes).
-/// A success resets it. Deterministic (counts, not times): executions stay reproducible.
-const PATIENT_FAILURES: usize = 16;
-/// The longest back-off (control periods) of a robot blocked for long.
-const MAX_LONG_BACKOFF: usize = 256;
-
-/// The back-off (control periods) after the `failures`-th failed re-recovery in a row, the last
-/// back-off having been `backoff`.
-fn next_backoff(backoff: usize, failures: usize) -> usize {
-    let cap = if failures > PATIENT_FAILURES { MAX_LONG_BACKOFF } else { MAX_BACKOFF };
-    (2 * backoff).clamp(1, cap)
-}
-
 impl Default for ExecParams {
     fn default() -> Self {
         ExecParams { control_period: 0.1, horizon: None, predictor: Predictor::Retimed, replanning: Replanning::T2, max_time: None, margin: None, recovery_expansions: RECOVERY_EXPANSIONS, recovery_checks: RECOVERY_CHECKS }
@@ -234,12 +216,7 @@ impl<'a> Predictions<'a> {
                     }
                     g.retimed(&c, t, phase, t + self.horizon)?
                 }
-                Predictor::ConstantVelocity => {
-                    let dt = t - t_last;
-                    let space = &g.space;
-                    let end: Vec<f64> = (0..c.len()).map(|k| c[k] + space.diff(k, c_last[k], c[k]) / dt * self.horizon).collect();
-                    copy_of(g, [c.clone(), end].concat(), vec![t, t + self.horizon], t + self.horizon, "prediction of")?
-                }
+                Predictor::ConstantVelocity => constant_velocity(g, &c_last, &c, t - t_last, t, self.horizon)?,
             };
             self.last[i].0 = t;
             self.last[i].1 = c;
@@ -277,37 +254,6 @@ fn drifting(g: &MovingBody, c_last: &[f64], c: &[f64], dt: f64, t: f64, horizon:
     let space = &g.space;
     let end: Vec<f64> = (0..c.len()).map(|k| (c[k] + space.diff(k, c_last[k], c[k]) / dt * horizon).clamp(space.lower[k], space.upper[k])).collect();
     copy_of(g, [c.to_vec(), end].concat(), vec![t, t + horizon], t + horizon, "drifting copy of")
-}
-
-/// A predicted body `margin` seconds late and `margin` seconds early: both start where the
-/// body is seen at time t; the late one stands there `margin` seconds, then follows the
-/// prediction that much later; the early one heads straight for the first waypoint the
-/// prediction passes after t + margin and passes every later one `margin` seconds early.
-fn shifted(p: &MovingBody, t: f64, margin: f64) -> Result<[MovingBody; 2]> {
-    let tr = &p.traj;
-    let n = tr.num_waypoints();
-    let c = tr.waypoint(0).to_vec();
-    let (mut late_q, mut late_t) = (c.clone(), vec![t]);
-    let (mut early_q, mut early_t) = (c.clone(), vec![t]);
-    for k in 0..n {
-        let tk = tr.times[k];
-        if tk + margin > *late_t.last().unwrap() + 1e-9 {
-            late_q.extend_from_slice(tr.waypoint(k));
-            late_t.push(tk + margin);
-        }
-        if tk - margin > *early_t.last().unwrap() + 1e-9 {
-            early_q.extend_from_slice(tr.waypoint(k));
-            early_t.push(tk - margin);
-        }
-    }
-    Ok([copy_of(p, late_q, late_t, p.until + margin, "late copy of")?, copy_of(p, early_q, early_t, p.until, "early copy of")?])
-}
-
-/// Body `g` (its model and space) on the waypoints `configs` at `times`, held at the last,
-/// known up to `until`: the predictions and their copies.
-fn copy_of(g: &MovingBody, configs: Vec<f64>, times: Vec<f64>, until: f64, what: &str) -> Result<MovingBody> {
-    let traj = Trajectory::new(g.model.dof(), configs, times, Repeat::Hold, &format!("{what} '{}'", g.name))?;
-    Ok(MovingBody::new(g.name.clone(), g.model.clone(), g.space.clone(), traj)?.known_until(until))
 }
 
 fn observe(b: &MovingBody, t: f64) -> Vec<f64> {
@@ -353,21 +299,21 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
         let why = format!("no first plan: {}", initial.reason);
         return Ok(fail(why, initial));
     }
-    let mut ex = Executor::new(rm.clone(), query.clone(), &initial)?;
-    let max_time = ep.max_time.unwrap_or(10.0 * ex.arrival() + 60.0);
+    // Re-recoveries meet the same vertices and the same predicted segments period after
+    // period: what one finds of them, the next reuses.
+    let memo = Arc::new(StandingMemo::new(rm.clone()));
+    let recovery_params = PlanParams { max_expansions: ep.recovery_expansions, max_checks: ep.recovery_checks, standing_memo: Some(memo), ..params.clone() };
+    let mut online = Online::new(rm.clone(), query.clone(), planner, recovery_params, None)?;
+    online.follow(&initial)?;
+    let max_time = ep.max_time.unwrap_or(10.0 * online.executor().map_or(0.0, |e| e.arrival()) + 60.0);
     let horizon = ep.horizon();
     let mut predictions = Predictions::new(given, truth, ep.predictor, horizon, ep.control_period, ep.margin());
     let mut recoveries = Vec::new();
     let mut steps = 0;
     let mut check_time_s = 0.0;
-    let mut t = ex.time();
+    let mut t = online.executor().map_or(0.0, |e| e.time());
     let mut reason = String::new();
-    // Re-recoveries meet the same vertices and the same predicted segments period after
-    // period: what one finds of them, the next reuses.
-    let memo = Arc::new(StandingMemo::new(rm.clone()));
-    let recovery_params = PlanParams { max_expansions: ep.recovery_expansions, max_checks: ep.recovery_checks, standing_memo: Some(memo), ..params.clone() };
-    let (mut backoff, mut next_try, mut failures) = (0usize, 0usize, 0usize);
-    while !ex.arrived() {
+    while !online.arrived() {
         params.cancel.check()?;
         if t > max_time {
             reason = format!("not at the goal by t = {max_time} s (max_time)");
@@ -375,36 +321,16 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
         }
         if ep.replanning != Replanning::None {
             let (with_margin, predicted, watched) = predictions.at(t)?;
-            let cautious = with_margin.as_ref().unwrap_or(&predicted);
-            let c0 = std::time::Instant::now();
-            // The plan in hand is re-recovered when the prediction itself blocks it, or it
-            // enters where a body off its schedule stands, or a body seen off its track would
-            // drift into it; the new plan keeps the margin when it can.
-            let conflict = ex.conflict(&predicted, t + horizon).or_else(|| if watched.bodies.is_empty() { None } else { ex.conflict(&watched, t + horizon) });
-            check_time_s += c0.elapsed().as_secs_f64();
-            if conflict.is_some() && steps >= next_try {
-                let mut r = ex.recover(cautious, planner, &recovery_params);
-                if r.strategy == crate::planning::Strategy::Failed && with_margin.is_some() {
-                    // No plan keeps the margin: one valid against the prediction itself. (Its
-                    // time counts in the re-recovery's.)
-                    let first = r.time_s;
-                    r = ex.recover(&predicted, planner, &recovery_params);
-                    r.time_s += first;
-                }
-                if r.strategy == crate::planning::Strategy::Failed {
-                    failures += 1;
-                    backoff = next_backoff(backoff, failures);
-                    next_try = steps + backoff;
-                } else {
-                    (backoff, failures) = (0, 0);
-                }
-                recoveries.push(r);
-            }
+            let pred = Predicted { bodies: &predicted, cautious: with_margin.as_ref(), watched: Some(&watched), until: t + horizon };
+            let u = online.update(t, None, &pred)?;
+            check_time_s += u.check_s;
+            recoveries.extend(u.recovery);
         }
         steps += 1;
         t += ep.control_period;
-        ex.advance(t);
+        online.advance(t);
     }
+    let ex = online.executor().ok_or_else(|| CoreError::query("plan", "none", "the first plan was lost"))?;
     let executed = ex.executed();
     let arrived = ex.arrived();
     let contacts = contacts(rm, &executed, truth, wait_dt);
@@ -418,6 +344,8 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
 #[cfg(test)]
 mod tests {
     use super::super::resume::{resume, State};
+    use super::super::Executor;
+    use crate::spacetime::{Repeat, Trajectory};
     use super::*;
     use crate::planning::tests::{planar_box, random_body, roadmap};
     use crate::rng::Rng;
@@ -564,20 +492,6 @@ mod tests {
         truth.bodies[0].traj.config_at(&truth.bodies[0].space, 1.1, &mut seen);
         assert!(b.space.distance(a, &seen) < 1e-9);
         assert!(e[1] > a[1], "drifts on the way it was going: {a:?} -> {e:?}");
-    }
-
-    /// The back-off: 1, 2, 4, 8, 8, ... periods, then doubling up to 256 once the robot has
-    /// failed `PATIENT_FAILURES` times in a row.
-    #[test]
-    fn back_off_grows_when_blocked_for_long() {
-        let mut b = 0;
-        let seq: Vec<usize> = (1..=24).map(|f| {
-            b = next_backoff(b, f);
-            b
-        }).collect();
-        assert_eq!(&seq[..5], &[1, 2, 4, 8, 8]);
-        assert!(seq[..PATIENT_FAILURES].iter().all(|&x| x <= MAX_BACKOFF));
-        assert_eq!(&seq[PATIENT_FAILURES..PATIENT_FAILURES + 6], &[16, 32, 64, 128, 256, 256]);
     }
 
     #[test]
