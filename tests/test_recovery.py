@@ -98,7 +98,7 @@ def test_same_seed_same_result_json(tmp_path, house):
         out = tmp_path / f"r{k}.json"
         cli.main(["run", "house", "--obstacles", "5", "--seed", "4", "--samples", "3000", "--json", str(out)])
         d = json.loads(out.read_text())
-        for key in ("query_time_s", "prepare_time_s", "repair_time_s", "build_time_s"):
+        for key in ("query_time_s", "prepare_time_s", "repair_time_s", "build_time_s", "smoothing_time_s"):
             d["metrics"].pop(key)
         docs.append(d)
     assert docs[0] == docs[1]

@@ -234,15 +234,20 @@ def test_result_json_carries_the_trajectory_and_dof_names(waiting, tmp_path):
 
 
 # -- strategy and failure causes
-def test_a_repair_that_only_waits_is_labelled_waited(house_results):
+def test_a_repair_that_only_waits_is_labelled_waited(house, house_rm, house_results):
+    """The label is the plan's before smoothing (which shortens waited plans too)."""
+    planner = mp.RecoveryPlanner(house_rm, house.start, house.goal)
     by = {}
     for r in house_results:
         by.setdefault(r.strategy, []).append(r)
     assert by.get("waited"), {k: len(v) for k, v in by.items()}
     for r in by["waited"]:
-        assert np.array_equal(r.path.configs, r.original.configs) and r.path.waits and r.metrics["max_deflection"] == 0
-    for r in by.get("deflected", []):
-        assert not np.array_equal(r.path.configs, r.original.configs)
+        raw = planner.plan(r.obstacles, "t2", smooth=False)
+        assert raw.strategy == "waited" and raw.path.waits and raw.metrics["max_deflection"] == 0
+        assert np.array_equal(raw.path.configs, r.original.configs)
+    for r in by.get("deflected", [])[:5]:
+        raw = planner.plan(r.obstacles, "t2", smooth=False)
+        assert raw.strategy == "deflected" and not np.array_equal(raw.path.configs, r.original.configs)
 
 
 def test_start_blocked_names_the_body(house, house_rm, tmp_path):

@@ -162,8 +162,8 @@ def test_the_limit_speed_is_the_smallest_weighted_limit(problem):
     assert m["timing"] == "limits" and m["speed_limited_by"] == "wrist" and m["speed_requested"] is None
     assert m["velocity_limits"] == LIMITS.tolist() and m["velocity_scale"] == 1.0
     # The uniform rule keeps the paper's default speed 1.0, and there the wrist is too fast
-    # (the bug).
-    u = planner.plan(mp.MovingObstacles(rm.scene, []), "t2", timing="uniform")
+    # (the bug; on the path as planned, before smoothing shortens it).
+    u = planner.plan(mp.MovingObstacles(rm.scene, []), "t2", timing="uniform", smooth=False)
     assert u.speed == 1.0 and u.metrics["speed_limited_by"] is None
     assert joint_speeds(u.path.configs, u.path.times, u.path.departures).max(axis=0)[2] > LIMITS[2]
     # A slower request is kept as it is.

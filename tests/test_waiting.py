@@ -91,8 +91,9 @@ def test_waiting_never_loses_what_a_robot_that_never_waits_finds(house):
     # arrived later than the robot that never waits, or failed where it succeeded.
     for count, seed in [(6, 1), (6, 2), (10, 2), (10, 4), (10, 5), (10, 7)]:
         obstacles = mp.MovingObstacles.random(rm, count, seed=seed, avoid=house.start)
-        paper = planner.plan(obstacles, "t2", wait=False)
-        waiting = planner.plan(obstacles, "t2")
+        # The planners' own plans (smoothing shortens each its own way).
+        paper = planner.plan(obstacles, "t2", wait=False, smooth=False)
+        waiting = planner.plan(obstacles, "t2", smooth=False)
         if not paper.success:
             continue
         compared += 1
@@ -125,8 +126,8 @@ def test_waiting_never_arrives_after_the_robot_that_never_waits_on_the_authors_o
     planner = mp.RecoveryPlanner(rm, start, goal)
     for seed in (4, 5):
         obstacles = mp.MovingObstacles.random(rm, 25, seed=seed, body=body, avoid=start, bounds=bounds)
-        paper = planner.plan(obstacles, "t2", wait=False)
-        waiting = planner.plan(obstacles, "t2")
+        paper = planner.plan(obstacles, "t2", wait=False, smooth=False)
+        waiting = planner.plan(obstacles, "t2", smooth=False)
         assert paper.success and waiting.success
         assert waiting.metrics["arrival_time_s"] <= paper.metrics["arrival_time_s"] * (1 + 1e-9), seed
 
@@ -139,8 +140,8 @@ def test_improvement_effort_trades_query_time_for_arrival(house, problem):
     compared = 0
     for seed in (1, 2, 4, 5):
         obstacles = mp.MovingObstacles.random(rm, 10, seed=seed, avoid=house.start)
-        paper = planner.plan(obstacles, "t2", wait=False)
-        runs = [planner.plan(obstacles, "t2", improve_effort=e) for e in (0.0, 1.0, float("inf"))]
+        paper = planner.plan(obstacles, "t2", wait=False, smooth=False)
+        runs = [planner.plan(obstacles, "t2", improve_effort=e, smooth=False) for e in (0.0, 1.0, float("inf"))]
         if not paper.success:
             continue
         compared += 1

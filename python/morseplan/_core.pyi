@@ -280,6 +280,7 @@ class QueryCore:
         horizon: Optional[float] = None,
         wait_step: Optional[float] = None,
         improve_effort: Optional[float] = None,
+        smooth: Optional[bool] = None,
     ) -> Dict[str, Any]: ...
     def execute(
         self,

@@ -47,6 +47,15 @@ class Tried(TypedDict):
     density: "float | None"
 
 
+class Smoothing(TypedDict):
+    """``Result.metrics["smoothing"]``: what smoothing did to a plan."""
+
+    length_before: float
+    arrival_before: float
+    shortcuts: int
+    collision_checks: int
+
+
 class Metrics(TypedDict):
     """``Result.metrics`` (docs/result-format.md)."""
 
@@ -71,5 +80,7 @@ class Metrics(TypedDict):
     velocity_scale: float
     velocity_limits: "List[float | None]"
     peak_joint_speed: List[float]
+    smoothing: NotRequired["Smoothing | None"]
+    smoothing_time_s: NotRequired[float]
     winding_numbers: NotRequired[Dict[str, float]]
     winding_change: NotRequired[Dict[str, int]]

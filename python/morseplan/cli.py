@@ -277,7 +277,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         execution = Execution(planner, obstacles, deviation=deviation, seed=args.seed, strategy=strategy, control_period=period, speed=args.speed, velocity_scale=args.velocity_scale, timing=args.timing, wait=not args.no_wait)
         result = execution.run()
     else:
-        result = planner.plan(obstacles, args.planner, speed=args.speed, velocity_scale=args.velocity_scale, timing=args.timing, wait=not args.no_wait, improve_effort=args.improve_effort)
+        result = planner.plan(obstacles, args.planner, speed=args.speed, velocity_scale=args.velocity_scale, timing=args.timing, wait=not args.no_wait, improve_effort=args.improve_effort, smooth=not args.no_smooth)
     m = result.metrics
     print(printable(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static and {len(obstacles)} moving obstacles, planner {args.planner}"))
     rows = [("loaded", f"{rm.source} in {1000 * rm.load_time_s:.1f} ms")] if rm.source else []
@@ -295,6 +295,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         rows += [
             ("length", f"{m['length']:.3f} (original {m['original_length']:.3f})" if m["original_length"] == m["original_length"] else f"{m['length']:.3f}"),
             ("max deflection", f"{m['max_deflection']:.3f}"),
+            ("smoothing", _smoothing_row(m)),
             ("arrival time", f"{result.path.times[-1] if result.path.times is not None else float('nan'):.2f} s at speed {result.speed:.4g}" + (f", {_count_of(len(result.path.waits), 'wait')}, {result.path.wait_time_s:.2f} s in all" if result.path.waits else (", no waiting" if not args.no_wait else " (waiting off)"))),
         ]
     if result.execution is not None:
@@ -334,6 +335,13 @@ def cmd_run(args: argparse.Namespace) -> int:
 def _count_of(n: int, noun: str) -> str:
     """ "1 wait", "3 waits"."""
     return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
+def _smoothing_row(m) -> str:
+    sm = m.get("smoothing")
+    if not sm:
+        return "off"
+    return f"length {sm['length_before']:.3f} -> {m['length']:.3f}, arrival {sm['arrival_before']:.2f} -> {m['arrival_time_s']:.2f} s ({_count_of(sm['shortcuts'], 'shortcut')}, {1000 * m.get('smoothing_time_s', 0.0):.2f} ms)"
 
 
 def _speed_row(m) -> str:
@@ -400,6 +408,7 @@ def parser() -> _Parser:
     common(run)
     run.add_argument("--obstacles", type=int, default=0, help="number of moving obstacles (random walks, as in the paper)")
     run.add_argument("--planner", choices=list(PLANNERS), default=PLANNERS[0], help="t2: the paper's recovery planner; t1: traffic-density baseline; replan: space-time search from scratch")
+    run.add_argument("--no-smooth", action="store_true", help="return the planner's path as it found it (the paper's); by default it is smoothed by shortcuts that keep it valid and in its homotopy class")
     run.add_argument("--no-wait", action="store_true", help="the robot never stops (the paper's model); by default it may wait at roadmap vertices while bodies pass")
     run.add_argument("--improve-effort", type=float, default=PLAN_DEFAULTS["improve_effort"], metavar="X",
                      help="T2 with waiting looks for an earlier arrival than its repair without waiting with at most X times the collision checks that repair took (default %(default)s; inf: unbounded; 0: none)")

@@ -128,8 +128,9 @@ def run_job(scene_name: str, seed: int, counts: Sequence[int], planners: Sequenc
         obstacles = mp.MovingObstacles.random(rm, count, seed=seed, body=body, avoid=start, bounds=bounds)
         for p in planners:
             name, wait = planner_and_wait(p)
-            # timing="uniform": the paper's rule (speed 1.0, whatever the joint velocity limits).
-            r = planner.plan(obstacles, name, wait=wait, max_expansions=max_expansions, timing="uniform")
+            # timing="uniform": the paper's rule (speed 1.0, whatever the joint velocity limits);
+            # smooth=False: the paper's paths as its planners return them.
+            r = planner.plan(obstacles, name, wait=wait, max_expansions=max_expansions, timing="uniform", smooth=False)
             m = r.metrics
             rows.append({
                 "scene": scene_name, "dof": robot.dof, "seed": seed, "obstacles": count, "planner": p, "success": int(r.success), "strategy": r.strategy,

@@ -90,6 +90,7 @@ class RecoveryPlanner:
         early_stop: bool = PLAN["early_stop"],
         deflect_labels: int = PLAN["deflect_labels"],
         deflect_budget: int = PLAN["deflect_budget"],
+        smooth: bool = PLAN["smooth"],
     ) -> Result:
         """Plan among `obstacles` with `planner` ("t2", "t1" or "replan"); the robot moves at
         `speed` (its maximum speed, metric units per second; see below) and, with ``wait=True`` (the
@@ -121,7 +122,14 @@ class RecoveryPlanner:
         bound (1.0 for a robot without limits). ``timing="uniform"`` is exactly `speed`
         (default 1.0), limits or not: the paper's rule, which its experiments use. The metrics
         say the effective ``speed``, ``speed_requested``, ``timing``, ``speed_limited_by`` (the
-        DOF that binds, or None) and the ``peak_joint_speed`` the plan reaches."""
+        DOF that binds, or None) and the ``peak_joint_speed`` the plan reaches.
+
+        Smoothing (``smooth=True``, the default; the paper's experiments turn it off): the
+        plan found is shortened by straight shortcuts between its waypoints that stay valid
+        among the bodies at their new times, in the plan's homotopy class, at the same speed
+        (so within the velocity limits); ``metrics["smoothing"]`` gives the length and arrival
+        before, the shortcuts taken and their collision checks (None when not smoothed), and
+        ``metrics["smoothing_time_s"]`` its time (part of ``query_time_s``)."""
         planner = check_name("planner", planner, "planner", ConfigError)
         if not isinstance(obstacles, MovingObstacles):
             raise field_error(ObstacleError, "obstacles", type(obstacles).__name__, "must be a MovingObstacles")
@@ -131,7 +139,7 @@ class RecoveryPlanner:
             obstacles._core, planner, eff, as_bool("fallback", fallback), as_int("labels_per_node", labels_per_node, lo=1, hi=255),
             as_int("max_expansions", max_expansions, lo=1), as_bool("early_stop", early_stop), as_int("deflect_labels", deflect_labels, lo=1, hi=255),
             as_int("deflect_budget", deflect_budget, lo=1), as_bool("wait", wait), as_opt_float("horizon", horizon), as_opt_float("wait_step", wait_step),
-            as_effort(improve_effort),
+            as_effort(improve_effort), as_bool("smooth", smooth),
         )
         return self._result(d, obstacles, planner, chosen, bool(wait))
 
@@ -151,10 +159,6 @@ class RecoveryPlanner:
         path = rm._own(Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]), departures=np.asarray(d["departures"])))
         original = self.diverse[d["original"]] if d["original"] is not None else None
         strategy = d["strategy"]
-        if strategy == "deflected" and original is not None and path.waits and np.array_equal(path.configs, original.configs):
-            # The core calls every repair "deflected"; one that keeps the original path's
-            # waypoints exactly (the same roadmap vertices) and only waits on it is "waited".
-            strategy = "waited"
         failure = None if d["success"] else diagnose(rm, self.start, self.goal, d["reason"], self._q.static_failure)
         metrics: Metrics = {
             "query_time_s": d["query_time_s"],
@@ -178,6 +182,8 @@ class RecoveryPlanner:
             "velocity_scale": chosen["velocity_scale"],
             "velocity_limits": chosen["velocity_limits"],
             "peak_joint_speed": peak_joint_speed(path.configs, path.times, path.departures, rm.space["kinds"]) if d["success"] else [],
+            "smoothing": d.get("smoothing"),
+            "smoothing_time_s": d.get("smoothing_time_s", 0.0),
         }
         if rm.scene.planar and d["success"]:
             pts = obstacle_points_2d(rm.scene)

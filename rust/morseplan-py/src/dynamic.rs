@@ -11,7 +11,7 @@ use morseplan_core::execution::run::{deviated, execute, ExecParams, Predictor, R
 use morseplan_core::spacetime::intervals::StandingMemo;
 use morseplan_core::planning::query::Query;
 use morseplan_core::limits::Limits;
-use morseplan_core::planning::{max_deflection, Plan, PlanParams, Planner, Strategy, WAIT_BY_DEFAULT};
+use morseplan_core::planning::{max_deflection, Plan, PlanParams, Planner, Strategy, SMOOTH_BY_DEFAULT, WAIT_BY_DEFAULT};
 use morseplan_core::progress::Cancel;
 use morseplan_core::roadmap::Roadmap;
 use morseplan_core::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
@@ -265,7 +265,7 @@ impl QueryCore {
 
     /// Plan among moving obstacles: planner "t2" (Algorithms 1 and 2), "t1" (traffic density
     /// baseline) or "replan" (space-time search over the whole roadmap).
-    #[pyo3(signature = (obstacles, planner=None, speed=None, fallback=None, labels_per_node=None, max_expansions=None, early_stop=None, deflect_labels=None, deflect_budget=None, wait=None, horizon=None, wait_step=None, improve_effort=None))]
+    #[pyo3(signature = (obstacles, planner=None, speed=None, fallback=None, labels_per_node=None, max_expansions=None, early_stop=None, deflect_labels=None, deflect_budget=None, wait=None, horizon=None, wait_step=None, improve_effort=None, smooth=None))]
     #[allow(clippy::too_many_arguments)]
     fn plan<'py>(
         &self,
@@ -283,6 +283,7 @@ impl QueryCore {
         horizon: Option<f64>,
         wait_step: Option<f64>,
         improve_effort: Option<f64>,
+        smooth: Option<bool>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
         if obstacles.scene_id != self.scene_id {
@@ -295,6 +296,7 @@ impl QueryCore {
             }
         }
         params.wait = wait.unwrap_or(WAIT_BY_DEFAULT);
+        params.smooth = smooth.unwrap_or(SMOOTH_BY_DEFAULT);
         params.horizon = horizon;
         params.wait_step = wait_step;
         if let Some(e) = improve_effort {
@@ -484,7 +486,11 @@ impl QueryCore {
         d.set_item("strategy", plan.strategy.name())?;
         d.set_item("planner", kind.name())?;
         d.set_item("reason", plan.reason.clone())?;
-        let configs: Vec<f64> = if success { self.rm.path_configs(&self.q.ov, &morseplan_core::graph::search::GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost }) } else { vec![] };
+        let configs: Vec<f64> = match (&plan.configs, success) {
+            (_, false) => vec![],
+            (Some(c), true) => c.clone(),
+            (None, true) => self.rm.path_configs(&self.q.ov, &morseplan_core::graph::search::GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost }),
+        };
         d.set_item("configs", array2(py, configs.clone(), dof)?)?;
         d.set_item("times", PyArray1::from_vec(py, plan.arrive.clone()))?;
         d.set_item("departures", PyArray1::from_vec(py, plan.depart.clone()))?;
@@ -495,7 +501,9 @@ impl QueryCore {
         let original_configs = plan.original.map(|i| self.rm.path_configs(&self.q.ov, &self.q.diverse[i].path));
         d.set_item("original_length", plan.original.map(|i| self.q.diverse[i].path.cost))?;
         let deflection = match (&original_configs, plan.strategy) {
-            (Some(o), Strategy::Deflected) => max_deflection(&self.rm.checker.space, o, &configs),
+            (Some(o), Strategy::Deflected | Strategy::Waited) => max_deflection(&self.rm.checker.space, o, &configs),
+            // A smoothed direct plan leaves its diverse path too.
+            (Some(o), Strategy::Direct) if plan.smoothing.is_some() => max_deflection(&self.rm.checker.space, o, &configs),
             _ => 0.0,
         };
         d.set_item("max_deflection", deflection)?;
@@ -513,6 +521,19 @@ impl QueryCore {
         d.set_item("collision_checks", plan.checks)?;
         d.set_item("expansions", plan.expansions)?;
         d.set_item("repair_time_s", elapsed)?;
+        let smoothing = match &plan.smoothing {
+            Some(sm) => {
+                let x = PyDict::new(py);
+                x.set_item("length_before", sm.length_before)?;
+                x.set_item("arrival_before", sm.arrival_before)?;
+                x.set_item("shortcuts", sm.shortcuts)?;
+                x.set_item("collision_checks", sm.checks)?;
+                Some(x)
+            }
+            None => None,
+        };
+        d.set_item("smoothing", smoothing)?;
+        d.set_item("smoothing_time_s", plan.smoothing.as_ref().map_or(0.0, |sm| sm.time_s))?;
         d.set_item("prepare_time_s", self.q.prepare_s)?;
         // The paper's query time: diverse paths (not needed by the replanner) plus planning.
         d.set_item("query_time_s", elapsed + if kind == Planner::Replan { 0.0 } else { self.q.prepare_s })?;

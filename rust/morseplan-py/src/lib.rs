@@ -71,6 +71,7 @@ fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
     plan.set_item("deflect_budget", d.deflect_budget)?;
     plan.set_item("wait", morseplan_core::planning::WAIT_BY_DEFAULT)?;
     plan.set_item("improve_effort", d.improve_effort)?;
+    plan.set_item("smooth", morseplan_core::planning::SMOOTH_BY_DEFAULT)?;
     m.add("PLAN_DEFAULTS", plan)?;
     let diverse = PyDict::new(py);
     diverse.set_item("k", DEFAULT_K)?;

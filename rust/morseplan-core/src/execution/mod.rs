@@ -61,6 +61,11 @@ impl Executor {
         if plan.strategy == Strategy::Failed || plan.nodes.is_empty() {
             return Err(CoreError::query("plan", plan.strategy.name(), format!("a failed plan cannot be executed: {}", plan.reason)));
         }
+        if plan.smoothing.is_some() {
+            // Re-recovery deflects the rest of the plan along roadmap edges: a smoothed plan's
+            // chords are none.
+            return Err(CoreError::query("plan", "smoothed", "an executed plan must be a roadmap path (plan it with smoothing off)"));
+        }
         let ov = query.ov.clone();
         let path = timed_configs(&rm, &ov, &plan.nodes, &plan.arrive, &plan.depart)?;
         let t = path.start_time();

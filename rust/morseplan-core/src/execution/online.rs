@@ -141,7 +141,8 @@ impl Online {
     /// plan may take a larger budget than the re-recoveries) and follow it when there is one.
     pub fn start(&mut self, t0: f64, obstacles: &Obstacles, params: &PlanParams) -> Result<(Plan, f64)> {
         self.check_time(t0)?;
-        let params = PlanParams { start_time: t0, ..params.clone() };
+        // Unsmoothed: re-recovery deflects the plan in hand along roadmap edges.
+        let params = PlanParams { start_time: t0, smooth: false, ..params.clone() };
         let (plan, elapsed) = self.query.plan(&self.rm, obstacles, self.planner, &params)?;
         self.follow(&plan)?;
         self.last_t = t0;
@@ -281,7 +282,7 @@ impl Online {
 
     /// Algorithm 1 from the query's start at time t, within the re-recovery budgets.
     fn plan_from_start(&self, t: f64, obstacles: &Obstacles) -> (Option<Executor>, Recovery) {
-        let params = PlanParams { start_time: t, ..self.params.clone() };
+        let params = PlanParams { start_time: t, smooth: false, ..self.params.clone() };
         let c0 = Instant::now();
         let plan = match self.query.plan(&self.rm, obstacles, self.planner, &params) {
             Ok((p, _)) => p,

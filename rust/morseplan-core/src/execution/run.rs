@@ -292,6 +292,8 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
         return Err(CoreError::obstacle("truth", truth.bodies.len(), format!("the true bodies must be the {} given ones", given.bodies.len())));
     }
     let planner = ep.replanning.planner();
+    // Unsmoothed: re-recovery deflects the plan in hand along roadmap edges.
+    let params = &PlanParams { smooth: false, ..params.clone() };
     let (initial, initial_time_s) = query.plan(rm, given, planner, params)?;
     let wait_dt = rm.complex.radius / params.speed / 8.0;
     let fail = |reason: String, initial: Plan| Outcome { success: false, arrived: false, reason, initial, initial_time_s, executed: TimedPath::default(), recoveries: vec![], contacts: vec![], arrival: f64::NAN, steps: 0, check_time_s: 0.0 };

@@ -12,6 +12,7 @@ mod homotopy;
 pub mod query;
 mod replan;
 pub mod sipp;
+pub mod smooth;
 mod t1;
 mod t2;
 
@@ -85,11 +86,18 @@ pub struct PlanParams {
     /// no limit; the closed loop's re-recoveries set one, since a re-recovery must answer
     /// within about a control period). Counts, not time: plans stay reproducible.
     pub max_checks: u64,
+    /// Smooth the plan found (`smooth`): shortcuts that keep it valid among the bodies, in its
+    /// homotopy class, at the robot's speed. Off by default here (the paper's planners); the
+    /// Python API turns it on (`SMOOTH_BY_DEFAULT`), its paper experiments off.
+    pub smooth: bool,
 }
+
+/// Whether the Python API smooths the plans it returns when not told.
+pub const SMOOTH_BY_DEFAULT: bool = true;
 
 impl Default for PlanParams {
     fn default() -> Self {
-        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true, wait: false, horizon: None, wait_step: None, wait_window: None, cancel: Cancel::default(), start_time: 0.0, standing_memo: None, improve_effort: 0.5, max_checks: u64::MAX }
+        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true, wait: false, horizon: None, wait_step: None, wait_window: None, cancel: Cancel::default(), start_time: 0.0, standing_memo: None, improve_effort: 0.5, max_checks: u64::MAX, smooth: false }
     }
 }
 
@@ -184,6 +192,8 @@ pub enum Strategy {
     Direct,
     /// A diverse path was repaired by local deflection.
     Deflected,
+    /// A diverse path was kept exactly, the robot waiting on it for bodies to pass.
+    Waited,
     /// The default planner (space-time search) found the path.
     Fallback,
     Failed,
@@ -194,6 +204,7 @@ impl Strategy {
         match self {
             Strategy::Direct => "direct",
             Strategy::Deflected => "deflected",
+            Strategy::Waited => "waited",
             Strategy::Fallback => "fallback",
             Strategy::Failed => "failed",
         }
@@ -227,16 +238,21 @@ pub struct Plan {
     pub tried: Vec<Tried>,
     pub checks: u64,
     pub expansions: u64,
+    /// What smoothing did (None: not smoothed).
+    pub smoothing: Option<smooth::Smoothing>,
+    /// The waypoints' configurations when some are not roadmap nodes (a smoothed plan, whose
+    /// `nodes` are `smooth::NO_NODE` there); None: those of `nodes`.
+    pub configs: Option<Vec<f64>>,
 }
 
 impl Plan {
     pub(crate) fn failed(reason: impl Into<String>) -> Self {
-        Plan { strategy: Strategy::Failed, reason: reason.into(), nodes: vec![], cost: f64::INFINITY, arrive: vec![], depart: vec![], original: None, tried: vec![], checks: 0, expansions: 0 }
+        Plan { strategy: Strategy::Failed, reason: reason.into(), nodes: vec![], cost: f64::INFINITY, arrive: vec![], depart: vec![], original: None, tried: vec![], checks: 0, expansions: 0, smoothing: None, configs: None }
     }
 
     /// A plan that follows `path`.
     pub(crate) fn found(strategy: Strategy, path: Timed, original: Option<usize>, tried: Vec<Tried>, checks: u64, expansions: u64) -> Self {
-        Plan { strategy, reason: String::new(), cost: path.length, nodes: path.nodes, arrive: path.arrive, depart: path.depart, original, tried, checks, expansions }
+        Plan { strategy, reason: String::new(), cost: path.length, nodes: path.nodes, arrive: path.arrive, depart: path.depart, original, tried, checks, expansions, smoothing: None, configs: None }
     }
 }
 
@@ -569,7 +585,7 @@ pub(crate) mod tests {
 
     /// Random problems on the walled room: `roadmaps` random roadmaps, `per_roadmap` queries
     /// on each between random free samples, among `min + rng.below(span)` random bodies.
-    fn random_problems(rng: &mut Rng, roadmaps: u64, per_roadmap: usize, (min, span): (usize, usize), mut each: impl FnMut(&Roadmap, &Query, &Obstacles, &mut Rng)) {
+    pub(crate) fn random_problems(rng: &mut Rng, roadmaps: u64, per_roadmap: usize, (min, span): (usize, usize), mut each: impl FnMut(&Roadmap, &Query, &Obstacles, &mut Rng)) {
         for seed in 0..roadmaps {
             let rm = roadmap(planar_box(0.5, 0.25), 700, seed);
             let n = rm.complex.num_vertices();

@@ -1,7 +1,7 @@
 //! One query on a roadmap, prepared once (the start and goal joined to the roadmap, the ranked
 //! diverse paths) and then planned against any number of obstacle situations.
 
-use super::{Plan, PlanParams, Planner, Problem};
+use super::{Plan, PlanParams, Planner, Problem, Strategy};
 use crate::error::Result;
 use crate::graph::search::{Overlay, SearchWs};
 use crate::roadmap::{NoPath, Roadmap};
@@ -52,7 +52,19 @@ impl Query {
             (_, Planner::T1) => problem.t1(&self.diverse, &mut ws),
             (_, Planner::Replan) => problem.replan(&mut ws),
         };
+        let plan = self.label_waits(plan);
+        let plan = if params.smooth { problem.smooth_plan(plan) } else { plan };
         params.cancel.check()?;
         Ok((plan, t0.elapsed().as_secs_f64()))
+    }
+
+    /// A repair that keeps its diverse path's nodes exactly and only waits on them is
+    /// `Waited`, not `Deflected` (the planners call every repair deflected).
+    fn label_waits(&self, mut plan: Plan) -> Plan {
+        let waits = plan.depart.iter().zip(&plan.arrive).any(|(d, a)| d > a);
+        if plan.strategy == Strategy::Deflected && waits && plan.original.is_some_and(|i| self.diverse[i].path.nodes == plan.nodes) {
+            plan.strategy = Strategy::Waited;
+        }
+        plan
     }
 }

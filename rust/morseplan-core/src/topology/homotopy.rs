@@ -12,25 +12,25 @@
 
 use crate::collision::{Checker, Scratch};
 use crate::graph::search::QueryGraph;
+use crate::space::ConfigSpace;
 
-/// Configurations every `step` along a node path (flat, dof each), with the index of the edge
-/// each one lies on.
-fn sample(g: &QueryGraph, nodes: &[u32], step: f64) -> (Vec<f64>, Vec<usize>) {
-    let space = &g.cx.space;
+/// Configurations every `step` along a polyline (flat, dof each), with the index of the
+/// segment each one lies on.
+fn sample(space: &ConfigSpace, pts: &[&[f64]], step: f64) -> (Vec<f64>, Vec<usize>) {
     let dof = space.dof();
-    let mut pts = g.config(nodes[0]).to_vec();
+    let mut out = pts[0].to_vec();
     let mut edge = vec![0usize];
     let mut q = vec![0.0; dof];
-    for k in 0..nodes.len().saturating_sub(1) {
-        let (x, y) = (g.config(nodes[k]), g.config(nodes[k + 1]));
+    for k in 0..pts.len().saturating_sub(1) {
+        let (x, y) = (pts[k], pts[k + 1]);
         let n = ((space.distance(x, y) / step).ceil() as usize).max(1);
         for j in 1..=n {
             space.interpolate(x, y, j as f64 / n as f64, &mut q);
-            pts.extend_from_slice(&q);
+            out.extend_from_slice(&q);
             edge.push(k);
         }
     }
-    (pts, edge)
+    (out, edge)
 }
 
 /// Can `b` be swept onto `a` through free space (see the module notes)? None when it can,
@@ -40,10 +40,18 @@ fn sample(g: &QueryGraph, nodes: &[u32], step: f64) -> (Vec<f64>, Vec<usize>) {
 /// is the memo of pair visibility, reused between calls to save allocations.
 #[allow(clippy::too_many_arguments)]
 pub fn deformation_block(checker: &Checker, g: &QueryGraph, a: &[u32], b: &[u32], step: f64, max_checks: Option<usize>, seen: &mut Vec<u8>, s: &mut Scratch) -> Option<usize> {
-    let space = &g.cx.space;
+    let configs = |nodes: &[u32]| -> Vec<&[f64]> { nodes.iter().map(|&v| g.config(v)).collect() };
+    polyline_block(checker, &configs(a), &configs(b), step, max_checks, seen, s)
+}
+
+/// `deformation_block` for polylines given by their configurations (a path through
+/// configurations that are not all roadmap nodes: smoothing's chords).
+#[allow(clippy::too_many_arguments)]
+pub fn polyline_block(checker: &Checker, a: &[&[f64]], b: &[&[f64]], step: f64, max_checks: Option<usize>, seen: &mut Vec<u8>, s: &mut Scratch) -> Option<usize> {
+    let space = &checker.space;
     let dof = space.dof();
-    let (pa, _) = sample(g, a, step);
-    let (pb, eb) = sample(g, b, step);
+    let (pa, _) = sample(space, a, step);
+    let (pb, eb) = sample(space, b, step);
     let (m, n) = (pa.len() / dof, pb.len() / dof);
     let qa = |i: usize| &pa[i * dof..(i + 1) * dof];
     let qb = |j: usize| &pb[j * dof..(j + 1) * dof];

@@ -1,0 +1,371 @@
+//! Smoothing a plan: shortcuts that keep every guarantee the plan had.
+//!
+//! A roadmap path zigzags between vertices. Each of its edges is first cut into
+//! `SUBDIVISIONS` equal pieces (the robot's timing along it unchanged), so that shortcuts can
+//! start and end inside edges and cut corners. Then, greedily from the start, each point is
+//! joined by a straight motion (a chord) to the farthest later point for which
+//!
+//! * the chord is statically valid, certified whatever the roadmap's validation mode (a chord
+//!   that cuts a corner passes as close to the obstacle as the check allows), within the
+//!   roadmap's work limit;
+//! * the chord stays in the path's homotopy class: it can be swept onto the part it skips
+//!   through free space (visibility deformation, the test deflection applies to its
+//!   replacements: `topology::homotopy`);
+//! * the new timing is valid among the moving bodies: the chord at the robot's speed
+//!   (certified), then either the rest of the plan that much earlier (shorter and sooner), or,
+//!   when that meets a body and the robot may wait, a wait at the chord's end until the plan's
+//!   own departure from there (shorter, as soon). A robot that never waits gets no wait.
+//!
+//! Points of the cut edges that no chord uses are dropped again. Every motion is at the robot's
+//! speed, so a speed chosen within the joint velocity limits stays within them. The smoothed
+//! plan keeps its nodes where its waypoints are roadmap nodes (`NO_NODE` elsewhere) and gives
+//! its configurations in `Plan::configs`; its cost is its length.
+
+use super::{Plan, Problem, Strategy};
+use crate::collision::{Checker, Scratch, ValidationMode};
+use crate::spacetime::DynScratch;
+use std::time::Instant;
+
+/// What smoothing did to a plan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Smoothing {
+    pub length_before: f64,
+    pub arrival_before: f64,
+    /// Chords adopted.
+    pub shortcuts: usize,
+    /// Static and space-time collision checks smoothing made.
+    pub checks: u64,
+    pub time_s: f64,
+}
+
+/// Smoothing stops trying chords once it has made this many collision checks (beyond: the
+/// plan as smoothed so far).
+pub const SMOOTHING_CHECKS: u64 = 200_000;
+/// Pieces each edge is cut into before shortcutting.
+pub const SUBDIVISIONS: usize = 4;
+/// Shortcutting passes at most (each on the previous pass's result, cut again).
+pub const PASSES: usize = 3;
+/// The node id of a smoothed plan's waypoint that is no roadmap node.
+pub const NO_NODE: u32 = u32::MAX;
+
+/// The timed points being smoothed.
+struct Timing {
+    dof: usize,
+    configs: Vec<f64>,
+    /// Node id of each point (`NO_NODE` for a point inside an edge).
+    nodes: Vec<u32>,
+    arrive: Vec<f64>,
+    depart: Vec<f64>,
+    /// Points to keep at the end: nodes and chord ends.
+    keep: Vec<bool>,
+    /// The deformation test's memo, reused between chords.
+    seen: Vec<u8>,
+}
+
+impl Timing {
+    fn point(&self, k: usize) -> &[f64] {
+        &self.configs[k * self.dof..(k + 1) * self.dof]
+    }
+    fn len(&self) -> usize {
+        self.nodes.len()
+    }
+    fn points(&self, from: usize, to: usize) -> Vec<&[f64]> {
+        (from..=to).map(|k| self.point(k)).collect()
+    }
+
+    /// The plan's waypoints with every edge cut into `pieces` pieces, timed as the plan moves.
+    fn subdivided(p: &Problem, plan: &Plan, pieces: usize) -> Timing {
+        let g = p.graph();
+        let space = &p.rm.checker.space;
+        let dof = space.dof();
+        let mut w = Timing { dof, configs: Vec::new(), nodes: Vec::new(), arrive: Vec::new(), depart: Vec::new(), keep: Vec::new(), seen: Vec::new() };
+        let mut q = vec![0.0; dof];
+        for k in 0..plan.nodes.len() {
+            w.push(g.config(plan.nodes[k]), plan.nodes[k], plan.arrive[k], plan.depart[k], true);
+            if k + 1 < plan.nodes.len() {
+                let (a, b) = (g.config(plan.nodes[k]), g.config(plan.nodes[k + 1]));
+                let (t0, t1) = (plan.depart[k], plan.arrive[k + 1]);
+                for j in 1..pieces {
+                    let f = j as f64 / pieces as f64;
+                    space.interpolate(a, b, f, &mut q);
+                    w.push(&q, NO_NODE, t0 + f * (t1 - t0), t0 + f * (t1 - t0), false);
+                }
+            }
+        }
+        w
+    }
+
+    fn push(&mut self, q: &[f64], node: u32, arrive: f64, depart: f64, keep: bool) {
+        self.configs.extend_from_slice(q);
+        self.nodes.push(node);
+        self.arrive.push(arrive);
+        self.depart.push(depart);
+        self.keep.push(keep);
+    }
+
+    /// Points i+1 .. j-1 replaced by the chord i -> j; the points from j on timed as given.
+    fn splice(&mut self, i: usize, j: usize, arrive: Vec<f64>, depart: Vec<f64>) {
+        let dof = self.dof;
+        self.configs.drain((i + 1) * dof..j * dof);
+        self.nodes.drain(i + 1..j);
+        self.keep.drain(i + 1..j);
+        self.arrive.truncate(i + 1);
+        self.depart.truncate(i + 1);
+        self.arrive.extend(arrive);
+        self.depart.extend(depart);
+        self.keep[i] = true;
+        self.keep[i + 1] = true;
+    }
+
+    /// The same points with every segment cut into `pieces` pieces again (the new points not
+    /// kept unless a chord uses them).
+    fn subdivided_again(self, space: &crate::space::ConfigSpace, pieces: usize) -> Timing {
+        let mut w = Timing { dof: self.dof, configs: Vec::new(), nodes: Vec::new(), arrive: Vec::new(), depart: Vec::new(), keep: Vec::new(), seen: self.seen.clone() };
+        let mut q = vec![0.0; self.dof];
+        for k in 0..self.len() {
+            w.push(self.point(k), self.nodes[k], self.arrive[k], self.depart[k], true);
+            if k + 1 < self.len() {
+                let (t0, t1) = (self.depart[k], self.arrive[k + 1]);
+                for j in 1..pieces {
+                    let f = j as f64 / pieces as f64;
+                    space.interpolate(self.point(k), self.point(k + 1), f, &mut q);
+                    w.push(&q, NO_NODE, t0 + f * (t1 - t0), t0 + f * (t1 - t0), false);
+                }
+            }
+        }
+        w
+    }
+
+    fn length(&self, space: &crate::space::ConfigSpace) -> f64 {
+        (0..self.len().saturating_sub(1)).map(|k| space.distance(self.point(k), self.point(k + 1))).sum()
+    }
+}
+
+impl Problem<'_> {
+    /// The plan smoothed (see the module), `plan.smoothing` saying what smoothing did; a failed
+    /// plan, or one of fewer than three waypoints, as it is.
+    pub(crate) fn smooth_plan(&self, plan: Plan) -> Plan {
+        if plan.strategy == Strategy::Failed || plan.nodes.len() < 3 || plan.arrive.len() != plan.nodes.len() {
+            return plan;
+        }
+        let t0 = Instant::now();
+        let arrival_before = *plan.arrive.last().unwrap();
+        let mut w = Timing::subdivided(self, &plan, SUBDIVISIONS);
+        // Chords cut corners: they pass as close to obstacles as the checks allow, where a
+        // contact between two resolution samples is likeliest. They are certified (every
+        // instant of the motion, statically and among the bodies) whatever the roadmap's mode.
+        let rc = &self.rm.checker;
+        let certified = Checker { world: rc.world.clone(), robot: rc.robot.clone(), space: rc.space.clone(), mode: ValidationMode::Certified };
+        let mut st = self.rm.checker.scratch();
+        let mut dy = self.obstacles.scratch(&self.rm.checker);
+        let mut shortcuts = 0;
+        // A pass may open chords the previous one could not take (its chords cut corners the
+        // next pass's chords start from); stop when one adds none.
+        for _ in 0..PASSES {
+            let before = shortcuts;
+            let mut i = 0;
+            'pass: while i + 2 < w.len() {
+                for j in (i + 2..w.len()).rev() {
+                    if st.checks + dy.checks > SMOOTHING_CHECKS {
+                        break 'pass;
+                    }
+                    if self.shortcut(&certified, &mut w, i, j, &mut st, &mut dy) {
+                        shortcuts += 1;
+                        break;
+                    }
+                }
+                i += 1;
+            }
+            if shortcuts == before {
+                break;
+            }
+            w = self.pruned(w, &mut st, &mut dy).subdivided_again(&self.rm.checker.space, SUBDIVISIONS);
+        }
+        let smoothing = Smoothing { length_before: plan.cost, arrival_before, shortcuts, checks: st.checks + dy.checks, time_s: t0.elapsed().as_secs_f64() };
+        if shortcuts == 0 {
+            return Plan { smoothing: Some(smoothing), ..plan };
+        }
+        let w = self.pruned(w, &mut st, &mut dy);
+        let cost = w.length(&self.rm.checker.space);
+        Plan { cost, smoothing: Some(smoothing), configs: Some(w.configs), nodes: w.nodes, arrive: w.arrive, depart: w.depart, ..plan }
+    }
+
+    /// Replace points i+1 .. j-1 by the chord i -> j when it keeps the guarantees (see the
+    /// module); says whether it did.
+    fn shortcut(&self, certified: &Checker, w: &mut Timing, i: usize, j: usize, st: &mut Scratch, dy: &mut DynScratch) -> bool {
+        let space = &self.rm.checker.space;
+        let (a, b) = (w.point(i).to_vec(), w.point(j).to_vec());
+        let chord = space.distance(&a, &b);
+        let skipped: f64 = (i..j).map(|k| space.distance(w.point(k), w.point(k + 1))).sum();
+        if chord >= skipped * (1.0 - 1e-6) {
+            return false; // nothing to gain
+        }
+        let checker = &self.rm.checker;
+        let (leave, dur) = (w.depart[i], chord / self.params.speed);
+        // Cheapest first: the chord alone, statically then among the bodies; then the region
+        // it sweeps (many motions); then the new timing of the rest.
+        if !self.rm.params.limits.motion_allowed(space, &a, &b) || !certified.motion_valid(&a, &b, false, st) {
+            return false;
+        }
+        if !self.obstacles.edge_valid(certified, &a, &b, leave, dur, false, dy) {
+            return false;
+        }
+        let mut seen = std::mem::take(&mut w.seen);
+        let same_class = self.polyline_block(&w.points(i, j), &[&a, &b], &mut seen, st).is_none();
+        w.seen = seen;
+        if !same_class {
+            return false;
+        }
+        let gain = w.arrive[j] - (leave + dur);
+        // The rest that much earlier; else (a robot that may wait) a wait at b until the plan's
+        // own departure from there.
+        let earlier: (Vec<f64>, Vec<f64>) = (w.arrive[j..].iter().map(|t| t - gain).collect(), w.depart[j..].iter().map(|t| t - gain).collect());
+        let (arrive, depart) = if self.tail_valid(w, j, &earlier.0, &earlier.1, dy) {
+            earlier
+        } else if self.params.wait && self.obstacles.unsafe_times(checker, &b, leave + dur, w.depart[j], dy).is_empty() {
+            // Wait at b for the plan's own departure from there: the rest keeps its times.
+            let mut arrive = w.arrive[j..].to_vec();
+            arrive[0] = leave + dur;
+            (arrive, w.depart[j..].to_vec())
+        } else {
+            return false;
+        };
+        w.splice(i, j, arrive, depart);
+        true
+    }
+
+    /// Without the points no chord uses where the motion through them is valid as one: they lie
+    /// on one straight segment, moved at one speed, but a check in resolution mode samples the
+    /// one motion at other configurations than its pieces (kept then).
+    fn pruned(&self, w: Timing, st: &mut Scratch, dy: &mut DynScratch) -> Timing {
+        let checker = &self.rm.checker;
+        let mut out = Timing { dof: w.dof, configs: Vec::new(), nodes: Vec::new(), arrive: Vec::new(), depart: Vec::new(), keep: Vec::new(), seen: w.seen.clone() };
+        out.push(w.point(0), w.nodes[0], w.arrive[0], w.depart[0], true);
+        let n = w.len();
+        let mut k = 0;
+        while k + 1 < n {
+            let r = (k + 1..n).find(|&r| w.keep[r] || w.depart[r] > w.arrive[r] || r == n - 1).unwrap_or(n - 1);
+            let (a, b) = (w.point(k), w.point(r));
+            let one = r == k + 1 || (checker.motion_valid(a, b, false, st) && self.obstacles.edge_valid(checker, a, b, w.depart[k], w.arrive[r] - w.depart[k], false, dy));
+            for m in if one { r..=r } else { k + 1..=r } {
+                out.push(w.point(m), w.nodes[m], w.arrive[m], w.depart[m], true);
+            }
+            k = r;
+        }
+        out
+    }
+
+    /// Is the robot on the points from `from` on with these arrival and departure times (waits
+    /// included) free of every body? Its first point at its arrival is not tested (the chord
+    /// reaches it).
+    fn tail_valid(&self, w: &Timing, from: usize, arrive: &[f64], depart: &[f64], dy: &mut DynScratch) -> bool {
+        let checker = &self.rm.checker;
+        for k in 0..arrive.len() {
+            let q = w.point(from + k);
+            if depart[k] > arrive[k] && !self.obstacles.unsafe_times(checker, q, arrive[k], depart[k], dy).is_empty() {
+                return false;
+            }
+            if k + 1 < arrive.len() && !self.obstacles.edge_valid(checker, q, w.point(from + k + 1), depart[k], arrive[k + 1] - depart[k], false, dy) {
+                return false;
+            }
+        }
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::graph::search::QueryGraph;
+    use crate::planning::query::Query;
+    use crate::planning::tests::random_problems;
+    use crate::planning::{PlanParams, Planner};
+    use crate::rng::Rng;
+    use crate::roadmap::Roadmap;
+    use crate::spacetime::Obstacles;
+    use crate::topology::homotopy::polyline_block;
+
+    /// The plan's waypoints at the space's resolution with their times (waits every `dt`),
+    /// each free statically and of every body at its time: by brute force, not by the
+    /// validators smoothing uses.
+    fn assert_free(rm: &Roadmap, q: &Query, obstacles: &Obstacles, plan: &Plan, dt: f64) {
+        let space = &rm.checker.space;
+        let configs = waypoints(rm, q, plan);
+        let point = |k: usize| &configs[k * space.dof()..(k + 1) * space.dof()];
+        let (mut st, mut dy) = (rm.checker.scratch(), obstacles.scratch(&rm.checker));
+        let mut x = vec![0.0; space.dof()];
+        let mut free = |x: &[f64], t: f64| rm.checker.is_valid(x, &mut st) && obstacles.hits_any(&rm.checker, x, t, &mut dy).is_none();
+        for k in 0..plan.nodes.len() {
+            let a = point(k);
+            let (ta, td) = (plan.arrive[k], plan.depart[k]);
+            let waits = ((td - ta) / dt).ceil() as usize;
+            for j in 0..=waits {
+                assert!(free(a, ta + (td - ta) * j as f64 / waits.max(1) as f64), "waiting at waypoint {k}");
+            }
+            if k + 1 < plan.nodes.len() {
+                let b = point(k + 1);
+                let n = space.steps(a, b).max(1);
+                for j in 1..=n {
+                    let f = j as f64 / n as f64;
+                    space.interpolate(a, b, f, &mut x);
+                    assert!(free(&x, td + f * (plan.arrive[k + 1] - td)), "on the motion from waypoint {k}");
+                }
+            }
+        }
+    }
+
+    /// A plan's configurations (its own when smoothed, else its nodes').
+    fn waypoints(rm: &Roadmap, q: &Query, plan: &Plan) -> Vec<f64> {
+        let g = QueryGraph::new(&rm.complex, &q.ov);
+        plan.configs.clone().unwrap_or_else(|| plan.nodes.iter().flat_map(|&v| g.config(v).to_vec()).collect())
+    }
+
+    /// Smoothed plans are never longer nor later than the plan, follow a subsequence of its
+    /// waypoints at the robot's speed, are free of the bodies (brute force) and deformable
+    /// onto the plan (its homotopy class); most are shorter.
+    #[test]
+    fn smoothing_shortens_and_keeps_the_guarantees() {
+        let mut rng = Rng::new(12, 3);
+        let (mut plans, mut shorter) = (0, 0);
+        random_problems(&mut rng, 2, 6, (2, 5), |rm, q, obstacles, _| {
+            for wait in [false, true] {
+                let p = PlanParams { wait, ..Default::default() };
+                let (plain, _) = q.plan(rm, obstacles, Planner::T2, &p).unwrap();
+                let (s, _) = q.plan(rm, obstacles, Planner::T2, &PlanParams { smooth: true, ..p.clone() }).unwrap();
+                assert_eq!(plain.strategy, s.strategy);
+                if plain.strategy == Strategy::Failed {
+                    continue;
+                }
+                plans += 1;
+                assert!(s.nodes[0] == plain.nodes[0] && s.nodes.last() == plain.nodes.last());
+                assert!(s.nodes.iter().all(|v| *v == NO_NODE || plain.nodes.contains(v)));
+                let sm = s.smoothing.clone().unwrap_or(Smoothing { length_before: plain.cost, arrival_before: *plain.arrive.last().unwrap(), shortcuts: 0, checks: 0, time_s: 0.0 });
+                assert_eq!(sm.length_before, plain.cost);
+                assert!(s.cost <= plain.cost + 1e-9 && s.arrive.last() <= plain.arrive.last());
+                if !wait {
+                    assert_eq!(s.arrive, s.depart, "a robot that never waits gets no wait");
+                }
+                if s.cost < plain.cost - 1e-9 {
+                    shorter += 1;
+                    assert!(sm.shortcuts > 0);
+                }
+                let space = &rm.checker.space;
+                let (cs, cp) = (waypoints(rm, q, &s), waypoints(rm, q, &plain));
+                let dof = space.dof();
+                let pts = |c: &[f64]| -> Vec<Vec<f64>> { c.chunks(dof).map(|x| x.to_vec()).collect() };
+                let (ps, pp) = (pts(&cs), pts(&cp));
+                for k in 0..ps.len() - 1 {
+                    let len = space.distance(&ps[k], &ps[k + 1]);
+                    assert!((s.arrive[k + 1] - s.depart[k] - len / p.speed).abs() < 1e-9, "moves at the robot's speed");
+                }
+                let measured: f64 = (0..ps.len() - 1).map(|k| space.distance(&ps[k], &ps[k + 1])).sum();
+                assert!((measured - s.cost).abs() < 1e-9);
+                assert_free(rm, q, obstacles, &s, rm.complex.radius / p.speed / 16.0);
+                let mut seen = Vec::new();
+                let (a, b): (Vec<&[f64]>, Vec<&[f64]>) = (pp.iter().map(|x| &x[..]).collect(), ps.iter().map(|x| &x[..]).collect());
+                assert!(polyline_block(&rm.checker, &a, &b, 0.5 * rm.complex.radius, None, &mut seen, &mut rm.checker.scratch()).is_none(), "left the homotopy class");
+            }
+        });
+        assert!(plans >= 8 && shorter * 2 >= plans, "{shorter} of {plans} shorter");
+    }
+}
