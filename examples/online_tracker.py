@@ -31,31 +31,44 @@ COUNTS = {"house": 10, "office": 25, "pipes": 25, "tabletop": 18, "arm": 10}
 @dataclass
 class Tracker:
     """Noisy observations of the true bodies and constant-velocity predictions from them,
-    each body's velocity smoothed by an exponential filter (weight `alpha` on the newest)."""
+    each body's velocity smoothed by an exponential filter (weight `alpha` on the newest), each
+    body predicted `inflate` larger on every side (``Robot.inflated``): a constant velocity
+    cannot foresee a turn, and until the next observation a turning body leaves its
+    prediction by up to about twice its speed times the period."""
 
     truth: mp.MovingObstacles
     noise: float
     period: float
     horizon: float
     rng: np.random.Generator
+    inflate: float = 0.0
     alpha: float = 0.5
-    last: Optional[np.ndarray] = None
-    velocity: Optional[np.ndarray] = None
+    last: Optional[List[np.ndarray]] = None
+    velocity: Optional[List[np.ndarray]] = None
+    template: Optional[mp.MovingObstacles] = None
+
+    def __post_init__(self) -> None:
+        grown: Dict[int, mp.Robot] = {}
+        for b in self.truth.bodies:
+            grown.setdefault(id(b.robot), b.robot.inflated(self.inflate) if self.inflate > 0 else b.robot)
+        bodies = [mp.MovingBody(b.name, grown[id(b.robot)], b.waypoints, b.times, b.repeat) for b in self.truth.bodies]
+        self.template = mp.MovingObstacles(self.truth.scene, bodies)
 
     def observe(self, t: float) -> List[np.ndarray]:
         return [np.asarray(c) + self.rng.normal(0.0, self.noise, len(c)) for c in self.truth.configs_at(t)]
 
     def predict(self, t: float) -> mp.MovingObstacles:
         now = self.observe(t)
-        if self.last is None:
-            self.velocity = [np.zeros_like(c) for c in now]
+        if self.last is None or self.velocity is None:
+            velocity = [np.zeros_like(c) for c in now]
         else:
-            self.velocity = [self.alpha * (c - p) / self.period + (1 - self.alpha) * v for c, p, v in zip(now, self.last, self.velocity)]
-        self.last = now
+            velocity = [self.alpha * (c - p) / self.period + (1 - self.alpha) * v for c, p, v in zip(now, self.last, self.velocity)]
+        self.last, self.velocity = now, velocity
         # constant_velocity takes two observations: the one a period back is where the
         # filtered velocity says the body was.
-        before = [c - v * self.period for c, v in zip(now, self.velocity)]
-        return self.truth.constant_velocity(t, now, before, self.period, horizon=self.horizon)
+        before = [c - v * self.period for c, v in zip(now, velocity)]
+        assert self.template is not None
+        return self.template.constant_velocity(t, now, before, self.period, horizon=self.horizon)
 
 
 @dataclass
@@ -66,6 +79,15 @@ class Motion:
     configs: List[np.ndarray] = field(default_factory=list)
     arrive: List[float] = field(default_factory=list)
     depart: List[float] = field(default_factory=list)
+
+    def stand(self, q: np.ndarray, t0: float, t1: float) -> None:
+        """Append standing at q from t0 to t1."""
+        if self.configs and np.array_equal(q, self.configs[-1]):
+            self.depart[-1] = t1
+        else:
+            self.configs.append(np.asarray(q, dtype=float))
+            self.arrive.append(t0)
+            self.depart.append(t1)
 
     def follow(self, path: mp.Path, t0: float, t1: float) -> None:
         """Append the part of `path` between times t0 and t1."""
@@ -84,22 +106,22 @@ class Motion:
 
 
 def simulate(planner: mp.RecoveryPlanner, given: mp.MovingObstacles, *, seconds: float = 60.0, period: float = 0.1, deviation: float = 0.3, seed: int = 1,
-             noise: float = 0.01, horizon: float = 2.0, **online: Any) -> Dict[str, Any]:
+             noise: float = 0.01, horizon: float = 2.0, inflate: float = 0.0, **online: Any) -> Dict[str, Any]:
     """Run the control loop for `seconds` (or until the robot arrives): the first plan against
     the given trajectories, then an update every `period` seconds from the tracker's
-    predictions. Returns the executed motion, the true bodies, the updates' answers and
+    predictions (bodies `inflate` larger). Returns the executed motion, the true bodies, the updates' answers and
     latency, the online planner and whether the robot arrived."""
     truth = mp.Execution(planner, given, deviation=deviation, seed=seed, max_time=seconds + 10.0).truth
-    tracker = Tracker(truth, noise, period, horizon, np.random.default_rng(seed))
+    tracker = Tracker(truth, noise, period, horizon, np.random.default_rng(seed), inflate)
     op = planner.online(given, horizon=horizon, **online)
-    plan = op.first
-    if not plan.success:
-        raise SystemExit(f"no first plan: {plan.reason}")
+    # Without a plan (the first failed) the robot stands at its start; the updates plan from
+    # there.
+    plan: Optional[mp.Result] = op.first if op.first.success else None
     motion = Motion()
     answers: Counter = Counter()
     t, arrived = 0.0, False
     while t < seconds:
-        q = plan.path.at(t)[0]
+        q = plan.path.at(t)[0] if plan is not None else np.asarray(planner.start, dtype=float)
         r = op.update(t, q, tracker.predict(t))
         answers[r.online["answer"]] += 1
         if r.online["answer"] == "arrived":
@@ -107,7 +129,10 @@ def simulate(planner: mp.RecoveryPlanner, given: mp.MovingObstacles, *, seconds:
             break
         if r.success:
             plan = r
-        motion.follow(plan.path, t, t + period)
+        if plan is not None:
+            motion.follow(plan.path, t, t + period)
+        else:
+            motion.stand(q, t, t + period)
         t += period
     return {"motion": motion, "truth": truth, "answers": dict(answers), "latency": op.latency(), "online": op, "arrived": arrived, "last": plan}
 
@@ -132,8 +157,9 @@ def main() -> None:
     print(f"{args.scene}: {count} bodies, D = {args.deviation}, {lat['updates']} updates in {m.arrive[-1]:.1f} s of robot time; arrived: {out['arrived']}")
     print(f"  answers: {out['answers']}")
     print(f"  update latency: median {1e3 * lat['median']:.3f} ms, p99 {1e3 * lat['p99']:.3f} ms, max {1e3 * lat['max']:.3f} ms")
-    traj = out["last"].path.to_joint_trajectory(0.1)
-    print(f"  executed {len(m.configs)} waypoints; the last plan as a 10 Hz joint trajectory: {len(traj['time_from_start'])} points of {len(traj['joint_names'])} joints")
+    if out["last"] is not None:
+        traj = out["last"].path.to_joint_trajectory(0.1)
+        print(f"  executed {len(m.configs)} waypoints; the last plan as a 10 Hz joint trajectory: {len(traj['time_from_start'])} points of {len(traj['joint_names'])} joints")
 
 
 if __name__ == "__main__":

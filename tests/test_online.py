@@ -196,3 +196,17 @@ def test_bad_updates_are_typed_errors(problem, house):
         planner.online(obstacles, margin=-1.0)
     with pytest.raises(mp.ConfigError, match="tolerance"):
         planner.online(obstacles, tolerance=-1.0)
+
+
+def test_an_inflated_body_grows_by_the_margin_on_every_side():
+    cube = mp.Robot.free_box((0.08, 0.1, 0.12))
+    grown = cube.inflated(0.05)
+    assert grown.links[0].geometry[0].shape.size == pytest.approx((0.18, 0.2, 0.22))
+    assert cube.links[0].geometry[0].shape.size == (0.08, 0.1, 0.12), "the original is not changed"
+    ball = mp.Robot("ball", "free", [mp.Link("b", [mp.Placed(mp.Sphere(0.1))])]).inflated(0.02)
+    assert ball.links[0].geometry[0].shape.radius == pytest.approx(0.12)
+    with pytest.raises(mp.RobotError, match="margin"):
+        cube.inflated(-0.1)
+    mesh = mp.Robot("m", "free", [mp.Link("m", [mp.Placed(mp.Mesh(np.eye(3), np.array([[0, 1, 2]])))])])
+    with pytest.raises(mp.RobotError, match="primitives"):
+        mesh.inflated(0.1)

@@ -262,6 +262,17 @@ def test_start_blocked_names_the_body(house, house_rm, tmp_path):
     assert doc["failure"]["cause"] == "start_blocked" and doc["failure"]["body"] == "crosser" and doc["trajectory"] is None
 
 
+def test_a_body_parked_on_the_goal_is_named(house, house_rm):
+    planner = mp.RecoveryPlanner(house_rm, house.start, house.goal)
+    parked = mp.MovingBody("parked", house.robot, np.array([house.goal]), np.array([0.0]), "hold")
+    for name in ("t2", "replan"):
+        r = planner.plan(mp.MovingObstacles(house.scene, [parked]), name, max_expansions=5000)
+        assert not r.success
+        f = r.failure
+        assert f["cause"] == "goal_blocked" and f["body"] == "parked" and f["time"] is not None, (name, f)
+        assert "occupies the goal" in f["detail"] and "rest of the window" in f["detail"]
+
+
 def test_a_goal_in_another_component_is_disconnected(house, house_rm):
     comp = house_rm.components()
     assert comp.max() >= 1, "the small roadmap has more than one component"

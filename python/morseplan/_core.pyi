@@ -297,6 +297,7 @@ class QueryCore:
         recovery_expansions: Optional[int] = None,
         recovery_checks: Optional[int] = None,
     ) -> Dict[str, Any]: ...
+    def goal_occupied(self, obstacles: ObstaclesCore, t0: float, speed: float, window: float) -> Tuple[Optional[float], List[Tuple[float, float, Optional[str]]]]: ...
     def online(
         self,
         obstacles: ObstaclesCore,

@@ -3,10 +3,9 @@
 Everything here is decided from what Python sees: the core's failure message (its wording is
 fixed in the core: the start hit by a body, the static query's failures, the searches'
 budgets), the static query's own verdict (``QueryCore.static_failure``), the roadmap's
-components and the plan's counts. Not decided here, for want of a core call that checks a
-configuration against the moving bodies at a time t: whether the *goal* is occupied by a body
-(``goal_blocked`` is a reserved cause, never produced yet), and whether the start is hit at
-any time other than the start time (the core checks that one itself)."""
+components and the plan's counts, and, for a plan that found no path, when the bodies occupy
+the goal (``QueryCore.goal_occupied``: the goal's unsafe intervals from the earliest arrival
+on, with the body there)."""
 
 from __future__ import annotations
 
@@ -18,7 +17,7 @@ import numpy as np
 #: The causes, in the order they are tested.
 CAUSES = (
     "start_blocked",  # a moving body hits the robot where it stands at the start time
-    "goal_blocked",  # reserved: needs a core check of a configuration at a time (see above)
+    "goal_blocked",  # a moving body occupies the goal when the robot could first arrive (`body`, `time`)
     "start_not_connected",  # no valid edge joins the start to the roadmap
     "goal_not_connected",  # no valid edge joins the goal to the roadmap
     "disconnected",  # start and goal join different components of the roadmap
@@ -43,6 +42,22 @@ NEAREST = 16
 
 def failure(cause: str, detail: str, body: Optional[str] = None, time: Optional[float] = None) -> Dict[str, Any]:
     return {"cause": cause, "detail": detail, "body": body, "time": time}
+
+
+#: How long after the earliest arrival the goal's occupation is looked at (seconds).
+GOAL_WINDOW = 300.0
+
+
+def goal_blocked(first: Optional[float], spans: list, reason: str) -> Optional[Dict[str, Any]]:
+    """The ``goal_blocked`` failure when a body occupies the goal at the earliest time `first`
+    the robot could arrive (`spans`: the goal's unsafe intervals from then on, with a body
+    there, as ``QueryCore.goal_occupied`` gives them), else None."""
+    if first is None or not spans or spans[0][0] > first + 1e-9:
+        return None
+    t0, t1, body = spans[0]
+    held = "for the rest of the window looked at" if t1 >= first + GOAL_WINDOW - 1e-9 else f"until t = {t1:g} s"
+    who = f"moving body '{body}'" if body else "a moving body"
+    return failure("goal_blocked", f"{reason}: {who} occupies the goal from t = {t0:g} s {held}, when the robot could arrive at t = {first:g} s at the earliest; plan later, or to another goal", body, float(t0))
 
 
 def diagnose(roadmap: Any, start: np.ndarray, goal: np.ndarray, reason: str, static_failure: str) -> Dict[str, Any]:

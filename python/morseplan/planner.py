@@ -13,7 +13,7 @@ from . import _core
 from ._types import Metrics, Tried
 from ._validate import as_bool, as_float, as_int, as_opt_float, check_name
 from .errors import ConfigError, ObstacleError, field_error
-from .failure import diagnose
+from .failure import GOAL_WINDOW, diagnose, goal_blocked
 from .obstacles import MovingObstacles
 from .path import Path
 from .result import Result, obstacle_points_2d, winding
@@ -160,6 +160,9 @@ class RecoveryPlanner:
         original = self.diverse[d["original"]] if d["original"] is not None else None
         strategy = d["strategy"]
         failure = None if d["success"] else diagnose(rm, self.start, self.goal, d["reason"], self._q.static_failure)
+        if failure is not None and failure["cause"] in ("no_path", "budget"):
+            first, spans = self._q.goal_occupied(obstacles._core, 0.0, eff, GOAL_WINDOW)
+            failure = goal_blocked(first, spans, d["reason"]) or failure
         metrics: Metrics = {
             "query_time_s": d["query_time_s"],
             "prepare_time_s": d["prepare_time_s"],

@@ -19,7 +19,7 @@ from . import _core, pmpl
 from . import srdf as _srdf
 from ._validate import INPUT_LIMITS, as_float, as_int, as_path, as_vector, check_input_file, check_name
 from .errors import QueryError, RobotError, field_error
-from .geometry import Box, Cylinder, Mesh, Placed, Sphere, as_pose, mesh_arrays, primitive_args, to_trimesh
+from .geometry import Box, Capsule, Cylinder, Mesh, Placed, Shape, Sphere, as_pose, mesh_arrays, primitive_args, to_trimesh
 
 #: Base kinds and their DOF (canonical names; the core also accepts the aliases in
 #: BASE_ALIASES, PMPL's among them).
@@ -217,6 +217,19 @@ class Robot:
             v, f = _core.convex_hull(np.ascontiguousarray(pts, dtype=np.float64))
             links.append(Link(link.name, [Placed(Mesh(np.asarray(v), np.asarray(f, dtype=np.int64)))]))
         return self._copy_selection(Robot(f"{self.name} (convex hulls)", self.base, links, self.joints, base_pose=self.base_pose, ignore_pairs=self.ignore_pairs))
+
+    def inflated(self, margin: float) -> "Robot":
+        """A copy whose every primitive grows by ``margin`` (scene units) on every side: boxes
+        by 2 x margin per axis, spheres, cylinders and capsules by margin in radius (cylinders
+        by 2 x margin in length). What a tracker predicts a body as when its position is known
+        to within `margin` (the planners then keep clear of everywhere it may be). Meshes are
+        refused (RobotError: offsetting a mesh is not a primitive's exact growth; use
+        ``spherized`` or ``simplified`` first)."""
+        m = as_float("margin", margin, positive=False, cls=RobotError)
+        if m < 0:
+            raise field_error(RobotError, "margin", margin, "must be a finite number >= 0")
+        links = [Link(link.name, [Placed(_grown(p.shape, m, link.name), p.pose.copy()) for p in link.geometry]) for link in self.links]
+        return self._copy_selection(Robot(f"{self.name} (+{m:g})", self.base, links, self.joints, base_pose=self.base_pose, ignore_pairs=self.ignore_pairs))
 
     def spherized(self, tolerance: float, *, max_spheres: int = 4096) -> "Robot":
         """A copy whose every link is a conservative cover of spheres, so that the whole robot
@@ -646,3 +659,16 @@ def _urdf_geometry(link: object, base_dir: str, path: str) -> List[Placed]:
                 mesh = Mesh(mesh.vertices * np.broadcast_to(sc, (3,)), mesh.faces)
             out.append(Placed(mesh, origin))
     return out
+
+
+def _grown(shape: Shape, m: float, link: str) -> Shape:
+    """`shape` grown by m on every side (Robot.inflated)."""
+    if isinstance(shape, Box):
+        return Box(tuple(float(x) + 2 * m for x in shape.size))
+    if isinstance(shape, Sphere):
+        return Sphere(shape.radius + m)
+    if isinstance(shape, Cylinder):
+        return Cylinder(shape.radius + m, shape.length + 2 * m)
+    if isinstance(shape, Capsule):
+        return Capsule(shape.radius + m, shape.length)
+    raise field_error(RobotError, f"link '{link}'.geometry", type(shape).__name__, "only primitives can be inflated exactly (spherize or simplify a mesh link first)")

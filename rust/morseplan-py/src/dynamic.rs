@@ -312,6 +312,21 @@ impl QueryCore {
         })
     }
 
+    /// The earliest the robot could reach the goal leaving at `t0` at `speed` (None: no
+    /// static path), and when bodies of `obstacles` occupy the goal in the `window` seconds
+    /// from then: (from, to, name of a body there) per interval (failure cause "goal_blocked").
+    fn goal_occupied(&self, py: Python<'_>, obstacles: &ObstaclesCore, t0: f64, speed: f64, window: f64) -> PyResult<(Option<f64>, Vec<(f64, f64, Option<String>)>)> {
+        for (name, v) in [("t0", t0), ("speed", speed), ("window", window)] {
+            if !v.is_finite() || (name != "t0" && v <= 0.0) {
+                return Err(field_error(py, ErrorKind::Config, name, v, "must be a finite number (> 0 but for t0)"));
+            }
+        }
+        let Some(first) = self.q.earliest_arrival(t0, speed) else { return Ok((None, vec![])) };
+        let obs = obstacles.obstacles.clone();
+        let spans = guard(py, || Ok(py.detach(|| self.q.goal_occupied(&self.rm, &obs, first, first + window))))?;
+        Ok((Some(first), spans.into_iter().map(|(a, b, k)| (a, b, k.map(|k| obs.bodies[k].name.clone()))).collect()))
+    }
+
     /// An online planner for this query (`execution::online`): plans from the start at time
     /// `t0` against `obstacles` with `planner` ("t2" or "replan"; full budgets for this first
     /// plan), then re-recovers within `recovery_expansions` and `recovery_checks` at each

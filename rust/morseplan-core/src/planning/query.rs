@@ -58,6 +58,23 @@ impl Query {
         Ok((plan, t0.elapsed().as_secs_f64()))
     }
 
+    /// The earliest the robot could reach the goal leaving its start at t0 at `speed` (the
+    /// static shortest path; None when there is none).
+    pub fn earliest_arrival(&self, t0: f64, speed: f64) -> Option<f64> {
+        let d = *self.to_goal.get(self.ov.start_node() as usize)?;
+        d.is_finite().then(|| t0 + d / speed)
+    }
+
+    /// When moving bodies occupy the goal between `from` and `to`: the intervals in which the
+    /// robot standing there would meet one (sorted, merged), each with a body there at its
+    /// middle (None if the middle is a graze no sample meets).
+    pub fn goal_occupied(&self, rm: &Roadmap, obstacles: &Obstacles, from: f64, to: f64) -> Vec<(f64, f64, Option<usize>)> {
+        let mut s = obstacles.scratch(&rm.checker);
+        let goal = &self.ov.goal;
+        let spans = obstacles.unsafe_times(&rm.checker, goal, from, to, &mut s);
+        spans.into_iter().map(|(a, b)| (a, b, obstacles.hits_any(&rm.checker, goal, 0.5 * (a + b), &mut s))).collect()
+    }
+
     /// A repair that keeps its diverse path's nodes exactly and only waits on them is
     /// `Waited`, not `Deflected` (the planners call every repair deflected).
     fn label_waits(&self, mut plan: Plan) -> Plan {
