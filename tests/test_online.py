@@ -149,12 +149,12 @@ def test_runs_are_reproducible_and_the_json_says_what_the_update_did(problem, tm
     b = simulate(planner, obstacles, seconds=8.0, deviation=0.3, seed=SEED)
     assert a["answers"] == b["answers"]
     assert np.array_equal(np.asarray(a["motion"].configs), np.asarray(b["motion"].configs))
-    last = a["last"]
-    last.to_json(tmp_path / "r.json")
+    op = planner.online(obstacles)
+    r = op.update(0.5, None, obstacles)
+    r.to_json(tmp_path / "r.json")
     doc = json.loads((tmp_path / "r.json").read_text())
-    if last.online is not None:
-        assert doc["online"]["answer"] in mp.online.ANSWERS
-        assert doc["trajectory"]["joint_names"] == list(planner.roadmap.robot.dof_names)
+    assert doc["online"]["answer"] in mp.online.ANSWERS and doc["online"]["t"] == 0.5 and doc["online"]["update"] == 1
+    assert doc["trajectory"]["joint_names"] == list(planner.roadmap.robot.dof_names)
 
 
 def test_constant_velocity_predictions_go_on_as_seen(problem):

@@ -270,7 +270,7 @@ def test_a_body_parked_on_the_goal_is_named(house, house_rm):
         assert not r.success
         f = r.failure
         assert f["cause"] == "goal_blocked" and f["body"] == "parked" and f["time"] is not None, (name, f)
-        assert "occupies the goal" in f["detail"] and "rest of the window" in f["detail"]
+        assert "occupies the goal" in f["detail"] and "for the rest of the" in f["detail"]
 
 
 def test_a_goal_in_another_component_is_disconnected(house, house_rm):

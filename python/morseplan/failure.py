@@ -17,13 +17,13 @@ import numpy as np
 #: The causes, in the order they are tested.
 CAUSES = (
     "start_blocked",  # a moving body hits the robot where it stands at the start time
-    "goal_blocked",  # a moving body occupies the goal when the robot could first arrive (`body`, `time`)
+    "goal_blocked",  # moving bodies occupy the goal from the earliest arrival on, for good (`body`, `time`)
     "start_not_connected",  # no valid edge joins the start to the roadmap
     "goal_not_connected",  # no valid edge joins the goal to the roadmap
     "disconnected",  # start and goal join different components of the roadmap
     "budget",  # a search ran out of its expansion or collision-check budget
     "no_path",  # no path among the bodies was found (within the horizon, and, for the waiting search, possibly its budget)
-    "blocked",  # online: the plan in hand meets a predicted body and re-recovery is backing off
+    "blocked",  # online: a re-recovery is backing off after a failed one
     "in_collision",  # online: the robot's configuration is in collision with the static scene
     "unknown",  # a failure message this module does not know
 )
@@ -49,15 +49,16 @@ GOAL_WINDOW = 300.0
 
 
 def goal_blocked(first: Optional[float], spans: list, reason: str) -> Optional[Dict[str, Any]]:
-    """The ``goal_blocked`` failure when a body occupies the goal at the earliest time `first`
-    the robot could arrive (`spans`: the goal's unsafe intervals from then on, with a body
-    there, as ``QueryCore.goal_occupied`` gives them), else None."""
-    if first is None or not spans or spans[0][0] > first + 1e-9:
+    """The ``goal_blocked`` failure when bodies occupy the goal from the earliest time `first`
+    the robot could arrive through the GOAL_WINDOW seconds after it (`spans`: the goal's unsafe
+    intervals from then on, merged, with a body there, as ``QueryCore.goal_occupied`` gives
+    them), else None."""
+    # Only an occupation that lasts: one the robot could wait out may not be why it failed.
+    if first is None or not spans or spans[0][0] > first + 1e-9 or spans[0][1] < first + GOAL_WINDOW - 1e-9:
         return None
-    t0, t1, body = spans[0]
-    held = "for the rest of the window looked at" if t1 >= first + GOAL_WINDOW - 1e-9 else f"until t = {t1:g} s"
+    t0, _, body = spans[0]
     who = f"moving body '{body}'" if body else "a moving body"
-    return failure("goal_blocked", f"{reason}: {who} occupies the goal from t = {t0:g} s {held}, when the robot could arrive at t = {first:g} s at the earliest; plan later, or to another goal", body, float(t0))
+    return failure("goal_blocked", f"{reason}: {who} occupies the goal from t = {t0:g} s for the rest of the {GOAL_WINDOW:g} s looked at, from t = {first:g} s, the earliest the robot could arrive; plan later, or to another goal", body, float(t0))
 
 
 def diagnose(roadmap: Any, start: np.ndarray, goal: np.ndarray, reason: str, static_failure: str) -> Dict[str, Any]:

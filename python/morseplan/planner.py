@@ -141,7 +141,7 @@ class RecoveryPlanner:
             as_int("deflect_budget", deflect_budget, lo=1), as_bool("wait", wait), as_opt_float("horizon", horizon), as_opt_float("wait_step", wait_step),
             as_effort(improve_effort), as_bool("smooth", smooth),
         )
-        return self._result(d, obstacles, planner, chosen, bool(wait))
+        return self._result(d, obstacles, planner, chosen, bool(wait), 0.0)
 
     def online(self, obstacles: MovingObstacles, **kwargs: Any) -> "OnlinePlanner":
         """An online planner for this query (morseplan.OnlinePlanner: its keywords, e.g.
@@ -152,8 +152,9 @@ class RecoveryPlanner:
 
         return OnlinePlanner(self, obstacles, **kwargs)
 
-    def _result(self, d: "dict[str, Any]", obstacles: MovingObstacles, planner: str, chosen: "dict[str, Any]", wait: bool) -> Result:
-        """The Result of a core plan dict (QueryCore.plan's), its metrics computed here."""
+    def _result(self, d: "dict[str, Any]", obstacles: MovingObstacles, planner: str, chosen: "dict[str, Any]", wait: bool, t0: float) -> Result:
+        """The Result of a core plan dict (QueryCore.plan's) of a plan leaving the start at
+        `t0`, its metrics computed here."""
         rm = self.roadmap
         eff = chosen["speed"]
         path = rm._own(Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]), departures=np.asarray(d["departures"])))
@@ -161,7 +162,7 @@ class RecoveryPlanner:
         strategy = d["strategy"]
         failure = None if d["success"] else diagnose(rm, self.start, self.goal, d["reason"], self._q.static_failure)
         if failure is not None and failure["cause"] in ("no_path", "budget"):
-            first, spans = self._q.goal_occupied(obstacles._core, 0.0, eff, GOAL_WINDOW)
+            first, spans = self._q.goal_occupied(obstacles._core, t0, eff, GOAL_WINDOW)
             failure = goal_blocked(first, spans, d["reason"]) or failure
         metrics: Metrics = {
             "query_time_s": d["query_time_s"],

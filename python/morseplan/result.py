@@ -106,7 +106,7 @@ class Result:
     """The outcome of planning one query among moving obstacles.
 
     ``strategy`` is "direct" (a diverse path was valid), "deflected" (one was repaired
-    locally), "waited" (one was kept exactly, the robot waiting on it), "fallback" (the
+    locally), "waited" (one was kept exactly, the robot waiting on it; before smoothing), "fallback" (the
     space-time search found the path) or "failed". ``path`` carries the time of each waypoint
     (``path.times``) and is a trajectory (``path.at(t)``, ``path.to_joint_trajectory()``);
     ``original`` is the diverse path the solution comes from; ``diverse`` every ranked diverse

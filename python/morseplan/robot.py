@@ -221,10 +221,10 @@ class Robot:
     def inflated(self, margin: float) -> "Robot":
         """A copy whose every primitive grows by ``margin`` (scene units) on every side: boxes
         by 2 x margin per axis, spheres, cylinders and capsules by margin in radius (cylinders
-        by 2 x margin in length). What a tracker predicts a body as when its position is known
-        to within `margin` (the planners then keep clear of everywhere it may be). Meshes are
-        refused (RobotError: offsetting a mesh is not a primitive's exact growth; use
-        ``spherized`` or ``simplified`` first)."""
+        by 2 x margin in length). Each grown shape contains every point within `margin` of the
+        original (a box's and a cylinder's corners reach a little further). What a tracker
+        predicts a body as when its position is known to within `margin`. Meshes are refused
+        (RobotError; use ``spherized`` or ``simplified`` first)."""
         m = as_float("margin", margin, positive=False, cls=RobotError)
         if m < 0:
             raise field_error(RobotError, "margin", margin, "must be a finite number >= 0")
@@ -671,4 +671,4 @@ def _grown(shape: Shape, m: float, link: str) -> Shape:
         return Cylinder(shape.radius + m, shape.length + 2 * m)
     if isinstance(shape, Capsule):
         return Capsule(shape.radius + m, shape.length)
-    raise field_error(RobotError, f"link '{link}'.geometry", type(shape).__name__, "only primitives can be inflated exactly (spherize or simplify a mesh link first)")
+    raise field_error(RobotError, f"link '{link}'.geometry", type(shape).__name__, "only primitives can be inflated (spherize or simplify a mesh link first)")

@@ -26,6 +26,8 @@ use std::sync::Arc;
 
 /// A body given by timed waypoints: (name, robot, waypoints (n, dof), times (n,), repeat).
 type WaypointBody<'py> = (String, PyRef<'py, RobotCore>, PyReadonlyArray2<'py, f64>, Vec<f64>, String);
+/// When a body occupies a configuration: (from, to, the name of a body there).
+type Occupied = (f64, f64, Option<String>);
 /// A body's trajectory for Python: (waypoints (n, dof), times (n,), repeat).
 type TrajectoryArrays<'py> = (Bound<'py, numpy::PyArray2<f64>>, Bound<'py, PyArray1<f64>>, &'static str);
 
@@ -315,7 +317,10 @@ impl QueryCore {
     /// The earliest the robot could reach the goal leaving at `t0` at `speed` (None: no
     /// static path), and when bodies of `obstacles` occupy the goal in the `window` seconds
     /// from then: (from, to, name of a body there) per interval (failure cause "goal_blocked").
-    fn goal_occupied(&self, py: Python<'_>, obstacles: &ObstaclesCore, t0: f64, speed: f64, window: f64) -> PyResult<(Option<f64>, Vec<(f64, f64, Option<String>)>)> {
+    fn goal_occupied(&self, py: Python<'_>, obstacles: &ObstaclesCore, t0: f64, speed: f64, window: f64) -> PyResult<(Option<f64>, Vec<Occupied>)> {
+        if obstacles.scene_id != self.scene_id {
+            return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's"));
+        }
         for (name, v) in [("t0", t0), ("speed", speed), ("window", window)] {
             if !v.is_finite() || (name != "t0" && v <= 0.0) {
                 return Err(field_error(py, ErrorKind::Config, name, v, "must be a finite number (> 0 but for t0)"));

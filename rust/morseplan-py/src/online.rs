@@ -89,6 +89,7 @@ impl OnlineCore {
         let online = &mut self.online;
         let u = guard(py, || {
             py.detach(|| {
+                online.check_time(t)?; // before the predictions are built at t
                 let (bodies, cautious) = prepare_predictions(&given, t, horizon, margin)?;
                 let pred = Predicted { bodies: &bodies, cautious: cautious.as_ref(), watched: None, until: f64::INFINITY };
                 online.update(t, q.as_deref(), &pred)

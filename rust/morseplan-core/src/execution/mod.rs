@@ -40,6 +40,17 @@ pub struct Recovery {
     pub tried: usize,
 }
 
+impl Recovery {
+    /// This attempt, made after `first` failed in the same re-recovery: their times, checks
+    /// and candidates add up.
+    pub fn after(mut self, first: &Recovery) -> Recovery {
+        self.time_s += first.time_s;
+        self.checks += first.checks;
+        self.tried += first.tried;
+        self
+    }
+}
+
 pub struct Executor {
     rm: Arc<Roadmap>,
     query: Arc<Query>,
@@ -130,10 +141,18 @@ impl Executor {
     /// Re-recover a robot found at `q` (not where the plan in hand has it) against
     /// `obstacles`: joined to the roadmap there (`resume::join_config`); on success the new
     /// plan is adopted from now on, on failure the plan in hand is kept.
-    pub fn recover_at(&mut self, q: &[f64], obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> Recovery {
+    /// `t` is the robot's time, which may be past the plan in hand's arrival (a robot that
+    /// lags its plan): the new plan leaves q at t.
+    pub fn recover_at(&mut self, q: &[f64], t: f64, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> Recovery {
         let st = State { ov: &self.ov, nodes: &self.nodes, path: &self.plan, original: self.original, t: self.t };
-        let r = resume_at(&self.rm, &self.query, Some(&st), q, self.t, obstacles, planner, params);
-        self.take(r)
+        let r = resume_at(&self.rm, &self.query, Some(&st), q, t, obstacles, planner, params);
+        let before = self.t;
+        self.t = t;
+        let rec = self.take(r);
+        if rec.strategy == Strategy::Failed {
+            self.t = before; // the plan in hand is kept, at its own clock
+        }
+        rec
     }
 
     /// A robot without a plan, at `q` at time `t`, re-recovered as by `recover_at` (no plan in

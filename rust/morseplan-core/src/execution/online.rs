@@ -172,7 +172,8 @@ impl Online {
         self.ex.as_ref().is_some_and(|e| e.arrived())
     }
 
-    fn check_time(&self, t: f64) -> Result<()> {
+    /// A time an update may be given: finite, not before the last update's.
+    pub fn check_time(&self, t: f64) -> Result<()> {
         if !t.is_finite() {
             return Err(CoreError::config("t", t, "must be a finite time (seconds)"));
         }
@@ -238,15 +239,14 @@ impl Online {
     fn recover(&mut self, pred: &Predicted, u: &mut Update, q: Option<&[f64]>) {
         let Some(ex) = self.ex.as_mut() else { return };
         let (planner, params) = (self.planner, &self.params);
+        let t = u.t;
         let mut attempt = |obstacles: &Obstacles| match q {
-            Some(q) => ex.recover_at(q, obstacles, planner, params),
+            Some(q) => ex.recover_at(q, t, obstacles, planner, params),
             None => ex.recover(obstacles, planner, params),
         };
         let mut r = attempt(pred.cautious.unwrap_or(pred.bodies));
         if r.strategy == Strategy::Failed && pred.cautious.is_some() {
-            let first = r.time_s;
-            r = attempt(pred.bodies);
-            r.time_s += first;
+            r = attempt(pred.bodies).after(&r);
         }
         self.record(r, u);
     }
@@ -270,9 +270,9 @@ impl Online {
         };
         let (mut ex, mut r) = attempt(pred.cautious.unwrap_or(pred.bodies));
         if ex.is_none() && pred.cautious.is_some() {
-            let first = r.time_s;
+            let first = r;
             (ex, r) = attempt(pred.bodies);
-            r.time_s += first;
+            r = r.after(&first);
         }
         if ex.is_some() {
             self.ex = ex;
@@ -352,17 +352,37 @@ pub fn prepare_predictions(given: &Obstacles, t: f64, horizon: Option<f64>, marg
 /// known over those seconds only.
 pub fn constant_velocity(g: &MovingBody, c_last: &[f64], c: &[f64], dt: f64, t: f64, horizon: f64) -> Result<MovingBody> {
     let space = &g.space;
-    let end: Vec<f64> = (0..c.len()).map(|k| c[k] + space.diff(k, c_last[k], c[k]) / dt * horizon).collect();
-    copy_of(g, [c.to_vec(), end].concat(), vec![t, t + horizon], t + horizon, "prediction of")
+    let rate: Vec<f64> = (0..c.len()).map(|k| space.diff(k, c_last[k], c[k]) / dt).collect();
+    // Waypoints a quarter turn apart at most: the trajectory turns the short way between two,
+    // so a body spinning more than half a turn over the horizon keeps its sense of rotation.
+    let turn = rate.iter().map(|r| (r * horizon).abs()).fold(0.0, f64::max);
+    let pieces = ((turn / std::f64::consts::FRAC_PI_2).ceil() as usize).clamp(1, MAX_PREDICTION_PIECES);
+    let mut configs = Vec::with_capacity((pieces + 1) * c.len());
+    let mut times = Vec::with_capacity(pieces + 1);
+    for j in 0..=pieces {
+        let tau = horizon * j as f64 / pieces as f64;
+        configs.extend(c.iter().zip(&rate).map(|(x, r)| x + r * tau));
+        times.push(t + tau);
+    }
+    copy_of(g, configs, times, t + horizon, "prediction of")
 }
+
+/// A constant-velocity prediction has at most this many pieces (a body spinning faster than
+/// 16 turns over the horizon is predicted turning the short way between some of them).
+const MAX_PREDICTION_PIECES: usize = 64;
 
 /// Each predicted body `margin` seconds late and `margin` seconds early, from where it is
 /// predicted at time `t` (`shifted`): the copies a plan keeps clear of so that a body a little
-/// off its prediction until the next update does not meet it. With the bodies themselves.
+/// off its prediction until the next update does not meet it (for held predictions; a body on
+/// a repeating trajectory gets none). With the bodies themselves.
 pub fn margin_copies(predicted: &Obstacles, t: f64, margin: f64) -> Result<Obstacles> {
     let mut bodies = Vec::with_capacity(3 * predicted.bodies.len());
     for p in &predicted.bodies {
-        bodies.extend(shifted(p, t, margin)?);
+        // A repeating trajectory has no "a little late or early" copy as timed waypoints;
+        // predictions are held (a tracker's are): only those get copies.
+        if p.traj.repeat == Repeat::Hold {
+            bodies.extend(shifted(p, t, margin)?);
+        }
         bodies.push(p.clone());
     }
     Ok(Obstacles { bodies })
@@ -521,6 +541,43 @@ mod tests {
         assert!(joined >= 3, "{joined}");
     }
 
+    /// A robot that lags its plan, found off it after the plan's arrival time, gets a plan
+    /// that leaves where it is at the time it is there (not at the plan's clock).
+    #[test]
+    fn a_lagging_robot_is_planned_for_at_its_own_time() {
+        let mut planned = 0;
+        for (rm, mut online, bodies) in planners(9, 4) {
+            let arrival = online.executor().unwrap().arrival();
+            let mut behind = vec![0.0; 3];
+            online.executor().unwrap().plan().config_at(&rm.checker.space, arrival - 1.0, &mut behind);
+            let t = arrival + 1.0;
+            let u = online.update(t, Some(&behind), &predicted(&bodies)).unwrap();
+            assert!(u.off_plan.is_some(), "{u:?}");
+            if u.answer == Answer::Recovered {
+                planned += 1;
+                assert_valid_from(&rm, &online, &behind, t, &bodies);
+            }
+        }
+        assert!(planned >= 2, "{planned}");
+    }
+
+    /// A body seen spinning keeps spinning the same way over the whole horizon, even past a
+    /// half turn (the prediction's waypoints are at most a quarter turn apart).
+    #[test]
+    fn a_spinning_body_is_predicted_turning_on() {
+        let (rm, _, bodies) = planners(8, 1).pop().unwrap();
+        let _ = rm;
+        let b = &bodies.bodies[0];
+        let (before, now) = ([0.0, 0.0, 0.0], [0.0, 0.0, 0.2]); // 2 rad/s about z
+        let p = constant_velocity(b, &before, &now, 0.1, 5.0, 2.0).unwrap();
+        let mut q = vec![0.0; 3];
+        for (tau, turned) in [(0.5, 1.0), (1.0, 2.0), (1.5, 3.0)] {
+            p.traj.config_at(&p.space, 5.0 + tau, &mut q);
+            let want = 0.2 + turned;
+            assert!(b.space.distance(&q, &[0.0, 0.0, want]) < 1e-9, "at +{tau} s: {q:?}, want yaw {want} (mod 2 pi)");
+        }
+    }
+
     /// Without a plan in hand (the first one failed: the start was hit) an update plans from
     /// the start at its time.
     #[test]
@@ -551,12 +608,15 @@ mod tests {
         assert_eq!(online.update(1.0, Some(&[1e9, 0.0, 0.0]), &predicted(&bodies)).unwrap_err().field, "q[0]");
     }
 
-    /// The margin copies: each body, one late and one early, all starting where the body is
-    /// predicted at t.
+    /// The margin copies: each held body, one late and one early, both starting where the body
+    /// is predicted at t; bodies on repeating trajectories get none.
     #[test]
     fn margin_copies_start_where_the_body_is() {
-        let (rm, _, bodies) = planners(8, 1).pop().unwrap();
-        let _ = rm;
+        let (_, _, mut bodies) = planners(8, 1).pop().unwrap();
+        for b in &mut bodies.bodies {
+            let traj = Trajectory::new(3, b.traj.configs.clone(), b.traj.times.clone(), Repeat::Hold, "b").unwrap();
+            *b = MovingBody::new(b.name.clone(), b.model.clone(), b.space.clone(), traj).unwrap();
+        }
         let copies = margin_copies(&bodies, 2.0, 0.3).unwrap();
         assert_eq!(copies.bodies.len(), 3 * bodies.bodies.len());
         for (i, b) in bodies.bodies.iter().enumerate() {
@@ -568,6 +628,11 @@ mod tests {
                 assert!(b.space.distance(&x, &at) < 1e-9);
             }
         }
+        let looping = Obstacles { bodies: bodies.bodies.iter().map(|b| {
+            let traj = Trajectory::new(3, b.traj.configs.clone(), b.traj.times.clone(), Repeat::Loop, "b").unwrap();
+            MovingBody::new(b.name.clone(), b.model.clone(), b.space.clone(), traj).unwrap()
+        }).collect() };
+        assert_eq!(margin_copies(&looping, 2.0, 0.3).unwrap().bodies.len(), looping.bodies.len());
     }
 
     /// The back-off: 1, 2, 4, 8, 8, ... updates, then doubling up to 256 once the robot has
@@ -583,5 +648,4 @@ mod tests {
         assert!(seq[..PATIENT_FAILURES].iter().all(|&x| x <= MAX_BACKOFF));
         assert_eq!(&seq[PATIENT_FAILURES..PATIENT_FAILURES + 6], &[16, 32, 64, 128, 256, 256]);
     }
-
 }

@@ -192,7 +192,8 @@ pub enum Strategy {
     Direct,
     /// A diverse path was repaired by local deflection.
     Deflected,
-    /// A diverse path was kept exactly, the robot waiting on it for bodies to pass.
+    /// A diverse path was kept exactly, the robot waiting on it for bodies to pass (decided
+    /// before smoothing, which may then shorten it).
     Waited,
     /// The default planner (space-time search) found the path.
     Fallback,
@@ -638,7 +639,7 @@ pub(crate) mod tests {
                 }
                 assert_valid(rm, q, obstacles, &plan, params.speed);
                 solved += 1;
-                if matches!(plan.strategy, Strategy::Deflected | Strategy::Fallback) {
+                if matches!(plan.strategy, Strategy::Deflected | Strategy::Waited | Strategy::Fallback) {
                     deflected_or_fallback += 1;
                     assert!(plan.expansions > 0, "{:?} by {planner:?} settled nodes: expansions must count them", plan.strategy);
                 }
@@ -692,7 +693,7 @@ pub(crate) mod tests {
             cases += 1;
             let (default, starved) = (plan(true, 2_000), plan(true, 1));
             assert_eq!(default.strategy == Strategy::Failed, starved.strategy == Strategy::Failed, "the congestion budget decided a rescue");
-            rescued += (starved.strategy == Strategy::Deflected) as usize;
+            rescued += matches!(starved.strategy, Strategy::Deflected | Strategy::Waited) as usize;
         });
         assert!(rescued > 0, "{cases} cases T2 fails, none rescued by waiting");
     }
