@@ -193,8 +193,8 @@ class RoadmapCore:
         ranking: Optional[str] = None,
         tolerance: Optional[float] = None,
         diversity: str = "homotopy",
-        budget: float = 1.5,
-        min_classes: int = 3,
+        budget: Optional[float] = None,
+        min_classes: Optional[int] = None,
     ) -> QueryCore: ...
     def diverse_paths(
         self,
@@ -205,8 +205,8 @@ class RoadmapCore:
         tolerance: Optional[float] = None,
         max_searches: Optional[int] = None,
         diversity: str = "homotopy",
-        budget: float = 1.5,
-        min_classes: int = 3,
+        budget: Optional[float] = None,
+        min_classes: Optional[int] = None,
     ) -> Dict[str, Any]: ...
     def homotopy_points(self) -> Optional[_F64]: ...
     def has_topology(self) -> bool: ...

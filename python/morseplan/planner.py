@@ -42,8 +42,8 @@ class RecoveryPlanner:
         ranking: str = DIVERSE["ranking"],
         tolerance: float = DIVERSE["tolerance"],
         diversity: str = DIVERSITY[0],
-        budget: float = 1.5,
-        min_classes: int = 3,
+        budget: float = DIVERSE["budget"],
+        min_classes: int = DIVERSE["min_classes"],
     ) -> None:
         """``diversity``, ``budget`` and ``min_classes`` choose the diverse paths as in
         Roadmap.diverse_paths ("homotopy": pairwise different homotopy classes first;

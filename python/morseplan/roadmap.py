@@ -369,8 +369,8 @@ class Roadmap:
         tolerance: float = DIVERSE["tolerance"],
         max_searches: Optional[int] = None,
         diversity: str = DIVERSITY[0],
-        budget: float = 1.5,
-        min_classes: int = 3,
+        budget: float = DIVERSE["budget"],
+        min_classes: int = DIVERSE["min_classes"],
     ) -> List[Path]:
         """Up to k diverse paths, ranked (paper's ranking: length, then node visibility within
         ``tolerance``, then edge expansiveness; or ``ranking="vertex_count"``, the authors' code).

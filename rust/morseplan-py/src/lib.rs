@@ -78,6 +78,8 @@ fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
     diverse.set_item("ranking", Ranking::NAMES[0])?;
     diverse.set_item("tolerance", Ranking::DEFAULT_TOLERANCE)?;
     diverse.set_item("searches_per_path", SEARCHES_PER_PATH)?;
+    diverse.set_item("budget", morseplan_core::topology::diverse::DEFAULT_BUDGET)?;
+    diverse.set_item("min_classes", morseplan_core::topology::diverse::DEFAULT_MIN_CLASSES)?;
     m.add("DIVERSE_DEFAULTS", diverse)?;
     let obstacles = PyDict::new(py);
     obstacles.set_item("speed", RandomObstacles::DEFAULT_SPEED)?;

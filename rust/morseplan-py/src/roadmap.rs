@@ -386,9 +386,9 @@ impl RoadmapCore {
     /// Ranked diverse paths: a list of dicts with configs, vertices, length, signature,
     /// homotopy (winding numbers, planar robots; None otherwise), rank_scores; plus the number
     /// of searches, what the class search found, and the failure reason if none.
-    #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, max_searches=None, diversity="homotopy", budget=1.5, min_classes=3))]
+    #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, max_searches=None, diversity="homotopy", budget=None, min_classes=None))]
     #[allow(clippy::too_many_arguments)]
-    fn diverse_paths<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>, k: Option<u64>, ranking: Option<&str>, tolerance: Option<f64>, max_searches: Option<u64>, diversity: &str, budget: f64, min_classes: i64) -> PyResult<Bound<'py, PyDict>> {
+    fn diverse_paths<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>, k: Option<u64>, ranking: Option<&str>, tolerance: Option<f64>, max_searches: Option<u64>, diversity: &str, budget: Option<f64>, min_classes: Option<i64>) -> PyResult<Bound<'py, PyDict>> {
         let mut p = diverse_params(py, k, ranking, tolerance, diversity, budget, min_classes)?;
         if let Some(m) = max_searches {
             if m == 0 {
@@ -448,9 +448,9 @@ impl RoadmapCore {
     }
 
     /// Connect a query and compute its ranked diverse paths (the static part of planning).
-    #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, diversity="homotopy", budget=1.5, min_classes=3))]
+    #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, diversity="homotopy", budget=None, min_classes=None))]
     #[allow(clippy::too_many_arguments)]
-    fn prepare_query(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, k: Option<u64>, ranking: Option<&str>, tolerance: Option<f64>, diversity: &str, budget: f64, min_classes: i64) -> PyResult<crate::dynamic::QueryCore> {
+    fn prepare_query(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, k: Option<u64>, ranking: Option<&str>, tolerance: Option<f64>, diversity: &str, budget: Option<f64>, min_classes: Option<i64>) -> PyResult<crate::dynamic::QueryCore> {
         let p = diverse_params(py, k, ranking, tolerance, diversity, budget, min_classes)?;
         self.prepare(py, start, goal, p)
     }
@@ -517,19 +517,20 @@ impl RoadmapCore {
 /// Diverse-path parameters from Python's arguments (the core's defaults for those not given),
 /// checked: k > 0, known names, budget >= 1, min_classes >= 0.
 #[allow(clippy::too_many_arguments)]
-fn diverse_params(py: Python<'_>, k: Option<u64>, ranking: Option<&str>, tolerance: Option<f64>, diversity: &str, budget: f64, min_classes: i64) -> PyResult<DiverseParams> {
+fn diverse_params(py: Python<'_>, k: Option<u64>, ranking: Option<&str>, tolerance: Option<f64>, diversity: &str, budget: Option<f64>, min_classes: Option<i64>) -> PyResult<DiverseParams> {
     let k = k.map_or(morseplan_core::topology::diverse::DEFAULT_K, |k| k as usize);
     if k == 0 {
         return Err(field_error(py, ErrorKind::Config, "k", 0, "must be > 0"));
     }
+    let mut p = DiverseParams::new(k);
+    let min_classes = min_classes.unwrap_or(p.min_classes as i64);
     if min_classes < 0 {
         return Err(field_error(py, ErrorKind::Config, "min_classes", min_classes, "must be >= 0"));
     }
-    let mut p = DiverseParams::new(k);
     p.max_searches = k.saturating_mul(SEARCHES_PER_PATH);
     p.ranking = Ranking::parse(ranking.unwrap_or(Ranking::NAMES[0]), tolerance.unwrap_or(Ranking::DEFAULT_TOLERANCE)).py(py)?;
     p.diversity = Diversity::parse(diversity).py(py)?;
-    p.budget = budget;
+    p.budget = budget.unwrap_or(p.budget);
     p.min_classes = min_classes as usize;
     p.validate().py(py)?;
     p.cancel = Cancel::new();

@@ -134,6 +134,11 @@ impl Diversity {
     }
 }
 
+/// Default `DiverseParams::budget`: candidate paths up to 1.5 times the shortest.
+pub const DEFAULT_BUDGET: f64 = 1.5;
+/// Default `DiverseParams::min_classes`.
+pub const DEFAULT_MIN_CLASSES: usize = 3;
+
 #[derive(Clone, Debug)]
 pub struct DiverseParams {
     pub k: usize,
@@ -154,7 +159,7 @@ pub struct DiverseParams {
 
 impl DiverseParams {
     pub fn new(k: usize) -> Self {
-        DiverseParams { k, max_searches: k.saturating_mul(SEARCHES_PER_PATH), ranking: Ranking::Paper { tolerance: Ranking::DEFAULT_TOLERANCE }, diversity: Diversity::Homotopy, budget: 1.5, min_classes: 3, cancel: Cancel::default() }
+        DiverseParams { k, max_searches: k.saturating_mul(SEARCHES_PER_PATH), ranking: Ranking::Paper { tolerance: Ranking::DEFAULT_TOLERANCE }, diversity: Diversity::Homotopy, budget: DEFAULT_BUDGET, min_classes: DEFAULT_MIN_CLASSES, cancel: Cancel::default() }
     }
 
     pub fn validate(&self) -> crate::error::Result<()> {
