@@ -180,6 +180,12 @@ pub struct EdgeProof {
 }
 
 impl EdgeProof {
+    /// Has the motion between vertices u and v been validated since (tests)?
+    #[cfg(test)]
+    pub(crate) fn has_checked(&self, u: u32, v: u32) -> bool {
+        self.checked.lock().unwrap_or_else(|e| e.into_inner()).contains(&(u.min(v), u.max(v)))
+    }
+
     /// Every edge validated (the build validated them).
     pub fn all() -> Self {
         EdgeProof { all: true, ..Default::default() }

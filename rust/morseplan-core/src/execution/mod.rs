@@ -72,6 +72,9 @@ impl Executor {
         if plan.strategy == Strategy::Failed || plan.nodes.is_empty() {
             return Err(CoreError::query("plan", plan.strategy.name(), format!("a failed plan cannot be executed: {}", plan.reason)));
         }
+        if let Some((u, v)) = invalid_edge(&rm, &query.ov, &plan.nodes) {
+            return Err(CoreError::new(crate::error::ErrorKind::RoadmapFile, "roadmap", format!("edge {u}-{v}"), "its motion is not valid in this scene (the file does not hold the roadmap its fingerprints name: modified after it was written?)"));
+        }
         if plan.smoothing.is_some() {
             // Re-recovery deflects the rest of the plan along roadmap edges: a smoothed plan's
             // chords are none.
@@ -165,6 +168,11 @@ impl Executor {
         if p.strategy == Strategy::Failed {
             return (None, rec);
         }
+        if let Some((u, v)) = invalid_edge(&rm, &r.ov, &p.nodes) {
+            rec.strategy = Strategy::Failed;
+            rec.reason = format!("roadmap edge {u}-{v} is not a valid motion in this scene (a roadmap file modified after it was written?)");
+            return (None, rec);
+        }
         match timed_configs(&rm, &r.ov, &p.nodes, &p.arrive, &p.depart) {
             Ok(path) => {
                 rec.arrival = path.arrival();
@@ -179,11 +187,16 @@ impl Executor {
         }
     }
 
-    /// Adopt a re-recovery's plan when it found one.
+    /// Adopt a re-recovery's plan when it found one (and its roadmap edges are valid motions).
     fn take(&mut self, r: Resumed) -> Recovery {
         let p = &r.plan;
         let mut rec = Recovery { t: self.t, strategy: p.strategy, source: r.source, reason: p.reason.clone(), time_s: r.elapsed, checks: p.checks, arrival: f64::NAN, tried: p.tried.len() };
         if p.strategy == Strategy::Failed {
+            return rec;
+        }
+        if let Some((u, v)) = invalid_edge(&self.rm, &r.ov, &p.nodes) {
+            rec.strategy = Strategy::Failed;
+            rec.reason = format!("roadmap edge {u}-{v} is not a valid motion in this scene (a roadmap file modified after it was written?)");
             return rec;
         }
         match timed_configs(&self.rm, &r.ov, &p.nodes, &p.arrive, &p.depart) {
@@ -230,6 +243,16 @@ impl Executor {
         out.append(&self.plan.slice(&self.rm.checker.space, self.adopted, self.t));
         out
     }
+}
+
+/// The first roadmap edge of a plan (consecutive roadmap vertices) whose motion is not valid,
+/// checked once per edge (`Roadmap::verify_motions`: a no-op for a roadmap built in this
+/// process; a roadmap read from a file vouches for none of its edges): every plan a robot
+/// adopts goes through it, so a forged file cannot make it move through a wall.
+fn invalid_edge(rm: &Roadmap, ov: &Overlay, nodes: &[u32]) -> Option<(u32, u32)> {
+    let n = ov.n as u32;
+    let pairs: Vec<(u32, u32)> = nodes.windows(2).filter(|w| w[0] < n && w[1] < n && w[0] != w[1]).map(|w| (w[0], w[1])).collect();
+    rm.verify_motions(&pairs)
 }
 
 /// A plan's nodes as a timed path of configurations.

@@ -541,6 +541,30 @@ mod tests {
         assert!(joined >= 3, "{joined}");
     }
 
+    /// A roadmap that vouches for none of its edges (as one read from a file does) has the
+    /// roadmap edges of every plan a robot adopts validated first.
+    #[test]
+    fn adopted_plans_have_their_edges_validated() {
+        let mut rm = roadmap(planar_box(0.5, 0.25), 400, 21);
+        rm.verified = crate::roadmap::EdgeProof::none();
+        let rm = Arc::new(rm);
+        let n = rm.complex.num_vertices();
+        let mut rng = Rng::new(21, 1);
+        let mut adopted = 0;
+        for _ in 0..10 {
+            let (start, goal) = (rm.complex.vertex(rng.below(n)).to_vec(), rm.complex.vertex(rng.below(n)).to_vec());
+            let q = Arc::new(Query::prepare(&rm, &start, &goal, &DiverseParams::new(4)).unwrap());
+            let mut online = Online::new(rm.clone(), q, Planner::T2, waiting(), None).unwrap();
+            let (plan, _) = online.start(0.0, &Obstacles::default(), &waiting()).unwrap();
+            let inner: Vec<(u32, u32)> = plan.nodes.windows(2).filter(|w| (w[0] as usize) < n && (w[1] as usize) < n).map(|w| (w[0], w[1])).collect();
+            if plan.strategy != Strategy::Failed && !inner.is_empty() {
+                adopted += 1;
+                assert!(inner.iter().all(|&(u, v)| rm.verified.has_checked(u, v)), "the plan's edges were not validated");
+            }
+        }
+        assert!(adopted >= 3, "{adopted}");
+    }
+
     /// A robot that lags its plan, found off it after the plan's arrival time, gets a plan
     /// that leaves where it is at the time it is there (not at the plan's clock).
     #[test]
