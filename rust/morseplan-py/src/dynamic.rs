@@ -288,9 +288,7 @@ impl QueryCore {
         smooth: Option<bool>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
-        if obstacles.scene_id != self.scene_id {
-            return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's: draw them on this roadmap (MovingObstacles.random(roadmap, ...)) or on its scene"));
-        }
+        self.same_scene(py, obstacles)?;
         let mut params = plan_params(py, speed, fallback, labels_per_node, max_expansions, early_stop, deflect_labels, deflect_budget)?;
         for (name, v) in [("horizon", horizon), ("wait_step", wait_step)] {
             if let Some(v) = v {
@@ -318,9 +316,7 @@ impl QueryCore {
     /// static path), and when bodies of `obstacles` occupy the goal in the `window` seconds
     /// from then: (from, to, name of a body there) per interval (failure cause "goal_blocked").
     fn goal_occupied(&self, py: Python<'_>, obstacles: &ObstaclesCore, t0: f64, speed: f64, window: f64) -> PyResult<(Option<f64>, Vec<Occupied>)> {
-        if obstacles.scene_id != self.scene_id {
-            return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's"));
-        }
+        self.same_scene(py, obstacles)?;
         for (name, v) in [("t0", t0), ("speed", speed), ("window", window)] {
             if !v.is_finite() || (name != "t0" && v <= 0.0) {
                 return Err(field_error(py, ErrorKind::Config, name, v, "must be a finite number (> 0 but for t0)"));
@@ -350,9 +346,7 @@ impl QueryCore {
         recovery_expansions: Option<u64>,
         recovery_checks: Option<u64>,
     ) -> PyResult<(OnlineCore, Bound<'py, PyDict>)> {
-        if obstacles.scene_id != self.scene_id {
-            return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's"));
-        }
+        self.same_scene(py, obstacles)?;
         let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
         let mut params = plan_params(py, speed, None, None, None, None, None, None)?;
         params.wait = wait.unwrap_or(WAIT_BY_DEFAULT);
@@ -399,9 +393,7 @@ impl QueryCore {
         recovery_checks: Option<u64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         for o in [obstacles, truth] {
-            if o.scene_id != self.scene_id {
-                return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's"));
-            }
+            self.same_scene(py, o)?;
         }
         let d = ExecParams::default();
         let ep = ExecParams {
@@ -498,6 +490,14 @@ fn plan_params(py: Python<'_>, speed: Option<f64>, fallback: Option<bool>, label
 }
 
 impl QueryCore {
+    /// ObstacleError unless the bodies move in this roadmap's static scene.
+    fn same_scene(&self, py: Python<'_>, obstacles: &ObstaclesCore) -> PyResult<()> {
+        if obstacles.scene_id != self.scene_id {
+            return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's: draw them on this roadmap (MovingObstacles.random(roadmap, ...)) or on its scene"));
+        }
+        Ok(())
+    }
+
     fn plan_dict<'py>(&self, py: Python<'py>, plan: &Plan, elapsed: f64, kind: Planner) -> PyResult<Bound<'py, PyDict>> {
         let dof = self.rm.complex.dof;
         let d = PyDict::new(py);

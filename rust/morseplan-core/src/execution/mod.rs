@@ -163,52 +163,16 @@ impl Executor {
     /// None when there is none.
     pub fn recovered_at(rm: Arc<Roadmap>, query: Arc<Query>, q: &[f64], t: f64, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> (Option<Self>, Recovery) {
         let r = resume_at(&rm, &query, None, q, t, obstacles, planner, params);
-        let p = &r.plan;
-        let mut rec = Recovery { t, strategy: p.strategy, source: r.source, reason: p.reason.clone(), time_s: r.elapsed, checks: p.checks, arrival: f64::NAN, tried: p.tried.len() };
-        if p.strategy == Strategy::Failed {
-            return (None, rec);
-        }
-        if let Some((u, v)) = invalid_edge(&rm, &r.ov, &p.nodes) {
-            rec.strategy = Strategy::Failed;
-            rec.reason = format!("roadmap edge {u}-{v} is not a valid motion in this scene (a roadmap file modified after it was written?)");
-            return (None, rec);
-        }
-        match timed_configs(&rm, &r.ov, &p.nodes, &p.arrive, &p.depart) {
-            Ok(path) => {
-                rec.arrival = path.arrival();
-                let ex = Executor { rm, query, ov: r.ov, nodes: p.nodes.clone(), plan: path, original: p.original, t, before: TimedPath::default(), adopted: t };
-                (Some(ex), rec)
-            }
-            Err(e) => {
-                rec.strategy = Strategy::Failed;
-                rec.reason = format!("the new plan's timing is malformed: {e}");
-                (None, rec)
-            }
-        }
+        let (path, rec) = adoptable(&rm, &r, t);
+        let ex = path.map(|path| Executor { rm, query, ov: r.ov, nodes: r.plan.nodes.clone(), plan: path, original: r.plan.original, t, before: TimedPath::default(), adopted: t });
+        (ex, rec)
     }
 
     /// Adopt a re-recovery's plan when it found one (and its roadmap edges are valid motions).
     fn take(&mut self, r: Resumed) -> Recovery {
-        let p = &r.plan;
-        let mut rec = Recovery { t: self.t, strategy: p.strategy, source: r.source, reason: p.reason.clone(), time_s: r.elapsed, checks: p.checks, arrival: f64::NAN, tried: p.tried.len() };
-        if p.strategy == Strategy::Failed {
-            return rec;
-        }
-        if let Some((u, v)) = invalid_edge(&self.rm, &r.ov, &p.nodes) {
-            rec.strategy = Strategy::Failed;
-            rec.reason = format!("roadmap edge {u}-{v} is not a valid motion in this scene (a roadmap file modified after it was written?)");
-            return rec;
-        }
-        match timed_configs(&self.rm, &r.ov, &p.nodes, &p.arrive, &p.depart) {
-            Ok(path) => {
-                rec.arrival = path.arrival();
-                self.adopt(r.ov, p, path);
-            }
-            Err(e) => {
-                // Never expected: a plan's timing is made by the planners. Keep the old plan.
-                rec.strategy = Strategy::Failed;
-                rec.reason = format!("the new plan's timing is malformed: {e}");
-            }
+        let (path, rec) = adoptable(&self.rm, &r, self.t);
+        if let Some(path) = path {
+            self.adopt(r.ov, &r.plan, path);
         }
         rec
     }
@@ -243,6 +207,30 @@ impl Executor {
         out.append(&self.plan.slice(&self.rm.checker.space, self.adopted, self.t));
         out
     }
+}
+
+/// A re-recovery's outcome at time t, and its plan as a timed path when the robot can adopt it:
+/// a plan was found, its roadmap edges are valid motions (`invalid_edge`), its timing is well
+/// formed (never expected otherwise: the planners make it). Else the outcome says why not.
+fn adoptable(rm: &Roadmap, r: &Resumed, t: f64) -> (Option<TimedPath>, Recovery) {
+    let p = &r.plan;
+    let mut rec = Recovery { t, strategy: p.strategy, source: r.source, reason: p.reason.clone(), time_s: r.elapsed, checks: p.checks, arrival: f64::NAN, tried: p.tried.len() };
+    if p.strategy == Strategy::Failed {
+        return (None, rec);
+    }
+    let why = match invalid_edge(rm, &r.ov, &p.nodes) {
+        Some((u, v)) => format!("roadmap edge {u}-{v} is not a valid motion in this scene (a roadmap file modified after it was written?)"),
+        None => match timed_configs(rm, &r.ov, &p.nodes, &p.arrive, &p.depart) {
+            Ok(path) => {
+                rec.arrival = path.arrival();
+                return (Some(path), rec);
+            }
+            Err(e) => format!("the new plan's timing is malformed: {e}"),
+        },
+    };
+    rec.strategy = Strategy::Failed;
+    rec.reason = why;
+    (None, rec)
 }
 
 /// The first roadmap edge of a plan (consecutive roadmap vertices) whose motion is not valid,

@@ -73,26 +73,18 @@ impl Timing {
         (from..=to).map(|k| self.point(k)).collect()
     }
 
+    fn empty(dof: usize) -> Timing {
+        Timing { dof, configs: Vec::new(), nodes: Vec::new(), arrive: Vec::new(), depart: Vec::new(), keep: Vec::new(), seen: Vec::new() }
+    }
+
     /// The plan's waypoints with every edge cut into `pieces` pieces, timed as the plan moves.
     fn subdivided(p: &Problem, plan: &Plan, pieces: usize) -> Timing {
         let g = p.graph();
-        let space = &p.rm.checker.space;
-        let dof = space.dof();
-        let mut w = Timing { dof, configs: Vec::new(), nodes: Vec::new(), arrive: Vec::new(), depart: Vec::new(), keep: Vec::new(), seen: Vec::new() };
-        let mut q = vec![0.0; dof];
+        let mut w = Timing::empty(p.rm.checker.space.dof());
         for k in 0..plan.nodes.len() {
             w.push(g.config(plan.nodes[k]), plan.nodes[k], plan.arrive[k], plan.depart[k], true);
-            if k + 1 < plan.nodes.len() {
-                let (a, b) = (g.config(plan.nodes[k]), g.config(plan.nodes[k + 1]));
-                let (t0, t1) = (plan.depart[k], plan.arrive[k + 1]);
-                for j in 1..pieces {
-                    let f = j as f64 / pieces as f64;
-                    space.interpolate(a, b, f, &mut q);
-                    w.push(&q, NO_NODE, t0 + f * (t1 - t0), t0 + f * (t1 - t0), false);
-                }
-            }
         }
-        w
+        w.subdivided_again(&p.rm.checker.space, pieces)
     }
 
     fn push(&mut self, q: &[f64], node: u32, arrive: f64, depart: f64, keep: bool) {
@@ -119,9 +111,9 @@ impl Timing {
 
     /// The same points with every segment cut into `pieces` pieces again (the new points not
     /// kept unless a chord uses them).
-    fn subdivided_again(self, space: &crate::space::ConfigSpace, pieces: usize) -> Timing {
-        let mut w = Timing { dof: self.dof, configs: Vec::new(), nodes: Vec::new(), arrive: Vec::new(), depart: Vec::new(), keep: Vec::new(), seen: self.seen.clone() };
-        let mut q = vec![0.0; self.dof];
+    fn subdivided_again(mut self, space: &crate::space::ConfigSpace, pieces: usize) -> Timing {
+        let mut w = Timing { seen: std::mem::take(&mut self.seen), ..Timing::empty(self.dof) };
+        let mut q = vec![0.0; w.dof];
         for k in 0..self.len() {
             w.push(self.point(k), self.nodes[k], self.arrive[k], self.depart[k], true);
             if k + 1 < self.len() {
@@ -239,7 +231,7 @@ impl Problem<'_> {
     /// one motion at other configurations than its pieces (kept then).
     fn pruned(&self, w: Timing, st: &mut Scratch, dy: &mut DynScratch) -> Timing {
         let checker = &self.rm.checker;
-        let mut out = Timing { dof: w.dof, configs: Vec::new(), nodes: Vec::new(), arrive: Vec::new(), depart: Vec::new(), keep: Vec::new(), seen: w.seen.clone() };
+        let mut out = Timing { seen: w.seen.clone(), ..Timing::empty(w.dof) };
         out.push(w.point(0), w.nodes[0], w.arrive[0], w.depart[0], true);
         let n = w.len();
         let mut k = 0;
