@@ -44,7 +44,7 @@ impl Problem<'_> {
             }
             if cur == nodes[a] {
                 let seg = &nodes[a..=b];
-                if self.valid(seg, t, s) {
+                if self.valid_from_reached(seg, t, s) {
                     let c: f64 = dp.path.edges[a..b].iter().map(|&e| edge_len(&g, e)).sum();
                     out_nodes.extend_from_slice(&seg[1..]);
                     out_edges.extend_from_slice(&dp.path.edges[a..b]);
@@ -88,7 +88,7 @@ impl Problem<'_> {
                 return None;
             }
             let (targets, target_cp) = self.segment_targets(nodes, b);
-            if cur == nodes[a] && self.valid(&nodes[a..=b], t, s) {
+            if cur == nodes[a] && self.valid_from_reached(&nodes[a..=b], t, s) {
                 out.extend(Timed::uniform(&g, nodes[a..=b].to_vec(), dp.path.edges[a..b].to_vec(), t, speed));
                 continue;
             }
@@ -253,7 +253,7 @@ impl Problem<'_> {
                 }
                 let u = labels[parent].node;
                 let tu = t + labels[parent].cost / speed;
-                if !self.valid(&[u, v], tu, s) {
+                if !self.valid_from_reached(&[u, v], tu, s) {
                     continue;
                 }
             }

@@ -285,7 +285,15 @@ impl<'a> Problem<'a> {
     /// Space-time validation of a node sequence leaving its first node at time t0: the first
     /// invalid segment, if any.
     pub(crate) fn invalid_segment(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> Option<usize> {
-        self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.speed, s)
+        self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.speed, true, s)
+    }
+
+    /// `valid` for a node sequence whose first node the robot has been found safe at, at `t0`:
+    /// the search's own root (the start, or the end of a segment already validated) or the end
+    /// of the edge that reached it, validated at that arrival time (these searches never
+    /// wait). Testing it again would repeat a check whose answer is known.
+    pub(crate) fn valid_from_reached(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> bool {
+        self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.speed, false, s).is_none()
     }
 
     /// Count one settled node (the `expansions` metric).
@@ -608,7 +616,7 @@ pub(crate) mod tests {
         assert_eq!(&configs[..3], &q.ov.start[..], "a path starts at the start");
         assert_eq!(&configs[configs.len() - 3..], &q.ov.goal[..], "and ends at the goal");
         let mut s = obstacles.scratch(&rm.checker);
-        assert_eq!(obstacles.first_invalid_segment(&rm.checker, &configs, 0.0, speed, &mut s), None, "{:?} returned an invalid path", plan.strategy);
+        assert_eq!(obstacles.first_invalid_segment(&rm.checker, &configs, 0.0, speed, true, &mut s), None, "{:?} returned an invalid path", plan.strategy);
         let mut st = rm.checker.scratch();
         let (space, mut t, mut x) = (&rm.checker.space, 0.0, vec![0.0; 3]);
         for w in configs.chunks(3).collect::<Vec<_>>().windows(2) {
@@ -717,7 +725,7 @@ pub(crate) mod tests {
             let obstacles = Obstacles { bodies: vec![MovingBody::new("speck".into(), speck.clone(), space.clone(), traj).unwrap()] };
             let mut s = obstacles.scratch(&rm.checker);
             let (hit, _) = obstacles.traffic_sampled(&rm.checker, &direct, TRAFFIC_SAMPLES, &mut s);
-            let blocked = obstacles.first_invalid_segment(&rm.checker, &direct, 0.0, 1.0, &mut s).is_some();
+            let blocked = obstacles.first_invalid_segment(&rm.checker, &direct, 0.0, 1.0, true, &mut s).is_some();
             (hit == 0 && blocked).then_some(obstacles)
         });
         let obstacles = found.expect("a parked speck that the estimate misses");

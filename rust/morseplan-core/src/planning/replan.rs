@@ -70,7 +70,7 @@ impl Problem<'_> {
             }
             if parent != usize::MAX {
                 let u = labels[parent].node;
-                if !self.valid(&[u, v], self.t0() + labels[parent].cost / speed, s) {
+                if !self.valid_from_reached(&[u, v], self.t0() + labels[parent].cost / speed, s) {
                     continue;
                 }
             }

@@ -23,7 +23,7 @@ impl Problem<'_> {
             if self.cancelled() {
                 break;
             }
-            let candidate = if self.valid(&dp.path.nodes, self.t0(), &mut s) {
+            let candidate = if self.valid_from_reached(&dp.path.nodes, self.t0(), &mut s) {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: None });
                 Some((dp.path.cost, dp.path.nodes.clone(), Strategy::Direct))
             } else {
@@ -85,7 +85,7 @@ impl Problem<'_> {
             if self.cancelled() {
                 break;
             }
-            let candidate = if self.valid(&dp.path.nodes, self.t0(), &mut s) {
+            let candidate = if self.valid_from_reached(&dp.path.nodes, self.t0(), &mut s) {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: None });
                 Some((Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), self.t0(), speed), Strategy::Direct))
             } else {

@@ -22,15 +22,16 @@ pub struct Hit {
 impl Obstacles {
     /// The first segment of `path` (flat waypoints) on which the robot, leaving the first
     /// waypoint at time `t0` and moving at `speed`, meets a moving body (None: the whole path is
-    /// valid). The segments are assumed statically valid.
-    pub fn first_invalid_segment(&self, checker: &Checker, path: &[f64], t0: f64, speed: f64, s: &mut DynScratch) -> Option<usize> {
+    /// valid). The segments are assumed statically valid. The first waypoint at `t0` is tested
+    /// only with `include_start`.
+    pub fn first_invalid_segment(&self, checker: &Checker, path: &[f64], t0: f64, speed: f64, include_start: bool, s: &mut DynScratch) -> Option<usize> {
         let dof = checker.space.dof();
         let n = path.len() / dof;
         let mut t = t0;
         for k in 0..n.saturating_sub(1) {
             let (a, b) = (&path[k * dof..(k + 1) * dof], &path[(k + 1) * dof..(k + 2) * dof]);
             let dur = checker.space.distance(a, b) / speed;
-            if !self.edge_valid(checker, a, b, t, dur, k == 0, s) {
+            if !self.edge_valid(checker, a, b, t, dur, include_start && k == 0, s) {
                 return Some(k);
             }
             t += dur;
@@ -182,7 +183,8 @@ mod tests {
     use crate::rng::Rng;
 
     /// Space-time validation finds the same first invalid segment as checking every sample
-    /// against every body at its time.
+    /// against every body at its time, with the first waypoint tested or (a robot already
+    /// found safe there) not.
     #[test]
     fn validation_matches_brute_force() {
         let c = room_checker();
@@ -190,7 +192,7 @@ mod tests {
         let mut s = obstacles.scratch(&c);
         let mut rng = Rng::new(4, 4);
         let mut hits = 0;
-        for _ in 0..60 {
+        for round in 0..120 {
             // A three-waypoint path on one side of the wall.
             let mut path = vec![0.0; 9];
             for k in 0..3 {
@@ -200,9 +202,14 @@ mod tests {
             }
             let speed = rng.range(0.5, 3.0);
             let t0 = rng.range(0.0, 5.0);
-            // Brute force.
+            if round % 2 == 1 {
+                // Start where a body is at t0, leaving fast.
+                obstacles.bodies[0].traj.config_at(&obstacles.bodies[0].space, t0, &mut path[..3]);
+            }
+            let speed = if round % 2 == 1 { 3.0 } else { speed };
+            // Brute force, with and without the first waypoint.
             let mut t = t0;
-            let mut first: Option<usize> = None;
+            let mut first: [Option<usize>; 2] = [None, None];
             let mut q = vec![0.0; 3];
             for k in 0..2 {
                 let (a, b) = (&path[k * 3..k * 3 + 3], &path[k * 3 + 3..k * 3 + 6]);
@@ -211,15 +218,20 @@ mod tests {
                 for j in (if k == 0 { 0 } else { 1 })..=n {
                     c.space.interpolate(a, b, j as f64 / n as f64, &mut q);
                     let tj = t + dur * j as f64 / n as f64;
-                    if first.is_none() && (0..2).any(|bi| obstacles.hits(&c, &q, tj, bi, &mut s)) {
-                        first = Some(k);
+                    let hit = (0..2).any(|bi| obstacles.hits(&c, &q, tj, bi, &mut s));
+                    for (with_start, f) in first.iter_mut().enumerate() {
+                        if f.is_none() && hit && (with_start == 1 || k > 0 || j > 0) {
+                            *f = Some(k);
+                        }
                     }
                 }
                 t += dur;
             }
-            let quick = obstacles.first_invalid_segment(&c, &path, t0, speed, &mut s);
-            assert_eq!(quick, first, "the bisection finds the same first invalid segment");
-            hits += first.is_some() as usize;
+            for (with_start, expected) in first.into_iter().enumerate() {
+                let quick = obstacles.first_invalid_segment(&c, &path, t0, speed, with_start == 1, &mut s);
+                assert_eq!(quick, expected, "the bisection finds the same first invalid segment (start tested: {})", with_start == 1);
+            }
+            hits += first[1].is_some() as usize;
         }
         assert!(hits > 5, "the test needs collisions, got {hits}");
     }
