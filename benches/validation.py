@@ -1,8 +1,8 @@
 """What certified motions cost: the same scene, seed and queries in both validation modes
 (`resolution`, the paper's rule: every configuration at the resolution; `certified`: every
 part of every motion proven free). Per scene and mode: the roadmap build (topology included),
-static queries (connect + A*), and T2 among moving obstacles (the paper's model, wait=False:
-its repair time and query time).
+static queries (connect + A*), and T2 among moving obstacles (the paper's model, wait=False,
+smooth=False: its repair time and query time).
 
     python benches/validation.py [--scenes house office pipes tabletop arm] [--seeds 5] [--out FILE]
 
@@ -52,8 +52,9 @@ def measure(name: str, mode: str, seeds: int, speed: float) -> dict:
     repair, query, solved = [], [], 0
     for seed in range(1, seeds + 1):
         obstacles = mp.MovingObstacles.random(rm, COUNTS[name], seed=seed, body=body, avoid=start, bounds=bounds, speed=speed)
-        # timing="uniform": the given speed, as in the recorded results (the URDF arms have velocity limits).
-        r = planner.plan(obstacles, "t2", wait=False, speed=speed, timing="uniform")
+        # The paper's model: timing="uniform" (the given speed, as in the recorded results; the
+        # URDF arms have velocity limits) and no smoothing (part of query_time_s when on).
+        r = planner.plan(obstacles, "t2", wait=False, speed=speed, timing="uniform", smooth=False)
         repair.append(r.metrics["repair_time_s"])
         query.append(r.metrics["query_time_s"])
         solved += int(r.success)

@@ -728,7 +728,13 @@ fn one_inside_other(a: &Piece, b: &Piece, pos12: &Iso) -> bool {
     false
 }
 
-/// Are the two pieces separated by more than `margin` (as solids)?
+/// Is the solid a box or a cylinder (whose oriented bounding box is tight or nearly so)?
+fn box_like(p: &Piece) -> bool {
+    matches!(p.solid, Solid::Cuboid(_) | Solid::Cylinder(_))
+}
+
+/// Are the two pieces separated by more than `margin` (as solids)? False when it cannot be
+/// shown cheaply: callers use it to prove clearance, never to find contact.
 pub fn pieces_separated_by(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso, margin: f64) -> bool {
     use parry3d_f64::query::ClosestPoints;
     let ca = pa * a.sphere_centre;
@@ -736,6 +742,12 @@ pub fn pieces_separated_by(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso, margin: f64
     let r = a.sphere_radius + b.sphere_radius + margin;
     if (ca - cb).norm_squared() > r * r {
         return true;
+    }
+    // A point of each solid within the margin of each other: no test can prove more. An
+    // interval proof at a coarse level (a margin of a metre, say) meets this for most pairs,
+    // and would otherwise pay GJK to learn it.
+    if (pa * a.interior - pb * b.interior).norm_squared() <= margin * margin {
+        return false;
     }
     if let (Solid::Cuboid(ba), Solid::Cuboid(bb)) = (&a.solid, &b.solid) {
         // Separating axes with a gap above the margin prove the distance exceeds it; without
@@ -745,6 +757,15 @@ pub fn pieces_separated_by(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso, margin: f64
     }
     if boxes_apart(a, pa, b, pb, margin) {
         return true;
+    }
+    if margin > a.sphere_radius.min(b.sphere_radius) && box_like(a) && box_like(b) {
+        // A margin larger than the smaller piece (a coarse interval proof): the oriented boxes
+        // of boxes and cylinders are their solids or close to them (at most 0.41 of a
+        // cylinder's radius off, at its rims), so GJK rarely proves what they could not, and
+        // paying it at every coarse level cost more than the extra bisection level it saves.
+        // Finer levels, with smaller margins, run GJK as before: a clearance that would have
+        // proven the coarse interval proves its halves, so no verdict changes, in either mode.
+        return false;
     }
     match parry3d_f64::query::closest_points(pa, a.solid.shape(), pb, b.solid.shape(), margin) {
         Ok(ClosestPoints::Disjoint) => !one_inside_other(a, b, &pa.inv_mul(pb)),
