@@ -99,6 +99,27 @@ impl MovingBody {
         [r0, r1].into_iter().flatten().any(|(lo, hi)| self.seg_boxes[lo..=hi].iter().any(|b| b.intersects(bx)))
     }
 
+    /// The robot links (bit l for `boxes[l]`, links past 63 always in) whose boxes the body can
+    /// touch at some time in [t0, t1], given that it can touch `all`, their union: `may_reach`
+    /// for every link at the cost of one trajectory lookup.
+    pub(crate) fn links_reached(&self, t0: f64, t1: f64, all: &Aabb, boxes: &[Option<Aabb>]) -> LinkSet {
+        if t0 > self.until || !self.total_box.intersects(all) {
+            return 0;
+        }
+        let ranges = if self.traj.num_waypoints() == 1 { [Some((0, 0)), None] } else { self.traj.segment_ranges(t0, t1) };
+        let segs = || ranges.into_iter().flatten().flat_map(|(lo, hi)| self.seg_boxes[lo..=hi].iter());
+        if !segs().any(|b| b.intersects(all)) {
+            return 0;
+        }
+        let mut links: LinkSet = if boxes.len() > 64 { ALL_LINKS } else { 0 };
+        for (l, b) in boxes.iter().enumerate().take(64) {
+            if b.is_some_and(|b| segs().any(|sb| sb.intersects(&b))) {
+                links |= 1 << l;
+            }
+        }
+        links
+    }
+
     pub fn max_link_speed(&self) -> f64 {
         self.link_speed.iter().cloned().fold(0.0, f64::max)
     }
@@ -347,6 +368,16 @@ pub(crate) mod tests {
                     // The broad phase never misses a box the body touches in the window.
                     assert!(b.may_reach(t0, t1, &lb.loosened(1e-9)), "{repeat:?} t in [{t0}, {t1}] at {t}");
                 }
+                // All links at once: the same answer as one link at a time.
+                let boxes: Vec<Option<Aabb>> = (0..4)
+                    .map(|k| (k != 2).then(|| {
+                        let c = nalgebra::Point3::new(rng.range(-8.0, 8.0), rng.range(-8.0, 8.0), 0.0);
+                        Aabb::from_half_extents(c, V3::repeat(rng.range(0.1, 2.0)))
+                    }))
+                    .collect();
+                let all = boxes.iter().flatten().copied().reduce(|x, y| x.merged(&y)).unwrap();
+                let one_by_one = boxes.iter().enumerate().filter(|(_, bx)| bx.is_some_and(|bx| b.may_reach(t0, t1, &all) && b.may_reach(t0, t1, &bx))).fold(0, |set, (l, _)| set | 1 << l);
+                assert_eq!(b.links_reached(t0, t1, &all, &boxes), one_by_one, "{repeat:?} t in [{t0}, {t1}]");
             }
         }
     }

@@ -105,22 +105,7 @@ impl Obstacles {
     fn near_pairs(&self, s: &DynScratch, bound: &MotionBound, t0: f64, t1: f64) -> Vec<(usize, LinkSet)> {
         let swept: Vec<Option<Aabb>> = s.robot_boxes.iter().zip(&bound.link).map(|(b, m)| b.map(|b| b.loosened(0.5 * m))).collect();
         let Some(all) = swept.iter().flatten().copied().reduce(|x, y| x.merged(&y)) else { return Vec::new() };
-        let mut out = Vec::new();
-        for (bi, body) in self.bodies.iter().enumerate() {
-            if !body.may_reach(t0, t1, &all) {
-                continue;
-            }
-            let mut links: LinkSet = if swept.len() > 64 { ALL_LINKS } else { 0 };
-            for (l, b) in swept.iter().enumerate().take(64) {
-                if b.is_some_and(|b| body.may_reach(t0, t1, &b)) {
-                    links |= 1 << l;
-                }
-            }
-            if links != 0 {
-                out.push((bi, links));
-            }
-        }
-        out
+        self.bodies.iter().enumerate().filter_map(|(bi, body)| Some((bi, body.links_reached(t0, t1, &all, &swept))).filter(|&(_, links)| links != 0)).collect()
     }
 
     /// `placed_hits` for the robot links in `links` only.
