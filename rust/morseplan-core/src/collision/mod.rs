@@ -13,7 +13,7 @@
 mod motion;
 mod spheres;
 
-pub use motion::{merge_spans, Bisection, MotionBound, Step, ValidationMode, CERTIFY_DEPTH};
+pub use motion::{merge_spans, Bisection, FirstLevels, MotionBound, Step, ValidationMode, CERTIFY_DEPTH};
 pub use spheres::{link_vs_link, Placed, SphereMargins};
 
 use crate::geometry::bvh::Bvh;

@@ -88,6 +88,14 @@ pub struct Bisection {
     certified: bool,
 }
 
+/// Where `Bisection::run` splits a motion in its first two levels: the middle, then the
+/// middles of the halves (fractions), and the four quarters it goes on with (units).
+#[derive(Clone, Copy, Debug)]
+pub struct FirstLevels {
+    pub points: [f64; 3],
+    pub quarters: [(u64, u64); 4],
+}
+
 impl Bisection {
     /// For a motion of `steps` resolution steps.
     pub fn new(steps: usize, mode: ValidationMode) -> Self {
@@ -99,17 +107,53 @@ impl Bisection {
 
     /// Is the motion valid? `test(mid, half, data)` examines the interval centred at fraction
     /// `mid` of the motion, reaching `half` on either side.
-    pub fn run<T: Clone>(&self, root: T, mut test: impl FnMut(f64, f64, &T) -> Step<T>) -> bool {
-        let n = self.units;
-        if n < 2 {
+    pub fn run<T: Clone>(&self, root: T, test: impl FnMut(f64, f64, &T) -> Step<T>) -> bool {
+        if self.units < 2 {
             return true; // resolution: no sample between the ends
         }
-        let mut queue = VecDeque::new();
-        queue.push_back((0u64, n, root));
+        self.run_from(vec![(0, self.units, root)], test)
+    }
+
+    /// The two first levels of `run`, for a caller that settles them itself: the three points
+    /// where `run` would split the motion (fractions: the middle, then the middles of the
+    /// halves) and the four intervals it would go on with (in units). None when the motion is
+    /// too short for `run` to reach them all.
+    pub fn first_levels(&self) -> Option<FirstLevels> {
+        let n = self.units;
+        if n < 8 {
+            return None;
+        }
+        let m = n / 2;
+        let (m1, m2) = (m / 2, (m + n) / 2);
+        let f = |u: u64| u as f64 / n as f64;
+        Some(FirstLevels { points: [f(m), f(m1), f(m2)], quarters: [(0, m1), (m1, m), (m, m2), (m2, n)] })
+    }
+
+    /// How many units the motion is cut into.
+    pub fn units(&self) -> u64 {
+        self.units
+    }
+
+    /// How far (a fraction of the motion) the interval lo..hi reaches from its middle, as `run`
+    /// tests it.
+    pub fn half_of(&self, lo: u64, hi: u64) -> f64 {
+        let mid = (lo + hi) / 2;
+        (mid - lo).max(hi - mid) as f64 / self.units as f64
+    }
+
+    /// The fraction of the motion at `units`.
+    pub fn fraction(&self, units: u64) -> f64 {
+        units as f64 / self.units as f64
+    }
+
+    /// `run` from given intervals (lo, hi in units, with their data) instead of the whole
+    /// motion: every point of the motion outside them must be settled by the caller.
+    pub fn run_from<T: Clone>(&self, seeds: Vec<(u64, u64, T)>, mut test: impl FnMut(f64, f64, &T) -> Step<T>) -> bool {
+        let n = self.units;
+        let mut queue: VecDeque<(u64, u64, T)> = seeds.into();
         while let Some((lo, hi, data)) = queue.pop_front() {
             let mid = (lo + hi) / 2;
-            let half = (mid - lo).max(hi - mid) as f64 / n as f64;
-            match test(mid as f64 / n as f64, half, &data) {
+            match test(mid as f64 / n as f64, self.half_of(lo, hi), &data) {
                 Step::Proven => {}
                 Step::Collides => return false,
                 Step::Split(d) => {

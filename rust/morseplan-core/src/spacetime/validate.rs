@@ -8,8 +8,11 @@
 //! each body can move in the interval's time (its links' top speeds), keep it cheap.
 
 use super::body::{robot_vs_body, DynScratch, LinkSet, Obstacles, ALL_LINKS};
-use crate::collision::{Bisection, Checker, Clearance, MotionBound, Step};
+use crate::collision::{Bisection, Checker, Clearance, FirstLevels, MotionBound, Step};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
+
+/// (body, robot links) pairs still to look at.
+type Pairs = Vec<(usize, LinkSet)>;
 
 /// Where a motion met a body: the body, and the fraction of the motion (a configuration the
 /// validation tests).
@@ -70,7 +73,7 @@ impl Obstacles {
         let bound = MotionBound::new(&checker.robot, &dq);
         space.interpolate(a, b, 0.5, &mut q);
         s.place_robot(checker, &q);
-        let near = self.near_pairs(s, &bound, t, t + dur);
+        let near = self.near_pairs(s, &bound, 0.5, t, t + dur, None);
         // The ends first: cheap, and often where a crowd is met.
         let mut hit = None;
         for f in [Some(1.0), include_start.then_some(0.0)].into_iter().flatten() {
@@ -82,30 +85,98 @@ impl Obstacles {
             hit = near.iter().find(|&&(bi, links)| self.placed_hits_links(checker, at(f), bi, links, s)).map(|&(body, _)| Hit { body, fraction: f });
         }
         if hit.is_none() && !near.is_empty() {
-            let mut last_mid = f64::NAN;
-            let free = Bisection::new(space.steps(a, b), checker.mode).run(near, |mid, half, near| {
-                last_mid = mid;
-                space.interpolate(a, b, mid, &mut q);
-                s.place_robot(checker, &q);
+            let bisection = Bisection::new(space.steps(a, b), checker.mode);
+            // The interval proof centred at `mid`, reaching `half` of the motion either way.
+            let step = |q: &mut Vec<f64>, s: &mut DynScratch, mid: f64, half: f64, near: &Pairs| {
+                space.interpolate(a, b, mid, q);
+                s.place_robot(checker, q);
                 self.interval_step(checker, near, (at(mid - half), at(mid), at(mid + half)), dur * half, Some((&bound, half)), s)
-            });
-            if !free {
-                // Refused unproven at the finest certified level, or met: a hint either way
-                // (tested plainly next time, it only short-cuts a real contact).
-                hit = Some(Hit { body: s.collider, fraction: last_mid });
+            };
+            let seeds = match bisection.first_levels() {
+                Some(levels) => self.first_levels(checker, (a, b, t, dur), &bound, &bisection, levels, near, &mut q, s, &step),
+                // Resolution: no sample between the ends.
+                None if bisection.units() < 2 => Err(None),
+                None => Ok(vec![(0, bisection.units(), near)]),
+            };
+            match seeds {
+                Err(found) => hit = found,
+                Ok(seeds) => {
+                    let mut last_mid = f64::NAN;
+                    let free = bisection.run_from(seeds, |mid, half, near| {
+                        last_mid = mid;
+                        step(&mut q, s, mid, half, near)
+                    });
+                    if !free {
+                        // Refused unproven at the finest certified level, or met: a hint either way
+                        // (tested plainly next time, it only short-cuts a real contact).
+                        hit = Some(Hit { body: s.collider, fraction: last_mid });
+                    }
+                }
             }
         }
         s.robot_q = q;
         hit
     }
 
+    /// The bisection's first two levels, settled more cheaply than by its interval proofs: the
+    /// whole motion's proof (which rules out the far bodies), then, for the bodies still near,
+    /// exact tests where the second level would split the motion and a broad phase per
+    /// quarter, since proofs over half a motion rarely rule out a body the whole motion's could
+    /// not. Every configuration the bisection would test is tested or proven either way, so
+    /// the verdict is the same. Gives the quarters still to bisect, with their (body, links)
+    /// pairs, or (Err) the motion's verdict: met at a tested configuration, or free.
+    #[allow(clippy::too_many_arguments)]
+    fn first_levels(
+        &self,
+        checker: &Checker,
+        (a, b, t, dur): (&[f64], &[f64], f64, f64),
+        bound: &MotionBound,
+        bisection: &Bisection,
+        FirstLevels { points, quarters }: FirstLevels,
+        near: Pairs,
+        q: &mut Vec<f64>,
+        s: &mut DynScratch,
+        step: &impl Fn(&mut Vec<f64>, &mut DynScratch, f64, f64, &Pairs) -> Step<Pairs>,
+    ) -> Result<Vec<(u64, u64, Pairs)>, Option<Hit>> {
+        let space = &checker.space;
+        let at = |f: f64| t + dur * f;
+        let still = match step(q, s, points[0], bisection.half_of(0, bisection.units()), &near) {
+            Step::Proven => return Err(None),
+            Step::Collides => return Err(Some(Hit { body: s.collider, fraction: points[0] })),
+            Step::Split(still) => still,
+        };
+        for &f in &points[1..] {
+            space.interpolate(a, b, f, q);
+            s.place_robot(checker, q);
+            if let Some(&(body, _)) = still.iter().find(|&&(bi, links)| self.placed_hits_links(checker, at(f), bi, links, s)) {
+                return Err(Some(Hit { body, fraction: f }));
+            }
+        }
+        let mut seeds = Vec::new();
+        for &(lo, hi) in &quarters {
+            let (f0, f1) = (bisection.fraction(lo), bisection.fraction(hi));
+            space.interpolate(a, b, 0.5 * (f0 + f1), q);
+            s.place_robot(checker, q);
+            let pairs = self.near_pairs(s, bound, 0.5 * (f1 - f0), at(f0), at(f1), Some(&still));
+            if !pairs.is_empty() {
+                seeds.push((lo, hi, pairs));
+            }
+        }
+        if seeds.is_empty() { Err(None) } else { Ok(seeds) }
+    }
+
     /// (body, robot links) pairs that may meet while the robot, placed in `s` at the middle of a
-    /// motion bounded by `bound`, moves during [t0, t1]: each link's swept box against the
-    /// body's trajectory boxes of that time window.
-    fn near_pairs(&self, s: &DynScratch, bound: &MotionBound, t0: f64, t1: f64) -> Vec<(usize, LinkSet)> {
-        let swept: Vec<Option<Aabb>> = s.robot_boxes.iter().zip(&bound.link).map(|(b, m)| b.map(|b| b.loosened(0.5 * m))).collect();
+    /// part of a motion bounded by `bound` that reaches `reach` of the motion on either side,
+    /// moves during [t0, t1]: each link's swept box against the body's trajectory boxes of that
+    /// time window. With `among`, only those pairs are looked at.
+    fn near_pairs(&self, s: &DynScratch, bound: &MotionBound, reach: f64, t0: f64, t1: f64, among: Option<&[(usize, LinkSet)]>) -> Vec<(usize, LinkSet)> {
+        let swept: Vec<Option<Aabb>> = s.robot_boxes.iter().zip(&bound.link).map(|(b, m)| b.map(|b| b.loosened(reach * m))).collect();
         let Some(all) = swept.iter().flatten().copied().reduce(|x, y| x.merged(&y)) else { return Vec::new() };
-        self.bodies.iter().enumerate().filter_map(|(bi, body)| Some((bi, body.links_reached(t0, t1, &all, &swept))).filter(|&(_, links)| links != 0)).collect()
+        let pair = |bi: usize, links: LinkSet| Some((bi, self.bodies[bi].links_reached(t0, t1, &all, &swept) & links)).filter(|&(_, l)| l != 0);
+        match among {
+            Some(pairs) => pairs.iter().filter_map(|&(bi, links)| pair(bi, links)).collect(),
+            None => (0..self.bodies.len()).filter_map(|bi| pair(bi, ALL_LINKS)).collect(),
+        }
     }
 
     /// `placed_hits` for the robot links in `links` only.
