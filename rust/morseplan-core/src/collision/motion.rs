@@ -108,9 +108,6 @@ impl Bisection {
     /// Is the motion valid? `test(mid, half, data)` examines the interval centred at fraction
     /// `mid` of the motion, reaching `half` on either side.
     pub fn run<T: Clone>(&self, root: T, test: impl FnMut(f64, f64, &T) -> Step<T>) -> bool {
-        if self.units < 2 {
-            return true; // resolution: no sample between the ends
-        }
         self.run_from(vec![(0, self.units, root)], test)
     }
 
@@ -125,8 +122,7 @@ impl Bisection {
         }
         let m = n / 2;
         let (m1, m2) = (m / 2, (m + n) / 2);
-        let f = |u: u64| u as f64 / n as f64;
-        Some(FirstLevels { points: [f(m), f(m1), f(m2)], quarters: [(0, m1), (m1, m), (m, m2), (m2, n)] })
+        Some(FirstLevels { points: [m, m1, m2].map(|u| self.fraction(u)), quarters: [(0, m1), (m1, m), (m, m2), (m2, n)] })
     }
 
     /// How many units the motion is cut into.
@@ -147,10 +143,11 @@ impl Bisection {
     }
 
     /// `run` from given intervals (lo, hi in units, with their data) instead of the whole
-    /// motion: every point of the motion outside them must be settled by the caller.
+    /// motion: every point of the motion outside them must be settled by the caller. An
+    /// interval shorter than two units holds no sample between its ends and is skipped.
     pub fn run_from<T: Clone>(&self, seeds: Vec<(u64, u64, T)>, mut test: impl FnMut(f64, f64, &T) -> Step<T>) -> bool {
         let n = self.units;
-        let mut queue: VecDeque<(u64, u64, T)> = seeds.into();
+        let mut queue: VecDeque<(u64, u64, T)> = seeds.into_iter().filter(|&(lo, hi, _)| hi >= lo + 2).collect();
         while let Some((lo, hi, data)) = queue.pop_front() {
             let mid = (lo + hi) / 2;
             match test(mid as f64 / n as f64, self.half_of(lo, hi), &data) {

@@ -459,7 +459,8 @@ struct Ball {
     r: f64,
 }
 
-/// Balls over consecutive runs of `size` items, each run's points being `points(run)`.
+/// Balls over consecutive runs of `size` of `n` items, with the centre and radius the closures
+/// give for a run lo..hi.
 fn balls(n: usize, size: usize, centre_of: impl Fn(usize, usize) -> usize, radius: impl Fn(usize, usize, usize) -> f64) -> Vec<Ball> {
     (0..n)
         .step_by(size)

@@ -74,29 +74,20 @@ impl MovingBody {
 
     /// A world box holding the body at every time in [t0, t1].
     pub fn swept_box(&self, t0: f64, t1: f64) -> Aabb {
-        if self.traj.num_waypoints() == 1 {
-            return self.seg_boxes[0];
-        }
-        let mut out: Option<Aabb> = None;
-        for (lo, hi) in self.traj.segment_ranges(t0, t1).into_iter().flatten() {
-            for b in &self.seg_boxes[lo..=hi] {
-                out = Some(out.map_or(*b, |x| x.merged(b)));
-            }
-        }
-        out.unwrap_or(self.seg_boxes[0])
+        self.boxes_during(t0, t1).copied().reduce(|x, y| x.merged(&y)).unwrap_or(self.seg_boxes[0])
+    }
+
+    /// The boxes of the trajectory segments the body follows at some time in [t0, t1] (a
+    /// parked body: its one box).
+    fn boxes_during(&self, t0: f64, t1: f64) -> impl Iterator<Item = &Aabb> + Clone + '_ {
+        let ranges = if self.traj.num_waypoints() == 1 { [Some((0, 0)), None] } else { self.traj.segment_ranges(t0, t1) };
+        ranges.into_iter().flatten().flat_map(move |(lo, hi)| self.seg_boxes[lo..=hi].iter())
     }
 
     /// Can the body touch `bx` at some time in [t0, t1]? The broad phase of every edge
     /// validation: tests the segment boxes one by one, without merging or allocating.
     pub fn may_reach(&self, t0: f64, t1: f64, bx: &Aabb) -> bool {
-        if t0 > self.until || !self.total_box.intersects(bx) {
-            return false;
-        }
-        if self.traj.num_waypoints() == 1 {
-            return true; // parked: the total box is the body's box
-        }
-        let [r0, r1] = self.traj.segment_ranges(t0, t1);
-        [r0, r1].into_iter().flatten().any(|(lo, hi)| self.seg_boxes[lo..=hi].iter().any(|b| b.intersects(bx)))
+        t0 <= self.until && self.total_box.intersects(bx) && self.boxes_during(t0, t1).any(|b| b.intersects(bx))
     }
 
     /// The robot links (bit l for `boxes[l]`, links past 63 always in) whose boxes the body can
@@ -106,14 +97,13 @@ impl MovingBody {
         if t0 > self.until || !self.total_box.intersects(all) {
             return 0;
         }
-        let ranges = if self.traj.num_waypoints() == 1 { [Some((0, 0)), None] } else { self.traj.segment_ranges(t0, t1) };
-        let segs = || ranges.into_iter().flatten().flat_map(|(lo, hi)| self.seg_boxes[lo..=hi].iter());
-        if !segs().any(|b| b.intersects(all)) {
+        let segs = self.boxes_during(t0, t1);
+        if !segs.clone().any(|b| b.intersects(all)) {
             return 0;
         }
         let mut links: LinkSet = if boxes.len() > 64 { ALL_LINKS } else { 0 };
         for (l, b) in boxes.iter().enumerate().take(64) {
-            if b.is_some_and(|b| segs().any(|sb| sb.intersects(&b))) {
+            if b.is_some_and(|b| segs.clone().any(|sb| sb.intersects(&b))) {
                 links |= 1 << l;
             }
         }

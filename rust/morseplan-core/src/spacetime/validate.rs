@@ -94,8 +94,6 @@ impl Obstacles {
             };
             let seeds = match bisection.first_levels() {
                 Some(levels) => self.first_levels(checker, (a, b, t, dur), &bound, &bisection, levels, near, &mut q, s, &step),
-                // Resolution: no sample between the ends.
-                None if bisection.units() < 2 => Err(None),
                 None => Ok(vec![(0, bisection.units(), near)]),
             };
             match seeds {
