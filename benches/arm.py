@@ -80,7 +80,9 @@ def main() -> None:
             r = planner.plan(obstacles, "t2", speed=args.speed)
             rows.append((r.success, r.metrics["query_time_s"], r.metrics["repair_time_s"], r.strategy))
         ok = [x for x in rows if x[0]]
-        print(f"  T2 among {args.obstacles} cubes: solved {len(ok)}/{len(rows)}, query median {median_ms([x[1] for x in rows]):.1f} ms, repair {median_ms([x[2] for x in rows]):.1f} ms; {[x[3] for x in rows]}")
+        print(
+            f"  T2 among {args.obstacles} cubes: solved {len(ok)}/{len(rows)}, query median {median_ms([x[1] for x in rows]):.1f} ms, repair {median_ms([x[2] for x in rows]):.1f} ms; {[x[3] for x in rows]}"
+        )
 
 
 if __name__ == "__main__":

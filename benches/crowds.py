@@ -68,7 +68,27 @@ GOAL_CLEAR_FROM = 15.0
 CLEARANCE_DT = 0.05
 #: The farthest a sphere moves in half a clearance sample (|v| <= 0.35 per axis).
 CLEARANCE_MARGIN = MAX_AXIS_SPEED * np.sqrt(3) * CLEARANCE_DT / 2
-COLUMNS = ["arm", "samples", "bodies", "seed", "planner", "success", "capped", "plan_s", "arrival_s", "collision_checks", "expansions", "strategy", "recheck_configs", "recheck_collisions", "invalid", "redraws", "start_touched", "base_hit", "reason"]
+COLUMNS = [
+    "arm",
+    "samples",
+    "bodies",
+    "seed",
+    "planner",
+    "success",
+    "capped",
+    "plan_s",
+    "arrival_s",
+    "collision_checks",
+    "expansions",
+    "strategy",
+    "recheck_configs",
+    "recheck_collisions",
+    "invalid",
+    "redraws",
+    "start_touched",
+    "base_hit",
+    "reason",
+]
 
 
 @dataclass
@@ -302,13 +322,30 @@ def run_arm(arm: Arm, samples: int, counts: Sequence[int], seeds: int, args) -> 
         t = time.perf_counter()
         crowd, redraws = draw_crowd(arm, clearance, max(counts), seed, args.spare_base)
         crowded = crowding(clearance, crowd, counts)
-        print(f"  seed {seed}: {max(counts)} spheres drawn in {time.perf_counter() - t:.1f} s ({redraws[-1]} redrawn); start pose touched " + ", ".join(f"{100 * f:.0f}%{' (base hit)' if hit else ''} ({c})" for c, (f, hit) in crowded.items()) + " of 0-20 s", flush=True)
+        print(
+            f"  seed {seed}: {max(counts)} spheres drawn in {time.perf_counter() - t:.1f} s ({redraws[-1]} redrawn); start pose touched "
+            + ", ".join(f"{100 * f:.0f}%{' (base hit)' if hit else ''} ({c})" for c, (f, hit) in crowded.items())
+            + " of 0-20 s",
+            flush=True,
+        )
         for count in counts:
             for label, core, wait in PLANNERS:
-                row = {"arm": arm.name, "samples": samples, "bodies": count, "seed": seed, "planner": label, "redraws": redraws[count - 1], "start_touched": crowded[count][0], "base_hit": int(crowded[count][1])}
+                row = {
+                    "arm": arm.name,
+                    "samples": samples,
+                    "bodies": count,
+                    "seed": seed,
+                    "planner": label,
+                    "redraws": redraws[count - 1],
+                    "start_touched": crowded[count][0],
+                    "base_hit": int(crowded[count][1]),
+                }
                 row.update(measure(planner, checker, arm, crowd[:count], core, wait, args))
                 rows.append(row)
-                print(f"    {count:4d} bodies {label:8s} {'solved' if row['success'] else 'no plan':8s} {row['plan_s']:7.2f} s  arrival {row['arrival_s']:6.2f} s  checks {row['collision_checks']:>10}  re-check {row['recheck_collisions']}/{row['recheck_configs']}", flush=True)
+                print(
+                    f"    {count:4d} bodies {label:8s} {'solved' if row['success'] else 'no plan':8s} {row['plan_s']:7.2f} s  arrival {row['arrival_s']:6.2f} s  checks {row['collision_checks']:>10}  re-check {row['recheck_collisions']}/{row['recheck_configs']}",
+                    flush=True,
+                )
     return rows
 
 
@@ -321,10 +358,31 @@ def plan_speed(arm: Arm) -> float:
 def result_fields(r: Optional[mp.Result]) -> dict:
     """A plan's CSV fields (None: stopped by the wall-time cap; the re-check's are filled in later)."""
     if r is None:
-        return {"success": 0, "capped": 1, "arrival_s": float("nan"), "collision_checks": "", "expansions": "", "strategy": "", "reason": "wall-time cap", "recheck_configs": "", "recheck_collisions": "", "invalid": ""}
+        return {
+            "success": 0,
+            "capped": 1,
+            "arrival_s": float("nan"),
+            "collision_checks": "",
+            "expansions": "",
+            "strategy": "",
+            "reason": "wall-time cap",
+            "recheck_configs": "",
+            "recheck_collisions": "",
+            "invalid": "",
+        }
     m = r.metrics
-    return {"success": int(r.success), "capped": 0, "arrival_s": m["arrival_time_s"], "collision_checks": m["collision_checks"], "expansions": m["expansions"], "strategy": r.strategy, "reason": r.reason,
-            "recheck_configs": "", "recheck_collisions": "", "invalid": ""}
+    return {
+        "success": int(r.success),
+        "capped": 0,
+        "arrival_s": m["arrival_time_s"],
+        "collision_checks": m["collision_checks"],
+        "expansions": m["expansions"],
+        "strategy": r.strategy,
+        "reason": r.reason,
+        "recheck_configs": "",
+        "recheck_collisions": "",
+        "invalid": "",
+    }
 
 
 # ----------------------------------------------------------------------------- report
@@ -344,11 +402,24 @@ def summarise(rows: List[dict]) -> List[dict]:
     for arm, bodies, planner in keys:
         rs = [r for r in rows if (r["arm"], r["bodies"], r["planner"]) == (arm, bodies, planner)]
         solved = [r for r in rs if r["success"]]
-        out.append({"arm": arm, "bodies": bodies, "planner": planner, "runs": len(rs), "solved": len(solved), "capped": sum(r["capped"] for r in rs),
-                    "plan_s": median([r["plan_s"] for r in rs]), "arrival_s": median([r["arrival_s"] for r in solved]),
-                    "checks": median([r["collision_checks"] for r in rs if not r["capped"]]), "invalid": sum(r["invalid"] or 0 for r in solved), "rechecked": len(solved),
-                    "us_per_check": median([1e6 * r["plan_s"] / r["collision_checks"] for r in rs if not r["capped"] and r["collision_checks"]]),
-                    "start_touched": median([r["start_touched"] for r in rs]), "base_hit": sum(r["base_hit"] for r in rs)})
+        out.append(
+            {
+                "arm": arm,
+                "bodies": bodies,
+                "planner": planner,
+                "runs": len(rs),
+                "solved": len(solved),
+                "capped": sum(r["capped"] for r in rs),
+                "plan_s": median([r["plan_s"] for r in rs]),
+                "arrival_s": median([r["arrival_s"] for r in solved]),
+                "checks": median([r["collision_checks"] for r in rs if not r["capped"]]),
+                "invalid": sum(r["invalid"] or 0 for r in solved),
+                "rechecked": len(solved),
+                "us_per_check": median([1e6 * r["plan_s"] / r["collision_checks"] for r in rs if not r["capped"] and r["collision_checks"]]),
+                "start_touched": median([r["start_touched"] for r in rs]),
+                "base_hit": sum(r["base_hit"] for r in rs),
+            }
+        )
     return out
 
 
@@ -367,13 +438,18 @@ def slopes(summary: List[dict]) -> List[dict]:
 
 
 def table(summary: List[dict]) -> str:
-    lines = ["| arm | bodies | start pose touched | crowds through the base | planner | solved | median plan (s) | median arrival (s) | median robot-body checks | us per check | re-checked paths: invalid |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| arm | bodies | start pose touched | crowds through the base | planner | solved | median plan (s) | median arrival (s) | median robot-body checks | us per check | re-checked paths: invalid |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for s in summary:
         capped = f" ({s['capped']} capped)" if s["capped"] else ""
         arrival = "-" if s["arrival_s"] != s["arrival_s"] else f"{s['arrival_s']:.2f}"
         checks = "-" if s["checks"] != s["checks"] else f"{s['checks']:,.0f}"
         per_check = "-" if s["us_per_check"] != s["us_per_check"] else f"{s['us_per_check']:.2f}"
-        lines.append(f"| {s['arm']} | {s['bodies']} | {100 * s['start_touched']:.0f}% | {s['base_hit']}/{s['runs']} | {s['planner']} | {s['solved']}/{s['runs']}{capped} | {s['plan_s']:.3f} | {arrival} | {checks} | {per_check} | {s['rechecked']}: {s['invalid']} |")
+        lines.append(
+            f"| {s['arm']} | {s['bodies']} | {100 * s['start_touched']:.0f}% | {s['base_hit']}/{s['runs']} | {s['planner']} | {s['solved']}/{s['runs']}{capped} | {s['plan_s']:.3f} | {arrival} | {checks} | {per_check} | {s['rechecked']}: {s['invalid']} |"
+        )
     return "\n".join(lines)
 
 
@@ -397,7 +473,7 @@ def plot(summary: List[dict], path: str) -> bool:
     for (arm, planner), style in zip(dict.fromkeys((s["arm"], s["planner"]) for s in summary), ("o-", "s-", "^-", "o--", "s--", "^--")):
         ss = [s for s in summary if (s["arm"], s["planner"]) == (arm, planner)]
         for ax, field in zip(axes, ("plan_s", "checks")):
-            line, = ax.plot([s["bodies"] for s in ss], [s[field] for s in ss], style, label=f"{arm} {planner}")
+            (line,) = ax.plot([s["bodies"] for s in ss], [s[field] for s in ss], style, label=f"{arm} {planner}")
             hollow = [s for s in ss if s["solved"] < s["runs"]]
             ax.plot([s["bodies"] for s in hollow], [s[field] for s in hollow], style[0], color="white", markeredgecolor=line.get_color(), linestyle="none")
     counts = sorted({s["bodies"] for s in summary})
@@ -452,23 +528,30 @@ READING = """Columns: *start pose touched*: the fraction of 0-20 s during which 
 
 def arm_note(arm: Arm, samples: int) -> str:
     rm = arm.roadmap
-    return (f"{arm.name}: roadmap of {samples} samples built in {rm.build_time_s:.1f} s ({rm.num_vertices} vertices, {rm.num_edges} edges, {rm.validation}); "
-            f"sphere box {np.round(arm.box[0], 2).tolist()} .. {np.round(arm.box[1], 2).tolist()} m; robot speed {plan_speed(arm):.3f} (its velocity limits, plan()'s default timing)")
+    return (
+        f"{arm.name}: roadmap of {samples} samples built in {rm.build_time_s:.1f} s ({rm.num_vertices} vertices, {rm.num_edges} edges, {rm.validation}); "
+        f"sphere box {np.round(arm.box[0], 2).tolist()} .. {np.round(arm.box[1], 2).tolist()} m; robot speed {plan_speed(arm):.3f} (its velocity limits, plan()'s default timing)"
+    )
 
 
 def report(args, notes: List[str], summary: List[dict], wall_s: float) -> str:
     rules = "spheres through the arm's base redrawn too (--spare-base)" if args.spare_base else "the issue's crowd rules (spheres through the arm's base kept)"
-    return "\n\n".join([
-        "# Crowds: planning from scratch among 10 to 300 bouncing spheres (issue #22, item 4)",
-        f"machine: {machine()}. `{' '.join(['python benches/crowds.py'] + sys.argv[1:])}`; {rules}; seeds 1-{args.seeds}, figures are medians over the seeds; "
-        f"per plan at most {args.max_expansions:,} expansions and {args.plan_cap_s:g} s; re-check by tests/independent.py at {args.factor:g}x the resolution; whole run {wall_s / 60:.1f} min.",
-        "\n".join(f"- {n}" for n in notes),
-        table(summary),
-        f"Paths re-checked: {sum(s['rechecked'] for s in summary)}, invalid: {sum(s['invalid'] for s in summary)}.",
-        READING,
-        "Log-log slopes between 30 and 300 bodies (least squares over the medians above, failed plans included):",
-        slope_table(slopes(summary)),
-    ]) + "\n"
+    return (
+        "\n\n".join(
+            [
+                "# Crowds: planning from scratch among 10 to 300 bouncing spheres (issue #22, item 4)",
+                f"machine: {machine()}. `{' '.join(['python benches/crowds.py'] + sys.argv[1:])}`; {rules}; seeds 1-{args.seeds}, figures are medians over the seeds; "
+                f"per plan at most {args.max_expansions:,} expansions and {args.plan_cap_s:g} s; re-check by tests/independent.py at {args.factor:g}x the resolution; whole run {wall_s / 60:.1f} min.",
+                "\n".join(f"- {n}" for n in notes),
+                table(summary),
+                f"Paths re-checked: {sum(s['rechecked'] for s in summary)}, invalid: {sum(s['invalid'] for s in summary)}.",
+                READING,
+                "Log-log slopes between 30 and 300 bodies (least squares over the medians above, failed plans included):",
+                slope_table(slopes(summary)),
+            ]
+        )
+        + "\n"
+    )
 
 
 def main(argv=None) -> None:

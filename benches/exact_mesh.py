@@ -76,7 +76,7 @@ def self_pairs(links: Sequence[str], joints: Sequence[Tuple[str, str, str]], has
 
     out = []
     for i, a in enumerate(links):
-        for b in links[i + 1:]:
+        for b in links[i + 1 :]:
             if not (has_geometry[a] and has_geometry[b]) or adjacent(a, b) or frozenset((a, b)) in off:
                 continue
             out.append((a, b))
@@ -331,7 +331,9 @@ def main() -> None:
     chk = ExactMeshChecker(urdf, srdf, scene, robot.dof_names)
     core_pairs = {frozenset((robot.links[a].name, robot.links[b].name)) for a, b in robot.core().self_collision_pairs}
     mine = {frozenset(p) for p in chk.pairs}
-    print(f"{args.arm}: {os.path.basename(urdf)}, {len(chk.links)} links, {chk.num_triangles} collision triangles, {len(chk.pairs)} self-collision pairs (morseplan's: {len(core_pairs)}, {'same' if mine == core_pairs else 'DIFFERENT'}), visual fallback {chk.visual_fallback or 'none'}")
+    print(
+        f"{args.arm}: {os.path.basename(urdf)}, {len(chk.links)} links, {chk.num_triangles} collision triangles, {len(chk.pairs)} self-collision pairs (morseplan's: {len(core_pairs)}, {'same' if mine == core_pairs else 'DIFFERENT'}), visual fallback {chk.visual_fallback or 'none'}"
+    )
     # Kinematics cross-check: link origins against morseplan's (a self-test, not used later).
     rng = np.random.default_rng(0)
     lo = np.array([j.lower for j in robot.joints if j.is_dof])

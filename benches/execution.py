@@ -32,7 +32,26 @@ sys.path.insert(0, os.path.join(HERE, "..", "tests"))
 
 SCENES = {"office": 25, "house": 10, "pipes": 25, "tabletop": 18}
 STRATEGIES = ("t2", "replan", "none")
-COLUMNS = ["scene", "seed", "obstacles", "deviation", "strategy", "success", "arrived", "collisions", "recheck_collisions", "recoveries", "recovery_median_s", "recovery_p99_s", "recovery_max_s", "arrival_time_s", "planned_arrival_time_s", "initial_strategy", "wall_s", "note"]
+COLUMNS = [
+    "scene",
+    "seed",
+    "obstacles",
+    "deviation",
+    "strategy",
+    "success",
+    "arrived",
+    "collisions",
+    "recheck_collisions",
+    "recoveries",
+    "recovery_median_s",
+    "recovery_p99_s",
+    "recovery_max_s",
+    "arrival_time_s",
+    "planned_arrival_time_s",
+    "initial_strategy",
+    "wall_s",
+    "note",
+]
 
 
 class WallLimit(Exception):
@@ -67,9 +86,29 @@ def run_scene(name: str, seed: int, levels: List[float], control_period: float, 
             try:
                 r = ex.run()
             except WallLimit:
-                rows.append({"scene": name, "seed": seed, "obstacles": count, "deviation": level, "strategy": strategy, "success": 0, "arrived": 0, "collisions": 0,
-                             "recheck_collisions": "", "recoveries": 0, "recovery_median_s": "", "recovery_p99_s": "", "recovery_max_s": "", "arrival_time_s": "",
-                             "planned_arrival_time_s": "", "initial_strategy": "", "wall_s": round(time.perf_counter() - t0, 3), "note": f"stopped at the wall limit ({wall_limit} s)", "_times": []})
+                rows.append(
+                    {
+                        "scene": name,
+                        "seed": seed,
+                        "obstacles": count,
+                        "deviation": level,
+                        "strategy": strategy,
+                        "success": 0,
+                        "arrived": 0,
+                        "collisions": 0,
+                        "recheck_collisions": "",
+                        "recoveries": 0,
+                        "recovery_median_s": "",
+                        "recovery_p99_s": "",
+                        "recovery_max_s": "",
+                        "arrival_time_s": "",
+                        "planned_arrival_time_s": "",
+                        "initial_strategy": "",
+                        "wall_s": round(time.perf_counter() - t0, 3),
+                        "note": f"stopped at the wall limit ({wall_limit} s)",
+                        "_times": [],
+                    }
+                )
                 continue
             finally:
                 signal.alarm(0)
@@ -81,14 +120,29 @@ def run_scene(name: str, seed: int, levels: List[float], control_period: float, 
                 truth = [(tb.robot, tb.waypoints, tb.times, tb.repeat) for tb in ex.truth.bodies]
                 recheck = checker.moving_collisions(r.path.configs, r.path.times, r.path.departures, truth)
             ts = [x["time_s"] for x in e["recoveries"]]
-            rows.append({
-                "scene": name, "seed": seed, "obstacles": count, "deviation": level, "strategy": strategy,
-                "success": int(e["success"]), "arrived": int(e["arrived"]), "collisions": e["collisions"], "recheck_collisions": recheck,
-                "recoveries": len(ts), "recovery_median_s": float(np.median(ts)) if ts else "", "recovery_p99_s": float(np.percentile(ts, 99)) if ts else "",
-                "recovery_max_s": max(ts) if ts else "", "arrival_time_s": e["arrival_time_s"] if e["arrival_time_s"] is not None else "",
-                "planned_arrival_time_s": e["planned_arrival_time_s"] if e["planned_arrival_time_s"] is not None else "", "initial_strategy": e["initial_strategy"], "wall_s": round(wall, 3), "note": "",
-                "_times": ts,
-            })
+            rows.append(
+                {
+                    "scene": name,
+                    "seed": seed,
+                    "obstacles": count,
+                    "deviation": level,
+                    "strategy": strategy,
+                    "success": int(e["success"]),
+                    "arrived": int(e["arrived"]),
+                    "collisions": e["collisions"],
+                    "recheck_collisions": recheck,
+                    "recoveries": len(ts),
+                    "recovery_median_s": float(np.median(ts)) if ts else "",
+                    "recovery_p99_s": float(np.percentile(ts, 99)) if ts else "",
+                    "recovery_max_s": max(ts) if ts else "",
+                    "arrival_time_s": e["arrival_time_s"] if e["arrival_time_s"] is not None else "",
+                    "planned_arrival_time_s": e["planned_arrival_time_s"] if e["planned_arrival_time_s"] is not None else "",
+                    "initial_strategy": e["initial_strategy"],
+                    "wall_s": round(wall, 3),
+                    "note": "",
+                    "_times": ts,
+                }
+            )
     return rows
 
 
@@ -123,12 +177,22 @@ def summary(rows: List[Dict[str, Any]], levels: List[float]) -> List[Dict[str, A
                     continue
                 ts = [t for r in sel for t in r["_times"]]
                 rechecked = [r["recheck_collisions"] for r in sel if r["recheck_collisions"] != ""]
-                out.append({
-                    "scene": scene, "deviation": level, "strategy": strategy, "runs": len(sel), "stopped": sum(1 for r in sel if r.get("note")),
-                    "success": sum(r["success"] for r in sel) / len(sel), "collisions": sum(r["collisions"] for r in sel),
-                    "rechecked": len(rechecked), "recheck_collisions": sum(rechecked) if rechecked else None,
-                    "recoveries": len(ts), "median_ms": 1000 * float(np.median(ts)) if ts else float("nan"), "p99_ms": 1000 * float(np.percentile(ts, 99)) if ts else float("nan"),
-                })
+                out.append(
+                    {
+                        "scene": scene,
+                        "deviation": level,
+                        "strategy": strategy,
+                        "runs": len(sel),
+                        "stopped": sum(1 for r in sel if r.get("note")),
+                        "success": sum(r["success"] for r in sel) / len(sel),
+                        "collisions": sum(r["collisions"] for r in sel),
+                        "rechecked": len(rechecked),
+                        "recheck_collisions": sum(rechecked) if rechecked else None,
+                        "recoveries": len(ts),
+                        "median_ms": 1000 * float(np.median(ts)) if ts else float("nan"),
+                        "p99_ms": 1000 * float(np.percentile(ts, 99)) if ts else float("nan"),
+                    }
+                )
     return out
 
 
@@ -168,6 +232,7 @@ def write_rows(out: str, rows: List[Dict[str, Any]]) -> None:
         def write(tmp: str) -> None:
             with open(tmp, "w", newline="", encoding="utf-8") as fh:
                 make(fh)
+
         return write
 
     def executions(fh: Any) -> None:
@@ -197,7 +262,12 @@ def main(argv: "List[str] | None" = None) -> int:
     ap.add_argument("--control-period", type=float, default=0.1)
     ap.add_argument("--out", default=os.path.join(HERE, "..", "docs", "results"))
     ap.add_argument("--wall-limit", type=int, default=0, metavar="S", help="stop an execution after S seconds of wall-clock time (reported as unfinished; 0: no limit)")
-    ap.add_argument("--combine", nargs="+", metavar="DIR", help="no runs: read execution.csv and execution-recoveries.csv from each DIR (runs made in parts) and write the combined files, table and figure into --out")
+    ap.add_argument(
+        "--combine",
+        nargs="+",
+        metavar="DIR",
+        help="no runs: read execution.csv and execution-recoveries.csv from each DIR (runs made in parts) and write the combined files, table and figure into --out",
+    )
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     rows: List[Dict[str, Any]] = []

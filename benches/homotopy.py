@@ -81,15 +81,20 @@ def classes(seeds: int, paper_envs: str) -> None:
                     rows[d].append(counts[d])
                     times[d].append(dt)
                 agree = "yes" if labels == counts else f"no {labels}"
-                print(f"  {qi:>5} {seed:>4} {available[-1]:>9} {counts['homotopy']:>8} {counts['signature']:>9} {1000 * times['homotopy'][-1]:>11.2f} {1000 * times['signature'][-1]:>12.2f} {agree:>13}", flush=True)
+                print(
+                    f"  {qi:>5} {seed:>4} {available[-1]:>9} {counts['homotopy']:>8} {counts['signature']:>9} {1000 * times['homotopy'][-1]:>11.2f} {1000 * times['signature'][-1]:>12.2f} {agree:>13}",
+                    flush=True,
+                )
         for d in DIVERSITY:
             got = np.array(rows[d])
             avail = np.array(available)
             short = int(np.sum(got < np.minimum(avail, 3)))
             rich = avail >= 5
-            print(f"  {d:>9}: median {np.median(got):.1f} classes (available {np.median(avail):.1f}), min {got.min()}, "
-                  f"cases below min(3, available): {short} of {len(got)}; median where >= 5 available: {np.median(got[rich]) if rich.any() else float('nan'):.1f}; "
-                  f"diverse_paths median {1000 * np.median(times[d]):.2f} ms")
+            print(
+                f"  {d:>9}: median {np.median(got):.1f} classes (available {np.median(avail):.1f}), min {got.min()}, "
+                f"cases below min(3, available): {short} of {len(got)}; median where >= 5 available: {np.median(got[rich]) if rich.any() else float('nan'):.1f}; "
+                f"diverse_paths median {1000 * np.median(times[d]):.2f} ms"
+            )
 
 
 def recovery(specs: List[str], seeds: int, paper_envs: str, repeats: int, waits: List[bool]) -> None:
@@ -123,7 +128,10 @@ def recovery(specs: List[str], seeds: int, paper_envs: str, repeats: int, waits:
         for d, w in cases:
             st = stats[(d, w)]
             length = np.mean(st["length"]) if st["length"] else float("nan")
-            print(f"  {d:>9} {'yes' if w else 'no':>5} {st['solved']:>4}/{seeds:<2} {st['direct']:>6} {st['deflected']:>9} {st['fallback']:>8} {median_ms(st['repair']):>16.3f} {median_ms(st['query']):>15.3f} {length:>11.1f} {np.median(st['tried']):>12.1f}", flush=True)
+            print(
+                f"  {d:>9} {'yes' if w else 'no':>5} {st['solved']:>4}/{seeds:<2} {st['direct']:>6} {st['deflected']:>9} {st['fallback']:>8} {median_ms(st['repair']):>16.3f} {median_ms(st['query']):>15.3f} {length:>11.1f} {np.median(st['tried']):>12.1f}",
+                flush=True,
+            )
 
 
 def main() -> None:

@@ -86,10 +86,21 @@ def run_case(case: str, seed: int, seconds: float, deviation: float) -> Dict[str
     lat = out["latency"]
     a = out["answers"]
     return {
-        "case": case, "seed": seed, "bodies": count, "deviation": deviation, "updates": lat["updates"],
-        "kept": a.get("kept", 0), "recovered": a.get("recovered", 0), "failed": a.get("failed", 0),
-        "median_ms": 1e3 * lat["median"], "p99_ms": 1e3 * lat["p99"], "max_ms": 1e3 * lat["max"],
-        "arrived": int(out["arrived"]), "recheck_collisions": collisions, "recheck_samples": len(m.configs), "wall_s": round(wall, 2),
+        "case": case,
+        "seed": seed,
+        "bodies": count,
+        "deviation": deviation,
+        "updates": lat["updates"],
+        "kept": a.get("kept", 0),
+        "recovered": a.get("recovered", 0),
+        "failed": a.get("failed", 0),
+        "median_ms": 1e3 * lat["median"],
+        "p99_ms": 1e3 * lat["p99"],
+        "max_ms": 1e3 * lat["max"],
+        "arrived": int(out["arrived"]),
+        "recheck_collisions": collisions,
+        "recheck_samples": len(m.configs),
+        "wall_s": round(wall, 2),
         "_latencies": list(out["online"].latencies_s),
     }
 
@@ -115,14 +126,23 @@ def smoothing_case(case: str, queries: int, seed: int = 1) -> List[Dict[str, Any
             continue
         bodies = [(b.robot, b.waypoints, b.times, b.repeat) for b in cubes.bodies]
         sp = smooth.path
-        rows.append({
-            "case": case, "query": k, "solved": int(smooth.success), "waypoints": len(plain.path.configs), "smoothed_waypoints": len(sp.configs),
-            "length": plain.metrics["length"], "smoothed_length": smooth.metrics["length"],
-            "arrival": plain.metrics["arrival_time_s"], "smoothed_arrival": smooth.metrics["arrival_time_s"],
-            "plan_ms": 1e3 * plain.metrics["query_time_s"], "smoothed_plan_ms": 1e3 * smooth.metrics["query_time_s"],
-            "smoothing_ms": 1e3 * smooth.metrics.get("smoothing_time_s", 0.0),
-            "recheck_collisions": checker.moving_collisions(sp.configs, sp.times, sp.departures, bodies),
-        })
+        rows.append(
+            {
+                "case": case,
+                "query": k,
+                "solved": int(smooth.success),
+                "waypoints": len(plain.path.configs),
+                "smoothed_waypoints": len(sp.configs),
+                "length": plain.metrics["length"],
+                "smoothed_length": smooth.metrics["length"],
+                "arrival": plain.metrics["arrival_time_s"],
+                "smoothed_arrival": smooth.metrics["arrival_time_s"],
+                "plan_ms": 1e3 * plain.metrics["query_time_s"],
+                "smoothed_plan_ms": 1e3 * smooth.metrics["query_time_s"],
+                "smoothing_ms": 1e3 * smooth.metrics.get("smoothing_time_s", 0.0),
+                "recheck_collisions": checker.moving_collisions(sp.configs, sp.times, sp.departures, bodies),
+            }
+        )
     return rows
 
 
@@ -132,8 +152,10 @@ def smoothing_summary(rows: List[Dict[str, Any]]) -> str:
         rs = [r for r in rows if r["case"] == case and r.get("solved")]
         corners = [r for r in rs if r["waypoints"] >= 3]
         ratio = lambda xs, k: float(np.median([r[f"smoothed_{k}"] / r[k] for r in xs])) if xs else float("nan")  # noqa: E731
-        lines.append(f"| {case} | {len(rs)} ({len(corners)} with corners) | {ratio(rs, 'length'):.3f} / {ratio(corners, 'length'):.3f} | {ratio(rs, 'arrival'):.3f} / {ratio(corners, 'arrival'):.3f} | "
-                     f"{np.median([r['smoothing_ms'] for r in rs]):.2f} | {sum(r['recheck_collisions'] > 0 for r in rs)} |")
+        lines.append(
+            f"| {case} | {len(rs)} ({len(corners)} with corners) | {ratio(rs, 'length'):.3f} / {ratio(corners, 'length'):.3f} | {ratio(rs, 'arrival'):.3f} / {ratio(corners, 'arrival'):.3f} | "
+            f"{np.median([r['smoothing_ms'] for r in rs]):.2f} | {sum(r['recheck_collisions'] > 0 for r in rs)} |"
+        )
     return "\n".join(lines)
 
 
@@ -174,8 +196,11 @@ def main() -> None:
         for seed in range(1, args.seeds + 1):
             r = run_case(case, seed, args.seconds, args.deviation)
             rows.append(r)
-            print(f"  {case} seed {seed}: {r['updates']} updates (kept {r['kept']}, recovered {r['recovered']}, failed {r['failed']}), median {r['median_ms']:.3f} ms, p99 {r['p99_ms']:.2f} ms, "
-                  f"arrived {bool(r['arrived'])}, contacts {r['recheck_collisions']} of {r['recheck_samples']} waypoints re-checked, wall {r['wall_s']} s", flush=True)
+            print(
+                f"  {case} seed {seed}: {r['updates']} updates (kept {r['kept']}, recovered {r['recovered']}, failed {r['failed']}), median {r['median_ms']:.3f} ms, p99 {r['p99_ms']:.2f} ms, "
+                f"arrived {bool(r['arrived'])}, contacts {r['recheck_collisions']} of {r['recheck_samples']} waypoints re-checked, wall {r['wall_s']} s",
+                flush=True,
+            )
     table = summary(rows) if rows else ""
     print(table)
     srows = [r for case in filter(None, args.smoothing.split(",")) for r in smoothing_case(case, args.queries)]
@@ -193,8 +218,10 @@ def main() -> None:
             w.writeheader()
             w.writerows(srows)
         with open(os.path.join(args.out, "online.md"), "w") as fh:
-            fh.write(f"Online planner, {args.seconds:g} s runs at 10 Hz, D = {args.deviation}, seeds 1-{args.seeds} ({machine()}).\n\n{table}\n\n"
-                     f"Smoothing, T2 with waiting among 6 cubes, {args.queries} queries per arm:\n\n{stable}\n")
+            fh.write(
+                f"Online planner, {args.seconds:g} s runs at 10 Hz, D = {args.deviation}, seeds 1-{args.seeds} ({machine()}).\n\n{table}\n\n"
+                f"Smoothing, T2 with waiting among 6 cubes, {args.queries} queries per arm:\n\n{stable}\n"
+            )
 
 
 if __name__ == "__main__":

@@ -55,8 +55,19 @@ def recheck_scene(name: str, queries: int, seed: int, paper_envs: str, samples: 
     rng = np.random.default_rng(seed)
     verts = rm.vertices()
     counts = GRID[name] if name in GRID else list(mp.scenes.load(name).obstacle_range)
-    out: Dict[str, Any] = {"scene": name, "dof": robot.dof, "samples": rm.num_vertices, "build_s": build_s, "queries": 0, "paths": 0, "invalid": 0,
-                           "no_path": 0, "placement_failed": 0, "by_kind": {}, "examples": []}
+    out: Dict[str, Any] = {
+        "scene": name,
+        "dof": robot.dof,
+        "samples": rm.num_vertices,
+        "build_s": build_s,
+        "queries": 0,
+        "paths": 0,
+        "invalid": 0,
+        "no_path": 0,
+        "placement_failed": 0,
+        "by_kind": {},
+        "examples": [],
+    }
 
     def record(kind: str, path: Any, s: np.ndarray, g: np.ndarray, collisions: int, detail: str) -> None:
         bad = collisions > 0 or not (_same(path.configs[0], s) and _same(path.configs[-1], g))

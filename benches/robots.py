@@ -258,7 +258,15 @@ def agreement(rm, chk, n: int) -> dict:
     t = time.perf_counter()
     hit = np.array([chk.collides(q) for q in qs], dtype=bool)
     ex_s = (time.perf_counter() - t) / n
-    return {"agree_n": n, "false_free": int(np.sum(free & hit)), "false_collision": int(np.sum(~free & ~hit)), "agree_free_mp": int(free.sum()), "agree_free_exact": int((~hit).sum()), "mp_config_s": mp_s, "exact_config_s": ex_s}
+    return {
+        "agree_n": n,
+        "false_free": int(np.sum(free & hit)),
+        "false_collision": int(np.sum(~free & ~hit)),
+        "agree_free_mp": int(free.sum()),
+        "agree_free_exact": int((~hit).sum()),
+        "mp_config_s": mp_s,
+        "exact_config_s": ex_s,
+    }
 
 
 def t2_runs(rm, robot, chk, seeds: int, cubes: int, cube_bounds, dl: Deadline, note) -> dict:
@@ -290,7 +298,9 @@ def t2_runs(rm, robot, chk, seeds: int, cubes: int, cube_bounds, dl: Deadline, n
             if bad:
                 note(f"T2 seed {seed}: {bad} of {n} re-checked configurations collide (exact mesh checker)")
         rows.append(row)
-        print(f"    T2 seed {seed}: {'solved' if row['solved'] else 'not solved'} ({row['strategy']}), query {1e3 * row['query_s']:.1f} ms, exact re-check colliding/checked {row['recheck']}", flush=True)
+        print(
+            f"    T2 seed {seed}: {'solved' if row['solved'] else 'not solved'} ({row['strategy']}), query {1e3 * row['query_s']:.1f} ms, exact re-check colliding/checked {row['recheck']}", flush=True
+        )
     return {"t2_solved": f"{sum(x['solved'] for x in rows)}/{len(rows)}", "t2_query_s": float(np.median([x["query_s"] for x in rows])), "t2_recheck": ";".join(x["recheck"] for x in rows)}
 
 
@@ -342,21 +352,32 @@ def bench_arm(name: str, args, out_row: dict) -> None:
                 note(f"links checked with their visual geometry (no collision element): {chk.visual_fallback}")
             ag = agreement(probe, chk, args.agree)
             row.update(ag)
-            print(f"  (f) agreement on {args.agree} uniform configurations: false-free {ag['false_free']} (must be 0), false-collision {ag['false_collision']}; free: morseplan {ag['agree_free_mp']}, exact {ag['agree_free_exact']}; per configuration morseplan {1e6 * ag['mp_config_s']:.2f} us, python-fcl {1e6 * ag['exact_config_s']:.0f} us ({chk.num_triangles} triangles, {len(chk.pairs)} self pairs)", flush=True)
+            print(
+                f"  (f) agreement on {args.agree} uniform configurations: false-free {ag['false_free']} (must be 0), false-collision {ag['false_collision']}; free: morseplan {ag['agree_free_mp']}, exact {ag['agree_free_exact']}; per configuration morseplan {1e6 * ag['mp_config_s']:.2f} us, python-fcl {1e6 * ag['exact_config_s']:.0f} us ({chk.num_triangles} triangles, {len(chk.pairs)} self pairs)",
+                flush=True,
+            )
             if ag["false_free"]:
                 note(f"{ag['false_free']} false-free configurations (morseplan free, exact mesh checker colliding)")
             step = "(b) edge check"
             ed = edge_check(probe, args.edges, args.edge_steps, time_cap=max(1.0, min(60.0, dl.left() / 4)))
             row.update(ed)
-            print(f"  (b) edge check ({args.validation}): {ed['edges']} edges of {args.edge_steps} resolution steps ({100 * ed['edge_valid']:.0f}% valid): {1e3 * ed['edge_s']:.2f} ms per edge, {1e6 * ed['edge_config_s']:.1f} us per configuration (estimated: max_i |dq_i|/res_i + 1 per edge; no API counts them)", flush=True)
+            print(
+                f"  (b) edge check ({args.validation}): {ed['edges']} edges of {args.edge_steps} resolution steps ({100 * ed['edge_valid']:.0f}% valid): {1e3 * ed['edge_s']:.2f} ms per edge, {1e6 * ed['edge_config_s']:.1f} us per configuration (estimated: max_i |dq_i|/res_i + 1 per edge; no API counts them)",
+                flush=True,
+            )
             step = "(c) roadmap"
             builds, rm = [], None
             for seed in range(1, args.seeds + 1):
                 rm = mp.Roadmap.build(scene, robot, samples=args.samples, seed=seed, validation=args.validation)
                 builds.append(rm.build_time_s)
             st = rm.build_stats
-            row.update(build_s=float(np.median(builds)), vertices=rm.num_vertices, edges_rm=rm.num_edges, components=rm.num_components, critical=rm.topology.num_critical, build_checks=st["collision_checks"])
-            print(f"  (c) roadmap {args.samples} samples: build with topology {np.median(builds):.2f} s (median of {len(builds)}; complex {st['complex_s']:.2f} s, UOBPRM {st['obstacle_points_s']:.2f} s), {rm.num_vertices} vertices, {rm.num_edges} edges, {rm.num_components} components, {rm.topology.num_critical} critical points, {st['collision_checks']} collision checks (build_stats; {1e3 * st['complex_s'] / max(st['collision_checks'], 1):.2f} ms of the complex's time each)", flush=True)
+            row.update(
+                build_s=float(np.median(builds)), vertices=rm.num_vertices, edges_rm=rm.num_edges, components=rm.num_components, critical=rm.topology.num_critical, build_checks=st["collision_checks"]
+            )
+            print(
+                f"  (c) roadmap {args.samples} samples: build with topology {np.median(builds):.2f} s (median of {len(builds)}; complex {st['complex_s']:.2f} s, UOBPRM {st['obstacle_points_s']:.2f} s), {rm.num_vertices} vertices, {rm.num_edges} edges, {rm.num_components} components, {rm.topology.num_critical} critical points, {st['collision_checks']} collision checks (build_stats; {1e3 * st['complex_s'] / max(st['collision_checks'], 1):.2f} ms of the complex's time each)",
+                flush=True,
+            )
             step = "(d) static query"
             qs = []
             for s, g in problems(rm, args.queries):
@@ -379,7 +400,43 @@ def bench_arm(name: str, args, out_row: dict) -> None:
         note(f"{step}: {type(e).__name__}: {e}")
 
 
-COLUMNS = ["arm", "status", "dof", "links", "self_pairs", "spheres", "reach_m", "load_s", "core_s", "load_cached_s", "config_s", "free_fraction", "edges", "edge_s", "edge_config_s", "configs_per_edge", "edge_valid", "build_s", "vertices", "edges_rm", "components", "critical", "build_checks", "query_s", "t2_solved", "t2_query_s", "t2_recheck", "agree_n", "false_free", "false_collision", "agree_free_mp", "agree_free_exact", "mp_config_s", "exact_config_s", "notes"]
+COLUMNS = [
+    "arm",
+    "status",
+    "dof",
+    "links",
+    "self_pairs",
+    "spheres",
+    "reach_m",
+    "load_s",
+    "core_s",
+    "load_cached_s",
+    "config_s",
+    "free_fraction",
+    "edges",
+    "edge_s",
+    "edge_config_s",
+    "configs_per_edge",
+    "edge_valid",
+    "build_s",
+    "vertices",
+    "edges_rm",
+    "components",
+    "critical",
+    "build_checks",
+    "query_s",
+    "t2_solved",
+    "t2_query_s",
+    "t2_recheck",
+    "agree_n",
+    "false_free",
+    "false_collision",
+    "agree_free_mp",
+    "agree_free_exact",
+    "mp_config_s",
+    "exact_config_s",
+    "notes",
+]
 
 
 def fmt(x, scale: float = 1.0, digits: int = 2) -> str:
@@ -389,7 +446,12 @@ def fmt(x, scale: float = 1.0, digits: int = 2) -> str:
 
 
 def markdown(rows: List[dict], header: str) -> str:
-    lines = [header, "", "| arm | DOF | load + core (s) | cached | config (us) | edge config (us) | build (s) | V / E / comp / crit | query (ms) | T2 solved, query (ms), re-check | false-free / false-coll / n | fcl (us) | status |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        header,
+        "",
+        "| arm | DOF | load + core (s) | cached | config (us) | edge config (us) | build (s) | V / E / comp / crit | query (ms) | T2 solved, query (ms), re-check | false-free / false-coll / n | fcl (us) | status |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         g = r.get
         lines.append(

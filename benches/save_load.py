@@ -32,7 +32,10 @@ def one(name: str, repeats: int, folder: str, animate: str) -> None:
         loads.append(time.perf_counter() - t)
     load_s = float(np.median(loads))
     size = os.path.getsize(path) / 1e6
-    print(f"{name:9s} {rm.num_vertices:6d} vertices {rm.num_edges:8d} edges  file {size:6.1f} MB  build {rm.build_time_s:7.2f} s  save {1000 * save_s:7.1f} ms  load {1000 * load_s:7.1f} ms  build/load {rm.build_time_s / load_s:6.0f}x", flush=True)
+    print(
+        f"{name:9s} {rm.num_vertices:6d} vertices {rm.num_edges:8d} edges  file {size:6.1f} MB  build {rm.build_time_s:7.2f} s  save {1000 * save_s:7.1f} ms  load {1000 * load_s:7.1f} ms  build/load {rm.build_time_s / load_s:6.0f}x",
+        flush=True,
+    )
     if animate:
         lo = b.obstacle_range[0]
         obstacles = mp.MovingObstacles.random(back, lo, seed=1, avoid=b.start, body=b.obstacle_robot, bounds=b.obstacle_bounds)

@@ -58,8 +58,7 @@ def measure(name: str, mode: str, seeds: int, speed: float) -> dict:
         repair.append(r.metrics["repair_time_s"])
         query.append(r.metrics["query_time_s"])
         solved += int(r.success)
-    return {"build_s": build, "static_ms": median_ms(queries), "repair_ms": median_ms(repair), "query_ms": median_ms(query), "solved": solved,
-            "vertices": rm.num_vertices, "edges": rm.num_edges}
+    return {"build_s": build, "static_ms": median_ms(queries), "repair_ms": median_ms(repair), "query_ms": median_ms(query), "solved": solved, "vertices": rm.num_vertices, "edges": rm.num_edges}
 
 
 def table(results: dict, seeds: int) -> str:
@@ -93,7 +92,10 @@ def main() -> None:
         results[name] = {}
         for mode in MODES:
             results[name][mode] = m = measure(name, mode, args.seeds, speed)
-            print(f"{name:15s} {mode:10s} build {m['build_s']:7.2f} s  static {m['static_ms']:7.2f} ms  T2 repair {m['repair_ms']:8.1f} ms  query {m['query_ms']:8.1f} ms  solved {m['solved']}/{args.seeds}", flush=True)
+            print(
+                f"{name:15s} {mode:10s} build {m['build_s']:7.2f} s  static {m['static_ms']:7.2f} ms  T2 repair {m['repair_ms']:8.1f} ms  query {m['query_ms']:8.1f} ms  solved {m['solved']}/{args.seeds}",
+                flush=True,
+            )
     text = table(results, args.seeds)
     print(text)
     if args.out:

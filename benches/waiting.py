@@ -57,9 +57,21 @@ def run_case(scene_name: str, seed: int, paper_envs: str, exhaustive: int, facto
         r = planner.plan(obstacles, core_name, wait=wait, **kwargs)
         m = r.metrics
         hits = checker.moving_collisions(r.path.configs, r.path.times, r.path.departures, bodies) if r.success else 0
-        rows.append({"scene": scene_name, "seed": seed, "obstacles": count, "planner": name, "success": int(r.success), "strategy": r.strategy,
-                     "query_time_s": m["query_time_s"], "arrival_time_s": m["arrival_time_s"], "wait_time_s": m["wait_time_s"],
-                     "collision_checks": m["collision_checks"], "recheck_collisions": hits})
+        rows.append(
+            {
+                "scene": scene_name,
+                "seed": seed,
+                "obstacles": count,
+                "planner": name,
+                "success": int(r.success),
+                "strategy": r.strategy,
+                "query_time_s": m["query_time_s"],
+                "arrival_time_s": m["arrival_time_s"],
+                "wait_time_s": m["wait_time_s"],
+                "collision_checks": m["collision_checks"],
+                "recheck_collisions": hits,
+            }
+        )
     return rows
 
 
@@ -85,8 +97,10 @@ def summary(rows: List[Dict[str, Any]]) -> str:
         per_case = float(np.median([by["t2-wait"][s]["query_time_s"] / by["t2"][s]["query_time_s"] for s in answered])) if answered else float("nan")
         hits = sum(r["recheck_collisions"] for r in rows if r["scene"] == scene)
         ok = "yes" if not missed else f"no (seeds {missed})"
-        lines.append(f"| {scene} | {by['t2'][seeds[0]]['obstacles']} | {solved[0]} / {solved[1]} / {solved[2]} of {len(seeds)} | {ok} | {med[0]:.1f} / {med[1]:.1f} / {med[2]:.1f} | "
-                     f"{med[1] / med[0]:.2f}x; {med_both[1] / med_both[0]:.2f}x, {per_case:.2f}x | {med[2] / med[1]:.1f}x | {arr_txt} | {hits} |")
+        lines.append(
+            f"| {scene} | {by['t2'][seeds[0]]['obstacles']} | {solved[0]} / {solved[1]} / {solved[2]} of {len(seeds)} | {ok} | {med[0]:.1f} / {med[1]:.1f} / {med[2]:.1f} | "
+            f"{med[1] / med[0]:.2f}x; {med_both[1] / med_both[0]:.2f}x, {per_case:.2f}x | {med[2] / med[1]:.1f}x | {arr_txt} | {hits} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -104,7 +118,11 @@ def main() -> None:
     ap.add_argument("--factor", type=float, default=1.0, help="re-check this many times finer than the resolution")
     ap.add_argument("--paper-envs", default=DEFAULT_PAPER_ENVS)
     ap.add_argument("--out", default=".")
-    ap.add_argument("--reuse-exhaustive", metavar="CSV", help="take the exhaustive search's rows from an earlier waiting.csv (same roadmaps and bodies: its result does not depend on T2) instead of running it again")
+    ap.add_argument(
+        "--reuse-exhaustive",
+        metavar="CSV",
+        help="take the exhaustive search's rows from an earlier waiting.csv (same roadmaps and bodies: its result does not depend on T2) instead of running it again",
+    )
     args = ap.parse_args()
     reused: Dict[tuple, Dict[str, Any]] = {}
     if args.reuse_exhaustive:
@@ -126,7 +144,10 @@ def main() -> None:
                 case.append(reused[(s, seed)])
             rows.extend(case)
             got = {r["planner"]: r for r in case}
-            print(f"{s} seed {seed}: " + ", ".join(f"{p} {'ok' if r['success'] else 'failed'} {1000 * r['query_time_s']:.0f} ms" for p, r in got.items()) + f"  ({time.perf_counter() - t0:.0f} s)", flush=True)
+            print(
+                f"{s} seed {seed}: " + ", ".join(f"{p} {'ok' if r['success'] else 'failed'} {1000 * r['query_time_s']:.0f} ms" for p, r in got.items()) + f"  ({time.perf_counter() - t0:.0f} s)",
+                flush=True,
+            )
     order = {s: i for i, s in enumerate(GRID)}
     rows.sort(key=lambda r: (order[r["scene"]], r["seed"], [p for p, _ in PLANNERS].index(r["planner"])))
     os.makedirs(args.out, exist_ok=True)
@@ -139,11 +160,17 @@ def main() -> None:
         def write(tmp: str) -> None:
             with open(tmp, "w", encoding="utf-8") as fh:
                 fh.write(body)
+
         return write
 
     atomic_write(os.path.join(args.out, "waiting.csv"), text(buf.getvalue()))
     table = summary(rows)
-    atomic_write(os.path.join(args.out, "waiting-cases.md"), text(f"machine: {machine()}; roadmap seeds {args.first_seed}-{args.first_seed + args.seeds - 1}, exhaustive budget {args.exhaustive:,} validations, re-check factor {args.factor:g}\n\n" + table))
+    atomic_write(
+        os.path.join(args.out, "waiting-cases.md"),
+        text(
+            f"machine: {machine()}; roadmap seeds {args.first_seed}-{args.first_seed + args.seeds - 1}, exhaustive budget {args.exhaustive:,} validations, re-check factor {args.factor:g}\n\n" + table
+        ),
+    )
     print(table)
 
 

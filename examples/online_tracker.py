@@ -105,8 +105,19 @@ class Motion:
                 self.depart.append(t)
 
 
-def simulate(planner: mp.RecoveryPlanner, given: mp.MovingObstacles, *, seconds: float = 60.0, period: float = 0.1, deviation: float = 0.3, seed: int = 1,
-             noise: float = 0.01, horizon: float = 2.0, inflate: float = 0.0, **online: Any) -> Dict[str, Any]:
+def simulate(
+    planner: mp.RecoveryPlanner,
+    given: mp.MovingObstacles,
+    *,
+    seconds: float = 60.0,
+    period: float = 0.1,
+    deviation: float = 0.3,
+    seed: int = 1,
+    noise: float = 0.01,
+    horizon: float = 2.0,
+    inflate: float = 0.0,
+    **online: Any,
+) -> Dict[str, Any]:
     """Run the control loop for `seconds` (or until the robot arrives): the first plan against
     the given trajectories, then an update every `period` seconds from the tracker's
     predictions (bodies `inflate` larger). Returns the executed motion, the true bodies, the updates' answers and

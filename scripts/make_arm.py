@@ -39,9 +39,18 @@ SPHERES = {
     "link3": [(0.0, 0.0, -0.1, 0.06), (0.0, 0.0, -0.05, 0.055), (0.08, 0.06, 0.0, 0.055), (0.08, 0.02, 0.0, 0.055)],
     "link4": [(-0.08, 0.1, 0.0, 0.06), (0.0, 0.0, 0.02, 0.055), (0.0, 0.0, 0.06, 0.055), (-0.08, 0.06, 0.0, 0.055)],
     "link5": [
-        (0.0, 0.055, 0.0, 0.06), (0.0, 0.08, 0.0, 0.06), (0.0, 0.0, -0.22, 0.06), (0.0, 0.05, -0.18, 0.05),
-        (0.01, 0.08, -0.14, 0.025), (0.01, 0.085, -0.11, 0.025), (0.01, 0.09, -0.08, 0.025), (0.01, 0.095, -0.05, 0.025),
-        (-0.01, 0.08, -0.14, 0.025), (-0.01, 0.085, -0.11, 0.025), (-0.01, 0.09, -0.08, 0.025), (-0.01, 0.095, -0.05, 0.025),
+        (0.0, 0.055, 0.0, 0.06),
+        (0.0, 0.08, 0.0, 0.06),
+        (0.0, 0.0, -0.22, 0.06),
+        (0.0, 0.05, -0.18, 0.05),
+        (0.01, 0.08, -0.14, 0.025),
+        (0.01, 0.085, -0.11, 0.025),
+        (0.01, 0.09, -0.08, 0.025),
+        (0.01, 0.095, -0.05, 0.025),
+        (-0.01, 0.08, -0.14, 0.025),
+        (-0.01, 0.085, -0.11, 0.025),
+        (-0.01, 0.09, -0.08, 0.025),
+        (-0.01, 0.095, -0.05, 0.025),
     ],
     "link6": [(0.0, 0.0, 0.0, 0.05), (0.08, -0.01, 0.0, 0.05), (0.08, 0.035, 0.0, 0.052)],
     "link7": [(0.0, 0.0, 0.07, 0.05), (0.02, 0.04, 0.08, 0.025), (0.04, 0.02, 0.08, 0.025), (0.04, 0.06, 0.085, 0.02), (0.06, 0.04, 0.085, 0.02)],
@@ -75,13 +84,14 @@ def urdf() -> str:
         out.append("  </link>")
     for k, (name, parent, xyz, rpy, (lo, hi)) in enumerate(JOINTS):
         child = f"link{k + 1}"
-        out.append(f'  <joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
-                   f'<origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/><axis xyz="0 0 1"/>'
-                   f'<limit lower="{lo}" upper="{hi}" effort="50" velocity="2.0"/></joint>')
+        out.append(
+            f'  <joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/><axis xyz="0 0 1"/>'
+            f'<limit lower="{lo}" upper="{hi}" effort="50" velocity="2.0"/></joint>'
+        )
     for name, parent, child, xyz, rpy, mimic in FIXED:
         tag = f'<mimic joint="{mimic}"/>' if mimic else ""
-        out.append(f'  <joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/>'
-                   f'<origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/><axis xyz="0 0 0"/>{tag}</joint>')
+        out.append(f'  <joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/><origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/><axis xyz="0 0 0"/>{tag}</joint>')
     out.append("</robot>")
     return "\n".join(out) + "\n"
 
@@ -92,12 +102,32 @@ def srdf() -> str:
     chain = ["link0", "link1", "link2", "link3", "link4", "link5", "link6", "link7", "hand", "finger_left", "finger_right"]
     pairs = set()
     for i, a in enumerate(chain[:8]):
-        for b in chain[i + 1:i + 3]:
+        for b in chain[i + 1 : i + 3]:
             pairs.add((a, b))
-    pairs |= {("link0", "link3"), ("link1", "link3"), ("link2", "link4"), ("link3", "link5"), ("link3", "link6"), ("link3", "link7"),
-              ("link4", "link6"), ("link4", "link7"), ("link5", "link7"), ("link5", "hand"), ("link6", "hand"), ("link6", "finger_left"),
-              ("link6", "finger_right"), ("link7", "hand"), ("link7", "finger_left"), ("link7", "finger_right"), ("hand", "finger_left"),
-              ("hand", "finger_right"), ("finger_left", "finger_right"), ("link4", "hand"), ("link4", "finger_left"), ("link4", "finger_right")}
+    pairs |= {
+        ("link0", "link3"),
+        ("link1", "link3"),
+        ("link2", "link4"),
+        ("link3", "link5"),
+        ("link3", "link6"),
+        ("link3", "link7"),
+        ("link4", "link6"),
+        ("link4", "link7"),
+        ("link5", "link7"),
+        ("link5", "hand"),
+        ("link6", "hand"),
+        ("link6", "finger_left"),
+        ("link6", "finger_right"),
+        ("link7", "hand"),
+        ("link7", "finger_left"),
+        ("link7", "finger_right"),
+        ("hand", "finger_left"),
+        ("hand", "finger_right"),
+        ("finger_left", "finger_right"),
+        ("link4", "hand"),
+        ("link4", "finger_left"),
+        ("link4", "finger_right"),
+    }
     lines = ['<?xml version="1.0"?>', '<robot name="arm7">', '  <group name="arm"><chain base_link="link0" tip_link="tcp"/></group>']
     for a, b in sorted(pairs):
         lines.append(f'  <disable_collisions link1="{a}" link2="{b}" reason="Never"/>')
@@ -138,11 +168,13 @@ def scene() -> dict:
 
 def model() -> dict:
     """The arm as plain data, for the core's `cargo bench` (which has no URDF reader)."""
-    joints = [{"name": n, "parent": p, "child": f"link{k + 1}", "type": "revolute", "xyz": list(x), "rpy": list(r), "lower": lo, "upper": hi}
-              for k, (n, p, x, r, (lo, hi)) in enumerate(JOINTS)]
+    joints = [{"name": n, "parent": p, "child": f"link{k + 1}", "type": "revolute", "xyz": list(x), "rpy": list(r), "lower": lo, "upper": hi} for k, (n, p, x, r, (lo, hi)) in enumerate(JOINTS)]
     joints += [{"name": n, "parent": p, "child": c, "type": "fixed", "xyz": list(x), "rpy": list(r)} for n, p, c, x, r, _ in FIXED]
-    return {"links": [{"name": n, "spheres": [list(s) for s in SPHERES.get(n, [])]} for n in LINKS], "joints": joints,
-            "srdf_pairs": [line.split('"')[1:4:2] for line in srdf().splitlines() if "disable_collisions" in line]}
+    return {
+        "links": [{"name": n, "spheres": [list(s) for s in SPHERES.get(n, [])]} for n in LINKS],
+        "joints": joints,
+        "srdf_pairs": [line.split('"')[1:4:2] for line in srdf().splitlines() if "disable_collisions" in line],
+    }
 
 
 def main() -> None:

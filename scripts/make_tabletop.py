@@ -158,7 +158,11 @@ def main() -> None:
         "defaults": {"samples": 10000, "obstacle_range": [3, 18]},
         # Cubes (the authors' 8 cm cubeA) fly above the panel and the far half of the table: they
         # congest the way over the panel, and leave the ways round it.
-        "moving_obstacles": {"kind": "free_box", "size": [0.08, 0.08, 0.08], "bounds": {"lower": [CRATE["xyz"][0] - 0.05, TABLE_Y[0], CRATE["xyz"][2] + CRATE["size"][2] / 2 + 0.09], "upper": [TABLE_X[1], TABLE_Y[1], 1.6]}},
+        "moving_obstacles": {
+            "kind": "free_box",
+            "size": [0.08, 0.08, 0.08],
+            "bounds": {"lower": [CRATE["xyz"][0] - 0.05, TABLE_Y[0], CRATE["xyz"][2] + CRATE["size"][2] / 2 + 0.09], "upper": [TABLE_X[1], TABLE_Y[1], 1.6]},
+        },
         "obstacles": scene_obstacles(),
     }
     text = json.dumps({k: v for k, v in doc.items() if k != "obstacles"}, indent=2)[:-2]

@@ -27,7 +27,9 @@ def main() -> None:
     rm = mp.Roadmap.build(house.scene, house.robot, samples=args.samples, seed=args.seed)
     paths = rm.diverse_paths(house.start, house.goal)
     out = os.path.join(args.out, "topology-house.png")
-    plot.topology_figure(rm, house.start, house.goal, paths, title=f"built-in house: {rm.topology.num_critical} critical points, {rm.topology.num_regions} regions, {len(paths)} diverse paths", out=out)
+    plot.topology_figure(
+        rm, house.start, house.goal, paths, title=f"built-in house: {rm.topology.num_critical} critical points, {rm.topology.num_regions} regions, {len(paths)} diverse paths", out=out
+    )
     print("wrote", out)
 
     authors = [

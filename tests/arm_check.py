@@ -65,7 +65,17 @@ class Arm:
             a = j.find("axis")
             m = j.find("mimic")
             mimic = None if m is None else (m.get("joint"), float(m.get("multiplier", 1.0)), float(m.get("offset", 0.0)))
-            self.joints.append(_Joint(j.get("name"), j.find("parent").get("link"), j.find("child").get("link"), j.get("type"), _origin(j), _floats(a.get("xyz") if a is not None else None, 3, 0.0) if a is not None else np.array([1.0, 0, 0]), mimic))
+            self.joints.append(
+                _Joint(
+                    j.get("name"),
+                    j.find("parent").get("link"),
+                    j.find("child").get("link"),
+                    j.get("type"),
+                    _origin(j),
+                    _floats(a.get("xyz") if a is not None else None, 3, 0.0) if a is not None else np.array([1.0, 0, 0]),
+                    mimic,
+                )
+            )
         self.dofs = [j.name for j in self.joints if j.type != "fixed" and j.mimic is None]
 
     def link_poses(self, q: np.ndarray) -> Dict[str, np.ndarray]:

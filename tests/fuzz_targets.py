@@ -122,10 +122,67 @@ SCENE = {
 }
 
 #: Tokens a mutation may write: numbers at the edges, words, punctuation of the formats.
-TOKENS = ["0", "-1", "1", "2", "12", "-3", "0.5", "1e308", "-1e308", "1e-300", "nan", "inf", "-inf", "999999999999", "18446744073709551616", "1" + "0" * 400,
-          "abc", "", " ", "-", ":", ";", "[", "]", "(", ")", "#", "<", ">", "/", "\"", "=", "\n", "Passive", "Active", "Joint", "Revolute",
-          "Connections", "MultiBodies", "Boundary", "Box", "Box2D", "-a(None)", "-c(x)", "Planar", "Volumetric", "Rotational", "Fixed",
-          "<link name=\"x\"/>", "<joint", "type=\"continuous\"", "</robot>", "null", "true", "{}", "[]", "{", "}", ","]
+TOKENS = [
+    "0",
+    "-1",
+    "1",
+    "2",
+    "12",
+    "-3",
+    "0.5",
+    "1e308",
+    "-1e308",
+    "1e-300",
+    "nan",
+    "inf",
+    "-inf",
+    "999999999999",
+    "18446744073709551616",
+    "1" + "0" * 400,
+    "abc",
+    "",
+    " ",
+    "-",
+    ":",
+    ";",
+    "[",
+    "]",
+    "(",
+    ")",
+    "#",
+    "<",
+    ">",
+    "/",
+    '"',
+    "=",
+    "\n",
+    "Passive",
+    "Active",
+    "Joint",
+    "Revolute",
+    "Connections",
+    "MultiBodies",
+    "Boundary",
+    "Box",
+    "Box2D",
+    "-a(None)",
+    "-c(x)",
+    "Planar",
+    "Volumetric",
+    "Rotational",
+    "Fixed",
+    '<link name="x"/>',
+    "<joint",
+    'type="continuous"',
+    "</robot>",
+    "null",
+    "true",
+    "{}",
+    "[]",
+    "{",
+    "}",
+    ",",
+]
 
 
 def mutate_text(text: str, rng: random.Random, ops: int) -> str:
@@ -153,7 +210,7 @@ def mutate_text(text: str, rng: random.Random, ops: int) -> str:
             continue
         elif op == 5 and text:
             i = rng.randrange(len(text))
-            text = text[:i] + text[i + rng.randrange(1, 40):]
+            text = text[:i] + text[i + rng.randrange(1, 40) :]
             continue
         elif op == 6:
             text = text[: rng.randrange(len(text) + 1)]
@@ -339,7 +396,9 @@ def _loaders(folder: str) -> Dict[str, Callable[[str], Any]]:
         "scene-json": lambda p: scenefile.load(p),
         "urdf": lambda p: mp.Robot.from_urdf(p).core(),
         "srdf": lambda p: mp.Robot.from_urdf(_write(folder, "base.urdf", '<robot name="r"><link name="base"/></robot>'), srdf=p),
-        "urdf-mesh": lambda p: mp.Robot.from_urdf(_write(folder, "mesh.urdf", f'<robot name="r"><link name="base"><collision><geometry><mesh filename="{p}"/></geometry></collision></link></robot>')).core(),
+        "urdf-mesh": lambda p: mp.Robot.from_urdf(
+            _write(folder, "mesh.urdf", f'<robot name="r"><link name="base"><collision><geometry><mesh filename="{p}"/></geometry></collision></link></robot>')
+        ).core(),
         "env": lambda p: mp.Scene.from_pmpl(p).core(),
         "robot": lambda p: mp.Robot.from_pmpl(p).core(),
         "g": lambda p: pmpl.read_byu(p),

@@ -251,7 +251,7 @@ def timed_motion(configs: np.ndarray, arrive: np.ndarray, depart: np.ndarray, an
             ts.append(arrive[k] + (depart[k] - arrive[k]) * j / n)
         if k + 1 == len(configs):
             break
-        seg = densify(configs[k:k + 2], angular, resolution, factor)[1:]
+        seg = densify(configs[k : k + 2], angular, resolution, factor)[1:]
         f = np.arange(1, len(seg) + 1) / len(seg)
         out.extend(seg)
         ts.extend(depart[k] + f * (arrive[k + 1] - depart[k]))

@@ -114,17 +114,20 @@ def test_true_bodies_start_where_given_and_stay_in_the_scene(problem, deviation,
         assert np.all(w >= lo - 1e-9) and np.all(w <= hi + 1e-9)
 
 
-@pytest.mark.parametrize("kwargs, cls, field", [
-    ({"deviation": -0.1}, mp.ObstacleError, "deviation"),
-    ({"deviation": float("nan")}, mp.ObstacleError, "deviation"),
-    ({"control_period": 0.0}, mp.ConfigError, "control_period"),
-    ({"control_period": -1.0}, mp.ConfigError, "control_period"),
-    ({"control_period": float("nan")}, mp.ConfigError, "control_period"),
-    ({"strategy": "t1"}, mp.ConfigError, "strategy"),
-    ({"predictor": "oracle"}, mp.ConfigError, "predictor"),
-    ({"margin": -1.0}, mp.ConfigError, "margin"),
-    ({"horizon": 0.0}, mp.ConfigError, "horizon"),
-])
+@pytest.mark.parametrize(
+    "kwargs, cls, field",
+    [
+        ({"deviation": -0.1}, mp.ObstacleError, "deviation"),
+        ({"deviation": float("nan")}, mp.ObstacleError, "deviation"),
+        ({"control_period": 0.0}, mp.ConfigError, "control_period"),
+        ({"control_period": -1.0}, mp.ConfigError, "control_period"),
+        ({"control_period": float("nan")}, mp.ConfigError, "control_period"),
+        ({"strategy": "t1"}, mp.ConfigError, "strategy"),
+        ({"predictor": "oracle"}, mp.ConfigError, "predictor"),
+        ({"margin": -1.0}, mp.ConfigError, "margin"),
+        ({"horizon": 0.0}, mp.ConfigError, "horizon"),
+    ],
+)
 def test_bad_settings_are_typed_errors_naming_the_field(problem, kwargs, cls, field):
     _, planner, obstacles = problem
     with pytest.raises(cls) as e:
@@ -147,14 +150,17 @@ def test_the_cli_executes_and_writes_the_executed_trace(tmp_path, capsys):
     assert any(b["role"] == "moving" for b in t["bodies"])
 
 
-@pytest.mark.parametrize("flags, field", [
-    (["--deviation", "-0.5"], "--deviation"),
-    (["--deviation", "nan"], "--deviation"),
-    (["--control-period", "0"], "--control-period"),
-    (["--control-period", "-0.1"], "--control-period"),
-    (["--control-period", "nan"], "--control-period"),
-    (["--deviation", "0.3", "--planner", "t1"], "--planner"),
-])
+@pytest.mark.parametrize(
+    "flags, field",
+    [
+        (["--deviation", "-0.5"], "--deviation"),
+        (["--deviation", "nan"], "--deviation"),
+        (["--control-period", "0"], "--control-period"),
+        (["--control-period", "-0.1"], "--control-period"),
+        (["--control-period", "nan"], "--control-period"),
+        (["--deviation", "0.3", "--planner", "t1"], "--planner"),
+    ],
+)
 def test_the_cli_refuses_bad_execution_options(flags, field, capsys):
     code = cli.main(["run", "house", "--samples", "300", "--obstacles", "2", *flags])
     assert code == cli.EXIT_INPUT

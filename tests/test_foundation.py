@@ -222,7 +222,10 @@ def test_start_in_collision_is_a_query_error(small):
         rm.query([0, 6, 0], [6, 1, 0])
 
 
-@pytest.mark.parametrize("kwargs, field", [({"samples": 0}, "samples"), ({"samples": -5}, "samples"), ({"radius": 0.0}, "radius"), ({"radius": -1.0}, "radius"), ({"seed": -1}, "seed"), ({"radius": float("nan")}, "radius")])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [({"samples": 0}, "samples"), ({"samples": -5}, "samples"), ({"radius": 0.0}, "radius"), ({"radius": -1.0}, "radius"), ({"seed": -1}, "seed"), ({"radius": float("nan")}, "radius")],
+)
 def test_bad_build_parameters_are_config_errors(small, kwargs, field):
     scene, robot, _ = small
     args = {"samples": 100, "seed": 0, **kwargs}

@@ -51,11 +51,14 @@ def test_oversized_obstacle_point_counts_are_refused(house):
     assert e.value.field == "obstacle_points"
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    (dict(radius=1e9), "radius"),
-    (dict(segment_length=1e9), "segment_length"),
-    (dict(resolution=(1e-9, 1e-9)), "radius"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        (dict(radius=1e9), "radius"),
+        (dict(segment_length=1e9), "segment_length"),
+        (dict(resolution=(1e-9, 1e-9)), "radius"),
+    ],
+)
 def test_unbounded_work_per_motion_is_refused(house, kwargs, field):
     with pytest.raises(ConfigError) as e:
         mp.Roadmap.build(house.scene, house.robot, samples=200, **kwargs)
@@ -105,11 +108,14 @@ CHILD = textwrap.dedent(
 )
 
 
-@pytest.mark.parametrize("call", [
-    "mp.Roadmap.build(h.scene, h.robot, samples=300_000, seed=1)",
-    "mp.Roadmap.build(h.scene, h.robot, samples=300_000, seed=1, progress=True)",
-    "mp.MovingObstacles.random(mp.Roadmap.build(h.scene, h.robot, samples=300, topology=False), 2, body=mp.Robot.planar_box([6, 4, 1]), prm_samples=1_000_000)",
-])
+@pytest.mark.parametrize(
+    "call",
+    [
+        "mp.Roadmap.build(h.scene, h.robot, samples=300_000, seed=1)",
+        "mp.Roadmap.build(h.scene, h.robot, samples=300_000, seed=1, progress=True)",
+        "mp.MovingObstacles.random(mp.Roadmap.build(h.scene, h.robot, samples=300, topology=False), 2, body=mp.Robot.planar_box([6, 4, 1]), prm_samples=1_000_000)",
+    ],
+)
 def test_ctrl_c_interrupts_long_calls(call):
     """SIGINT during a call that would run for many seconds raises KeyboardInterrupt (the
     timeout is a hang guard, not a speed assertion). The calls are builds that pass every limit
@@ -131,8 +137,6 @@ def test_ctrl_c_interrupts_long_calls(call):
 
 
 # ----------------------------------------------------------------------------- wrong answers
-
-
 
 
 def test_truncated_byu_meshes_are_refused(tmp_path):
@@ -158,19 +162,22 @@ def _scene_doc(**changes):
     return d
 
 
-@pytest.mark.parametrize("doc, field", [
-    (_scene_doc(planar="no"), "planar"),
-    (_scene_doc(planar=1), "planar"),
-    (_scene_doc(obstacles=5), "obstacles"),
-    (_scene_doc(bounds=[0, 1]), "bounds"),
-    (_scene_doc(obstacles=[{"shape": "sphere", "radius": "1"}]), "obstacles[0].radius"),
-    (_scene_doc(obstacles=[{"shape": "box", "size": [1, "2", 3]}]), "obstacles[0].size[1]"),
-    (_scene_doc(obstacles=[7]), "obstacles[0]"),
-    (_scene_doc(obstacles=[{"shape": "sphere", "radius": 10**400}]), "obstacles[0].radius"),
-    (_scene_doc(obstacles=[{"shape": "box", "size": [1, 1, 1], "xyz": {"x": 1}}]), "obstacles[0].xyz"),
-    ([1, 2, 3], "scene"),
-    ("house", "scene"),
-])
+@pytest.mark.parametrize(
+    "doc, field",
+    [
+        (_scene_doc(planar="no"), "planar"),
+        (_scene_doc(planar=1), "planar"),
+        (_scene_doc(obstacles=5), "obstacles"),
+        (_scene_doc(bounds=[0, 1]), "bounds"),
+        (_scene_doc(obstacles=[{"shape": "sphere", "radius": "1"}]), "obstacles[0].radius"),
+        (_scene_doc(obstacles=[{"shape": "box", "size": [1, "2", 3]}]), "obstacles[0].size[1]"),
+        (_scene_doc(obstacles=[7]), "obstacles[0]"),
+        (_scene_doc(obstacles=[{"shape": "sphere", "radius": 10**400}]), "obstacles[0].radius"),
+        (_scene_doc(obstacles=[{"shape": "box", "size": [1, 1, 1], "xyz": {"x": 1}}]), "obstacles[0].xyz"),
+        ([1, 2, 3], "scene"),
+        ("house", "scene"),
+    ],
+)
 def test_scene_files_with_wrong_json_types_are_scene_errors(tmp_path, doc, field):
     from morseplan import scenefile
 
@@ -184,7 +191,12 @@ def test_scene_files_with_wrong_json_types_are_scene_errors(tmp_path, doc, field
 def test_robot_entries_with_wrong_json_types_are_scene_errors():
     from morseplan import scenefile
 
-    for r, field in (({"kind": 3}, "robot.kind"), ({"kind": "free_chain", "links": "4"}, "robot.links"), ([], "robot"), ({"kind": "urdf", "file": "x.urdf", "ignore_pairs": [["a"]]}, "robot.ignore_pairs[0]")):
+    for r, field in (
+        ({"kind": 3}, "robot.kind"),
+        ({"kind": "free_chain", "links": "4"}, "robot.links"),
+        ([], "robot"),
+        ({"kind": "urdf", "file": "x.urdf", "ignore_pairs": [["a"]]}, "robot.ignore_pairs[0]"),
+    ):
         with pytest.raises(SceneError) as e:
             scenefile.robot_from_dict(r)
         assert e.value.field == field
@@ -489,19 +501,22 @@ def test_a_sphere_cover_budget_is_bounded():
 # ----------------------------------------------------------------------------- second hostile round
 
 
-@pytest.mark.parametrize("changes, field", [
-    (dict(query={"start": [1, "x", 0], "goal": [9, 9, 0]}), "query.start[1]"),
-    (dict(query={"start": [1, 1, 0], "goal": "abc"}), "query.goal"),
-    (dict(query={"start": [1, 1, [1, 2]], "goal": [9, 9, 0]}), "query.start[2]"),
-    (dict(query={"start": [1, 1], "goal": [9, 9, 0]}), "query.start"),
-    (dict(defaults="x"), "defaults"),
-    (dict(defaults=[1, 2]), "defaults"),
-    (dict(defaults={"samples": "x"}), "defaults.samples"),
-    (dict(defaults={"samples": 2.5}), "defaults.samples"),
-    (dict(defaults={"obstacle_range": 3}), "defaults.obstacle_range"),
-    (dict(defaults={"obstacle_range": [1]}), "defaults.obstacle_range"),
-    (dict(defaults={"obstacle_range": [5, 2]}), "defaults.obstacle_range[1]"),
-])
+@pytest.mark.parametrize(
+    "changes, field",
+    [
+        (dict(query={"start": [1, "x", 0], "goal": [9, 9, 0]}), "query.start[1]"),
+        (dict(query={"start": [1, 1, 0], "goal": "abc"}), "query.goal"),
+        (dict(query={"start": [1, 1, [1, 2]], "goal": [9, 9, 0]}), "query.start[2]"),
+        (dict(query={"start": [1, 1], "goal": [9, 9, 0]}), "query.start"),
+        (dict(defaults="x"), "defaults"),
+        (dict(defaults=[1, 2]), "defaults"),
+        (dict(defaults={"samples": "x"}), "defaults.samples"),
+        (dict(defaults={"samples": 2.5}), "defaults.samples"),
+        (dict(defaults={"obstacle_range": 3}), "defaults.obstacle_range"),
+        (dict(defaults={"obstacle_range": [1]}), "defaults.obstacle_range"),
+        (dict(defaults={"obstacle_range": [5, 2]}), "defaults.obstacle_range[1]"),
+    ],
+)
 def test_scene_file_query_and_defaults_are_typed(tmp_path, changes, field):
     path = tmp_path / "s.json"
     path.write_text(json.dumps(_scene_doc(**changes)))
@@ -559,12 +574,15 @@ def test_moving_bodies_are_checked():
     assert e.value.field == "body"
 
 
-@pytest.mark.parametrize("pairs, field", [
-    ([(0, -1)], "ignore_pairs[0][1]"),
-    ([("a", "b")], "ignore_pairs[0][0]"),
-    ([(0, 7)], "ignore_pairs[0][1]"),
-    ([(0,)], "ignore_pairs[0]"),
-])
+@pytest.mark.parametrize(
+    "pairs, field",
+    [
+        ([(0, -1)], "ignore_pairs[0][1]"),
+        ([("a", "b")], "ignore_pairs[0][0]"),
+        ([(0, 7)], "ignore_pairs[0][1]"),
+        ([(0,)], "ignore_pairs[0]"),
+    ],
+)
 def test_robot_ignore_pairs_are_link_indices_in_range(pairs, field):
     links = [mp.Link("a", [mp.Placed(mp.Box((1, 1, 1)))]), mp.Link("b", [mp.Placed(mp.Box((1, 1, 1)))])]
     with pytest.raises(RobotError) as e:
@@ -586,9 +604,11 @@ def test_spherized_arguments_and_nan_link_poses_are_typed():
     assert e.value.field == "q"
 
 
-URDF_OK = ('<?xml version="1.0"?><robot name="r"><link name="a"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>'
-           '<link name="b"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link><joint name="j" type="revolute">'
-           '<parent link="a"/><child link="b"/><origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
+URDF_OK = (
+    '<?xml version="1.0"?><robot name="r"><link name="a"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>'
+    '<link name="b"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link><joint name="j" type="revolute">'
+    '<parent link="a"/><child link="b"/><origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+)
 
 
 def test_urdf_files_are_parsed_strictly(tmp_path):
@@ -600,8 +620,10 @@ def test_urdf_files_are_parsed_strictly(tmp_path):
     with pytest.raises(RobotError, match="malformed XML"):
         mp.Robot.from_urdf(str(bad))
     xacro = tmp_path / "x.urdf"
-    xacro.write_text('<?xml version="1.0"?><robot name="r" xmlns:xacro="http://www.ros.org/wiki/xacro"><xacro:include filename="foo.xacro"/>'
-                     '<link name="a"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link></robot>')
+    xacro.write_text(
+        '<?xml version="1.0"?><robot name="r" xmlns:xacro="http://www.ros.org/wiki/xacro"><xacro:include filename="foo.xacro"/>'
+        '<link name="a"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link></robot>'
+    )
     with pytest.raises(RobotError, match="run xacro"):
         mp.Robot.from_urdf(str(xacro))
     xacro.write_text(URDF_OK.replace('<link name="a">', '<xacro:property name="x" value="1"/><link name="a">'))
@@ -644,14 +666,17 @@ def test_query_arguments_are_typed(plane_result):
     assert e.value.field == "start"
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    (dict(max_frames=0), "max_frames"),
-    (dict(max_frames=-5), "max_frames"),
-    (dict(fps=1e-300, frames=3), "fps"),
-    (dict(fps=1e9, frames=3), "fps"),
-    (dict(frames=10**9), "frames"),
-    (dict(frames=5000), "frames"),  # a 5.7 GiB GIF: refused before rendering
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        (dict(max_frames=0), "max_frames"),
+        (dict(max_frames=-5), "max_frames"),
+        (dict(fps=1e-300, frames=3), "fps"),
+        (dict(fps=1e9, frames=3), "fps"),
+        (dict(frames=10**9), "frames"),
+        (dict(frames=5000), "frames"),  # a 5.7 GiB GIF: refused before rendering
+    ],
+)
 def test_animation_options_are_bounded(plane_result, tmp_path, kwargs, field):
     from morseplan import animate
 
@@ -718,13 +743,16 @@ def test_cli_refuses_special_outputs_before_the_work(tmp_path, capsys):
     assert code == 3 and "regular file" in err, err
 
 
-@pytest.mark.parametrize("extra, flag", [
-    (["--obstacles", "2", "--obstacle-speed", "0"], "--obstacle-speed"),
-    (["--trace", "t.json", "--trace-stride", "0"], "--trace-stride"),
-    (["--animate", "a.gif", "--frames", "0"], "--frames"),
-    (["--animate", "a.gif", "--fps", "0"], "--fps"),
-    (["--speed", "0"], "--speed"),
-])
+@pytest.mark.parametrize(
+    "extra, flag",
+    [
+        (["--obstacles", "2", "--obstacle-speed", "0"], "--obstacle-speed"),
+        (["--trace", "t.json", "--trace-stride", "0"], "--trace-stride"),
+        (["--animate", "a.gif", "--frames", "0"], "--frames"),
+        (["--animate", "a.gif", "--fps", "0"], "--fps"),
+        (["--speed", "0"], "--speed"),
+    ],
+)
 def test_cli_options_fail_before_the_work(tmp_path, capsys, monkeypatch, extra, flag):
     monkeypatch.chdir(tmp_path)
 
@@ -774,16 +802,10 @@ def test_urdf_package_uris_resolve_to_the_package_folder(tmp_path):
     (pkg / "urdf").mkdir(parents=True)
     (pkg / "meshes").mkdir()
     trimesh.creation.box(extents=(0.1, 0.1, 0.1)).export(pkg / "meshes" / "link.stl")
-    (pkg / "urdf" / "r.urdf").write_text(
-        '<robot name="r"><link name="base"><collision><geometry><mesh filename="package://my_robot/meshes/link.stl"/>'
-        "</geometry></collision></link></robot>"
-    )
+    (pkg / "urdf" / "r.urdf").write_text('<robot name="r"><link name="base"><collision><geometry><mesh filename="package://my_robot/meshes/link.stl"/></geometry></collision></link></robot>')
     robot = mp.Robot.from_urdf(pkg / "urdf" / "r.urdf")
     assert len(robot.links) == 1 and robot.links[0].geometry
-    (pkg / "urdf" / "bad.urdf").write_text(
-        '<robot name="r"><link name="base"><collision><geometry><mesh filename="package://other_pkg/meshes/missing.stl"/>'
-        "</geometry></collision></link></robot>"
-    )
+    (pkg / "urdf" / "bad.urdf").write_text('<robot name="r"><link name="base"><collision><geometry><mesh filename="package://other_pkg/meshes/missing.stl"/></geometry></collision></link></robot>')
     from morseplan.errors import RobotError
 
     with pytest.raises(RobotError, match="package 'other_pkg' not found"):

@@ -58,14 +58,17 @@ def _house_doc(**changes):
 # ----------------------------------------------------------------------------- outputs that are standard output or standard error
 
 
-@pytest.mark.parametrize("stream, flag, path", [
-    ("stdout", "--json", "/dev/stdout"),
-    ("stdout", "--json", "/proc/self/fd/1"),
-    ("stdout", "--trace", "/dev/fd/1"),
-    ("stderr", "--trace", "/dev/stderr"),
-    ("stderr", "--json", "/dev/fd/2"),
-    ("stdout", "--json", "{out}"),  # the redirected file's own path
-])
+@pytest.mark.parametrize(
+    "stream, flag, path",
+    [
+        ("stdout", "--json", "/dev/stdout"),
+        ("stdout", "--json", "/proc/self/fd/1"),
+        ("stdout", "--trace", "/dev/fd/1"),
+        ("stderr", "--trace", "/dev/stderr"),
+        ("stderr", "--json", "/dev/fd/2"),
+        ("stdout", "--json", "{out}"),  # the redirected file's own path
+    ],
+)
 def test_an_output_that_is_stdout_or_stderr_is_refused_and_the_file_kept(tmp_path, stream, flag, path):
     """`--json /dev/stdout` with stdout redirected to a file replaced that file (the rename of
     an atomic write) and lost the report printed there."""
@@ -96,20 +99,23 @@ def test_other_outputs_still_work_with_stdout_in_a_file(tmp_path):
     assert "morseplan house" in out.read_text() and (tmp_path / "r.json").exists()
 
 
-@pytest.mark.parametrize("args", [
-    ["run", "house", "--json", ""],
-    ["run", "house", "--trace", ""],
-    ["run", "house", "--plot", ""],
-    ["run", "house", "--animate", ""],
-    ["run", "house", "--roadmap", ""],
-    ["run", "x.env", "--robot", "", "--query", "q.query"],
-    ["run", "x.env", "--robot", "r.robot", "--query", ""],
-    ["run", ""],
-    ["build", "house", "--out", ""],
-    ["show", "house", "--topology", ""],
-    ["show", "house", "--topology", "t.png", "--roadmap", ""],
-    ["view", ""],
-])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["run", "house", "--json", ""],
+        ["run", "house", "--trace", ""],
+        ["run", "house", "--plot", ""],
+        ["run", "house", "--animate", ""],
+        ["run", "house", "--roadmap", ""],
+        ["run", "x.env", "--robot", "", "--query", "q.query"],
+        ["run", "x.env", "--robot", "r.robot", "--query", ""],
+        ["run", ""],
+        ["build", "house", "--out", ""],
+        ["show", "house", "--topology", ""],
+        ["show", "house", "--topology", "t.png", "--roadmap", ""],
+        ["view", ""],
+    ],
+)
 def test_empty_path_options_are_refused(args, capsys, monkeypatch, tmp_path):
     """`--roadmap ""` built a roadmap instead, `--json ""` wrote nothing and said nothing."""
     monkeypatch.chdir(tmp_path)
@@ -237,7 +243,9 @@ def _mesh_link(filename):
     return f'<link name="base"><collision><geometry><mesh filename="{filename}"/></geometry></collision></link>'
 
 
-@pytest.mark.parametrize("uri", ["package://my_robot/../../outside.stl", "package://my_robot/meshes/../../../outside.stl", "package://my_robot//etc/hostname", "package://../outside.stl", "package://my_robot/.."])
+@pytest.mark.parametrize(
+    "uri", ["package://my_robot/../../outside.stl", "package://my_robot/meshes/../../../outside.stl", "package://my_robot//etc/hostname", "package://../outside.stl", "package://my_robot/.."]
+)
 def test_package_paths_that_leave_the_package_are_refused(tmp_path, uri):
     """package://pkg/../../x.stl loaded a file from outside the package."""
     pkg = _package(tmp_path)
@@ -262,14 +270,16 @@ def test_an_empty_geometry_is_a_robot_error(tmp_path):
     assert e.value.field == "urdf link 'base'.collision.geometry" and "empty" in str(e.value)
 
 
-@pytest.mark.parametrize("origin, field", [
-    ('<origin xyz="nan 0 0"/>', "urdf joint 'j'.origin.xyz"),
-    ('<origin xyz="0 0 0" rpy="0 inf 0"/>', "urdf joint 'j'.origin.rpy"),
-])
+@pytest.mark.parametrize(
+    "origin, field",
+    [
+        ('<origin xyz="nan 0 0"/>', "urdf joint 'j'.origin.xyz"),
+        ('<origin xyz="0 0 0" rpy="0 inf 0"/>', "urdf joint 'j'.origin.rpy"),
+    ],
+)
 def test_non_finite_joint_origins_name_the_field(tmp_path, origin, field):
     """NaN in a joint origin was reported as 'the last row of a homogeneous pose'."""
-    p = _urdf(tmp_path, '<link name="base"/><link name="a"/><joint name="j" type="revolute"><parent link="base"/><child link="a"/>'
-              f'{origin}<limit lower="-1" upper="1"/></joint>')
+    p = _urdf(tmp_path, f'<link name="base"/><link name="a"/><joint name="j" type="revolute"><parent link="base"/><child link="a"/>{origin}<limit lower="-1" upper="1"/></joint>')
     with pytest.raises(RobotError) as e:
         mp.Robot.from_urdf(p)
     assert e.value.field == field and "finite" in str(e.value) and "last row" not in str(e.value)
@@ -320,17 +330,20 @@ def test_duplicate_json_keys_are_refused_with_where(tmp_path):
     assert e.value.field == "robot.kind"
 
 
-@pytest.mark.parametrize("edit, field", [
-    (lambda d: d["obstacles"][15].update(rpy=d["obstacles"][15].pop("rpy_deg")), "obstacles[15].rpy"),
-    (lambda d: d["obstacles"][0].update(radius=1), "obstacles[0].radius"),
-    (lambda d: d.update(obstacle=[]), "obstacle"),
-    (lambda d: d["bounds"].update(lowr=[0, 0, 0]), "bounds.lowr"),
-    (lambda d: d["robot"].update(sise=[1, 1, 1]), "robot.sise"),
-    (lambda d: d["query"].update(goals=[[1, 1, 0]]), "query.goals"),
-    (lambda d: d["defaults"].update(sample=10), "defaults.sample"),
-    (lambda d: d["moving_obstacles"].update(speed=2), "moving_obstacles.speed"),
-    (lambda d: d["moving_obstacles"].update(bounds={"lower": [0, 0, 0], "upper": [1, 1, 1], "uper": 1}), "moving_obstacles.bounds.uper"),
-])
+@pytest.mark.parametrize(
+    "edit, field",
+    [
+        (lambda d: d["obstacles"][15].update(rpy=d["obstacles"][15].pop("rpy_deg")), "obstacles[15].rpy"),
+        (lambda d: d["obstacles"][0].update(radius=1), "obstacles[0].radius"),
+        (lambda d: d.update(obstacle=[]), "obstacle"),
+        (lambda d: d["bounds"].update(lowr=[0, 0, 0]), "bounds.lowr"),
+        (lambda d: d["robot"].update(sise=[1, 1, 1]), "robot.sise"),
+        (lambda d: d["query"].update(goals=[[1, 1, 0]]), "query.goals"),
+        (lambda d: d["defaults"].update(sample=10), "defaults.sample"),
+        (lambda d: d["moving_obstacles"].update(speed=2), "moving_obstacles.speed"),
+        (lambda d: d["moving_obstacles"].update(bounds={"lower": [0, 0, 0], "upper": [1, 1, 1], "uper": 1}), "moving_obstacles.bounds.uper"),
+    ],
+)
 def test_unknown_scene_file_keys_are_refused_listing_the_valid_ones(tmp_path, edit, field):
     """The typo "rpy" for "rpy_deg" was accepted silently (the obstacle left unrotated)."""
     d = _house_doc()
@@ -632,16 +645,19 @@ def _load_within(seconds, call):
         signal.signal(signal.SIGALRM, old)
 
 
-@pytest.mark.parametrize("body, field, names", [
-    # a joint whose parent is its own child
-    (_links("base", "a") + _joint("j0", "base", "a") + _joint("loop", "a", "a"), "urdf joint 'loop'", ["loop"]),
-    # a cycle below the root: base -> a -> b -> c -> a (a then has two parents)
-    (_links("base", "a", "b", "c") + _joint("j0", "base", "a") + _joint("j1", "a", "b") + _joint("j2", "b", "c") + _joint("back", "c", "a"), "urdf joint 'back'.child", ["back", "j0"]),
-    # a cycle apart from the root: a -> b -> c -> a, each link one parent
-    (_links("base", "a", "b", "c") + _joint("j1", "a", "b") + _joint("j2", "b", "c") + _joint("j3", "c", "a"), "urdf joints", ["j1", "j2", "j3"]),
-    # a link with two parent joints (no cycle)
-    (_links("base", "a", "b") + _joint("j0", "base", "a") + _joint("j1", "base", "b") + _joint("j2", "a", "b"), "urdf joint 'j2'.child", ["j2", "j1"]),
-])
+@pytest.mark.parametrize(
+    "body, field, names",
+    [
+        # a joint whose parent is its own child
+        (_links("base", "a") + _joint("j0", "base", "a") + _joint("loop", "a", "a"), "urdf joint 'loop'", ["loop"]),
+        # a cycle below the root: base -> a -> b -> c -> a (a then has two parents)
+        (_links("base", "a", "b", "c") + _joint("j0", "base", "a") + _joint("j1", "a", "b") + _joint("j2", "b", "c") + _joint("back", "c", "a"), "urdf joint 'back'.child", ["back", "j0"]),
+        # a cycle apart from the root: a -> b -> c -> a, each link one parent
+        (_links("base", "a", "b", "c") + _joint("j1", "a", "b") + _joint("j2", "b", "c") + _joint("j3", "c", "a"), "urdf joints", ["j1", "j2", "j3"]),
+        # a link with two parent joints (no cycle)
+        (_links("base", "a", "b") + _joint("j0", "base", "a") + _joint("j1", "base", "b") + _joint("j2", "a", "b"), "urdf joint 'j2'.child", ["j2", "j1"]),
+    ],
+)
 def test_urdf_joints_that_are_not_a_tree_are_robot_errors(tmp_path, body, field, names):
     """A joint whose parent is its own child, or any cycle below the root, looped forever in
     the breadth-first order of Robot.from_urdf; now a RobotError naming the joints."""
@@ -922,7 +938,7 @@ def test_a_forged_edge_through_a_wall_is_never_returned(tmp_path):
     verts = rm.vertices()
     # Two vertices far apart whose straight motion collides: the forged edge is a shortcut.
     pick = np.random.default_rng(0).choice(len(verts), 40, replace=False)
-    pairs = sorted(((rm.distance(verts[a], verts[b]), int(min(a, b)), int(max(a, b))) for k, a in enumerate(pick) for b in pick[k + 1:]), reverse=True)
+    pairs = sorted(((rm.distance(verts[a], verts[b]), int(min(a, b)), int(max(a, b))) for k, a in enumerate(pick) for b in pick[k + 1 :]), reverse=True)
     comp = rm.components()  # within one component, so the stored components stay right
     _, u, v = next(p for p in pairs if comp[p[1]] == comp[p[2]] and not rm.motion_valid(verts[p[1]], verts[p[2]]))
     path = tmp_path / "house.mpmap"
@@ -932,7 +948,7 @@ def test_a_forged_edge_through_a_wall_is_never_returned(tmp_path):
     assert struct.unpack_from("<Q", data, 24)[0] == _xxh64(bytes(body)), "the test's XXH64 is the file's"
     i = 0
     while i < len(body):
-        tag, length = bytes(body[i:i + 4]), struct.unpack_from("<Q", body, i + 4)[0]
+        tag, length = bytes(body[i : i + 4]), struct.unpack_from("<Q", body, i + 4)[0]
         if tag == b"EDGE":
             p = i + 12
             m = struct.unpack_from("<Q", body, p)[0]

@@ -71,7 +71,7 @@ def _damaged(saved_house, tmp_path, edit) -> str:
         (lambda d: d[: len(d) // 2], "truncated"),
         (lambda d: d[:30], "truncated"),
         (lambda d: d[:-1], "truncated"),
-        (lambda d: d[:HEADER_LEN + 700] + bytes([d[HEADER_LEN + 700] ^ 0x04]) + d[HEADER_LEN + 701 :], "checksum mismatch"),
+        (lambda d: d[: HEADER_LEN + 700] + bytes([d[HEADER_LEN + 700] ^ 0x04]) + d[HEADER_LEN + 701 :], "checksum mismatch"),
         (lambda d: d[:-5] + bytes([d[-5] ^ 0x80]) + d[-4:], "checksum mismatch"),
         (lambda d: b"GIF89a" + d[6:], "not a morseplan roadmap"),
         (lambda d: d[:8] + (99).to_bytes(4, "little") + d[12:], "format version 99 is not supported"),
@@ -290,7 +290,17 @@ class _Browser:
         import urllib.request
 
         self.port = _free_port()
-        args = [binary, "--headless=new", "--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader", f"--remote-debugging-port={self.port}", f"--user-data-dir={profile}", "--window-size=900,650", "about:blank"]
+        args = [
+            binary,
+            "--headless=new",
+            "--no-sandbox",
+            "--enable-unsafe-swiftshader",
+            "--use-angle=swiftshader",
+            f"--remote-debugging-port={self.port}",
+            f"--user-data-dir={profile}",
+            "--window-size=900,650",
+            "about:blank",
+        ]
         self.proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         deadline = time.monotonic() + 30
         while True:

@@ -115,11 +115,13 @@ def test_start_hit_at_time_zero_is_a_failed_result(house, house_problem):
 def test_explicit_waypoints_block_and_the_planner_goes_round(house, house_problem):
     rm, planner = house_problem
     shortest = planner.diverse[0]
+
     # A body parked on the first diverse path for the whole motion, where another diverse path
     # passes farthest from it (not in a door that every route takes).
     def clearance(w):
         return max(np.min(np.linalg.norm(p.configs[:, :2] - w[:2], axis=1)) for p in planner.diverse[1:])
-    inner = shortest.configs[len(shortest.configs) // 5: -len(shortest.configs) // 5]
+
+    inner = shortest.configs[len(shortest.configs) // 5 : -len(shortest.configs) // 5]
     q = max(inner, key=clearance)
     parked = mp.MovingBody("parked", house.robot, np.array([q]), np.array([0.0]), repeat="hold")
     r = planner.plan(mp.MovingObstacles(house.scene, [parked]), "t2")

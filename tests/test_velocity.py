@@ -43,7 +43,9 @@ LIMITS = np.array([2.0, 2.5, 3.0])
 START, GOAL = [-0.3, 0.2, -1.0], [1.6, -0.5, 1.5]
 CUBE = mp.Robot.free_box((0.25, 0.25, 0.25))
 SCENE_FILE = {
-    "format": "morseplan.scene/1", "name": "three-link", "planar": False,
+    "format": "morseplan.scene/1",
+    "name": "three-link",
+    "planar": False,
     "bounds": {"lower": [-2, -2, -1], "upper": [2, 2, 1]},
     "robot": {"kind": "urdf", "file": "three_link.urdf"},
     "query": {"start": START, "goal": GOAL},

@@ -67,6 +67,7 @@ DEFAULT_SAMPLES: int
 
 def canonical_name(kind: str, name: str) -> str: ...
 def convex_hull(points: _F64) -> Tuple[_F64, _U32]: ...
+
 @final
 class SceneBuilder:
     def __new__(cls, lower: Sequence[float], upper: Sequence[float]) -> SceneBuilder: ...
@@ -94,7 +95,18 @@ class RobotBuilder:
     def add_primitive(self, link: int, shape: str, dims: Sequence[float], pose: _F64) -> None: ...
     def add_mesh(self, link: int, vertices: _F64, faces: _I64, pose: _F64, tolerance: Optional[float] = None) -> None: ...
     def add_joint(
-        self, name: str, parent: int, child: int, kind: str, origin: _F64, axis: Sequence[float], post: _F64, lower: float, upper: float, mimic: Optional[Tuple[str, float, float]] = None, locked: bool = False
+        self,
+        name: str,
+        parent: int,
+        child: int,
+        kind: str,
+        origin: _F64,
+        axis: Sequence[float],
+        post: _F64,
+        lower: float,
+        upper: float,
+        mimic: Optional[Tuple[str, float, float]] = None,
+        locked: bool = False,
     ) -> None: ...
     def ignore_pair(self, a: int, b: int) -> None: ...
     def build(self) -> RobotCore: ...

@@ -69,7 +69,7 @@ def _std_streams() -> Dict[str, os.stat_result]:
 
 
 def std_stream_of(path: str) -> Optional[str]:
-    """"standard output" or "standard error" when `path` (through links, /dev/stdout,
+    """ "standard output" or "standard error" when `path` (through links, /dev/stdout,
     /proc/self/fd/N and /dev/fd/N included) is the file that stream writes to, else None."""
     try:
         st = os.stat(path)
@@ -97,7 +97,9 @@ def _check_destination(path: str, target: str) -> Optional[int]:
             raise field_error(OutputError, "output", path, "is a directory")
         kind = _special_kind(st.st_mode)
         if kind is not None:
-            raise field_error(OutputError, "output", path, f"is {kind}, not a regular file: outputs are written atomically (a new file renamed into place), which would replace it; give a regular file's path")
+            raise field_error(
+                OutputError, "output", path, f"is {kind}, not a regular file: outputs are written atomically (a new file renamed into place), which would replace it; give a regular file's path"
+            )
     folder = os.path.dirname(target)
     if not os.path.isdir(folder):
         raise field_error(OutputError, "output", path, f"folder {folder!r} does not exist")
@@ -172,7 +174,7 @@ def check_distinct(outputs: Dict[str, Optional[str]], inputs: Iterable[Optional[
         if stream is not None:
             raise field_error(ConfigError, flag, p, f"is the file {stream} goes to: writing it would replace what is printed there; give another path")
     for i, (fa, pa) in enumerate(given):
-        for fb, pb in given[i + 1:]:
+        for fb, pb in given[i + 1 :]:
             if _same(pa, pb):
                 raise field_error(ConfigError, f"{fa}/{fb}", pa, "two outputs of one run name the same file: give each its own path")
         for inp in inputs:

@@ -75,7 +75,12 @@ def check_memory(ext: str, frames: int) -> None:
     """ConfigError when a GIF of `frames` frames would hold more than MAX_GIF_BYTES."""
     need = frames * PIXELS * PIXELS * 3
     if ext == ".gif" and need > MAX_GIF_BYTES:
-        raise field_error(ConfigError, "frames", frames, f"a GIF keeps every frame in memory: {need / 2**30:.1f} GiB is more than {MAX_GIF_BYTES / 2**30:g} GiB (at most {MAX_GIF_BYTES // (PIXELS * PIXELS * 3)} frames; or write an .mp4)")
+        raise field_error(
+            ConfigError,
+            "frames",
+            frames,
+            f"a GIF keeps every frame in memory: {need / 2**30:.1f} GiB is more than {MAX_GIF_BYTES / 2**30:g} GiB (at most {MAX_GIF_BYTES // (PIXELS * PIXELS * 3)} frames; or write an .mp4)",
+        )
 
 
 def check_output(out: object) -> str:
@@ -88,7 +93,7 @@ def check_output(out: object) -> str:
         try:
             import imageio_ffmpeg  # noqa: F401
         except ImportError:
-            raise field_error(ConfigError, "animation", out, "writing .mp4 needs imageio-ffmpeg: pip install \"morseplan[video]\" (or write a .gif)") from None
+            raise field_error(ConfigError, "animation", out, 'writing .mp4 needs imageio-ffmpeg: pip install "morseplan[video]" (or write a .gif)') from None
     folder = os.path.dirname(os.path.abspath(out))
     if not os.path.isdir(folder):
         raise field_error(ConfigError, "animation", out, "folder does not exist")

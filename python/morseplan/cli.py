@@ -198,12 +198,16 @@ def cmd_build(args: argparse.Namespace) -> int:
     rm.save(args.out)
     topo = rm.topology
     print(printable(f"morseplan build {name}: {robot.dof}-DOF {robot.name}, seed {args.seed}"))
-    print(_table([
-        ("roadmap", f"{rm.num_vertices} vertices, {rm.num_edges} edges, radius {rm.radius:.3f}, {rm.num_components} components"),
-        ("topology", f"{len(topo.obstacle_points)} obstacle points, {topo.num_critical} critical points, {topo.num_regions} regions"),
-        ("build (DMT) time", f"{rm.build_time_s:.3f} s"),
-        ("file", f"{args.out} ({os.path.getsize(args.out) / 1e6:.1f} MB)"),
-    ]))
+    print(
+        _table(
+            [
+                ("roadmap", f"{rm.num_vertices} vertices, {rm.num_edges} edges, radius {rm.radius:.3f}, {rm.num_components} components"),
+                ("topology", f"{len(topo.obstacle_points)} obstacle points, {topo.num_critical} critical points, {topo.num_regions} regions"),
+                ("build (DMT) time", f"{rm.build_time_s:.3f} s"),
+                ("file", f"{args.out} ({os.path.getsize(args.out) / 1e6:.1f} MB)"),
+            ]
+        )
+    )
     return 0
 
 
@@ -274,10 +278,23 @@ def cmd_run(args: argparse.Namespace) -> int:
         period = EXECUTION["control_period"] if args.control_period is None else args.control_period
         deviation = 0.0 if args.deviation is None else args.deviation
         strategy = "none" if args.no_replan else args.planner
-        execution = Execution(planner, obstacles, deviation=deviation, seed=args.seed, strategy=strategy, control_period=period, speed=args.speed, velocity_scale=args.velocity_scale, timing=args.timing, wait=not args.no_wait)
+        execution = Execution(
+            planner,
+            obstacles,
+            deviation=deviation,
+            seed=args.seed,
+            strategy=strategy,
+            control_period=period,
+            speed=args.speed,
+            velocity_scale=args.velocity_scale,
+            timing=args.timing,
+            wait=not args.no_wait,
+        )
         result = execution.run()
     else:
-        result = planner.plan(obstacles, args.planner, speed=args.speed, velocity_scale=args.velocity_scale, timing=args.timing, wait=not args.no_wait, improve_effort=args.improve_effort, smooth=not args.no_smooth)
+        result = planner.plan(
+            obstacles, args.planner, speed=args.speed, velocity_scale=args.velocity_scale, timing=args.timing, wait=not args.no_wait, improve_effort=args.improve_effort, smooth=not args.no_smooth
+        )
     m = result.metrics
     print(printable(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static and {len(obstacles)} moving obstacles, planner {args.planner}"))
     rows = [("loaded", f"{rm.source} in {1000 * rm.load_time_s:.1f} ms")] if rm.source else []
@@ -296,14 +313,25 @@ def cmd_run(args: argparse.Namespace) -> int:
             ("length", f"{m['length']:.3f} (original {m['original_length']:.3f})" if m["original_length"] == m["original_length"] else f"{m['length']:.3f}"),
             ("max deflection", f"{m['max_deflection']:.3f}"),
             ("smoothing", _smoothing_row(m)),
-            ("arrival time", f"{result.path.times[-1] if result.path.times is not None else float('nan'):.2f} s at speed {result.speed:.4g}" + (f", {_count_of(len(result.path.waits), 'wait')}, {result.path.wait_time_s:.2f} s in all" if result.path.waits else (", no waiting" if not args.no_wait else " (waiting off)"))),
+            (
+                "arrival time",
+                f"{result.path.times[-1] if result.path.times is not None else float('nan'):.2f} s at speed {result.speed:.4g}"
+                + (f", {_count_of(len(result.path.waits), 'wait')}, {result.path.wait_time_s:.2f} s in all" if result.path.waits else (", no waiting" if not args.no_wait else " (waiting off)")),
+            ),
         ]
     if result.execution is not None:
         e = result.execution
         rt = e["recovery_time_s"]
         rows += [
-            ("execution", f"{'success' if e['success'] else 'FAILED'}: deviation {e['deviation']:g}, control period {e['control_period']:g} s, {e['strategy']} re-recovery, {e['predictor']} predictor" + (f" ({e['reason']})" if e["reason"] else "")),
-            ("executed arrival", f"{e['arrival_time_s']:.2f} s (planned {e['planned_arrival_time_s']:.2f} s)" if e["arrival_time_s"] is not None and e["planned_arrival_time_s"] is not None else "not at the goal"),
+            (
+                "execution",
+                f"{'success' if e['success'] else 'FAILED'}: deviation {e['deviation']:g}, control period {e['control_period']:g} s, {e['strategy']} re-recovery, {e['predictor']} predictor"
+                + (f" ({e['reason']})" if e["reason"] else ""),
+            ),
+            (
+                "executed arrival",
+                f"{e['arrival_time_s']:.2f} s (planned {e['planned_arrival_time_s']:.2f} s)" if e["arrival_time_s"] is not None and e["planned_arrival_time_s"] is not None else "not at the goal",
+            ),
             ("re-recoveries", f"{len(e['recoveries'])}" + (f", median {1000 * rt['median']:.2f} ms, p99 {1000 * rt['p99']:.2f} ms" if e["recoveries"] else "")),
             ("true-body collisions", f"{e['collisions']}"),
         ]
@@ -401,23 +429,53 @@ def parser() -> _Parser:
         sp.add_argument("--samples", type=int, default=None, help="roadmap samples (default: the scene's)")
         sp.add_argument("--seed", type=int, default=1)
         sp.add_argument("-k", type=int, default=10, help="number of diverse paths")
-        sp.add_argument("--diversity", choices=list(DIVERSITY), default=DIVERSITY[0], help="homotopy: diverse paths in pairwise different homotopy classes first (default); signature: the paper's rule, every new critical-point signature")
-        sp.add_argument("--validation", choices=list(VALIDATIONS), default=VALIDATIONS[0], help="certified: every motion proven collision-free over its whole continuum (default); resolution: every configuration at the resolution valid (the paper's rule)")
+        sp.add_argument(
+            "--diversity",
+            choices=list(DIVERSITY),
+            default=DIVERSITY[0],
+            help="homotopy: diverse paths in pairwise different homotopy classes first (default); signature: the paper's rule, every new critical-point signature",
+        )
+        sp.add_argument(
+            "--validation",
+            choices=list(VALIDATIONS),
+            default=VALIDATIONS[0],
+            help="certified: every motion proven collision-free over its whole continuum (default); resolution: every configuration at the resolution valid (the paper's rule)",
+        )
 
     run = sub.add_parser("run", help="build the roadmap and plan the scene's query among moving obstacles (the main job)")
     common(run)
     run.add_argument("--obstacles", type=int, default=0, help="number of moving obstacles (random walks, as in the paper)")
     run.add_argument("--planner", choices=list(PLANNERS), default=PLANNERS[0], help="t2: the paper's recovery planner; t1: traffic-density baseline; replan: space-time search from scratch")
-    run.add_argument("--no-smooth", action="store_true", help="return the planner's path as it found it (the paper's); by default it is smoothed by shortcuts that keep it valid and in its homotopy class")
+    run.add_argument(
+        "--no-smooth", action="store_true", help="return the planner's path as it found it (the paper's); by default it is smoothed by shortcuts that keep it valid and in its homotopy class"
+    )
     run.add_argument("--no-wait", action="store_true", help="the robot never stops (the paper's model); by default it may wait at roadmap vertices while bodies pass")
-    run.add_argument("--improve-effort", type=float, default=PLAN_DEFAULTS["improve_effort"], metavar="X",
-                     help="T2 with waiting looks for an earlier arrival than its repair without waiting with at most X times the collision checks that repair took (default %(default)s; inf: unbounded; 0: none)")
+    run.add_argument(
+        "--improve-effort",
+        type=float,
+        default=PLAN_DEFAULTS["improve_effort"],
+        metavar="X",
+        help="T2 with waiting looks for an earlier arrival than its repair without waiting with at most X times the collision checks that repair took (default %(default)s; inf: unbounded; 0: none)",
+    )
     run.add_argument("--speed", type=float, default=None, help="robot speed (metric units per second; default 1.0, or for a robot with joint velocity limits the fastest speed that keeps them)")
     run.add_argument("--velocity-scale", type=float, default=1.0, metavar="S", help="keep every joint within S times its velocity limit, S in (0, 1] (default 1)")
-    run.add_argument("--timing", choices=list(TIMINGS), default=None, help="limits: the speed is lowered so that every joint keeps within its velocity limit (default for robots with limits); uniform: exactly --speed (the paper's rule)")
+    run.add_argument(
+        "--timing",
+        choices=list(TIMINGS),
+        default=None,
+        help="limits: the speed is lowered so that every joint keeps within its velocity limit (default for robots with limits); uniform: exactly --speed (the paper's rule)",
+    )
     run.add_argument("--obstacle-speed", type=float, default=None, help="moving obstacles' speed (default: the robot's)")
-    run.add_argument("--deviation", type=float, default=None, metavar="D", help="execute the plan in closed loop among bodies that deviate from their trajectories by D >= 0 (speeds off by up to D, pauses, detours; docs/execution.md), re-recovering when the rest of the plan becomes invalid")
-    run.add_argument("--control-period", type=float, default=None, metavar="S", help="seconds between two observations of the bodies in closed-loop execution (default 0.1; implies --deviation 0 when given alone)")
+    run.add_argument(
+        "--deviation",
+        type=float,
+        default=None,
+        metavar="D",
+        help="execute the plan in closed loop among bodies that deviate from their trajectories by D >= 0 (speeds off by up to D, pauses, detours; docs/execution.md), re-recovering when the rest of the plan becomes invalid",
+    )
+    run.add_argument(
+        "--control-period", type=float, default=None, metavar="S", help="seconds between two observations of the bodies in closed-loop execution (default 0.1; implies --deviation 0 when given alone)"
+    )
     run.add_argument("--no-replan", action="store_true", help="in closed-loop execution, follow the first plan whatever happens (the baseline)")
     run.add_argument("--json", metavar="FILE", type=_path_arg, help="write the result (docs/result-format.md)")
     run.add_argument("--trace", metavar="FILE", type=_path_arg, help="write the motion trace (docs/result-format.md)")

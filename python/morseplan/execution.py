@@ -42,7 +42,12 @@ def check_control_steps(name: str, control_period: float, max_time: float) -> in
     steps = max_time / control_period
     limit = INPUT_LIMITS["max_control_steps"]
     if not steps <= limit:
-        raise field_error(ConfigError, name, control_period, f"max_time / control_period = {max_time:g} / {control_period:g} = {steps:.3g} control steps, above the limit of {limit:,} (INPUT_LIMITS['max_control_steps']): a longer control period or a shorter max_time")
+        raise field_error(
+            ConfigError,
+            name,
+            control_period,
+            f"max_time / control_period = {max_time:g} / {control_period:g} = {steps:.3g} control steps, above the limit of {limit:,} (INPUT_LIMITS['max_control_steps']): a longer control period or a shorter max_time",
+        )
     return int(math.ceil(steps))
 
 
@@ -149,7 +154,13 @@ class Execution:
         # of them starts: the control loop's steps, the true bodies' trajectories.
         check_control_steps("control_period", self.control_period, self.max_time)
         limit = as_int("max_memory_bytes", max_memory_bytes, lo=1)
-        check_memory("max_time", self.max_time, truth_bytes(obstacles.bodies, d, self.max_time), limit, "the true bodies' trajectories over max_time: per body, 3 waypoints of (DOF + 1) x 8 bytes per piece of its trajectory it runs through")
+        check_memory(
+            "max_time",
+            self.max_time,
+            truth_bytes(obstacles.bodies, d, self.max_time),
+            limit,
+            "the true bodies' trajectories over max_time: per body, 3 waypoints of (DOF + 1) x 8 bytes per piece of its trajectory it runs through",
+        )
         self.speed_choice = planner._speed(speed, velocity_scale, timing)
         self.speed = float(self.speed_choice["speed"])
         self.wait = as_bool("wait", wait)
@@ -176,7 +187,20 @@ class Execution:
         holds success, collisions with the true bodies, the re-recoveries and the arrival
         (docs/result-format.md)."""
         truth = self.truth
-        d = self.planner._q.execute(self.obstacles._core, truth._core, self.strategy, self.predictor, self.control_period, self.horizon, self.max_time, self.speed, self.wait, self.margin, self.recovery_expansions, self.recovery_checks)
+        d = self.planner._q.execute(
+            self.obstacles._core,
+            truth._core,
+            self.strategy,
+            self.predictor,
+            self.control_period,
+            self.horizon,
+            self.max_time,
+            self.speed,
+            self.wait,
+            self.margin,
+            self.recovery_expansions,
+            self.recovery_checks,
+        )
         rm = self.planner.roadmap
         configs = np.asarray(d["configs"])
         length = float("nan")
@@ -190,7 +214,16 @@ class Execution:
         path = rm._own(Path(configs, length, -np.ones(len(configs), dtype=np.int64), success=executed, reason=d["reason"], times=times, departures=departures))
         initial = d["initial"]
         recoveries = [
-            {"t": r["t"], "strategy": r["strategy"], "planner": self.strategy, "source": r["source"], "time_s": r["time_s"], "collision_checks": r["collision_checks"], "arrival_time_s": r["arrival_time_s"] if math.isfinite(r["arrival_time_s"]) else None, "reason": r["reason"]}
+            {
+                "t": r["t"],
+                "strategy": r["strategy"],
+                "planner": self.strategy,
+                "source": r["source"],
+                "time_s": r["time_s"],
+                "collision_checks": r["collision_checks"],
+                "arrival_time_s": r["arrival_time_s"] if math.isfinite(r["arrival_time_s"]) else None,
+                "reason": r["reason"],
+            }
             for r in d["recoveries"]
         ]
         rtimes = [r["time_s"] for r in recoveries]

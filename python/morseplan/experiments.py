@@ -76,14 +76,47 @@ AUTHORS = {
 
 #: The paper's Table 1: obstacles -> (path length T1, T2, query time T1, T2, original length T1, T2).
 PAPER_TABLE1 = {
-    "Office": {5: (3420, 3420, 62.1, 11.2, 3005, 3005), 10: (4092, 3992, 111, 11.6, 3121, 3215), 15: (4092, 3992, 172, 19.5, 3121, 3215), 20: (4220, 4110, 248, 20.3, 3121, 3215), 25: (4220, 4220, 315, 26.0, 3121, 3129)},
-    "House": {2: (4806, 4806, 25.6, 28.0, 3827, 3832), 4: (4973, 4921, 97.0, 30.9, 3861, 3944), 6: (4991, 4954, 103, 42.6, 3861, 3944), 8: (5003, 5003, 131, 48.2, 3944, 3944), 10: (5033, 5033, 155, 50.3, 3944, 3944)},
+    "Office": {
+        5: (3420, 3420, 62.1, 11.2, 3005, 3005),
+        10: (4092, 3992, 111, 11.6, 3121, 3215),
+        15: (4092, 3992, 172, 19.5, 3121, 3215),
+        20: (4220, 4110, 248, 20.3, 3121, 3215),
+        25: (4220, 4220, 315, 26.0, 3121, 3129),
+    },
+    "House": {
+        2: (4806, 4806, 25.6, 28.0, 3827, 3832),
+        4: (4973, 4921, 97.0, 30.9, 3861, 3944),
+        6: (4991, 4954, 103, 42.6, 3861, 3944),
+        8: (5003, 5003, 131, 48.2, 3944, 3944),
+        10: (5033, 5033, 155, 50.3, 3944, 3944),
+    },
 }
 
 COLUMNS = [
-    "scene", "dof", "seed", "obstacles", "planner", "success", "strategy", "build_time_s", "prepare_time_s", "repair_time_s", "query_time_s",
-    "length", "original_length", "max_deflection", "collision_checks", "paths_tried", "vertices", "edges", "critical_points", "regions", "samples", "diversity",
-    "arrival_time_s", "wait_time_s",
+    "scene",
+    "dof",
+    "seed",
+    "obstacles",
+    "planner",
+    "success",
+    "strategy",
+    "build_time_s",
+    "prepare_time_s",
+    "repair_time_s",
+    "query_time_s",
+    "length",
+    "original_length",
+    "max_deflection",
+    "collision_checks",
+    "paths_tried",
+    "vertices",
+    "edges",
+    "critical_points",
+    "regions",
+    "samples",
+    "diversity",
+    "arrival_time_s",
+    "wait_time_s",
 ]
 
 
@@ -112,7 +145,9 @@ def load_scene(name: str, paper_envs: str):
 DEFAULT_DIVERSITY = "signature"
 
 
-def run_job(scene_name: str, seed: int, counts: Sequence[int], planners: Sequence[str], paper_envs: str, samples: Optional[int] = None, max_expansions: int = 20_000, diversity: str = DEFAULT_DIVERSITY) -> List[dict]:
+def run_job(
+    scene_name: str, seed: int, counts: Sequence[int], planners: Sequence[str], paper_envs: str, samples: Optional[int] = None, max_expansions: int = 20_000, diversity: str = DEFAULT_DIVERSITY
+) -> List[dict]:
     """Build once, prepare once (diverse paths by the `diversity` rule), then plan every
     (count, planner). Never raises for a planning failure: that is a row with success = False."""
     import morseplan as mp
@@ -132,14 +167,34 @@ def run_job(scene_name: str, seed: int, counts: Sequence[int], planners: Sequenc
             # smooth=False: the paper's paths as its planners return them.
             r = planner.plan(obstacles, name, wait=wait, max_expansions=max_expansions, timing="uniform", smooth=False)
             m = r.metrics
-            rows.append({
-                "scene": scene_name, "dof": robot.dof, "seed": seed, "obstacles": count, "planner": p, "success": int(r.success), "strategy": r.strategy,
-                "build_time_s": rm.build_time_s, "prepare_time_s": m["prepare_time_s"], "repair_time_s": m["repair_time_s"], "query_time_s": m["query_time_s"],
-                "length": m["length"] if r.success else float("nan"), "original_length": m["original_length"], "max_deflection": m["max_deflection"],
-                "collision_checks": m["collision_checks"], "paths_tried": m["paths_tried"], "vertices": rm.num_vertices, "edges": rm.num_edges,
-                "critical_points": topo.num_critical, "regions": topo.num_regions, "samples": n, "diversity": diversity,
-                "arrival_time_s": m["arrival_time_s"], "wait_time_s": m["wait_time_s"],
-            })
+            rows.append(
+                {
+                    "scene": scene_name,
+                    "dof": robot.dof,
+                    "seed": seed,
+                    "obstacles": count,
+                    "planner": p,
+                    "success": int(r.success),
+                    "strategy": r.strategy,
+                    "build_time_s": rm.build_time_s,
+                    "prepare_time_s": m["prepare_time_s"],
+                    "repair_time_s": m["repair_time_s"],
+                    "query_time_s": m["query_time_s"],
+                    "length": m["length"] if r.success else float("nan"),
+                    "original_length": m["original_length"],
+                    "max_deflection": m["max_deflection"],
+                    "collision_checks": m["collision_checks"],
+                    "paths_tried": m["paths_tried"],
+                    "vertices": rm.num_vertices,
+                    "edges": rm.num_edges,
+                    "critical_points": topo.num_critical,
+                    "regions": topo.num_regions,
+                    "samples": n,
+                    "diversity": diversity,
+                    "arrival_time_s": m["arrival_time_s"],
+                    "wait_time_s": m["wait_time_s"],
+                }
+            )
     return rows
 
 
@@ -398,7 +453,12 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786); default: a local process pool")
     ap.add_argument("--workers", type=int, default=None, help="local processes (default: the number of cores)")
     ap.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the Dask scheduler")
-    ap.add_argument("--diversity", choices=("signature", "homotopy"), default=DEFAULT_DIVERSITY, help="diverse paths: the paper's rule (default, every new signature) or the homotopy rule (pairwise different classes first)")
+    ap.add_argument(
+        "--diversity",
+        choices=("signature", "homotopy"),
+        default=DEFAULT_DIVERSITY,
+        help="diverse paths: the paper's rule (default, every new signature) or the homotopy rule (pairwise different classes first)",
+    )
     return ap
 
 

@@ -58,7 +58,12 @@ def goal_blocked(first: Optional[float], spans: list, reason: str) -> Optional[D
         return None
     t0, _, body = spans[0]
     who = f"moving body '{body}'" if body else "a moving body"
-    return failure("goal_blocked", f"{reason}: {who} occupies the goal from t = {t0:g} s for the rest of the {GOAL_WINDOW:g} s looked at, from t = {first:g} s, the earliest the robot could arrive; plan later, or to another goal", body, float(t0))
+    return failure(
+        "goal_blocked",
+        f"{reason}: {who} occupies the goal from t = {t0:g} s for the rest of the {GOAL_WINDOW:g} s looked at, from t = {first:g} s, the earliest the robot could arrive; plan later, or to another goal",
+        body,
+        float(t0),
+    )
 
 
 def diagnose(roadmap: Any, start: np.ndarray, goal: np.ndarray, reason: str, static_failure: str) -> Dict[str, Any]:
@@ -70,7 +75,9 @@ def diagnose(roadmap: Any, start: np.ndarray, goal: np.ndarray, reason: str, sta
     m = _START_HIT.search(reason)
     if m:
         t = float(m.group("t"))
-        return failure("start_blocked", f"moving body '{m.group('body')}' overlaps the robot at its start at t = {t:g} s: no planner can move it; start elsewhere or later, or move that body", m.group("body"), t)
+        return failure(
+            "start_blocked", f"moving body '{m.group('body')}' overlaps the robot at its start at t = {t:g} s: no planner can move it; start elsewhere or later, or move that body", m.group("body"), t
+        )
     if "is in collision with the static scene" in reason:
         return failure("in_collision", f"{reason}: the robot is where no plan can start (inside a static obstacle); check its reported configuration and the scene")
     if "the next is tried in" in reason:

@@ -124,7 +124,9 @@ class MovingObstacles:
         rows = []
         for name, v in (("now", now), ("before", before)):
             rows.append([as_real_array(f"{name}[{i}]", c, ObstacleError, "a configuration of numbers").reshape(-1).tolist() for i, c in enumerate(_per_body(name, v, n))])
-        core = self._core.constant_velocity(as_float("t", t, positive=False, cls=ObstacleError), rows[0], rows[1], as_float("dt", dt, cls=ObstacleError), as_float("horizon", horizon, cls=ObstacleError))
+        core = self._core.constant_velocity(
+            as_float("t", t, positive=False, cls=ObstacleError), rows[0], rows[1], as_float("dt", dt, cls=ObstacleError), as_float("horizon", horizon, cls=ObstacleError)
+        )
         bodies = [MovingBody(b.name, b.robot, w, ts, rep) for b, (w, ts, rep) in zip(self.bodies, core.trajectories())]
         return MovingObstacles(self.scene, bodies, _core_obj=core)
 

@@ -136,10 +136,20 @@ class RecoveryPlanner:
         chosen = self._speed(speed, velocity_scale, timing)
         eff = chosen["speed"]
         d = self._q.plan(
-            obstacles._core, planner, eff, as_bool("fallback", fallback), as_int("labels_per_node", labels_per_node, lo=1, hi=255),
-            as_int("max_expansions", max_expansions, lo=1), as_bool("early_stop", early_stop), as_int("deflect_labels", deflect_labels, lo=1, hi=255),
-            as_int("deflect_budget", deflect_budget, lo=1), as_bool("wait", wait), as_opt_float("horizon", horizon), as_opt_float("wait_step", wait_step),
-            as_effort(improve_effort), as_bool("smooth", smooth),
+            obstacles._core,
+            planner,
+            eff,
+            as_bool("fallback", fallback),
+            as_int("labels_per_node", labels_per_node, lo=1, hi=255),
+            as_int("max_expansions", max_expansions, lo=1),
+            as_bool("early_stop", early_stop),
+            as_int("deflect_labels", deflect_labels, lo=1, hi=255),
+            as_int("deflect_budget", deflect_budget, lo=1),
+            as_bool("wait", wait),
+            as_opt_float("horizon", horizon),
+            as_opt_float("wait_step", wait_step),
+            as_effort(improve_effort),
+            as_bool("smooth", smooth),
         )
         return self._result(d, obstacles, planner, chosen, bool(wait), 0.0)
 
@@ -157,7 +167,11 @@ class RecoveryPlanner:
         `t0`, its metrics computed here."""
         rm = self.roadmap
         eff = chosen["speed"]
-        path = rm._own(Path(np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]), departures=np.asarray(d["departures"])))
+        path = rm._own(
+            Path(
+                np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]), departures=np.asarray(d["departures"])
+            )
+        )
         original = self.diverse[d["original"]] if d["original"] is not None else None
         strategy = d["strategy"]
         failure = None if d["success"] else diagnose(rm, self.start, self.goal, d["reason"], self._q.static_failure)
@@ -222,7 +236,9 @@ class RecoveryPlanner:
         return choose_speed(rm.robot, rm.space["weights"], req, as_velocity_scale(velocity_scale), as_timing(timing, rm.robot))
 
 
-def plan(roadmap: Roadmap, start: npt.ArrayLike, goal: npt.ArrayLike, obstacles: MovingObstacles, planner: str = PLAN["planner"], *, speed: Optional[float] = None, k: int = DIVERSE["k"], **kwargs: Any) -> Result:
+def plan(
+    roadmap: Roadmap, start: npt.ArrayLike, goal: npt.ArrayLike, obstacles: MovingObstacles, planner: str = PLAN["planner"], *, speed: Optional[float] = None, k: int = DIVERSE["k"], **kwargs: Any
+) -> Result:
     """One-shot planning: RecoveryPlanner(roadmap, start, goal, k).plan(obstacles, planner,
     speed=speed, **kwargs) (``velocity_scale`` and ``timing`` among them)."""
     return RecoveryPlanner(roadmap, start, goal, k).plan(obstacles, planner, speed=speed, **kwargs)

@@ -235,7 +235,7 @@ def _body_line(path: str, ln: int, text: str, cls: type) -> Tuple[str, str, List
         if mode not in ("com", "surface", "none"):
             raise _fail(cls, path, ln, am.group(0), "unknown -a mode (COM, Surface, None)")
         anchor = "none" if mode == "none" else "com"
-        rest = rest[: am.start()] + rest[am.end():]
+        rest = rest[: am.start()] + rest[am.end() :]
     return mesh, anchor, rest.split()
 
 

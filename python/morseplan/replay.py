@@ -215,4 +215,6 @@ def from_result(result, times: np.ndarray) -> Replay:
         paths["original"] = path_polyline(result, result.original)
     scene = result.scene
     title = f"{scene.name}: {result.planner} {result.strategy}, {len(result.obstacles.bodies) if result.obstacles is not None else 0} moving obstacles"
-    return Replay(scene.name, bool(scene.planar), np.asarray(scene.lower), np.asarray(scene.upper), bodies, np.asarray(times, dtype=np.float64), poses, paths, events(result), title, result.robot.base == "fixed")
+    return Replay(
+        scene.name, bool(scene.planar), np.asarray(scene.lower), np.asarray(scene.upper), bodies, np.asarray(times, dtype=np.float64), poses, paths, events(result), title, result.robot.base == "fixed"
+    )

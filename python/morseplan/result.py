@@ -189,14 +189,15 @@ class Result:
             },
             "trajectory": self._trajectory(),
             "waits": [{"waypoint": k, "t": t, "duration_s": w} for k, t, w in self.path.waits],
-            "original": None if self.original is None else {"configs": self.original.configs.tolist(), "length": self.original.length, "signature": list(self.original.signature), "homotopy": _listed(self.original.homotopy)},
+            "original": None
+            if self.original is None
+            else {"configs": self.original.configs.tolist(), "length": self.original.length, "signature": list(self.original.signature), "homotopy": _listed(self.original.homotopy)},
             "diverse": [{"length": p.length, "signature": list(p.signature), "homotopy": _listed(p.homotopy), "waypoints": len(p)} for p in self.diverse],
             "tried": self.tried,
             "metrics": m,
-            "obstacles": [] if self.obstacles is None else [
-                {"name": b.name, "robot": b.robot.name, "repeat": b.repeat, "waypoints": np.asarray(b.waypoints).tolist(), "times": np.asarray(b.times).tolist()}
-                for b in self.obstacles.bodies
-            ],
+            "obstacles": []
+            if self.obstacles is None
+            else [{"name": b.name, "robot": b.robot.name, "repeat": b.repeat, "waypoints": np.asarray(b.waypoints).tolist(), "times": np.asarray(b.times).tolist()} for b in self.obstacles.bodies],
             **extra,
         }
 

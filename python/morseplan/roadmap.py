@@ -192,11 +192,18 @@ class Roadmap:
             if k > n - 1:
                 raise field_error(ConfigError, "neighbours", neighbours, f"must be at most samples - 1 = {n - 1}: the radius is the median distance to the k-th nearest of the other samples")
         params: Dict[str, Any] = dict(
-            samples=n, seed=as_int("seed", seed), radius=as_opt_float("radius", radius), neighbours=as_opt_int("neighbours", neighbours),
-            omega=as_opt_float("omega", omega), critical_radius=as_opt_float("critical_radius", critical_radius),
-            obstacle_points=as_opt_int("obstacle_points", obstacle_points), segment_length=as_opt_float("segment_length", segment_length),
-            topology=as_bool("topology", topology), validation=check_name("validation", validation, "validation", ConfigError),
-            max_memory_bytes=as_opt_int("max_memory_bytes", max_memory_bytes), max_steps_per_edge=as_opt_int("max_steps_per_edge", max_steps_per_edge),
+            samples=n,
+            seed=as_int("seed", seed),
+            radius=as_opt_float("radius", radius),
+            neighbours=as_opt_int("neighbours", neighbours),
+            omega=as_opt_float("omega", omega),
+            critical_radius=as_opt_float("critical_radius", critical_radius),
+            obstacle_points=as_opt_int("obstacle_points", obstacle_points),
+            segment_length=as_opt_float("segment_length", segment_length),
+            topology=as_bool("topology", topology),
+            validation=check_name("validation", validation, "validation", ConfigError),
+            max_memory_bytes=as_opt_int("max_memory_bytes", max_memory_bytes),
+            max_steps_per_edge=as_opt_int("max_steps_per_edge", max_steps_per_edge),
         )
         res = None
         if resolution is not None:
@@ -220,7 +227,9 @@ class Roadmap:
         """ConfigError, before any work, when the roadmap was built with ``topology=False``:
         `what` (diverse paths, and so every RecoveryPlanner) needs the Morse topology."""
         if not self.params.get("topology", True):
-            raise field_error(ConfigError, "topology", False, f"the roadmap has no topology (built with topology=False): {what} need it; build the roadmap with topology=True (Roadmap.query plans without it)")
+            raise field_error(
+                ConfigError, "topology", False, f"the roadmap has no topology (built with topology=False): {what} need it; build the roadmap with topology=True (Roadmap.query plans without it)"
+            )
 
     # -- saved roadmaps (format: docs/formats.md)
     def save(self, path: Union[str, os.PathLike[str]]) -> None:
@@ -347,7 +356,12 @@ class Roadmap:
         if path.success and len(path.vertices) > 1:
             bad = self._core.verify_path([int(v) for v in path.vertices])
             if bad is not None:
-                raise field_error(RoadmapFileError, "roadmap", f"edge {bad[0]}-{bad[1]}", "its motion is not valid in this scene (the file does not hold the roadmap its fingerprints name: modified after it was written?)")
+                raise field_error(
+                    RoadmapFileError,
+                    "roadmap",
+                    f"edge {bad[0]}-{bad[1]}",
+                    "its motion is not valid in this scene (the file does not hold the roadmap its fingerprints name: modified after it was written?)",
+                )
         path.dof_names = list(self.robot.dof_names)
         path.sampler = self._core
         return path

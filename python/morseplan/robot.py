@@ -69,7 +69,17 @@ class Joint:
 
 
 class Robot:
-    def __init__(self, name: str, base: str, links: Sequence[Link], joints: Sequence[Joint] = (), *, base_pose: object = None, ignore_pairs: Sequence[Tuple[int, int]] = (), mesh_tolerance: Optional[float] = None) -> None:
+    def __init__(
+        self,
+        name: str,
+        base: str,
+        links: Sequence[Link],
+        joints: Sequence[Joint] = (),
+        *,
+        base_pose: object = None,
+        ignore_pairs: Sequence[Tuple[int, int]] = (),
+        mesh_tolerance: Optional[float] = None,
+    ) -> None:
         """``mesh_tolerance``: None tests non-convex meshes exactly (slow); a length makes each
         such mesh convex pieces reaching at most about that far past it (its hull, else a
         convex decomposition): conservative, and fast (see ``collision_model``)."""
@@ -161,7 +171,19 @@ class Robot:
                         b.add_primitive(idx, kind, dims, pose)
             for j in self.joints:
                 mimic = None if j.mimic is None or j.type == "fixed" else (str(j.mimic[0]), float(j.mimic[1]), float(j.mimic[2]))
-                b.add_joint(j.name, int(j.parent), int(j.child), j.type, as_pose(j.origin, f"joint '{j.name}'.origin", RobotError), [float(x) for x in j.axis], as_pose(j.post, f"joint '{j.name}'.post", RobotError), float(j.lower), float(j.upper), mimic, bool(j.locked))
+                b.add_joint(
+                    j.name,
+                    int(j.parent),
+                    int(j.child),
+                    j.type,
+                    as_pose(j.origin, f"joint '{j.name}'.origin", RobotError),
+                    [float(x) for x in j.axis],
+                    as_pose(j.post, f"joint '{j.name}'.post", RobotError),
+                    float(j.lower),
+                    float(j.upper),
+                    mimic,
+                    bool(j.locked),
+                )
             for a, c in self.ignore_pairs:
                 b.ignore_pair(int(a), int(c))
             self._core = b.build()
@@ -439,8 +461,10 @@ class Robot:
 
 
 def _too_many_links(n: int) -> str:
-    return (f"{n:,} links is above the limit of {INPUT_LIMITS['max_links']} (morseplan._validate.INPUT_LIMITS['max_links']: "
-            "the core's self-collision bounds cost about links^3.4, 9 s and 0.6 GB at 512 links)")
+    return (
+        f"{n:,} links is above the limit of {INPUT_LIMITS['max_links']} (morseplan._validate.INPUT_LIMITS['max_links']: "
+        "the core's self-collision bounds cost about links^3.4, 9 s and 0.6 GB at 512 links)"
+    )
 
 
 def _urdf_tree_root(links: Sequence[Any], joints: Sequence[Any], path: str) -> str:
@@ -454,7 +478,9 @@ def _urdf_tree_root(links: Sequence[Any], joints: Sequence[Any], path: str) -> s
             raise field_error(RobotError, f"urdf joint '{j.name}'", j.child, "joins the link to itself (its parent is its own child): the joints must form a tree")
         if j.child in parent_joint:
             first = parent_joint[j.child]
-            raise field_error(RobotError, f"urdf joint '{j.name}'.child", j.child, f"the link is already the child of joint '{first.name}': a link has one parent joint at most (the joints must form a tree)")
+            raise field_error(
+                RobotError, f"urdf joint '{j.name}'.child", j.child, f"the link is already the child of joint '{first.name}': a link has one parent joint at most (the joints must form a tree)"
+            )
         parent_joint[j.child] = j
     done: set = set()
     for start in parent_joint:
@@ -466,7 +492,7 @@ def _urdf_tree_root(links: Sequence[Any], joints: Sequence[Any], path: str) -> s
             chain.append(parent_joint[cur])
             cur = parent_joint[cur].parent
         if cur in seen:  # the walk up from `start` came back to `cur`: a cycle
-            cycle = [j.name for j in chain[seen[cur]:]][::-1]
+            cycle = [j.name for j in chain[seen[cur] :]][::-1]
             raise field_error(RobotError, "urdf joints", cycle, "form a cycle (" + " -> ".join(f"'{n}'" for n in cycle) + f" -> '{cycle[0]}'): the joints must form a tree")
         done.update(seen)
     roots = [l.name for l in links if l.name not in parent_joint]
@@ -557,7 +583,7 @@ def _check_urdf_xml(path: str) -> None:
     for kind in ("link", "joint"):
         for owner in root.iter(kind):
             where = f"urdf {kind} '{owner.get('name', '?')}'"
-            for part in ([owner] if kind == "joint" else list(owner.iter("collision")) + list(owner.iter("visual"))):
+            for part in [owner] if kind == "joint" else list(owner.iter("collision")) + list(owner.iter("visual")):
                 sub = "" if kind == "joint" else f".{part.tag}"
                 for g in part.findall("geometry"):
                     if len([c for c in g if isinstance(c.tag, str)]) == 0:
@@ -606,15 +632,20 @@ def _mesh_file(fname: str, base_dir: str, field: str) -> str:
     folder and its ancestors (a URDF shipped inside its package). ``file://`` and plain names
     are paths (relative to the URDF's folder)."""
     if fname.startswith("file://"):
-        fname = fname[len("file://"):]
+        fname = fname[len("file://") :]
     if not fname.startswith("package://"):
         return fname if os.path.isabs(fname) else os.path.join(base_dir, fname)
-    pkg, _, rest = fname[len("package://"):].partition("/")
+    pkg, _, rest = fname[len("package://") :].partition("/")
     if pkg in ("", ".", "..") or "\\" in pkg:
         raise field_error(RobotError, field, fname, "a package:// URI is package://PACKAGE/PATH, with a package name")
     norm = posixpath.normpath(rest.replace("\\", "/")) if rest else ""
     if not norm or norm == "." or norm == ".." or norm.startswith("../") or posixpath.isabs(norm):
-        raise field_error(RobotError, field, fname, f"the path {rest!r} leads outside package '{pkg}' (.. above its root, or absolute): a package:// file must lie inside its package (use file:// or a relative path for other files)")
+        raise field_error(
+            RobotError,
+            field,
+            fname,
+            f"the path {rest!r} leads outside package '{pkg}' (.. above its root, or absolute): a package:// file must lie inside its package (use file:// or a relative path for other files)",
+        )
     rest = norm
     ancestors = [base_dir]
     while os.path.dirname(ancestors[-1]) != ancestors[-1]:
@@ -626,7 +657,12 @@ def _mesh_file(fname: str, base_dir: str, field: str) -> str:
     for t in tried:
         if os.path.isfile(t):
             return t
-    raise field_error(RobotError, field, fname, f"package '{pkg}' not found: looked for {rest} under a folder named {pkg} above the URDF, beside its ancestors, in ROS_PACKAGE_PATH and AMENT_PREFIX_PATH, and above the URDF")
+    raise field_error(
+        RobotError,
+        field,
+        fname,
+        f"package '{pkg}' not found: looked for {rest} under a folder named {pkg} above the URDF, beside its ancestors, in ROS_PACKAGE_PATH and AMENT_PREFIX_PATH, and above the URDF",
+    )
 
 
 def _urdf_geometry(link: object, base_dir: str, path: str) -> List[Placed]:

@@ -73,7 +73,9 @@ def _check_duplicates(v: Any, where: str, path: str) -> None:
     silently), with where it is (``obstacles[2].rpy_deg``)."""
     if isinstance(v, _Object):
         for k in v.duplicates:
-            raise field_error(SceneError, f"{where}.{k}" if where else k, v[k], f"duplicate key in {path}: the object gives {k!r} more than once (JSON would keep the last value silently); give each key once")
+            raise field_error(
+                SceneError, f"{where}.{k}" if where else k, v[k], f"duplicate key in {path}: the object gives {k!r} more than once (JSON would keep the last value silently); give each key once"
+            )
         for k, x in v.items():
             _check_duplicates(x, f"{where}.{k}" if where else k, path)
     elif isinstance(v, list):

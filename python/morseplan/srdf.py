@@ -148,7 +148,7 @@ def group_joints(doc: Srdf, group: str, joints: Sequence[Joint], link_names: Seq
 
     def visit(name: str, stack: List[str]) -> None:
         if name in stack:
-            cycle = stack[stack.index(name):] + [name]
+            cycle = stack[stack.index(name) :] + [name]
             raise field_error(RobotError, "srdf group", name, "subgroups form a cycle: " + " -> ".join(cycle))
         if name not in doc.groups:
             where = "group" if not stack else f"srdf group '{stack[-1]}' subgroup"

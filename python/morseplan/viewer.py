@@ -28,7 +28,7 @@ def _require_viser():
     try:
         import viser
     except ImportError:
-        raise field_error(ConfigError, "viewer", "viser", "the 3D viewer needs viser: pip install \"morseplan[viewer]\"") from None
+        raise field_error(ConfigError, "viewer", "viser", 'the 3D viewer needs viser: pip install "morseplan[viewer]"') from None
     return viser
 
 
@@ -92,7 +92,18 @@ def load_trace(path: str, max_frames: int = 600) -> Replay:
     b = doc.get("bounds") or {"lower": pts.min(axis=0).tolist(), "upper": pts.max(axis=0).tolist()}
     paths = {k: np.asarray(v, dtype=np.float64).transpose(1, 0, 2) for k, v in (doc.get("paths") or {}).items() if len(v)}
     events = [Event(str(e["kind"]), float(e["t0"]), float(e["t1"]), np.asarray(e["points"], dtype=np.float64).reshape(-1, 3)) for e in doc.get("events", [])]
-    return Replay(str(doc.get("scene", "")), bool(doc.get("planar", False)), np.asarray(b["lower"], dtype=np.float64), np.asarray(b["upper"], dtype=np.float64), bodies, times, poses, paths, events, str(doc.get("scene", "")))
+    return Replay(
+        str(doc.get("scene", "")),
+        bool(doc.get("planar", False)),
+        np.asarray(b["lower"], dtype=np.float64),
+        np.asarray(b["upper"], dtype=np.float64),
+        bodies,
+        times,
+        poses,
+        paths,
+        events,
+        str(doc.get("scene", "")),
+    )
 
 
 def _wxyz_xyz(m: np.ndarray) -> tuple:
@@ -132,7 +143,9 @@ class Viewer:
             colour = ROLE_COLOURS.get(b.role) or MOVING_COLOURS[owners.index(b.name.split("/")[0]) % len(MOVING_COLOURS)]
             wxyz, xyz = _wxyz_xyz(b.pose if b.pose is not None else self.replay.poses[b.name][0])
             opacity = static_opacity if b.role == "static" else None
-            self._handles[b.name] = self.server.scene.add_mesh_simple(f"/bodies/{b.name}", b.vertices.astype(np.float32), b.faces.astype(np.uint32), color=colour, opacity=opacity, flat_shading=True, side="double", wxyz=wxyz, position=xyz)
+            self._handles[b.name] = self.server.scene.add_mesh_simple(
+                f"/bodies/{b.name}", b.vertices.astype(np.float32), b.faces.astype(np.uint32), color=colour, opacity=opacity, flat_shading=True, side="double", wxyz=wxyz, position=xyz
+            )
 
     def _add_paths(self) -> None:
         for key, colour in (("original", (31, 119, 180)), ("solution", (214, 39, 40))):

@@ -43,7 +43,12 @@ fn arm_model() -> RobotModel {
         .unwrap()
         .iter()
         .map(|l| {
-            let pieces = l["spheres"].as_array().unwrap().iter().map(|s| Piece::ball(s[3].as_f64().unwrap(), Iso::translation(s[0].as_f64().unwrap(), s[1].as_f64().unwrap(), s[2].as_f64().unwrap())).unwrap()).collect();
+            let pieces = l["spheres"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|s| Piece::ball(s[3].as_f64().unwrap(), Iso::translation(s[0].as_f64().unwrap(), s[1].as_f64().unwrap(), s[2].as_f64().unwrap())).unwrap())
+                .collect();
             Link::new(l["name"].as_str().unwrap(), pieces)
         })
         .collect();
@@ -133,7 +138,9 @@ fn edge_validation(bencher: Bencher, mode: &str) {
     let cx = &rm.complex;
     let edges: Vec<(u32, u32)> = cx.edges.iter().step_by(8).copied().collect();
     let mut s = c.scratch();
-    bencher.counter(ItemsCount::new(edges.len())).bench_local(|| edges.iter().filter(|&&(a, b)| c.motion_valid(cx.vertex(a as usize), cx.vertex(b as usize), false, &mut s)).count());
+    bencher
+        .counter(ItemsCount::new(edges.len()))
+        .bench_local(|| edges.iter().filter(|&&(a, b)| c.motion_valid(cx.vertex(a as usize), cx.vertex(b as usize), false, &mut s)).count());
 }
 
 /// The whole build (samples, Rips complex, UOBPRM, Morse function, critical points, regions).

@@ -6,12 +6,12 @@
 use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
 use morseplan_core::collision::{Checker, World};
-use morseplan_core::topology::diverse::DiverseParams;
 use morseplan_core::geometry::{Iso, Piece, V3};
+use morseplan_core::graph::search::SearchWs;
 use morseplan_core::rng::Rng;
 use morseplan_core::roadmap::{BuildParams, Roadmap};
 use morseplan_core::robot::{default_position_resolution, BaseKind, Link, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
-use morseplan_core::graph::search::SearchWs;
+use morseplan_core::topology::diverse::DiverseParams;
 use nalgebra::{Point3, UnitQuaternion};
 use parry3d_f64::bounding_volume::Aabb;
 use std::sync::{Arc, OnceLock};
@@ -84,9 +84,9 @@ fn motion_validation_roadmap_edges(bencher: Bencher) {
     let cx = &rm.complex;
     let edges: Vec<(u32, u32)> = cx.edges.iter().step_by(16).copied().collect();
     let mut s = c.scratch();
-    bencher.counter(ItemsCount::new(edges.len())).bench_local(|| {
-        edges.iter().filter(|&&(a, b)| c.motion_valid(cx.vertex(a as usize), cx.vertex(b as usize), false, &mut s)).count()
-    });
+    bencher
+        .counter(ItemsCount::new(edges.len()))
+        .bench_local(|| edges.iter().filter(|&&(a, b)| c.motion_valid(cx.vertex(a as usize), cx.vertex(b as usize), false, &mut s)).count());
 }
 
 #[divan::bench(sample_count = 10)]

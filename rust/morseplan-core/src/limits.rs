@@ -80,7 +80,11 @@ fn human_bytes(b: f64) -> String {
         x /= 1024.0;
         u += 1;
     }
-    if u == 0 { format!("{x:.0} bytes") } else { format!("{x:.1} {}", UNITS[u]) }
+    if u == 0 {
+        format!("{x:.0} bytes")
+    } else {
+        format!("{x:.1} {}", UNITS[u])
+    }
 }
 
 impl Limits {

@@ -16,7 +16,8 @@ pub struct Progress {
     pub cancel: Cancel,
 }
 
-pub const STAGES: [&str; 6] = ["starting", "sampling free space", "building the complex", "sampling obstacle surfaces", "Morse function and critical points", "regions"];
+pub const STAGES: [&str; 6] =
+    ["starting", "sampling free space", "building the complex", "sampling obstacle surfaces", "Morse function and critical points", "regions"];
 
 impl Progress {
     /// A progress whose call stops when `cancel` is set.

@@ -67,7 +67,11 @@ pub fn densify_timed(space: &ConfigSpace, configs: &[f64], arrive: &[f64], depar
 
 fn check_timed_path(dof: usize, configs: &[f64], times: &[f64]) -> Result<()> {
     if times.is_empty() || configs.len() != times.len() * dof {
-        return Err(CoreError::query("path", format!("{} values for {} times", configs.len(), times.len()), format!("need one configuration of {dof} values per time")));
+        return Err(CoreError::query(
+            "path",
+            format!("{} values for {} times", configs.len(), times.len()),
+            format!("need one configuration of {dof} values per time"),
+        ));
     }
     if let Some(i) = times.iter().position(|t| !t.is_finite()) {
         return Err(CoreError::query(format!("path.times[{i}]"), times[i], "must be finite"));

@@ -2,18 +2,18 @@
 //! Vietoris-Rips complex, and (by default) the Morse topology. Also connects query endpoints.
 
 use crate::collision::{Checker, ValidationMode, World};
-use crate::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
-use crate::space::ConfigSpace;
-use crate::graph::complex::{auto_radius, prm_star_k, Complex};
-use crate::topology::diverse::{diverse_paths, DiverseParams, DiverseSet};
 use crate::error::{fmt_config, require_positive, CoreError, Result};
+use crate::graph::complex::{auto_radius, prm_star_k, Complex};
 use crate::graph::kdtree::KdTree;
+use crate::graph::search::{shortest_path, GraphPath, Mask, Overlay, QueryGraph, SearchWs};
 use crate::limits::{candidate_bytes, obstacle_point_bytes, vertex_bytes, Limits, MAX_EDGES, MAX_VERTICES};
+use crate::progress::{check_cancelled, report, Progress};
+use crate::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
+use crate::sampling::sample_free;
+use crate::space::ConfigSpace;
+use crate::topology::diverse::{diverse_paths, DiverseParams, DiverseSet};
 use crate::topology::morse::{MorseParams, Topology};
 use crate::topology::winding::PlanarLabels;
-use crate::progress::{check_cancelled, report, Progress};
-use crate::sampling::sample_free;
-use crate::graph::search::{shortest_path, GraphPath, Mask, Overlay, QueryGraph, SearchWs};
 use rayon::prelude::*;
 use std::sync::Arc;
 use std::time::Instant;
@@ -47,7 +47,22 @@ pub struct BuildParams {
 
 impl BuildParams {
     pub fn new(samples: usize, seed: u64) -> Self {
-        BuildParams { samples, seed, radius: None, neighbours: None, topology: true, omega: None, critical_radius: None, obstacle_points: None, segment_length: None, resolution: None, weights: None, validation: ValidationMode::Resolution, progress: None, limits: Limits::default() }
+        BuildParams {
+            samples,
+            seed,
+            radius: None,
+            neighbours: None,
+            topology: true,
+            omega: None,
+            critical_radius: None,
+            obstacle_points: None,
+            segment_length: None,
+            resolution: None,
+            weights: None,
+            validation: ValidationMode::Resolution,
+            progress: None,
+            limits: Limits::default(),
+        }
     }
 
     fn validate(&self) -> Result<()> {
@@ -115,7 +130,8 @@ fn expected_candidates(tree: &KdTree, vertices: &[f64], dof: usize, radius: f64)
     }
     let step = (n / EDGE_PROBES).max(1);
     let probes: Vec<usize> = (0..n).step_by(step).take(EDGE_PROBES).collect();
-    let mean = probes.par_iter().map(|&i| tree.within(&vertices[i * dof..(i + 1) * dof], radius).len().saturating_sub(1) as f64).sum::<f64>() / probes.len() as f64;
+    let mean =
+        probes.par_iter().map(|&i| tree.within(&vertices[i * dof..(i + 1) * dof], radius).len().saturating_sub(1) as f64).sum::<f64>() / probes.len() as f64;
     mean * n as f64 / 2.0
 }
 
@@ -123,7 +139,11 @@ fn check_edges(limits: &Limits, p: &BuildParams, n: usize, dof: usize, candidate
     let field = if p.radius.is_some() { "radius" } else { "samples" };
     let value = if p.radius.is_some() { radius.to_string() } else { n.to_string() };
     if candidates > MAX_EDGES as f64 {
-        return Err(CoreError::config(field, value, format!("about {candidates:.3e} candidate edges expected, more than the {MAX_EDGES} a roadmap can index (32-bit offsets): lower {field}")));
+        return Err(CoreError::config(
+            field,
+            value,
+            format!("about {candidates:.3e} candidate edges expected, more than the {MAX_EDGES} a roadmap can index (32-bit offsets): lower {field}"),
+        ));
     }
     let bytes = vertex_bytes(n as u64, dof) + candidate_bytes(candidates);
     limits.check_memory(field, value, bytes, &format!("{n} vertices and about {candidates:.3e} candidate edges (radius {radius:.6e})"))
@@ -331,10 +351,13 @@ impl Roadmap {
         // A far nearest vertex whose motion would exceed the work limit is not joined.
         let ok: Vec<bool> = cands
             .par_iter()
-            .map_init(|| checker.scratch(), |s, &(v, _)| {
-                let target = cx.vertex(v as usize);
-                limits.motion_allowed(&checker.space, q, target) && checker.motion_valid(q, target, false, s)
-            })
+            .map_init(
+                || checker.scratch(),
+                |s, &(v, _)| {
+                    let target = cx.vertex(v as usize);
+                    limits.motion_allowed(&checker.space, q, target) && checker.motion_valid(q, target, false, s)
+                },
+            )
             .collect();
         cands.into_iter().zip(ok).filter(|(_, ok)| *ok).map(|(c, _)| c).collect()
     }

@@ -71,7 +71,11 @@ pub fn sample_free(checker: &Checker, n: usize, seed: u64, max_attempts: usize, 
         report(progress, |x| x.set((out.len() / dof.max(1)).min(n) as u64));
     }
     if out.is_empty() {
-        return Err(CoreError::scene("free space", format!("0 of {attempts} samples"), format!("no collision-free configuration found: {}", why_nothing_is_free(checker, seed))));
+        return Err(CoreError::scene(
+            "free space",
+            format!("0 of {attempts} samples"),
+            format!("no collision-free configuration found: {}", why_nothing_is_free(checker, seed)),
+        ));
     }
     out.truncate(n * dof);
     Ok((out, attempts))
@@ -81,7 +85,14 @@ pub fn sample_free(checker: &Checker, n: usize, seed: u64, max_attempts: usize, 
 /// transition between consecutive resolution samples the colliding sample is kept.
 /// Returns up to `target` obstacle configurations (flat) and the number of segments drawn
 /// (fewer when the progress' cancel flag is set: the caller checks it).
-pub fn sample_obstacle_surface(checker: &Checker, target: usize, segment_length: f64, seed: u64, max_segments: usize, progress: Option<&Progress>) -> (Vec<f64>, usize) {
+pub fn sample_obstacle_surface(
+    checker: &Checker,
+    target: usize,
+    segment_length: f64,
+    seed: u64,
+    max_segments: usize,
+    progress: Option<&Progress>,
+) -> (Vec<f64>, usize) {
     let dof = checker.space.dof();
     let mut out = Vec::with_capacity(target * dof);
     let mut segments = 0usize;

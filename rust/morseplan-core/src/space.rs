@@ -56,7 +56,11 @@ impl ConfigSpace {
         }
         for i in 0..n {
             if !(self.lower[i].is_finite() && self.upper[i].is_finite() && self.lower[i] <= self.upper[i]) {
-                return Err(CoreError::config(format!("space.bounds[{i}]"), format!("[{}, {}]", self.lower[i], self.upper[i]), "bounds must be finite with lower <= upper"));
+                return Err(CoreError::config(
+                    format!("space.bounds[{i}]"),
+                    format!("[{}, {}]", self.lower[i], self.upper[i]),
+                    "bounds must be finite with lower <= upper",
+                ));
             }
             if !(self.weights[i].is_finite() && self.weights[i] > 0.0) {
                 return Err(CoreError::config(format!("weights[{i}]"), self.weights[i], "metric weights must be finite and > 0"));
@@ -117,11 +121,7 @@ impl ConfigSpace {
             if !self.kinds[i].wraps() {
                 let tol = 1e-9 * (1.0 + self.upper[i].abs().max(self.lower[i].abs()));
                 if x < self.lower[i] - tol || x > self.upper[i] + tol {
-                    return Err(CoreError::query(
-                        format!("{field}[{i}]"),
-                        x,
-                        format!("outside the bounds [{}, {}]", self.lower[i], self.upper[i]),
-                    ));
+                    return Err(CoreError::query(format!("{field}[{i}]"), x, format!("outside the bounds [{}, {}]", self.lower[i], self.upper[i])));
                 }
             }
         }

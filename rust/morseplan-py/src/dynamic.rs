@@ -2,19 +2,19 @@
 
 use crate::convert::{array2, iso_to_xyzq};
 use crate::errors::{field_error, guard, interruptible, IntoPyResult};
+use crate::online::OnlineCore;
 use crate::roadmap::RoadmapCore;
 use crate::scene::{RobotCore, SceneCore};
-use morseplan_core::geometry::Iso;
-use crate::online::OnlineCore;
 use morseplan_core::execution::online::Online;
 use morseplan_core::execution::run::{deviated, execute, ExecParams, Predictor, Replanning};
-use morseplan_core::spacetime::intervals::StandingMemo;
-use morseplan_core::planning::query::Query;
+use morseplan_core::geometry::Iso;
 use morseplan_core::limits::Limits;
+use morseplan_core::planning::query::Query;
 use morseplan_core::planning::{max_deflection, Plan, PlanParams, Planner, Strategy, SMOOTH_BY_DEFAULT, WAIT_BY_DEFAULT};
 use morseplan_core::progress::Cancel;
 use morseplan_core::roadmap::Roadmap;
 use morseplan_core::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
+use morseplan_core::spacetime::intervals::StandingMemo;
 use morseplan_core::spacetime::walks::{random_bodies, Avoid, RandomObstacles};
 use morseplan_core::spacetime::{MovingBody, Obstacles, Repeat, Trajectory};
 use morseplan_core::topology::diverse::DiverseParams;
@@ -65,7 +65,13 @@ impl ObstaclesCore {
             let field = format!("obstacle '{name}'");
             let w = waypoints.as_array();
             if w.ndim() != 2 || w.shape()[1] != model.dof() {
-                return Err(field_error(py, ErrorKind::Obstacle, &format!("{field}.waypoints"), format!("shape {:?}", w.shape()), &format!("must be (n, {}) for a {}-DOF body", model.dof(), model.dof())));
+                return Err(field_error(
+                    py,
+                    ErrorKind::Obstacle,
+                    &format!("{field}.waypoints"),
+                    format!("shape {:?}", w.shape()),
+                    &format!("must be (n, {}) for a {}-DOF body", model.dof(), model.dof()),
+                ));
             }
             let configs: Vec<f64> = w.iter().copied().collect();
             let repeat = Repeat::parse(&repeat).py(py)?;
@@ -111,7 +117,15 @@ impl ObstaclesCore {
         };
         let avoid = match (robot, avoid) {
             (Some(r), Some(q)) => Some((r.rm.clone(), q)),
-            (None, Some(_)) => return Err(field_error(py, ErrorKind::Obstacle, "avoid", "given without robot", "avoid needs the robot's roadmap (robot=) to check the start against")),
+            (None, Some(_)) => {
+                return Err(field_error(
+                    py,
+                    ErrorKind::Obstacle,
+                    "avoid",
+                    "given without robot",
+                    "avoid needs the robot's roadmap (robot=) to check the start against",
+                ))
+            }
             _ => None,
         };
         let prm = prm.map(|r| r.rm.clone());
@@ -132,7 +146,13 @@ impl ObstaclesCore {
     /// kept clear of the roadmap's static scene. Trajectories of timed waypoints, held at the end.
     fn deviated(&self, py: Python<'_>, roadmap: &RoadmapCore, deviation: f64, seed: u64, until: f64) -> PyResult<ObstaclesCore> {
         if roadmap.scene_id != self.scene_id {
-            return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's"));
+            return Err(field_error(
+                py,
+                ErrorKind::Obstacle,
+                "obstacles",
+                "drawn for another scene",
+                "the moving obstacles were made for a different static scene than this roadmap's",
+            ));
         }
         let (rm, given) = (roadmap.rm.clone(), self.obstacles.clone());
         guard(py, || {
@@ -163,7 +183,13 @@ impl ObstaclesCore {
             // Where a tracker sees a body is not bounded by the scene (people walk in).
             for (name, c) in [("now", &now[i]), ("before", &before[i])] {
                 if c.len() != b.model.dof() || c.iter().any(|x| !x.is_finite()) {
-                    return Err(field_error(py, ErrorKind::Obstacle, &format!("{name}[{i}]"), format!("{c:?}"), &format!("must be {} finite numbers (body '{}')", b.model.dof(), b.name)));
+                    return Err(field_error(
+                        py,
+                        ErrorKind::Obstacle,
+                        &format!("{name}[{i}]"),
+                        format!("{c:?}"),
+                        &format!("must be {} finite numbers (body '{}')", b.model.dof(), b.name),
+                    ));
                 }
             }
             bodies.push(morseplan_core::execution::online::constant_velocity(b, &before[i], &now[i], dt, t, horizon).py(py)?);
@@ -252,7 +278,8 @@ impl QueryCore {
         self.q.diverse.iter().map(|d| array2(py, self.rm.path_configs(&self.q.ov, &d.path), dof)).collect()
     }
     fn diverse_info<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-        self.q.diverse
+        self.q
+            .diverse
             .iter()
             .map(|d| {
                 let x = PyDict::new(py);
@@ -357,7 +384,12 @@ impl QueryCore {
             ..d
         };
         rec.check().py(py)?;
-        let recovery = PlanParams { max_expansions: rec.recovery_expansions, max_checks: rec.recovery_checks, standing_memo: Some(Arc::new(StandingMemo::new(self.rm.clone()))), ..params.clone() };
+        let recovery = PlanParams {
+            max_expansions: rec.recovery_expansions,
+            max_checks: rec.recovery_checks,
+            standing_memo: Some(Arc::new(StandingMemo::new(self.rm.clone()))),
+            ..params.clone()
+        };
         let mut online = Online::new(self.rm.clone(), self.q.clone(), kind, recovery, tolerance).py(py)?;
         let obs = obstacles.obstacles.clone();
         let cancel = params.cancel.clone();
@@ -460,13 +492,28 @@ impl QueryCore {
 
 /// Planning parameters from optional arguments (the core's defaults for the others).
 #[allow(clippy::too_many_arguments)]
-fn plan_params(py: Python<'_>, speed: Option<f64>, fallback: Option<bool>, labels_per_node: Option<u64>, max_expansions: Option<u64>, early_stop: Option<bool>, deflect_labels: Option<u64>, deflect_budget: Option<u64>) -> PyResult<PlanParams> {
+fn plan_params(
+    py: Python<'_>,
+    speed: Option<f64>,
+    fallback: Option<bool>,
+    labels_per_node: Option<u64>,
+    max_expansions: Option<u64>,
+    early_stop: Option<bool>,
+    deflect_labels: Option<u64>,
+    deflect_budget: Option<u64>,
+) -> PyResult<PlanParams> {
     let d = PlanParams::default();
     let speed = speed.unwrap_or(d.speed);
     if !(speed.is_finite() && speed > 0.0) {
         return Err(field_error(py, ErrorKind::Config, "speed", speed, "must be a finite number > 0"));
     }
-    let mut counts = [("labels_per_node", labels_per_node, d.labels_per_node), ("max_expansions", max_expansions, d.max_expansions), ("deflect_labels", deflect_labels, d.deflect_labels), ("deflect_budget", deflect_budget, d.deflect_budget)].map(|(name, v, default)| (name, v.map_or(default as u64, |x| x)));
+    let mut counts = [
+        ("labels_per_node", labels_per_node, d.labels_per_node),
+        ("max_expansions", max_expansions, d.max_expansions),
+        ("deflect_labels", deflect_labels, d.deflect_labels),
+        ("deflect_budget", deflect_budget, d.deflect_budget),
+    ]
+    .map(|(name, v, default)| (name, v.map_or(default as u64, |x| x)));
     for (name, v) in &mut counts {
         if *v == 0 {
             return Err(field_error(py, ErrorKind::Config, name, 0, "must be > 0"));
@@ -509,7 +556,9 @@ impl QueryCore {
         let configs: Vec<f64> = match (&plan.configs, success) {
             (_, false) => vec![],
             (Some(c), true) => c.clone(),
-            (None, true) => self.rm.path_configs(&self.q.ov, &morseplan_core::graph::search::GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost }),
+            (None, true) => {
+                self.rm.path_configs(&self.q.ov, &morseplan_core::graph::search::GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost })
+            }
         };
         d.set_item("configs", array2(py, configs.clone(), dof)?)?;
         d.set_item("times", PyArray1::from_vec(py, plan.arrive.clone()))?;

@@ -22,10 +22,7 @@ fn class_name(kind: ErrorKind) -> &'static str {
 }
 
 fn python_error(py: Python<'_>, class: &str, message: String, field: Option<String>, value: Option<String>) -> PyErr {
-    let made = py
-        .import("morseplan.errors")
-        .and_then(|m| m.getattr(class))
-        .and_then(|cls| cls.call1((message.clone(), field, value)));
+    let made = py.import("morseplan.errors").and_then(|m| m.getattr(class)).and_then(|cls| cls.call1((message.clone(), field, value)));
     match made {
         Ok(obj) => PyErr::from_value(obj),
         Err(_) => PyRuntimeError::new_err(message),
@@ -54,11 +51,8 @@ pub fn guard<T>(py: Python<'_>, f: impl FnOnce() -> PyResult<T>) -> PyResult<T> 
 }
 
 fn panic_error(py: Python<'_>, payload: Box<dyn Any + Send>) -> PyErr {
-    let msg = payload
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| payload.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".into());
+    let msg =
+        payload.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| payload.downcast_ref::<String>().cloned()).unwrap_or_else(|| "unknown panic".into());
     python_error(py, "InternalError", format!("internal error in morseplan's core: {msg} (please report it)"), None, None)
 }
 

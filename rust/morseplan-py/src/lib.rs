@@ -9,6 +9,7 @@ mod roadmap;
 mod scene;
 
 use morseplan_core::collision::ValidationMode;
+use morseplan_core::execution::run::{ExecParams, Predictor, Replanning};
 use morseplan_core::limits::Limits;
 use morseplan_core::planning::{PlanParams, Planner};
 use morseplan_core::robot::{BaseKind, JointKind};
@@ -16,7 +17,6 @@ use morseplan_core::spacetime::walks::RandomObstacles;
 use morseplan_core::spacetime::Repeat;
 use morseplan_core::topology::diverse::{Ranking, DEFAULT_K, SEARCHES_PER_PATH};
 use morseplan_core::ErrorKind;
-use morseplan_core::execution::run::{ExecParams, Predictor, Replanning};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 

@@ -81,9 +81,23 @@ impl OnlineCore {
     /// `horizon` when given), each also `margin` seconds late and early for a new plan to keep
     /// clear of when it can. The GIL is released while it runs.
     #[pyo3(signature = (t, q, predictions, horizon=None, margin=0.0))]
-    fn update(&mut self, py: Python<'_>, t: f64, q: Option<Vec<f64>>, predictions: &ObstaclesCore, horizon: Option<f64>, margin: f64) -> PyResult<OnlineUpdate> {
+    fn update(
+        &mut self,
+        py: Python<'_>,
+        t: f64,
+        q: Option<Vec<f64>>,
+        predictions: &ObstaclesCore,
+        horizon: Option<f64>,
+        margin: f64,
+    ) -> PyResult<OnlineUpdate> {
         if predictions.scene_id != self.scene_id {
-            return Err(field_error(py, ErrorKind::Obstacle, "predictions", "drawn for another scene", "the predicted bodies were made for a different static scene than this roadmap's"));
+            return Err(field_error(
+                py,
+                ErrorKind::Obstacle,
+                "predictions",
+                "drawn for another scene",
+                "the predicted bodies were made for a different static scene than this roadmap's",
+            ));
         }
         let given = predictions.obstacles.clone();
         let online = &mut self.online;

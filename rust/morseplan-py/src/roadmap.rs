@@ -4,13 +4,13 @@ use crate::convert::{array2, array2_u32};
 use crate::errors::{field_error, guard, interruptible, IntoPyResult};
 use crate::scene::{RobotCore, SceneCore};
 use morseplan_core::collision::{Checker, ValidationMode};
-use morseplan_core::topology::diverse::{DiverseParams, Diversity, Ranking, SEARCHES_PER_PATH};
+use morseplan_core::graph::search::{GraphPath, Overlay, SearchWs, NONE};
 use morseplan_core::limits::Limits;
 use morseplan_core::persist;
 use morseplan_core::progress::{Cancel, Progress};
 use morseplan_core::roadmap::{config_space, BuildParams, Roadmap};
-use morseplan_core::graph::search::{GraphPath, Overlay, SearchWs, NONE};
 use morseplan_core::space::DofKind;
+use morseplan_core::topology::diverse::{DiverseParams, Diversity, Ranking, SEARCHES_PER_PATH};
 use morseplan_core::ErrorKind;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -80,10 +80,7 @@ impl RoadmapCore {
     }
 
     pub fn topology(&self, py: Python<'_>) -> PyResult<&morseplan_core::topology::morse::Topology> {
-        self.rm
-            .topology
-            .as_ref()
-            .ok_or_else(|| field_error(py, ErrorKind::Config, "topology", "None", "the roadmap was built with topology=False"))
+        self.rm.topology.as_ref().ok_or_else(|| field_error(py, ErrorKind::Config, "topology", "None", "the roadmap was built with topology=False"))
     }
 }
 
@@ -135,7 +132,10 @@ impl RoadmapCore {
         p.resolution = resolution;
         p.weights = weights;
         let defaults = Limits::default();
-        p.limits = Limits { max_memory_bytes: max_memory_bytes.unwrap_or(defaults.max_memory_bytes), max_steps_per_edge: max_steps_per_edge.unwrap_or(defaults.max_steps_per_edge) };
+        p.limits = Limits {
+            max_memory_bytes: max_memory_bytes.unwrap_or(defaults.max_memory_bytes),
+            max_steps_per_edge: max_steps_per_edge.unwrap_or(defaults.max_steps_per_edge),
+        };
         let progress = progress.map_or_else(|| Arc::new(Progress::cancellable(Cancel::new())), |x| x.inner.clone());
         let cancel = progress.cancel.clone();
         p.progress = Some(progress);
@@ -146,7 +146,11 @@ impl RoadmapCore {
     /// Write the roadmap to `path` (format in docs/formats.md), atomically. `scene_name` is
     /// recorded for messages only.
     fn save(&self, py: Python<'_>, path: std::path::PathBuf, scene_name: &str) -> PyResult<()> {
-        let meta = persist::Meta { scene: scene_name.to_string(), robot: self.rm.checker.robot.name.clone(), creator: format!("morseplan {}", env!("CARGO_PKG_VERSION")) };
+        let meta = persist::Meta {
+            scene: scene_name.to_string(),
+            robot: self.rm.checker.robot.name.clone(),
+            creator: format!("morseplan {}", env!("CARGO_PKG_VERSION")),
+        };
         let rm = self.rm.clone();
         guard(py, || py.detach(|| persist::save(&rm, &meta, &path)).py(py))
     }
@@ -315,7 +319,16 @@ impl RoadmapCore {
         let limits = &self.rm.params.limits;
         if !limits.motion_allowed(&self.rm.checker.space, &a, &b) {
             let steps = self.rm.checker.space.steps(&a, &b);
-            return Err(field_error(py, ErrorKind::Config, "b", format!("{steps} steps from a"), &format!("the motion takes more resolution steps than the roadmap's limit of {} (max_steps_per_edge of Roadmap.build)", limits.max_steps_per_edge)));
+            return Err(field_error(
+                py,
+                ErrorKind::Config,
+                "b",
+                format!("{steps} steps from a"),
+                &format!(
+                    "the motion takes more resolution steps than the roadmap's limit of {} (max_steps_per_edge of Roadmap.build)",
+                    limits.max_steps_per_edge
+                ),
+            ));
         }
         let mut s = self.rm.checker.scratch();
         Ok(py.detach(|| self.rm.checker.motion_valid(&a, &b, true, &mut s)))
@@ -349,7 +362,14 @@ impl RoadmapCore {
 
     /// Every configuration at resolution along a timed path, with its time (waits repeated
     /// every `wait_dt`): ((m, dof), (m,)).
-    fn densify_timed<'py>(&self, py: Python<'py>, waypoints: numpy::PyReadonlyArray2<f64>, arrive: Vec<f64>, depart: Vec<f64>, wait_dt: f64) -> PyResult<Dense<'py>> {
+    fn densify_timed<'py>(
+        &self,
+        py: Python<'py>,
+        waypoints: numpy::PyReadonlyArray2<f64>,
+        arrive: Vec<f64>,
+        depart: Vec<f64>,
+        wait_dt: f64,
+    ) -> PyResult<Dense<'py>> {
         let w = waypoints.as_array();
         let dof = self.rm.complex.dof;
         if w.ndim() != 2 || w.shape()[1] != dof {
@@ -388,7 +408,19 @@ impl RoadmapCore {
     /// of searches, what the class search found, and the failure reason if none.
     #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, max_searches=None, diversity="homotopy", budget=None, min_classes=None))]
     #[allow(clippy::too_many_arguments)]
-    fn diverse_paths<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>, k: Option<u64>, ranking: Option<&str>, tolerance: Option<f64>, max_searches: Option<u64>, diversity: &str, budget: Option<f64>, min_classes: Option<i64>) -> PyResult<Bound<'py, PyDict>> {
+    fn diverse_paths<'py>(
+        &self,
+        py: Python<'py>,
+        start: Vec<f64>,
+        goal: Vec<f64>,
+        k: Option<u64>,
+        ranking: Option<&str>,
+        tolerance: Option<f64>,
+        max_searches: Option<u64>,
+        diversity: &str,
+        budget: Option<f64>,
+        min_classes: Option<i64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let mut p = diverse_params(py, k, ranking, tolerance, diversity, budget, min_classes)?;
         if let Some(m) = max_searches {
             if m == 0 {
@@ -450,7 +482,18 @@ impl RoadmapCore {
     /// Connect a query and compute its ranked diverse paths (the static part of planning).
     #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, diversity="homotopy", budget=None, min_classes=None))]
     #[allow(clippy::too_many_arguments)]
-    fn prepare_query(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, k: Option<u64>, ranking: Option<&str>, tolerance: Option<f64>, diversity: &str, budget: Option<f64>, min_classes: Option<i64>) -> PyResult<crate::dynamic::QueryCore> {
+    fn prepare_query(
+        &self,
+        py: Python<'_>,
+        start: Vec<f64>,
+        goal: Vec<f64>,
+        k: Option<u64>,
+        ranking: Option<&str>,
+        tolerance: Option<f64>,
+        diversity: &str,
+        budget: Option<f64>,
+        min_classes: Option<i64>,
+    ) -> PyResult<crate::dynamic::QueryCore> {
         let p = diverse_params(py, k, ranking, tolerance, diversity, budget, min_classes)?;
         self.prepare(py, start, goal, p)
     }
@@ -517,7 +560,15 @@ impl RoadmapCore {
 /// Diverse-path parameters from Python's arguments (the core's defaults for those not given),
 /// checked: k > 0, known names, budget >= 1, min_classes >= 0.
 #[allow(clippy::too_many_arguments)]
-fn diverse_params(py: Python<'_>, k: Option<u64>, ranking: Option<&str>, tolerance: Option<f64>, diversity: &str, budget: Option<f64>, min_classes: Option<i64>) -> PyResult<DiverseParams> {
+fn diverse_params(
+    py: Python<'_>,
+    k: Option<u64>,
+    ranking: Option<&str>,
+    tolerance: Option<f64>,
+    diversity: &str,
+    budget: Option<f64>,
+    min_classes: Option<i64>,
+) -> PyResult<DiverseParams> {
     let k = k.map_or(morseplan_core::topology::diverse::DEFAULT_K, |k| k as usize);
     if k == 0 {
         return Err(field_error(py, ErrorKind::Config, "k", 0, "must be > 0"));

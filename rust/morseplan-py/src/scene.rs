@@ -96,7 +96,14 @@ impl SceneBuilder {
         Ok(())
     }
 
-    fn add_mesh(&mut self, py: Python<'_>, name: String, vertices: PyReadonlyArray2<f64>, faces: PyReadonlyArray2<i64>, pose: PyReadonlyArray2<f64>) -> PyResult<()> {
+    fn add_mesh(
+        &mut self,
+        py: Python<'_>,
+        name: String,
+        vertices: PyReadonlyArray2<f64>,
+        faces: PyReadonlyArray2<i64>,
+        pose: PyReadonlyArray2<f64>,
+    ) -> PyResult<()> {
         self.unbuilt(py)?;
         let field = format!("obstacle '{name}'");
         let iso = iso_from(py, ErrorKind::Scene, &format!("{field}.pose"), &pose)?;
@@ -122,7 +129,13 @@ impl SceneBuilder {
 impl SceneBuilder {
     fn unbuilt(&self, py: Python<'_>) -> PyResult<()> {
         if self.built {
-            return Err(field_error(py, ErrorKind::Scene, "SceneBuilder", "already built", "build() was called: a builder builds one scene; start a new SceneBuilder"));
+            return Err(field_error(
+                py,
+                ErrorKind::Scene,
+                "SceneBuilder",
+                "already built",
+                "build() was called: a builder builds one scene; start a new SceneBuilder",
+            ));
         }
         Ok(())
     }
@@ -237,17 +250,27 @@ impl RobotBuilder {
     /// reach at most about that far past it (its hull, else a convex decomposition); None
     /// keeps it exact (see `MeshModel`).
     #[pyo3(signature = (link, vertices, faces, pose, tolerance=None))]
-    fn add_mesh(&mut self, py: Python<'_>, link: usize, vertices: PyReadonlyArray2<f64>, faces: PyReadonlyArray2<i64>, pose: PyReadonlyArray2<f64>, tolerance: Option<f64>) -> PyResult<()> {
+    fn add_mesh(
+        &mut self,
+        py: Python<'_>,
+        link: usize,
+        vertices: PyReadonlyArray2<f64>,
+        faces: PyReadonlyArray2<i64>,
+        pose: PyReadonlyArray2<f64>,
+        tolerance: Option<f64>,
+    ) -> PyResult<()> {
         self.unbuilt(py)?;
         let field = self.link_field(py, link)?;
         let pose = iso_from(py, ErrorKind::Robot, &format!("{field}.pose"), &pose)?;
         let (v, f) = mesh_arrays(py, ErrorKind::Robot, &field, &vertices, &faces)?;
         let model = tolerance.map_or(MeshModel::Exact, |tolerance| MeshModel::Convex { tolerance });
         let (pieces, excess) = guard(py, || {
-            py.detach(|| Piece::from_mesh_with(&field, &v, &f, pose, model)).map_err(|mut e| {
-                e.kind = ErrorKind::Robot;
-                e
-            }).py(py)
+            py.detach(|| Piece::from_mesh_with(&field, &v, &f, pose, model))
+                .map_err(|mut e| {
+                    e.kind = ErrorKind::Robot;
+                    e
+                })
+                .py(py)
         })?;
         self.links[link].1.extend(pieces);
         self.links[link].2 = self.links[link].2.max(excess);
@@ -284,7 +307,13 @@ impl RobotBuilder {
         } else {
             let a = vec3(py, ErrorKind::Robot, &format!("{field}.axis"), &axis)?;
             if a.norm() < 1e-12 {
-                return Err(field_error(py, ErrorKind::Robot, &format!("{field}.axis"), format!("{axis:?}"), "a moving joint's axis must be a non-zero vector"));
+                return Err(field_error(
+                    py,
+                    ErrorKind::Robot,
+                    &format!("{field}.axis"),
+                    format!("{axis:?}"),
+                    "a moving joint's axis must be a non-zero vector",
+                ));
             }
             Unit::new_normalize(a)
         };
@@ -310,16 +339,23 @@ impl RobotBuilder {
                     None => return Err(field_error(py, ErrorKind::Robot, &format!("joint '{}'.mimic", j.name), followed, "no joint of that name to follow")),
                 },
             };
-            joints.push(Joint { name: j.name.clone(), parent: j.parent, child: j.child, kind: j.kind, origin: j.origin, axis: j.axis, post: j.post, lower: j.lower, upper: j.upper, mimic, locked: j.locked });
+            joints.push(Joint {
+                name: j.name.clone(),
+                parent: j.parent,
+                child: j.child,
+                kind: j.kind,
+                origin: j.origin,
+                axis: j.axis,
+                post: j.post,
+                lower: j.lower,
+                upper: j.upper,
+                mimic,
+                locked: j.locked,
+            });
         }
         self.joints.clear();
         self.built = true;
-        let links = py.detach(|| {
-            std::mem::take(&mut self.links)
-                .into_iter()
-                .map(|(n, p, excess)| Link { model_excess: excess, ..Link::new(n, p) })
-                .collect()
-        });
+        let links = py.detach(|| std::mem::take(&mut self.links).into_iter().map(|(n, p, excess)| Link { model_excess: excess, ..Link::new(n, p) }).collect());
         let robot = RobotModel::new(self.name.clone(), self.base, self.base_pose, links, joints, &self.ignore).py(py)?;
         Ok(RobotCore { robot: Arc::new(robot) })
     }
@@ -328,7 +364,13 @@ impl RobotBuilder {
 impl RobotBuilder {
     fn unbuilt(&self, py: Python<'_>) -> PyResult<()> {
         if self.built {
-            return Err(field_error(py, ErrorKind::Robot, "RobotBuilder", "already built", "build() was called: a builder builds one robot; start a new RobotBuilder"));
+            return Err(field_error(
+                py,
+                ErrorKind::Robot,
+                "RobotBuilder",
+                "already built",
+                "build() was called: a builder builds one robot; start a new RobotBuilder",
+            ));
         }
         Ok(())
     }
@@ -399,7 +441,13 @@ impl RobotCore {
     /// centres in the link frame (n, 3), radii (n,), and how far at most a sphere reaches past
     /// the geometry.
     #[pyo3(signature = (link, tolerance, max_spheres))]
-    fn sphere_cover<'py>(&self, py: Python<'py>, link: usize, tolerance: f64, max_spheres: usize) -> PyResult<(Bound<'py, numpy::PyArray2<f64>>, Vec<f64>, f64)> {
+    fn sphere_cover<'py>(
+        &self,
+        py: Python<'py>,
+        link: usize,
+        tolerance: f64,
+        max_spheres: usize,
+    ) -> PyResult<(Bound<'py, numpy::PyArray2<f64>>, Vec<f64>, f64)> {
         let Some(l) = self.robot.links.get(link) else {
             return Err(field_error(py, ErrorKind::Robot, "link", link, &format!("no such link (robot has {})", self.robot.links.len())));
         };

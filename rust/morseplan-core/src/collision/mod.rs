@@ -131,7 +131,11 @@ fn near_boxes_mask_body(soa: &[Vec<f64>; 6], c: &V3, r: f64) -> u64 {
 /// max without NaN handling (a plain compare-and-select, which vectorises).
 #[inline(always)]
 pub(crate) fn fmax(a: f64, b: f64) -> f64 {
-    if a > b { a } else { b }
+    if a > b {
+        a
+    } else {
+        b
+    }
 }
 
 /// Per-thread buffers and counters for checks.
@@ -261,9 +265,19 @@ impl Checker {
             let c = match (link.sphere_set(), margins) {
                 (Some(_), _) => {
                     let c = spheres::link_world(&self.world, robot, l, s, margins);
-                    if link.is_covered() && c != Clearance::Clear { refine_link_world(&self.world, link, &s.poses[l], margins.map(|(b, f)| b.link[l] * f), c) } else { c }
+                    if link.is_covered() && c != Clearance::Clear {
+                        refine_link_world(&self.world, link, &s.poses[l], margins.map(|(b, f)| b.link[l] * f), c)
+                    } else {
+                        c
+                    }
                 }
-                (None, None) => if link_hits_world(&self.world, link, &s.poses[l]) { Clearance::Colliding } else { Clearance::Clear },
+                (None, None) => {
+                    if link_hits_world(&self.world, link, &s.poses[l]) {
+                        Clearance::Colliding
+                    } else {
+                        Clearance::Clear
+                    }
+                }
                 (None, Some((b, f))) => link_world_clearance(&self.world, link, &s.poses[l], b.link[l] * f),
             };
             match c {
@@ -381,9 +395,21 @@ fn has_mesh(pieces: &[Piece]) -> bool {
 fn pieces_pair(la: &Link, pa: &Iso, lb: &Link, pb: &Iso, margin: Option<f64>) -> Clearance {
     let hit = || links_intersect(&la.pieces, pa, &lb.pieces, pb);
     match margin {
-        None | Some(0.0) => if hit() { Clearance::Colliding } else { Clearance::Clear },
+        None | Some(0.0) => {
+            if hit() {
+                Clearance::Colliding
+            } else {
+                Clearance::Clear
+            }
+        }
         Some(m) if !has_mesh(&la.pieces) && !has_mesh(&lb.pieces) => links_clearance(&la.pieces, pa, &lb.pieces, pb, m),
-        Some(_) => if hit() { Clearance::Colliding } else { Clearance::Near },
+        Some(_) => {
+            if hit() {
+                Clearance::Colliding
+            } else {
+                Clearance::Near
+            }
+        }
     }
 }
 
@@ -481,7 +507,11 @@ fn link_world_clearance(world: &World, link: &Link, pose: &Iso, margin: f64) -> 
             }
         }
     }
-    if near { Clearance::Near } else { Clearance::Clear }
+    if near {
+        Clearance::Near
+    } else {
+        Clearance::Clear
+    }
 }
 
 /// Do two placed sets of pieces intersect?
@@ -533,7 +563,11 @@ pub fn links_clearance(a: &[Piece], pa: &Iso, b: &[Piece], pb: &Iso, margin: f64
             }
         }
     }
-    if near { Clearance::Near } else { Clearance::Clear }
+    if near {
+        Clearance::Near
+    } else {
+        Clearance::Clear
+    }
 }
 
 #[cfg(test)]
@@ -541,7 +575,10 @@ pub(crate) mod tests {
     use super::*;
     use crate::geometry::V3;
     use crate::rng::Rng;
-    use crate::robot::{tests::{box_link, four_link_chain}, BaseKind, RobotModel};
+    use crate::robot::{
+        tests::{box_link, four_link_chain},
+        BaseKind, RobotModel,
+    };
     use nalgebra::Point3;
 
     /// A 20 x 20 room with a wall across the middle that has a door gap at y in [-2, 2].
@@ -709,14 +746,35 @@ pub(crate) mod tests {
         let (convex, excess) = Piece::from_mesh_with("l", &v, &f, Iso::translation(0.0, 0.0, -0.025), MeshModel::Convex { tolerance: 0.01 }).unwrap();
         assert!(convex.iter().all(|p| matches!(p.solid, crate::geometry::Solid::Convex(_))) && excess <= 0.05, "{excess}");
         let hull = {
-            let pts: Vec<Point3<f64>> = [[0.0, -0.03, -0.03], [0.25, -0.02, -0.02], [0.25, 0.02, 0.02], [0.0, 0.03, 0.03], [0.1, 0.04, -0.03], [0.12, -0.04, 0.03]].iter().map(|p| Point3::new(p[0], p[1], p[2])).collect();
+            let pts: Vec<Point3<f64>> =
+                [[0.0, -0.03, -0.03], [0.25, -0.02, -0.02], [0.25, 0.02, 0.02], [0.0, 0.03, 0.03], [0.1, 0.04, -0.03], [0.12, -0.04, 0.03]]
+                    .iter()
+                    .map(|p| Point3::new(p[0], p[1], p[2]))
+                    .collect();
             let (hv, hf) = parry3d_f64::transformation::convex_hull(&pts);
             let hv: Vec<[f64; 3]> = hv.iter().map(|p| [p.x, p.y, p.z]).collect();
             Piece::from_mesh("hull", &hv, &hf, Iso::identity()).unwrap()
         };
-        let links = vec![Link::new("base", hull), Link::new("mesh", mesh), Link::new("convex", convex), Link::new("tip", Piece::from_mesh_with("l", &v, &f, Iso::identity(), MeshModel::Convex { tolerance: 0.01 }).unwrap().0)];
+        let links = vec![
+            Link::new("base", hull),
+            Link::new("mesh", mesh),
+            Link::new("convex", convex),
+            Link::new("tip", Piece::from_mesh_with("l", &v, &f, Iso::identity(), MeshModel::Convex { tolerance: 0.01 }).unwrap().0),
+        ];
         assert!(links.iter().all(|l| l.is_covered()), "every link of meshes or convex pieces gets a cover");
-        let joint = |i: usize, axis: V3| Joint { name: format!("j{i}"), parent: i, child: i + 1, kind: JointKind::Revolute, origin: Iso::translation(0.22, 0.0, 0.0), axis: nalgebra::Unit::new_normalize(axis), post: Iso::identity(), lower: -2.8, upper: 2.8, mimic: None, locked: false };
+        let joint = |i: usize, axis: V3| Joint {
+            name: format!("j{i}"),
+            parent: i,
+            child: i + 1,
+            kind: JointKind::Revolute,
+            origin: Iso::translation(0.22, 0.0, 0.0),
+            axis: nalgebra::Unit::new_normalize(axis),
+            post: Iso::identity(),
+            lower: -2.8,
+            upper: 2.8,
+            mimic: None,
+            locked: false,
+        };
         let joints = vec![joint(0, V3::z()), joint(1, V3::y()), joint(2, V3::new(1.0, 1.0, 0.0))];
         let robot = Arc::new(RobotModel::new("covered", BaseKind::Fixed, Iso::translation(0.0, 0.0, 0.3), links, joints, &[]).unwrap());
         let world = Arc::new(arm_world());
@@ -749,10 +807,13 @@ pub(crate) mod tests {
                 continue;
             }
             let n = 50 * space.steps(&a, &b);
-            assert!((1..n).all(|k| {
-                space.interpolate(&a, &b, k as f64 / n as f64, &mut q);
-                c.is_valid(&q, &mut s)
-            }), "certified a colliding motion {a:?} -> {b:?}");
+            assert!(
+                (1..n).all(|k| {
+                    space.interpolate(&a, &b, k as f64 / n as f64, &mut q);
+                    c.is_valid(&q, &mut s)
+                }),
+                "certified a colliding motion {a:?} -> {b:?}"
+            );
             checked += 1;
         }
     }

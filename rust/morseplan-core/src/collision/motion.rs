@@ -37,7 +37,10 @@ impl ValidationMode {
     }
 
     pub fn parse(s: &str) -> crate::error::Result<Self> {
-        Self::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| crate::error::CoreError::config("validation", s, "unknown validation mode (valid: certified, resolution)"))
+        Self::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| crate::error::CoreError::config("validation", s, "unknown validation mode (valid: certified, resolution)"))
     }
 }
 
@@ -353,7 +356,11 @@ mod tests {
             // half side r) at t, the robot translating: convex in t as well.
             let d = |t: f64| {
                 let p = at(t);
-                if ball { ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sqrt() - r } else { box_dist(c, [p[0] - r, p[1] - r], [p[0] + r, p[1] + r]) }
+                if ball {
+                    ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sqrt() - r
+                } else {
+                    box_dist(c, [p[0] - r, p[1] - r], [p[0] + r, p[1] + r])
+                }
             };
             if min_over(&d) <= rb {
                 return true;
@@ -415,8 +422,16 @@ mod tests {
                 }
                 // A motion clear of everything by a few resolution steps is certified.
                 let far = [[-9.5, -9.5], [-9.5, 9.5]];
-                if !sweep_collides(&Scene { boxes: sc.boxes.iter().map(|&(l, h)| ([l[0] - 0.2, l[1] - 0.2], [h[0] + 0.2, h[1] + 0.2])).collect(), balls: sc.balls.iter().map(|&(c, rr)| (c, rr + 0.2)).collect() }, ball, r, far[0], far[1])
-                    && resolution.is_valid(&far[0], &mut s)
+                if !sweep_collides(
+                    &Scene {
+                        boxes: sc.boxes.iter().map(|&(l, h)| ([l[0] - 0.2, l[1] - 0.2], [h[0] + 0.2, h[1] + 0.2])).collect(),
+                        balls: sc.balls.iter().map(|&(c, rr)| (c, rr + 0.2)).collect(),
+                    },
+                    ball,
+                    r,
+                    far[0],
+                    far[1],
+                ) && resolution.is_valid(&far[0], &mut s)
                     && resolution.is_valid(&far[1], &mut s)
                 {
                     assert!(certified.motion_valid(&far[0], &far[1], false, &mut s), "a clearly free motion was refused");

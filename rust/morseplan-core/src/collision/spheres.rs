@@ -170,7 +170,15 @@ impl<'a> Placed<'a> {
                     centres.push((pose * P3::from(*c)).coords);
                 }
                 let centre = (pose * P3::from(set.bound_centre)).coords;
-                Placed::Spheres { centres: centres.all(), radii: &set.radii, clusters: &set.clusters, centre, radius: set.bound_radius, margins: SphereMargins { full: None, frac: 0.0, uniform: margin }, margin }
+                Placed::Spheres {
+                    centres: centres.all(),
+                    radii: &set.radii,
+                    clusters: &set.clusters,
+                    centre,
+                    radius: set.bound_radius,
+                    margins: SphereMargins { full: None, frac: 0.0, uniform: margin },
+                    margin,
+                }
             }
             None => Placed::Pieces { pieces, pose, margin },
         }
@@ -183,14 +191,21 @@ pub fn link_vs_link(a: &Placed, b: &Placed) -> Clearance {
         (Placed::Pieces { pieces: pa, pose: xa, margin: ma }, Placed::Pieces { pieces: pb, pose: xb, margin: mb }) => {
             let m = ma + mb;
             if m == 0.0 {
-                if links_intersect(pa, xa, pb, xb) { Clearance::Colliding } else { Clearance::Clear }
+                if links_intersect(pa, xa, pb, xb) {
+                    Clearance::Colliding
+                } else {
+                    Clearance::Clear
+                }
             } else {
                 links_clearance(pa, xa, pb, xb, m)
             }
         }
         (Placed::Spheres { .. }, Placed::Pieces { .. }) => spheres_vs_pieces(a, b),
         (Placed::Pieces { .. }, Placed::Spheres { .. }) => spheres_vs_pieces(b, a),
-        (Placed::Spheres { centres: ca, radii: ra, clusters: ka, centre: ba, radius: rba, margins: sa, margin: ma }, Placed::Spheres { centres: cb, radii: rb, clusters: kb, centre: bb, radius: rbb, margins: sb, margin: mb }) => {
+        (
+            Placed::Spheres { centres: ca, radii: ra, clusters: ka, centre: ba, radius: rba, margins: sa, margin: ma },
+            Placed::Spheres { centres: cb, radii: rb, clusters: kb, centre: bb, radius: rbb, margins: sb, margin: mb },
+        ) => {
             let sq = |x: f64| x * x;
             let m = ma + mb; // at least any two spheres' margins: the link margins bound them
             if (ba - bb).norm_squared() > sq(rba + rbb + m) {
@@ -254,7 +269,13 @@ fn ball_meets_box(c: &V3, r: f64, b: &Aabb) -> bool {
     let mut d2 = 0.0;
     for k in 0..3 {
         let v = c[k];
-        let e = if v < b.mins[k] { b.mins[k] - v } else if v > b.maxs[k] { v - b.maxs[k] } else { 0.0 };
+        let e = if v < b.mins[k] {
+            b.mins[k] - v
+        } else if v > b.maxs[k] {
+            v - b.maxs[k]
+        } else {
+            0.0
+        };
         d2 += e * e;
     }
     d2 <= r * r

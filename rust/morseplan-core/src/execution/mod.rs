@@ -73,7 +73,12 @@ impl Executor {
             return Err(CoreError::query("plan", plan.strategy.name(), format!("a failed plan cannot be executed: {}", plan.reason)));
         }
         if let Some((u, v)) = invalid_edge(&rm, &query.ov, &plan.nodes) {
-            return Err(CoreError::new(crate::error::ErrorKind::RoadmapFile, "roadmap", format!("edge {u}-{v}"), "its motion is not valid in this scene (the file does not hold the roadmap its fingerprints name: modified after it was written?)"));
+            return Err(CoreError::new(
+                crate::error::ErrorKind::RoadmapFile,
+                "roadmap",
+                format!("edge {u}-{v}"),
+                "its motion is not valid in this scene (the file does not hold the roadmap its fingerprints name: modified after it was written?)",
+            ));
         }
         if plan.smoothing.is_some() {
             // Re-recovery deflects the rest of the plan along roadmap edges: a smoothed plan's
@@ -161,10 +166,28 @@ impl Executor {
     /// A robot without a plan, at `q` at time `t`, re-recovered as by `recover_at` (no plan in
     /// hand to come back to: the diverse paths only). The executor following the new plan, or
     /// None when there is none.
-    pub fn recovered_at(rm: Arc<Roadmap>, query: Arc<Query>, q: &[f64], t: f64, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> (Option<Self>, Recovery) {
+    pub fn recovered_at(
+        rm: Arc<Roadmap>,
+        query: Arc<Query>,
+        q: &[f64],
+        t: f64,
+        obstacles: &Obstacles,
+        planner: Planner,
+        params: &PlanParams,
+    ) -> (Option<Self>, Recovery) {
         let r = resume_at(&rm, &query, None, q, t, obstacles, planner, params);
         let (path, rec) = adoptable(&rm, &r, t);
-        let ex = path.map(|path| Executor { rm, query, ov: r.ov, nodes: r.plan.nodes.clone(), plan: path, original: r.plan.original, t, before: TimedPath::default(), adopted: t });
+        let ex = path.map(|path| Executor {
+            rm,
+            query,
+            ov: r.ov,
+            nodes: r.plan.nodes.clone(),
+            plan: path,
+            original: r.plan.original,
+            t,
+            before: TimedPath::default(),
+            adopted: t,
+        });
         (ex, rec)
     }
 
@@ -214,7 +237,16 @@ impl Executor {
 /// formed (never expected otherwise: the planners make it). Else the outcome says why not.
 fn adoptable(rm: &Roadmap, r: &Resumed, t: f64) -> (Option<TimedPath>, Recovery) {
     let p = &r.plan;
-    let mut rec = Recovery { t, strategy: p.strategy, source: r.source, reason: p.reason.clone(), time_s: r.elapsed, checks: p.checks, arrival: f64::NAN, tried: p.tried.len() };
+    let mut rec = Recovery {
+        t,
+        strategy: p.strategy,
+        source: r.source,
+        reason: p.reason.clone(),
+        time_s: r.elapsed,
+        checks: p.checks,
+        arrival: f64::NAN,
+        tried: p.tried.len(),
+    };
     if p.strategy == Strategy::Failed {
         return (None, rec);
     }

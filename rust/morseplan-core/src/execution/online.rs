@@ -207,7 +207,10 @@ impl Online {
                         self.recover(pred, &mut u, Some(q));
                     } else {
                         u.answer = Answer::Failed;
-                        u.reason = format!("the robot is {d} away from its plan; the last re-recovery failed, the next is tried in {} update(s)", self.next_try + 1 - self.updates);
+                        u.reason = format!(
+                            "the robot is {d} away from its plan; the last re-recovery failed, the next is tried in {} update(s)",
+                            self.next_try + 1 - self.updates
+                        );
                     }
                 } else if ex.arrived() {
                     u.answer = Answer::Arrived;
@@ -224,7 +227,10 @@ impl Online {
                             self.recover(pred, &mut u, None);
                         } else {
                             u.answer = Answer::Failed;
-                            u.reason = format!("the plan meets a predicted body at t = {c}; the last re-recovery failed, the next is tried in {} update(s)", self.next_try + 1 - self.updates);
+                            u.reason = format!(
+                                "the plan meets a predicted body at t = {c}; the last re-recovery failed, the next is tried in {} update(s)",
+                                self.next_try + 1 - self.updates
+                            );
                         }
                     }
                 }
@@ -290,8 +296,18 @@ impl Online {
         };
         let ex = if plan.strategy == Strategy::Failed { None } else { Executor::new(self.rm.clone(), self.query.clone(), &plan).ok() };
         let arrival = ex.as_ref().map_or(f64::NAN, |e| e.arrival());
-        let source = if ex.is_some() { plan.original.map_or(super::resume::Source::Search, super::resume::Source::Diverse) } else { super::resume::Source::None };
-        let r = Recovery { t, strategy: plan.strategy, source, reason: plan.reason.clone(), time_s: c0.elapsed().as_secs_f64(), checks: plan.checks, arrival, tried: plan.tried.len() };
+        let source =
+            if ex.is_some() { plan.original.map_or(super::resume::Source::Search, super::resume::Source::Diverse) } else { super::resume::Source::None };
+        let r = Recovery {
+            t,
+            strategy: plan.strategy,
+            source,
+            reason: plan.reason.clone(),
+            time_s: c0.elapsed().as_secs_f64(),
+            checks: plan.checks,
+            arrival,
+            tried: plan.tried.len(),
+        };
         (ex, r)
     }
 
@@ -652,10 +668,16 @@ mod tests {
                 assert!(b.space.distance(&x, &at) < 1e-9);
             }
         }
-        let looping = Obstacles { bodies: bodies.bodies.iter().map(|b| {
-            let traj = Trajectory::new(3, b.traj.configs.clone(), b.traj.times.clone(), Repeat::Loop, "b").unwrap();
-            MovingBody::new(b.name.clone(), b.model.clone(), b.space.clone(), traj).unwrap()
-        }).collect() };
+        let looping = Obstacles {
+            bodies: bodies
+                .bodies
+                .iter()
+                .map(|b| {
+                    let traj = Trajectory::new(3, b.traj.configs.clone(), b.traj.times.clone(), Repeat::Loop, "b").unwrap();
+                    MovingBody::new(b.name.clone(), b.model.clone(), b.space.clone(), traj).unwrap()
+                })
+                .collect(),
+        };
         assert_eq!(margin_copies(&looping, 2.0, 0.3).unwrap().bodies.len(), looping.bodies.len());
     }
 
@@ -664,10 +686,12 @@ mod tests {
     #[test]
     fn back_off_grows_when_blocked_for_long() {
         let mut b = 0;
-        let seq: Vec<usize> = (1..=24).map(|f| {
-            b = next_backoff(b, f);
-            b
-        }).collect();
+        let seq: Vec<usize> = (1..=24)
+            .map(|f| {
+                b = next_backoff(b, f);
+                b
+            })
+            .collect();
         assert_eq!(&seq[..5], &[1, 2, 4, 8, 8]);
         assert!(seq[..PATIENT_FAILURES].iter().all(|&x| x <= MAX_BACKOFF));
         assert_eq!(&seq[PATIENT_FAILURES..PATIENT_FAILURES + 6], &[16, 32, 64, 128, 256, 256]);

@@ -82,7 +82,11 @@ pub fn join(rm: &Roadmap, query: &Query, st: &State) -> (Overlay, Option<Vec<u32
         Where::At(k) if st.nodes[k] == start => return (st.ov.clone(), Some(st.nodes[k..].to_vec())),
         Where::At(k) => {
             let v = st.nodes[k] as usize;
-            let links = if v < cx.num_vertices() { cx.neighbours(v).iter().zip(&cx.adj_len[cx.offsets[v] as usize..]).map(|(&u, &w)| (u, w)).collect() } else { vec![] };
+            let links = if v < cx.num_vertices() {
+                cx.neighbours(v).iter().zip(&cx.adj_len[cx.offsets[v] as usize..]).map(|(&u, &w)| (u, w)).collect()
+            } else {
+                vec![]
+            };
             (links, if v < cx.num_vertices() { goal_link(v as u32) } else { None }, &st.nodes[k + 1..])
         }
         Where::Moving(k, _) => {
@@ -328,7 +332,9 @@ impl Problem<'_> {
         for (j, dp) in query.diverse.iter().enumerate() {
             let on_path = &dp.path.nodes;
             // The first node of the rest of the plan (after the robot's own) on diverse path j.
-            let Some((i, k)) = rest.iter().enumerate().skip(1).find_map(|(i, v)| on_path.iter().skip(1).position(|u| u == v).map(|k| (i, k + 1))) else { continue };
+            let Some((i, k)) = rest.iter().enumerate().skip(1).find_map(|(i, v)| on_path.iter().skip(1).position(|u| u == v).map(|k| (i, k + 1))) else {
+                continue;
+            };
             let nodes: Vec<u32> = rest[..=i].iter().chain(&on_path[k + 1..]).copied().collect();
             if nodes == rest || out.iter().chain(&switches).any(|c| c.path.path.nodes == nodes) {
                 continue;

@@ -36,7 +36,10 @@ impl Predictor {
         }
     }
     pub fn parse(s: &str) -> Result<Self> {
-        Self::ALL.into_iter().find(|p| p.name() == s).ok_or_else(|| CoreError::config("predictor", s, format!("must be one of {}", Self::ALL.map(|p| p.name()).join(", "))))
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| CoreError::config("predictor", s, format!("must be one of {}", Self::ALL.map(|p| p.name()).join(", "))))
     }
     /// How far ahead it predicts by default (seconds): a re-timed trajectory is good for long,
     /// a constant velocity for a moment.
@@ -69,7 +72,10 @@ impl Replanning {
         }
     }
     pub fn parse(s: &str) -> Result<Self> {
-        Self::ALL.into_iter().find(|p| p.name() == s).ok_or_else(|| CoreError::config("strategy", s, format!("must be one of {}", Self::ALL.map(|p| p.name()).join(", "))))
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| CoreError::config("strategy", s, format!("must be one of {}", Self::ALL.map(|p| p.name()).join(", "))))
     }
     /// The planner of the first plan and of every re-recovery.
     pub fn planner(self) -> Planner {
@@ -114,7 +120,16 @@ pub const RECOVERY_EXPANSIONS: usize = 20_000;
 pub const RECOVERY_CHECKS: u64 = 1_000_000;
 impl Default for ExecParams {
     fn default() -> Self {
-        ExecParams { control_period: 0.1, horizon: None, predictor: Predictor::Retimed, replanning: Replanning::T2, max_time: None, margin: None, recovery_expansions: RECOVERY_EXPANSIONS, recovery_checks: RECOVERY_CHECKS }
+        ExecParams {
+            control_period: 0.1,
+            horizon: None,
+            predictor: Predictor::Retimed,
+            replanning: Replanning::T2,
+            max_time: None,
+            margin: None,
+            recovery_expansions: RECOVERY_EXPANSIONS,
+            recovery_checks: RECOVERY_CHECKS,
+        }
     }
 }
 
@@ -296,7 +311,19 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
     let params = &PlanParams { smooth: false, ..params.clone() };
     let (initial, initial_time_s) = query.plan(rm, given, planner, params)?;
     let wait_dt = rm.complex.radius / params.speed / 8.0;
-    let fail = |reason: String, initial: Plan| Outcome { success: false, arrived: false, reason, initial, initial_time_s, executed: TimedPath::default(), recoveries: vec![], contacts: vec![], arrival: f64::NAN, steps: 0, check_time_s: 0.0 };
+    let fail = |reason: String, initial: Plan| Outcome {
+        success: false,
+        arrived: false,
+        reason,
+        initial,
+        initial_time_s,
+        executed: TimedPath::default(),
+        recoveries: vec![],
+        contacts: vec![],
+        arrival: f64::NAN,
+        steps: 0,
+        check_time_s: 0.0,
+    };
     if initial.strategy == crate::planning::Strategy::Failed {
         let why = format!("no first plan: {}", initial.reason);
         return Ok(fail(why, initial));
@@ -340,17 +367,29 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
     if reason.is_empty() && !contacts.is_empty() {
         reason = format!("{} contact(s) with the true bodies", contacts.len());
     }
-    Ok(Outcome { success, arrived, reason, initial, initial_time_s, arrival: if arrived { executed.arrival() } else { f64::NAN }, executed, recoveries, contacts, steps, check_time_s })
+    Ok(Outcome {
+        success,
+        arrived,
+        reason,
+        initial,
+        initial_time_s,
+        arrival: if arrived { executed.arrival() } else { f64::NAN },
+        executed,
+        recoveries,
+        contacts,
+        steps,
+        check_time_s,
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::super::resume::{resume, State};
     use super::super::Executor;
-    use crate::spacetime::{Repeat, Trajectory};
     use super::*;
     use crate::planning::tests::{planar_box, random_body, roadmap};
     use crate::rng::Rng;
+    use crate::spacetime::{Repeat, Trajectory};
     use crate::topology::diverse::DiverseParams;
 
     /// Random problems of the walled room: a roadmap, queries, bodies that can deviate.

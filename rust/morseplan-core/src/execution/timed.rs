@@ -30,12 +30,20 @@ impl TimedPath {
     pub fn new(dof: usize, configs: Vec<f64>, arrive: Vec<f64>, depart: Vec<f64>) -> Result<Self> {
         let n = arrive.len();
         if n == 0 || configs.len() != n * dof || depart.len() != n {
-            return Err(CoreError::query("path", format!("{} values, {} arrivals, {} departures", configs.len(), n, depart.len()), format!("need one configuration of {dof} values, one arrival and one departure per waypoint")));
+            return Err(CoreError::query(
+                "path",
+                format!("{} values, {} arrivals, {} departures", configs.len(), n, depart.len()),
+                format!("need one configuration of {dof} values, one arrival and one departure per waypoint"),
+            ));
         }
         for k in 0..n {
             let next_ok = k + 1 == n || arrive[k + 1] >= depart[k];
             if !(arrive[k].is_finite() && depart[k].is_finite() && depart[k] >= arrive[k] && next_ok) {
-                return Err(CoreError::query(format!("path.times[{k}]"), format!("arrive {}, depart {}", arrive[k], depart[k]), "times must be finite and never decrease (arrive <= depart <= next arrival)"));
+                return Err(CoreError::query(
+                    format!("path.times[{k}]"),
+                    format!("arrive {}, depart {}", arrive[k], depart[k]),
+                    "times must be finite and never decrease (arrive <= depart <= next arrival)",
+                ));
             }
         }
         Ok(TimedPath { dof, configs, arrive, depart })
@@ -161,11 +169,9 @@ impl Obstacles {
     pub fn contacts(&self, checker: &Checker, path: &TimedPath, dt: f64, s: &mut DynScratch) -> Vec<Contact> {
         let mut out: Vec<Contact> = Vec::new();
         let mut q = vec![0.0; path.dof];
-        let note = |body: Option<usize>, t0: f64, t1: f64, out: &mut Vec<Contact>| {
-            match out.iter_mut().rev().find(|c| c.body == body && t0 <= c.t1 + 1e-9) {
-                Some(c) => c.t1 = c.t1.max(t1),
-                None => out.push(Contact { body, t0, t1 }),
-            }
+        let note = |body: Option<usize>, t0: f64, t1: f64, out: &mut Vec<Contact>| match out.iter_mut().rev().find(|c| c.body == body && t0 <= c.t1 + 1e-9) {
+            Some(c) => c.t1 = c.t1.max(t1),
+            None => out.push(Contact { body, t0, t1 }),
         };
         for k in 0..path.len() {
             let piece = self.piece(path, k);

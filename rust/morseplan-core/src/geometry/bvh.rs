@@ -49,11 +49,15 @@ impl Bvh {
             centres.take_point(boxes[i as usize].center());
         }
         let ext = centres.extents();
-        let axis = if ext.x >= ext.y && ext.x >= ext.z { 0 } else if ext.y >= ext.z { 1 } else { 2 };
+        let axis = if ext.x >= ext.y && ext.x >= ext.z {
+            0
+        } else if ext.y >= ext.z {
+            1
+        } else {
+            2
+        };
         let mid = (lo + hi) / 2;
-        self.items[lo..hi].select_nth_unstable_by(mid - lo, |&a, &b| {
-            boxes[a as usize].center()[axis].total_cmp(&boxes[b as usize].center()[axis])
-        });
+        self.items[lo..hi].select_nth_unstable_by(mid - lo, |&a, &b| boxes[a as usize].center()[axis].total_cmp(&boxes[b as usize].center()[axis]));
         let left = self.nodes.len();
         self.nodes.push(Node { aabb: Aabb::new_invalid(), start: 0, count: 0 });
         self.nodes.push(Node { aabb: Aabb::new_invalid(), start: 0, count: 0 });

@@ -272,7 +272,11 @@ impl Target<'_> {
             Solid::Capsule(cap) => super::spheres::point_segment_distance(&local.coords, &cap.segment.a.coords, &cap.segment.b.coords) - cap.radius,
             Solid::Mesh(m) => {
                 let to_surface = m.mesh.distance_to_local_point(&local, false);
-                if m.contains(&local) { -to_surface } else { to_surface }
+                if m.contains(&local) {
+                    -to_surface
+                } else {
+                    to_surface
+                }
             }
             _ => exact_distance(p, &p.pose, c),
         }
@@ -283,7 +287,9 @@ impl Target<'_> {
             return true; // a non-empty P ∩ C is a non-empty piece ∩ C
         }
         let half = (hi - lo) * 0.5;
-        let Ok(cell) = Piece::cuboid(half.map(|h| h.max(1e-12)), Iso::translation((lo.x + hi.x) * 0.5, (lo.y + hi.y) * 0.5, (lo.z + hi.z) * 0.5)) else { return true };
+        let Ok(cell) = Piece::cuboid(half.map(|h| h.max(1e-12)), Iso::translation((lo.x + hi.x) * 0.5, (lo.y + hi.y) * 0.5, (lo.z + hi.z) * 0.5)) else {
+            return true;
+        };
         pieces_intersect(&cell, &cell.pose, self.piece, &self.piece.pose)
     }
 }
@@ -295,7 +301,14 @@ fn target(piece: &Piece) -> Option<Target<'_>> {
         Solid::Ball(_) => return None,
         Solid::Cuboid(c) => {
             let h = c.half_extents;
-            (place((0..8).map(|i| P3::new(if i & 1 == 0 { -h.x } else { h.x }, if i & 2 == 0 { -h.y } else { h.y }, if i & 4 == 0 { -h.z } else { h.z })).collect()), true)
+            (
+                place(
+                    (0..8)
+                        .map(|i| P3::new(if i & 1 == 0 { -h.x } else { h.x }, if i & 2 == 0 { -h.y } else { h.y }, if i & 4 == 0 { -h.z } else { h.z }))
+                        .collect(),
+                ),
+                true,
+            )
         }
         Solid::Convex(c) => (place(c.points().to_vec()), true),
         Solid::Mesh(m) => (place(m.mesh.vertices().to_vec()), false),
@@ -305,7 +318,8 @@ fn target(piece: &Piece) -> Option<Target<'_>> {
         Solid::Capsule(c) => {
             let axis = c.segment.b - c.segment.a;
             let len = axis.norm();
-            let rot = nalgebra::UnitQuaternion::rotation_between(&V3::y(), &axis).unwrap_or_else(|| nalgebra::UnitQuaternion::from_axis_angle(&V3::x_axis(), std::f64::consts::PI));
+            let rot = nalgebra::UnitQuaternion::rotation_between(&V3::y(), &axis)
+                .unwrap_or_else(|| nalgebra::UnitQuaternion::from_axis_angle(&V3::x_axis(), std::f64::consts::PI));
             let mid = nalgebra::center(&c.segment.a, &c.segment.b);
             let local = Iso::from_parts(mid.coords.into(), rot);
             (place(prism(c.radius, -len / 2.0, len / 2.0).into_iter().map(|p| local * p).collect()), false)
@@ -389,13 +403,21 @@ fn cover_piece(piece: &Piece, tolerance: f64, max_spheres: usize, out: &mut Vec<
 pub fn cover(pieces: &[Piece], tolerance: f64, max_spheres: usize) -> Result<(Vec<Sphere>, f64)> {
     crate::error::require_positive("tolerance", tolerance)?;
     if max_spheres == 0 || max_spheres > MAX_COVER_SPHERES {
-        return Err(CoreError::robot("max_spheres", max_spheres, format!("must be between 1 and {MAX_COVER_SPHERES} (a cover of more spheres is slower than the link's own geometry)")));
+        return Err(CoreError::robot(
+            "max_spheres",
+            max_spheres,
+            format!("must be between 1 and {MAX_COVER_SPHERES} (a cover of more spheres is slower than the link's own geometry)"),
+        ));
     }
     let mut out = Vec::new();
     let mut excess = 0.0f64;
     for p in pieces {
         let e = cover_piece(p, tolerance, max_spheres, &mut out).map_err(|_| {
-            CoreError::robot("tolerance", tolerance, format!("the cover needs more than max_spheres = {max_spheres} spheres: raise the tolerance or max_spheres"))
+            CoreError::robot(
+                "tolerance",
+                tolerance,
+                format!("the cover needs more than max_spheres = {max_spheres} spheres: raise the tolerance or max_spheres"),
+            )
         })?;
         excess = excess.max(e);
     }
@@ -434,7 +456,10 @@ mod tests {
     use crate::rng::Rng;
 
     fn random_pose(rng: &mut Rng) -> Iso {
-        Iso::new(V3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)), V3::new(rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), rng.range(-3.0, 3.0)))
+        Iso::new(
+            V3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)),
+            V3::new(rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), rng.range(-3.0, 3.0)),
+        )
     }
 
     /// An L-shaped prism (non-convex, closed), legs 0.4 x 0.1.

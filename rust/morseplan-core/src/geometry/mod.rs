@@ -85,11 +85,7 @@ impl Piece {
 
     pub fn cuboid(half_extents: V3, pose: Iso) -> Result<Self> {
         check_dims("box.half_extents", half_extents.as_slice())?;
-        let reach = Aabb::new((-half_extents).into(), half_extents.into())
-            .vertices()
-            .iter()
-            .map(|p| (pose * p).coords.norm())
-            .fold(0.0, f64::max);
+        let reach = Aabb::new((-half_extents).into(), half_extents.into()).vertices().iter().map(|p| (pose * p).coords.norm()).fold(0.0, f64::max);
         Ok(Self::new(Solid::Cuboid(Cuboid::new(half_extents)), pose, P3::origin(), reach))
     }
 
@@ -172,7 +168,11 @@ impl Piece {
                 let e = hull_reach(&parts, mesh);
                 // A decomposition that does worse than the hull (tiny or degenerate meshes) is
                 // not worth its pieces.
-                if parts.is_empty() || e >= hull_excess { (hull.into_iter().collect(), hull_excess) } else { (parts, e) }
+                if parts.is_empty() || e >= hull_excess {
+                    (hull.into_iter().collect(), hull_excess)
+                } else {
+                    (parts, e)
+                }
             };
             if parts.is_empty() {
                 pieces.push(exact); // flat: no volume to take the hull of
@@ -502,8 +502,7 @@ const RAY_DIRS: [[f64; 3]; 3] = [
 
 impl MeshSolid {
     fn new(field: &str, vertices: Vec<P3>, faces: Vec<[u32; 3]>) -> Result<Self> {
-        let mesh = TriMesh::new(vertices, faces)
-            .map_err(|e| CoreError::scene(field, format!("{e:?}"), "mesh could not be built"))?;
+        let mesh = TriMesh::new(vertices, faces).map_err(|e| CoreError::scene(field, format!("{e:?}"), "mesh could not be built"))?;
         let grid = InsideGrid::new(&mesh);
         Ok(MeshSolid { mesh, grid })
     }
@@ -575,11 +574,7 @@ impl InsideGrid {
                 continue;
             }
             let (i, j, k) = (start % dims[0], (start / dims[0]) % dims[1], start / (dims[0] * dims[1]));
-            let centre = P3::new(
-                bb.mins.x + (i as f64 + 0.5) * cell.x,
-                bb.mins.y + (j as f64 + 0.5) * cell.y,
-                bb.mins.z + (k as f64 + 0.5) * cell.z,
-            );
+            let centre = P3::new(bb.mins.x + (i as f64 + 0.5) * cell.x, bb.mins.y + (j as f64 + 0.5) * cell.y, bb.mins.z + (k as f64 + 0.5) * cell.z);
             let side = if parity_inside(mesh, &centre) { Cell::Inside } else { Cell::Outside };
             label[start] = Some(side);
             stack.push(start);
@@ -592,12 +587,24 @@ impl InsideGrid {
                         stack.push(n);
                     }
                 };
-                if i > 0 { visit(i - 1, j, k) }
-                if i + 1 < dims[0] { visit(i + 1, j, k) }
-                if j > 0 { visit(i, j - 1, k) }
-                if j + 1 < dims[1] { visit(i, j + 1, k) }
-                if k > 0 { visit(i, j, k - 1) }
-                if k + 1 < dims[2] { visit(i, j, k + 1) }
+                if i > 0 {
+                    visit(i - 1, j, k)
+                }
+                if i + 1 < dims[0] {
+                    visit(i + 1, j, k)
+                }
+                if j > 0 {
+                    visit(i, j - 1, k)
+                }
+                if j + 1 < dims[1] {
+                    visit(i, j + 1, k)
+                }
+                if k > 0 {
+                    visit(i, j, k - 1)
+                }
+                if k + 1 < dims[2] {
+                    visit(i, j, k + 1)
+                }
             }
         }
         let cells = label.into_iter().map(|c| c.unwrap_or(Cell::Surface)).collect();
@@ -780,14 +787,8 @@ pub(crate) mod tests {
 
     fn cube_mesh(half: f64) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
         let h = half;
-        let v = vec![
-            [-h, -h, -h], [h, -h, -h], [h, h, -h], [-h, h, -h],
-            [-h, -h, h], [h, -h, h], [h, h, h], [-h, h, h],
-        ];
-        let f = vec![
-            [0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
-            [2, 3, 7], [2, 7, 6], [1, 2, 6], [1, 6, 5], [0, 4, 7], [0, 7, 3],
-        ];
+        let v = vec![[-h, -h, -h], [h, -h, -h], [h, h, -h], [-h, h, -h], [-h, -h, h], [h, -h, h], [h, h, h], [-h, h, h]];
+        let f = vec![[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4], [2, 3, 7], [2, 7, 6], [1, 2, 6], [1, 6, 5], [0, 4, 7], [0, 7, 3]];
         (v, f)
     }
 

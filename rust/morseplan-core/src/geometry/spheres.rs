@@ -234,7 +234,8 @@ impl SphereSet {
         let axis = (hi - lo).imax();
         let mut order: Vec<usize> = (0..spheres.len()).collect();
         order.sort_by(|&a, &b| spheres[a].0[axis].total_cmp(&spheres[b].0[axis]));
-        let mut set = SphereSet { centres: order.iter().map(|&k| spheres[k].0).collect(), radii: order.iter().map(|&k| spheres[k].1).collect(), ..Default::default() };
+        let mut set =
+            SphereSet { centres: order.iter().map(|&k| spheres[k].0).collect(), radii: order.iter().map(|&k| spheres[k].1).collect(), ..Default::default() };
         set.bound();
         set.cluster();
         Some(set)
@@ -252,7 +253,8 @@ impl SphereSet {
                     hi = hi.sup(c);
                 }
                 let mid = (lo + hi) * 0.5;
-                let rep = (start..end).min_by(|&a, &b| (self.centres[a] - mid).norm_squared().total_cmp(&(self.centres[b] - mid).norm_squared())).unwrap_or(start);
+                let rep =
+                    (start..end).min_by(|&a, &b| (self.centres[a] - mid).norm_squared().total_cmp(&(self.centres[b] - mid).norm_squared())).unwrap_or(start);
                 let radius = (start..end).map(|k| (self.centres[k] - self.centres[rep]).norm() + self.radii[k]).fold(0.0, f64::max);
                 Cluster { start: start as u32, end: end as u32, rep: rep as u32, radius }
             })
@@ -285,15 +287,31 @@ impl SphereSet {
 #[derive(Clone, Debug)]
 pub enum Target {
     /// Box: `to_local` maps world points into the box frame; `half` its half extents.
-    Box { to_local: Frame, half: V3 },
-    Ball { centre: V3, radius: f64 },
+    Box {
+        to_local: Frame,
+        half: V3,
+    },
+    Ball {
+        centre: V3,
+        radius: f64,
+    },
     /// Cylinder along the local y axis (parry's convention), of the given half height.
-    Cylinder { to_local: Frame, radius: f64, half_height: f64 },
+    Cylinder {
+        to_local: Frame,
+        radius: f64,
+        half_height: f64,
+    },
     /// Capsule: the segment a-b (world) grown by `radius`.
-    Capsule { a: V3, b: V3, radius: f64 },
+    Capsule {
+        a: V3,
+        b: V3,
+        radius: f64,
+    },
     /// Convex polyhedron with its outward face planes (n . x <= d inside); exact distances come
     /// from parry when the planes cannot decide.
-    Convex { planes: Vec<(V3, f64)> },
+    Convex {
+        planes: Vec<(V3, f64)>,
+    },
     /// Anything else (non-convex meshes): parry's projection and the solid's inside test.
     General,
 }

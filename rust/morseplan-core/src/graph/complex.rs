@@ -16,7 +16,7 @@ pub struct Complex {
     /// Vertex configurations (flat, n x dof).
     pub vertices: Vec<f64>,
     pub radius: f64,
-    /// CSR: neighbours of v are targets[offsets[v]..offsets[v+1]], sorted by id.
+    /// CSR: neighbours of v are `targets[offsets[v]..offsets[v+1]]`, sorted by id.
     pub offsets: Vec<u32>,
     pub targets: Vec<u32>,
     /// Edge id and length of each adjacency entry (both directions share the id).
@@ -99,7 +99,16 @@ impl Complex {
     /// derived again, exactly as a build derives them. The caller has checked the parts (edge
     /// endpoints in range, one entry per vertex).
     #[allow(clippy::too_many_arguments)]
-    pub fn from_parts(space: &ConfigSpace, vertices: Vec<f64>, radius: f64, edges: Vec<(u32, u32)>, edge_len: Vec<f64>, shortest_rejected: Vec<f64>, candidates: usize, collision_checks: u64) -> Complex {
+    pub fn from_parts(
+        space: &ConfigSpace,
+        vertices: Vec<f64>,
+        radius: f64,
+        edges: Vec<(u32, u32)>,
+        edge_len: Vec<f64>,
+        shortest_rejected: Vec<f64>,
+        candidates: usize,
+        collision_checks: u64,
+    ) -> Complex {
         let kdtree = KdTree::new(space, &vertices);
         let mut cx = Self::assemble(space, vertices, radius, edges, edge_len, shortest_rejected, kdtree);
         cx.candidates = candidates;
@@ -107,7 +116,15 @@ impl Complex {
         cx
     }
 
-    fn assemble(space: &ConfigSpace, vertices: Vec<f64>, radius: f64, edges: Vec<(u32, u32)>, edge_len: Vec<f64>, shortest_rejected: Vec<f64>, kdtree: KdTree) -> Complex {
+    fn assemble(
+        space: &ConfigSpace,
+        vertices: Vec<f64>,
+        radius: f64,
+        edges: Vec<(u32, u32)>,
+        edge_len: Vec<f64>,
+        shortest_rejected: Vec<f64>,
+        kdtree: KdTree,
+    ) -> Complex {
         let dof = space.dof();
         let n = vertices.len() / dof.max(1);
         let (offsets, targets, adj_edge) = csr(n, &edges);
@@ -248,10 +265,7 @@ fn components(n: usize, edges: &[(u32, u32)]) -> (Vec<u32>, usize) {
 pub fn auto_radius(tree: &KdTree, vertices: &[f64], dof: usize, k: usize) -> f64 {
     let n = vertices.len() / dof;
     let step = (n / 512).max(1);
-    let mut d: Vec<f64> = (0..n)
-        .step_by(step)
-        .filter_map(|i| tree.nearest(&vertices[i * dof..(i + 1) * dof], k + 1).last().map(|x| x.1))
-        .collect();
+    let mut d: Vec<f64> = (0..n).step_by(step).filter_map(|i| tree.nearest(&vertices[i * dof..(i + 1) * dof], k + 1).last().map(|x| x.1)).collect();
     if d.is_empty() {
         return 1.0;
     }

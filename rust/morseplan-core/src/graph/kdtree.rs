@@ -52,10 +52,10 @@ impl KdTree {
     pub fn new(space: &ConfigSpace, points: &[f64]) -> Self {
         let dim = space.dof();
         let n = points.len().checked_div(dim).unwrap_or(0);
-        let periodic: Vec<Option<(f64, f64)>> = (0..dim)
-            .map(|i| space.kinds[i].wraps().then(|| (std::f64::consts::TAU * space.weights[i], space.lower[i] * space.weights[i])))
-            .collect();
-        let mut tree = KdTree { dim, pts: Vec::with_capacity(points.len()), ids: (0..n as u32).collect(), nodes: Vec::new(), periodic, weights: space.weights.clone() };
+        let periodic: Vec<Option<(f64, f64)>> =
+            (0..dim).map(|i| space.kinds[i].wraps().then(|| (std::f64::consts::TAU * space.weights[i], space.lower[i] * space.weights[i]))).collect();
+        let mut tree =
+            KdTree { dim, pts: Vec::with_capacity(points.len()), ids: (0..n as u32).collect(), nodes: Vec::new(), periodic, weights: space.weights.clone() };
         let weighted: Vec<f64> = (0..n).flat_map(|i| tree.to_tree_coords(&points[i * dim..(i + 1) * dim])).collect();
         if n > 0 {
             let mut ids: Vec<u32> = (0..n as u32).collect();
@@ -324,10 +324,7 @@ mod tests {
             s.sample_uniform(&mut rng, &mut q);
             q[2] = if rng.uniform() < 0.5 { 3.1 } else { -3.1 }; // near the seam
             let r = 1.5;
-            let mut brute: Vec<(u32, f64)> = (0..n)
-                .map(|i| (i as u32, s.distance(&q, &pts[i * 3..i * 3 + 3])))
-                .filter(|x| x.1 <= r)
-                .collect();
+            let mut brute: Vec<(u32, f64)> = (0..n).map(|i| (i as u32, s.distance(&q, &pts[i * 3..i * 3 + 3]))).filter(|x| x.1 <= r).collect();
             brute.sort_by_key(|x| x.0);
             let got = tree.within(&q, r);
             assert_eq!(got.iter().map(|x| x.0).collect::<Vec<_>>(), brute.iter().map(|x| x.0).collect::<Vec<_>>());

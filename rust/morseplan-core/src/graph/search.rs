@@ -325,7 +325,15 @@ pub fn shortest_path_guided(g: &QueryGraph, mask: &Mask, source: u32, target: u3
 /// Like `shortest_paths_to`, guided by a heuristic that must be a lower bound on the distance
 /// to the nearest target (consistent): targets are still settled cheapest first, with far
 /// fewer nodes settled.
-pub fn shortest_paths_to_guided(g: &QueryGraph, mask: &Mask, source: u32, targets: &[u32], limit: usize, h: impl Fn(u32) -> f64, ws: &mut SearchWs) -> Vec<GraphPath> {
+pub fn shortest_paths_to_guided(
+    g: &QueryGraph,
+    mask: &Mask,
+    source: u32,
+    targets: &[u32],
+    limit: usize,
+    h: impl Fn(u32) -> f64,
+    ws: &mut SearchWs,
+) -> Vec<GraphPath> {
     if !mask.node_ok(source) {
         return Vec::new();
     }
@@ -344,7 +352,15 @@ pub fn shortest_paths_to_guided(g: &QueryGraph, mask: &Mask, source: u32, target
 /// Dijkstra from `source` until every reachable target is settled, or `limit` of them: one
 /// search, many paths. Returns the reached targets' paths, cheapest first. A single target is
 /// searched by A* when `space` is given.
-pub fn shortest_paths_to(g: &QueryGraph, mask: &Mask, source: u32, targets: &[u32], limit: usize, space: Option<&ConfigSpace>, ws: &mut SearchWs) -> Vec<GraphPath> {
+pub fn shortest_paths_to(
+    g: &QueryGraph,
+    mask: &Mask,
+    source: u32,
+    targets: &[u32],
+    limit: usize,
+    space: Option<&ConfigSpace>,
+    ws: &mut SearchWs,
+) -> Vec<GraphPath> {
     if !mask.node_ok(source) {
         return Vec::new();
     }
@@ -354,12 +370,19 @@ pub fn shortest_paths_to(g: &QueryGraph, mask: &Mask, source: u32, targets: &[u3
     let mut remaining: HashMap<u32, ()> = targets.iter().filter(|&&t| mask.node_ok(t)).map(|&t| (t, ())).collect();
     let want = limit.min(remaining.len());
     let mut reached = Vec::new();
-    let _ = run(g, mask, source, ws, |_| 0.0, |v| {
-        if remaining.remove(&v).is_some() {
-            reached.push(v);
-        }
-        reached.len() >= want
-    });
+    let _ = run(
+        g,
+        mask,
+        source,
+        ws,
+        |_| 0.0,
+        |v| {
+            if remaining.remove(&v).is_some() {
+                reached.push(v);
+            }
+            reached.len() >= want
+        },
+    );
     reached.into_iter().map(|t| ws.path_to(t)).collect()
 }
 

@@ -186,10 +186,10 @@ mod tests {
     use crate::collision::tests::room_checker;
     use crate::collision::World;
     use crate::geometry::{Iso, Piece, V3};
-    use nalgebra::Point3;
-    use parry3d_f64::bounding_volume::Aabb;
     use crate::robot::tests::{box_link, four_link_chain};
     use crate::robot::{BaseKind, RobotModel};
+    use nalgebra::Point3;
+    use parry3d_f64::bounding_volume::Aabb;
 
     #[test]
     fn fingerprints_are_stable_and_see_every_change() {
@@ -211,7 +211,9 @@ mod tests {
         let mut b = four_link_chain();
         b.links[2].name = "renamed".into();
         assert_eq!(a.fingerprint(), b.fingerprint(), "names are not");
-        let one = |hx: f64| RobotModel::new("r", BaseKind::Planar3, Iso::identity(), vec![box_link("b", hx, 1.0, 1.0, V3::zeros())], vec![], &[]).unwrap().fingerprint();
+        let one = |hx: f64| {
+            RobotModel::new("r", BaseKind::Planar3, Iso::identity(), vec![box_link("b", hx, 1.0, 1.0, V3::zeros())], vec![], &[]).unwrap().fingerprint()
+        };
         assert_ne!(one(1.0), one(1.0 + 1e-9), "link geometry is hashed");
     }
 
@@ -219,7 +221,8 @@ mod tests {
     fn world_fingerprints_see_shapes_poses_and_bounds() {
         let world = |hy: f64, cy: f64, top: f64| {
             let bounds = Aabb::new(Point3::new(-10.0, -10.0, -1.0), Point3::new(10.0, top, 1.0));
-            World::new(bounds, vec![("wall".into(), Iso::identity(), vec![Piece::cuboid(V3::new(0.5, hy, 1.0), Iso::translation(0.0, cy, 0.0)).unwrap()])]).fingerprint()
+            World::new(bounds, vec![("wall".into(), Iso::identity(), vec![Piece::cuboid(V3::new(0.5, hy, 1.0), Iso::translation(0.0, cy, 0.0)).unwrap()])])
+                .fingerprint()
         };
         let a = world(4.0, 6.0, 10.0);
         assert_eq!(a, world(4.0, 6.0, 10.0));

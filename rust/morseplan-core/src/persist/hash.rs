@@ -112,7 +112,13 @@ impl Xxh64 {
     /// A float by its bits, with -0.0 taken as 0.0 and every NaN as one NaN: equal values
     /// hash equal.
     pub fn f64(&mut self, x: f64) {
-        let x = if x == 0.0 { 0.0 } else if x.is_nan() { f64::NAN } else { x };
+        let x = if x == 0.0 {
+            0.0
+        } else if x.is_nan() {
+            f64::NAN
+        } else {
+            x
+        };
         self.u64(x.to_bits());
     }
     pub fn f64s(&mut self, xs: &[f64]) {

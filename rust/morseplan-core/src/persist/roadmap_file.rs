@@ -13,17 +13,17 @@
 //! wrong; nothing half-read is ever returned. Writes go to a temporary file in the target's
 //! folder, renamed into place.
 
-use rayon::prelude::*;
 use super::fingerprint::dof_code;
 use super::hash::xxh64;
 use crate::collision::{Checker, ValidationMode, World};
 use crate::error::{CoreError, ErrorKind, Result};
 use crate::graph::complex::Complex;
 use crate::graph::search::NONE;
-use crate::robot::RobotModel;
 use crate::roadmap::{config_space, BuildParams, BuildStats, Roadmap};
+use crate::robot::RobotModel;
 use crate::space::{ConfigSpace, DofKind};
 use crate::topology::morse::{Extremum, Topology, TopologyParts, TopologyTimings};
+use rayon::prelude::*;
 use std::io::Write;
 use std::path::Path;
 use std::sync::Arc;
@@ -376,7 +376,10 @@ fn read_header(bytes: &[u8], source: &str) -> Result<Header> {
     }
     let version = le_u32(bytes, 8);
     if version != FORMAT_VERSION {
-        return Err(CoreError::roadmap_file(source, format!("format version {version} is not supported (this morseplan reads version {FORMAT_VERSION}); rebuild the roadmap")));
+        return Err(CoreError::roadmap_file(
+            source,
+            format!("format version {version} is not supported (this morseplan reads version {FORMAT_VERSION}); rebuild the roadmap"),
+        ));
     }
     let (stored, computed) = (le_u64(bytes, 40), xxh64(&bytes[..40]));
     if stored != computed {
@@ -600,7 +603,12 @@ fn check_space(stored: &ConfigSpace, expected: &ConfigSpace, stored_fp: u64, sou
     if stored.dof() != expected.dof() {
         return Err(mismatch(format!("{} DOF, the robot has {}", stored.dof(), expected.dof())));
     }
-    for (name, a, b) in [("lower bound", &stored.lower, &expected.lower), ("upper bound", &stored.upper, &expected.upper), ("weight", &stored.weights, &expected.weights), ("resolution", &stored.resolution, &expected.resolution)] {
+    for (name, a, b) in [
+        ("lower bound", &stored.lower, &expected.lower),
+        ("upper bound", &stored.upper, &expected.upper),
+        ("weight", &stored.weights, &expected.weights),
+        ("resolution", &stored.resolution, &expected.resolution),
+    ] {
         if let Some(i) = (0..a.len()).find(|&i| a[i].to_bits() != b[i].to_bits()) {
             return Err(mismatch(format!("{name} of DOF {i}: saved {}, now {}", a[i], b[i])));
         }
@@ -718,7 +726,8 @@ fn check_contents(cx: &Complex, checker: &Checker, source: &str) -> Result<()> {
     if let Some(i) = bad_vertex {
         return Err(corrupted(source, format!("vertex {i} lies outside the configuration space's bounds")));
     }
-    let colliding = (0..cx.num_vertices()).into_par_iter().map_init(|| checker.scratch(), |s, i| (i, checker.is_valid(cx.vertex(i), s))).find_first(|&(_, ok)| !ok);
+    let colliding =
+        (0..cx.num_vertices()).into_par_iter().map_init(|| checker.scratch(), |s, i| (i, checker.is_valid(cx.vertex(i), s))).find_first(|&(_, ok)| !ok);
     if let Some((i, _)) = colliding {
         return Err(corrupted(source, format!("vertex {i} is in collision in this scene")));
     }
@@ -728,7 +737,10 @@ fn check_contents(cx: &Complex, checker: &Checker, source: &str) -> Result<()> {
     });
     if let Some(e) = wrong {
         let (u, v) = cx.edges[e];
-        return Err(corrupted(source, format!("edge ({u}, {v}) has length {} but its ends are {} apart", cx.edge_len[e], space.distance(cx.vertex(u as usize), cx.vertex(v as usize)))));
+        return Err(corrupted(
+            source,
+            format!("edge ({u}, {v}) has length {} but its ends are {} apart", cx.edge_len[e], space.distance(cx.vertex(u as usize), cx.vertex(v as usize))),
+        ));
     }
     Ok(())
 }
@@ -809,7 +821,8 @@ mod tests {
         // A vertex moved into a wall, and one moved out of the bounds.
         let mut s = rm.checker.scratch();
         let dof = rm.complex.space.dof();
-        let inside = (0..1000).map(|k| vec![k as f64 * 0.01, 2.5, 0.0]).find(|q| q.len() == dof && !rm.checker.is_valid(q, &mut s)).expect("a colliding configuration");
+        let inside =
+            (0..1000).map(|k| vec![k as f64 * 0.01, 2.5, 0.0]).find(|q| q.len() == dof && !rm.checker.is_valid(q, &mut s)).expect("a colliding configuration");
         let mut bad = small_roadmap(false);
         bad.complex.vertices[..dof].copy_from_slice(&inside);
         assert!(check_contents(&bad.complex, &rm.checker, "wall.mpmap").unwrap_err().to_string().contains("in collision"));
@@ -858,11 +871,20 @@ mod tests {
     fn a_roadmap_of_another_scene_robot_or_space_is_refused() {
         let bytes = encode(&small_roadmap(true), &meta());
         let bounds = Aabb::new(Point3::new(-10.0, -10.0, -1.0), Point3::new(10.0, 10.0, 1.0));
-        let other_world = World::new(bounds, vec![("wall".into(), Iso::identity(), vec![Piece::cuboid(V3::new(0.5, 4.0, 1.0), Iso::translation(0.0, 6.0, 0.0)).unwrap()])]);
+        let other_world =
+            World::new(bounds, vec![("wall".into(), Iso::identity(), vec![Piece::cuboid(V3::new(0.5, 4.0, 1.0), Iso::translation(0.0, 6.0, 0.0)).unwrap()])]);
         let e = decode(&bytes, "f", Arc::new(other_world), Arc::new(planar_box_robot())).err().unwrap();
         assert_eq!(e.kind, ErrorKind::Scene);
         assert!(e.to_string().contains("another scene ('room'"), "{e}");
-        let other_robot = RobotModel::new("box", crate::robot::BaseKind::Planar3, Iso::identity(), vec![crate::robot::tests::box_link("body", 1.0, 0.6, 0.5, V3::zeros())], vec![], &[]).unwrap();
+        let other_robot = RobotModel::new(
+            "box",
+            crate::robot::BaseKind::Planar3,
+            Iso::identity(),
+            vec![crate::robot::tests::box_link("body", 1.0, 0.6, 0.5, V3::zeros())],
+            vec![],
+            &[],
+        )
+        .unwrap();
         let e = decode(&bytes, "f", Arc::new(walled_room()), Arc::new(other_robot)).err().unwrap();
         assert_eq!(e.kind, ErrorKind::Robot);
         assert!(e.to_string().contains("another robot"), "{e}");

@@ -98,7 +98,19 @@ impl Problem<'_> {
                 is_target.insert(v as usize);
             }
             let h = |v: u32| self.segment_heuristic(&g, v, &targets, target_cp) / speed;
-            let q = Search { from: cur, t0: t, targets: &is_target, allowed: Some(&allowed), blocked: None, h: &h, to_goal: &to_goal, budget: bound, max_validations: effort.validations, max_checks: effort.checks, max_edges: effort.edges };
+            let q = Search {
+                from: cur,
+                t0: t,
+                targets: &is_target,
+                allowed: Some(&allowed),
+                blocked: None,
+                h: &h,
+                to_goal: &to_goal,
+                budget: bound,
+                max_validations: effort.validations,
+                max_checks: effort.checks,
+                max_edges: effort.edges,
+            };
             let original = &nodes[a..=b];
             let mut deformable = |p: &Timed, s: &mut DynScratch| self.deformation_block(&g, original, &p.nodes, &mut seen, &mut s.robot).is_none();
             out.extend(self.sipp(&q, intervals, s, &mut deformable)?);
@@ -124,7 +136,19 @@ impl Problem<'_> {
         let speed = self.params.speed;
         let goal_cfg = g.config(goal).to_vec();
         let to_goal = |v: u32| self.to_goal.map_or_else(|| self.rm.checker.space.distance(g.config(v), &goal_cfg), |h| h[v as usize]) / speed;
-        let q = Search { from, t0: self.t0(), targets: &targets, allowed: Some(&allowed), blocked: None, h: &to_goal, to_goal: &to_goal, budget: bound, max_validations: effort.validations, max_checks: effort.checks, max_edges: effort.edges };
+        let q = Search {
+            from,
+            t0: self.t0(),
+            targets: &targets,
+            allowed: Some(&allowed),
+            blocked: None,
+            h: &to_goal,
+            to_goal: &to_goal,
+            budget: bound,
+            max_validations: effort.validations,
+            max_checks: effort.checks,
+            max_edges: effort.edges,
+        };
         let mut seen = Vec::new();
         let mut deformable = |p: &Timed, s: &mut DynScratch| self.deformation_block(&g, nodes, &p.nodes, &mut seen, &mut s.robot).is_none();
         self.sipp(&q, intervals, s, &mut deformable)
@@ -133,7 +157,11 @@ impl Problem<'_> {
     /// FC set (critical point) of a node, NONE for the query's start and goal.
     fn fc_of(&self, v: u32) -> u32 {
         let topo = self.rm.topology.as_ref().expect("deflection needs the topology");
-        if (v as usize) < self.rm.complex.num_vertices() { topo.fc_of[v as usize] } else { NONE }
+        if (v as usize) < self.rm.complex.num_vertices() {
+            topo.fc_of[v as usize]
+        } else {
+            NONE
+        }
     }
 
     /// Segment ends of a path (indices): the first vertex of every run of vertices in one FC
@@ -215,7 +243,19 @@ impl Problem<'_> {
     /// not explored, and a segment whose search validates more than `validations` edges is
     /// declared congested.
     #[allow(clippy::too_many_arguments)]
-    fn replace_segment(&self, g: &QueryGraph, from: u32, targets: &[u32], target_cp: Option<&[f64]>, allowed: &BitSet, original: &[u32], t: f64, (budget, validations): (f64, usize), s: &mut DynScratch, _ws: &mut SearchWs) -> Option<GraphPath> {
+    fn replace_segment(
+        &self,
+        g: &QueryGraph,
+        from: u32,
+        targets: &[u32],
+        target_cp: Option<&[f64]>,
+        allowed: &BitSet,
+        original: &[u32],
+        t: f64,
+        (budget, validations): (f64, usize),
+        s: &mut DynScratch,
+        _ws: &mut SearchWs,
+    ) -> Option<GraphPath> {
         let remaining = |v: u32| self.to_goal.map_or(0.0, |h| h[v as usize]);
         let mut is_target = BitSet::new(self.ov.num_nodes());
         for &v in targets {

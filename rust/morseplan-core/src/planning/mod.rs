@@ -18,13 +18,13 @@ mod t2;
 
 use crate::error::{CoreError, Result};
 use crate::progress::Cancel;
+use crate::spacetime::intervals::StandingMemo;
 use std::cell::Cell;
 use std::sync::Arc;
-use crate::spacetime::intervals::StandingMemo;
 
-use crate::spacetime::{DynScratch, Obstacles};
-use crate::roadmap::Roadmap;
 use crate::graph::search::{Overlay, QueryGraph, SearchWs};
+use crate::roadmap::Roadmap;
+use crate::spacetime::{DynScratch, Obstacles};
 
 /// Whether the robot may wait when a caller of the API does not say (the Python default):
 /// yes. `PlanParams::default()` keeps the paper's model (never waiting) for the core's own
@@ -97,7 +97,25 @@ pub const SMOOTH_BY_DEFAULT: bool = true;
 
 impl Default for PlanParams {
     fn default() -> Self {
-        PlanParams { speed: 1.0, fallback: true, labels_per_node: 3, deflect_labels: 1, deflect_budget: 2_000, max_expansions: 200_000, early_stop: true, wait: false, horizon: None, wait_step: None, wait_window: None, cancel: Cancel::default(), start_time: 0.0, standing_memo: None, improve_effort: 0.5, max_checks: u64::MAX, smooth: false }
+        PlanParams {
+            speed: 1.0,
+            fallback: true,
+            labels_per_node: 3,
+            deflect_labels: 1,
+            deflect_budget: 2_000,
+            max_expansions: 200_000,
+            early_stop: true,
+            wait: false,
+            horizon: None,
+            wait_step: None,
+            wait_window: None,
+            cancel: Cancel::default(),
+            start_time: 0.0,
+            standing_memo: None,
+            improve_effort: 0.5,
+            max_checks: u64::MAX,
+            smooth: false,
+        }
     }
 }
 
@@ -248,12 +266,38 @@ pub struct Plan {
 
 impl Plan {
     pub(crate) fn failed(reason: impl Into<String>) -> Self {
-        Plan { strategy: Strategy::Failed, reason: reason.into(), nodes: vec![], cost: f64::INFINITY, arrive: vec![], depart: vec![], original: None, tried: vec![], checks: 0, expansions: 0, smoothing: None, configs: None }
+        Plan {
+            strategy: Strategy::Failed,
+            reason: reason.into(),
+            nodes: vec![],
+            cost: f64::INFINITY,
+            arrive: vec![],
+            depart: vec![],
+            original: None,
+            tried: vec![],
+            checks: 0,
+            expansions: 0,
+            smoothing: None,
+            configs: None,
+        }
     }
 
     /// A plan that follows `path`.
     pub(crate) fn found(strategy: Strategy, path: Timed, original: Option<usize>, tried: Vec<Tried>, checks: u64, expansions: u64) -> Self {
-        Plan { strategy, reason: String::new(), cost: path.length, nodes: path.nodes, arrive: path.arrive, depart: path.depart, original, tried, checks, expansions, smoothing: None, configs: None }
+        Plan {
+            strategy,
+            reason: String::new(),
+            cost: path.length,
+            nodes: path.nodes,
+            arrive: path.arrive,
+            depart: path.depart,
+            original,
+            tried,
+            checks,
+            expansions,
+            smoothing: None,
+            configs: None,
+        }
     }
 }
 
@@ -327,14 +371,24 @@ impl<'a> Problem<'a> {
     /// a search that never ends).
     pub(crate) fn check_time_scales(&self) -> Result<()> {
         let (horizon, step) = (self.horizon(), self.wait_step());
-        let robot_field = if self.params.horizon.is_some() { "horizon" } else if self.params.wait_step.is_some() { "wait_step" } else { "speed" };
+        let robot_field = if self.params.horizon.is_some() {
+            "horizon"
+        } else if self.params.wait_step.is_some() {
+            "wait_step"
+        } else {
+            "speed"
+        };
         let robot_value = short_number(match robot_field {
             "horizon" => horizon,
             "wait_step" => step,
             _ => self.params.speed,
         });
         if !(horizon.is_finite() && step.is_finite() && step > 0.0) {
-            return Err(CoreError::config(robot_field, robot_value, format!("gives a planning horizon of {horizon:.3e} s with departures {step:.3e} s apart: both must be finite")));
+            return Err(CoreError::config(
+                robot_field,
+                robot_value,
+                format!("gives a planning horizon of {horizon:.3e} s with departures {step:.3e} s apart: both must be finite"),
+            ));
         }
         if horizon / step > MAX_TIME_STEPS {
             return Err(CoreError::config(
@@ -387,7 +441,11 @@ impl<'a> Problem<'a> {
     /// effort is unbounded).
     pub(crate) fn improvement_limit(&self, spent: u64) -> u64 {
         let effort = self.params.improve_effort;
-        if effort.is_finite() { spent.saturating_add((effort * spent as f64).min(u64::MAX as f64 / 2.0) as u64) } else { u64::MAX }
+        if effort.is_finite() {
+            spent.saturating_add((effort * spent as f64).min(u64::MAX as f64 / 2.0) as u64)
+        } else {
+            u64::MAX
+        }
     }
 
     /// The longest a waiting planner lets the robot stand at one vertex: the time to cross eight
@@ -431,7 +489,11 @@ impl<'a> Problem<'a> {
 
 /// A number as a user reads it: plain when moderate, in exponent form when huge or tiny.
 fn short_number(x: f64) -> String {
-    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) { format!("{x:.3e}") } else { format!("{x}") }
+    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:.3e}")
+    } else {
+        format!("{x}")
+    }
 }
 
 /// Maximum deflected distance (paper, eq. 4): over the deflected path's configurations b (at
@@ -494,7 +556,12 @@ pub fn directed_hausdorff(space: &crate::space::ConfigSpace, a: &[f64], b: &[f64
     let upper = window_bounds(space, a, b);
     let blocks = balls(na, HAUSDORFF_BLOCK, |lo, hi| (lo + hi) / 2, |lo, hi, c| (lo..hi).map(|i| space.distance(pa(c), pa(i))).fold(0.0, f64::max));
     // A group's ball holds its blocks' balls (centre: its middle block's centre).
-    let groups = balls(blocks.len(), HAUSDORFF_GROUP, |lo, hi| blocks[(lo + hi) / 2].c, |lo, hi, c| (lo..hi).map(|k| space.distance(pa(c), pa(blocks[k].c)) + blocks[k].r).fold(0.0, f64::max));
+    let groups = balls(
+        blocks.len(),
+        HAUSDORFF_GROUP,
+        |lo, hi| blocks[(lo + hi) / 2].c,
+        |lo, hi, c| (lo..hi).map(|k| space.distance(pa(c), pa(blocks[k].c)) + blocks[k].r).fold(0.0, f64::max),
+    );
     let mut order: Vec<usize> = (0..nb).collect();
     order.sort_by(|&x, &y| upper[y].total_cmp(&upper[x]).then(x.cmp(&y)));
     let mut cmax = 0.0f64;
@@ -578,11 +645,20 @@ pub(crate) mod tests {
         };
         let mut rng = Rng::new(7, 0);
         for case in 0..44 {
-            let path = |n: usize, rng: &mut Rng| -> Vec<f64> { (0..n).flat_map(|_| [10.0 * rng.uniform() - 5.0, PI * (2.0 * rng.uniform() - 1.0), PI * (2.0 * rng.uniform() - 1.0)]).collect() };
+            let path = |n: usize, rng: &mut Rng| -> Vec<f64> {
+                (0..n).flat_map(|_| [10.0 * rng.uniform() - 5.0, PI * (2.0 * rng.uniform() - 1.0), PI * (2.0 * rng.uniform() - 1.0)]).collect()
+            };
             // The last cases are long (thousands of samples: several groups of blocks).
             let original = path(if case >= 40 { 30 } else { 2 + case % 5 }, &mut rng);
             // Half the cases share the original's ends and part of its route, as deflections do.
-            let deflected = if case % 2 == 0 { let mut d = original.clone(); let mid = path(1, &mut rng); d.splice(3..3, mid); d } else { path(2 + case % 4, &mut rng) };
+            let deflected = if case % 2 == 0 {
+                let mut d = original.clone();
+                let mid = path(1, &mut rng);
+                d.splice(3..3, mid);
+                d
+            } else {
+                path(2 + case % 4, &mut rng)
+            };
             let (a, _) = space.densify(&original);
             let (b, _) = space.densify(&deflected);
             let brute = b.chunks(3).map(|q| a.chunks(3).map(|p| space.distance(q, p)).fold(f64::INFINITY, f64::min)).fold(0.0, f64::max);
@@ -631,7 +707,13 @@ pub(crate) mod tests {
 
     /// Random problems on the walled room: `roadmaps` random roadmaps, `per_roadmap` queries
     /// on each between random free samples, among `min + rng.below(span)` random bodies.
-    pub(crate) fn random_problems(rng: &mut Rng, roadmaps: u64, per_roadmap: usize, (min, span): (usize, usize), mut each: impl FnMut(&Roadmap, &Query, &Obstacles, &mut Rng)) {
+    pub(crate) fn random_problems(
+        rng: &mut Rng,
+        roadmaps: u64,
+        per_roadmap: usize,
+        (min, span): (usize, usize),
+        mut each: impl FnMut(&Roadmap, &Query, &Obstacles, &mut Rng),
+    ) {
         for seed in 0..roadmaps {
             let rm = roadmap(planar_box(0.5, 0.25), 700, seed);
             let n = rm.complex.num_vertices();
@@ -703,7 +785,8 @@ pub(crate) mod tests {
         let mut rng = Rng::new(78, 1);
         let (mut compared, mut improved) = (0, 0);
         random_problems(&mut rng, 2, 8, (1, 6), |rm, q, obstacles, _| {
-            let plan = |wait: bool, improve_effort: f64| q.plan(rm, obstacles, Planner::T2, &PlanParams { wait, improve_effort, ..Default::default() }).unwrap().0;
+            let plan =
+                |wait: bool, improve_effort: f64| q.plan(rm, obstacles, Planner::T2, &PlanParams { wait, improve_effort, ..Default::default() }).unwrap().0;
             let t2 = plan(false, 1.0);
             let [none, one, all] = [0.0, 1.0, f64::INFINITY].map(|e| plan(true, e));
             if t2.strategy != Strategy::Failed {
@@ -731,7 +814,9 @@ pub(crate) mod tests {
         let mut rng = Rng::new(79, 3);
         let (mut rescued, mut cases) = (0, 0);
         random_problems(&mut rng, 3, 10, (3, 8), |rm, q, obstacles, _| {
-            let plan = |wait: bool, deflect_budget: usize| q.plan(rm, obstacles, Planner::T2, &PlanParams { wait, deflect_budget, fallback: false, ..Default::default() }).unwrap().0;
+            let plan = |wait: bool, deflect_budget: usize| {
+                q.plan(rm, obstacles, Planner::T2, &PlanParams { wait, deflect_budget, fallback: false, ..Default::default() }).unwrap().0
+            };
             if plan(false, 2_000).strategy != Strategy::Failed {
                 return; // T2 repairs it: not a rescue
             }

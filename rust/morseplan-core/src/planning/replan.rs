@@ -98,7 +98,13 @@ impl Problem<'_> {
                 }
             });
         }
-        Err(if expansions as usize > self.params.max_expansions { "expansion budget exhausted" } else if s.checks > self.params.max_checks { "collision-check budget exhausted" } else { "no space-time path exists in the roadmap" })
+        Err(if expansions as usize > self.params.max_expansions {
+            "expansion budget exhausted"
+        } else if s.checks > self.params.max_checks {
+            "collision-check budget exhausted"
+        } else {
+            "no space-time path exists in the roadmap"
+        })
     }
 
     /// The default planner with waiting: SIPP over the whole roadmap, earliest arrival at the
@@ -114,7 +120,19 @@ impl Problem<'_> {
         };
         let mut targets = BitSet::new(self.ov.num_nodes());
         targets.insert(goal as usize);
-        let q = Search { from: self.ov.start_node(), t0: self.t0(), targets: &targets, allowed: None, blocked: None, h: &h, to_goal: &h, budget: f64::INFINITY, max_validations: self.params.max_expansions, max_checks: u64::MAX, max_edges: u64::MAX };
+        let q = Search {
+            from: self.ov.start_node(),
+            t0: self.t0(),
+            targets: &targets,
+            allowed: None,
+            blocked: None,
+            h: &h,
+            to_goal: &h,
+            budget: f64::INFINITY,
+            max_validations: self.params.max_expansions,
+            max_checks: u64::MAX,
+            max_edges: u64::MAX,
+        };
         let mut intervals = Intervals::default();
         match self.sipp(&q, &mut intervals, s, &mut |_, _| true) {
             Some(path) => Plan::found(Strategy::Fallback, path, None, vec![], s.checks, self.expanded.get()),

@@ -49,7 +49,10 @@ impl Intervals {
     pub fn get(&mut self, p: &Problem, node: u32, from: f64, until: f64, s: &mut DynScratch) -> &[(f64, f64)] {
         let horizon = p.horizon();
         let q = p.graph().config(node).to_vec();
-        let known = self.standing.entry(node).or_insert_with(|| Standing::with_grain(p.wait_step()).with_memo(p.params.standing_memo.clone().filter(|m| m.is_for(p.rm))));
+        let known = self
+            .standing
+            .entry(node)
+            .or_insert_with(|| Standing::with_grain(p.wait_step()).with_memo(p.params.standing_memo.clone().filter(|m| m.is_for(p.rm))));
         let mut fresh = |s: &mut DynScratch| {
             let to = horizon.min(from + p.wait_window());
             (from, to, p.obstacles.safe_intervals_known(&p.rm.checker, &q, from, to, known, s))
@@ -192,7 +195,18 @@ impl Problem<'_> {
             Ok(j) => (j as u32, iv.end(self, q.from, j, s)),
             Err(gap) => (PASS + gap as u32, q.t0),
         };
-        let mut labels = vec![Label { node: q.from, iv: start_iv, arrive: q.t0, depart: q.t0, depart_max: q.t0, parent: usize::MAX, edge: NONE, pending: false, direct: true, hint: None }];
+        let mut labels = vec![Label {
+            node: q.from,
+            iv: start_iv,
+            arrive: q.t0,
+            depart: q.t0,
+            depart_max: q.t0,
+            parent: usize::MAX,
+            edge: NONE,
+            pending: false,
+            direct: true,
+            hint: None,
+        }];
         let mut heap: BinaryHeap<Reverse<(u64, usize)>> = BinaryHeap::new();
         let mut settled: HashSet<(u32, u32)> = HashSet::new();
         settled.insert((q.from, start_iv));
@@ -255,7 +269,18 @@ impl Problem<'_> {
                     let key = (v, PASS + gap as u32);
                     if !settled.contains(&key) && labels[li].arrive + gv < q.budget {
                         let l = &labels[li];
-                        let pass = Label { node: v, iv: key.1, arrive: l.arrive, depart: dep0, depart_max: dep0, parent: l.parent, edge: l.edge, pending: true, direct: l.direct, hint: l.hint };
+                        let pass = Label {
+                            node: v,
+                            iv: key.1,
+                            arrive: l.arrive,
+                            depart: dep0,
+                            depart_max: dep0,
+                            parent: l.parent,
+                            edge: l.edge,
+                            pending: true,
+                            direct: l.direct,
+                            hint: l.hint,
+                        };
                         labels.push(pass);
                         heap.push(Reverse(((labels[li].arrive + hv).to_bits(), labels.len() - 1)));
                     }
@@ -272,7 +297,18 @@ impl Problem<'_> {
                     if dep > dep_max || settled.contains(&key) || dep + dur + gv >= q.budget {
                         continue;
                     }
-                    let next = Label { node: v, iv: j as u32, arrive: dep + dur, depart: dep, depart_max: dep_max, parent: l.parent, edge: l.edge, pending: true, direct, hint: l.hint };
+                    let next = Label {
+                        node: v,
+                        iv: j as u32,
+                        arrive: dep + dur,
+                        depart: dep,
+                        depart_max: dep_max,
+                        parent: l.parent,
+                        edge: l.edge,
+                        pending: true,
+                        direct,
+                        hint: l.hint,
+                    };
                     labels.push(next);
                     heap.push(Reverse(((dep + dur + hv).to_bits(), labels.len() - 1)));
                 }
@@ -295,7 +331,18 @@ impl Problem<'_> {
                     if later <= labels[li].depart_max {
                         let l = &labels[li];
                         let dur = l.arrive - l.depart;
-                        let retry = Label { node: l.node, iv: l.iv, arrive: later + dur, depart: later, depart_max: l.depart_max, parent: l.parent, edge: l.edge, pending: true, direct: false, hint: Some(hit) };
+                        let retry = Label {
+                            node: l.node,
+                            iv: l.iv,
+                            arrive: later + dur,
+                            depart: later,
+                            depart_max: l.depart_max,
+                            parent: l.parent,
+                            edge: l.edge,
+                            pending: true,
+                            direct: false,
+                            hint: Some(hit),
+                        };
                         labels.push(retry);
                         let k = labels.len() - 1;
                         heap.push(Reverse(((labels[k].arrive + (q.h)(v)).to_bits(), k)));
@@ -336,7 +383,18 @@ impl Problem<'_> {
             if arrive + dur + (q.to_goal)(u) >= q.budget {
                 return;
             }
-            labels.push(Label { node: u, iv: NONE, arrive: arrive + dur, depart: arrive, depart_max: end, parent: li, edge: e, pending: true, direct, hint: None });
+            labels.push(Label {
+                node: u,
+                iv: NONE,
+                arrive: arrive + dur,
+                depart: arrive,
+                depart_max: end,
+                parent: li,
+                edge: e,
+                pending: true,
+                direct,
+                hint: None,
+            });
             heap.push(Reverse(((arrive + dur + (q.h)(u)).to_bits(), labels.len() - 1)));
         });
     }
@@ -421,7 +479,9 @@ mod tests {
         let mut s = p.obstacles.scratch(&p.rm.checker);
         let mut iv: HashMap<u32, Vec<(f64, f64)>> = HashMap::new();
         // The same safe intervals as SIPP's (resolved to its departure step).
-        let mut intervals = |v: u32, s: &mut _| iv.entry(v).or_insert_with(|| p.obstacles.safe_intervals_known(&p.rm.checker, g.config(v), 0.0, horizon, &mut Standing::with_grain(dt), s)).clone();
+        let mut intervals = |v: u32, s: &mut _| {
+            iv.entry(v).or_insert_with(|| p.obstacles.safe_intervals_known(&p.rm.checker, g.config(v), 0.0, horizon, &mut Standing::with_grain(dt), s)).clone()
+        };
         let safe_over = |ivs: &[(f64, f64)], a: f64, b: f64| ivs.iter().any(|&(x, y)| x <= a && b <= y);
         let (start, goal) = (p.ov.start_node(), p.ov.goal_node());
         let mut best: HashMap<(u32, u64), f64> = HashMap::new();
@@ -474,7 +534,8 @@ mod tests {
         let obstacles = bodies(&rm, &mut rng, 4);
         let ov = rm.overlay(&[-8.0, 0.0, 0.0], &[8.0, 1.0, 0.0]).unwrap();
         let params = PlanParams { wait: true, horizon: Some(50.0), wait_window: Some(3.0), ..Default::default() };
-        let p = Problem { rm: &rm, ov: &ov, obstacles: &obstacles, params: &params, to_goal: None, expanded: Default::default(), horizon_memo: Default::default() };
+        let p =
+            Problem { rm: &rm, ov: &ov, obstacles: &obstacles, params: &params, to_goal: None, expanded: Default::default(), horizon_memo: Default::default() };
         let mut s = obstacles.scratch(&rm.checker);
         let mut iv = super::Intervals::default();
         let mut cut = 0;
@@ -510,8 +571,24 @@ mod tests {
             let (start, goal) = ([-8.0, 0.0, 0.0], [8.0, 1.0, 0.0]);
             let Ok(ov) = rm.overlay(&start, &goal) else { continue };
             let (dt, horizon) = (0.2, 40.0);
-            let params = PlanParams { speed: 1.0, wait: true, wait_step: Some(dt), horizon: Some(horizon), wait_window: Some(horizon), max_expansions: 1_000_000, ..Default::default() };
-            let p = Problem { rm: &rm, ov: &ov, obstacles: &obstacles, params: &params, to_goal: None, expanded: Default::default(), horizon_memo: Default::default() };
+            let params = PlanParams {
+                speed: 1.0,
+                wait: true,
+                wait_step: Some(dt),
+                horizon: Some(horizon),
+                wait_window: Some(horizon),
+                max_expansions: 1_000_000,
+                ..Default::default()
+            };
+            let p = Problem {
+                rm: &rm,
+                ov: &ov,
+                obstacles: &obstacles,
+                params: &params,
+                to_goal: None,
+                expanded: Default::default(),
+                horizon_memo: Default::default(),
+            };
             let plan = p.replan(&mut SearchWs::default());
             let lattice = lattice_search(&p, dt, horizon);
             match (plan.strategy, lattice) {

@@ -238,7 +238,8 @@ impl Problem<'_> {
         while k + 1 < n {
             let r = (k + 1..n).find(|&r| w.keep[r] || w.depart[r] > w.arrive[r] || r == n - 1).unwrap_or(n - 1);
             let (a, b) = (w.point(k), w.point(r));
-            let one = r == k + 1 || (checker.motion_valid(a, b, false, st) && self.obstacles.edge_valid(checker, a, b, w.depart[k], w.arrive[r] - w.depart[k], false, dy));
+            let one = r == k + 1
+                || (checker.motion_valid(a, b, false, st) && self.obstacles.edge_valid(checker, a, b, w.depart[k], w.arrive[r] - w.depart[k], false, dy));
             for m in if one { r..=r } else { k + 1..=r } {
                 out.push(w.point(m), w.nodes[m], w.arrive[m], w.depart[m], true);
             }
@@ -331,7 +332,13 @@ mod tests {
                 plans += 1;
                 assert!(s.nodes[0] == plain.nodes[0] && s.nodes.last() == plain.nodes.last());
                 assert!(s.nodes.iter().all(|v| *v == NO_NODE || plain.nodes.contains(v)));
-                let sm = s.smoothing.clone().unwrap_or(Smoothing { length_before: plain.cost, arrival_before: *plain.arrive.last().unwrap(), shortcuts: 0, checks: 0, time_s: 0.0 });
+                let sm = s.smoothing.clone().unwrap_or(Smoothing {
+                    length_before: plain.cost,
+                    arrival_before: *plain.arrive.last().unwrap(),
+                    shortcuts: 0,
+                    checks: 0,
+                    time_s: 0.0,
+                });
                 assert_eq!(sm.length_before, plain.cost);
                 assert!(s.cost <= plain.cost + 1e-9 && s.arrive.last() <= plain.arrive.last());
                 if !wait {
@@ -355,7 +362,10 @@ mod tests {
                 assert_free(rm, q, obstacles, &s, rm.complex.radius / p.speed / 16.0);
                 let mut seen = Vec::new();
                 let (a, b): (Vec<&[f64]>, Vec<&[f64]>) = (pp.iter().map(|x| &x[..]).collect(), ps.iter().map(|x| &x[..]).collect());
-                assert!(polyline_block(&rm.checker, &a, &b, 0.5 * rm.complex.radius, None, &mut seen, &mut rm.checker.scratch()).is_none(), "left the homotopy class");
+                assert!(
+                    polyline_block(&rm.checker, &a, &b, 0.5 * rm.complex.radius, None, &mut seen, &mut rm.checker.scratch()).is_none(),
+                    "left the homotopy class"
+                );
             }
         });
         assert!(plans >= 8 && shorter * 2 >= plans, "{shorter} of {plans} shorter");

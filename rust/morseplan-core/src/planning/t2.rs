@@ -90,7 +90,9 @@ impl Problem<'_> {
                 Some((Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), self.t0(), speed), Strategy::Direct))
             } else {
                 let bound = best_arrival(&best);
-                let plain = self.deflect(dp, (bound - self.t0()) * speed, &mut s, ws).map(|p| Timed::uniform(&self.graph(), p.nodes, p.edges, self.t0(), speed).with_length(p.cost));
+                let plain = self
+                    .deflect(dp, (bound - self.t0()) * speed, &mut s, ws)
+                    .map(|p| Timed::uniform(&self.graph(), p.nodes, p.edges, self.t0(), speed).with_length(p.cost));
                 invalid.push((i, tried.len()));
                 tried.push(Tried { index: i, valid: false, deflected_cost: plain.as_ref().map(|r| r.length), density: None });
                 plain.map(|r| (r, Strategy::Deflected))
@@ -151,7 +153,15 @@ impl Problem<'_> {
     /// budgets growing fourfold, up to the space-time search's budget (`max_expansions`
     /// validations) in all, before that search runs, for as long as a search gives up on its
     /// budget. The earliest arrival among the repairs of the first budget that repairs any.
-    fn rescue(&self, diverse: &[DiversePath], invalid: &[(usize, usize)], tried: &mut [Tried], s: &mut DynScratch, ws: &mut SearchWs, intervals: &mut Intervals) -> Option<(Timed, usize)> {
+    fn rescue(
+        &self,
+        diverse: &[DiversePath],
+        invalid: &[(usize, usize)],
+        tried: &mut [Tried],
+        s: &mut DynScratch,
+        ws: &mut SearchWs,
+        intervals: &mut Intervals,
+    ) -> Option<(Timed, usize)> {
         let speed = self.params.speed;
         let total = s.edges.saturating_add(self.params.max_expansions as u64);
         let mut effort = self.deflection_effort(u64::MAX);
@@ -165,7 +175,9 @@ impl Problem<'_> {
             effort.validations = effort.validations.max(1).saturating_mul(4).min(self.params.max_expansions);
             let before = s.gave_up;
             for &(i, entry) in invalid {
-                let out_of_reach = |best: &Option<(Timed, usize)>, s: &DynScratch| self.cancelled() || s.edges >= total || self.t0() + diverse[i].lower_bound / speed >= arrival(best);
+                let out_of_reach = |best: &Option<(Timed, usize)>, s: &DynScratch| {
+                    self.cancelled() || s.edges >= total || self.t0() + diverse[i].lower_bound / speed >= arrival(best)
+                };
                 if out_of_reach(&best, s) {
                     continue;
                 }

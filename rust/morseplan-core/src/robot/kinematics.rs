@@ -22,7 +22,10 @@ enum Motion {
     /// Rotation about the joint frame's z axis (URDF's most common axis, and every DH joint).
     AboutZ,
     /// Rotation about another unit axis: R = I + sin(q) K + (1 - cos(q)) K^2.
-    About { k: Matrix3<f64>, k2: Matrix3<f64> },
+    About {
+        k: Matrix3<f64>,
+        k2: Matrix3<f64>,
+    },
     Slide(V3),
 }
 

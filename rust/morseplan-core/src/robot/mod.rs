@@ -45,7 +45,8 @@ impl BaseKind {
     }
     pub const ALL: [BaseKind; 4] = [BaseKind::Fixed, BaseKind::Planar2, BaseKind::Planar3, BaseKind::Free6];
     /// Other spellings `parse` accepts (PMPL's names among them).
-    pub const ALIASES: [(&'static str, BaseKind); 4] = [("planar_translational", BaseKind::Planar2), ("planar3", BaseKind::Planar3), ("free6", BaseKind::Free6), ("volumetric", BaseKind::Free6)];
+    pub const ALIASES: [(&'static str, BaseKind); 4] =
+        [("planar_translational", BaseKind::Planar2), ("planar3", BaseKind::Planar3), ("free6", BaseKind::Free6), ("volumetric", BaseKind::Free6)];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -262,9 +263,9 @@ pub struct RobotModel {
     source: Vec<Source>,
     /// Link pairs checked for self-collision.
     pub self_pairs: Vec<(usize, usize)>,
-    /// disp[link][dof]: bound on how far any point of the link moves per unit change of the DOF.
+    /// `disp[link][dof]`: bound on how far any point of the link moves per unit change of the DOF.
     pub disp: Vec<Vec<f64>>,
-    /// pair_disp[pair][dof], for each self-collision pair: a bound on how much the distance
+    /// `pair_disp[pair][dof]`, for each self-collision pair: a bound on how much the distance
     /// between the two links can change per unit change of the DOF. Only the joints between
     /// the two links count: those above both move them together.
     pub pair_disp: Vec<Vec<f64>>,
@@ -286,7 +287,7 @@ pub struct SphereModel {
     pub radius: Vec<f64>,
     /// Per link: the range of its spheres (empty for links that are not sphere links).
     pub range: Vec<std::ops::Range<usize>>,
-    /// disp[sphere][dof]: bound on how far the sphere's centre moves per unit change of the DOF
+    /// `disp[sphere][dof]`: bound on how far the sphere's centre moves per unit change of the DOF
     /// (tighter than the link's bound: the lever is the centre's, not the link's reach).
     pub disp: Vec<Vec<f64>>,
     /// Per link: the link it is rigidly attached to through fixed joints, the nearest one whose
@@ -308,14 +309,7 @@ impl SphereModel {
 }
 
 impl RobotModel {
-    pub fn new(
-        name: impl Into<String>,
-        base: BaseKind,
-        base_pose: Iso,
-        links: Vec<Link>,
-        joints: Vec<Joint>,
-        ignore_pairs: &[(usize, usize)],
-    ) -> Result<Self> {
+    pub fn new(name: impl Into<String>, base: BaseKind, base_pose: Iso, links: Vec<Link>, joints: Vec<Joint>, ignore_pairs: &[(usize, usize)]) -> Result<Self> {
         if links.is_empty() {
             return Err(CoreError::robot("links", 0, "a robot needs at least one link"));
         }
@@ -345,7 +339,11 @@ impl RobotModel {
             parent_of[joint.child] = Some(j);
             let bounded = joint.kind.is_bounded();
             if bounded && !(joint.lower.is_finite() && joint.upper.is_finite() && joint.lower <= joint.upper) {
-                return Err(CoreError::robot(format!("joints[{j}].limits"), format!("[{}, {}]", joint.lower, joint.upper), "limits must be finite with lower <= upper"));
+                return Err(CoreError::robot(
+                    format!("joints[{j}].limits"),
+                    format!("[{}, {}]", joint.lower, joint.upper),
+                    "limits must be finite with lower <= upper",
+                ));
             }
             if !joint.axis.iter().all(|x| x.is_finite()) {
                 return Err(CoreError::robot(format!("joints[{j}].axis"), format!("{:?}", joint.axis), "axis must be finite"));
@@ -356,8 +354,7 @@ impl RobotModel {
                 return Err(CoreError::robot(format!("links[{l}]"), &links[l].name, "link is not attached to the tree by any joint"));
             }
         }
-        let order = topological_order(&joints, n)
-            .ok_or_else(|| CoreError::robot("joints", joints.len(), "joints form a cycle"))?;
+        let order = topological_order(&joints, n).ok_or_else(|| CoreError::robot("joints", joints.len(), "joints form a cycle"))?;
         check_mimics(&joints)?;
         let mut next = base.dof();
         let joint_dof: Vec<Option<usize>> = joints
@@ -375,7 +372,9 @@ impl RobotModel {
             .map(|(j, d)| match (j.kind.is_movable(), d, j.mimic) {
                 (false, _, _) => Source::Fixed,
                 (true, Some(d), _) => Source::Dof(*d),
-                (true, None, Some(m)) => Source::Mimic { dof: joint_dof[m.joint].expect("checked: a mimic follows a movable joint"), multiplier: m.multiplier, offset: m.offset },
+                (true, None, Some(m)) => {
+                    Source::Mimic { dof: joint_dof[m.joint].expect("checked: a mimic follows a movable joint"), multiplier: m.multiplier, offset: m.offset }
+                }
                 (true, None, None) => unreachable!("a movable joint without mimic has a DOF"),
             })
             .collect();
@@ -535,7 +534,11 @@ impl RobotModel {
         (0..self.dof())
             .map(|d| {
                 let w = self.disp.iter().map(|row| row[d]).fold(0.0, f64::max);
-                if w > 0.0 { w } else { 1.0 }
+                if w > 0.0 {
+                    w
+                } else {
+                    1.0
+                }
             })
             .collect()
     }
@@ -559,10 +562,7 @@ impl RobotModel {
             BaseKind::Fixed => Iso::identity(),
             BaseKind::Planar2 => Iso::translation(q[0], q[1], 0.0),
             BaseKind::Planar3 => Iso::new(V3::new(q[0], q[1], 0.0), V3::new(0.0, 0.0, q[2])),
-            BaseKind::Free6 => Iso::from_parts(
-                Translation3::new(q[0], q[1], q[2]),
-                UnitQuaternion::from_euler_angles(q[3], q[4], q[5]),
-            ),
+            BaseKind::Free6 => Iso::from_parts(Translation3::new(q[0], q[1], q[2]), UnitQuaternion::from_euler_angles(q[3], q[4], q[5])),
         }
     }
 
@@ -588,7 +588,9 @@ impl RobotModel {
         let adjacent = |a: usize, b: usize| {
             let pa = parent_of[a].map(|j| self.joints[j].parent);
             let pb = parent_of[b].map(|j| self.joints[j].parent);
-            pa == Some(b) || pb == Some(a) || rigid[a] == rigid[b]
+            pa == Some(b)
+                || pb == Some(a)
+                || rigid[a] == rigid[b]
                 || pa.map(|p| weld[p] == weld[b]).unwrap_or(false)
                 || pb.map(|p| weld[p] == weld[a]).unwrap_or(false)
         };
@@ -725,13 +727,21 @@ fn check_mimics(joints: &[Joint]) -> Result<()> {
         }
         let bounded = joint.kind.is_bounded();
         if bounded && m.multiplier == 0.0 && !(joint.lower..=joint.upper).contains(&m.offset) {
-            return Err(CoreError::robot(field, format!("offset {}", m.offset), format!("a mimic with multiplier 0 stands at its offset, outside its limits [{}, {}]", joint.lower, joint.upper)));
+            return Err(CoreError::robot(
+                field,
+                format!("offset {}", m.offset),
+                format!("a mimic with multiplier 0 stands at its offset, outside its limits [{}, {}]", joint.lower, joint.upper),
+            ));
         }
     }
     for (j, joint) in joints.iter().enumerate() {
         let (lo, hi) = followed_limits(joints, j);
         if lo > hi {
-            return Err(CoreError::robot(format!("joints[{j}].limits"), format!("'{}' in [{}, {}]", joint.name, joint.lower, joint.upper), "no value of this joint keeps every joint that mimics it within its own limits"));
+            return Err(CoreError::robot(
+                format!("joints[{j}].limits"),
+                format!("'{}' in [{}, {}]", joint.name, joint.lower, joint.upper),
+                "no value of this joint keeps every joint that mimics it within its own limits",
+            ));
         }
     }
     Ok(())
@@ -784,7 +794,6 @@ fn topological_order(joints: &[Joint], n: usize) -> Option<Vec<usize>> {
     }
 }
 
-
 /// Default position resolution: 1% of the smallest extent of any link (for planar robots only
 /// the in-plane extents count, since they never move along z).
 pub fn default_position_resolution(robot: &RobotModel) -> f64 {
@@ -799,12 +808,15 @@ pub fn default_position_resolution(robot: &RobotModel) -> f64 {
         })
         .filter(|e| *e > 0.0 && e.is_finite())
         .fold(f64::INFINITY, f64::min);
-    if smallest.is_finite() { 0.01 * smallest } else { 0.01 }
+    if smallest.is_finite() {
+        0.01 * smallest
+    } else {
+        0.01
+    }
 }
 
 /// Default angular resolution: 3 degrees.
 pub const DEFAULT_ANGULAR_RESOLUTION: f64 = 3.0 * std::f64::consts::PI / 180.0;
-
 
 /// The first name met twice, if any.
 fn first_repeated<'a>(names: impl Iterator<Item = &'a str>) -> Option<&'a str> {
@@ -1051,7 +1063,12 @@ pub(crate) mod tests {
                     let corners = |l: usize| -> Vec<P3> {
                         match &r.links[l].spheres {
                             None => r.links[l].aabb.unwrap().vertices().to_vec(),
-                            Some(set) => set.centres.iter().zip(&set.radii).flat_map(|(c, rad)| [V3::x(), V3::y(), V3::z(), -V3::x(), -V3::y(), -V3::z()].map(|e| P3::from(c + e * *rad))).collect(),
+                            Some(set) => set
+                                .centres
+                                .iter()
+                                .zip(&set.radii)
+                                .flat_map(|(c, rad)| [V3::x(), V3::y(), V3::z(), -V3::x(), -V3::y(), -V3::z()].map(|e| P3::from(c + e * *rad)))
+                                .collect(),
                         }
                     };
                     for x in corners(a) {

@@ -133,7 +133,6 @@ pub struct Obstacles {
     pub bodies: Vec<MovingBody>,
 }
 
-
 /// Per-validation buffers for the moving bodies.
 pub struct DynScratch {
     /// The robot's placement (poses, frames, sphere centres).
@@ -233,7 +232,15 @@ pub(crate) fn has_link(set: LinkSet, l: usize) -> bool {
 /// `links` only. With `robot` margins (its motion bound and the interval's fraction) and
 /// `body_moves` (the body's link margins in `s.body_margins`), says whether everything is
 /// farther apart than they can move; also returns the robot links found near.
-pub(crate) fn robot_vs_body(checker: &Checker, body: &MovingBody, b: usize, s: &mut DynScratch, robot: Option<(&MotionBound, f64)>, body_moves: bool, links: LinkSet) -> (Clearance, LinkSet) {
+pub(crate) fn robot_vs_body(
+    checker: &Checker,
+    body: &MovingBody,
+    b: usize,
+    s: &mut DynScratch,
+    robot: Option<(&MotionBound, f64)>,
+    body_moves: bool,
+    links: LinkSet,
+) -> (Clearance, LinkSet) {
     let mut result = Clearance::Clear;
     let mut near: LinkSet = 0;
     let rm = &checker.robot;
@@ -304,7 +311,9 @@ pub(crate) mod tests {
         use crate::robot::tests::box_link;
         let c = arm_checker();
         let arm = Arc::new(crate::robot::tests::sphere_arm());
-        let cube = Arc::new(RobotModel::new("cube", crate::robot::BaseKind::Free6, Iso::identity(), vec![box_link("c", 0.06, 0.04, 0.05, V3::zeros())], vec![], &[]).unwrap());
+        let cube = Arc::new(
+            RobotModel::new("cube", crate::robot::BaseKind::Free6, Iso::identity(), vec![box_link("c", 0.06, 0.04, 0.05, V3::zeros())], vec![], &[]).unwrap(),
+        );
         let mut rng = Rng::new(41, 0);
         let mut counts = [0usize; 2];
         for model in [arm, cube] {
@@ -330,7 +339,8 @@ pub(crate) mod tests {
                 let fast = robot_vs_body(&c, &obstacles.bodies[0], 0, &mut s, None, false, ALL_LINKS).0 == Clearance::Colliding;
                 c.robot.link_poses(&rq, &mut rp);
                 model.link_poses(&q, &mut bp);
-                let slow = (0..c.robot.links.len()).any(|l| (0..model.links.len()).any(|m| links_intersect(&c.robot.links[l].pieces, &rp[l], &model.links[m].pieces, &bp[m])));
+                let slow = (0..c.robot.links.len())
+                    .any(|l| (0..model.links.len()).any(|m| links_intersect(&c.robot.links[l].pieces, &rp[l], &model.links[m].pieces, &bp[m])));
                 assert_eq!(fast, slow);
                 counts[fast as usize] += 1;
             }
@@ -360,16 +370,21 @@ pub(crate) mod tests {
                 }
                 // All links at once: the same answer as one link at a time.
                 let boxes: Vec<Option<Aabb>> = (0..4)
-                    .map(|k| (k != 2).then(|| {
-                        let c = nalgebra::Point3::new(rng.range(-8.0, 8.0), rng.range(-8.0, 8.0), 0.0);
-                        Aabb::from_half_extents(c, V3::repeat(rng.range(0.1, 2.0)))
-                    }))
+                    .map(|k| {
+                        (k != 2).then(|| {
+                            let c = nalgebra::Point3::new(rng.range(-8.0, 8.0), rng.range(-8.0, 8.0), 0.0);
+                            Aabb::from_half_extents(c, V3::repeat(rng.range(0.1, 2.0)))
+                        })
+                    })
                     .collect();
                 let all = boxes.iter().flatten().copied().reduce(|x, y| x.merged(&y)).unwrap();
-                let one_by_one = boxes.iter().enumerate().filter(|(_, bx)| bx.is_some_and(|bx| b.may_reach(t0, t1, &all) && b.may_reach(t0, t1, &bx))).fold(0, |set, (l, _)| set | 1 << l);
+                let one_by_one = boxes
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, bx)| bx.is_some_and(|bx| b.may_reach(t0, t1, &all) && b.may_reach(t0, t1, &bx)))
+                    .fold(0, |set, (l, _)| set | 1 << l);
                 assert_eq!(b.links_reached(t0, t1, &all, &boxes), one_by_one, "{repeat:?} t in [{t0}, {t1}]");
             }
         }
     }
-
 }

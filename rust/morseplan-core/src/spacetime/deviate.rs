@@ -43,7 +43,11 @@ pub fn deviate(body: &MovingBody, index: u64, checker: &Checker, deviation: f64,
     }
     let tr = &body.traj;
     if tr.restarts_with_a_jump(&body.space) {
-        return Err(CoreError::obstacle(format!("obstacle '{}'.repeat", body.name), "loop", "a loop that jumps back to its first waypoint cannot deviate (close the loop by repeating the first waypoint at its end, or use pingpong)"));
+        return Err(CoreError::obstacle(
+            format!("obstacle '{}'.repeat", body.name),
+            "loop",
+            "a loop that jumps back to its first waypoint cannot deviate (close the loop by repeating the first waypoint at its end, or use pingpong)",
+        ));
     }
     let space = &body.space;
     let dof = space.dof();
@@ -91,7 +95,14 @@ struct Draws {
 
 impl Draws {
     fn new(rng: &mut Rng, dof: usize) -> Self {
-        Draws { pause_coin: rng.uniform(), pause: rng.uniform(), speed: rng.uniform(), detour_coin: rng.uniform(), detour: rng.uniform(), direction: (0..dof).map(|_| rng.normal()).collect() }
+        Draws {
+            pause_coin: rng.uniform(),
+            pause: rng.uniform(),
+            speed: rng.uniform(),
+            detour_coin: rng.uniform(),
+            detour: rng.uniform(),
+            direction: (0..dof).map(|_| rng.normal()).collect(),
+        }
     }
 }
 
@@ -197,12 +208,16 @@ mod tests {
             assert!(b.space.distance(&q, &g) < 1e-9, "t = {t}");
         }
         let gap = |tr: &Trajectory| {
-            (0..=400).map(|k| 40.0 * k as f64 / 400.0).map(|t| {
-                let (mut q, mut g) = (vec![0.0; 3], vec![0.0; 3]);
-                tr.config_at(&b.space, t, &mut q);
-                b.traj.config_at(&b.space, t, &mut g);
-                b.space.distance(&q, &g)
-            }).sum::<f64>() / 401.0
+            (0..=400)
+                .map(|k| 40.0 * k as f64 / 400.0)
+                .map(|t| {
+                    let (mut q, mut g) = (vec![0.0; 3], vec![0.0; 3]);
+                    tr.config_at(&b.space, t, &mut q);
+                    b.traj.config_at(&b.space, t, &mut g);
+                    b.space.distance(&q, &g)
+                })
+                .sum::<f64>()
+                / 401.0
         };
         let a = deviate(&b, 0, &checker, 0.3, 7, 40.0).unwrap();
         let again = deviate(&b, 0, &checker, 0.3, 7, 40.0).unwrap();

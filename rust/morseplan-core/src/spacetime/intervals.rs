@@ -169,7 +169,17 @@ impl Obstacles {
     /// Local trajectory times at which body b hits the robot placed in `s` (inside `rbox`),
     /// over the trajectory segments the body visits during [from, to].
     #[allow(clippy::too_many_arguments)]
-    fn body_unsafe_local(&self, checker: &Checker, b: usize, q: &[f64], rbox: &Aabb, from: f64, to: f64, known: &mut Standing, s: &mut DynScratch) -> Vec<(f64, f64)> {
+    fn body_unsafe_local(
+        &self,
+        checker: &Checker,
+        b: usize,
+        q: &[f64],
+        rbox: &Aabb,
+        from: f64,
+        to: f64,
+        known: &mut Standing,
+        s: &mut DynScratch,
+    ) -> Vec<(f64, f64)> {
         let body = &self.bodies[b];
         let tr = &body.traj;
         let hits = |s: &mut DynScratch| {
@@ -356,7 +366,10 @@ mod tests {
                     let in_unsafe = unsafe_.iter().any(|&(a, b)| a <= t && t <= b);
                     assert!(in_safe || in_unsafe, "t = {t} in neither");
                     if hit {
-                        assert!(!in_safe || unsafe_.iter().any(|&(a, b)| (a - t).abs() < 1e-9 || (b - t).abs() < 1e-9), "{mode:?}: hit at t = {t} inside a safe interval {safe:?}");
+                        assert!(
+                            !in_safe || unsafe_.iter().any(|&(a, b)| (a - t).abs() < 1e-9 || (b - t).abs() < 1e-9),
+                            "{mode:?}: hit at t = {t} inside a safe interval {safe:?}"
+                        );
                     }
                     seen[hit as usize] += 1;
                 }
@@ -379,11 +392,14 @@ mod tests {
             assert!(memo.is_for(c) && !memo.is_for(&room_checker()));
             let base: Vec<MovingBody> = vec![zigzag(Repeat::PingPong), zigzag(Repeat::Loop)];
             let retimed = |shift: f64, stretch: f64| Obstacles {
-                bodies: base.iter().map(|b| {
-                    let times = b.traj.times.iter().map(|t| shift + stretch * t).collect();
-                    let tr = Trajectory::new(b.traj.dof, b.traj.configs.clone(), times, b.traj.repeat, "b").unwrap();
-                    MovingBody::new(b.name.clone(), b.model.clone(), b.space.clone(), tr).unwrap()
-                }).collect(),
+                bodies: base
+                    .iter()
+                    .map(|b| {
+                        let times = b.traj.times.iter().map(|t| shift + stretch * t).collect();
+                        let tr = Trajectory::new(b.traj.dof, b.traj.configs.clone(), times, b.traj.repeat, "b").unwrap();
+                        MovingBody::new(b.name.clone(), b.model.clone(), b.space.clone(), tr).unwrap()
+                    })
+                    .collect(),
             };
             let problems = [retimed(0.0, 1.0), retimed(1.7, 1.0), retimed(-0.3, 1.0)];
             let mut s = problems[0].scratch(c);

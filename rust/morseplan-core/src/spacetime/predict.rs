@@ -24,10 +24,18 @@ impl MovingBody {
     /// body is unknown; a loop that restarts with a jump is predicted up to the restart).
     pub fn retimed(&self, c: &[f64], t: f64, phase: f64, until: f64) -> Result<MovingBody> {
         if c.len() != self.model.dof() || c.iter().any(|x| !x.is_finite()) {
-            return Err(CoreError::obstacle(format!("observed '{}'", self.name), crate::error::fmt_config(c), format!("must be {} finite values", self.model.dof())));
+            return Err(CoreError::obstacle(
+                format!("observed '{}'", self.name),
+                crate::error::fmt_config(c),
+                format!("must be {} finite values", self.model.dof()),
+            ));
         }
         if !(t.is_finite() && phase.is_finite() && until.is_finite() && until > t) {
-            return Err(CoreError::obstacle(format!("prediction of '{}'", self.name), format!("t = {t}, phase = {phase}, until = {until}"), "need finite times with until > t"));
+            return Err(CoreError::obstacle(
+                format!("prediction of '{}'", self.name),
+                format!("t = {t}, phase = {phase}, until = {until}"),
+                "need finite times with until > t",
+            ));
         }
         let shift = t - phase;
         let (visits, stop) = self.traj.visits(&self.space, phase, until - shift);
@@ -103,7 +111,7 @@ mod tests {
         let mut c = vec![0.0; 3];
         b.traj.config_at(&b.space, 4.0, &mut c);
         c[0] += 0.3; // a small detour
-        // Seen at t = 6 where the trajectory is at 4: two seconds late.
+                     // Seen at t = 6 where the trajectory is at 4: two seconds late.
         let (phase, dist) = b.phase(&c, 3.0, 7.0);
         assert!((phase - 4.0).abs() < 0.3 && dist <= 0.3 + 1e-9, "{phase} {dist}");
         let pred = b.retimed(&c, 6.0, phase, 30.0).unwrap();

@@ -4,7 +4,6 @@
 use crate::error::{CoreError, Result};
 use crate::space::ConfigSpace;
 
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Repeat {
     /// Stay at the last waypoint after the last time (and at the first before the first).
@@ -49,7 +48,11 @@ pub struct Trajectory {
 impl Trajectory {
     pub fn new(dof: usize, configs: Vec<f64>, times: Vec<f64>, repeat: Repeat, field: &str) -> Result<Self> {
         if times.is_empty() || configs.len() != times.len() * dof {
-            return Err(CoreError::obstacle(format!("{field}.waypoints"), format!("{} values for {} times", configs.len(), times.len()), format!("need one configuration of {dof} values per time")));
+            return Err(CoreError::obstacle(
+                format!("{field}.waypoints"),
+                format!("{} values for {} times", configs.len(), times.len()),
+                format!("need one configuration of {dof} values per time"),
+            ));
         }
         if let Some(i) = configs.iter().position(|x| !x.is_finite()) {
             return Err(CoreError::obstacle(format!("{field}.waypoints[{}]", i / dof), configs[i], "must be finite"));
@@ -269,7 +272,6 @@ impl Trajectory {
         }
     }
 }
-
 
 #[cfg(test)]
 mod tests {

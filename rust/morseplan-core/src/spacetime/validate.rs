@@ -56,7 +56,17 @@ impl Obstacles {
     /// validation would take dozens for. It is a configuration the validation itself tests (a
     /// resolution sample, or a real contact when certified), so the answer is the same.
     #[allow(clippy::too_many_arguments)]
-    pub fn edge_hit(&self, checker: &Checker, a: &[f64], b: &[f64], t: f64, dur: f64, include_start: bool, hint: Option<Hit>, s: &mut DynScratch) -> Option<Hit> {
+    pub fn edge_hit(
+        &self,
+        checker: &Checker,
+        a: &[f64],
+        b: &[f64],
+        t: f64,
+        dur: f64,
+        include_start: bool,
+        hint: Option<Hit>,
+        s: &mut DynScratch,
+    ) -> Option<Hit> {
         s.edges += 1;
         let space = &checker.space;
         let mut q = std::mem::take(&mut s.robot_q);
@@ -160,7 +170,11 @@ impl Obstacles {
                 seeds.push((lo, hi, pairs));
             }
         }
-        if seeds.is_empty() { Err(None) } else { Ok(seeds) }
+        if seeds.is_empty() {
+            Err(None)
+        } else {
+            Ok(seeds)
+        }
     }
 
     /// (body, robot links) pairs that may meet while the robot, placed in `s` at the middle of a
@@ -192,7 +206,15 @@ impl Obstacles {
     /// at most `robot` within the interval); the bodies in `near` are placed at time `times.1`
     /// and may move for `span` seconds either way. Proven when every (body, robot link) pair is
     /// clear by more than both can move; split with the pairs still near.
-    pub(crate) fn interval_step(&self, checker: &Checker, near: &[(usize, LinkSet)], times: (f64, f64, f64), span: f64, robot: Option<(&MotionBound, f64)>, s: &mut DynScratch) -> Step<Vec<(usize, LinkSet)>> {
+    pub(crate) fn interval_step(
+        &self,
+        checker: &Checker,
+        near: &[(usize, LinkSet)],
+        times: (f64, f64, f64),
+        span: f64,
+        robot: Option<(&MotionBound, f64)>,
+        s: &mut DynScratch,
+    ) -> Step<Vec<(usize, LinkSet)>> {
         let (t_lo, t_mid, t_hi) = times;
         let mut still = Vec::new();
         for &(bi, links) in near {
@@ -223,10 +245,13 @@ impl Obstacles {
                 Clearance::Clear => {}
             }
         }
-        if still.is_empty() { Step::Proven } else { Step::Split(still) }
+        if still.is_empty() {
+            Step::Proven
+        } else {
+            Step::Split(still)
+        }
     }
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -335,7 +360,12 @@ mod tests {
         use nalgebra::Point3;
         use parry3d_f64::bounding_volume::Aabb;
         use std::sync::Arc;
-        let ball = |r: f64| Arc::new(RobotModel::new("ball", BaseKind::Planar2, Iso::identity(), vec![Link::new("b", vec![Piece::ball(r, Iso::identity()).unwrap()])], vec![], &[]).unwrap());
+        let ball = |r: f64| {
+            Arc::new(
+                RobotModel::new("ball", BaseKind::Planar2, Iso::identity(), vec![Link::new("b", vec![Piece::ball(r, Iso::identity()).unwrap()])], vec![], &[])
+                    .unwrap(),
+            )
+        };
         let world = Arc::new(World::new(Aabb::new(Point3::new(-20.0, -20.0, -1.0), Point3::new(20.0, 20.0, 1.0)), vec![]));
         let mut rng = Rng::new(71, 0);
         let mut seen = [0usize; 3];

@@ -5,9 +5,9 @@ use super::body::{MovingBody, Obstacles};
 use super::trajectory::{Repeat, Trajectory};
 use crate::collision::{Checker, World};
 use crate::error::{fmt_config, CoreError, ErrorKind, Result};
+use crate::graph::complex::Complex;
 use crate::limits::Limits;
 use crate::progress::{Cancel, Progress};
-use crate::graph::complex::Complex;
 use crate::rng::Rng;
 use crate::roadmap::{BuildParams, Roadmap};
 use crate::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
@@ -130,7 +130,13 @@ const AVOID_STEP: f64 = 0.02;
 
 /// Draw `p.count` copies of `model`, each on a random walk of the body's roadmap `prm` (built
 /// over `world` when None).
-pub fn random_bodies(world: &Arc<World>, model: &Arc<RobotModel>, p: &RandomObstacles, prm: Option<&Roadmap>, avoid: Option<&Avoid>) -> Result<Vec<MovingBody>> {
+pub fn random_bodies(
+    world: &Arc<World>,
+    model: &Arc<RobotModel>,
+    p: &RandomObstacles,
+    prm: Option<&Roadmap>,
+    avoid: Option<&Avoid>,
+) -> Result<Vec<MovingBody>> {
     p.check(model.dof())?;
     if let Some(a) = avoid {
         check_avoid(a)?;
@@ -158,7 +164,13 @@ pub fn random_bodies(world: &Arc<World>, model: &Arc<RobotModel>, p: &RandomObst
         }
         match made {
             Some(b) => bodies.push(b),
-            None => return Err(CoreError::obstacle("obstacles", p.count, format!("could not place moving obstacle {i}: its roadmap has no edge to walk on, or every walk starts on the robot"))),
+            None => {
+                return Err(CoreError::obstacle(
+                    "obstacles",
+                    p.count,
+                    format!("could not place moving obstacle {i}: its roadmap has no edge to walk on, or every walk starts on the robot"),
+                ))
+            }
         }
     }
     Ok(bodies)

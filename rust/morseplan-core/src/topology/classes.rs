@@ -160,7 +160,18 @@ impl States {
         let nn = g.ov.num_nodes();
         let keys = node_keys(g, labels);
         let slots = (0..nn).map(|v| Slot { h: to_goal[v], cost: f64::INFINITY, sig: NONE, key: keys[v], closed: false }).collect();
-        States { slots, settled: vec![0; nn], parent: vec![NONE; nn], edge: vec![NONE; nn], more: vec![NONE; nn], x_node: Vec::new(), x_sig: Vec::new(), x_cost: Vec::new(), x_closed: Vec::new(), x_next: Vec::new() }
+        States {
+            slots,
+            settled: vec![0; nn],
+            parent: vec![NONE; nn],
+            edge: vec![NONE; nn],
+            more: vec![NONE; nn],
+            x_node: Vec::new(),
+            x_sig: Vec::new(),
+            x_cost: Vec::new(),
+            x_closed: Vec::new(),
+            x_next: Vec::new(),
+        }
     }
 
     fn nn(&self) -> usize {
@@ -169,27 +180,47 @@ impl States {
 
     #[inline]
     fn node(&self, x: u32) -> u32 {
-        if (x as usize) < self.nn() { x } else { self.x_node[x as usize - self.nn()] }
+        if (x as usize) < self.nn() {
+            x
+        } else {
+            self.x_node[x as usize - self.nn()]
+        }
     }
 
     #[inline]
     fn sig(&self, x: u32) -> u32 {
-        if (x as usize) < self.nn() { self.slots[x as usize].sig } else { self.x_sig[x as usize - self.nn()] }
+        if (x as usize) < self.nn() {
+            self.slots[x as usize].sig
+        } else {
+            self.x_sig[x as usize - self.nn()]
+        }
     }
 
     #[inline]
     fn cost(&self, x: u32) -> f64 {
-        if (x as usize) < self.nn() { self.slots[x as usize].cost } else { self.x_cost[x as usize - self.nn()] }
+        if (x as usize) < self.nn() {
+            self.slots[x as usize].cost
+        } else {
+            self.x_cost[x as usize - self.nn()]
+        }
     }
 
     #[inline]
     fn closed(&self, x: u32) -> bool {
-        if (x as usize) < self.nn() { self.slots[x as usize].closed } else { self.x_closed[x as usize - self.nn()] }
+        if (x as usize) < self.nn() {
+            self.slots[x as usize].closed
+        } else {
+            self.x_closed[x as usize - self.nn()]
+        }
     }
 
     fn close(&mut self, x: u32) {
         let n = self.nn();
-        if (x as usize) < n { self.slots[x as usize].closed = true } else { self.x_closed[x as usize - n] = true }
+        if (x as usize) < n {
+            self.slots[x as usize].closed = true
+        } else {
+            self.x_closed[x as usize - n] = true
+        }
     }
 
     /// Lower the cost of state x to c (reached from `parent` by `edge`) if that improves it.
@@ -332,7 +363,11 @@ pub fn cheapest_classes(g: &QueryGraph, labels: &PlanarLabels, to_goal: &[f64], 
                 } else {
                     labels.crossings(qv, g.config(u), push);
                 }
-                if deltas.is_empty() { sig } else { sigs.step(sig, &deltas) }
+                if deltas.is_empty() {
+                    sig
+                } else {
+                    sigs.step(sig, &deltas)
+                }
             };
             if child == NONE {
                 return;

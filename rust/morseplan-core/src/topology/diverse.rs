@@ -40,12 +40,12 @@
 
 use crate::collision::{Checker, Scratch};
 use crate::graph::complex::Complex;
+use crate::graph::search::{shortest_path_guided, shortest_tree, BitSet, GraphPath, Mask, QueryGraph, SearchWs, Tree, NONE};
 use crate::progress::Cancel;
 use crate::topology::classes::{cheapest_classes, via_classes, FastMap};
 use crate::topology::homotopy::deformable;
 use crate::topology::morse::Topology;
 use crate::topology::winding::PlanarLabels;
-use crate::graph::search::{shortest_path_guided, shortest_tree, BitSet, GraphPath, Mask, QueryGraph, SearchWs, Tree, NONE};
 use rayon::prelude::*;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashSet};
@@ -130,7 +130,10 @@ impl Diversity {
     }
 
     pub fn parse(s: &str) -> crate::error::Result<Self> {
-        Self::ALL.into_iter().find(|d| d.name() == s).ok_or_else(|| crate::error::CoreError::config("diversity", s, "unknown diversity (valid: homotopy, signature)"))
+        Self::ALL
+            .into_iter()
+            .find(|d| d.name() == s)
+            .ok_or_else(|| crate::error::CoreError::config("diversity", s, "unknown diversity (valid: homotopy, signature)"))
     }
 }
 
@@ -159,7 +162,15 @@ pub struct DiverseParams {
 
 impl DiverseParams {
     pub fn new(k: usize) -> Self {
-        DiverseParams { k, max_searches: k.saturating_mul(SEARCHES_PER_PATH), ranking: Ranking::Paper { tolerance: Ranking::DEFAULT_TOLERANCE }, diversity: Diversity::Homotopy, budget: DEFAULT_BUDGET, min_classes: DEFAULT_MIN_CLASSES, cancel: Cancel::default() }
+        DiverseParams {
+            k,
+            max_searches: k.saturating_mul(SEARCHES_PER_PATH),
+            ranking: Ranking::Paper { tolerance: Ranking::DEFAULT_TOLERANCE },
+            diversity: Diversity::Homotopy,
+            budget: DEFAULT_BUDGET,
+            min_classes: DEFAULT_MIN_CLASSES,
+            cancel: Cancel::default(),
+        }
     }
 
     pub fn validate(&self) -> crate::error::Result<()> {
@@ -303,7 +314,14 @@ pub fn diverse_paths(g: &QueryGraph, topo: &Topology, checker: &Checker, labels:
 /// Paths in up to k distinct classes within the budget: first through single vertices (cheap);
 /// then, if those give fewer than `min_classes` classes, the k cheapest classes of the lifted
 /// search, which also tells when there are no more.
-fn class_candidates(g: &QueryGraph, labels: &PlanarLabels, from_start: &Tree, from_goal: &Tree, budget: f64, p: &DiverseParams) -> (Vec<GraphPath>, ClassReport) {
+fn class_candidates(
+    g: &QueryGraph,
+    labels: &PlanarLabels,
+    from_start: &Tree,
+    from_goal: &Tree,
+    budget: f64,
+    p: &DiverseParams,
+) -> (Vec<GraphPath>, ClassReport) {
     let k = p.k;
     let mut seen: HashSet<Vec<i32>> = HashSet::new();
     let mut out = Vec::new();
@@ -382,7 +400,16 @@ struct Generation<'a> {
 
 impl<'a> Generation<'a> {
     #[allow(clippy::too_many_arguments)]
-    fn new(g: QueryGraph<'a>, topo: &'a Topology, checker: &'a Checker, labels: Option<&'a PlanarLabels>, p: &'a DiverseParams, to_goal: &'a [f64], via_cost: Vec<f64>, shortest: f64) -> Self {
+    fn new(
+        g: QueryGraph<'a>,
+        topo: &'a Topology,
+        checker: &'a Checker,
+        labels: Option<&'a PlanarLabels>,
+        p: &'a DiverseParams,
+        to_goal: &'a [f64],
+        via_cost: Vec<f64>,
+        shortest: f64,
+    ) -> Self {
         let budget = p.budget * shortest * (1.0 + 1e-12);
         let mut seen_blocks = HashSet::new();
         seen_blocks.insert((Vec::new(), Vec::new()));
@@ -479,11 +506,8 @@ impl<'a> Generation<'a> {
         let s = g.ov.start_node();
         let h = self.to_goal;
         let search = |bits: &BitSet, w: &mut SearchWs| shortest_path_guided(&g, &Mask { blocked: Some(bits), ..Default::default() }, s, t, h, w);
-        let found: Vec<Option<GraphPath>> = if batch.len() == 1 {
-            vec![search(&masks[0], ws)]
-        } else {
-            masks.par_iter().zip(self.pool.par_iter_mut()).map(|(m, w)| search(m, w)).collect()
-        };
+        let found: Vec<Option<GraphPath>> =
+            if batch.len() == 1 { vec![search(&masks[0], ws)] } else { masks.par_iter().zip(self.pool.par_iter_mut()).map(|(m, w)| search(m, w)).collect() };
         for (j, path) in batch.into_iter().zip(found) {
             if let Some(path) = path {
                 let e = &mut self.entries[j];
@@ -768,7 +792,8 @@ pub fn rank(paths: &mut Vec<DiversePath>, ranking: Ranking) {
                     group.push(rest.pop().unwrap());
                 }
                 group.sort_by(|a, b| {
-                    b.scores.visibility
+                    b.scores
+                        .visibility
                         .total_cmp(&a.scores.visibility)
                         .then(a.scores.expansiveness.total_cmp(&b.scores.expansiveness))
                         .then(a.scores.length.total_cmp(&b.scores.length))
@@ -788,8 +813,8 @@ mod tests {
     fn shortcuts_cut_detours_that_an_edge_can_skip() {
         use crate::collision::tests::room_checker;
         use crate::graph::complex::Complex;
-        use crate::sampling::sample_free;
         use crate::graph::search::{shortest_path, Mask, Overlay};
+        use crate::sampling::sample_free;
         let c = room_checker();
         let (v, _) = sample_free(&c, 500, 7, 1_000_000, None).unwrap();
         let cx = Complex::build(&c, v, 2.5);
@@ -887,7 +912,10 @@ mod tests {
         // The paper's ranking holds among the kept paths.
         let mut kept = paths[..report.found].to_vec();
         rank(&mut kept, Ranking::Paper { tolerance: 0.02 });
-        assert_eq!(kept.iter().map(|p| p.path.cost.to_bits()).collect::<Vec<_>>(), paths[..report.found].iter().map(|p| p.path.cost.to_bits()).collect::<Vec<_>>());
+        assert_eq!(
+            kept.iter().map(|p| p.path.cost.to_bits()).collect::<Vec<_>>(),
+            paths[..report.found].iter().map(|p| p.path.cost.to_bits()).collect::<Vec<_>>()
+        );
     }
 
     #[test]

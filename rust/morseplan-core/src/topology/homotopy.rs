@@ -39,7 +39,16 @@ fn sample(space: &ConfigSpace, pts: &[&[f64]], step: f64) -> (Vec<f64>, Vec<usiz
 /// safe side for both callers (a candidate is kept as new, a replacement is refused). `seen`
 /// is the memo of pair visibility, reused between calls to save allocations.
 #[allow(clippy::too_many_arguments)]
-pub fn deformation_block(checker: &Checker, g: &QueryGraph, a: &[u32], b: &[u32], step: f64, max_checks: Option<usize>, seen: &mut Vec<u8>, s: &mut Scratch) -> Option<usize> {
+pub fn deformation_block(
+    checker: &Checker,
+    g: &QueryGraph,
+    a: &[u32],
+    b: &[u32],
+    step: f64,
+    max_checks: Option<usize>,
+    seen: &mut Vec<u8>,
+    s: &mut Scratch,
+) -> Option<usize> {
     let configs = |nodes: &[u32]| -> Vec<&[f64]> { nodes.iter().map(|&v| g.config(v)).collect() };
     polyline_block(checker, &configs(a), &configs(b), step, max_checks, seen, s)
 }
@@ -47,7 +56,15 @@ pub fn deformation_block(checker: &Checker, g: &QueryGraph, a: &[u32], b: &[u32]
 /// `deformation_block` for polylines given by their configurations (a path through
 /// configurations that are not all roadmap nodes: smoothing's chords).
 #[allow(clippy::too_many_arguments)]
-pub fn polyline_block(checker: &Checker, a: &[&[f64]], b: &[&[f64]], step: f64, max_checks: Option<usize>, seen: &mut Vec<u8>, s: &mut Scratch) -> Option<usize> {
+pub fn polyline_block(
+    checker: &Checker,
+    a: &[&[f64]],
+    b: &[&[f64]],
+    step: f64,
+    max_checks: Option<usize>,
+    seen: &mut Vec<u8>,
+    s: &mut Scratch,
+) -> Option<usize> {
     let space = &checker.space;
     let dof = space.dof();
     let (pa, _) = sample(space, a, step);

@@ -16,9 +16,9 @@
 use crate::collision::Checker;
 use crate::graph::complex::Complex;
 use crate::graph::kdtree::KdTree;
+use crate::graph::search::NONE;
 use crate::progress::{cancelled, report, Progress};
 use crate::sampling::sample_obstacle_surface;
-use crate::graph::search::NONE;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -126,10 +126,7 @@ impl Topology {
         let candidates = local_extrema(&space_tree, &obstacle_points, dof, &f, critical_radius, progress);
         let (critical, kind) = merge_candidates(&obstacle_points, dof, cx, &candidates, omega);
         let t2 = Instant::now();
-        let feasible: Vec<Vec<u32>> = critical
-            .par_iter()
-            .map(|&c| cx.kdtree.within(y(c as usize), omega).into_iter().map(|x| x.0).collect())
-            .collect();
+        let feasible: Vec<Vec<u32>> = critical.par_iter().map(|&c| cx.kdtree.within(y(c as usize), omega).into_iter().map(|x| x.0).collect()).collect();
         let region = flood_regions(cx, &fc_of_sets(cx.num_vertices(), &feasible));
         let t3 = Instant::now();
         let timings = TopologyTimings { obstacle_points_s: 0.0, morse_s: (t2 - t1).as_secs_f64(), regions_s: (t3 - t2).as_secs_f64() };

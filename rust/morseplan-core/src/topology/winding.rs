@@ -251,7 +251,11 @@ impl PlanarLabels {
 /// The coordinate a ray's direction runs across (x for up and down rays, y for the others).
 #[inline]
 fn axis(d: Ray) -> usize {
-    if matches!(d, Ray::Up | Ray::Down) { 0 } else { 1 }
+    if matches!(d, Ray::Up | Ray::Down) {
+        0
+    } else {
+        1
+    }
 }
 
 /// Is a coordinate `q` (across the ray's axis) beyond the point's `p` in the ray's direction?
@@ -280,8 +284,20 @@ fn crossing(d: Ray, c: f64, other: f64, a: &[f64], b: &[f64]) -> Option<i32> {
     // left of a left ray.
     let forward = a[k] <= c;
     Some(match d {
-        Ray::Up | Ray::Left => if forward { -1 } else { 1 },
-        Ray::Down | Ray::Right => if forward { 1 } else { -1 },
+        Ray::Up | Ray::Left => {
+            if forward {
+                -1
+            } else {
+                1
+            }
+        }
+        Ray::Down | Ray::Right => {
+            if forward {
+                1
+            } else {
+                -1
+            }
+        }
     })
 }
 
