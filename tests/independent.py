@@ -239,10 +239,52 @@ def body_config_at(waypoints: np.ndarray, times: np.ndarray, repeat: str, angula
     return w[k] + f * d
 
 
-def timed_motion(configs: np.ndarray, arrive: np.ndarray, depart: np.ndarray, angular, resolution, factor: float = 2.0, wait_dt: float = 0.05):
+def rest_to_rest(d: np.ndarray, acceleration: Sequence[float], duration: float):
+    """The rest-to-rest motion by displacement `d` taking `duration` seconds with each DOF's
+    acceleration within `acceleration` (derived here, not taken from the core): the fraction
+    accelerates at alpha = min_i a_i / |d_i| for a ramp time t_r with alpha t_r (T - t_r) = 1,
+    cruises, and brakes alike. Returns (alpha, t_r, s) with s(tau) the fraction covered tau
+    seconds after the start; (inf, 0, linear) when no limited DOF moves. ValueError when the
+    duration is too short for the limits (T^2 < 4 / alpha)."""
+    acc = np.asarray(acceleration, dtype=float)
+    moving = np.abs(d) > 0
+    alpha = float(np.min(acc[moving] / np.abs(d[moving]))) if moving.any() else math.inf
+    T = float(duration)
+    if not math.isfinite(alpha) or T <= 0:
+        return alpha, 0.0, (lambda tau: min(max(tau / T, 0.0), 1.0) if T > 0 else 1.0)
+    disc = T * T - 4.0 / alpha
+    if disc < -1e-9 * T * T:
+        raise ValueError(f"a motion of {T} s is too short for its acceleration limits (at least {2 / math.sqrt(alpha)} s)")
+    tr = 0.5 * (T - math.sqrt(max(disc, 0.0)))
+
+    def s(tau: float) -> float:
+        tau = min(max(tau, 0.0), T)
+        if tau <= tr:
+            return 0.5 * alpha * tau * tau
+        if tau <= T - tr:
+            return alpha * tr * (tau - 0.5 * tr)
+        return 1.0 - 0.5 * alpha * (T - tau) ** 2
+
+    return alpha, tr, s
+
+
+def time_at_fraction(s, duration: float, f: float) -> float:
+    """The time at which a motion with fraction s(tau) (non-decreasing) reaches f, by bisection."""
+    lo, hi = 0.0, float(duration)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if s(mid) < f:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+def timed_motion(configs: np.ndarray, arrive: np.ndarray, depart: np.ndarray, angular, resolution, factor: float = 2.0, wait_dt: float = 0.05, acceleration: Optional[Sequence[float]] = None):
     """The robot's configurations and their times, from the result's own timing: standing at
     waypoint k from arrive[k] to depart[k] (sampled every `wait_dt` seconds), then moving along
-    the straight segment at constant speed until arrive[k + 1], finer than the resolution."""
+    the straight segment until arrive[k + 1], finer than the resolution: at constant speed, or
+    rest to rest under `acceleration` (`rest_to_rest`)."""
     out, ts = [configs[0]], [arrive[0]]
     for k in range(len(configs)):
         n = int(math.ceil((depart[k] - arrive[k]) / wait_dt))
@@ -254,7 +296,15 @@ def timed_motion(configs: np.ndarray, arrive: np.ndarray, depart: np.ndarray, an
         seg = densify(configs[k : k + 2], angular, resolution, factor)[1:]
         f = np.arange(1, len(seg) + 1) / len(seg)
         out.extend(seg)
-        ts.extend(depart[k] + f * (arrive[k + 1] - depart[k]))
+        dur = arrive[k + 1] - depart[k]
+        if acceleration is None:
+            ts.extend(depart[k] + f * dur)
+        else:
+            d = configs[k + 1] - configs[k]
+            ang = np.asarray(angular, dtype=bool)
+            d[ang] = wrap(d[ang])
+            _, _, s = rest_to_rest(d, acceleration, dur)
+            ts.extend(depart[k] + np.array([time_at_fraction(s, dur, x) for x in f]))
     return np.vstack(out), np.asarray(ts)
 
 
@@ -411,7 +461,7 @@ class SpaceTimeChecker:
             self._bodies[key] = (robot, _link_parts(robot))
         return self._bodies[key][1]
 
-    def moving_collisions(self, configs: np.ndarray, arrive: np.ndarray, depart: Optional[np.ndarray], bodies: Sequence[tuple]) -> int:
+    def moving_collisions(self, configs: np.ndarray, arrive: np.ndarray, depart: Optional[np.ndarray], bodies: Sequence[tuple], acceleration: Optional[Sequence[float]] = None) -> int:
         """Colliding configurations of the path among moving bodies, each (robot, waypoints,
         times, repeat), the robot at waypoint k from arrive[k] to depart[k] (waiting there) and
         moving straight to the next one until arrive[k + 1]; static collisions count too. A
@@ -421,7 +471,7 @@ class SpaceTimeChecker:
 
         arrive = np.asarray(arrive, dtype=float)
         depart = arrive if depart is None else np.asarray(depart, dtype=float)
-        dense, times = timed_motion(np.asarray(configs, dtype=float), arrive, depart, wrapping_dofs(self.robot), self.resolution, self.factor)
+        dense, times = timed_motion(np.asarray(configs, dtype=float), arrive, depart, wrapping_dofs(self.robot), self.resolution, self.factor, acceleration=acceleration)
         hit = np.array([self.static.collides(q) for q in dense], dtype=bool)
         rposes = [forward_kinematics(self.robot, q) for q in dense]
         link_radius = np.array([max((rad for _, _, rad in parts), default=-np.inf) for parts in self.parts])

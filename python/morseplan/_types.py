@@ -80,6 +80,8 @@ class Metrics(TypedDict):
     velocity_scale: float
     velocity_limits: "List[float | None]"
     peak_joint_speed: List[float]
+    acceleration_limits: NotRequired["List[float | None] | None"]
+    peak_joint_acceleration: NotRequired[List[float]]
     smoothing: NotRequired["Smoothing | None"]
     smoothing_time_s: NotRequired[float]
     winding_numbers: NotRequired[Dict[str, float]]

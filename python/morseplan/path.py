@@ -30,7 +30,10 @@ class Path:
 
     A planned path among moving obstacles is timed: the robot reaches waypoint k at
     ``times[k]`` and leaves it at ``departures[k]`` (later where it waits), moving at its speed
-    in between. A timed path is a trajectory: ``at(t)`` gives the configuration and joint
+    in between. With ``acceleration`` (the per-DOF limits it was planned with, DOF units per
+    second squared) every motion is rest to rest: it starts and ends at velocity 0 and follows
+    a trapezoidal speed profile along its straight segment (docs/conventions.md, "Time and
+    waiting"); without, the robot moves at constant velocity between waypoints. A timed path is a trajectory: ``at(t)`` gives the configuration and joint
     velocity at any time, ``sample(dt)`` samples it at a control rate and
     ``to_joint_trajectory()`` gives the shape of a ROS ``trajectory_msgs/JointTrajectory``.
     ``dof_names`` names the DOFs (``Robot.dof_names``) when the planner knew the robot;
@@ -50,6 +53,7 @@ class Path:
     departures: Optional[np.ndarray] = None
     dof_names: List[str] = field(default_factory=list)
     sampler: Any = field(default=None, repr=False)
+    acceleration: Optional[np.ndarray] = None
 
     @property
     def waits(self) -> List[Tuple[int, float, float]]:
@@ -103,6 +107,17 @@ class Path:
             v = np.where(dt[:, None] > 0, dq / np.where(dt > 0, dt, 1.0)[:, None], 0.0)
         return qs, ts, v
 
+    def _rest_to_rest_at(self, t: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """(positions, velocities) at times t of a path planned under acceleration limits
+        (the core's own profile: the one the planner validated)."""
+        self._trajectory_data()  # the same checks: a successful, timed path with a sampler
+        assert self.times is not None and self.acceleration is not None
+        deps = self.times if self.departures is None or len(self.departures) == 0 else self.departures
+        pos, vel = self.sampler.sample_motion(
+            np.ascontiguousarray(self.configs, dtype=np.float64), [float(x) for x in self.times], [float(x) for x in deps], [float(a) for a in self.acceleration], t.tolist()
+        )
+        return np.asarray(pos, dtype=np.float64), np.asarray(vel, dtype=np.float64)
+
     def _at(self, qs: np.ndarray, ts: np.ndarray, v: np.ndarray, t: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         pos = np.asarray(self.sampler.sample_path(qs, ts.tolist(), t.tolist()), dtype=np.float64).reshape(len(t), qs.shape[1])
         # The piece a time lies on, as the core's sample_path picks it: from the last entry at or
@@ -122,14 +137,18 @@ class Path:
         configuration, velocity 0). At a waypoint's time the velocity is that of the motion
         leaving it (the robot reaches its speed at once: docs/conventions.md, "Time and
         waiting"), so it holds over [t_k, t_k+1) and ``sample`` integrates exactly; at the
-        last time it is 0. QueryError for NaN or an untimed path."""
+        last time it is 0. A path planned with ``acceleration`` limits moves rest to rest: its
+        velocity is continuous, 0 at every waypoint. QueryError for NaN or an untimed path."""
         arr = np.asarray(t, dtype=np.float64)
         scalar = arr.ndim == 0
         flat = arr.reshape(-1)
         if np.isnan(flat).any():
             raise field_error(QueryError, "t", t, "times must not be NaN")
-        qs, ts, v = self._trajectory_data()
-        pos, vel = self._at(qs, ts, v, flat)
+        if self.acceleration is not None:
+            pos, vel = self._rest_to_rest_at(flat)
+        else:
+            qs, ts, v = self._trajectory_data()
+            pos, vel = self._at(qs, ts, v, flat)
         if scalar:
             return pos[0], vel[0]
         return pos, vel
@@ -155,7 +174,7 @@ class Path:
             raise field_error(ConfigError, "dt", dt, f"makes more than {MAX_SAMPLES} samples over the path's {t1 - t0:g} s")
         m = int(math.ceil(count - 1e-6)) if t1 > t0 else 0
         times = np.append(t0 + step * np.arange(m), t1)
-        pos, vel = self._at(qs, ts, v, times)
+        pos, vel = self._rest_to_rest_at(times) if self.acceleration is not None else self._at(qs, ts, v, times)
         return times, pos, vel
 
     def to_joint_trajectory(self, dt: Optional[float] = None) -> Dict[str, Any]:
@@ -172,11 +191,17 @@ class Path:
         velocity of the segment leaving it. Waypoints at a repeated time are merged, the later
         kept (time_from_start increases strictly, as ROS requires). A controller that
         interpolates linearly between points follows the plan exactly; a cubic one only where
-        consecutive points share a velocity: sample with a small ``dt`` for it. No
-        acceleration limit is kept: the velocity jumps at waypoints (smoothing the corners
-        needs the smoothed motion re-validated among the moving bodies, a core change; see
-        docs/result-format.md)."""
-        if dt is not None:
+        consecutive points share a velocity: sample with a small ``dt`` for it. Planned
+        without acceleration limits, the velocity jumps at waypoints. Planned with them
+        (``RecoveryPlanner.plan(acceleration=...)``), every point of ``dt=None`` is a stop
+        (velocity 0) and the motion between two is the trapezoidal profile the planner
+        validated, which a controller interpolating the points (linearly or by cubics) does
+        not reproduce in time: give such a controller ``dt`` (e.g. its control period)."""
+        if dt is None and self.acceleration is not None:
+            qs, ts, _ = self._trajectory_data()
+            keep = np.append(ts[1:] > ts[:-1], True) if len(ts) > 1 else np.ones(1, dtype=bool)
+            times, pos, vel = ts[keep], qs[keep], np.zeros_like(qs[keep])
+        elif dt is not None:
             times, pos, vel = self.sample(dt)
         else:
             qs, ts, v = self._trajectory_data()

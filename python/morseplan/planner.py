@@ -4,14 +4,14 @@ baseline) and full space-time replanning."""
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, Optional, cast
+from typing import TYPE_CHECKING, Any, List, Optional, cast
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _core
 from ._types import Metrics, Tried
-from ._validate import as_bool, as_float, as_int, as_opt_float, check_name
+from ._validate import as_bool, as_float, as_int, as_opt_float, as_real_array, check_name
 from .errors import ConfigError, ObstacleError, field_error
 from .failure import GOAL_WINDOW, diagnose, goal_blocked
 from .obstacles import MovingObstacles
@@ -91,6 +91,7 @@ class RecoveryPlanner:
         deflect_labels: int = PLAN["deflect_labels"],
         deflect_budget: int = PLAN["deflect_budget"],
         smooth: bool = PLAN["smooth"],
+        acceleration: "Optional[float | npt.ArrayLike]" = None,
     ) -> Result:
         """Plan among `obstacles` with `planner` ("t2", "t1" or "replan"); the robot moves at
         `speed` (its maximum speed, metric units per second; see below) and, with ``wait=True`` (the
@@ -129,7 +130,16 @@ class RecoveryPlanner:
         among the bodies at their new times, in the plan's homotopy class, at the same speed
         (so within the velocity limits); ``metrics["smoothing"]`` gives the length and arrival
         before, the shortcuts taken and their collision checks (None when not smoothed), and
-        ``metrics["smoothing_time_s"]`` its time (part of ``query_time_s``)."""
+        ``metrics["smoothing_time_s"]`` its time (part of ``query_time_s``).
+
+        Acceleration limits (``acceleration``: one number for every DOF or one per DOF, DOF
+        units per second squared, ``inf`` for an unlimited DOF; None, the default, is the
+        paper's uniform timing): every motion is then rest to rest, the fastest trapezoidal
+        profile along its straight segment within those limits and the speed above, and the
+        planners, their validation among the moving bodies, smoothing and the returned path's
+        ``at`` / ``sample`` / ``to_joint_trajectory`` all use that timing. The metrics give
+        ``acceleration_limits`` and the ``peak_joint_acceleration`` reached. ConfigError
+        names a bad entry (``acceleration[i]``)."""
         planner = check_name("planner", planner, "planner", ConfigError)
         if not isinstance(obstacles, MovingObstacles):
             raise field_error(ObstacleError, "obstacles", type(obstacles).__name__, "must be a MovingObstacles")
@@ -150,8 +160,9 @@ class RecoveryPlanner:
             as_opt_float("wait_step", wait_step),
             as_effort(improve_effort),
             as_bool("smooth", smooth),
+            _acceleration(acceleration),
         )
-        return self._result(d, obstacles, planner, chosen, bool(wait), 0.0)
+        return self._result(d, obstacles, planner, chosen, bool(wait), 0.0, _acceleration(acceleration))
 
     def online(self, obstacles: MovingObstacles, **kwargs: Any) -> "OnlinePlanner":
         """An online planner for this query (morseplan.OnlinePlanner: its keywords, e.g.
@@ -162,16 +173,26 @@ class RecoveryPlanner:
 
         return OnlinePlanner(self, obstacles, **kwargs)
 
-    def _result(self, d: "dict[str, Any]", obstacles: MovingObstacles, planner: str, chosen: "dict[str, Any]", wait: bool, t0: float) -> Result:
+    def _result(self, d: "dict[str, Any]", obstacles: MovingObstacles, planner: str, chosen: "dict[str, Any]", wait: bool, t0: float, acceleration: Optional[List[float]] = None) -> Result:
         """The Result of a core plan dict (QueryCore.plan's) of a plan leaving the start at
-        `t0`, its metrics computed here."""
+        `t0` (its motions rest to rest under `acceleration` when given), its metrics computed
+        here."""
         rm = self.roadmap
         eff = chosen["speed"]
+        acc = None if acceleration is None else np.asarray(acceleration if len(acceleration) == rm.dof else acceleration * rm.dof, dtype=np.float64)
         path = rm._own(
             Path(
-                np.asarray(d["configs"]), float(d["length"]), np.asarray(d["vertices"]), success=d["success"], reason=d["reason"], times=np.asarray(d["times"]), departures=np.asarray(d["departures"])
+                np.asarray(d["configs"]),
+                float(d["length"]),
+                np.asarray(d["vertices"]),
+                success=d["success"],
+                reason=d["reason"],
+                times=np.asarray(d["times"]),
+                departures=np.asarray(d["departures"]),
+                acceleration=acc,
             )
         )
+        peaks = _motion_peaks(rm, path) if d["success"] else ([], [])
         original = self.diverse[d["original"]] if d["original"] is not None else None
         strategy = d["strategy"]
         failure = None if d["success"] else diagnose(rm, self.start, self.goal, d["reason"], self._q.static_failure)
@@ -199,7 +220,9 @@ class RecoveryPlanner:
             "speed_limited_by": chosen["speed_limited_by"],
             "velocity_scale": chosen["velocity_scale"],
             "velocity_limits": chosen["velocity_limits"],
-            "peak_joint_speed": peak_joint_speed(path.configs, path.times, path.departures, rm.space["kinds"]) if d["success"] else [],
+            "peak_joint_speed": peaks[0] if acc is not None else (peak_joint_speed(path.configs, path.times, path.departures, rm.space["kinds"]) if d["success"] else []),
+            "acceleration_limits": None if acc is None else [float(a) if math.isfinite(a) else None for a in acc],
+            "peak_joint_acceleration": peaks[1] if acc is not None else [],
             "smoothing": d.get("smoothing"),
             "smoothing_time_s": d.get("smoothing_time_s", 0.0),
         }
@@ -234,6 +257,28 @@ class RecoveryPlanner:
         rm = self.roadmap
         req = None if speed is None else as_float("speed", speed)
         return choose_speed(rm.robot, rm.space["weights"], req, as_velocity_scale(velocity_scale), as_timing(timing, rm.robot))
+
+
+def _acceleration(v: object) -> Optional[List[float]]:
+    """`acceleration` as the core takes it: None, or a list of numbers (one, or one per DOF;
+    the core checks the values and the count, naming the field)."""
+    if v is None:
+        return None
+    arr = as_real_array("acceleration", v, ConfigError, "a number or one number per DOF (DOF units per second squared)")
+    if arr.ndim > 1:
+        raise field_error(ConfigError, "acceleration", arr.shape, "must be a number or a flat list of one number per DOF")
+    return [float(x) for x in arr.reshape(-1)]
+
+
+def _motion_peaks(rm: Roadmap, path: Path) -> "tuple[list, list]":
+    """Per DOF, the largest |velocity| and |acceleration| along a timed path, under its timing
+    rule (the core's profile)."""
+    if path.times is None or len(path.configs) < 2:
+        return [0.0] * rm.dof, [0.0] * rm.dof
+    deps = path.times if path.departures is None or len(path.departures) == 0 else path.departures
+    acc = None if path.acceleration is None else [float(a) for a in path.acceleration]
+    speed, accel = rm._core.motion_peaks(np.ascontiguousarray(path.configs, dtype=np.float64), [float(t) for t in path.times], [float(t) for t in deps], acc)
+    return [float(x) for x in speed], [float(x) for x in accel]
 
 
 def plan(

@@ -138,6 +138,17 @@ def timed(path) -> tuple:
     return c, np.asarray(t, dtype=np.float64)
 
 
+def configs_at(result, path, at: np.ndarray) -> np.ndarray:
+    """(len(at), dof) configurations of a path at the times `at`: a timed path as it moves
+    (waits, and rest-to-rest motions under acceleration limits, included: ``Path.at``), an
+    untimed one at unit speed between its waypoints."""
+    times = getattr(path, "times", None)
+    if getattr(path, "success", False) and times is not None and len(times) == len(path.configs) and getattr(path, "sampler", None) is not None:
+        return np.asarray(path.at(np.asarray(at, dtype=np.float64))[0])
+    c, t = timed(path)
+    return np.asarray(result.roadmap._core.sample_path(c, t.tolist(), [float(x) for x in at]))
+
+
 def tracked_points(result, configs: np.ndarray) -> np.ndarray:
     """(n, k, 3) positions of the tracked links at each configuration."""
     poses = np.asarray(result.robot.core().link_poses_xyzq(np.ascontiguousarray(configs, dtype=np.float64)))
@@ -148,7 +159,7 @@ def path_polyline(result, path) -> np.ndarray:
     """The tracked points along a path, sampled evenly in time (its own times, or unit speed)."""
     c, t = timed(path)
     at = np.linspace(t[0], t[-1], PATH_SAMPLES) if t[-1] > t[0] else t[:1]
-    return tracked_points(result, result.roadmap._core.sample_path(c, t.tolist(), at.tolist()))
+    return tracked_points(result, configs_at(result, path, at))
 
 
 def _on_original(configs: np.ndarray, original: np.ndarray) -> np.ndarray:
@@ -195,8 +206,7 @@ def frame_times(result, frames: Optional[int], fps: float, max_frames: int = 120
 
 def from_result(result, times: np.ndarray) -> Replay:
     """The replay of a successful result at the given times."""
-    c, t = timed(result.path)
-    configs = result.roadmap._core.sample_path(c, t.tolist(), [float(x) for x in times])
+    configs = configs_at(result, result.path, times)
     robot_poses = matrices(np.asarray(result.robot.core().link_poses_xyzq(np.ascontiguousarray(configs))))
     bodies, poses = [], {}
     for i, b in robot_bodies(result.robot, "robot", "robot"):

@@ -186,6 +186,7 @@ class Result:
                 "configs": np.asarray(self.path.configs).tolist(),
                 "times": [] if self.path.times is None else np.asarray(self.path.times).tolist(),
                 "departures": [] if self.path.departures is None else np.asarray(self.path.departures).tolist(),
+                "acceleration": None if self.path.acceleration is None else [float(a) if np.isfinite(a) else None for a in self.path.acceleration],
             },
             "trajectory": self._trajectory(),
             "waits": [{"waypoint": k, "t": t, "duration_s": w} for k, t, w in self.path.waits],
@@ -245,7 +246,8 @@ class Result:
         step_dt = max(float(arc[-1]) / self.speed / max(1, len(arc) - 1), 1e-6) if len(arc) > 1 else 1.0
         arrivals = np.zeros(len(configs)) if self.path.times is None else self.path.times
         departures = arrivals if self.path.departures is None else self.path.departures
-        dense, times = rm._core.densify_timed(configs, [float(t) for t in arrivals], [float(t) for t in departures], step_dt)
+        acc = None if self.path.acceleration is None else [float(a) for a in self.path.acceleration]
+        dense, times = rm._core.densify_timed(configs, [float(t) for t in arrivals], [float(t) for t in departures], step_dt, acc)
         keep = _strided(len(dense), stride)
         dense = np.asarray(dense)[keep]
         times = np.asarray(times)[keep]

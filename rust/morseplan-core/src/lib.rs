@@ -2,7 +2,8 @@
 //!
 //! The modules follow the pipeline, each depending only on those before it:
 //!
-//! * foundations: `error`, `rng`, `progress`, `space` (configuration space and metric);
+//! * foundations: `error`, `rng`, `progress`, `space` (configuration space and metric),
+//!   `timing` (where the robot is along a straight motion at each instant);
 //! * `geometry`: solid shapes (primitives, meshes) and the static BVH;
 //! * `robot`: kinematic models and forward kinematics;
 //! * `collision`: the static world and the robot checked against it and itself;
@@ -32,6 +33,7 @@ pub mod robot;
 pub mod sampling;
 pub mod space;
 pub mod spacetime;
+pub mod timing;
 pub mod topology;
 
 pub use error::{CoreError, ErrorKind, Result};

@@ -4,6 +4,7 @@
 
 use crate::error::{CoreError, Result};
 use crate::space::ConfigSpace;
+use crate::timing::motion_over;
 
 /// Configurations (flat, len(at) x dof) of the path `configs` (flat, n x dof) timed by `times`
 /// (non-decreasing) at each time of `at`. Between waypoints the motion is the straight
@@ -29,16 +30,20 @@ pub fn sample_timed_path(space: &ConfigSpace, configs: &[f64], times: &[f64], at
 }
 
 /// Every configuration at the space's resolution along a timed path (waypoints `configs`,
-/// arriving at `arrive[k]`, leaving at `depart[k]`), with its time: the motions at uniform speed
-/// between departures and arrivals, and the waits as the standing configuration repeated every
+/// arriving at `arrive[k]`, leaving at `depart[k]`), with its time: the motions between
+/// departures and arrivals timed by the plan's rule (uniform speed, or rest to rest under
+/// `acceleration`: `timing`), and the waits as the standing configuration repeated every
 /// `wait_dt` seconds (and at the wait's end).
-pub fn densify_timed(space: &ConfigSpace, configs: &[f64], arrive: &[f64], depart: &[f64], wait_dt: f64) -> Result<(Vec<f64>, Vec<f64>)> {
+pub fn densify_timed(
+    space: &ConfigSpace,
+    configs: &[f64],
+    arrive: &[f64],
+    depart: &[f64],
+    acceleration: Option<&[f64]>,
+    wait_dt: f64,
+) -> Result<(Vec<f64>, Vec<f64>)> {
     let dof = space.dof();
-    check_timed_path(dof, configs, arrive)?;
-    // A departure before its arrival, or NaN, is refused.
-    if depart.len() != arrive.len() || depart.iter().zip(arrive).any(|(d, a)| d.partial_cmp(a).is_none_or(|o| o == std::cmp::Ordering::Less)) {
-        return Err(CoreError::query("path.departures", depart.len(), "need one departure per waypoint, none before its arrival"));
-    }
+    check_motion(space, configs, arrive, depart, acceleration)?;
     crate::error::require_positive("wait_dt", wait_dt)?;
     let n = arrive.len();
     let wp = |k: usize| &configs[k * dof..(k + 1) * dof];
@@ -55,14 +60,92 @@ pub fn densify_timed(space: &ConfigSpace, configs: &[f64], arrive: &[f64], depar
             break;
         }
         let steps = space.steps(wp(k), wp(k + 1));
+        let motion = motion_over(acceleration, space, wp(k), wp(k + 1), arrive[k + 1] - depart[k]);
         for j in 1..=steps {
             let f = j as f64 / steps as f64;
             space.interpolate(wp(k), wp(k + 1), f, &mut q);
             out.extend_from_slice(&q);
-            times.push(depart[k] + f * (arrive[k + 1] - depart[k]));
+            times.push(depart[k] + motion.time_at(f));
         }
     }
     Ok((out, times))
+}
+
+/// Configurations and velocities (flat, len(at) x dof each) of the timed path (waypoints
+/// `configs`, arriving at `arrive[k]`, leaving at `depart[k]`) at each time of `at`, its
+/// motions timed by the plan's rule (`acceleration`: None for uniform speed; see `timing`):
+/// the standing configuration and velocity 0 while it waits, before its first time and after
+/// its last; on a motion the point of its straight segment at the profile's fraction, with
+/// the DOFs' velocities (the shortest way round for wrapping angles).
+pub fn sample_motion(
+    space: &ConfigSpace,
+    configs: &[f64],
+    arrive: &[f64],
+    depart: &[f64],
+    acceleration: Option<&[f64]>,
+    at: &[f64],
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let dof = space.dof();
+    check_motion(space, configs, arrive, depart, acceleration)?;
+    let n = arrive.len();
+    let wp = |k: usize| &configs[k * dof..(k + 1) * dof];
+    let (mut pos, mut vel) = (vec![0.0; at.len() * dof], vec![0.0; at.len() * dof]);
+    for (j, &t) in at.iter().enumerate() {
+        let (q, v) = (&mut pos[j * dof..(j + 1) * dof], &mut vel[j * dof..(j + 1) * dof]);
+        // The last waypoint reached by time t.
+        let k = arrive.partition_point(|&a| a <= t).max(1) - 1;
+        if t < arrive[0] || k + 1 == n || t <= depart[k] {
+            q.copy_from_slice(wp(if t < arrive[0] { 0 } else { k }));
+            continue;
+        }
+        let (a, b) = (wp(k), wp(k + 1));
+        let motion = motion_over(acceleration, space, a, b, arrive[k + 1] - depart[k]);
+        let tau = t - depart[k];
+        space.interpolate(a, b, motion.fraction_at(tau), q);
+        let rate = motion.rate_at(tau);
+        for i in 0..dof {
+            v[i] = space.diff(i, a[i], b[i]) * rate;
+        }
+    }
+    Ok((pos, vel))
+}
+
+/// Per DOF, the largest |velocity| and |acceleration| over the motions of the timed path (the
+/// acceleration of uniform motion is 0 between waypoints: its velocity jumps at them instead).
+pub fn motion_peaks(space: &ConfigSpace, configs: &[f64], arrive: &[f64], depart: &[f64], acceleration: Option<&[f64]>) -> Result<(Vec<f64>, Vec<f64>)> {
+    let dof = space.dof();
+    check_motion(space, configs, arrive, depart, acceleration)?;
+    let wp = |k: usize| &configs[k * dof..(k + 1) * dof];
+    let (mut speed, mut accel) = (vec![0.0f64; dof], vec![0.0f64; dof]);
+    for k in 0..arrive.len().saturating_sub(1) {
+        let (a, b) = (wp(k), wp(k + 1));
+        let (rate, alpha) = motion_over(acceleration, space, a, b, arrive[k + 1] - depart[k]).peaks();
+        for i in 0..dof {
+            let d = space.diff(i, a[i], b[i]).abs();
+            if d > 0.0 {
+                speed[i] = speed[i].max(if rate > 0.0 { d * rate } else { f64::INFINITY });
+                accel[i] = accel[i].max(d * alpha);
+            }
+        }
+    }
+    Ok((speed, accel))
+}
+
+/// A timed path with departures and, when given, acceleration limits (one per DOF, each > 0):
+/// errors name the field.
+fn check_motion(space: &ConfigSpace, configs: &[f64], arrive: &[f64], depart: &[f64], acceleration: Option<&[f64]>) -> Result<()> {
+    check_timed_path(space.dof(), configs, arrive)?;
+    // A departure before its arrival, or NaN, is refused.
+    if depart.len() != arrive.len() || depart.iter().zip(arrive).any(|(d, a)| d.partial_cmp(a).is_none_or(|o| o == std::cmp::Ordering::Less)) {
+        return Err(CoreError::query("path.departures", depart.len(), "need one departure per waypoint, none before its arrival"));
+    }
+    if let Some(k) = (1..arrive.len()).find(|&k| arrive[k] < depart[k - 1]) {
+        return Err(CoreError::query(format!("path.times[{k}]"), arrive[k], "a waypoint is reached before the previous one is left"));
+    }
+    if let Some(acc) = acceleration {
+        crate::timing::check_acceleration(space.dof(), acc)?;
+    }
+    Ok(())
 }
 
 fn check_timed_path(dof: usize, configs: &[f64], times: &[f64]) -> Result<()> {
@@ -91,13 +174,13 @@ mod tests {
     fn timed_densify_moves_and_waits() {
         let space = room_checker().space;
         let configs = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0];
-        let (q, t) = densify_timed(&space, &configs, &[0.0, 2.0], &[0.5, 2.0], 0.2).unwrap();
+        let (q, t) = densify_timed(&space, &configs, &[0.0, 2.0], &[0.5, 2.0], None, 0.2).unwrap();
         // A wait of 0.5 s in steps of at most 0.2 s (3 frames), then 1 unit at resolution 0.02.
         assert_eq!(t.len(), 1 + 3 + 50);
         assert_eq!(&q[..3], &q[9..12], "standing still while waiting");
         assert!((t[3] - 0.5).abs() < 1e-12 && (t[4] - (0.5 + 1.5 / 50.0)).abs() < 1e-12);
         assert!((t[t.len() - 1] - 2.0).abs() < 1e-12);
-        assert!(densify_timed(&space, &configs, &[0.0, 2.0], &[0.5, 1.0], 0.2).is_err(), "leaving before arriving");
+        assert!(densify_timed(&space, &configs, &[0.0, 2.0], &[0.5, 1.0], None, 0.2).is_err(), "leaving before arriving");
     }
 
     #[test]

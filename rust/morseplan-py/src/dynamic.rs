@@ -294,7 +294,7 @@ impl QueryCore {
 
     /// Plan among moving obstacles: planner "t2" (Algorithms 1 and 2), "t1" (traffic density
     /// baseline) or "replan" (space-time search over the whole roadmap).
-    #[pyo3(signature = (obstacles, planner=None, speed=None, fallback=None, labels_per_node=None, max_expansions=None, early_stop=None, deflect_labels=None, deflect_budget=None, wait=None, horizon=None, wait_step=None, improve_effort=None, smooth=None))]
+    #[pyo3(signature = (obstacles, planner=None, speed=None, fallback=None, labels_per_node=None, max_expansions=None, early_stop=None, deflect_labels=None, deflect_budget=None, wait=None, horizon=None, wait_step=None, improve_effort=None, smooth=None, acceleration=None))]
     #[allow(clippy::too_many_arguments)]
     fn plan<'py>(
         &self,
@@ -313,6 +313,7 @@ impl QueryCore {
         wait_step: Option<f64>,
         improve_effort: Option<f64>,
         smooth: Option<bool>,
+        acceleration: Option<Vec<f64>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
         self.same_scene(py, obstacles)?;
@@ -326,6 +327,7 @@ impl QueryCore {
         params.smooth = smooth.unwrap_or(SMOOTH_BY_DEFAULT);
         params.horizon = horizon;
         params.wait_step = wait_step;
+        params.acceleration = acceleration.map(|a| morseplan_core::timing::check_acceleration(self.rm.complex.dof, &a)).transpose().py(py)?;
         if let Some(e) = improve_effort {
             if e.is_nan() || e < 0.0 {
                 return Err(field_error(py, ErrorKind::Config, "improve_effort", e, "must be a number >= 0 (inf: unbounded)"));

@@ -19,6 +19,8 @@ use std::sync::{Arc, Mutex};
 
 /// Configurations at resolution along a path and the arc length at each, for Python.
 type Dense<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
+/// (positions, velocities) at a path's sample times, (n, dof) each.
+type Sampled<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 
 /// Progress of a build running in another thread.
 #[pyclass(module = "morseplan._core", frozen)]
@@ -77,6 +79,17 @@ impl RoadmapCore {
         d.set_item("vertices", PyArray1::from_vec(py, nodes))?;
         d.set_item("length", path.cost)?;
         Ok(d)
+    }
+
+    /// The flat values of an (n, dof) array of waypoints (QueryError naming `waypoints`
+    /// otherwise).
+    fn waypoints(&self, py: Python<'_>, waypoints: &numpy::PyReadonlyArray2<f64>) -> PyResult<Vec<f64>> {
+        let w = waypoints.as_array();
+        let dof = self.rm.complex.dof;
+        if w.ndim() != 2 || w.shape()[1] != dof {
+            return Err(field_error(py, ErrorKind::Query, "waypoints", format!("shape {:?}", w.shape()), &format!("must be (n, {dof})")));
+        }
+        Ok(w.iter().copied().collect())
     }
 
     pub fn topology(&self, py: Python<'_>) -> PyResult<&morseplan_core::topology::morse::Topology> {
@@ -361,7 +374,8 @@ impl RoadmapCore {
     }
 
     /// Every configuration at resolution along a timed path, with its time (waits repeated
-    /// every `wait_dt`): ((m, dof), (m,)).
+    /// every `wait_dt`; motions timed by `acceleration`, None: uniform): ((m, dof), (m,)).
+    #[pyo3(signature = (waypoints, arrive, depart, wait_dt, acceleration=None))]
     fn densify_timed<'py>(
         &self,
         py: Python<'py>,
@@ -369,15 +383,44 @@ impl RoadmapCore {
         arrive: Vec<f64>,
         depart: Vec<f64>,
         wait_dt: f64,
+        acceleration: Option<Vec<f64>>,
     ) -> PyResult<Dense<'py>> {
-        let w = waypoints.as_array();
+        let flat = self.waypoints(py, &waypoints)?;
+        let (dense, times) = morseplan_core::replay::densify_timed(&self.rm.checker.space, &flat, &arrive, &depart, acceleration.as_deref(), wait_dt).py(py)?;
+        Ok((array2(py, dense, self.rm.complex.dof)?, PyArray1::from_vec(py, times)))
+    }
+
+    /// (positions, velocities), len(at) x dof each, of the timed path at the times `at`, its
+    /// motions timed by `acceleration` (None: uniform speed; see the core's `timing`).
+    #[pyo3(signature = (waypoints, arrive, depart, acceleration, at))]
+    fn sample_motion<'py>(
+        &self,
+        py: Python<'py>,
+        waypoints: numpy::PyReadonlyArray2<f64>,
+        arrive: Vec<f64>,
+        depart: Vec<f64>,
+        acceleration: Option<Vec<f64>>,
+        at: Vec<f64>,
+    ) -> PyResult<Sampled<'py>> {
+        let flat = self.waypoints(py, &waypoints)?;
+        let (pos, vel) = morseplan_core::replay::sample_motion(&self.rm.checker.space, &flat, &arrive, &depart, acceleration.as_deref(), &at).py(py)?;
         let dof = self.rm.complex.dof;
-        if w.ndim() != 2 || w.shape()[1] != dof {
-            return Err(field_error(py, ErrorKind::Query, "waypoints", format!("shape {:?}", w.shape()), &format!("must be (n, {dof})")));
-        }
-        let flat: Vec<f64> = w.iter().copied().collect();
-        let (dense, times) = morseplan_core::replay::densify_timed(&self.rm.checker.space, &flat, &arrive, &depart, wait_dt).py(py)?;
-        Ok((array2(py, dense, dof)?, PyArray1::from_vec(py, times)))
+        Ok((array2(py, pos, dof)?, array2(py, vel, dof)?))
+    }
+
+    /// Per DOF, the largest |velocity| and |acceleration| over the timed path's motions (see
+    /// `sample_motion`).
+    #[pyo3(signature = (waypoints, arrive, depart, acceleration))]
+    fn motion_peaks(
+        &self,
+        py: Python<'_>,
+        waypoints: numpy::PyReadonlyArray2<f64>,
+        arrive: Vec<f64>,
+        depart: Vec<f64>,
+        acceleration: Option<Vec<f64>>,
+    ) -> PyResult<(Vec<f64>, Vec<f64>)> {
+        let flat = self.waypoints(py, &waypoints)?;
+        morseplan_core::replay::motion_peaks(&self.rm.checker.space, &flat, &arrive, &depart, acceleration.as_deref()).py(py)
     }
 
     /// Shortest static path: {success, reason, configs, vertices, length}.

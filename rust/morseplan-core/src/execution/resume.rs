@@ -280,7 +280,7 @@ impl Problem<'_> {
             let index = c.original.unwrap_or(usize::MAX);
             let found = if self.valid(nodes, t, &mut s) {
                 tried.push(Tried { index, valid: true, deflected_cost: None, density: None });
-                Some((Timed::uniform(&g, nodes.clone(), c.path.path.edges.clone(), t, speed), Strategy::Direct))
+                Some((Timed::without_waits(&g, nodes.clone(), c.path.path.edges.clone(), t, self.params.timing()), Strategy::Direct))
             } else {
                 let bound = best.as_ref().map_or(f64::INFINITY, |b| b.0.arrival());
                 let repaired = if self.params.wait {
@@ -295,7 +295,7 @@ impl Problem<'_> {
                 }
                 .or_else(|| {
                     let p = self.deflect(&c.path, (bound - t) * speed, &mut s, ws)?;
-                    Some(Timed::uniform(&g, p.nodes, p.edges, t, speed).with_length(p.cost))
+                    Some(Timed::without_waits(&g, p.nodes, p.edges, t, self.params.timing()).with_length(p.cost))
                 });
                 tried.push(Tried { index, valid: false, deflected_cost: repaired.as_ref().map(|r| r.length), density: None });
                 repaired.map(|r| (r, Strategy::Deflected))

@@ -6,9 +6,11 @@ use crate::collision::Checker;
 use crate::error::{CoreError, Result};
 use crate::space::ConfigSpace;
 use crate::spacetime::{DynScratch, Obstacles};
+use crate::timing::Profile;
 
 /// The robot reaches waypoint k at `arrive[k]`, stands there until `depart[k]`, then moves
-/// along the straight segment to waypoint k + 1 at constant speed.
+/// along the straight segment to waypoint k + 1 at constant speed (uniform timing: the closed
+/// loop and the online planner take no acceleration limits).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TimedPath {
     pub dof: usize,
@@ -153,7 +155,7 @@ impl Obstacles {
             }
             if k + 1 < path.len() {
                 let b = path.waypoint(k + 1);
-                if !self.edge_valid(checker, q, b, d, path.arrive[k + 1] - d, k == 0, s) {
+                if !self.edge_valid(checker, q, b, d, Profile::Uniform { dur: path.arrive[k + 1] - d }, k == 0, s) {
                     return Some(d);
                 }
             }

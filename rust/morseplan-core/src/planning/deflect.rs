@@ -49,7 +49,7 @@ impl Problem<'_> {
                     out_nodes.extend_from_slice(&seg[1..]);
                     out_edges.extend_from_slice(&dp.path.edges[a..b]);
                     cost += c;
-                    t += c / self.params.speed;
+                    t += self.travel_time(seg, c);
                     cur = nodes[b];
                     continue;
                 }
@@ -60,7 +60,7 @@ impl Problem<'_> {
             out_nodes.extend_from_slice(&repl.nodes[1..]);
             out_edges.extend_from_slice(&repl.edges);
             cost += repl.cost;
-            t += repl.cost / self.params.speed;
+            t += self.travel_time(&repl.nodes, repl.cost);
             cur = *repl.nodes.last().unwrap();
         }
         Some(GraphPath { nodes: out_nodes, edges: out_edges, cost })
@@ -79,7 +79,7 @@ impl Problem<'_> {
         let blocked = fc_mask(topo, &dp.blocked, self.ov.num_nodes());
         let speed = self.params.speed;
         let to_goal = |v: u32| self.to_goal.map_or(0.0, |h| h[v as usize]) / speed;
-        let mut out = Timed::uniform(&g, vec![nodes[0]], vec![], self.t0(), speed);
+        let mut out = Timed::without_waits(&g, vec![nodes[0]], vec![], self.t0(), self.params.timing());
         let mut seen = Vec::new();
         for w in keys.windows(2) {
             let (a, b) = (w[0], w[1]);
@@ -89,7 +89,7 @@ impl Problem<'_> {
             }
             let (targets, target_cp) = self.segment_targets(nodes, b);
             if cur == nodes[a] && self.valid_from_reached(&nodes[a..=b], t, s) {
-                out.extend(Timed::uniform(&g, nodes[a..=b].to_vec(), dp.path.edges[a..b].to_vec(), t, speed));
+                out.extend(Timed::without_waits(&g, nodes[a..=b].to_vec(), dp.path.edges[a..b].to_vec(), t, self.params.timing()));
                 continue;
             }
             let allowed = self.sub_complex(&nodes[a..=b], &targets, cur, &blocked);
@@ -265,16 +265,18 @@ impl Problem<'_> {
         struct Label {
             node: u32,
             cost: f64,
+            /// When the robot reaches the node.
+            time: f64,
             parent: usize,
             edge: u32,
         }
-        let mut labels = vec![Label { node: from, cost: 0.0, parent: usize::MAX, edge: NONE }];
+        let mut labels = vec![Label { node: from, cost: 0.0, time: t, parent: usize::MAX, edge: NONE }];
         let mut settled = vec![0u8; self.ov.num_nodes()];
         let mut heap: BinaryHeap<std::cmp::Reverse<(u64, usize)>> = BinaryHeap::new();
         heap.push(std::cmp::Reverse((h(from).to_bits(), 0)));
         let mut seen = Vec::new();
         let mut next = Vec::new();
-        let speed = self.params.speed;
+        let (timing, speed) = (self.params.timing(), self.params.speed);
         let limit = self.params.deflect_labels.clamp(1, 255) as u8;
         let mut validated = 0usize;
         while let Some(std::cmp::Reverse((_, li))) = heap.pop() {
@@ -292,8 +294,7 @@ impl Problem<'_> {
                     return None; // congested (or out of checks): give this segment up
                 }
                 let u = labels[parent].node;
-                let tu = t + labels[parent].cost / speed;
-                if !self.valid_from_reached(&[u, v], tu, s) {
+                if !self.valid_from_reached(&[u, v], labels[parent].time, s) {
                     continue;
                 }
             }
@@ -329,7 +330,9 @@ impl Problem<'_> {
                 if c + remaining(u) >= budget {
                     continue;
                 }
-                labels.push(Label { node: u, cost: c, parent: li, edge: e });
+                // Uniform timing: the arrival from the length, as the paper's planners have it.
+                let time = if timing.is_rest_to_rest() { labels[li].time + timing.duration(&g.cx.space, g.config(v), g.config(u)) } else { t + c / speed };
+                labels.push(Label { node: u, cost: c, time, parent: li, edge: e });
                 heap.push(std::cmp::Reverse((f.to_bits(), labels.len() - 1)));
             }
         }

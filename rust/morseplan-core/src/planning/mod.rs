@@ -25,6 +25,7 @@ use std::sync::Arc;
 use crate::graph::search::{Overlay, QueryGraph, SearchWs};
 use crate::roadmap::Roadmap;
 use crate::spacetime::{DynScratch, Obstacles};
+use crate::timing::{Profile, Timing};
 
 /// Whether the robot may wait when a caller of the API does not say (the Python default):
 /// yes. `PlanParams::default()` keeps the paper's model (never waiting) for the core's own
@@ -43,6 +44,10 @@ pub const TRAFFIC_SAMPLES: usize = 400;
 pub struct PlanParams {
     /// Robot speed (metric units per second).
     pub speed: f64,
+    /// Each DOF's acceleration limit (DOF units per second squared; infinite: unlimited), one
+    /// per DOF (`timing::check_acceleration`). None: the paper's uniform speed, every motion at
+    /// `speed` from its first instant; given: every motion rest to rest (`timing`).
+    pub acceleration: Option<Arc<[f64]>>,
     /// Call the default planner when no diverse path can be used.
     pub fallback: bool,
     /// Arrival times kept per node by the default planner's space-time search, and a cap on
@@ -92,6 +97,13 @@ pub struct PlanParams {
     pub smooth: bool,
 }
 
+impl PlanParams {
+    /// The timing rule of the plans (speed, acceleration limits).
+    pub fn timing(&self) -> Timing<'_> {
+        Timing { speed: self.speed, acceleration: self.acceleration.as_deref() }
+    }
+}
+
 /// Whether the Python API smooths the plans it returns when not told.
 pub const SMOOTH_BY_DEFAULT: bool = true;
 
@@ -99,6 +111,7 @@ impl Default for PlanParams {
     fn default() -> Self {
         PlanParams {
             speed: 1.0,
+            acceleration: None,
             fallback: true,
             labels_per_node: 3,
             deflect_labels: 1,
@@ -132,15 +145,18 @@ pub struct Timed {
 }
 
 impl Timed {
-    /// A path moved at uniform speed, without waits, leaving its first node at t0.
-    pub fn uniform(g: &QueryGraph, nodes: Vec<u32>, edges: Vec<u32>, t0: f64, speed: f64) -> Timed {
+    /// A path moved without waits by `timing`, leaving its first node at t0.
+    pub fn without_waits(g: &QueryGraph, nodes: Vec<u32>, edges: Vec<u32>, t0: f64, timing: Timing) -> Timed {
         let mut arrive = Vec::with_capacity(nodes.len());
-        let mut length = 0.0;
+        let (mut length, mut t) = (0.0, t0);
         for (k, &v) in nodes.iter().enumerate() {
             if k > 0 {
-                length += g.cx.space.distance(g.config(nodes[k - 1]), g.config(v));
+                let (a, b) = (g.config(nodes[k - 1]), g.config(v));
+                length += g.cx.space.distance(a, b);
+                t += timing.duration(&g.cx.space, a, b);
             }
-            arrive.push(t0 + length / speed);
+            // Uniform: the arrival as the paper's planners compute it, from the length so far.
+            arrive.push(if timing.is_rest_to_rest() { t } else { t0 + length / timing.speed });
         }
         Timed { depart: arrive.clone(), nodes, edges, arrive, length }
     }
@@ -329,7 +345,7 @@ impl<'a> Problem<'a> {
     /// Space-time validation of a node sequence leaving its first node at time t0: the first
     /// invalid segment, if any.
     pub(crate) fn invalid_segment(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> Option<usize> {
-        self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.speed, true, s)
+        self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.timing(), true, s)
     }
 
     /// `valid` for a node sequence whose first node the robot has been found safe at, at `t0`:
@@ -337,7 +353,23 @@ impl<'a> Problem<'a> {
     /// of the edge that reached it, validated at that arrival time (these searches never
     /// wait). Testing it again would repeat a check whose answer is known.
     pub(crate) fn valid_from_reached(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> bool {
-        self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.speed, false, s).is_none()
+        self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.timing(), false, s).is_none()
+    }
+
+    /// Seconds the robot takes along `nodes` without waiting; `cost` is their length (uniform
+    /// timing: cost / speed, as the paper's planners compute it).
+    pub(crate) fn travel_time(&self, nodes: &[u32], cost: f64) -> f64 {
+        let timing = self.params.timing();
+        if !timing.is_rest_to_rest() {
+            return cost / timing.speed;
+        }
+        let g = self.graph();
+        nodes.windows(2).map(|w| timing.duration(&g.cx.space, g.config(w[0]), g.config(w[1]))).sum()
+    }
+
+    /// The straight motion a -> b taking `dur` seconds under the plan's timing rule.
+    pub(crate) fn motion_over(&self, a: &[f64], b: &[f64], dur: f64) -> Profile {
+        self.params.timing().over(&self.rm.checker.space, a, b, dur)
     }
 
     /// Count one settled node (the `expansions` metric).
@@ -433,7 +465,11 @@ impl<'a> Problem<'a> {
             _ => 3.0 * g.cx.space.distance(&self.ov.start, &self.ov.goal),
         };
         let cycle = self.obstacles.bodies.iter().map(|b| 2.0 * (b.traj.times.last().unwrap() - b.traj.times[0])).fold(0.0, f64::max);
-        self.t0() + 3.0 * shortest / self.params.speed + 2.0 * cycle
+        // Rest to rest, every motion also speeds up and slows down: about two per roadmap
+        // radius of the path.
+        let motions = (2.0 * shortest / self.rm.complex.radius).ceil() + 2.0;
+        let ramps = motions * self.params.timing().ramp_overhead(&g.cx.space);
+        self.t0() + 3.0 * shortest / self.params.speed + 3.0 * ramps + 2.0 * cycle
     }
 
     /// The collision-check count up to which a search for an earlier arrival may go, once a
@@ -730,23 +766,23 @@ pub(crate) mod tests {
     /// The path a plan returns, checked by the space-time validator and by brute force: every
     /// resolution sample of every edge, statically and against every body at the time the
     /// robot is there.
-    fn assert_valid(rm: &Roadmap, q: &Query, obstacles: &Obstacles, plan: &Plan, speed: f64) {
+    fn assert_valid(rm: &Roadmap, q: &Query, obstacles: &Obstacles, plan: &Plan, timing: Timing) {
         let configs = rm.path_configs(&q.ov, &GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost });
         assert_eq!(&configs[..3], &q.ov.start[..], "a path starts at the start");
         assert_eq!(&configs[configs.len() - 3..], &q.ov.goal[..], "and ends at the goal");
         let mut s = obstacles.scratch(&rm.checker);
-        assert_eq!(obstacles.first_invalid_segment(&rm.checker, &configs, 0.0, speed, true, &mut s), None, "{:?} returned an invalid path", plan.strategy);
+        assert_eq!(obstacles.first_invalid_segment(&rm.checker, &configs, 0.0, timing, true, &mut s), None, "{:?} returned an invalid path", plan.strategy);
         let mut st = rm.checker.scratch();
         let (space, mut t, mut x) = (&rm.checker.space, 0.0, vec![0.0; 3]);
         for w in configs.chunks(3).collect::<Vec<_>>().windows(2) {
             assert!(rm.checker.motion_valid_brute_force(w[0], w[1], &mut st), "statically invalid edge {:?} -> {:?}", w[0], w[1]);
-            let (n, dur) = (space.steps(w[0], w[1]), space.distance(w[0], w[1]) / speed);
+            let (n, motion) = (space.steps(w[0], w[1]), timing.profile(space, w[0], w[1]));
             for j in 0..=n {
                 space.interpolate(w[0], w[1], j as f64 / n as f64, &mut x);
-                let tj = t + dur * j as f64 / n as f64;
+                let tj = t + motion.time_at(j as f64 / n as f64);
                 assert_eq!(obstacles.hits_any(&rm.checker, &x, tj, &mut s), None, "{:?}: a body hits {x:?} at t = {tj}", plan.strategy);
             }
-            t += dur;
+            t += motion.dur();
         }
     }
 
@@ -764,7 +800,7 @@ pub(crate) mod tests {
                 if plan.strategy == Strategy::Failed {
                     continue;
                 }
-                assert_valid(rm, q, obstacles, &plan, params.speed);
+                assert_valid(rm, q, obstacles, &plan, params.timing());
                 solved += 1;
                 if matches!(plan.strategy, Strategy::Deflected | Strategy::Waited | Strategy::Fallback) {
                     deflected_or_fallback += 1;
@@ -774,6 +810,76 @@ pub(crate) mod tests {
         });
         assert!(solved > 30, "the test needs solved problems, got {solved}");
         assert!(deflected_or_fallback > 3, "the test needs repairs, got {deflected_or_fallback}");
+    }
+
+    /// Under acceleration limits every planner, waiting or not, smoothed or not, returns paths
+    /// whose every motion is rest to rest within the limits (no DOF above its acceleration
+    /// limit, the metric speed never above `speed`, no motion faster than its fastest profile)
+    /// and free of every body at every resolution sample at the time the robot is there (brute
+    /// force, waits sampled every 0.01 s).
+    #[test]
+    fn planners_keep_acceleration_limits() {
+        let mut rng = Rng::new(79, 2);
+        let (mut solved, mut waited, mut smoothed) = (0, 0, 0);
+        random_problems(&mut rng, 2, 6, (1, 6), |rm, q, obstacles, rng| {
+            let acc: Arc<[f64]> = (0..3).map(|_| rng.range(0.2, 3.0)).collect::<Vec<_>>().into();
+            let space = &rm.checker.space;
+            for (wait, smooth) in [(false, false), (true, false), (true, true)] {
+                let params = PlanParams { speed: rng.range(0.5, 3.0), acceleration: Some(acc.clone()), wait, smooth, ..Default::default() };
+                let timing = params.timing();
+                for planner in Planner::ALL {
+                    let (plan, _) = q.plan(rm, obstacles, planner, &params).unwrap();
+                    if plan.strategy == Strategy::Failed {
+                        continue;
+                    }
+                    solved += 1;
+                    smoothed += plan.smoothing.as_ref().is_some_and(|m| m.shortcuts > 0) as usize;
+                    let configs = plan
+                        .configs
+                        .clone()
+                        .unwrap_or_else(|| rm.path_configs(&q.ov, &GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost }));
+                    let point = |k: usize| &configs[k * 3..(k + 1) * 3];
+                    let (mut s, mut x) = (obstacles.scratch(&rm.checker), vec![0.0; 3]);
+                    for k in 0..plan.arrive.len() {
+                        let (a, d) = (plan.arrive[k], plan.depart[k]);
+                        waited += (d > a) as usize;
+                        let waits = ((d - a) / 0.01).ceil() as usize;
+                        for j in 0..=waits {
+                            let t = a + (d - a) * j as f64 / waits.max(1) as f64;
+                            assert_eq!(obstacles.hits_any(&rm.checker, point(k), t, &mut s), None, "{planner:?}: hit while standing at waypoint {k}, t = {t}");
+                        }
+                        if k + 1 == plan.arrive.len() {
+                            continue;
+                        }
+                        let (qa, qb) = (point(k), point(k + 1));
+                        let dur = plan.arrive[k + 1] - d;
+                        let fastest = timing.profile(space, qa, qb);
+                        assert!(
+                            dur >= fastest.dur() * (1.0 - 1e-9) - 1e-12,
+                            "{planner:?}: motion {k} takes {dur} s, faster than its fastest profile ({} s)",
+                            fastest.dur()
+                        );
+                        let motion = timing.over(space, qa, qb, dur);
+                        let (peak, alpha) = motion.peaks();
+                        assert!(peak * space.distance(qa, qb) <= params.speed * (1.0 + 1e-6), "{planner:?}: motion {k} above the speed");
+                        for i in 0..3 {
+                            assert!(
+                                alpha * space.diff(i, qa[i], qb[i]).abs() <= acc[i] * (1.0 + 1e-6),
+                                "{planner:?}: DOF {i} above its acceleration limit on motion {k}"
+                            );
+                        }
+                        let n = space.steps(qa, qb);
+                        for j in 0..=n {
+                            let f = j as f64 / n as f64;
+                            space.interpolate(qa, qb, f, &mut x);
+                            let t = d + motion.time_at(f);
+                            assert_eq!(obstacles.hits_any(&rm.checker, &x, t, &mut s), None, "{planner:?}: a body hits motion {k} at t = {t}");
+                        }
+                    }
+                }
+            }
+        });
+        assert!(solved > 30 && waited > 0 && smoothed > 0, "the test needs solved, waiting and smoothed plans: {solved} / {waited} / {smoothed}");
     }
 
     /// T2 with waiting at improvement effort 0 is T2 wherever T2 succeeds (the same path, with
@@ -847,13 +953,13 @@ pub(crate) mod tests {
             let obstacles = Obstacles { bodies: vec![MovingBody::new("speck".into(), speck.clone(), space.clone(), traj).unwrap()] };
             let mut s = obstacles.scratch(&rm.checker);
             let (hit, _) = obstacles.traffic_sampled(&rm.checker, &direct, TRAFFIC_SAMPLES, &mut s);
-            let blocked = obstacles.first_invalid_segment(&rm.checker, &direct, 0.0, 1.0, true, &mut s).is_some();
+            let blocked = obstacles.first_invalid_segment(&rm.checker, &direct, 0.0, Timing::uniform(1.0), true, &mut s).is_some();
             (hit == 0 && blocked).then_some(obstacles)
         });
         let obstacles = found.expect("a parked speck that the estimate misses");
         let (plan, _) = q.plan(&rm, &obstacles, Planner::T1, &PlanParams::default()).unwrap();
         assert_ne!(plan.strategy, Strategy::Failed, "{}", plan.reason);
-        assert_valid(&rm, &q, &obstacles, &plan, 1.0);
+        assert_valid(&rm, &q, &obstacles, &plan, Timing::uniform(1.0));
     }
 
     /// A plan cancelled at any poll is the "interrupted" error, never a partial plan.

@@ -42,15 +42,17 @@ impl Problem<'_> {
     pub(crate) fn uniform_search(&self, s: &mut DynScratch) -> Result<Timed, &'static str> {
         let g = self.graph();
         let space = &self.rm.checker.space;
-        let speed = self.params.speed;
+        let (timing, speed) = (self.params.timing(), self.params.speed);
         let goal = self.ov.goal_node();
         let goal_cfg = g.config(goal);
         struct Label {
             node: u32,
             cost: f64,
+            /// When the robot reaches the node.
+            time: f64,
             parent: usize,
         }
-        let mut labels: Vec<Label> = vec![Label { node: self.ov.start_node(), cost: 0.0, parent: usize::MAX }];
+        let mut labels: Vec<Label> = vec![Label { node: self.ov.start_node(), cost: 0.0, time: self.t0(), parent: usize::MAX }];
         let mut settled = vec![0u8; self.ov.num_nodes()];
         let mut heap: BinaryHeap<std::cmp::Reverse<(u64, usize)>> = BinaryHeap::new();
         let h = |v: u32| match self.to_goal {
@@ -70,7 +72,7 @@ impl Problem<'_> {
             }
             if parent != usize::MAX {
                 let u = labels[parent].node;
-                if !self.valid_from_reached(&[u, v], self.t0() + labels[parent].cost / speed, s) {
+                if !self.valid_from_reached(&[u, v], labels[parent].time, s) {
                     continue;
                 }
             }
@@ -84,7 +86,7 @@ impl Problem<'_> {
                 }
                 nodes.reverse();
                 let edges = self.edges_of(&nodes);
-                return Ok(Timed::uniform(&g, nodes, edges, self.t0(), speed).with_length(cost));
+                return Ok(Timed::without_waits(&g, nodes, edges, self.t0(), timing).with_length(cost));
             }
             expansions += 1;
             self.count_expansion();
@@ -93,7 +95,13 @@ impl Problem<'_> {
             }
             g.for_each_neighbour(v, |u, w, _| {
                 if settled[u as usize] < limit {
-                    labels.push(Label { node: u, cost: cost + w, parent: li });
+                    // Uniform timing: the arrival from the length, as the paper's planners have it.
+                    let time = if timing.is_rest_to_rest() {
+                        labels[li].time + timing.duration(space, g.config(v), g.config(u))
+                    } else {
+                        self.t0() + (cost + w) / speed
+                    };
+                    labels.push(Label { node: u, cost: cost + w, time, parent: li });
                     heap.push(std::cmp::Reverse(((cost + w + h(u)).to_bits(), labels.len() - 1)));
                 }
             });

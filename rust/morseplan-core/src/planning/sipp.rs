@@ -374,12 +374,12 @@ impl Problem<'_> {
     fn push_successors(&self, q: &Search, labels: &mut Vec<Label>, heap: &mut BinaryHeap<Reverse<(u64, usize)>>, li: usize, end: f64) {
         let g = self.graph();
         let (v, arrive, direct) = (labels[li].node, labels[li].arrive, labels[li].direct);
-        let speed = self.params.speed;
+        let timing = self.params.timing();
         g.for_each_neighbour(v, |u, w, e| {
             if !q.allowed.is_none_or(|a| a.contains(u as usize)) || q.blocked.is_some_and(|b| b.contains(u as usize)) {
                 return;
             }
-            let dur = w / speed;
+            let dur = if timing.is_rest_to_rest() { timing.duration(&g.cx.space, g.config(v), g.config(u)) } else { w / timing.speed };
             if arrive + dur + (q.to_goal)(u) >= q.budget {
                 return;
             }
@@ -405,7 +405,8 @@ impl Problem<'_> {
         let g = self.graph();
         let l = &labels[li];
         let (a, b) = (g.config(labels[l.parent].node), g.config(l.node));
-        self.obstacles.edge_hit(&self.rm.checker, a, b, l.depart, (l.arrive - l.depart).max(0.0), false, l.hint, s)
+        let motion = self.params.timing().over(&self.rm.checker.space, a, b, (l.arrive - l.depart).max(0.0));
+        self.obstacles.edge_hit(&self.rm.checker, a, b, l.depart, motion, false, l.hint, s)
     }
 
     /// The latest departure from label `li`'s parent: the end of the parent's safe interval,
@@ -453,6 +454,7 @@ mod tests {
     use crate::roadmap::{BuildParams, Roadmap};
     use crate::spacetime::intervals::Standing;
     use crate::spacetime::{MovingBody, Obstacles, Repeat, Trajectory};
+    use crate::timing::Profile;
     use std::cmp::Reverse;
     use std::collections::{BinaryHeap, HashMap};
     use std::sync::Arc;
@@ -510,7 +512,7 @@ mod tests {
             for (u, w) in next {
                 let dur = w / p.params.speed;
                 let arrive = dep + dur;
-                if arrive > horizon || !p.obstacles.edge_valid(&p.rm.checker, g.config(v), g.config(u), dep, dur, false, &mut s) {
+                if arrive > horizon || !p.obstacles.edge_valid(&p.rm.checker, g.config(v), g.config(u), dep, Profile::Uniform { dur }, false, &mut s) {
                     continue;
                 }
                 let ku = (arrive / dt).ceil() as u64;
@@ -614,7 +616,10 @@ mod tests {
                 }
                 if k + 1 < plan.nodes.len() {
                     let b = g.config(plan.nodes[k + 1]);
-                    assert!(obstacles.edge_valid(&rm.checker, q, b, d, plan.arrive[k + 1] - d, k == 0, &mut s), "seed {seed}: edge {k} collides");
+                    assert!(
+                        obstacles.edge_valid(&rm.checker, q, b, d, Profile::Uniform { dur: plan.arrive[k + 1] - d }, k == 0, &mut s),
+                        "seed {seed}: edge {k} collides"
+                    );
                     assert!((plan.arrive[k + 1] - d - rm.checker.space.distance(q, b)).abs() < 1e-9, "edges are traversed at full speed");
                 }
             }

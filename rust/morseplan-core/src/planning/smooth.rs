@@ -17,7 +17,10 @@
 //!   own departure from there (shorter, as soon). A robot that never waits gets no wait.
 //!
 //! Points of the cut edges that no chord uses are dropped again. Every motion is at the robot's
-//! speed, so a speed chosen within the joint velocity limits stays within them. The smoothed
+//! speed, so a speed chosen within the joint velocity limits stays within them. Under
+//! acceleration limits every motion is rest to rest (`timing`): the edges are not cut (a point
+//! inside an edge would be a stop), chords join waypoints, and each motion keeps or shortens
+//! to its fastest profile. The smoothed
 //! plan keeps its nodes where its waypoints are roadmap nodes (`NO_NODE` elsewhere) and gives
 //! its configurations in `Plan::configs`; its cost is its length.
 
@@ -49,7 +52,7 @@ pub const PASSES: usize = 3;
 pub const NO_NODE: u32 = u32::MAX;
 
 /// The timed points being smoothed.
-struct Timing {
+struct Draft {
     dof: usize,
     configs: Vec<f64>,
     /// Node id of each point (`NO_NODE` for a point inside an edge).
@@ -62,7 +65,7 @@ struct Timing {
     seen: Vec<u8>,
 }
 
-impl Timing {
+impl Draft {
     fn point(&self, k: usize) -> &[f64] {
         &self.configs[k * self.dof..(k + 1) * self.dof]
     }
@@ -73,14 +76,14 @@ impl Timing {
         (from..=to).map(|k| self.point(k)).collect()
     }
 
-    fn empty(dof: usize) -> Timing {
-        Timing { dof, configs: Vec::new(), nodes: Vec::new(), arrive: Vec::new(), depart: Vec::new(), keep: Vec::new(), seen: Vec::new() }
+    fn empty(dof: usize) -> Draft {
+        Draft { dof, configs: Vec::new(), nodes: Vec::new(), arrive: Vec::new(), depart: Vec::new(), keep: Vec::new(), seen: Vec::new() }
     }
 
     /// The plan's waypoints with every edge cut into `pieces` pieces, timed as the plan moves.
-    fn subdivided(p: &Problem, plan: &Plan, pieces: usize) -> Timing {
+    fn subdivided(p: &Problem, plan: &Plan, pieces: usize) -> Draft {
         let g = p.graph();
-        let mut w = Timing::empty(p.rm.checker.space.dof());
+        let mut w = Draft::empty(p.rm.checker.space.dof());
         for k in 0..plan.nodes.len() {
             w.push(g.config(plan.nodes[k]), plan.nodes[k], plan.arrive[k], plan.depart[k], true);
         }
@@ -111,8 +114,8 @@ impl Timing {
 
     /// The same points with every segment cut into `pieces` pieces again (the new points not
     /// kept unless a chord uses them).
-    fn subdivided_again(mut self, space: &crate::space::ConfigSpace, pieces: usize) -> Timing {
-        let mut w = Timing { seen: std::mem::take(&mut self.seen), ..Timing::empty(self.dof) };
+    fn subdivided_again(mut self, space: &crate::space::ConfigSpace, pieces: usize) -> Draft {
+        let mut w = Draft { seen: std::mem::take(&mut self.seen), ..Draft::empty(self.dof) };
         let mut q = vec![0.0; w.dof];
         for k in 0..self.len() {
             w.push(self.point(k), self.nodes[k], self.arrive[k], self.depart[k], true);
@@ -142,7 +145,8 @@ impl Problem<'_> {
         }
         let t0 = Instant::now();
         let arrival_before = *plan.arrive.last().unwrap();
-        let mut w = Timing::subdivided(self, &plan, SUBDIVISIONS);
+        let pieces = if self.params.timing().is_rest_to_rest() { 1 } else { SUBDIVISIONS };
+        let mut w = Draft::subdivided(self, &plan, pieces);
         // Chords cut corners: they pass as close to obstacles as the checks allow, where a
         // contact between two resolution samples is likeliest. They are certified (every
         // instant of the motion, statically and among the bodies) whatever the roadmap's mode.
@@ -171,7 +175,7 @@ impl Problem<'_> {
             if shortcuts == before {
                 break;
             }
-            w = self.pruned(w, &mut st, &mut dy).subdivided_again(&self.rm.checker.space, SUBDIVISIONS);
+            w = self.pruned(w, &mut st, &mut dy).subdivided_again(&self.rm.checker.space, pieces);
         }
         let smoothing = Smoothing { length_before: plan.cost, arrival_before, shortcuts, checks: st.checks + dy.checks, time_s: t0.elapsed().as_secs_f64() };
         if shortcuts == 0 {
@@ -184,7 +188,7 @@ impl Problem<'_> {
 
     /// Replace points i+1 .. j-1 by the chord i -> j when it keeps the guarantees (see the
     /// module); says whether it did.
-    fn shortcut(&self, certified: &Checker, w: &mut Timing, i: usize, j: usize, st: &mut Scratch, dy: &mut DynScratch) -> bool {
+    fn shortcut(&self, certified: &Checker, w: &mut Draft, i: usize, j: usize, st: &mut Scratch, dy: &mut DynScratch) -> bool {
         let space = &self.rm.checker.space;
         let (a, b) = (w.point(i).to_vec(), w.point(j).to_vec());
         let chord = space.distance(&a, &b);
@@ -193,13 +197,14 @@ impl Problem<'_> {
             return false; // nothing to gain
         }
         let checker = &self.rm.checker;
-        let (leave, dur) = (w.depart[i], chord / self.params.speed);
+        let motion = self.params.timing().profile(space, &a, &b);
+        let (leave, dur) = (w.depart[i], motion.dur());
         // Cheapest first: the chord alone, statically then among the bodies; then the region
         // it sweeps (many motions); then the new timing of the rest.
         if !self.rm.params.limits.motion_allowed(space, &a, &b) || !certified.motion_valid(&a, &b, false, st) {
             return false;
         }
-        if !self.obstacles.edge_valid(certified, &a, &b, leave, dur, false, dy) {
+        if !self.obstacles.edge_valid(certified, &a, &b, leave, motion, false, dy) {
             return false;
         }
         let mut seen = std::mem::take(&mut w.seen);
@@ -229,9 +234,9 @@ impl Problem<'_> {
     /// Without the points no chord uses where the motion through them is valid as one: they lie
     /// on one straight segment, moved at one speed, but a check in resolution mode samples the
     /// one motion at other configurations than its pieces (kept then).
-    fn pruned(&self, w: Timing, st: &mut Scratch, dy: &mut DynScratch) -> Timing {
+    fn pruned(&self, w: Draft, st: &mut Scratch, dy: &mut DynScratch) -> Draft {
         let checker = &self.rm.checker;
-        let mut out = Timing { seen: w.seen.clone(), ..Timing::empty(w.dof) };
+        let mut out = Draft { seen: w.seen.clone(), ..Draft::empty(w.dof) };
         out.push(w.point(0), w.nodes[0], w.arrive[0], w.depart[0], true);
         let n = w.len();
         let mut k = 0;
@@ -239,7 +244,8 @@ impl Problem<'_> {
             let r = (k + 1..n).find(|&r| w.keep[r] || w.depart[r] > w.arrive[r] || r == n - 1).unwrap_or(n - 1);
             let (a, b) = (w.point(k), w.point(r));
             let one = r == k + 1
-                || (checker.motion_valid(a, b, false, st) && self.obstacles.edge_valid(checker, a, b, w.depart[k], w.arrive[r] - w.depart[k], false, dy));
+                || (checker.motion_valid(a, b, false, st)
+                    && self.obstacles.edge_valid(checker, a, b, w.depart[k], self.motion_over(a, b, w.arrive[r] - w.depart[k]), false, dy));
             for m in if one { r..=r } else { k + 1..=r } {
                 out.push(w.point(m), w.nodes[m], w.arrive[m], w.depart[m], true);
             }
@@ -251,15 +257,18 @@ impl Problem<'_> {
     /// Is the robot on the points from `from` on with these arrival and departure times (waits
     /// included) free of every body? Its first point at its arrival is not tested (the chord
     /// reaches it).
-    fn tail_valid(&self, w: &Timing, from: usize, arrive: &[f64], depart: &[f64], dy: &mut DynScratch) -> bool {
+    fn tail_valid(&self, w: &Draft, from: usize, arrive: &[f64], depart: &[f64], dy: &mut DynScratch) -> bool {
         let checker = &self.rm.checker;
         for k in 0..arrive.len() {
             let q = w.point(from + k);
             if depart[k] > arrive[k] && !self.obstacles.unsafe_times(checker, q, arrive[k], depart[k], dy).is_empty() {
                 return false;
             }
-            if k + 1 < arrive.len() && !self.obstacles.edge_valid(checker, q, w.point(from + k + 1), depart[k], arrive[k + 1] - depart[k], false, dy) {
-                return false;
+            if k + 1 < arrive.len() {
+                let b = w.point(from + k + 1);
+                if !self.obstacles.edge_valid(checker, q, b, depart[k], self.motion_over(q, b, arrive[k + 1] - depart[k]), false, dy) {
+                    return false;
+                }
             }
         }
         true

@@ -36,13 +36,15 @@ impl Problem<'_> {
             // about the configurations between them, so every path is validated in full.
             if self.valid(&dp.path.nodes, 0.0, &mut s) {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: Some(density) });
-                let path = Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), 0.0, self.params.speed).with_length(dp.path.cost);
+                let path =
+                    Timed::without_waits(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), 0.0, self.params.timing()).with_length(dp.path.cost);
                 return Plan::found(Strategy::Direct, path, Some(i), tried, s.checks, self.expanded.get());
             }
             let repaired = if self.params.wait {
                 self.deflect_waiting(dp, f64::INFINITY, self.deflection_effort(u64::MAX), &mut s, &mut intervals)
             } else {
-                self.deflect(dp, f64::INFINITY, &mut s, ws).map(|r| Timed::uniform(&self.graph(), r.nodes, r.edges, 0.0, self.params.speed).with_length(r.cost))
+                self.deflect(dp, f64::INFINITY, &mut s, ws)
+                    .map(|r| Timed::without_waits(&self.graph(), r.nodes, r.edges, 0.0, self.params.timing()).with_length(r.cost))
             };
             tried.push(Tried { index: i, valid: false, deflected_cost: repaired.as_ref().map(|r| r.length), density: Some(density) });
             if let Some(r) = repaired {

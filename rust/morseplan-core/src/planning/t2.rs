@@ -46,7 +46,7 @@ impl Problem<'_> {
         match best {
             Some((cost, nodes, i, strategy)) => {
                 let edges = self.edges_of(&nodes);
-                let path = Timed::uniform(&self.graph(), nodes, edges, self.t0(), self.params.speed).with_length(cost);
+                let path = Timed::without_waits(&self.graph(), nodes, edges, self.t0(), self.params.timing()).with_length(cost);
                 Plan::found(strategy, path, Some(i), tried, s.checks, self.expanded.get())
             }
             None => self.fallback(tried, "no diverse path is valid or can be deflected", &mut s, ws),
@@ -87,12 +87,12 @@ impl Problem<'_> {
             }
             let candidate = if self.valid_from_reached(&dp.path.nodes, self.t0(), &mut s) {
                 tried.push(Tried { index: i, valid: true, deflected_cost: None, density: None });
-                Some((Timed::uniform(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), self.t0(), speed), Strategy::Direct))
+                Some((Timed::without_waits(&self.graph(), dp.path.nodes.clone(), dp.path.edges.clone(), self.t0(), self.params.timing()), Strategy::Direct))
             } else {
                 let bound = best_arrival(&best);
                 let plain = self
                     .deflect(dp, (bound - self.t0()) * speed, &mut s, ws)
-                    .map(|p| Timed::uniform(&self.graph(), p.nodes, p.edges, self.t0(), speed).with_length(p.cost));
+                    .map(|p| Timed::without_waits(&self.graph(), p.nodes, p.edges, self.t0(), self.params.timing()).with_length(p.cost));
                 invalid.push((i, tried.len()));
                 tried.push(Tried { index: i, valid: false, deflected_cost: plain.as_ref().map(|r| r.length), density: None });
                 plain.map(|r| (r, Strategy::Deflected))
@@ -184,7 +184,7 @@ impl Problem<'_> {
                 let plain = self.deflect_within(&diverse[i], (arrival(&best) - self.t0()) * speed, effort.validations, s, ws);
                 if let Some(p) = plain {
                     tried[entry].deflected_cost = Some(p.cost);
-                    best = Some((Timed::uniform(&self.graph(), p.nodes, p.edges, self.t0(), speed).with_length(p.cost), i));
+                    best = Some((Timed::without_waits(&self.graph(), p.nodes, p.edges, self.t0(), self.params.timing()).with_length(p.cost), i));
                 }
                 if out_of_reach(&best, s) {
                     continue;

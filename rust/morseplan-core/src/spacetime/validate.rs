@@ -1,4 +1,5 @@
-//! Space-time validation of a robot moving along a path at uniform speed among moving bodies.
+//! Space-time validation of a robot moving along a path among moving bodies, timed by the
+//! plan's rule (`timing`: uniform speed, or rest to rest under acceleration limits).
 //!
 //! In `Resolution` mode (the paper's): every robot configuration at the space's resolution, at
 //! its arrival time, against every body at that same time. In `Certified` mode: every instant of
@@ -9,6 +10,7 @@
 
 use super::body::{robot_vs_body, DynScratch, LinkSet, Obstacles, ALL_LINKS};
 use crate::collision::{Bisection, Checker, Clearance, FirstLevels, MotionBound, Step};
+use crate::timing::{Profile, Timing};
 use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 
 /// (body, robot links) pairs still to look at.
@@ -24,30 +26,30 @@ pub struct Hit {
 
 impl Obstacles {
     /// The first segment of `path` (flat waypoints) on which the robot, leaving the first
-    /// waypoint at time `t0` and moving at `speed`, meets a moving body (None: the whole path is
-    /// valid). The segments are assumed statically valid. The first waypoint at `t0` is tested
-    /// only with `include_start`.
-    pub fn first_invalid_segment(&self, checker: &Checker, path: &[f64], t0: f64, speed: f64, include_start: bool, s: &mut DynScratch) -> Option<usize> {
+    /// waypoint at time `t0` and moving by `timing` without waiting, meets a moving body (None:
+    /// the whole path is valid). The segments are assumed statically valid. The first waypoint
+    /// at `t0` is tested only with `include_start`.
+    pub fn first_invalid_segment(&self, checker: &Checker, path: &[f64], t0: f64, timing: Timing, include_start: bool, s: &mut DynScratch) -> Option<usize> {
         let dof = checker.space.dof();
         let n = path.len() / dof;
         let mut t = t0;
         for k in 0..n.saturating_sub(1) {
             let (a, b) = (&path[k * dof..(k + 1) * dof], &path[(k + 1) * dof..(k + 2) * dof]);
-            let dur = checker.space.distance(a, b) / speed;
-            if !self.edge_valid(checker, a, b, t, dur, include_start && k == 0, s) {
+            let motion = timing.profile(&checker.space, a, b);
+            if !self.edge_valid(checker, a, b, t, motion, include_start && k == 0, s) {
                 return Some(k);
             }
-            t += dur;
+            t += motion.dur();
         }
         None
     }
 
-    /// Is the straight motion a -> b over the time [t, t + dur] free of every body? The
-    /// configuration a at time t is tested only with `include_start` (a path's later segments
-    /// start where the previous one ended).
+    /// Is the straight motion a -> b leaving at time t and timed by `motion` free of every
+    /// body? The configuration a at time t is tested only with `include_start` (a path's later
+    /// segments start where the previous one ended).
     #[allow(clippy::too_many_arguments)]
-    pub fn edge_valid(&self, checker: &Checker, a: &[f64], b: &[f64], t: f64, dur: f64, include_start: bool, s: &mut DynScratch) -> bool {
-        self.edge_hit(checker, a, b, t, dur, include_start, None, s).is_none()
+    pub fn edge_valid(&self, checker: &Checker, a: &[f64], b: &[f64], t: f64, motion: Profile, include_start: bool, s: &mut DynScratch) -> bool {
+        self.edge_hit(checker, a, b, t, motion, include_start, None, s).is_none()
     }
 
     /// `edge_valid`, saying where the motion meets a body (None: it is free). `hint`, where the
@@ -62,7 +64,7 @@ impl Obstacles {
         a: &[f64],
         b: &[f64],
         t: f64,
-        dur: f64,
+        motion: Profile,
         include_start: bool,
         hint: Option<Hit>,
         s: &mut DynScratch,
@@ -70,7 +72,7 @@ impl Obstacles {
         s.edges += 1;
         let space = &checker.space;
         let mut q = std::mem::take(&mut s.robot_q);
-        let at = |f: f64| t + dur * f;
+        let at = |f: f64| t + motion.time_at(f);
         if let Some(h) = hint.filter(|h| h.body < self.bodies.len() && (include_start || h.fraction > 0.0)) {
             space.interpolate(a, b, h.fraction, &mut q);
             s.place_robot(checker, &q);
@@ -83,7 +85,7 @@ impl Obstacles {
         let bound = MotionBound::new(&checker.robot, &dq);
         space.interpolate(a, b, 0.5, &mut q);
         s.place_robot(checker, &q);
-        let near = self.near_pairs(s, &bound, 0.5, t, t + dur, None);
+        let near = self.near_pairs(s, &bound, 0.5, t, t + motion.dur(), None);
         // The ends first: cheap, and often where a crowd is met.
         let mut hit = None;
         for f in [Some(1.0), include_start.then_some(0.0)].into_iter().flatten() {
@@ -100,10 +102,10 @@ impl Obstacles {
             let step = |q: &mut Vec<f64>, s: &mut DynScratch, mid: f64, half: f64, near: &Pairs| {
                 space.interpolate(a, b, mid, q);
                 s.place_robot(checker, q);
-                self.interval_step(checker, near, (at(mid - half), at(mid), at(mid + half)), dur * half, Some((&bound, half)), s)
+                self.interval_step(checker, near, (at(mid - half), at(mid), at(mid + half)), motion.span_around(mid, half), Some((&bound, half)), s)
             };
             let seeds = match bisection.first_levels() {
-                Some(levels) => self.first_levels(checker, (a, b, t, dur), &bound, &bisection, levels, near, &mut q, s, &step),
+                Some(levels) => self.first_levels(checker, (a, b, t, motion), &bound, &bisection, levels, near, &mut q, s, &step),
                 None => Ok(vec![(0, bisection.units(), near)]),
             };
             match seeds {
@@ -137,7 +139,7 @@ impl Obstacles {
     fn first_levels(
         &self,
         checker: &Checker,
-        (a, b, t, dur): (&[f64], &[f64], f64, f64),
+        (a, b, t, motion): (&[f64], &[f64], f64, Profile),
         bound: &MotionBound,
         bisection: &Bisection,
         FirstLevels { points, quarters }: FirstLevels,
@@ -147,7 +149,7 @@ impl Obstacles {
         step: &impl Fn(&mut Vec<f64>, &mut DynScratch, f64, f64, &Pairs) -> Step<Pairs>,
     ) -> Result<Vec<(u64, u64, Pairs)>, Option<Hit>> {
         let space = &checker.space;
-        let at = |f: f64| t + dur * f;
+        let at = |f: f64| t + motion.time_at(f);
         let still = match step(q, s, points[0], bisection.half_of(0, bisection.units()), &near) {
             Step::Proven => return Err(None),
             Step::Collides => return Err(Some(Hit { body: s.collider, fraction: points[0] })),
@@ -263,7 +265,7 @@ mod tests {
 
     /// Space-time validation finds the same first invalid segment as checking every sample
     /// against every body at its time, with the first waypoint tested or (a robot already
-    /// found safe there) not.
+    /// found safe there) not, at uniform speed and rest to rest under acceleration limits.
     #[test]
     fn validation_matches_brute_force() {
         let c = room_checker();
@@ -286,17 +288,19 @@ mod tests {
                 obstacles.bodies[0].traj.config_at(&obstacles.bodies[0].space, t0, &mut path[..3]);
             }
             let speed = if round % 2 == 1 { 3.0 } else { speed };
+            let acc = [rng.range(0.3, 4.0), rng.range(0.3, 4.0), rng.range(0.3, 4.0)];
+            let timing = Timing { speed, acceleration: (round % 4 >= 2).then_some(&acc[..]) };
             // Brute force, with and without the first waypoint.
             let mut t = t0;
             let mut first: [Option<usize>; 2] = [None, None];
             let mut q = vec![0.0; 3];
             for k in 0..2 {
                 let (a, b) = (&path[k * 3..k * 3 + 3], &path[k * 3 + 3..k * 3 + 6]);
-                let dur = c.space.distance(a, b) / speed;
+                let motion = timing.profile(&c.space, a, b);
                 let n = c.space.steps(a, b);
                 for j in (if k == 0 { 0 } else { 1 })..=n {
                     c.space.interpolate(a, b, j as f64 / n as f64, &mut q);
-                    let tj = t + dur * j as f64 / n as f64;
+                    let tj = t + motion.time_at(j as f64 / n as f64);
                     let hit = (0..2).any(|bi| obstacles.hits(&c, &q, tj, bi, &mut s));
                     for (with_start, f) in first.iter_mut().enumerate() {
                         if f.is_none() && hit && (with_start == 1 || k > 0 || j > 0) {
@@ -304,10 +308,10 @@ mod tests {
                         }
                     }
                 }
-                t += dur;
+                t += motion.dur();
             }
             for (with_start, expected) in first.into_iter().enumerate() {
-                let quick = obstacles.first_invalid_segment(&c, &path, t0, speed, with_start == 1, &mut s);
+                let quick = obstacles.first_invalid_segment(&c, &path, t0, timing, with_start == 1, &mut s);
                 assert_eq!(quick, expected, "the bisection finds the same first invalid segment (start tested: {})", with_start == 1);
             }
             hits += first[1].is_some() as usize;
@@ -330,6 +334,7 @@ mod tests {
                 let a = [rng.range(-9.0, -1.5), rng.range(-9.0, 9.0), rng.range(-3.0, 3.0)];
                 let b = [rng.range(-9.0, -1.5), rng.range(-9.0, 9.0), rng.range(-3.0, 3.0)];
                 let (t, dur, step) = (rng.range(0.0, 5.0), rng.range(0.5, 3.0), rng.range(0.01, 0.2));
+                let dur = Profile::Uniform { dur };
                 let Some(before) = obstacles.edge_hit(&c, &a, &b, t - step, dur, false, None, &mut s) else { continue };
                 met += 1;
                 let c0 = s.checks;
@@ -351,6 +356,8 @@ mod tests {
     /// Certified space-time validation never accepts a motion on which a moving ball comes
     /// within reach of the robot's ball: both move linearly, so their closest approach is known
     /// in closed form; the cases include near misses built to fall between resolution samples.
+    /// A third of the motions are rest to rest (the body's pass then found by dense sampling
+    /// in time).
     #[test]
     fn certified_space_time_never_accepts_a_contact() {
         use crate::collision::{ValidationMode, World};
@@ -408,15 +415,25 @@ mod tests {
                 let (r, q) = (robot_at(f), body_at(f));
                 ((r[0] - q[0]).powi(2) + (r[1] - q[1]).powi(2)).sqrt()
             };
-            let contact = (0..=20_000).map(|j| rel(j as f64 / 20_000.0)).fold(f64::INFINITY, f64::min).min(rel(tc)) <= rr + rb;
+            let acc = [rng.range(0.5, 6.0), rng.range(0.5, 6.0)];
+            let motion = if k % 3 == 2 { Timing { speed: 1.0, acceleration: Some(&acc) }.over(&space, &a, &b, dur) } else { Profile::Uniform { dur } };
+            // The robot at fraction_at(tau) of its motion, the body linear in time.
+            let rel_at = |tau: f64| {
+                let (r, q) = (robot_at(motion.fraction_at(tau)), body_at(tau / dur));
+                ((r[0] - q[0]).powi(2) + (r[1] - q[1]).powi(2)).sqrt()
+            };
+            let contact = match motion {
+                Profile::Uniform { .. } => (0..=20_000).map(|j| rel(j as f64 / 20_000.0)).fold(f64::INFINITY, f64::min).min(rel(tc)) <= rr + rb,
+                _ => (0..=40_000).map(|j| rel_at(dur * j as f64 / 40_000.0)).fold(f64::INFINITY, f64::min) <= rr + rb,
+            };
             if rel(0.0) <= rr + rb || rel(1.0) <= rr + rb {
                 continue;
             }
-            let cert = obstacles.edge_valid(&certified, &a, &b, t, dur, true, &mut s);
+            let cert = obstacles.edge_valid(&certified, &a, &b, t, motion, true, &mut s);
             assert!(!(cert && contact), "certified accepted a contact (miss {miss}, radii {rr} + {rb})");
             seen[0] += cert as usize;
             seen[1] += contact as usize;
-            seen[2] += (contact && obstacles.edge_valid(&resolution, &a, &b, t, dur, true, &mut s)) as usize;
+            seen[2] += (contact && obstacles.edge_valid(&resolution, &a, &b, t, motion, true, &mut s)) as usize;
         }
         assert!(seen[0] > 500 && seen[1] > 500 && seen[2] > 50, "{seen:?}");
     }
