@@ -52,6 +52,14 @@ def test_a_waiting_robot_lets_the_body_pass_and_is_never_hit(house, problem, nam
     assert len(during) >= 2
     robot_link = next(n for n in frames[0]["poses"] if n.startswith("robot/"))
     assert len({tuple(f["poses"][robot_link]) for f in during}) == 1
+    # So does the replay animations draw: the robot stands at the waypoint it waits at.
+    from morseplan import replay
+
+    times = np.linspace(t + 0.1 * w, t + 0.9 * w, 5)
+    rp = replay.from_result(r, times)
+    stand = np.asarray(house.robot.core().link_poses_xyzq(np.ascontiguousarray(np.repeat(r.path.configs[k : k + 1], len(times), axis=0))))[:, 0]
+    name = next(b.name for b in rp.bodies if b.role == "robot")
+    assert np.allclose(np.asarray(rp.poses[name])[:, :3, 3], stand[:, :3], atol=1e-9)
 
 
 def test_the_independent_checker_sees_a_robot_that_does_not_wait(house, problem):
