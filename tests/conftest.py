@@ -4,8 +4,13 @@ tests that need it skip with a clear message when it is absent."""
 from __future__ import annotations
 
 import os
+import tempfile
 
 import pytest
+
+# The suite's mesh models go to a cache of its own (read once, when morseplan is imported):
+# every session computes them afresh, and nothing is left in the user's cache.
+os.environ.setdefault("MORSEPLAN_CACHE_DIR", tempfile.mkdtemp(prefix="morseplan-test-cache-"))
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 PAPER_ENVS = os.environ.get("MORSEPLAN_PAPER_ENVS", os.path.normpath(os.path.join(HERE, "..", "..", "shared", "paper-envs")))

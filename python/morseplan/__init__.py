@@ -20,7 +20,7 @@ from .path import Path
 from .planner import RecoveryPlanner, plan
 from .result import Result
 from .roadmap import Roadmap, Topology
-from .robot import Joint, Link, Robot
+from .robot import Joint, Link, Robot, model_cache_dir
 from .scene import Obstacle, Scene
 
 __all__ = [
@@ -58,6 +58,7 @@ __all__ = [
     "Sphere",
     "Topology",
     "Tried",
+    "model_cache_dir",
     "plan",
     "pose",
     "robots",

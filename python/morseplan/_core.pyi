@@ -40,6 +40,7 @@ __all__ = [
     "__version__",
     "canonical_name",
     "convex_hull",
+    "model_cache_dir",
 ]
 
 _F64: TypeAlias = npt.NDArray[np.float64]
@@ -65,6 +66,7 @@ EXECUTION_STRATEGIES: Tuple[str, ...]
 PREDICTORS: Tuple[str, ...]
 DEFAULT_SAMPLES: int
 
+def model_cache_dir() -> Optional[str]: ...
 def canonical_name(kind: str, name: str) -> str: ...
 def convex_hull(points: _F64) -> Tuple[_F64, _U32]: ...
 

@@ -68,6 +68,16 @@ class Joint:
         return self.type != "fixed" and self.mimic is None
 
 
+def model_cache_dir() -> Optional[str]:
+    """The folder where convex pieces of meshes and sphere covers are kept between sessions
+    (keyed by the mesh's content and the model's parameters; a robot loaded again reads them
+    back instead of computing them), or None when the cache is off. Set before import:
+    ``MORSEPLAN_CACHE_DIR`` (empty or "off": no cache), else ``$XDG_CACHE_HOME/morseplan``,
+    else ``~/.cache/morseplan``. The cache changes load times only: a model read back is the
+    one computed, bit for bit (docs/decisions.md, "Model cache")."""
+    return _core.model_cache_dir()
+
+
 class Robot:
     def __init__(
         self,

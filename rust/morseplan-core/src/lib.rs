@@ -3,7 +3,8 @@
 //! The modules follow the pipeline, each depending only on those before it:
 //!
 //! * foundations: `error`, `rng`, `progress`, `space` (configuration space and metric),
-//!   `timing` (where the robot is along a straight motion at each instant);
+//!   `timing` (where the robot is along a straight motion at each instant), `hash` (XXH64),
+//!   `cache` (the on-disk cache of slow load-time results);
 //! * `geometry`: solid shapes (primitives, meshes) and the static BVH;
 //! * `robot`: kinematic models and forward kinematics;
 //! * `collision`: the static world and the robot checked against it and itself;
@@ -17,11 +18,13 @@
 //! * `persist`: fingerprints and the saved-roadmap file format;
 //! * `replay`: configurations of a timed path at any time (animations, viewers).
 
+pub mod cache;
 pub mod collision;
 pub mod error;
 pub mod execution;
 pub mod geometry;
 pub mod graph;
+pub mod hash;
 pub mod limits;
 pub mod persist;
 pub mod planning;

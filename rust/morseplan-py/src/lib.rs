@@ -22,6 +22,13 @@ use pyo3::types::{PyDict, PyTuple};
 
 /// The canonical name of `name` among the core's names of `kind` ("planner", "repeat", "base",
 /// "joint", "ranking", "validation"), aliases included; the typed error of the core's own parser otherwise.
+/// The folder of the on-disk model cache (convex pieces of meshes, sphere covers), or None
+/// when it is off (`MORSEPLAN_CACHE_DIR` empty or "off"; read once, at import).
+#[pyfunction]
+fn model_cache_dir() -> Option<String> {
+    morseplan_core::cache::global().dir.as_ref().map(|d| d.to_string_lossy().into_owned())
+}
+
 #[pyfunction]
 fn canonical_name(py: Python<'_>, kind: &str, name: &str) -> PyResult<&'static str> {
     use errors::IntoPyResult;
@@ -113,6 +120,8 @@ fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // Loads of a robot in later sessions read its mesh models back (see the core's `cache`).
+    morseplan_core::cache::set_global(morseplan_core::cache::Cache::from_env());
     m.add_class::<scene::SceneBuilder>()?;
     m.add_class::<scene::SceneCore>()?;
     m.add_class::<scene::RobotBuilder>()?;
@@ -125,6 +134,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<online::OnlineUpdate>()?;
     m.add_function(wrap_pyfunction!(scene::convex_hull, m)?)?;
     m.add_function(wrap_pyfunction!(canonical_name, m)?)?;
+    m.add_function(wrap_pyfunction!(model_cache_dir, m)?)?;
     add_names_and_defaults(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -265,7 +265,7 @@ impl RobotBuilder {
         let (v, f) = mesh_arrays(py, ErrorKind::Robot, &field, &vertices, &faces)?;
         let model = tolerance.map_or(MeshModel::Exact, |tolerance| MeshModel::Convex { tolerance });
         let (pieces, excess) = guard(py, || {
-            py.detach(|| Piece::from_mesh_with(&field, &v, &f, pose, model))
+            py.detach(|| Piece::from_mesh_cached(&field, &v, &f, pose, model, morseplan_core::cache::global()))
                 .map_err(|mut e| {
                     e.kind = ErrorKind::Robot;
                     e

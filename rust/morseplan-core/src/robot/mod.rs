@@ -242,10 +242,45 @@ fn cover_all_if_any(mut links: Vec<Link>) -> Vec<Link> {
 }
 
 impl Cover {
+    /// The automatic cover of `pieces`, read from the process-wide cache (`crate::cache`) when
+    /// an earlier load fitted it to the same pieces, fitted and stored otherwise. The spheres
+    /// pass through the cache's encoding either way (f64s, bit for bit).
     fn fit(pieces: &[Piece], tolerance: f64) -> Option<Cover> {
+        let cache = crate::cache::global();
+        let mut key = Vec::new();
+        if cache.dir.is_some() {
+            key.extend_from_slice(&tolerance.to_le_bytes());
+            key.extend_from_slice(&(COVER_MAX_SPHERES as u64).to_le_bytes());
+            pieces.iter().for_each(|p| p.describe(&mut key));
+            if let Some(c) = cache.get("cover", &key).and_then(|v| Cover::decode(&v)) {
+                return Some(c);
+            }
+        }
         let (spheres, excess, tolerance) = crate::geometry::cover::auto_cover(pieces, tolerance, COVER_MAX_SPHERES).ok()?;
         let set = SphereSet::from_spheres(&spheres)?;
-        Some(Cover { spheres: set, excess, tolerance })
+        let cover = Cover { spheres: set, excess, tolerance };
+        if cache.dir.is_some() {
+            cache.put("cover", &key, &cover.encode(&spheres));
+        }
+        Some(cover)
+    }
+
+    fn encode(&self, spheres: &[crate::geometry::cover::Sphere]) -> Vec<u8> {
+        let mut w = crate::cache::Writer(Vec::new());
+        w.f64(self.excess);
+        w.f64(self.tolerance);
+        w.f64s(&spheres.iter().flat_map(|(c, r)| [c.x, c.y, c.z, *r]).collect::<Vec<_>>());
+        w.0
+    }
+
+    fn decode(bytes: &[u8]) -> Option<Cover> {
+        let mut r = crate::cache::Reader(bytes);
+        let (excess, tolerance, flat) = (r.f64()?, r.f64()?, r.f64s()?);
+        if !r.is_empty() || flat.is_empty() || flat.len() % 4 != 0 || !flat.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        let spheres: Vec<crate::geometry::cover::Sphere> = flat.chunks_exact(4).map(|c| (crate::geometry::V3::new(c[0], c[1], c[2]), c[3])).collect();
+        Some(Cover { spheres: SphereSet::from_spheres(&spheres)?, excess, tolerance })
     }
 }
 
