@@ -172,6 +172,17 @@ def build_roadmap(args: argparse.Namespace, scene, robot, samples: int, progress
     return rm
 
 
+def _acceleration_arg(args: argparse.Namespace) -> Optional[List[float]]:
+    """--acceleration as numbers (None when not given); the planner checks their values and
+    count. ConfigError naming the flag for text that is not numbers."""
+    if args.acceleration is None:
+        return None
+    try:
+        return [float(x) for x in str(args.acceleration).split(",")]
+    except ValueError:
+        raise field_error(ConfigError, "--acceleration", args.acceleration, "must be a number or comma-separated numbers, one per DOF (DOF units per second squared)") from None
+
+
 def _builtin_obstacles(args: argparse.Namespace):
     """(body, bounds, capacity) of the moving obstacles of SCENE (Nones for PMPL files)."""
     if args.scene.endswith(".env"):
@@ -188,20 +199,18 @@ def _inputs(args: argparse.Namespace) -> List[Optional[str]]:
 
 def cmd_build(args: argparse.Namespace) -> int:
     """Build a roadmap once and save it, for any number of later runs (--roadmap FILE)."""
-    from .roadmap import Roadmap
-
     check_distinct({"--out": args.out}, _inputs(args))
     check_writable("--out", args.out)
     name, scene, robot, _, _, samples = _scene_arg(args)
-    n = samples if args.samples is None else args.samples
-    rm = Roadmap.build(scene, robot, samples=n, seed=args.seed, progress=sys.stderr.isatty())
+    # The same build as 'run' makes (its --validation, --samples and --seed included).
+    rm = build_roadmap(args, scene, robot, samples, progress=sys.stderr.isatty())
     rm.save(args.out)
     topo = rm.topology
     print(printable(f"morseplan build {name}: {robot.dof}-DOF {robot.name}, seed {args.seed}"))
     print(
         _table(
             [
-                ("roadmap", f"{rm.num_vertices} vertices, {rm.num_edges} edges, radius {rm.radius:.3f}, {rm.num_components} components"),
+                ("roadmap", f"{rm.num_vertices} vertices, {rm.num_edges} edges, radius {rm.radius:.3f}, {rm.num_components} components, {rm.validation} motions"),
                 ("topology", f"{len(topo.obstacle_points)} obstacle points, {topo.num_critical} critical points, {topo.num_regions} regions"),
                 ("build (DMT) time", f"{rm.build_time_s:.3f} s"),
                 ("file", f"{args.out} ({os.path.getsize(args.out) / 1e6:.1f} MB)"),
@@ -237,6 +246,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     if args.speed is not None:
         as_float("--speed", args.speed)
+    acceleration = _acceleration_arg(args)
     try:
         as_velocity_scale(args.velocity_scale)
     except ConfigError as err:
@@ -254,6 +264,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise field_error(ObstacleError, "--deviation", args.deviation, "must be a finite number >= 0")
     if args.control_period is not None and not (args.control_period > 0 and args.control_period != float("inf")):
         raise field_error(ConfigError, "--control-period", args.control_period, "must be a finite number > 0")
+    if (args.deviation is not None or args.control_period is not None) and acceleration is not None:
+        raise field_error(ConfigError, "--acceleration", args.acceleration, "closed-loop execution (--deviation, --control-period) times motions uniformly: acceleration limits apply to plans only")
     if (args.deviation is not None or args.control_period is not None) and args.planner == "t1":
         raise field_error(ConfigError, "--planner", args.planner, "closed-loop execution (--deviation) re-recovers with t2 or replans with replan (SIPP); t1 has no re-recovery")
     if args.obstacles > INPUT_LIMITS["max_moving_obstacles"]:
@@ -293,7 +305,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         result = execution.run()
     else:
         result = planner.plan(
-            obstacles, args.planner, speed=args.speed, velocity_scale=args.velocity_scale, timing=args.timing, wait=not args.no_wait, improve_effort=args.improve_effort, smooth=not args.no_smooth
+            obstacles,
+            args.planner,
+            speed=args.speed,
+            velocity_scale=args.velocity_scale,
+            timing=args.timing,
+            wait=not args.no_wait,
+            improve_effort=args.improve_effort,
+            smooth=not args.no_smooth,
+            acceleration=acceleration,
         )
     m = result.metrics
     print(printable(f"morseplan {name}: {robot.dof}-DOF {robot.name}, {scene.num_obstacles} static and {len(obstacles)} moving obstacles, planner {args.planner}"))
@@ -421,20 +441,23 @@ def parser() -> _Parser:
     sub = p.add_subparsers(dest="command", required=True)
     sub.add_parser("scenes", help="list the built-in scenes").set_defaults(func=cmd_scenes)
 
-    def common(sp: argparse.ArgumentParser) -> None:
+    def common(sp: argparse.ArgumentParser, diverse: bool = True) -> None:
+        """SCENE and the roadmap's options; with `diverse`, the diverse paths' too (a command
+        that makes none has no such options: an option must reach what it configures)."""
         sp.add_argument("scene", type=_path_arg, help="a built-in scene name (see 'morseplan scenes'), a morseplan scene file (.json, docs/formats.md) or a PMPL .env file")
         sp.add_argument("--robot", type=_path_arg, help="PMPL .robot file (with a .env scene)")
         sp.add_argument("--query", type=_path_arg, help="PMPL .query or run-configuration .xml (with a .env scene)")
         sp.add_argument("--hulls", action="store_true", help="check robot links as their convex hulls (faster for detailed meshes; conservative)")
         sp.add_argument("--samples", type=int, default=None, help="roadmap samples (default: the scene's)")
         sp.add_argument("--seed", type=int, default=1)
-        sp.add_argument("-k", type=int, default=10, help="number of diverse paths")
-        sp.add_argument(
-            "--diversity",
-            choices=list(DIVERSITY),
-            default=DIVERSITY[0],
-            help="homotopy: diverse paths in pairwise different homotopy classes first (default); signature: the paper's rule, every new critical-point signature",
-        )
+        if diverse:
+            sp.add_argument("-k", type=int, default=10, help="number of diverse paths")
+            sp.add_argument(
+                "--diversity",
+                choices=list(DIVERSITY),
+                default=DIVERSITY[0],
+                help="homotopy: diverse paths in pairwise different homotopy classes first (default); signature: the paper's rule, every new critical-point signature",
+            )
         sp.add_argument(
             "--validation",
             choices=list(VALIDATIONS),
@@ -465,6 +488,13 @@ def parser() -> _Parser:
         default=None,
         help="limits: the speed is lowered so that every joint keeps within its velocity limit (default for robots with limits); uniform: exactly --speed (the paper's rule)",
     )
+    run.add_argument(
+        "--acceleration",
+        type=str,
+        default=None,
+        metavar="A",
+        help="acceleration limits, DOF units/s^2: one number for every DOF or one per DOF, comma-separated; every motion is then rest to rest within them (default: the paper's uniform timing)",
+    )
     run.add_argument("--obstacle-speed", type=float, default=None, help="moving obstacles' speed (default: the robot's)")
     run.add_argument(
         "--deviation",
@@ -487,7 +517,7 @@ def parser() -> _Parser:
     run.add_argument("--fps", type=float, default=20.0, help="animation frame rate (default 20)")
     run.set_defaults(func=cmd_run)
     build = sub.add_parser("build", help="build a scene's roadmap and Morse topology once and save it (for 'run --roadmap')")
-    common(build)
+    common(build, diverse=False)
     build.add_argument("--out", required=True, metavar="FILE", type=_path_arg, help="where to write the roadmap (.mpmap, docs/formats.md)")
     build.set_defaults(func=cmd_build)
     view = sub.add_parser("view", help="interactive 3D viewer of a motion trace (needs the 'viewer' extra: pip install \"morseplan[viewer]\")")
