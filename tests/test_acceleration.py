@@ -18,25 +18,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import morseplan as mp
+import test_velocity
 from independent import SpaceTimeChecker, rest_to_rest
-from test_velocity import GOAL, LIMITS, START, obstacles, scene
+from test_velocity import LIMITS, START, obstacles
 
 ACC = np.array([1.5, 2.0, 4.0])
 
-
-@pytest.fixture(scope="module")
-def arm(tmp_path_factory):
-    from test_velocity import URDF
-
-    path = tmp_path_factory.mktemp("acceleration") / "three_link.urdf"
-    path.write_text(URDF)
-    return mp.Robot.from_urdf(path)
-
-
-@pytest.fixture(scope="module")
-def problem(arm):
-    rm = mp.Roadmap.build(scene(), arm, samples=400, seed=1)
-    return rm, mp.RecoveryPlanner(rm, START, GOAL)
+#: The three-link arm of test_velocity.py and its roadmap, as fixtures here too.
+arm = test_velocity.arm
+problem = test_velocity.problem
 
 
 def motions(path):

@@ -318,22 +318,13 @@ impl QueryCore {
         let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
         self.same_scene(py, obstacles)?;
         let mut params = plan_params(py, speed, fallback, labels_per_node, max_expansions, early_stop, deflect_labels, deflect_budget)?;
-        for (name, v) in [("horizon", horizon), ("wait_step", wait_step)] {
-            if let Some(v) = v {
-                morseplan_core::error::require_positive(name, v).py(py)?;
-            }
-        }
         params.wait = wait.unwrap_or(WAIT_BY_DEFAULT);
         params.smooth = smooth.unwrap_or(SMOOTH_BY_DEFAULT);
         params.horizon = horizon;
         params.wait_step = wait_step;
         params.acceleration = acceleration.map(|a| morseplan_core::timing::check_acceleration(self.rm.complex.dof, &a)).transpose().py(py)?;
-        if let Some(e) = improve_effort {
-            if e.is_nan() || e < 0.0 {
-                return Err(field_error(py, ErrorKind::Config, "improve_effort", e, "must be a number >= 0 (inf: unbounded)"));
-            }
-            params.improve_effort = e;
-        }
+        params.improve_effort = improve_effort.unwrap_or(params.improve_effort);
+        params.validate().py(py)?;
         let obs = obstacles.obstacles.clone();
         guard(py, || {
             let (plan, elapsed) = interruptible(py, &params.cancel, || self.q.plan(&self.rm, &obs, kind, &params))?.py(py)?;
@@ -492,7 +483,8 @@ impl QueryCore {
     }
 }
 
-/// Planning parameters from optional arguments (the core's defaults for the others).
+/// Planning parameters from optional arguments (the core's defaults for the others), checked
+/// by the core (`PlanParams::validate`).
 #[allow(clippy::too_many_arguments)]
 fn plan_params(
     py: Python<'_>,
@@ -505,37 +497,20 @@ fn plan_params(
     deflect_budget: Option<u64>,
 ) -> PyResult<PlanParams> {
     let d = PlanParams::default();
-    let speed = speed.unwrap_or(d.speed);
-    if !(speed.is_finite() && speed > 0.0) {
-        return Err(field_error(py, ErrorKind::Config, "speed", speed, "must be a finite number > 0"));
-    }
-    let mut counts = [
-        ("labels_per_node", labels_per_node, d.labels_per_node),
-        ("max_expansions", max_expansions, d.max_expansions),
-        ("deflect_labels", deflect_labels, d.deflect_labels),
-        ("deflect_budget", deflect_budget, d.deflect_budget),
-    ]
-    .map(|(name, v, default)| (name, v.map_or(default as u64, |x| x)));
-    for (name, v) in &mut counts {
-        if *v == 0 {
-            return Err(field_error(py, ErrorKind::Config, name, 0, "must be > 0"));
-        }
-        if (name.ends_with("labels") || name.starts_with("labels")) && *v > 255 {
-            return Err(field_error(py, ErrorKind::Config, name, *v, "must be <= 255"));
-        }
-    }
-    let [l, m, dl, db] = counts.map(|(_, v)| usize::try_from(v).unwrap_or(usize::MAX));
-    Ok(PlanParams {
-        speed,
+    let count = |v: Option<u64>, default: usize| v.map_or(default, |x| usize::try_from(x).unwrap_or(usize::MAX));
+    let p = PlanParams {
+        speed: speed.unwrap_or(d.speed),
         fallback: fallback.unwrap_or(d.fallback),
-        labels_per_node: l,
-        max_expansions: m,
-        deflect_labels: dl,
-        deflect_budget: db,
+        labels_per_node: count(labels_per_node, d.labels_per_node),
+        max_expansions: count(max_expansions, d.max_expansions),
+        deflect_labels: count(deflect_labels, d.deflect_labels),
+        deflect_budget: count(deflect_budget, d.deflect_budget),
         early_stop: early_stop.unwrap_or(d.early_stop),
         cancel: Cancel::new(),
         ..d
-    })
+    };
+    p.validate().py(py)?;
+    Ok(p)
 }
 
 impl QueryCore {

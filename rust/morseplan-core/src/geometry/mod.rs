@@ -218,8 +218,7 @@ impl Piece {
     /// Bytes that say what this piece is and where (a cache key of what is computed from it).
     pub fn describe(&self, w: &mut Vec<u8>) {
         let mut out = Writer(std::mem::take(w));
-        let (t, r) = (self.pose.translation.vector, self.pose.rotation.coords);
-        out.f64s(&[t.x, t.y, t.z, r.x, r.y, r.z, r.w]);
+        write_pose(&mut out, &self.pose);
         match &self.solid {
             Solid::Cuboid(c) => {
                 out.u32(0);
@@ -259,8 +258,7 @@ fn encode_pieces(pieces: &[Piece], excess: f64) -> Option<Vec<u8>> {
     w.f64(excess);
     w.u32(pieces.len() as u32);
     for p in pieces {
-        let (t, r) = (p.pose.translation.vector, p.pose.rotation.coords);
-        w.f64s(&[t.x, t.y, t.z, r.x, r.y, r.z, r.w]);
+        write_pose(&mut w, &p.pose);
         match &p.solid {
             Solid::Cuboid(c) => {
                 w.u32(0);
@@ -274,6 +272,12 @@ fn encode_pieces(pieces: &[Piece], excess: f64) -> Option<Vec<u8>> {
         }
     }
     Some(w.0)
+}
+
+/// A pose as the cache writes it: translation, then the rotation's quaternion (i, j, k, w).
+fn write_pose(w: &mut Writer, pose: &Iso) {
+    let (t, r) = (pose.translation.vector, pose.rotation.coords);
+    w.f64s(&[t.x, t.y, t.z, r.x, r.y, r.z, r.w]);
 }
 
 /// `encode_pieces`' pieces placed by `pose` (None: not a sound encoding).

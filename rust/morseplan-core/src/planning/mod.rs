@@ -98,6 +98,40 @@ pub struct PlanParams {
 }
 
 impl PlanParams {
+    /// The parameters a plan can run with, or a typed error naming the first that cannot:
+    /// `speed` finite > 0; `labels_per_node` and `deflect_labels` in 1..=255 (a node's label
+    /// count is a byte); `max_expansions` and `deflect_budget` > 0; `horizon`, `wait_step` and
+    /// `wait_window` finite > 0 when given; `improve_effort` >= 0 (infinite: unbounded); every
+    /// acceleration limit > 0 (`timing::check_acceleration`, which the caller gives the DOF).
+    pub fn validate(&self) -> Result<()> {
+        crate::error::require_positive("speed", self.speed)?;
+        for (name, v) in [("labels_per_node", self.labels_per_node), ("deflect_labels", self.deflect_labels)] {
+            if v == 0 {
+                return Err(CoreError::config(name, 0, "must be > 0"));
+            }
+            if v > 255 {
+                return Err(CoreError::config(name, v, "must be <= 255"));
+            }
+        }
+        for (name, v) in [("max_expansions", self.max_expansions), ("deflect_budget", self.deflect_budget)] {
+            if v == 0 {
+                return Err(CoreError::config(name, 0, "must be > 0"));
+            }
+        }
+        for (name, v) in [("horizon", self.horizon), ("wait_step", self.wait_step), ("wait_window", self.wait_window)] {
+            if let Some(v) = v {
+                crate::error::require_positive(name, v)?;
+            }
+        }
+        if self.improve_effort.is_nan() || self.improve_effort < 0.0 {
+            return Err(CoreError::config("improve_effort", self.improve_effort, "must be a number >= 0 (inf: unbounded)"));
+        }
+        if let Some(acc) = &self.acceleration {
+            crate::timing::check_acceleration(acc.len(), acc)?;
+        }
+        Ok(())
+    }
+
     /// The timing rule of the plans (speed, acceleration limits).
     pub fn timing(&self) -> Timing<'_> {
         Timing { speed: self.speed, acceleration: self.acceleration.as_deref() }

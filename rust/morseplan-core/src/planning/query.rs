@@ -38,6 +38,10 @@ impl Query {
     /// Plan among `obstacles` with `planner`; returns the plan and the seconds it took, or the
     /// "interrupted" error when `params.cancel` was set during the call.
     pub fn plan(&self, rm: &Roadmap, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> Result<(Plan, f64)> {
+        params.validate()?;
+        if let Some(acc) = &params.acceleration {
+            crate::timing::check_acceleration(rm.complex.dof, acc)?;
+        }
         // "Replan from scratch" computes its own heuristic: it does not get the goal tree that
         // diverse-path generation left behind.
         let to_goal = (!self.to_goal.is_empty() && planner != Planner::Replan).then_some(&self.to_goal[..]);
