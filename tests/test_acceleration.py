@@ -123,6 +123,7 @@ def test_rest_to_rest_takes_longer_than_uniform_and_the_trajectory_stops_at_wayp
         ([[1.0, 2.0, 3.0]], "acceleration"),
         (math.inf, "acceleration"),
         ([1.0, -2.0, 3.0], "acceleration[1]"),
+        (1e-300, "acceleration = 1.000e-300"),  # ramps longer than any horizon the planners can span
     ],
 )
 def test_bad_acceleration_is_a_config_error_naming_the_field(problem, value, field):

@@ -437,16 +437,22 @@ impl<'a> Problem<'a> {
     /// a search that never ends).
     pub(crate) fn check_time_scales(&self) -> Result<()> {
         let (horizon, step) = (self.horizon(), self.wait_step());
+        // Under acceleration limits the motions' ramps may be what stretches the horizon.
+        let ramps = self.params.timing().ramp_overhead(&self.rm.checker.space);
         let robot_field = if self.params.horizon.is_some() {
             "horizon"
         } else if self.params.wait_step.is_some() {
             "wait_step"
+        } else if ramps * self.params.speed > self.rm.complex.radius {
+            "acceleration"
         } else {
             "speed"
         };
+        let slowest = self.params.acceleration.as_deref().map_or(f64::NAN, |a| a.iter().copied().fold(f64::INFINITY, f64::min));
         let robot_value = short_number(match robot_field {
             "horizon" => horizon,
             "wait_step" => step,
+            "acceleration" => slowest,
             _ => self.params.speed,
         });
         if !(horizon.is_finite() && step.is_finite() && step > 0.0) {
