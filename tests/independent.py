@@ -255,7 +255,8 @@ def rest_to_rest(d: np.ndarray, acceleration: Sequence[float], duration: float):
     disc = T * T - 4.0 / alpha
     if disc < -1e-9 * T * T:
         raise ValueError(f"a motion of {T} s is too short for its acceleration limits (at least {2 / math.sqrt(alpha)} s)")
-    tr = 0.5 * (T - math.sqrt(max(disc, 0.0)))
+    # The small root of t_r^2 - T t_r + 1 / alpha = 0, in the form without cancellation.
+    tr = 2.0 / (alpha * (T + math.sqrt(max(disc, 0.0))))
 
     def s(tau: float) -> float:
         tau = min(max(tau, 0.0), T)

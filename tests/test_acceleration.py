@@ -9,6 +9,7 @@ python-fcl and this file's own kinematics."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -145,3 +146,30 @@ def test_any_limits_give_valid_deterministic_plans(problem, acc, seed, wait):
         return
     assert np.array_equal(a.path.configs, b.path.configs) and np.array_equal(a.path.times, b.path.times)
     assert_rest_to_rest_within(a, np.asarray(acc), LIMITS)
+
+
+@pytest.mark.parametrize("acc", [1e12, 1e300, [math.inf, math.inf, 0.3]])
+def test_huge_limits_and_barely_moving_dofs_give_continuous_exact_motions(house, acc):
+    """A limited DOF that barely moves (or a huge limit) makes the profile's acceleration huge:
+    the motion is then nearly uniform, continuous, within the speed and without NaN (a
+    cancellation in the profile's peak once made it jump; found in review)."""
+    rm = mp.Roadmap.build(house.scene, house.robot, samples=500, seed=1)
+    planner = mp.RecoveryPlanner(rm, house.start, house.goal)
+    r = planner.plan(mp.MovingObstacles.random(rm, 4, seed=1, avoid=house.start), acceleration=acc)
+    assert r.success, r.reason
+    p = r.path
+    for d, dep, dur in motions(p):
+        n = 2000
+        pos, vel = p.at(dep + np.linspace(0.0, dur, n + 1))
+        assert np.isfinite(pos).all() and np.isfinite(vel).all()
+        step = np.abs(np.diff(pos, axis=0)).max(axis=0)
+        dd = np.abs(d)
+        dd[2] = min(dd[2], 2 * math.pi - dd[2])  # the heading turns the short way
+        assert np.all(step <= 2.0 * dd / n + 1e-9), f"a jump along the motion: {step} for {dd}"
+        assert np.linalg.norm(vel * np.asarray(rm.space["weights"]), axis=1).max() <= r.metrics["speed"] * (1 + 1e-6)
+    # A motion of the heading by 1e-12 rad under a 0.3 rad/s^2 limit (x and y unlimited).
+    q = np.array([[0.0, 0.0, 0.5], [10.0, 0.0, 0.5 + 1e-12]])
+    t = np.array([0.0, 10.0])
+    tiny = dataclasses.replace(p, configs=q, times=t, departures=t.copy(), acceleration=np.array([math.inf, math.inf, 0.3]))
+    pos, vel = tiny.at(np.linspace(0.0, 10.0, 11))
+    assert np.allclose(pos[:, 0], np.linspace(0.0, 10.0, 11), atol=1e-6) and np.allclose(vel[1:-1, 0], 1.0, atol=1e-6)

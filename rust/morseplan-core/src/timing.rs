@@ -140,11 +140,13 @@ impl Profile {
     /// Rest to rest in `dur` seconds at acceleration `alpha`: the smaller peak rate p with
     /// 1/p + p/alpha = dur (a triangle, p = sqrt(alpha), when dur is the fastest). A `dur`
     /// shorter than the fastest (rounding in a sum of durations) raises the acceleration just
-    /// enough to fit.
+    /// enough to fit. The root is taken as 2 / (dur (1 + sqrt(1 - 4 / (alpha dur^2)))), the
+    /// form without cancellation or overflow: a limited DOF that barely moves makes alpha huge
+    /// (the motion then nearly uniform, p -> 1 / dur).
     fn rest_to_rest_over(alpha: f64, dur: f64) -> Profile {
         let alpha = alpha.max(4.0 / (dur * dur));
-        let disc = (alpha * alpha * dur * dur - 4.0 * alpha).max(0.0);
-        let peak = (0.5 * (alpha * dur - disc.sqrt())).min(0.5 * alpha * dur);
+        let x = (1.0 - 4.0 / (alpha * dur * dur)).max(0.0);
+        let peak = 2.0 / (dur * (1.0 + x.sqrt()));
         Profile::RestToRest { dur, alpha, peak, ramp: peak / alpha }
     }
 
@@ -308,6 +310,28 @@ mod tests {
             for k in 0..=20 {
                 let t = p.dur() * k as f64 / 20.0;
                 assert!((p.fraction_at(t) - q.fraction_at(t)).abs() < 1e-9, "{p:?} vs {q:?} at {t}");
+            }
+        }
+    }
+
+    /// Huge accelerations (a limited DOF that barely moves, or large limits) give the nearly
+    /// uniform motion they should: the fraction stays continuous and within [0, 1], the peak
+    /// rate at most what uniform motion over the same time would need plus the ramps, no NaN.
+    #[test]
+    fn huge_accelerations_stay_exact() {
+        for alpha in [1e3, 1e8, 1e12, 1e15, 1e100, 1e300] {
+            for dur in [1e-3, 0.37, 12.0, 1e4] {
+                let p = Profile::rest_to_rest_over(alpha, dur);
+                assert_consistent(&p);
+                let (peak, a) = p.peaks();
+                assert!(peak.is_finite() && a.is_finite() && peak * dur >= 1.0 - 1e-12 && peak * dur <= 2.0 + 1e-12, "{p:?}");
+                // Continuity: no jump between neighbouring instants.
+                let mut last = 0.0;
+                for k in 1..=10_000 {
+                    let f = p.fraction_at(dur * k as f64 / 10_000.0);
+                    assert!(f >= last - 1e-12 && f - last <= 2.0 / 10_000.0 + 1e-9, "{p:?}: jump {} at {k}", f - last);
+                    last = f;
+                }
             }
         }
     }
