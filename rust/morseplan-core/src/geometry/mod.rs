@@ -243,6 +243,7 @@ impl Piece {
             Solid::Mesh(m) => {
                 out.u32(5);
                 out.f64s(&m.mesh.vertices().iter().flat_map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>());
+                out.u32(m.mesh.indices().len() as u32);
                 m.mesh.indices().iter().flatten().for_each(|&i| out.u32(i));
             }
         }
