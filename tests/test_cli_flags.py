@@ -67,7 +67,7 @@ RUN: Dict[str, Tuple[List[str], Callable[[Calls, Any], None]]] = {
     "--speed": (["--speed", "0.7"], lambda c, _: (kw(c, "plan")["speed"], kw(c, "MovingObstacles.random")["speed"]) == (0.7, 0.7) or pytest.fail("speed")),
     "--velocity-scale": (["--velocity-scale", "0.5"], lambda c, _: kw(c, "plan")["velocity_scale"] == 0.5 or pytest.fail("velocity-scale")),
     "--timing": (["--timing", "uniform"], lambda c, _: kw(c, "plan")["timing"] == "uniform" or pytest.fail("timing")),
-    "--acceleration": (["--acceleration", "2.5"], lambda c, _: kw(c, "plan")["acceleration"] == [2.5] or pytest.fail("acceleration")),
+    "--acceleration": (["--acceleration", "2.5"], lambda c, _: kw(c, "plan")["acceleration"] == [2.5] * 3 or pytest.fail("acceleration")),
     "--obstacle-speed": (["--obstacle-speed", "0.4"], lambda c, _: kw(c, "MovingObstacles.random")["speed"] == 0.4 or pytest.fail("obstacle-speed")),
     "--deviation": (["--deviation", "0.2"], lambda c, _: kw(c, "Execution")["deviation"] == 0.2 or pytest.fail("deviation")),
     "--control-period": (["--control-period", "0.3"], lambda c, _: kw(c, "Execution")["control_period"] == 0.3 or pytest.fail("control-period")),
@@ -134,3 +134,10 @@ def test_build_honours_validation_samples_and_seed(validation, calls, tmp_path):
     house = mp.scenes.load("house")
     rm = Roadmap.load(str(out), house.scene, house.robot)
     assert rm.validation == validation and rm.params["samples"] == 150
+
+
+@pytest.mark.parametrize("value", ["1,2", "0", "-1", "nan", "inf", "1,x", ""])
+def test_a_bad_acceleration_is_refused_naming_the_flag(value, capsys):
+    assert cli.main(["run", "house", "--samples", "100", "--acceleration", value]) == 2
+    err = capsys.readouterr().err
+    assert "--acceleration" in err and "Traceback" not in err and len(err.strip().splitlines()) <= 2, err

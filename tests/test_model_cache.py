@@ -124,3 +124,14 @@ def test_an_unusable_cache_folder_changes_nothing(robot_file, tmp_path):
     out = load(robot_file, str(blocker / "cache"))
     assert without_time(out) == without_time(load(robot_file, "off"))
     assert blocker.read_text() == "a file where the cache folder would be"
+
+
+def test_off_in_any_case_turns_the_cache_off_and_relative_folders_are_made_absolute(robot_file, tmp_path):
+    for off in ("OFF", " Off "):
+        assert load(robot_file, off)["cache"] is None
+    # Run from another folder: PYTHONPATH entries made absolute so the same package is imported.
+    path = os.pathsep.join(os.path.abspath(p) for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p)
+    env = {**os.environ, "MORSEPLAN_CACHE_DIR": "relative-cache", "PYTHONPATH": path}
+    out = subprocess.run([sys.executable, "-c", "import morseplan as mp; print(mp.model_cache_dir())"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == str(tmp_path / "relative-cache")

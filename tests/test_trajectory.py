@@ -81,6 +81,17 @@ def test_at_the_waypoint_times_gives_the_waypoints(solved):
         assert q1.shape == (p.configs.shape[1],) and np.allclose(q1, p.configs[1])
 
 
+def test_any_dt_keeps_the_start_and_the_goal_and_bad_times_are_typed_errors(waiting):
+    p = waiting.path
+    for dt in (1e3 * p.times[-1], 1e15):
+        ts, q, _ = p.sample(dt)
+        assert ts.tolist() == [p.times[0], p.times[-1]] and np.allclose(q, [p.configs[0], p.configs[-1]])
+        assert p.to_joint_trajectory(dt)["time_from_start"].tolist() == [0.0, p.times[-1] - p.times[0]]
+    for bad in ("x", None, [1.0, "a"], b"1", True):
+        with pytest.raises(mp.QueryError, match="^t = "):
+            p.at(bad)
+
+
 def test_at_is_clamped_outside_the_span_with_zero_velocity(waiting):
     p = waiting.path
     q, v = p.at([-5.0, p.times[-1], p.times[-1] + 10, math.inf, -math.inf])

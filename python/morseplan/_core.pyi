@@ -39,6 +39,7 @@ __all__ = [
     "SceneCore",
     "__version__",
     "canonical_name",
+    "check_acceleration",
     "convex_hull",
     "model_cache_dir",
 ]
@@ -67,6 +68,7 @@ PREDICTORS: Tuple[str, ...]
 DEFAULT_SAMPLES: int
 
 def model_cache_dir() -> Optional[str]: ...
+def check_acceleration(dof: int, values: Sequence[float]) -> List[float]: ...
 def canonical_name(kind: str, name: str) -> str: ...
 def convex_hull(points: _F64) -> Tuple[_F64, _U32]: ...
 

@@ -14,7 +14,7 @@ import sys
 import time
 from typing import List, NoReturn, Optional, Sequence
 
-from . import scenes
+from . import _core, scenes
 from ._core import PLAN_DEFAULTS
 from ._output import check_distinct, check_writable
 from ._validate import INPUT_LIMITS, as_float, as_int
@@ -172,15 +172,18 @@ def build_roadmap(args: argparse.Namespace, scene, robot, samples: int, progress
     return rm
 
 
-def _acceleration_arg(args: argparse.Namespace) -> Optional[List[float]]:
-    """--acceleration as numbers (None when not given); the planner checks their values and
-    count. ConfigError naming the flag for text that is not numbers."""
+def _acceleration_arg(args: argparse.Namespace, dof: int) -> Optional[List[float]]:
+    """--acceleration as numbers (None when not given), checked by the core's rule for a robot
+    of `dof` DOFs; ConfigError naming the flag."""
     if args.acceleration is None:
         return None
     try:
-        return [float(x) for x in str(args.acceleration).split(",")]
+        values = [float(x) for x in str(args.acceleration).split(",")]
+        return list(_core.check_acceleration(dof, values))
     except ValueError:
         raise field_error(ConfigError, "--acceleration", args.acceleration, "must be a number or comma-separated numbers, one per DOF (DOF units per second squared)") from None
+    except ConfigError as err:
+        raise field_error(ConfigError, "--acceleration", args.acceleration, str(err)) from None
 
 
 def _builtin_obstacles(args: argparse.Namespace):
@@ -246,7 +249,6 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     if args.speed is not None:
         as_float("--speed", args.speed)
-    acceleration = _acceleration_arg(args)
     try:
         as_velocity_scale(args.velocity_scale)
     except ConfigError as err:
@@ -255,6 +257,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     # velocity limits leave it.
     obstacle_speed = (DEFAULT_SPEED if args.speed is None else args.speed) if args.obstacle_speed is None else as_float("--obstacle-speed", args.obstacle_speed, cls=ObstacleError)
     name, scene, robot, start, goal, samples = _scene_arg(args)
+    acceleration = _acceleration_arg(args, robot.dof)
     if args.plot and not scene.planar:
         raise field_error(ConfigError, "--plot", args.plot, f"'{name}' is not a 2D scene: --plot pictures are drawn from above for planar scenes (--animate draws 3D scenes)")
     if args.obstacles < 0:
@@ -398,6 +401,9 @@ def _speed_row(m) -> str:
     if m["speed_limited_by"] is not None:
         req = "" if m["speed_requested"] is None else f", {m['speed_requested']:g} asked"
         row += f": limited by joint {m['speed_limited_by']}'s velocity limit x {m['velocity_scale']:g}{req}"
+    acc = m.get("acceleration_limits")
+    if acc is not None:
+        row += "; every motion rest to rest within accelerations " + ", ".join("inf" if a is None else f"{a:g}" for a in acc)
     return row + ")"
 
 

@@ -139,7 +139,12 @@ class Path:
         waiting"), so it holds over [t_k, t_k+1) and ``sample`` integrates exactly; at the
         last time it is 0. A path planned with ``acceleration`` limits moves rest to rest: its
         velocity is continuous, 0 at every waypoint. QueryError for NaN or an untimed path."""
-        arr = np.asarray(t, dtype=np.float64)
+        if t is None or isinstance(t, (bool, str, bytes)):
+            raise field_error(QueryError, "t", t, "must be a number of seconds or an array of them")
+        try:
+            arr = np.asarray(t, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise field_error(QueryError, "t", t, "must be a number of seconds or an array of them") from None
         scalar = arr.ndim == 0
         flat = arr.reshape(-1)
         if np.isnan(flat).any():
@@ -172,7 +177,8 @@ class Path:
         count = (t1 - t0) / step
         if not count < MAX_SAMPLES:
             raise field_error(ConfigError, "dt", dt, f"makes more than {MAX_SAMPLES} samples over the path's {t1 - t0:g} s")
-        m = int(math.ceil(count - 1e-6)) if t1 > t0 else 0
+        # The start is always a sample (a dt longer than the whole motion gives start and goal).
+        m = max(1, int(math.ceil(count - 1e-6))) if t1 > t0 else 0
         times = np.append(t0 + step * np.arange(m), t1)
         pos, vel = self._rest_to_rest_at(times) if self.acceleration is not None else self._at(qs, ts, v, times)
         return times, pos, vel

@@ -11,7 +11,8 @@
 //! never what it gives (the value is the same bytes either way, see the users).
 //!
 //! The cache is off in the core unless `set_global` turns it on; the Python module does at
-//! import, at `MORSEPLAN_CACHE_DIR` (empty or "off": no cache), else `$XDG_CACHE_HOME/morseplan`,
+//! import, at `MORSEPLAN_CACHE_DIR` (empty or "off", any case: no cache; a relative folder is
+//! made absolute then), else `$XDG_CACHE_HOME/morseplan`,
 //! else `$HOME/.cache/morseplan`.
 
 use crate::hash::Xxh64;
@@ -51,8 +52,10 @@ impl Cache {
     pub fn from_env() -> Cache {
         let var = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty());
         let dir = match std::env::var_os("MORSEPLAN_CACHE_DIR") {
-            Some(v) if v.is_empty() || v == "off" => None,
-            Some(v) => Some(PathBuf::from(v)),
+            Some(v) if v.is_empty() || v.to_str().is_some_and(|t| t.trim().eq_ignore_ascii_case("off")) => None,
+            // A relative folder is taken from where the process started, not wherever it is
+            // when it loads a robot.
+            Some(v) => std::path::absolute(PathBuf::from(v)).ok(),
             None => var("XDG_CACHE_HOME")
                 .map(|x| PathBuf::from(x).join("morseplan"))
                 .or_else(|| var("HOME").map(|h| PathBuf::from(h).join(".cache").join("morseplan"))),

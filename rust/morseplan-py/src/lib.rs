@@ -29,6 +29,14 @@ fn model_cache_dir() -> Option<String> {
     morseplan_core::cache::global().dir.as_ref().map(|d| d.to_string_lossy().into_owned())
 }
 
+/// Acceleration limits as a plan takes them (`timing::check_acceleration`): one per DOF of a
+/// robot of `dof` DOFs; ConfigError naming the bad entry.
+#[pyfunction]
+fn check_acceleration(py: Python<'_>, dof: usize, values: Vec<f64>) -> PyResult<Vec<f64>> {
+    use errors::IntoPyResult;
+    morseplan_core::timing::check_acceleration(dof, &values).map(|a| a.to_vec()).py(py)
+}
+
 #[pyfunction]
 fn canonical_name(py: Python<'_>, kind: &str, name: &str) -> PyResult<&'static str> {
     use errors::IntoPyResult;
@@ -135,6 +143,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scene::convex_hull, m)?)?;
     m.add_function(wrap_pyfunction!(canonical_name, m)?)?;
     m.add_function(wrap_pyfunction!(model_cache_dir, m)?)?;
+    m.add_function(wrap_pyfunction!(check_acceleration, m)?)?;
     add_names_and_defaults(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

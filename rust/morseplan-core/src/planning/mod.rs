@@ -437,13 +437,15 @@ impl<'a> Problem<'a> {
     /// a search that never ends).
     pub(crate) fn check_time_scales(&self) -> Result<()> {
         let (horizon, step) = (self.horizon(), self.wait_step());
-        // Under acceleration limits the motions' ramps may be what stretches the horizon.
-        let ramps = self.params.timing().ramp_overhead(&self.rm.checker.space);
+        // Under acceleration limits the motions' ramps may be what stretches the horizon: they
+        // are to blame when the horizon without them would be fine.
+        let (base, ramps) = self.horizon_parts();
+        let fine = |h: f64| h.is_finite() && step.is_finite() && step > 0.0 && h / step <= MAX_TIME_STEPS;
         let robot_field = if self.params.horizon.is_some() {
             "horizon"
         } else if self.params.wait_step.is_some() {
             "wait_step"
-        } else if ramps * self.params.speed > self.rm.complex.radius {
+        } else if ramps > 0.0 && fine(base) {
             "acceleration"
         } else {
             "speed"
@@ -499,6 +501,13 @@ impl<'a> Problem<'a> {
         if let Some(h) = self.params.horizon {
             return h;
         }
+        let (base, ramps) = self.horizon_parts();
+        base + ramps
+    }
+
+    /// The automatic horizon as (its part without the motions' acceleration ramps, the ramps'
+    /// part: 0 under uniform timing).
+    fn horizon_parts(&self) -> (f64, f64) {
         let g = self.graph();
         let shortest = match self.to_goal {
             Some(d) if d[self.ov.start_node() as usize].is_finite() => d[self.ov.start_node() as usize],
@@ -509,7 +518,7 @@ impl<'a> Problem<'a> {
         // radius of the path.
         let motions = (2.0 * shortest / self.rm.complex.radius).ceil() + 2.0;
         let ramps = motions * self.params.timing().ramp_overhead(&g.cx.space);
-        self.t0() + 3.0 * shortest / self.params.speed + 3.0 * ramps + 2.0 * cycle
+        (self.t0() + 3.0 * shortest / self.params.speed + 2.0 * cycle, 3.0 * ramps)
     }
 
     /// The collision-check count up to which a search for an earlier arrival may go, once a
