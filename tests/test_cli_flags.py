@@ -81,7 +81,11 @@ RUN: Dict[str, Tuple[List[str], Callable[[Calls, Any], None]]] = {
     "--fps": (["--animate", "{tmp}/a.gif", "--frames", "2", "--fps", "4"], lambda c, d: _gif_duration_ms(d / "a.gif") == 250 or pytest.fail(f"fps: {_gif_duration_ms(d / 'a.gif')}")),
 }
 #: Options whose effect another test covers, with where.
-ELSEWHERE = {"--roadmap": "tests/test_product.py (a saved roadmap is loaded, refused for another scene)", "--robot": "PMPL scenes: tests/test_pmpl.py", "--query": "PMPL scenes: tests/test_pmpl.py"}
+ELSEWHERE = {
+    "--roadmap": "tests/test_saved_roadmaps_and_animations.py (a saved roadmap is loaded, refused for another scene)",
+    "--robot": "PMPL scenes: tests/test_pmpl.py",
+    "--query": "PMPL scenes: tests/test_pmpl.py",
+}
 
 
 def _strided_like_full(d) -> bool:

@@ -1,4 +1,5 @@
-"""Issue #11: the hostile-user findings, each with the test that shows its fix.
+"""Limits and typed errors: the hostile-user findings (issue #11 and later rounds), each with
+the test that shows its fix.
 
 Limits, typed errors, wrong answers fixed, outputs that never lose anything, CLI exit codes and
 Ctrl-C. Core-level properties (every planner's paths valid on random problems, T1 on a path

@@ -1,4 +1,4 @@
-"""Foundation: robots, solid collision, roadmap building, static queries, determinism and the
+"""Robots and roadmaps: solid collision, roadmap building, static queries, determinism and the
 typed errors for bad input."""
 
 from __future__ import annotations
