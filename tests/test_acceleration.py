@@ -173,3 +173,12 @@ def test_huge_limits_and_barely_moving_dofs_give_continuous_exact_motions(house,
     tiny = dataclasses.replace(p, configs=q, times=t, departures=t.copy(), acceleration=np.array([math.inf, math.inf, 0.3]))
     pos, vel = tiny.at(np.linspace(0.0, 10.0, 11))
     assert np.allclose(pos[:, 0], np.linspace(0.0, 10.0, 11), atol=1e-6) and np.allclose(vel[1:-1, 0], 1.0, atol=1e-6)
+
+
+def test_the_online_planner_and_the_closed_loop_refuse_acceleration_limits_they_would_not_keep(problem):
+    rm, planner = problem
+    obs = obstacles(rm.scene)
+    with pytest.raises(mp.ConfigError, match="^acceleration = 2.0: the online planner"):
+        planner.online(obs, acceleration=2.0)
+    with pytest.raises(mp.ConfigError, match="^acceleration = 2.0: closed-loop execution"):
+        mp.Execution(planner, obs, acceleration=2.0)

@@ -133,7 +133,11 @@ class Execution:
         recovery_expansions: int = EXECUTION["recovery_expansions"],
         recovery_checks: int = EXECUTION["recovery_checks"],
         max_memory_bytes: int = LIMIT_DEFAULTS["max_memory_bytes"],
+        acceleration: None = None,
     ) -> None:
+        if acceleration is not None:
+            # Said, not ignored: see OnlinePlanner (the closed loop is a loop over it).
+            raise field_error(ConfigError, "acceleration", acceleration, "closed-loop execution times motions uniformly: acceleration limits apply to RecoveryPlanner.plan only")
         if not isinstance(planner, RecoveryPlanner):
             raise field_error(ConfigError, "planner", type(planner).__name__, "must be a RecoveryPlanner")
         if not isinstance(obstacles, MovingObstacles):

@@ -63,8 +63,14 @@ class OnlinePlanner:
         tolerance: Optional[float] = None,
         recovery_expansions: int = ONLINE["recovery_expansions"],
         recovery_checks: int = ONLINE["recovery_checks"],
+        acceleration: None = None,
     ) -> None:
         from .planner import RecoveryPlanner
+
+        if acceleration is not None:
+            # Said, not ignored: re-recovering a moving robot under acceleration limits needs its
+            # braking motion planned too (docs/conventions.md, "Acceleration limits").
+            raise field_error(ConfigError, "acceleration", acceleration, "the online planner times motions uniformly: acceleration limits apply to RecoveryPlanner.plan only")
 
         if not isinstance(planner, RecoveryPlanner):
             raise field_error(ConfigError, "planner", type(planner).__name__, "must be a RecoveryPlanner")
