@@ -410,7 +410,21 @@ def test_cli_exit_codes(tmp_path, capsys):
     assert _cli(run, capsys)[0] == 0
     code, err = _cli(["run", "house", "--samples", "0"], capsys)
     assert code == 2 and "samples = 0" in err, err
-    assert _cli(["run", "house", "--samples", "5"], capsys)[0] == 1, "5 samples: no path"
+    # The goal sealed in a box: no roadmap (and no local tree) joins it.
+    sealed = {
+        "format": "morseplan.scene/1",
+        "name": "sealed",
+        "planar": True,
+        "bounds": {"lower": [-20, -20, -1], "upper": [20, 20, 1]},
+        "robot": {"kind": "planar_box", "name": "base", "size": [2, 1, 1]},
+        "query": {"start": [-10, 0, 0], "goal": [10, 0, 0]},
+        "obstacles": [
+            {"name": f"cell_{k}", "shape": "box", "size": s, "xyz": c}
+            for k, (s, c) in enumerate([([8, 1, 2], [10, 3.5, 0]), ([8, 1, 2], [10, -3.5, 0]), ([1, 8, 2], [6.5, 0, 0]), ([1, 8, 2], [13.5, 0, 0])])
+        ],
+    }
+    (tmp_path / "sealed.json").write_text(json.dumps(sealed))
+    assert _cli(["run", str(tmp_path / "sealed.json"), "--samples", "300"], capsys)[0] == 1, "a sealed goal: no path"
     code, err = _cli(run + ["--json", str(tmp_path)], capsys)
     assert code == 3 and err.count("\n") == 1, err
     code, err = _cli(run + ["--json", str(tmp_path / "no" / "r.json")], capsys)

@@ -22,7 +22,9 @@ class Path:
 
     ``configs`` are the waypoints (n x dof); consecutive waypoints are joined by straight
     C-space segments (angles the short way round). ``vertices`` holds the roadmap vertex id of
-    each waypoint (-1 for the query's start and goal). A failed query has ``success=False``,
+    each waypoint (-1 for the query's start and goal, and for the nodes of a local tree that
+    joined them where straight links could not: docs/decisions.md, "Local growth"). A failed
+    query has ``success=False``,
     no waypoints and a ``reason``. Diverse paths carry their critical-point ``signature`` and,
     for planar robots, ``homotopy``: the winding numbers, around ``Roadmap.homotopy_points()``,
     of the path closed by the straight line back to its start (paths with different tuples are

@@ -368,8 +368,12 @@ class Roadmap:
 
     # -- queries
     def query(self, start: npt.ArrayLike, goal: npt.ArrayLike) -> Path:
-        """Shortest path in the roadmap (A*). A path that cannot be found is a Path with
-        ``success=False`` and a reason; a bad or colliding start/goal raises QueryError."""
+        """Shortest path in the roadmap (A*). Where straight links cannot join the start or
+        the goal to the roadmap, or join them to different components, a local tree (at most
+        2,000 nodes, seeded: the same every time) grows from them until they are connected;
+        its nodes are waypoints with vertex -1, and the roadmap is not changed. A path that
+        cannot be found is a Path with ``success=False`` and a reason; a bad or colliding
+        start/goal raises QueryError."""
         d = self._core.query(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof))
         return self._own(Path.from_core(d) if d["success"] else Path.failed(self.dof, d["reason"]))
 

@@ -24,6 +24,7 @@ pub mod error;
 pub mod execution;
 pub mod geometry;
 pub mod graph;
+pub mod grow;
 pub mod hash;
 pub mod limits;
 pub mod persist;

@@ -240,6 +240,8 @@ pub const DEFAULT_SAMPLES: usize = 10_000;
 
 /// How many nearest vertices, besides those within the radius, a query endpoint tries.
 const CONNECT_K: usize = 16;
+/// Links a lazy static query checks together after one of its answer's links proved invalid.
+const LAZY_BATCH: usize = 8;
 
 impl Roadmap {
     /// The first of the roadmap edges (u, v) given whose motion is invalid, validating those not
@@ -339,30 +341,101 @@ impl Roadmap {
     /// Join a configuration to the roadmap: vertices within the radius and its nearest
     /// neighbours, each by a validated straight edge.
     pub fn links(&self, q: &[f64]) -> Vec<(u32, f64)> {
-        let cx = &self.complex;
-        let mut cands = cx.kdtree.within(q, cx.radius);
-        for x in cx.kdtree.nearest(q, CONNECT_K) {
-            cands.push(x);
-        }
-        cands.sort_by_key(|a| a.0);
-        cands.dedup_by_key(|x| x.0);
-        let checker = &self.checker;
-        let limits = &self.params.limits;
-        // A far nearest vertex whose motion would exceed the work limit is not joined.
-        let ok: Vec<bool> = cands
-            .par_iter()
-            .map_init(
-                || checker.scratch(),
-                |s, &(v, _)| {
-                    let target = cx.vertex(v as usize);
-                    limits.motion_allowed(&checker.space, q, target) && checker.motion_valid(q, target, false, s)
-                },
-            )
-            .collect();
-        cands.into_iter().zip(ok).filter(|(_, ok)| *ok).map(|(c, _)| c).collect()
+        self.valid_links(q, &self.link_candidates(q))
     }
 
-    /// Validate both endpoints and join them to the roadmap.
+    /// The candidates whose straight motion from q is valid (checked in parallel).
+    fn valid_links(&self, q: &[f64], cands: &[(u32, f64)]) -> Vec<(u32, f64)> {
+        let (cx, checker) = (&self.complex, &self.checker);
+        let ok: Vec<bool> = cands.par_iter().map_init(|| checker.scratch(), |s, &(v, _)| checker.motion_valid(q, cx.vertex(v as usize), false, s)).collect();
+        cands.iter().zip(ok).filter(|(_, ok)| *ok).map(|(c, _)| *c).collect()
+    }
+
+    /// The vertices a configuration may be linked to, not validated yet: those within the
+    /// radius and its nearest neighbours, by vertex id, with their distances. A far nearest
+    /// vertex whose motion would exceed the work limit is left out.
+    fn link_candidates(&self, q: &[f64]) -> Vec<(u32, f64)> {
+        let cx = &self.complex;
+        let mut cands = cx.kdtree.within(q, cx.radius);
+        cands.extend(cx.kdtree.nearest(q, CONNECT_K));
+        cands.sort_by_key(|a| a.0);
+        cands.dedup_by_key(|x| x.0);
+        cands.retain(|&(v, _)| self.params.limits.motion_allowed(&self.checker.space, q, cx.vertex(v as usize)));
+        cands
+    }
+
+    /// Shortest static path from start to goal, as `shortest` over `overlay` finds it (the
+    /// same length), with the endpoints' links validated lazily: the search runs over every
+    /// candidate link and validates only the links its answer uses; after an invalid link it
+    /// validates the endpoint's `LAZY_BATCH` most promising other candidates (in parallel), and
+    /// searches again until the answer's links are valid. A query then validates a few links
+    /// instead of dozens (certified arm motions cost 0.1-0.3 ms each). When no path exists
+    /// over the candidate links, the eager overlay (with local growth) decides. Returns the
+    /// path and its configurations (flat), or why there is none.
+    pub fn query(&self, start: &[f64], goal: &[f64], ws: &mut SearchWs) -> Result<std::result::Result<(GraphPath, Vec<f64>), NoPath>> {
+        self.check_endpoint("start", start)?;
+        self.check_endpoint("goal", goal)?;
+        let (cx, space) = (&self.complex, &self.checker.space);
+        let mut s = self.checker.scratch();
+        let mut links = [self.link_candidates(start), self.link_candidates(goal)];
+        let mut direct = self.params.limits.motion_allowed(space, start, goal).then(|| space.distance(start, goal));
+        let mut proven: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
+        let mut direct_proven = false;
+        loop {
+            let ov = Overlay::new(cx, start.to_vec(), goal.to_vec(), links[0].clone(), links[1].clone(), direct);
+            let g = QueryGraph::new(cx, &ov);
+            let Some(path) = shortest_path(&g, &Mask::default(), ov.start_node(), ov.goal_node(), Some(space), ws) else { break };
+            let k = path.nodes.len();
+            let valid = if k == 2 {
+                direct_proven = direct_proven || self.checker.motion_valid(start, goal, false, &mut s);
+                if !direct_proven {
+                    direct = None;
+                }
+                direct_proven
+            } else {
+                let mut ok = true;
+                for (side, (q, v)) in [(start, path.nodes[1]), (goal, path.nodes[k - 2])].into_iter().enumerate() {
+                    if proven[side].contains(&v) {
+                        continue;
+                    }
+                    if self.checker.motion_valid(q, cx.vertex(v as usize), false, &mut s) {
+                        proven[side].push(v);
+                    } else {
+                        // A search costs more than a link check: after an invalid link, the
+                        // side's next most promising candidates (link plus the straight
+                        // distance on to the other end) are checked together, in parallel.
+                        links[side].retain(|l| l.0 != v);
+                        let other = if side == 0 { goal } else { start };
+                        let mut next: Vec<(f64, (u32, f64))> = links[side]
+                            .iter()
+                            .filter(|l| !proven[side].contains(&l.0))
+                            .map(|&l| (l.1 + space.distance(cx.vertex(l.0 as usize), other), l))
+                            .collect();
+                        next.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1 .0.cmp(&b.1 .0)));
+                        let batch: Vec<(u32, f64)> = next.iter().take(LAZY_BATCH).map(|x| x.1).collect();
+                        let good = self.valid_links(q, &batch);
+                        links[side].retain(|l| !batch.iter().any(|b| b.0 == l.0) || good.iter().any(|g| g.0 == l.0));
+                        proven[side].extend(good.iter().map(|g| g.0));
+                        ok = false;
+                    }
+                }
+                ok
+            };
+            if valid {
+                let configs = self.path_configs(&ov, &path);
+                return Ok(Ok((path, configs)));
+            }
+        }
+        let ov = self.overlay(start, goal)?;
+        Ok(self.shortest(&ov, ws).map(|path| {
+            let configs = self.path_configs(&ov, &path);
+            (path, configs)
+        }))
+    }
+
+    /// Validate both endpoints and join them to the roadmap: by straight links, and where those
+    /// leave them unconnected, by a local tree (`crate::grow`) of at most
+    /// `LOCAL_GROWTH_NODES` nodes.
     pub fn overlay(&self, start: &[f64], goal: &[f64]) -> Result<Overlay> {
         self.check_endpoint("start", start)?;
         self.check_endpoint("goal", goal)?;
@@ -371,12 +444,14 @@ impl Roadmap {
         let mut s = self.checker.scratch();
         let allowed = self.params.limits.motion_allowed(&self.checker.space, start, goal);
         let direct = (allowed && self.checker.motion_valid(start, goal, false, &mut s)).then(|| self.checker.space.distance(start, goal));
-        Ok(Overlay::new(&self.complex, start.to_vec(), goal.to_vec(), sl, gl, direct))
+        let ov = Overlay::new(&self.complex, start.to_vec(), goal.to_vec(), sl, gl, direct);
+        let ctx = crate::grow::Context { checker: &self.checker, complex: &self.complex, limits: &self.params.limits, seed: self.params.seed };
+        Ok(crate::grow::join_locally(&ctx, ov, crate::grow::LOCAL_GROWTH_NODES))
     }
 
     /// Shortest static path (A*), or why there is none.
     pub fn shortest(&self, ov: &Overlay, ws: &mut SearchWs) -> std::result::Result<GraphPath, NoPath> {
-        if ov.direct.is_none() {
+        if ov.direct.is_none() && ov.local().is_empty() {
             if ov.start_links.is_empty() {
                 return Err(NoPath::StartNotConnected);
             }
@@ -505,5 +580,40 @@ pub(crate) mod tests {
         assert!(polls_seen <= 1, "a build polls far more than 3000 times: only the largest countdown may finish");
         let ok = build(&BuildParams::new(600, 2)).unwrap();
         assert!(ok.topology.is_some());
+    }
+
+    /// The lazy query finds paths as long as the eager overlay's shortest path, whose links
+    /// are all validated, and every link it uses is a valid motion.
+    #[test]
+    fn lazy_queries_match_eager_ones() {
+        let rm = build(&BuildParams { topology: false, ..BuildParams::new(300, 4) }).unwrap();
+        let mut rng = crate::rng::Rng::new(9, 0);
+        let mut ws = SearchWs::default();
+        let (mut solved, mut s) = (0, rm.checker.scratch());
+        let mut q = vec![0.0; 3];
+        let mut free = || loop {
+            rm.checker.space.sample_uniform(&mut rng, &mut q);
+            if rm.checker.is_valid(&q, &mut s) {
+                return q.clone();
+            }
+        };
+        for _ in 0..40 {
+            let (a, b) = (free(), free());
+            let eager = rm.shortest(&rm.overlay(&a, &b).unwrap(), &mut ws);
+            let lazy = rm.query(&a, &b, &mut ws).unwrap();
+            match (eager, lazy) {
+                (Ok(e), Ok((l, configs))) => {
+                    assert!((e.cost - l.cost).abs() < 1e-9, "{} vs {}", e.cost, l.cost);
+                    let mut s = rm.checker.scratch();
+                    for w in configs.chunks(3).collect::<Vec<_>>().windows(2) {
+                        assert!(rm.checker.motion_valid(w[0], w[1], true, &mut s));
+                    }
+                    solved += 1;
+                }
+                (Err(e), Err(l)) => assert_eq!(e.message(), l.message()),
+                (e, l) => panic!("eager {:?} and lazy {:?} disagree", e.map(|p| p.cost), l.map(|p| p.0.cost)),
+            }
+        }
+        assert!(solved >= 30, "{solved}");
     }
 }

@@ -427,11 +427,15 @@ impl RoadmapCore {
     fn query<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
         guard(py, || {
             let rm = self.rm.clone();
-            let ov = py.detach(|| rm.overlay(&start, &goal)).py(py)?;
-            let found = py.detach(|| self.with_ws(|ws| rm.shortest(&ov, ws)));
+            let found = py.detach(|| self.with_ws(|ws| rm.query(&start, &goal, ws))).py(py)?;
             match found {
-                Ok(path) => {
-                    let d = self.path_dict(py, &ov, &path)?;
+                Ok((path, configs)) => {
+                    let d = PyDict::new(py);
+                    let n = rm.complex.num_vertices();
+                    d.set_item("configs", array2(py, configs, rm.complex.dof)?)?;
+                    let nodes: Vec<i64> = path.nodes.iter().map(|&v| if (v as usize) < n { v as i64 } else { -1 }).collect();
+                    d.set_item("vertices", PyArray1::from_vec(py, nodes))?;
+                    d.set_item("length", path.cost)?;
                     d.set_item("success", true)?;
                     d.set_item("reason", "")?;
                     Ok(d)

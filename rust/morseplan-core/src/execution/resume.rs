@@ -78,6 +78,11 @@ pub fn join(rm: &Roadmap, query: &Query, st: &State) -> (Overlay, Option<Vec<u32
     st.path.config_at(&rm.checker.space, st.t, &mut q);
     let space = &rm.checker.space;
     let goal_link = |v: u32| query.ov.goal_links.iter().find(|l| l.0 == v).map(|l| l.1);
+    let old = QueryGraph::new(cx, st.ov);
+    // Local nodes (a local tree's, `crate::grow`) are joined by local edges: links name roadmap
+    // vertices only.
+    let mut local_edges: Vec<(u32, u32, f64)> = Vec::new();
+    let new_start = st.ov.start_node();
     let (links, direct, rest): (Vec<(u32, f64)>, Option<f64>, &[u32]) = match st.path.locate(st.t) {
         Where::At(k) if st.nodes[k] == start => return (st.ov.clone(), Some(st.nodes[k..].to_vec())),
         Where::At(k) => {
@@ -87,6 +92,9 @@ pub fn join(rm: &Roadmap, query: &Query, st: &State) -> (Overlay, Option<Vec<u32
             } else {
                 vec![]
             };
+            if !st.ov.is_vertex(v as u32) && v as u32 != goal {
+                local_edges.push((new_start, v as u32, 0.0));
+            }
             (links, if v < cx.num_vertices() { goal_link(v as u32) } else { None }, &st.nodes[k + 1..])
         }
         Where::Moving(k, _) => {
@@ -95,27 +103,33 @@ pub fn join(rm: &Roadmap, query: &Query, st: &State) -> (Overlay, Option<Vec<u32
             for e in [st.nodes[k + 1], st.nodes[k]] {
                 if e == goal {
                     direct = Some(space.distance(&q, &query.ov.goal));
-                } else if e != start {
+                } else if st.ov.is_vertex(e) {
                     links.push((e, space.distance(&q, cx.vertex(e as usize))));
+                } else if e != start {
+                    local_edges.push((new_start, e, space.distance(&q, old.config(e))));
                 }
             }
             (links, direct, &st.nodes[k + 1..])
         }
     };
-    let ov = Overlay::new(cx, q, query.ov.goal.clone(), links, query.ov.goal_links.clone(), direct);
+    let ov = Overlay::new(cx, q, query.ov.goal.clone(), links, query.ov.goal_links.clone(), direct).with_local_of(st.ov, cx.dof, local_edges);
     let usable = !rest.contains(&start) && !rest.is_empty();
     let remainder = usable.then(|| std::iter::once(ov.start_node()).chain(rest.iter().copied()).collect());
     (ov, remainder)
 }
 
 /// The prepared query's exact static distances to the goal, with the new start's.
-fn distances(query: &Query, ov: &Overlay) -> Vec<f64> {
+fn distances(cx: &crate::graph::complex::Complex, query: &Query, ov: &Overlay) -> Vec<f64> {
     if query.to_goal.is_empty() {
         return Vec::new();
     }
     let mut d = query.to_goal.clone();
-    let s = ov.start_node() as usize;
-    d[s] = ov.start_links.iter().map(|&(u, w)| w + query.to_goal[u as usize]).chain(ov.direct).fold(f64::INFINITY, f64::min);
+    // Over every edge of the new start: its links, the direct edge (the goal's distance is 0)
+    // and local edges.
+    let s = ov.start_node();
+    let mut best = f64::INFINITY;
+    QueryGraph::new(cx, ov).for_each_neighbour(s, |u, w, _| best = best.min(w + query.to_goal.get(u as usize).copied().unwrap_or(f64::INFINITY)));
+    d[s as usize] = best;
     d
 }
 
@@ -136,7 +150,11 @@ pub fn resume_at(rm: &Roadmap, query: &Query, st: Option<&State>, q: &[f64], t: 
     let t0 = Instant::now();
     let mut s = rm.checker.scratch();
     if !rm.checker.is_valid(q, &mut s) {
-        let ov = Overlay::new(&rm.complex, q.to_vec(), query.ov.goal.clone(), Vec::new(), query.ov.goal_links.clone(), None);
+        let ov = Overlay::new(&rm.complex, q.to_vec(), query.ov.goal.clone(), Vec::new(), query.ov.goal_links.clone(), None).with_local_of(
+            &query.ov,
+            rm.complex.dof,
+            Vec::new(),
+        );
         let plan = Plan::failed(format!("the robot's configuration at t = {t} is in collision with the static scene"));
         return Resumed { ov, plan, source: Source::None, elapsed: t0.elapsed().as_secs_f64() };
     }
@@ -164,7 +182,11 @@ pub fn join_config(rm: &Roadmap, query: &Query, st: Option<&State>, q: &[f64], t
     let goal = &query.ov.goal;
     let mut s = rm.checker.scratch();
     let direct = (rm.params.limits.motion_allowed(space, q, goal) && rm.checker.motion_valid(q, goal, false, &mut s)).then(|| space.distance(q, goal));
-    let ov = Overlay::new(cx, q.to_vec(), goal.clone(), rm.links(q), query.ov.goal_links.clone(), direct);
+    let ov = Overlay::new(cx, q.to_vec(), goal.clone(), rm.links(q), query.ov.goal_links.clone(), direct).with_local_of(
+        st.map_or(&query.ov, |s| s.ov),
+        cx.dof,
+        Vec::new(),
+    );
     let g = QueryGraph::new(cx, &ov);
     let link_to = |v: u32| -> Option<f64> {
         if v == ov.goal_node() {
@@ -222,7 +244,7 @@ fn cheapest_entry(g: &QueryGraph, nodes: &[u32], link_to: &impl Fn(u32) -> Optio
 /// Plan from a joined robot (see `resume`).
 fn resume_joined(rm: &Roadmap, query: &Query, joined: Joined, obstacles: &Obstacles, planner: Planner, params: &PlanParams, t0: Instant) -> Resumed {
     let Joined { ov, remainder, original, t } = joined;
-    let to_goal = distances(query, &ov);
+    let to_goal = distances(&rm.complex, query, &ov);
     let params = PlanParams { start_time: t, ..params.clone() };
     let heuristic = (!to_goal.is_empty() && planner != Planner::Replan).then_some(&to_goal[..]);
     let problem = Problem { rm, ov: &ov, obstacles, params: &params, to_goal: heuristic, expanded: Default::default(), horizon_memo: Default::default() };
