@@ -124,3 +124,88 @@ def test_the_closed_loop_and_the_online_planner_cross_local_edges(grown_query):
     assert r.online["off_plan"] is not None and r.online["answer"] in ("recovered", "failed"), r.online
     if r.success:
         assert np.allclose(r.path.configs[0], off) and chk.static_collisions(r.path.configs) == 0
+
+
+def pocket_scene():
+    s = walled_room()
+    s.add_box("pocket_s", (4.8, 0.4, 2), mp.pose((-7.6, 5.0, 0)))
+    s.add_box("pocket_e", (0.4, 2.8, 2), mp.pose((-5.4, 6.6, 0)))
+    s.add_box("pocket_n", (4.8, 0.4, 2), mp.pose((-7.6, 9.8, 0)))
+    return s, (-8.5, 6.3, 0.0)
+
+
+@pytest.mark.parametrize("at", ["local node", "vertex before it"])
+def test_a_robot_standing_at_a_local_node_or_before_one_re_recovers(grown_query, at):
+    """The update at the exact arrival time at the first local node (or at the node before it),
+    with a body parked further along: the new start takes over that node's edges, local ones
+    included (this was an internal error)."""
+    scene, rm, planner, _ = grown_query
+    op = planner.online(mp.MovingObstacles(scene, []), margin=0.0)
+    p = op.first.path
+    local = [i for i in range(1, len(p.vertices) - 1) if p.vertices[i] < 0]
+    k = local[0] if at == "local node" else local[0] - 1
+    j = min(k + 2, len(p.configs) - 2)
+    parked = mp.MovingBody("parked", mp.Robot.planar_box((0.8, 0.8, 0.5)), [[p.configs[j][0], p.configs[j][1], 0.0]], [0.0], "hold")
+    r = op.update(float(p.times[k]), None, mp.MovingObstacles(scene, [parked]))
+    assert r.online["answer"] in ("kept", "recovered", "failed"), r.online
+    if r.success:
+        chk = SpaceTimeChecker(scene, ROBOT, rm.space["weights"], rm.space["resolution"])
+        assert np.allclose(r.path.configs[0], p.configs[k]) and chk.static_collisions(r.path.configs) == 0
+
+
+def test_closed_loops_through_local_nodes_finish_without_internal_errors(grown_query):
+    scene, rm, planner, _ = grown_query
+    for seed in range(1, 5):
+        obstacles = mp.MovingObstacles.random(rm, 4, seed=seed, body=mp.Robot.planar_box((0.8, 0.8, 0.5)), avoid=START)
+        run = mp.Execution(planner, obstacles, deviation=0.5, seed=seed, max_time=60.0).run()
+        assert run.execution["success"] in (True, False)
+
+
+def test_a_robot_off_a_local_branch_is_joined_to_its_local_nodes():
+    """Off its plan beside a local edge in the pocket, where no roadmap vertex and not the goal
+    are in straight sight: it is joined to the local nodes it sees and re-recovers."""
+    s, goal = pocket_scene()
+    rm = mp.Roadmap.build(s, ROBOT, samples=60, seed=1)
+    planner = mp.RecoveryPlanner(rm, START, goal, k=3)
+    empty = mp.MovingObstacles(s, [])
+    op = planner.online(empty, margin=0.0)
+    p = op.first.path
+    verts, rng, found = rm.vertices(), np.random.default_rng(0), None
+    for k in range(len(p.configs) - 1):
+        if p.vertices[k] >= 0 and p.vertices[k + 1] >= 0:
+            continue
+        for f in (0.25, 0.5, 0.75):
+            q_on = p.at(p.times[k] + f * (p.times[k + 1] - p.times[k]))[0]
+            for _ in range(40):
+                off = q_on + np.r_[rng.normal(0, 0.3, 2), rng.normal(0, 0.1)]
+                if np.linalg.norm(off - q_on) < 2 * op.tolerance or not rm.is_valid(off):
+                    continue
+                if any(rm.motion_valid(off, v) for v in verts) or rm.motion_valid(off, goal):
+                    continue
+                if rm.motion_valid(off, p.configs[k + 1]) or rm.motion_valid(off, p.configs[k]):
+                    found = (p.times[k] + f * (p.times[k + 1] - p.times[k]), off)
+                    break
+            if found:
+                break
+        if found:
+            break
+    assert found, "the test needs a spot that sees only local nodes"
+    t, off = found
+    r = op.update(t, off, empty)
+    assert r.online["answer"] == "recovered", r.online
+    assert np.allclose(r.path.configs[0], off) and np.allclose(r.path.configs[-1], goal)
+    assert count_collisions(s, ROBOT, r.path.configs, rm.space["resolution"]) == 0
+
+
+def test_growth_gives_up_where_no_extension_fits():
+    """A goal in a cell 5 cm wider than the robot on each side: no extension fits, and the
+    growth ends within its attempts (it used to loop forever) with the usual reason."""
+    s = mp.Scene((-20, -20, -1), (20, 20, 1), name="tight", planar=True)
+    gx = 10.0
+    s.add_box("n", (3.0, 0.5, 2), mp.pose((gx, 0.8, 0)))
+    s.add_box("s", (3.0, 0.5, 2), mp.pose((gx, -0.8, 0)))
+    s.add_box("e", (0.5, 2.1, 2), mp.pose((gx + 1.3, 0, 0)))
+    s.add_box("w", (0.5, 2.1, 2), mp.pose((gx - 1.3, 0, 0)))
+    rm = mp.Roadmap.build(s, ROBOT, samples=200, seed=1, topology=False)
+    p = rm.query((-10.0, 0.0, 0.0), (gx, 0.0, 0.0))
+    assert not p.success and "goal could not be joined" in p.reason

@@ -15,6 +15,7 @@ use crate::graph::complex::Complex;
 use crate::graph::search::Overlay;
 use crate::hash::xxh64;
 use crate::limits::Limits;
+use crate::progress::Cancel;
 use crate::rng::Rng;
 
 /// How many tree nodes one query may add before it gives up (both trees together).
@@ -31,12 +32,20 @@ const SHORTEST_STEP: f64 = 16.0;
 /// Chance that an extension aims at the other tree's root instead of a random configuration.
 const ROOT_BIAS: f64 = 0.1;
 
+/// Extension attempts per node of the budget: blocked attempts count too, so a pocket too
+/// narrow for any extension (or one the tree has filled) ends the growth.
+const ATTEMPTS_PER_NODE: usize = 4;
+/// Greedy shortcuts of a branch try at most this many later nodes from each node.
+const SHORTCUT_TRIES: usize = 24;
+
 /// What growth needs from the roadmap.
 pub struct Context<'a> {
     pub checker: &'a Checker,
     pub complex: &'a Complex,
     pub limits: &'a Limits,
     pub seed: u64,
+    /// Polled between extensions: a set flag ends the growth without a connection.
+    pub cancel: Option<&'a Cancel>,
 }
 
 /// One tree: node 0 is its root (the start or the goal).
@@ -125,8 +134,8 @@ impl Grower<'_> {
             (false, true) => Some(false),
             _ => None,
         };
-        for round in 0.. {
-            if added >= self.budget {
+        for round in 0..self.budget.saturating_mul(ATTEMPTS_PER_NODE) {
+            if added >= self.budget || self.ctx.cancel.is_some_and(|c| c.is_set()) {
                 return None;
             }
             let start_side = only.unwrap_or(round % 2 == 0);
@@ -319,16 +328,20 @@ impl Branches<'_, '_> {
         prev
     }
 
-    /// Greedy shortcuts: from each kept node, the farthest later node a valid straight motion
-    /// reaches (the next one always does: it is a tree edge).
+    /// Greedy shortcuts: from each kept node, the farthest later node (of the
+    /// `SHORTCUT_TRIES` farthest) a valid straight motion reaches; else the next one (a tree
+    /// edge).
     fn shortcut(&mut self, t: &Tree, path: &[usize]) -> Vec<usize> {
         let dof = self.grower.ctx.complex.dof;
         let mut kept = vec![path[0]];
         let mut i = 0;
         while i + 1 < path.len() {
-            let mut j = path.len() - 1;
-            while j > i + 1 && !self.grower.motion_ok(t.config(path[i], dof), t.config(path[j], dof)) {
-                j -= 1;
+            let mut j = i + 1; // the tree edge, valid
+            for far in (i + 2..path.len()).rev().take(SHORTCUT_TRIES) {
+                if self.grower.motion_ok(t.config(path[i], dof), t.config(path[far], dof)) {
+                    j = far;
+                    break;
+                }
             }
             kept.push(path[j]);
             i = j;

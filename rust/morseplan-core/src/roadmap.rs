@@ -370,9 +370,16 @@ impl Roadmap {
     /// validates the endpoint's `LAZY_BATCH` most promising other candidates (in parallel), and
     /// searches again until the answer's links are valid. A query then validates a few links
     /// instead of dozens (certified arm motions cost 0.1-0.3 ms each). When no path exists
-    /// over the candidate links, the eager overlay (with local growth) decides. Returns the
+    /// over the candidate links, the eager overlay (with local growth, polling `cancel`)
+    /// decides. Returns the
     /// path and its configurations (flat), or why there is none.
-    pub fn query(&self, start: &[f64], goal: &[f64], ws: &mut SearchWs) -> Result<std::result::Result<(GraphPath, Vec<f64>), NoPath>> {
+    pub fn query(
+        &self,
+        start: &[f64],
+        goal: &[f64],
+        cancel: Option<&crate::progress::Cancel>,
+        ws: &mut SearchWs,
+    ) -> Result<std::result::Result<(GraphPath, Vec<f64>), NoPath>> {
         self.check_endpoint("start", start)?;
         self.check_endpoint("goal", goal)?;
         let (cx, space) = (&self.complex, &self.checker.space);
@@ -426,7 +433,10 @@ impl Roadmap {
                 return Ok(Ok((path, configs)));
             }
         }
-        let ov = self.overlay(start, goal)?;
+        let ov = self.overlay_or_cancel(start, goal, cancel)?;
+        if let Some(c) = cancel {
+            c.check()?;
+        }
         Ok(self.shortest(&ov, ws).map(|path| {
             let configs = self.path_configs(&ov, &path);
             (path, configs)
@@ -437,6 +447,12 @@ impl Roadmap {
     /// leave them unconnected, by a local tree (`crate::grow`) of at most
     /// `LOCAL_GROWTH_NODES` nodes.
     pub fn overlay(&self, start: &[f64], goal: &[f64]) -> Result<Overlay> {
+        self.overlay_or_cancel(start, goal, None)
+    }
+
+    /// `overlay`, with local growth polling `cancel` (a set flag ends it without a connection;
+    /// the caller reports the interruption).
+    pub fn overlay_or_cancel(&self, start: &[f64], goal: &[f64], cancel: Option<&crate::progress::Cancel>) -> Result<Overlay> {
         self.check_endpoint("start", start)?;
         self.check_endpoint("goal", goal)?;
         let sl = self.links(start);
@@ -445,7 +461,7 @@ impl Roadmap {
         let allowed = self.params.limits.motion_allowed(&self.checker.space, start, goal);
         let direct = (allowed && self.checker.motion_valid(start, goal, false, &mut s)).then(|| self.checker.space.distance(start, goal));
         let ov = Overlay::new(&self.complex, start.to_vec(), goal.to_vec(), sl, gl, direct);
-        let ctx = crate::grow::Context { checker: &self.checker, complex: &self.complex, limits: &self.params.limits, seed: self.params.seed };
+        let ctx = crate::grow::Context { checker: &self.checker, complex: &self.complex, limits: &self.params.limits, seed: self.params.seed, cancel };
         Ok(crate::grow::join_locally(&ctx, ov, crate::grow::LOCAL_GROWTH_NODES))
     }
 
@@ -600,7 +616,7 @@ pub(crate) mod tests {
         for _ in 0..40 {
             let (a, b) = (free(), free());
             let eager = rm.shortest(&rm.overlay(&a, &b).unwrap(), &mut ws);
-            let lazy = rm.query(&a, &b, &mut ws).unwrap();
+            let lazy = rm.query(&a, &b, None, &mut ws).unwrap();
             match (eager, lazy) {
                 (Ok(e), Ok((l, configs))) => {
                     assert!((e.cost - l.cost).abs() < 1e-9, "{} vs {}", e.cost, l.cost);

@@ -427,7 +427,8 @@ impl RoadmapCore {
     fn query<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
         guard(py, || {
             let rm = self.rm.clone();
-            let found = py.detach(|| self.with_ws(|ws| rm.query(&start, &goal, ws))).py(py)?;
+            let cancel = morseplan_core::progress::Cancel::new();
+            let found = interruptible(py, &cancel, || self.with_ws(|ws| rm.query(&start, &goal, Some(&cancel), ws)))?.py(py)?;
             match found {
                 Ok((path, configs)) => {
                     let d = PyDict::new(py);
@@ -479,7 +480,8 @@ impl RoadmapCore {
         guard(py, || {
             let rm = self.rm.clone();
             let found = interruptible(py, &cancel, || -> Result<_, morseplan_core::CoreError> {
-                let ov = rm.overlay(&start, &goal)?;
+                let ov = rm.overlay_or_cancel(&start, &goal, Some(&p.cancel))?;
+                p.cancel.check()?;
                 let set = self.with_ws(|ws| rm.diverse_or_why(&ov, &p, ws))?;
                 Ok((ov, set))
             })?;

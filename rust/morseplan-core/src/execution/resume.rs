@@ -77,7 +77,6 @@ pub fn join(rm: &Roadmap, query: &Query, st: &State) -> (Overlay, Option<Vec<u32
     let mut q = vec![0.0; cx.dof];
     st.path.config_at(&rm.checker.space, st.t, &mut q);
     let space = &rm.checker.space;
-    let goal_link = |v: u32| query.ov.goal_links.iter().find(|l| l.0 == v).map(|l| l.1);
     let old = QueryGraph::new(cx, st.ov);
     // Local nodes (a local tree's, `crate::grow`) are joined by local edges: links name roadmap
     // vertices only.
@@ -86,16 +85,20 @@ pub fn join(rm: &Roadmap, query: &Query, st: &State) -> (Overlay, Option<Vec<u32
     let (links, direct, rest): (Vec<(u32, f64)>, Option<f64>, &[u32]) = match st.path.locate(st.t) {
         Where::At(k) if st.nodes[k] == start => return (st.ov.clone(), Some(st.nodes[k..].to_vec())),
         Where::At(k) => {
-            let v = st.nodes[k] as usize;
-            let links = if v < cx.num_vertices() {
-                cx.neighbours(v).iter().zip(&cx.adj_len[cx.offsets[v] as usize..]).map(|(&u, &w)| (u, w)).collect()
-            } else {
-                vec![]
-            };
-            if !st.ov.is_vertex(v as u32) && v as u32 != goal {
-                local_edges.push((new_start, v as u32, 0.0));
-            }
-            (links, if v < cx.num_vertices() { goal_link(v as u32) } else { None }, &st.nodes[k + 1..])
+            // The robot stands at node v (a vertex or a local node): the new start takes over
+            // v's edges, whatever their kind (the old start's aside).
+            let mut links = Vec::new();
+            let mut direct = None;
+            old.for_each_neighbour(st.nodes[k], |u, w, _| {
+                if u == goal {
+                    direct = Some(w);
+                } else if st.ov.is_vertex(u) {
+                    links.push((u, w));
+                } else if u != start {
+                    local_edges.push((new_start, u, w));
+                }
+            });
+            (links, direct, &st.nodes[k + 1..])
         }
         Where::Moving(k, _) => {
             let mut links = Vec::new();
@@ -182,15 +185,30 @@ pub fn join_config(rm: &Roadmap, query: &Query, st: Option<&State>, q: &[f64], t
     let goal = &query.ov.goal;
     let mut s = rm.checker.scratch();
     let direct = (rm.params.limits.motion_allowed(space, q, goal) && rm.checker.motion_valid(q, goal, false, &mut s)).then(|| space.distance(q, goal));
-    let ov = Overlay::new(cx, q.to_vec(), goal.clone(), rm.links(q), query.ov.goal_links.clone(), direct).with_local_of(
-        st.map_or(&query.ov, |s| s.ov),
-        cx.dof,
-        Vec::new(),
-    );
+    let prior = st.map_or(&query.ov, |s| s.ov);
+    // Local nodes (a local tree's) within the radius are joined too, by valid straight motions.
+    let near_local: Vec<(u32, u32, f64)> = {
+        let old = QueryGraph::new(cx, prior);
+        (prior.n as u32 + 2..prior.num_nodes() as u32)
+            .filter_map(|v| {
+                let target = old.config(v);
+                let d = space.distance(q, target);
+                (d <= cx.radius && rm.params.limits.motion_allowed(space, q, target) && rm.checker.motion_valid(q, target, false, &mut s)).then_some((
+                    prior.start_node(),
+                    v,
+                    d,
+                ))
+            })
+            .collect()
+    };
+    let ov = Overlay::new(cx, q.to_vec(), goal.clone(), rm.links(q), query.ov.goal_links.clone(), direct).with_local_of(prior, cx.dof, near_local);
     let g = QueryGraph::new(cx, &ov);
     let link_to = |v: u32| -> Option<f64> {
         if v == ov.goal_node() {
             return ov.direct;
+        }
+        if !ov.is_vertex(v) {
+            return ov.local().edges.iter().find(|e| e.0 == ov.start_node() && e.1 == v).map(|e| e.2);
         }
         ov.start_links.iter().find(|l| l.0 == v).map(|l| l.1)
     };

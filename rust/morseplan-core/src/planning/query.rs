@@ -25,7 +25,8 @@ pub struct Query {
 impl Query {
     pub fn prepare(rm: &Roadmap, start: &[f64], goal: &[f64], p: &DiverseParams) -> Result<Query> {
         let t0 = Instant::now();
-        let ov = rm.overlay(start, goal)?;
+        let ov = rm.overlay_or_cancel(start, goal, Some(&p.cancel))?;
+        p.cancel.check()?;
         let mut ws = SearchWs::default();
         let (set, no_path) = match rm.diverse_or_why(&ov, p, &mut ws)? {
             Ok(set) => (set, None),
