@@ -8,7 +8,7 @@ the URDF's primitives and the scene's boxes, spheres and cylinders (fcl primitiv
 Geometry per link mirrors ``morseplan.Robot.from_urdf``: a link's ``<collision>`` elements,
 its ``<visual>`` elements when it has no collision element.
 
-Self-collision pairs mirror morseplan's default rule (rust/morseplan-core/src/robot/mod.rs,
+Self-collision pairs mirror morseplan's default rule (rust/morseplan-core/src/robot/model.rs,
 ``default_self_pairs``), restated here from its definition:
 
 * links joined by fixed joints form one rigid group (the group of a fixed joint's child is its

@@ -125,3 +125,29 @@ impl RobotModel {
         self.spheres.disp[k].iter().zip(dq).map(|(w, d)| w * d.abs()).sum()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Iso, P3};
+    use crate::rng::Rng;
+    use crate::robot::tests::{four_link_chain, random_q, sphere_arm};
+
+    #[test]
+    fn matrix_kinematics_match_isometries() {
+        let mut rng = Rng::new(12, 0);
+        for r in [four_link_chain(), sphere_arm()] {
+            let mut poses = vec![Iso::identity(); r.links.len()];
+            let mut frames = vec![Frame::identity(); r.links.len()];
+            for _ in 0..300 {
+                let q = random_q(&r, &mut rng);
+                r.link_poses(&q, &mut poses);
+                r.frames(&q, &mut frames);
+                for (p, f) in poses.iter().zip(&frames) {
+                    let x = V3::new(0.3, -0.2, 0.7);
+                    assert!((p * P3::from(x) - P3::from(f.apply(&x))).norm() < 1e-12);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,245 @@
+//! The planner's view of one query among moving obstacles: validation, timing, the planning
+//! horizon and its limits, and the fallback.
+
+use super::{Plan, PlanParams, Strategy, Tried};
+use crate::error::{CoreError, Result};
+use crate::graph::search::{Overlay, QueryGraph, SearchWs};
+use crate::roadmap::Roadmap;
+use crate::spacetime::{DynScratch, Obstacles};
+use crate::timing::Profile;
+use std::cell::Cell;
+
+/// Departure steps a plan's horizon may hold (see `Problem::check_time_scales`).
+pub const MAX_TIME_STEPS: f64 = 1e8;
+/// Cycles of one body a plan's horizon may hold.
+pub const MAX_BODY_CYCLES: f64 = 1e6;
+
+/// The planner's view of one query among moving obstacles.
+pub struct Problem<'a> {
+    pub rm: &'a Roadmap,
+    pub ov: &'a Overlay,
+    pub obstacles: &'a Obstacles,
+    pub params: &'a PlanParams,
+    /// Exact static distance of every node to the goal (from diverse-path generation), used as
+    /// the heuristic of searches towards the goal; the metric distance otherwise.
+    pub to_goal: Option<&'a [f64]>,
+    /// Nodes settled so far by the searches of this call (deflection and space-time search).
+    pub expanded: Cell<u64>,
+    /// `horizon()`, once computed (the safe-interval lookups ask for it at every step).
+    pub horizon_memo: Cell<Option<f64>>,
+}
+
+impl<'a> Problem<'a> {
+    pub(crate) fn graph(&self) -> QueryGraph<'a> {
+        QueryGraph::new(&self.rm.complex, self.ov)
+    }
+
+    pub(crate) fn configs(&self, nodes: &[u32]) -> Vec<f64> {
+        let g = self.graph();
+        nodes.iter().flat_map(|&v| g.config(v).iter().copied()).collect()
+    }
+
+    /// Space-time validation of a node sequence leaving its first node at time t0: the first
+    /// invalid segment, if any.
+    pub(crate) fn invalid_segment(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> Option<usize> {
+        self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.timing(), true, s)
+    }
+
+    /// `valid` for a node sequence whose first node the robot has been found safe at, at `t0`:
+    /// the search's own root (the start, or the end of a segment already validated) or the end
+    /// of the edge that reached it, validated at that arrival time (these searches never
+    /// wait). Testing it again would repeat a check whose answer is known.
+    pub(crate) fn valid_from_reached(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> bool {
+        self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.timing(), false, s).is_none()
+    }
+
+    /// Seconds the robot takes along `nodes` without waiting; `cost` is their length (uniform
+    /// timing: cost / speed, as the paper's planners compute it).
+    pub(crate) fn travel_time(&self, nodes: &[u32], cost: f64) -> f64 {
+        let timing = self.params.timing();
+        if !timing.is_rest_to_rest() {
+            return cost / timing.speed;
+        }
+        let g = self.graph();
+        nodes.windows(2).map(|w| timing.duration(&g.cx.space, g.config(w[0]), g.config(w[1]))).sum()
+    }
+
+    /// The straight motion a -> b taking `dur` seconds under the plan's timing rule.
+    pub(crate) fn motion_over(&self, a: &[f64], b: &[f64], dur: f64) -> Profile {
+        self.params.timing().over(&self.rm.checker.space, a, b, dur)
+    }
+
+    /// Count one settled node (the `expansions` metric).
+    pub(crate) fn count_expansion(&self) {
+        self.expanded.set(self.expanded.get() + 1);
+    }
+
+    pub(crate) fn cancelled(&self) -> bool {
+        self.params.cancel.is_set()
+    }
+
+    /// Edge ids of a node sequence.
+    pub(crate) fn edges_of(&self, nodes: &[u32]) -> Vec<u32> {
+        let g = self.graph();
+        nodes.windows(2).map(|w| g.edge_between(w[0], w[1]).expect("consecutive path nodes share an edge").0).collect()
+    }
+
+    pub(crate) fn valid(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> bool {
+        self.invalid_segment(nodes, t0, s).is_none()
+    }
+
+    /// When the robot leaves its start (see `PlanParams::start_time`).
+    pub(crate) fn t0(&self) -> f64 {
+        self.params.start_time
+    }
+
+    /// Refuse time scales no plan can span: the horizon must be finite and hold at most
+    /// `MAX_TIME_STEPS` departure steps and `MAX_BODY_CYCLES` cycles of any body. A robot or a
+    /// body at 1e-300 or 1e308 units per second would otherwise make the safe-interval lists
+    /// and the unrolled trajectories grow without bound (an abort on a 4 GiB allocation, or
+    /// a search that never ends).
+    pub(crate) fn check_time_scales(&self) -> Result<()> {
+        let (horizon, step) = (self.horizon(), self.wait_step());
+        // Under acceleration limits the motions' ramps may be what stretches the horizon: they
+        // are to blame when the horizon without them would be fine.
+        let (base, ramps) = self.horizon_parts();
+        let fine = |h: f64| h.is_finite() && step.is_finite() && step > 0.0 && h / step <= MAX_TIME_STEPS;
+        let robot_field = if self.params.horizon.is_some() {
+            "horizon"
+        } else if self.params.wait_step.is_some() {
+            "wait_step"
+        } else if ramps > 0.0 && fine(base) {
+            "acceleration"
+        } else {
+            "speed"
+        };
+        let slowest = self.params.acceleration.as_deref().map_or(f64::NAN, |a| a.iter().copied().fold(f64::INFINITY, f64::min));
+        let robot_value = short_number(match robot_field {
+            "horizon" => horizon,
+            "wait_step" => step,
+            "acceleration" => slowest,
+            _ => self.params.speed,
+        });
+        if !(horizon.is_finite() && step.is_finite() && step > 0.0) {
+            return Err(CoreError::config(
+                robot_field,
+                robot_value,
+                format!("gives a planning horizon of {horizon:.3e} s with departures {step:.3e} s apart: both must be finite"),
+            ));
+        }
+        if horizon / step > MAX_TIME_STEPS {
+            return Err(CoreError::config(
+                robot_field,
+                robot_value,
+                format!("gives a planning horizon of {horizon:.3e} s in departure steps of {step:.3e} s: {:.3e} steps, above the limit of {MAX_TIME_STEPS:.0e} (the robot's and the bodies' time scales are too far apart: bring the speeds closer, or give horizon / wait_step)", horizon / step),
+            ));
+        }
+        for b in &self.obstacles.bodies {
+            let span = b.traj.times.last().unwrap() - b.traj.times[0];
+            let repeats = b.traj.repeat != crate::spacetime::trajectory::Repeat::Hold;
+            if repeats && span > 0.0 && horizon / span > MAX_BODY_CYCLES {
+                return Err(CoreError::obstacle(
+                    format!("obstacles['{}'].times", b.name),
+                    format!("{span:.3e} s"),
+                    format!("one trajectory takes {span:.3e} s: the planning horizon of {horizon:.3e} s would hold {:.3e} of its cycles, above the limit of {MAX_BODY_CYCLES:.0e} (the body is far faster than the robot: bring the speeds closer)", horizon / span),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// How far ahead waiting planners plan: three times the static shortest path's duration
+    /// plus two of the longest body cycles (a robot that must let a crowd pass waits at most
+    /// about one cycle of each body) after the start time, unless given.
+    pub(crate) fn horizon(&self) -> f64 {
+        if let Some(h) = self.horizon_memo.get() {
+            return h;
+        }
+        let h = self.compute_horizon();
+        self.horizon_memo.set(Some(h));
+        h
+    }
+
+    fn compute_horizon(&self) -> f64 {
+        if let Some(h) = self.params.horizon {
+            return h;
+        }
+        let (base, ramps) = self.horizon_parts();
+        base + ramps
+    }
+
+    /// The automatic horizon as (its part without the motions' acceleration ramps, the ramps'
+    /// part: 0 under uniform timing).
+    fn horizon_parts(&self) -> (f64, f64) {
+        let g = self.graph();
+        let shortest = match self.to_goal {
+            Some(d) if d[self.ov.start_node() as usize].is_finite() => d[self.ov.start_node() as usize],
+            _ => 3.0 * g.cx.space.distance(&self.ov.start, &self.ov.goal),
+        };
+        let cycle = self.obstacles.bodies.iter().map(|b| 2.0 * (b.traj.times.last().unwrap() - b.traj.times[0])).fold(0.0, f64::max);
+        // Rest to rest, every motion also speeds up and slows down: about two per roadmap
+        // radius of the path.
+        let motions = (2.0 * shortest / self.rm.complex.radius).ceil() + 2.0;
+        let ramps = motions * self.params.timing().ramp_overhead(&g.cx.space);
+        (self.t0() + 3.0 * shortest / self.params.speed + 2.0 * cycle, 3.0 * ramps)
+    }
+
+    /// The collision-check count up to which a search for an earlier arrival may go, once a
+    /// path found with `spent` checks is in hand (`PlanParams::improve_effort`; u64::MAX when the
+    /// effort is unbounded).
+    pub(crate) fn improvement_limit(&self, spent: u64) -> u64 {
+        let effort = self.params.improve_effort;
+        if effort.is_finite() {
+            spent.saturating_add((effort * spent as f64).min(u64::MAX as f64 / 2.0) as u64)
+        } else {
+            u64::MAX
+        }
+    }
+
+    /// The longest a waiting planner lets the robot stand at one vertex: the time to cross eight
+    /// roadmap radii, unless given.
+    pub(crate) fn wait_window(&self) -> f64 {
+        self.params.wait_window.unwrap_or(4.0 * self.rm.complex.radius / self.params.speed)
+    }
+
+    /// Departures tried along an edge are this far apart: an eighth of the time to cross one
+    /// roadmap radius, unless given.
+    pub(crate) fn wait_step(&self) -> f64 {
+        self.params.wait_step.unwrap_or(self.rm.complex.radius / self.params.speed / 8.0)
+    }
+
+    /// A failed plan when a moving body hits the robot's start at the start time: no planner
+    /// can move.
+    pub(crate) fn start_blocked(&self, s: &mut DynScratch) -> Option<Plan> {
+        let b = self.obstacles.hits_any(&self.rm.checker, &self.ov.start, self.t0(), s)?;
+        let mut p = Plan::failed(format!("the start is hit by moving obstacle '{}' at t = {}", self.obstacles.bodies[b].name, self.t0()));
+        p.checks = s.checks;
+        Some(p)
+    }
+
+    pub(crate) fn fallback(&self, tried: Vec<Tried>, why: &str, s: &mut DynScratch, ws: &mut SearchWs) -> Plan {
+        if !self.params.fallback {
+            let mut p = Plan::failed(format!("{why} (fallback disabled)"));
+            p.tried = tried;
+            p.checks = s.checks;
+            p.expansions = self.expanded.get();
+            return p;
+        }
+        let mut p = self.space_time_search(s, ws);
+        p.tried = tried;
+        p.expansions = self.expanded.get();
+        if p.strategy == Strategy::Failed {
+            p.reason = format!("{why}, and the space-time search failed: {}", p.reason);
+        }
+        p
+    }
+}
+
+/// A number as a user reads it: plain when moderate, in exponent form when huge or tiny.
+fn short_number(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:.3e}")
+    } else {
+        format!("{x}")
+    }
+}
