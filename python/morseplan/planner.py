@@ -47,7 +47,9 @@ class RecoveryPlanner:
     ) -> None:
         """``diversity``, ``budget`` and ``min_classes`` choose the diverse paths as in
         Roadmap.diverse_paths ("homotopy": pairwise different homotopy classes first;
-        "signature": the paper's rule)."""
+        "signature": the paper's rule). A start or goal that straight links cannot join to the
+        roadmap is joined by a local tree, as in Roadmap.query; every planner may use its nodes
+        (vertex -1 in the paths)."""
         if not isinstance(roadmap, Roadmap):
             raise field_error(ConfigError, "roadmap", type(roadmap).__name__, "must be a morseplan Roadmap")
         roadmap.require_topology("RecoveryPlanner's diverse paths (every planner: t2, t1 and replan start from them)")
