@@ -5,7 +5,7 @@ use crate::collision::{Checker, ValidationMode, World};
 use crate::error::{fmt_config, require_positive, CoreError, Result};
 use crate::graph::complex::{auto_radius, prm_star_k, Complex};
 use crate::graph::kdtree::KdTree;
-use crate::graph::search::{shortest_path, GraphPath, Mask, Overlay, QueryGraph, SearchWs};
+use crate::graph::search::{shortest_path, shortest_path_lazy, GraphPath, LazyOutcome, Mask, Overlay, QueryGraph, SearchWs, Verdict};
 use crate::limits::{candidate_bytes, obstacle_point_bytes, vertex_bytes, Limits, MAX_EDGES, MAX_VERTICES};
 use crate::progress::{check_cancelled, report, Progress};
 use crate::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
@@ -387,50 +387,74 @@ impl Roadmap {
         let mut links = [self.link_candidates(start), self.link_candidates(goal)];
         let mut direct = self.params.limits.motion_allowed(space, start, goal).then(|| space.distance(start, goal));
         let mut proven: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
-        let mut direct_proven = false;
+        let (mut direct_proven, mut direct_failed) = (false, false);
+        // The search runs from the endpoint with fewer candidate links: an invalid link of
+        // the other (the target) costs no new search (`shortest_path_lazy`).
+        let from_goal = links[0].len() > links[1].len();
+        let (src_side, dst_side) = if from_goal { (1, 0) } else { (0, 1) };
+        let ends = [start, goal];
         loop {
             let ov = Overlay::new(cx, start.to_vec(), goal.to_vec(), links[0].clone(), links[1].clone(), direct);
             let g = QueryGraph::new(cx, &ov);
-            let Some(path) = shortest_path(&g, &Mask::default(), ov.start_node(), ov.goal_node(), Some(space), ws) else { break };
-            let k = path.nodes.len();
-            let valid = if k == 2 {
-                direct_proven = direct_proven || self.checker.motion_valid(start, goal, false, &mut s);
-                if !direct_proven {
-                    direct = None;
+            let (src, dst) = if from_goal { (ov.goal_node(), ov.start_node()) } else { (ov.start_node(), ov.goal_node()) };
+            let mut invalid: Vec<(usize, u32)> = Vec::new();
+            let outcome = shortest_path_lazy(&g, src, dst, space, ws, |path| {
+                let k = path.nodes.len();
+                if k == 2 {
+                    direct_proven = direct_proven || self.checker.motion_valid(start, goal, false, &mut s);
+                    direct_failed = !direct_proven;
+                    return if direct_proven { Verdict::Accept } else { Verdict::DropLast };
                 }
-                direct_proven
-            } else {
-                let mut ok = true;
-                for (side, (q, v)) in [(start, path.nodes[1]), (goal, path.nodes[k - 2])].into_iter().enumerate() {
-                    if proven[side].contains(&v) {
-                        continue;
+                let (first, last) = (path.nodes[1], path.nodes[k - 2]);
+                if !proven[src_side].contains(&first) {
+                    if !self.checker.motion_valid(ends[src_side], cx.vertex(first as usize), false, &mut s) {
+                        invalid.push((src_side, first));
+                        return Verdict::Restart;
                     }
-                    if self.checker.motion_valid(q, cx.vertex(v as usize), false, &mut s) {
-                        proven[side].push(v);
-                    } else {
-                        // A search costs more than a link check: after an invalid link, the
-                        // side's next most promising candidates (link plus the straight
-                        // distance on to the other end) are checked together, in parallel.
-                        links[side].retain(|l| l.0 != v);
-                        let other = if side == 0 { goal } else { start };
-                        let mut next: Vec<(f64, (u32, f64))> = links[side]
-                            .iter()
-                            .filter(|l| !proven[side].contains(&l.0))
-                            .map(|&l| (l.1 + space.distance(cx.vertex(l.0 as usize), other), l))
-                            .collect();
-                        next.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1 .0.cmp(&b.1 .0)));
-                        let batch: Vec<(u32, f64)> = next.iter().take(LAZY_BATCH).map(|x| x.1).collect();
-                        let good = self.valid_links(q, &batch);
-                        links[side].retain(|l| !batch.iter().any(|b| b.0 == l.0) || good.iter().any(|g| g.0 == l.0));
-                        proven[side].extend(good.iter().map(|g| g.0));
-                        ok = false;
-                    }
+                    proven[src_side].push(first);
                 }
-                ok
-            };
-            if valid {
-                let configs = self.path_configs(&ov, &path);
-                return Ok(Ok((path, configs)));
+                if !proven[dst_side].contains(&last) {
+                    if !self.checker.motion_valid(ends[dst_side], cx.vertex(last as usize), false, &mut s) {
+                        invalid.push((dst_side, last));
+                        return Verdict::DropLast;
+                    }
+                    proven[dst_side].push(last);
+                }
+                Verdict::Accept
+            });
+            // What the search ruled out stays out of the next searches.
+            for &(side, v) in &invalid {
+                links[side].retain(|l| l.0 != v);
+            }
+            if direct_failed {
+                direct = None;
+            }
+            match outcome {
+                LazyOutcome::Found(mut path) => {
+                    if from_goal {
+                        path.nodes.reverse();
+                        path.edges.reverse();
+                    }
+                    let configs = self.path_configs(&ov, &path);
+                    return Ok(Ok((path, configs)));
+                }
+                LazyOutcome::NoPath => break,
+                LazyOutcome::Restart => {
+                    // A search costs more than a link check: after an invalid link of the
+                    // source, its next most promising candidates (link plus the straight
+                    // distance on to the other end) are checked together, in parallel.
+                    let (q, other) = (ends[src_side], ends[dst_side]);
+                    let mut next: Vec<(f64, (u32, f64))> = links[src_side]
+                        .iter()
+                        .filter(|l| !proven[src_side].contains(&l.0))
+                        .map(|&l| (l.1 + space.distance(cx.vertex(l.0 as usize), other), l))
+                        .collect();
+                    next.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1 .0.cmp(&b.1 .0)));
+                    let batch: Vec<(u32, f64)> = next.iter().take(LAZY_BATCH).map(|x| x.1).collect();
+                    let good = self.valid_links(q, &batch);
+                    links[src_side].retain(|l| !batch.iter().any(|b| b.0 == l.0) || good.iter().any(|g| g.0 == l.0));
+                    proven[src_side].extend(good.iter().map(|g| g.0));
+                }
             }
         }
         let ov = self.overlay_or_cancel(start, goal, cancel)?;
@@ -602,7 +626,12 @@ pub(crate) mod tests {
     /// are all validated, and every link it uses is a valid motion.
     #[test]
     fn lazy_queries_match_eager_ones() {
-        let rm = build(&BuildParams { topology: false, ..BuildParams::new(300, 4) }).unwrap();
+        for (samples, seed) in [(300, 4), (120, 5), (600, 6)] {
+            lazy_queries_match_eager_ones_on(&build(&BuildParams { topology: false, ..BuildParams::new(samples, seed) }).unwrap());
+        }
+    }
+
+    fn lazy_queries_match_eager_ones_on(rm: &Roadmap) {
         let mut rng = crate::rng::Rng::new(9, 0);
         let mut ws = SearchWs::default();
         let (mut solved, mut s) = (0, rm.checker.scratch());
@@ -630,6 +659,6 @@ pub(crate) mod tests {
                 (e, l) => panic!("eager {:?} and lazy {:?} disagree", e.map(|p| p.cost), l.map(|p| p.0.cost)),
             }
         }
-        assert!(solved >= 30, "{solved}");
+        assert!(solved >= 20, "{solved}");
     }
 }

@@ -328,6 +328,11 @@ impl KeyHeap {
     fn pop(&mut self) -> Option<u32> {
         self.heap.pop().map(|Reverse((_, item))| item)
     }
+    /// The next item with its key.
+    #[inline]
+    fn pop_keyed(&mut self) -> Option<(f64, u32)> {
+        self.heap.pop().map(|Reverse((key, item))| (f64::from_bits(key), item))
+    }
 }
 
 /// Per-node search state, kept together so a relaxation touches one cache line.
@@ -563,6 +568,104 @@ fn run(g: &QueryGraph, mask: &Mask, source: u32, ws: &mut SearchWs, h: impl Fn(u
         });
     }
     None
+}
+
+/// What a lazily validated search's caller says of an answer (`shortest_path_lazy`).
+pub enum Verdict {
+    /// The answer's edges are valid: done.
+    Accept,
+    /// The answer's last edge (into the target) is invalid: the search goes on without it.
+    DropLast,
+    /// Another edge is invalid: the caller searches again (with that edge gone).
+    Restart,
+}
+
+/// How `shortest_path_lazy` ended.
+pub enum LazyOutcome {
+    Found(GraphPath),
+    Restart,
+    NoPath,
+}
+
+/// A* from `source` to `target` whose answers `judge` validates. An invalid last edge costs no
+/// new search: the edges into the target are the only ones the answer's validation can rule
+/// out without changing any other node's distance (the target is never expanded), so the
+/// search resumes with the target's next best entry from the settled nodes. Used by static
+/// queries whose target is the endpoint with the most unvalidated links.
+pub fn shortest_path_lazy(
+    g: &QueryGraph,
+    source: u32,
+    target: u32,
+    space: &ConfigSpace,
+    ws: &mut SearchWs,
+    mut judge: impl FnMut(&GraphPath) -> Verdict,
+) -> LazyOutcome {
+    ws.reset(g.ov.num_nodes());
+    let gen = ws.gen;
+    let goal_cfg = g.config(target);
+    let h = |v: u32| space.distance(g.config(v), goal_cfg);
+    let mut dropped: Vec<u32> = Vec::new();
+    ws.nodes[source as usize] = NodeState { dist: 0.0, parent: NONE, parent_edge: NONE, seen: gen, closed: 0 };
+    ws.heap.push(h(source), source);
+    while let Some((key, v)) = ws.heap.pop_keyed() {
+        let st = &mut ws.nodes[v as usize];
+        // An entry of the target older than a dropped answer (its key is below the target's
+        // distance since then) is stale; the target's own heuristic is 0, so its key is its
+        // distance.
+        if st.closed == gen || (v == target && key < st.dist) {
+            continue;
+        }
+        st.closed = gen;
+        let dv = st.dist;
+        ws.expanded += 1;
+        if v == target {
+            let path = ws.path_to(target);
+            match judge(&path) {
+                Verdict::Accept => return LazyOutcome::Found(path),
+                Verdict::Restart => return LazyOutcome::Restart,
+                Verdict::DropLast => {
+                    dropped.push(*path.edges.last().expect("a path to the target has an edge"));
+                    reopen_target(g, target, &dropped, ws);
+                    continue;
+                }
+            }
+        }
+        let (nodes, heap) = (&mut ws.nodes, &mut ws.heap);
+        g.for_each_neighbour(v, |u, w, e| {
+            let su = &mut nodes[u as usize];
+            if su.closed == gen || (u == target && dropped.contains(&e)) {
+                return;
+            }
+            let nd = dv + w;
+            if su.seen != gen || nd < su.dist {
+                *su = NodeState { dist: nd, parent: v, parent_edge: e, seen: gen, closed: su.closed };
+                heap.push(nd + h(u), u);
+            }
+        });
+    }
+    LazyOutcome::NoPath
+}
+
+/// The target open again after its best entry was dropped: its tentative distance the best
+/// over its settled neighbours' remaining edges (open neighbours relax it when settled).
+fn reopen_target(g: &QueryGraph, target: u32, dropped: &[u32], ws: &mut SearchWs) {
+    let gen = ws.gen;
+    let mut best: Option<(f64, u32, u32)> = None;
+    g.for_each_neighbour(target, |u, w, e| {
+        let su = &ws.nodes[u as usize];
+        if su.closed == gen && !dropped.contains(&e) && best.is_none_or(|b| su.dist + w < b.0) {
+            best = Some((su.dist + w, u, e));
+        }
+    });
+    let st = &mut ws.nodes[target as usize];
+    st.closed = 0;
+    match best {
+        Some((d, u, e)) => {
+            *st = NodeState { dist: d, parent: u, parent_edge: e, seen: gen, closed: 0 };
+            ws.heap.push(d, target);
+        }
+        None => st.seen = 0,
+    }
 }
 
 #[cfg(test)]
