@@ -687,6 +687,49 @@ mod tests {
         Overlay::new(cx, s, t, vec![(a as u32, 0.0)], vec![(b as u32, 0.0)], None)
     }
 
+    /// The lazy search, its answers' last edges ruled out by a fixed rule, finds the shortest
+    /// path of the graph without those edges (found again by plain A* there): resuming after a
+    /// dropped entry of the target gives what a new search would.
+    #[test]
+    fn lazy_search_after_dropped_target_edges_matches_a_search_without_them() {
+        let (c, cx) = setup();
+        let mut ws = SearchWs::default();
+        let mut rng = crate::rng::Rng::new(3, 1);
+        let mut drops = 0;
+        for _ in 0..60 {
+            let (a, b) = (rng.below(cx.num_vertices()), rng.below(cx.num_vertices()));
+            let goal = cx.vertex(b).to_vec();
+            let links: Vec<(u32, f64)> = cx.kdtree.within(&goal, 2.5);
+            let bad = |v: u32| v % 3 != 0; // links the "validation" refuses
+            let ov = Overlay::new(&cx, cx.vertex(a).to_vec(), goal.clone(), vec![(a as u32, 0.0)], links.clone(), None);
+            let g = QueryGraph::new(&cx, &ov);
+            let lazy = shortest_path_lazy(&g, ov.start_node(), ov.goal_node(), &c.space, &mut ws, |p| {
+                let last = p.nodes[p.nodes.len() - 2];
+                if bad(last) {
+                    drops += 1;
+                    Verdict::DropLast
+                } else {
+                    Verdict::Accept
+                }
+            });
+            let kept: Vec<(u32, f64)> = links.iter().copied().filter(|&(v, _)| !bad(v)).collect();
+            let ov2 = Overlay::new(&cx, cx.vertex(a).to_vec(), goal, vec![(a as u32, 0.0)], kept, None);
+            let g2 = QueryGraph::new(&cx, &ov2);
+            let plain = shortest_path(&g2, &Mask::default(), ov2.start_node(), ov2.goal_node(), Some(&c.space), &mut ws);
+            match (lazy, plain) {
+                (LazyOutcome::Found(l), Some(p)) => {
+                    assert!((l.cost - p.cost).abs() < 1e-9, "{} vs {}", l.cost, p.cost);
+                    assert!(!bad(l.nodes[l.nodes.len() - 2]));
+                }
+                (LazyOutcome::NoPath, None) => {}
+                (LazyOutcome::Found(l), None) => panic!("lazy found {} where none exists", l.cost),
+                (_, Some(p)) => panic!("lazy found nothing where {} exists", p.cost),
+                (LazyOutcome::Restart, None) => unreachable!("the judge never restarts"),
+            }
+        }
+        assert!(drops > 60, "the test needs dropped entries ({drops})");
+    }
+
     #[test]
     fn astar_equals_dijkstra_and_masks_are_respected() {
         let (c, cx) = setup();
