@@ -35,3 +35,14 @@ def machine() -> str:
 
 def median_ms(xs) -> float:
     return 1000.0 * float(np.median(xs)) if len(xs) else float("nan")
+
+
+def write_text(path: str, text: str) -> None:
+    """Write `text` to `path` atomically (a temporary file renamed), as the benchmarks' tables."""
+    from morseplan._output import atomic_write
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w", newline="") as fh:
+            fh.write(text)
+
+    atomic_write(path, write)

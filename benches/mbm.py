@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import glob
-import io
 import os
 import subprocess
 import sys
@@ -161,7 +160,7 @@ def main() -> None:
     ap.add_argument("--out", default=None, help="folder for mbm.md")
     args = ap.parse_args()
     sys.path.insert(0, os.path.join(HERE, "..", "tests"))
-    from common import machine
+    from common import machine, write_text
 
     panda = fetch(args.data)
     robot = mp.Robot.from_urdf(os.path.join(panda, "panda_spherized.urdf"), srdf=os.path.join(panda, "panda.srdf"), group="panda_arm")
@@ -176,15 +175,8 @@ def main() -> None:
     md = markdown(rows, header)
     print("\n" + md)
     if args.out:
-        from morseplan._output import atomic_write
-
         os.makedirs(args.out, exist_ok=True)
-
-        def write(tmp: str) -> None:
-            with io.open(tmp, "w") as fh:
-                fh.write(md + "\n")
-
-        atomic_write(os.path.join(args.out, "mbm.md"), write)
+        write_text(os.path.join(args.out, "mbm.md"), md + "\n")
         print(f"wrote {os.path.join(args.out, 'mbm.md')}")
 
 

@@ -504,7 +504,7 @@ def main() -> None:
     md = markdown(rows, header)
     print("\n" + md)
     if args.out:
-        from morseplan._output import atomic_write
+        from common import write_text
 
         os.makedirs(args.out, exist_ok=True)
         buf = io.StringIO()
@@ -513,15 +513,8 @@ def main() -> None:
         for r in rows:
             w.writerow({**r, "notes": " | ".join(r.get("notes", []))})
 
-        def text(s: str):
-            def write(tmp: str) -> None:
-                with open(tmp, "w", newline="") as fh:
-                    fh.write(s)
-
-            return write
-
-        atomic_write(os.path.join(args.out, "robots.csv"), text(buf.getvalue()))
-        atomic_write(os.path.join(args.out, "robots.md"), text(md))
+        write_text(os.path.join(args.out, "robots.csv"), buf.getvalue())
+        write_text(os.path.join(args.out, "robots.md"), md)
         print(f"wrote {os.path.join(args.out, 'robots.csv')} and robots.md")
 
 

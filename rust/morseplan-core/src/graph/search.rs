@@ -550,24 +550,32 @@ fn run(g: &QueryGraph, mask: &Mask, source: u32, ws: &mut SearchWs, h: impl Fn(u
         if stop(v) {
             return Some(());
         }
-        let (nodes, heap) = (&mut ws.nodes, &mut ws.heap);
-        g.for_each_neighbour(v, |u, w, e| {
-            let su = &mut nodes[u as usize];
-            if su.closed == gen || !mask.edge_ok(e) || !mask.node_ok(u) {
-                return;
-            }
-            let nd = dv + w;
-            if su.seen != gen || nd < su.dist {
-                let hu = h(u);
-                if hu.is_infinite() {
-                    return;
-                }
-                *su = NodeState { dist: nd, parent: v, parent_edge: e, seen: gen, closed: su.closed };
-                heap.push(nd + hu, u);
-            }
-        });
+        relax_from(g, v, dv, ws, &h, |u, e| mask.edge_ok(e) && mask.node_ok(u));
     }
     None
+}
+
+/// Relax the edges out of the settled node v (at distance dv) that `usable(u, edge)` allows:
+/// A*'s step, shared by every search here. Nodes whose heuristic is infinite are not reached.
+#[inline]
+fn relax_from(g: &QueryGraph, v: u32, dv: f64, ws: &mut SearchWs, h: &impl Fn(u32) -> f64, usable: impl Fn(u32, u32) -> bool) {
+    let gen = ws.gen;
+    let (nodes, heap) = (&mut ws.nodes, &mut ws.heap);
+    g.for_each_neighbour(v, |u, w, e| {
+        let su = &mut nodes[u as usize];
+        if su.closed == gen || !usable(u, e) {
+            return;
+        }
+        let nd = dv + w;
+        if su.seen != gen || nd < su.dist {
+            let hu = h(u);
+            if hu.is_infinite() {
+                return;
+            }
+            *su = NodeState { dist: nd, parent: v, parent_edge: e, seen: gen, closed: su.closed };
+            heap.push(nd + hu, u);
+        }
+    });
 }
 
 /// What a lazily validated search's caller says of an answer (`shortest_path_lazy`).
@@ -630,18 +638,7 @@ pub fn shortest_path_lazy(
                 }
             }
         }
-        let (nodes, heap) = (&mut ws.nodes, &mut ws.heap);
-        g.for_each_neighbour(v, |u, w, e| {
-            let su = &mut nodes[u as usize];
-            if su.closed == gen || (u == target && dropped.contains(&e)) {
-                return;
-            }
-            let nd = dv + w;
-            if su.seen != gen || nd < su.dist {
-                *su = NodeState { dist: nd, parent: v, parent_edge: e, seen: gen, closed: su.closed };
-                heap.push(nd + h(u), u);
-            }
-        });
+        relax_from(g, v, dv, ws, &h, |u, e| u != target || !dropped.contains(&e));
     }
     LazyOutcome::NoPath
 }
