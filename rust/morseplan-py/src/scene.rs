@@ -355,8 +355,14 @@ impl RobotBuilder {
         }
         self.joints.clear();
         self.built = true;
-        let links = py.detach(|| std::mem::take(&mut self.links).into_iter().map(|(n, p, excess)| Link { model_excess: excess, ..Link::new(n, p) }).collect());
-        let robot = RobotModel::new(self.name.clone(), self.base, self.base_pose, links, joints, &self.ignore).py(py)?;
+        // Covers and self-clearance tables take seconds for a mesh arm without the cache.
+        let (name, base, base_pose, ignore, raw) = (self.name.clone(), self.base, self.base_pose, self.ignore.clone(), std::mem::take(&mut self.links));
+        let robot = py
+            .detach(move || {
+                let links = raw.into_iter().map(|(n, p, excess)| Link { model_excess: excess, ..Link::new(n, p) }).collect();
+                RobotModel::new(name, base, base_pose, links, joints, &ignore)
+            })
+            .py(py)?;
         Ok(RobotCore { robot: Arc::new(robot) })
     }
 }

@@ -25,6 +25,8 @@ pub struct Scratch {
     epoch: u32,
     pub q: Vec<f64>,
     pub dq: Vec<f64>,
+    /// The configuration of the last placement (the self-clearance tables read it).
+    placed_q: Vec<f64>,
     /// Configuration validity tests performed.
     pub checks: u64,
     /// Interval (clearance) tests performed.
@@ -111,6 +113,8 @@ impl Checker {
     #[inline]
     pub fn place(&self, q: &[f64], s: &mut Scratch) {
         s.new_placement();
+        s.placed_q.clear();
+        s.placed_q.extend_from_slice(q);
         place_robot(&self.robot, q, &mut s.poses, &mut s.frames, &mut s.bounds);
     }
 
@@ -168,10 +172,12 @@ impl Checker {
         for (p, &(a, b)) in robot.self_pairs.iter().enumerate() {
             let m = margins.map_or(0.0, |(mb, f)| mb.pair[p] * f);
             let (la, lb) = (&robot.links[a], &robot.links[b]);
+            // Proved apart by more than the margin over a box of the joints between them.
+            let tabulated = |s: &Scratch| robot.pair_tables[p].as_ref().is_some_and(|t| t.clearance(&s.placed_q) > m);
             let c = match (la.sphere_set(), lb.sphere_set()) {
                 (None, None) => {
                     let boxes = boxes.get_or_insert_with(|| self.link_boxes(&s.poses));
-                    if !boxes[a].loosened(m).intersects(&boxes[b]) {
+                    if !boxes[a].loosened(m).intersects(&boxes[b]) || tabulated(s) {
                         continue;
                     }
                     pieces_pair(la, &s.poses[a], lb, &s.poses[b], margins.map(|_| m))
@@ -183,6 +189,9 @@ impl Checker {
                         if (s.bounds[a] - s.bounds[b]).norm_squared() > reach * reach {
                             continue;
                         }
+                    }
+                    if tabulated(s) {
+                        continue;
                     }
                     for l in [a, b] {
                         if robot.links[l].sphere_set().is_some() {

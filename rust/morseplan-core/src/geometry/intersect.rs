@@ -3,7 +3,9 @@
 
 use super::{Iso, Piece, Solid, V3};
 use nalgebra::Translation3;
-use parry3d_f64::query::QueryDispatcher;
+use parry3d_f64::query::details::{closest_points_support_map_support_map, intersection_test_support_map_support_map};
+use parry3d_f64::query::{ClosestPoints, QueryDispatcher};
+use parry3d_f64::shape::SupportMap;
 
 /// Does piece `a` at world pose `pa` overlap piece `b` at `pb`, as solids?
 /// Separating-axis test of two boxes (Gottschalk's OBB test, as in RAPID): B is placed in A's
@@ -88,6 +90,9 @@ fn boxes_apart(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso, margin: f64) -> bool {
 /// only the few triangles of a large mesh near it.
 #[inline]
 fn surfaces_intersect(a: &Piece, b: &Piece, pos12: &Iso) -> bool {
+    if let Some((sa, sb)) = climbing_pair(a, b) {
+        return intersection_test_support_map_support_map(pos12, sa, sb);
+    }
     let d = parry3d_f64::query::DefaultQueryDispatcher;
     let a_larger = a.sphere_radius >= b.sphere_radius;
     let result = if a_larger || (a.solid.mesh().is_none() && b.solid.mesh().is_none()) {
@@ -96,6 +101,16 @@ fn surfaces_intersect(a: &Piece, b: &Piece, pos12: &Iso) -> bool {
         d.intersection_test(&pos12.inverse(), b.solid.shape(), a.solid.shape())
     };
     result.unwrap_or(true)
+}
+
+/// Both pieces as support maps, when they are convex and one of them climbs (a large convex
+/// polyhedron): GJK on them directly, skipping the dispatcher's linear-scan support.
+#[inline]
+fn climbing_pair<'a>(a: &'a Piece, b: &'a Piece) -> Option<(&'a dyn SupportMap, &'a dyn SupportMap)> {
+    if !(a.climbs() || b.climbs()) {
+        return None;
+    }
+    Some((a.support_map()?, b.support_map()?))
 }
 
 /// Surfaces are apart: the pieces overlap only if one lies wholly inside a hollow mesh.
@@ -124,7 +139,6 @@ fn box_like(p: &Piece) -> bool {
 /// Are the two pieces separated by more than `margin` (as solids)? False when it cannot be
 /// shown cheaply: callers use it to prove clearance, never to find contact.
 pub fn pieces_separated_by(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso, margin: f64) -> bool {
-    use parry3d_f64::query::ClosestPoints;
     let ca = pa * a.sphere_centre;
     let cb = pb * b.sphere_centre;
     let r = a.sphere_radius + b.sphere_radius + margin;
@@ -154,6 +168,10 @@ pub fn pieces_separated_by(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso, margin: f64
         // Finer levels, with smaller margins, run GJK as before: a clearance that would have
         // proven the coarse interval proves its halves, so no verdict changes, in either mode.
         return false;
+    }
+    if let Some((sa, sb)) = climbing_pair(a, b) {
+        // Both convex: no piece can sit inside a hollow one.
+        return matches!(closest_points_support_map_support_map(&pa.inv_mul(pb), sa, sb, margin), ClosestPoints::Disjoint);
     }
     match parry3d_f64::query::closest_points(pa, a.solid.shape(), pb, b.solid.shape(), margin) {
         Ok(ClosestPoints::Disjoint) => !one_inside_other(a, b, &pa.inv_mul(pb)),

@@ -12,6 +12,7 @@
 //! anything else a `MeshSolid`. The shape of the geometry is never approximated.
 
 pub mod bvh;
+mod climb;
 pub mod cover;
 mod intersect;
 mod mesh;

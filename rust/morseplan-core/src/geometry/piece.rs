@@ -1,12 +1,13 @@
 //! Solids and pieces: the primitive shapes, a solid placed in a body frame, and the convex hull
 //! around a body's pieces.
 
+use super::climb::Climber;
 use super::mesh::{piece_from_component, CleanMesh};
 use super::{Iso, MeshSolid, P3, V3};
 use crate::error::{CoreError, Result};
 use nalgebra::UnitQuaternion;
 use parry3d_f64::bounding_volume::Aabb;
-use parry3d_f64::shape::{Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, Shape};
+use parry3d_f64::shape::{Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, Shape, SupportMap};
 use std::f64::consts::FRAC_PI_2;
 
 /// A solid shape in its own frame.
@@ -54,6 +55,9 @@ pub struct Piece {
     pub sphere_radius: f64,
     /// Half extents of the solid's box in its own frame (centred at `sphere_centre`).
     pub box_half: V3,
+    /// For a convex solid of many vertices, its support points by hill climbing (GJK's inner
+    /// loop; see `climb`).
+    climber: Option<Box<Climber>>,
 }
 
 impl Piece {
@@ -62,7 +66,28 @@ impl Piece {
         let local = solid.shape().compute_local_aabb();
         let sphere_centre = local.center();
         let sphere_radius = local.half_extents().norm();
-        Piece { solid, pose, aabb, interior, reach, sphere_centre, sphere_radius, box_half: local.half_extents() }
+        let climber = match &solid {
+            Solid::Convex(c) => Climber::for_polyhedron(c).map(Box::new),
+            _ => None,
+        };
+        Piece { solid, pose, aabb, interior, reach, sphere_centre, sphere_radius, box_half: local.half_extents(), climber }
+    }
+
+    /// The solid as GJK sees it, when it is convex: the climber of a large convex solid, else
+    /// parry's own support map (None for meshes).
+    #[inline]
+    pub fn support_map(&self) -> Option<&dyn SupportMap> {
+        match &self.climber {
+            Some(c) => Some(&**c),
+            None => self.solid.shape().as_support_map(),
+        }
+    }
+
+    /// Does GJK gain from asking this piece through `support_map` rather than parry's query
+    /// dispatch (which has closed forms for balls and boxes)?
+    #[inline]
+    pub fn climbs(&self) -> bool {
+        self.climber.is_some()
     }
 
     pub fn cuboid(half_extents: V3, pose: Iso) -> Result<Self> {

@@ -15,6 +15,7 @@ mod kinematics;
 mod link;
 mod mimic;
 mod model;
+mod self_clearance;
 mod trig;
 
 pub use joint::{BaseKind, Joint, JointKind};
@@ -22,6 +23,7 @@ pub use kinematics::JointKin;
 pub use link::{default_cover_tolerance, Cover, Link, COVER_MAX_SPHERES};
 pub use mimic::{Mimic, Source};
 pub use model::{default_position_resolution, RobotModel, SphereModel, DEFAULT_ANGULAR_RESOLUTION};
+pub use self_clearance::{exact_link_distance, PairTable, MAX_TABLE_DOFS};
 
 /// Robots the tests of this crate share.
 #[cfg(test)]

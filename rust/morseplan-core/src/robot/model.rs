@@ -4,7 +4,7 @@
 use super::displacement::Lever;
 use super::link::cover_all_if_any;
 use super::mimic::{check_mimics, followed_limits};
-use super::{BaseKind, Joint, JointKin, JointKind, Link, Source};
+use super::{BaseKind, Joint, JointKin, JointKind, Link, PairTable, Source};
 use crate::error::{CoreError, Result};
 use crate::geometry::spheres::Frame;
 use crate::geometry::{Iso, V3};
@@ -33,6 +33,9 @@ pub struct RobotModel {
     /// between the two links can change per unit change of the DOF. Only the joints between
     /// the two links count: those above both move them together.
     pub pair_disp: Vec<Vec<f64>>,
+    /// Per self-collision pair, its self-clearance table when it has one (see
+    /// `self_clearance`): configurations it proves apart skip the pair's test.
+    pub pair_tables: Vec<Option<PairTable>>,
     /// The sphere links' spheres, all links together (struct of arrays).
     pub spheres: SphereModel,
     /// Per joint, its transforms as matrices (the sphere path's forward kinematics).
@@ -156,6 +159,7 @@ impl RobotModel {
             self_pairs: Vec::new(),
             disp: Vec::new(),
             pair_disp: Vec::new(),
+            pair_tables: Vec::new(),
             spheres: SphereModel::default(),
             kin,
             placed: Vec::new(),
@@ -166,6 +170,7 @@ impl RobotModel {
         robot.pair_disp = robot.self_pairs.iter().map(|&(a, b)| robot.pair_row(a, b, &levers, &parent_of)).collect();
         robot.spheres = robot.sphere_model(&levers, &parent_of);
         robot.placed = robot.links_with_geometry_below();
+        robot.pair_tables = robot.self_clearance_tables();
         Ok(robot)
     }
 
