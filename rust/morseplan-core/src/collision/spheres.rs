@@ -244,13 +244,16 @@ fn spheres_vs_pieces(sph: &Placed, pcs: &Placed) -> Clearance {
         unreachable!("called with a sphere link and a piece link")
     };
     let mut result = Clearance::Clear;
+    // The whole sphere link first: its bounding sphere against each piece's box, in the piece
+    // link's frame (one transform for the link, not one per piece: links of convex
+    // decompositions have dozens to a hundred pieces, most of them far).
+    let local = pose.inverse_transform_point(&P3::from(*centre)).coords;
+    let reach = radius + margin + pm;
     for p in pieces.iter() {
-        let wp = pose * p.pose;
-        // The whole link first: its bounding sphere against the piece.
-        let reach = radius + margin + pm;
-        if !ball_meets_box(centre, reach, &p.aabb.transform_by(pose)) {
+        if !ball_meets_box(&local, reach, &p.aabb) {
             continue;
         }
+        let wp = pose * p.pose;
         let t = Target::new(p, &wp);
         if t.exceeds(centre, reach) {
             continue;

@@ -43,10 +43,11 @@ const ROUNDING: f64 = 1e-7;
 struct Node {
     /// Index of the first of the two children (0: a leaf; the root is never a child).
     child: u32,
-    /// DOF (index into the table's `dofs`) the node splits at its box's midpoint.
+    /// DOF (index into the table's `dofs`) an inner node splits.
     dim: u8,
-    /// A leaf's distance lower bound over its box (0: nothing proved).
-    bound: f64,
+    /// An inner node's split value (its box's midpoint along `dim`: below it, the first
+    /// child); a leaf's distance lower bound over its box (0: nothing proved).
+    value: f64,
 }
 
 /// One self-collision pair's table (see the module docs).
@@ -63,39 +64,26 @@ impl PairTable {
     /// A lower bound on the distance between the pair's links at q (0: not proved apart).
     #[inline]
     pub fn clearance(&self, q: &[f64]) -> f64 {
-        let mut x = [0.0; MAX_TABLE_DOFS];
-        let mut lo = [0.0; MAX_TABLE_DOFS];
-        let mut hi = [0.0; MAX_TABLE_DOFS];
         for (i, &d) in self.dofs.iter().enumerate() {
-            x[i] = q[d];
-            if !(x[i] >= self.lo[i] && x[i] <= self.hi[i]) {
+            if !(q[d] >= self.lo[i] && q[d] <= self.hi[i]) {
                 return 0.0;
             }
-            lo[i] = self.lo[i];
-            hi[i] = self.hi[i];
         }
         let mut n = 0usize;
         loop {
             let node = self.nodes[n];
             if node.child == 0 {
-                return node.bound;
+                return node.value;
             }
-            let i = node.dim as usize;
-            let mid = 0.5 * (lo[i] + hi[i]);
-            if x[i] < mid {
-                hi[i] = mid;
-                n = node.child as usize;
-            } else {
-                lo[i] = mid;
-                n = node.child as usize + 1;
-            }
+            // Branch free: the side taken is data the predictor cannot learn.
+            n = node.child as usize + (q[self.dofs[node.dim as usize]] >= node.value) as usize;
         }
     }
 
     /// Leaves of the tree and how many of them prove the pair apart (for reports and tests).
     pub fn leaves(&self) -> (usize, usize) {
         let leaves = self.nodes.iter().filter(|n| n.child == 0);
-        let proved = leaves.clone().filter(|n| n.bound > 0.0).count();
+        let proved = leaves.clone().filter(|n| n.value > 0.0).count();
         (leaves.count(), proved)
     }
 
@@ -193,7 +181,7 @@ impl RobotModel {
 }
 
 /// Version of the tables' cache entries (their build rule and encoding).
-const TABLE_FORMAT: u32 = 1;
+const TABLE_FORMAT: u32 = 2;
 
 fn encode_nodes(nodes: &[Node]) -> Vec<u8> {
     let mut w = Writer(Vec::with_capacity(4 + 16 * nodes.len()));
@@ -201,7 +189,7 @@ fn encode_nodes(nodes: &[Node]) -> Vec<u8> {
     for n in nodes {
         w.u32(n.child);
         w.u32(n.dim as u32);
-        w.f64(n.bound);
+        w.f64(n.value);
     }
     w.0
 }
@@ -216,12 +204,13 @@ fn decode_nodes(bytes: &[u8], k: usize) -> Option<Vec<Node>> {
     }
     let mut nodes = Vec::with_capacity(n);
     for i in 0..n {
-        let (child, dim, bound) = (r.u32()?, r.u32()?, r.f64()?);
+        let (child, dim, value) = (r.u32()?, r.u32()?, r.f64()?);
         let sound_child = child == 0 || (child as usize > i && (child as usize) + 1 < n);
-        if !sound_child || dim as usize >= k || !(bound >= 0.0 && bound.is_finite()) {
+        let sound_value = value.is_finite() && (child != 0 || value >= 0.0);
+        if !sound_child || dim as usize >= k || !sound_value {
             return None;
         }
-        nodes.push(Node { child, dim: dim as u8, bound });
+        nodes.push(Node { child, dim: dim as u8, value });
     }
     r.is_empty().then_some(nodes)
 }
@@ -233,7 +222,7 @@ fn decode_nodes(bytes: &[u8], k: usize) -> Option<Vec<Node>> {
 /// its centre's state allows.
 fn build_tree(lo: &[f64], hi: &[f64], weights: &[f64], distance: &mut impl FnMut(&[f64], f64) -> f64) -> Vec<Node> {
     let k = lo.len();
-    let mut nodes = vec![Node { child: 0, dim: 0, bound: 0.0 }];
+    let mut nodes = vec![Node { child: 0, dim: 0, value: 0.0 }];
     let mut queue = VecDeque::from([(0usize, lo.to_vec(), hi.to_vec())]);
     let mut centre = vec![0.0; k];
     let mut evaluations = 0;
@@ -249,7 +238,7 @@ fn build_tree(lo: &[f64], hi: &[f64], weights: &[f64], distance: &mut impl FnMut
         }
         let d = distance(&centre, slack + DISTANCE_CAP);
         if d - slack > ROUNDING {
-            nodes[n].bound = d - slack - ROUNDING;
+            nodes[n].value = d - slack - ROUNDING;
             continue;
         }
         if slack <= if d > 0.0 { FINE_SLACK } else { COARSE_SLACK } {
@@ -258,10 +247,9 @@ fn build_tree(lo: &[f64], hi: &[f64], weights: &[f64], distance: &mut impl FnMut
         let dim = (0..k).max_by(|&x, &y| (weights[x] * (bhi[x] - blo[x])).total_cmp(&(weights[y] * (bhi[y] - blo[y])))).expect("k >= 1");
         let mid = 0.5 * (blo[dim] + bhi[dim]);
         let child = nodes.len();
-        nodes[n].child = child as u32;
-        nodes[n].dim = dim as u8;
-        nodes.push(Node { child: 0, dim: 0, bound: 0.0 });
-        nodes.push(Node { child: 0, dim: 0, bound: 0.0 });
+        nodes[n] = Node { child: child as u32, dim: dim as u8, value: mid };
+        nodes.push(Node { child: 0, dim: 0, value: 0.0 });
+        nodes.push(Node { child: 0, dim: 0, value: 0.0 });
         let (mut lo_half, mut hi_half) = (bhi.clone(), blo.clone());
         lo_half[dim] = mid;
         hi_half[dim] = mid;
@@ -412,7 +400,7 @@ mod tests {
         let bytes = encode_nodes(&t.nodes);
         let back = decode_nodes(&bytes, t.dofs.len()).unwrap();
         assert_eq!(back.len(), t.nodes.len());
-        assert!(back.iter().zip(&t.nodes).all(|(x, y)| x.child == y.child && x.dim == y.dim && x.bound.to_bits() == y.bound.to_bits()));
+        assert!(back.iter().zip(&t.nodes).all(|(x, y)| x.child == y.child && x.dim == y.dim && x.value.to_bits() == y.value.to_bits()));
         assert!(decode_nodes(&bytes[..bytes.len() - 3], t.dofs.len()).is_none());
         assert!(decode_nodes(&bytes, 0).is_none() || t.nodes.len() == 1);
         let key = |r: &RobotModel| {
