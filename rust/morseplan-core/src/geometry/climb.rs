@@ -25,10 +25,11 @@ pub struct Climber {
 }
 
 impl Climber {
-    /// A climber for `poly` when it has enough vertices to gain from one.
+    /// A climber for `poly` when it has enough vertices to gain from one and its edge graph is
+    /// that of a convex polytope (`is_locally_convex`).
     pub fn for_polyhedron(poly: &ConvexPolyhedron) -> Option<Climber> {
         let points = poly.points();
-        if points.len() < CLIMB_MIN_VERTICES {
+        if points.len() < CLIMB_MIN_VERTICES || !is_locally_convex(poly) {
             return None;
         }
         let n = points.len();
@@ -88,6 +89,35 @@ impl SupportMap for Climber {
     }
 }
 
+/// Is `poly` a closed polyhedral surface convex at every edge (each face's vertices on or below
+/// the planes of the faces it shares an edge with)? A closed, connected surface convex at every
+/// edge bounds a convex body, so its edges are a convex polytope's and climbing is exact. parry
+/// makes a two-sided fan of the projected outline for nearly flat point sets (thinner than
+/// about a thousandth of their size) while keeping the points' true coordinates: that graph is
+/// not the points' hull's, and is refused (it has two faces, or fails the edge test).
+pub fn is_locally_convex(poly: &ConvexPolyhedron) -> bool {
+    let (points, faces, ring) = (poly.points(), poly.faces(), poly.vertices_adj_to_face());
+    if faces.len() < 4 || points.is_empty() {
+        return false;
+    }
+    let (mut lo, mut hi) = (points[0].coords, points[0].coords);
+    for p in points {
+        lo = lo.inf(&p.coords);
+        hi = hi.sup(&p.coords);
+    }
+    let eps = 1e-9 * (hi - lo).norm().max(1e-12);
+    let face_vertices = |f: usize| {
+        let face = &faces[f];
+        ring[face.first_vertex_or_edge as usize..(face.first_vertex_or_edge + face.num_vertices_or_edges) as usize].iter().map(|&v| points[v as usize].coords)
+    };
+    let offsets: Vec<f64> = (0..faces.len()).map(|f| face_vertices(f).map(|v| faces[f].normal.dot(&v)).fold(f64::NEG_INFINITY, f64::max)).collect();
+    let below = |f: usize, g: usize| face_vertices(g).all(|v| faces[f].normal.dot(&v) <= offsets[f] + eps);
+    poly.edges().iter().all(|e| {
+        let (f, g) = (e.faces.x as usize, e.faces.y as usize);
+        f < faces.len() && g < faces.len() && (f == g || (below(f, g) && below(g, f)))
+    })
+}
+
 fn scan(points: &[P3], dir: &V3) -> usize {
     let mut best = (f64::NEG_INFINITY, 0);
     for (i, p) in points.iter().enumerate() {
@@ -143,6 +173,23 @@ mod tests {
                 assert!(climber.local_support_point(&d).coords.dot(&d) >= want - 1e-12);
             }
         }
+    }
+
+    /// A disc 0.4 mm thick and a metre wide: parry's hull of it is a flat two-sided fan whose
+    /// edges are not the disc's, so it gets no climber (the scan stays exact).
+    #[test]
+    fn nearly_flat_hulls_get_no_climber() {
+        let disc: Vec<P3> = (0..64)
+            .flat_map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 64.0;
+                [P3::new(0.5 * a.cos(), 0.5 * a.sin(), -0.0002), P3::new(0.5 * a.cos(), 0.5 * a.sin(), 0.0002)]
+            })
+            .collect();
+        let poly = ConvexPolyhedron::from_convex_hull(&disc).unwrap();
+        assert!(!is_locally_convex(&poly));
+        assert!(Climber::for_polyhedron(&poly).is_none());
+        let thick: Vec<P3> = disc.iter().map(|p| P3::new(p.x, p.y, p.z * 100.0)).collect();
+        assert!(is_locally_convex(&ConvexPolyhedron::from_convex_hull(&thick).unwrap()));
     }
 
     #[test]

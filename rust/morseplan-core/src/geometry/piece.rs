@@ -58,6 +58,10 @@ pub struct Piece {
     /// For a convex solid of many vertices, its support points by hill climbing (GJK's inner
     /// loop; see `climb`).
     climber: Option<Box<Climber>>,
+    /// A convex solid's face planes (outward normal, offset) in its own frame, each offset the
+    /// solid's support value along the normal: a supporting plane even where parry's faces are
+    /// not the points' hull (nearly flat point sets), so a point beyond one is outside.
+    pub planes: Vec<(V3, f64)>,
 }
 
 impl Piece {
@@ -66,11 +70,19 @@ impl Piece {
         let local = solid.shape().compute_local_aabb();
         let sphere_centre = local.center();
         let sphere_radius = local.half_extents().norm();
-        let climber = match &solid {
-            Solid::Convex(c) => Climber::for_polyhedron(c).map(Box::new),
-            _ => None,
+        let (climber, planes) = match &solid {
+            Solid::Convex(c) => {
+                let climber = Climber::for_polyhedron(c).map(Box::new);
+                let support = |n: &V3| match &climber {
+                    Some(k) => k.local_support_point(n).coords.dot(n),
+                    None => c.points().iter().map(|p| p.coords.dot(n)).fold(f64::NEG_INFINITY, f64::max),
+                };
+                let planes = c.faces().iter().map(|f| (f.normal.into_inner(), support(&f.normal))).collect();
+                (climber, planes)
+            }
+            _ => (None, Vec::new()),
         };
-        Piece { solid, pose, aabb, interior, reach, sphere_centre, sphere_radius, box_half: local.half_extents(), climber }
+        Piece { solid, pose, aabb, interior, reach, sphere_centre, sphere_radius, box_half: local.half_extents(), climber, planes }
     }
 
     /// The solid as GJK sees it, when it is convex: the climber of a large convex solid, else

@@ -326,14 +326,15 @@ impl Target {
             Solid::Ball(b) => Target::Ball { centre: frame.pos(), radius: b.radius },
             Solid::Cylinder(c) => Target::Cylinder { to_local, radius: c.radius, half_height: c.half_height },
             Solid::Capsule(c) => Target::Capsule { a: frame.apply(&c.segment.a.coords), b: frame.apply(&c.segment.b.coords), radius: c.radius },
-            Solid::Convex(c) => {
-                let planes = c
-                    .faces()
+            Solid::Convex(_) => {
+                let rot = frame.rot();
+                let t = frame.pos();
+                let planes = piece
+                    .planes
                     .iter()
-                    .map(|f| {
-                        let n = frame.rot() * f.normal.into_inner();
-                        let on = frame.apply(&c.points()[c.vertices_adj_to_face()[f.first_vertex_or_edge as usize] as usize].coords);
-                        (n, n.dot(&on))
+                    .map(|(n, d)| {
+                        let n = rot * n;
+                        (n, d + n.dot(&t))
                     })
                     .collect();
                 Target::Convex { planes }
