@@ -427,6 +427,11 @@ pub fn cover(pieces: &[Piece], tolerance: f64, max_spheres: usize) -> Result<(Ve
 /// The cover a link gets automatically: within `tolerance` if `max_spheres` suffice, else at
 /// the smallest tolerance (growing by half) that they do. Returns (spheres, excess, tolerance).
 pub fn auto_cover(pieces: &[Piece], tolerance: f64, max_spheres: usize) -> Result<(Vec<Sphere>, f64, f64)> {
+    if pieces.len() > max_spheres {
+        // Every piece gets a sphere of its own: no tolerance helps (UR3's upper arm has 115
+        // convex pieces, and 64 growing tolerances cost 6 s at every load).
+        return Err(CoreError::robot("max_spheres", max_spheres, format!("{} pieces need at least as many spheres", pieces.len())));
+    }
     let mut tol = tolerance;
     for _ in 0..64 {
         match cover(pieces, tol, max_spheres) {
