@@ -9,6 +9,7 @@ import shutil
 import socket
 import subprocess
 import sys
+from typing import Optional
 
 import numpy as np
 import pytest
@@ -326,13 +327,18 @@ class _Browser:
             if m.get("id") == self.calls:
                 return m.get("result", {})
 
-    def screenshot(self) -> np.ndarray:
+    def screenshot(self) -> Optional[np.ndarray]:
+        """The page as pixels; None when Chromium answered without an image (an error reply,
+        seen while the page was still loading on a loaded machine): the caller asks again."""
         import base64
         import io
 
         from PIL import Image
 
-        data = base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
+        reply = self.call("Page.captureScreenshot", format="png")
+        if "data" not in reply:
+            return None
+        data = base64.b64decode(reply["data"])
         return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"), dtype=np.float64)
 
     def text(self) -> str:
@@ -376,15 +382,18 @@ def test_the_viewer_shows_the_scene_in_a_real_browser(pipes_map, tmp_path):
     browser = _Browser(binary, str(tmp_path / "profile"))
     try:
         browser.call("Page.navigate", url=v.url)
-        deadline, share, coloured = time.monotonic() + 60, 0.0, 0
+        deadline, share, coloured, img = time.monotonic() + 60, 0.0, 0, None
         while time.monotonic() < deadline and not (share > 0.05 and coloured > 150):
             time.sleep(1.0)
-            img = browser.screenshot()
-            share, coloured = _scene_drawn(img)
+            shot = browser.screenshot()
+            if shot is not None:
+                img = shot
+                share, coloured = _scene_drawn(img)
         text = browser.text()
     finally:
         browser.close()
         v.stop()
+    assert img is not None, "Chromium never returned a screenshot within 60 s"
     Image.fromarray(img.astype(np.uint8)).save(tmp_path / "viewer.png")
     assert share > 0.05, f"the 3D view is blank ({share:.3f} of it drawn; see {tmp_path / 'viewer.png'})"
     assert coloured > 150, f"no coloured body or path in the 3D view ({coloured} pixels)"

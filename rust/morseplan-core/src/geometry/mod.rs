@@ -25,7 +25,7 @@ pub mod spheres;
 pub use intersect::{boxes_separated, pieces_intersect, pieces_separated_by};
 pub use mesh_model::MeshModel;
 pub use mesh_solid::MeshSolid;
-pub use piece::{enclosing_hull, Piece, Solid};
+pub use piece::{enclosing_hull, hull_of, Piece, Solid};
 
 use nalgebra::{Isometry3, Point3, Vector3};
 

@@ -166,7 +166,13 @@ pub fn enclosing_hull(pieces: &[Piece]) -> Option<Piece> {
     if !worth_it {
         return None;
     }
-    let pts: Vec<P3> = pieces.iter().flat_map(hull_points).collect();
+    hull_of(&pieces.iter().collect::<Vec<_>>())
+}
+
+/// The convex hull of some pieces, as one convex piece in their body frame (None when the
+/// points are degenerate).
+pub fn hull_of(pieces: &[&Piece]) -> Option<Piece> {
+    let pts: Vec<P3> = pieces.iter().flat_map(|p| hull_points(p)).collect();
     let hull = ConvexPolyhedron::from_convex_hull(&pts)?;
     let reach = pts.iter().map(|p| p.coords.norm()).fold(0.0, f64::max);
     let c = centroid(&pts);

@@ -93,6 +93,26 @@ pub(super) fn cover_all_if_any(mut links: Vec<Link>) -> Vec<Link> {
     links
 }
 
+/// Groups a link of too many pieces is covered through.
+const COVER_GROUPS: usize = 12;
+
+/// The convex hulls of `groups` runs of pieces, in the order of their boxes' centres along the
+/// link's longest extent (None when a hull cannot be made).
+fn group_hulls(pieces: &[Piece], groups: usize) -> Option<Vec<Piece>> {
+    let all = pieces.iter().map(|p| p.aabb).reduce(|a, b| a.merged(&b))?;
+    let axis = all.extents().imax();
+    let mut order: Vec<usize> = (0..pieces.len()).collect();
+    order.sort_by(|&a, &b| pieces[a].aabb.center()[axis].total_cmp(&pieces[b].aabb.center()[axis]));
+    let per = pieces.len().div_ceil(groups);
+    order
+        .chunks(per)
+        .map(|run| {
+            let members: Vec<&Piece> = run.iter().map(|&k| &pieces[k]).collect();
+            crate::geometry::hull_of(&members)
+        })
+        .collect()
+}
+
 impl Cover {
     /// The automatic cover of `pieces`, read from the process-wide cache (`crate::cache`) when
     /// an earlier load fitted it to the same pieces, fitted and stored otherwise. The spheres
@@ -104,11 +124,24 @@ impl Cover {
             key.extend_from_slice(&tolerance.to_le_bytes());
             key.extend_from_slice(&(COVER_MAX_SPHERES as u64).to_le_bytes());
             pieces.iter().for_each(|p| p.describe(&mut key));
+            if pieces.len() > COVER_MAX_SPHERES {
+                key.extend_from_slice(&(COVER_GROUPS as u64).to_le_bytes());
+            }
             if let Some(c) = cache.get("cover", &key).and_then(|v| Cover::decode(&v)) {
                 return Some(c);
             }
         }
-        let (spheres, excess, tolerance) = crate::geometry::cover::auto_cover(pieces, tolerance, COVER_MAX_SPHERES).ok()?;
+        // A link of more pieces than a cover has spheres (each piece needs one of its own) is
+        // covered through the hulls of groups of neighbouring pieces: the spheres contain the
+        // hulls, which contain the pieces. Its excess is then measured against the hulls.
+        let groups;
+        let covered = if pieces.len() > COVER_MAX_SPHERES {
+            groups = group_hulls(pieces, COVER_GROUPS)?;
+            &groups[..]
+        } else {
+            pieces
+        };
+        let (spheres, excess, tolerance) = crate::geometry::cover::auto_cover(covered, tolerance, COVER_MAX_SPHERES).ok()?;
         let set = SphereSet::from_spheres(&spheres)?;
         let cover = Cover { spheres: set, excess, tolerance };
         if cache.dir.is_some() {
@@ -133,5 +166,33 @@ impl Cover {
         }
         let spheres: Vec<crate::geometry::cover::Sphere> = flat.chunks_exact(4).map(|c| (crate::geometry::V3::new(c[0], c[1], c[2]), c[3])).collect();
         Some(Cover { spheres: SphereSet::from_spheres(&spheres)?, excess, tolerance })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Iso, V3};
+
+    /// A link of more pieces than a cover has spheres is covered through the hulls of groups
+    /// of pieces: every corner of every piece lies in some sphere, within the sphere budget.
+    #[test]
+    fn links_of_many_pieces_are_covered_through_group_hulls() {
+        let pieces: Vec<Piece> = (0..60)
+            .map(|k| {
+                let x = k as f64 * 0.03;
+                Piece::cuboid(V3::new(0.01, 0.02, 0.015), Iso::new(V3::new(x, 0.05 * (x * 7.0).sin(), 0.0), V3::new(0.0, 0.0, x))).unwrap()
+            })
+            .collect();
+        let bb = pieces.iter().map(|p| p.aabb).reduce(|a, b| a.merged(&b)).unwrap();
+        let cover = Cover::fit(&pieces, default_cover_tolerance(&bb)).expect("a cover");
+        let set = &cover.spheres;
+        assert!(set.centres.len() <= COVER_MAX_SPHERES);
+        for p in &pieces {
+            for corner in parry3d_f64::bounding_volume::Aabb::new((-V3::new(0.01, 0.02, 0.015)).into(), V3::new(0.01, 0.02, 0.015).into()).vertices() {
+                let c = (p.pose * corner).coords;
+                assert!(set.centres.iter().zip(&set.radii).any(|(s, r)| (c - s).norm() <= r + 1e-9), "corner {c:?} outside the cover");
+            }
+        }
     }
 }
