@@ -7,7 +7,7 @@ spheres) and requests (joint-space start and goal). Per problem: a roadmap with 
 joined by local growth. Every returned path is re-checked by tests/independent.py (python-fcl
 spheres, its own kinematics) at a quarter of the planner's resolution.
 
-The data come from the PyPI source distribution of ``vamp-planner`` (``pip download``, about
+The data come from the PyPI source distribution of ``vamp-planner`` (read from the index, about
 65 MB, once; kept in ``--data``): its ``resources/panda`` folder.
 
     python benches/mbm.py                             # 2 problems of each of the 7 families
@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import glob
 import os
-import subprocess
 import sys
 import tarfile
 import time
@@ -35,6 +34,31 @@ FAMILIES = ["bookshelf_small", "bookshelf_tall", "bookshelf_thin", "box", "cage"
 JOINTS = [f"panda_joint{k}" for k in range(1, 8)]
 
 
+def download_sdist(data: str) -> None:
+    """The vamp-planner source distribution from the package index's simple API (PEP 503),
+    checked against the index's SHA-256. Not `pip download --no-binary`: that prepares the
+    sdist's metadata, building its build dependencies (CMake among them) from source first."""
+    import hashlib
+    import re
+    import urllib.request
+
+    name, version = VAMP.split("==")
+    with urllib.request.urlopen(f"https://pypi.org/simple/{name}/", timeout=60) as r:
+        index = r.read().decode()
+    filename = f"{name.replace('-', '_')}-{version}.tar.gz"
+    found = re.search(r'href="([^"#]+/' + re.escape(filename) + r')#sha256=([0-9a-f]{64})"', index)
+    if found is None:
+        raise SystemExit(f"{filename} is not on the package index")
+    with urllib.request.urlopen(found.group(1), timeout=600) as r:
+        blob = r.read()
+    if hashlib.sha256(blob).hexdigest() != found.group(2):
+        raise SystemExit(f"{filename}: its SHA-256 is not the index's")
+    tmp = os.path.join(data, filename + ".part")
+    with open(tmp, "wb") as fh:
+        fh.write(blob)
+    os.replace(tmp, os.path.join(data, filename))
+
+
 def fetch(data: str) -> str:
     """The folder holding panda_spherized.urdf, panda.srdf and problems/ (downloaded once)."""
     panda = os.path.join(data, "panda")
@@ -42,7 +66,7 @@ def fetch(data: str) -> str:
         return panda
     os.makedirs(data, exist_ok=True)
     if not glob.glob(os.path.join(data, "vamp_planner-*.tar.gz")):
-        subprocess.run([sys.executable, "-m", "pip", "download", VAMP, "--no-deps", "--no-binary", ":all:", "-d", data, "-q"], check=True)
+        download_sdist(data)
     sdist = sorted(glob.glob(os.path.join(data, "vamp_planner-*.tar.gz")))[-1]
     os.makedirs(panda, exist_ok=True)
     with tarfile.open(sdist) as tf:

@@ -90,6 +90,12 @@ def as_vector(name: str, q: npt.ArrayLike, n: Optional[int] = None, cls: Type[Mo
     return [float(x) for x in arr]
 
 
+def require_instance(name: str, v: object, kind: type, what: str, cls: Type[MorseplanError]) -> None:
+    """A typed error naming `name` unless `v` is a `kind` (`what` says which, for the message)."""
+    if not isinstance(v, kind):
+        raise field_error(cls, name, v if v is None else type(v).__name__, f"must be {what}")
+
+
 def as_path(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> str:
     """A file path given as a str or an os.PathLike of str (5, None, bytes refused)."""
     import os

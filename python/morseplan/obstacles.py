@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._core import LIMIT_DEFAULTS
-from ._validate import INPUT_LIMITS, as_float, as_int, as_real_array, as_vector, check_memory, check_name
+from ._validate import INPUT_LIMITS, as_float, as_int, as_real_array, as_vector, check_memory, check_name, require_instance
 from .errors import ConfigError, ObstacleError, QueryError, field_error
 from .robot import Robot
 from .scene import Scene
@@ -42,6 +42,7 @@ class MovingObstacles:
     does with :meth:`random`."""
 
     def __init__(self, scene: Scene, bodies: Sequence[MovingBody], *, _core_obj: Optional[_core.ObstaclesCore] = None) -> None:
+        require_instance("scene", scene, Scene, "a morseplan Scene", ObstacleError)
         self.scene = scene
         self.bodies = list(bodies)
         for b in self.bodies:
@@ -96,6 +97,9 @@ class MovingObstacles:
         ``INPUT_LIMITS["max_moving_obstacles"]`` (10,000); Ctrl-C stops it (KeyboardInterrupt)."""
         # Each body costs its walk's waypoints here and a trajectory in every later check:
         # a stated limit, not a draw of 10**6 bodies that runs for minutes and fills memory.
+        from .roadmap import Roadmap
+
+        require_instance("roadmap", roadmap, Roadmap, "a morseplan Roadmap", ObstacleError)
         n = as_int("obstacles", count, cls=ObstacleError)
         if n > INPUT_LIMITS["max_moving_obstacles"]:  # a limit: a ConfigError, as all limits
             raise field_error(ConfigError, "obstacles", count, f"above the limit of {INPUT_LIMITS['max_moving_obstacles']:,} moving obstacles (INPUT_LIMITS['max_moving_obstacles'])")
@@ -108,6 +112,8 @@ class MovingObstacles:
             raise field_error(ObstacleError, "body", body, "must be a morseplan Robot")
         prm = roadmap._core if body is roadmap.robot and bounds is None else None
         avoid_q = None if avoid is None else as_vector("avoid", avoid, cls=QueryError)
+        if bounds is not None and (isinstance(bounds, (str, bytes)) or not hasattr(bounds, "__len__") or len(bounds) != 2):
+            raise field_error(ObstacleError, "bounds", bounds, "must be (lower, upper): two points of 3 coordinates")
         world = roadmap.scene if bounds is None else roadmap.scene.with_bounds(*bounds)
         core = _core.ObstaclesCore.random(world.core(), body.core(), n, seed_, speed_, steps_, prm, prm_n, avoid_q, roadmap._core)
         bodies = [MovingBody(name, body, w, t, rep) for name, (w, t, rep) in zip(core.names(), core.trajectories())]

@@ -93,16 +93,14 @@ class OnlinePlanner:
         self.latencies_s: List[float] = []
         tol = None if tolerance is None else as_float("tolerance", tolerance, positive=False)
         start = as_float("t0", t0, positive=False)
-        self._core, first = planner._q.online(
-            obstacles._core,
-            strategy,
-            self.speed,
-            self.wait,
-            start,
-            tol,
-            as_int("recovery_expansions", recovery_expansions, lo=1),
-            as_int("recovery_checks", recovery_checks, lo=1),
-        )
+        budgets = (as_int("recovery_expansions", recovery_expansions, lo=1), as_int("recovery_checks", recovery_checks, lo=1))
+        try:
+            self._core, first = planner._q.online(obstacles._core, strategy, self.speed, self.wait, start, tol, *budgets)
+        except ConfigError as e:
+            if e.field != "start_time":
+                raise
+            # The core's name for the start time; this API calls it t0.
+            raise field_error(ConfigError, "t0", t0, str(e).split(": ", 1)[-1]) from None
         #: The first plan (from the start at t0, against `obstacles`), as RecoveryPlanner.plan.
         self.first: Result = planner._result(first, obstacles, strategy, self.speed_choice, self.wait, start)
 

@@ -9,6 +9,7 @@ from typing import Any, Dict, List, Optional, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
+from ._validate import as_real_array
 from .errors import ConfigError, QueryError, field_error
 
 #: The most samples ``Path.sample`` (and ``to_joint_trajectory(dt)``) makes: a smaller `dt`
@@ -141,12 +142,7 @@ class Path:
         waiting"), so it holds over [t_k, t_k+1) and ``sample`` integrates exactly; at the
         last time it is 0. A path planned with ``acceleration`` limits moves rest to rest: its
         velocity is continuous, 0 at every waypoint. QueryError for NaN or an untimed path."""
-        if t is None or isinstance(t, (bool, str, bytes)):
-            raise field_error(QueryError, "t", t, "must be a number of seconds or an array of them")
-        try:
-            arr = np.asarray(t, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise field_error(QueryError, "t", t, "must be a number of seconds or an array of them") from None
+        arr = as_real_array("t", t, QueryError, "a number of seconds or an array of them")
         scalar = arr.ndim == 0
         flat = arr.reshape(-1)
         if np.isnan(flat).any():

@@ -14,8 +14,8 @@ import numpy.typing as npt
 from . import _core
 from ._output import check_output_path
 from ._types import BuildStats, SpaceInfo
-from ._validate import as_bool, as_float, as_int, as_opt_float, as_opt_int, as_path, as_real_array, check_input_file, check_name
-from .errors import ConfigError, OutputError, QueryError, RoadmapFileError, field_error
+from ._validate import as_bool, as_float, as_int, as_opt_float, as_opt_int, as_path, as_real_array, check_input_file, check_name, require_instance
+from .errors import ConfigError, OutputError, QueryError, RoadmapFileError, RobotError, SceneError, field_error
 from .path import Path
 from .robot import Robot
 from .scene import Scene
@@ -184,6 +184,8 @@ class Roadmap:
         straight motion it checks (an edge at the radius, a UOBPRM segment) would take more
         than ``max_steps_per_edge`` resolution steps (default 100,000). Ctrl-C stops the build
         within a fraction of a second (KeyboardInterrupt)."""
+        require_instance("scene", scene, Scene, "a morseplan Scene", SceneError)
+        require_instance("robot", robot, Robot, "a morseplan Robot", RobotError)
         n = as_int("samples", samples, lo=1)
         if neighbours is not None:
             # The radius is the median distance to the k-th nearest neighbour: among n samples
@@ -212,10 +214,7 @@ class Roadmap:
             res = (as_float("resolution[0]", resolution[0]), as_float("resolution[1]", resolution[1]))
         w = None
         if weights is not None:
-            try:
-                w = [float(x) for x in np.asarray(weights, dtype=np.float64).reshape(-1)]
-            except (TypeError, ValueError, OverflowError):
-                raise field_error(ConfigError, "weights", weights, "must be numbers") from None
+            w = [float(x) for x in as_real_array("weights", weights, ConfigError, "numbers").reshape(-1)]
             if len(w) != robot.dof:
                 raise field_error(ConfigError, "weights", w, f"needs {robot.dof} values")
         keys = ("seed", "radius", "neighbours", "topology", "omega", "critical_radius", "obstacle_points", "segment_length", "validation", "max_memory_bytes", "max_steps_per_edge")
@@ -255,6 +254,8 @@ class Roadmap:
         Queries on the loaded roadmap give exactly the results of the roadmap saved."""
         t0 = time.perf_counter()
         path = as_path("path", path)
+        require_instance("scene", scene, Scene, "a morseplan Scene", SceneError)
+        require_instance("robot", robot, Robot, "a morseplan Robot", RobotError)
         # Refused before the core opens it: a FIFO would block (deaf to Ctrl-C), /dev/zero be
         # read without end, a file beyond the memory limit be read whole.
         # (A missing file is left to the core, which says so.)

@@ -457,7 +457,7 @@ class Robot:
             joints.append(Joint(j.name, index[j.parent], index[j.child], jtype, origin, axis, lower, upper, mimic=mimic, velocity=_urdf_velocity(j)))
         # Keep the URDF's joint order for DOFs, but parents must be placed before children:
         # the core sorts the tree itself.
-        pairs = list(ignore_pairs) + (read_srdf_disabled_pairs(srdf) if srdf is not None else [])
+        pairs = _link_name_pairs(ignore_pairs) + (read_srdf_disabled_pairs(srdf) if srdf is not None else [])
         ignore = []
         for a, b in pairs:
             if a not in index or b not in index:
@@ -468,6 +468,18 @@ class Robot:
         robot = cls(model.name or os.path.basename(path), "fixed", links, joints, base_pose=base_pose, ignore_pairs=ignore, mesh_tolerance=mesh_tolerance)
         robot.group, robot.locked = group, held
         return robot
+
+
+def _link_name_pairs(pairs: object) -> List[Tuple[str, str]]:
+    """`ignore_pairs` as a list of (link name, link name), or a RobotError naming the entry."""
+    if isinstance(pairs, (str, bytes)) or not hasattr(pairs, "__iter__"):
+        raise field_error(RobotError, "ignore_pairs", pairs, "must be a sequence of (link name, link name) pairs")
+    out = []
+    for k, p in enumerate(pairs):  # type: ignore[call-overload]
+        if isinstance(p, (str, bytes)) or not hasattr(p, "__len__") or len(p) != 2 or not all(isinstance(x, str) for x in p):
+            raise field_error(RobotError, f"ignore_pairs[{k}]", p, "must be a pair of two link names (strings)")
+        out.append((p[0], p[1]))
+    return out
 
 
 def _too_many_links(n: int) -> str:

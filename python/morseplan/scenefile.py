@@ -85,7 +85,13 @@ def _check_duplicates(v: Any, where: str, path: str) -> None:
 
 def parse_json(text: str, path: str) -> Any:
     """A scene file's JSON, refusing duplicate keys (SceneError naming the key and where)."""
-    doc = json.loads(text, object_pairs_hook=_pairs)
+    try:
+        doc = json.loads(text, object_pairs_hook=_pairs)
+    except (json.JSONDecodeError, SceneError):
+        raise
+    except ValueError as e:
+        # json's own limits (an integer of more than 4,300 digits) raise a plain ValueError.
+        raise field_error(SceneError, "scene file", path, f"malformed JSON: {e}") from e
     _check_duplicates(doc, "", path)
     return doc
 
@@ -250,12 +256,13 @@ def load(path: str) -> Tuple[Scene, Robot, Dict[str, Any]]:
     return scene_from_dict(d, base), robot_from_dict(_get(d, "robot", "scene"), base), d
 
 
-def moving_obstacles_from_dict(d: Optional[Any]) -> Tuple[Optional[Robot], Optional[Tuple[np.ndarray, np.ndarray]]]:
-    """(body robot or None, (lower, upper) bounds or None) of a scene's "moving_obstacles"."""
+def moving_obstacles_from_dict(d: Optional[Any], base_dir: str = ".") -> Tuple[Optional[Robot], Optional[Tuple[np.ndarray, np.ndarray]]]:
+    """(body robot or None, (lower, upper) bounds or None) of a scene's "moving_obstacles";
+    relative files are read from `base_dir` (the scene file's folder), as the robot's are."""
     if not d:
         return None, None
     d = _obj(d, "moving_obstacles")
-    body = robot_from_dict(d, where="moving_obstacles")
+    body = robot_from_dict(d, base_dir, where="moving_obstacles")
     b = d.get("bounds")
     if b is None:
         return body, None

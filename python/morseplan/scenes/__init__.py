@@ -88,7 +88,7 @@ def from_file(path: str, name: Optional[str] = None, **override) -> BuiltinScene
         raise field_error(SceneError, "defaults.obstacle_range", rng, "must be two integers [lowest, highest]")
     lo = scenefile._int(rng[0], "defaults.obstacle_range[0]", 0, 10**6)
     hi = scenefile._int(rng[1], "defaults.obstacle_range[1]", lo, 10**6)
-    body, bounds = scenefile.moving_obstacles_from_dict(doc.get("moving_obstacles"))
+    body, bounds = scenefile.moving_obstacles_from_dict(doc.get("moving_obstacles"), os.path.dirname(os.path.abspath(path)))
     b = BuiltinScene(
         name=name or scene.name,
         scene=scene,

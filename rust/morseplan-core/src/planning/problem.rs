@@ -104,7 +104,10 @@ impl<'a> Problem<'a> {
         // are to blame when the horizon without them would be fine.
         let (base, ramps) = self.horizon_parts();
         let fine = |h: f64| h.is_finite() && step.is_finite() && step > 0.0 && h / step <= MAX_TIME_STEPS;
-        let robot_field = if self.params.horizon.is_some() {
+        let robot_field = if !fine(self.t0().abs()) && self.t0() != 0.0 {
+            // A start so late that a departure step is lost in its rounding.
+            "start_time"
+        } else if self.params.horizon.is_some() {
             "horizon"
         } else if self.params.wait_step.is_some() {
             "wait_step"
@@ -115,6 +118,7 @@ impl<'a> Problem<'a> {
         };
         let slowest = self.params.acceleration.as_deref().map_or(f64::NAN, |a| a.iter().copied().fold(f64::INFINITY, f64::min));
         let robot_value = short_number(match robot_field {
+            "start_time" => self.t0(),
             "horizon" => horizon,
             "wait_step" => step,
             "acceleration" => slowest,

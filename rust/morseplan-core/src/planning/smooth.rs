@@ -16,10 +16,12 @@
 //!   when that meets a body and the robot may wait, a wait at the chord's end until the plan's
 //!   own departure from there (shorter, as soon). A robot that never waits gets no wait.
 //!
-//! Points of the cut edges that no chord uses are dropped again. Every motion is at the robot's
+//! After the greedy passes, chords between points drawn at random along the plan (a fixed
+//! stream) cut the corners the greedy chords leave. Points of the cut edges that no chord uses
+//! are dropped again. Every motion is at the robot's
 //! speed, so a speed chosen within the joint velocity limits stays within them. Under
 //! acceleration limits every motion is rest to rest (`timing`): the edges are not cut (a point
-//! inside an edge would be a stop), chords join waypoints, and each motion keeps or shortens
+//! inside an edge would be a stop), chords join waypoints (no random ones), and each motion keeps or shortens
 //! to its fastest profile. The smoothed
 //! plan keeps its nodes where its waypoints are roadmap nodes (`NO_NODE` elsewhere) and gives
 //! its configurations in `Plan::configs`; its cost is its length.
@@ -51,7 +53,11 @@ pub const PASSES: usize = 3;
 /// The node id of a smoothed plan's waypoint that is no roadmap node.
 pub const NO_NODE: u32 = u32::MAX;
 
+/// Chords between random points tried after the greedy passes, at most.
+pub const RANDOM_CHORDS: usize = 60;
+
 /// The timed points being smoothed.
+#[derive(Clone)]
 struct Draft {
     dof: usize,
     configs: Vec<f64>,
@@ -131,6 +137,33 @@ impl Draft {
         w
     }
 
+    /// The point at length `s` along the points (the first at 0): its index, and whether it was
+    /// inserted (timed as the robot passes there; not kept unless a chord uses it) rather than
+    /// found.
+    fn point_at(&mut self, space: &crate::space::ConfigSpace, s: f64) -> (usize, bool) {
+        let mut from = 0.0;
+        for k in 0..self.len().saturating_sub(1) {
+            let d = space.distance(self.point(k), self.point(k + 1));
+            if s < from + d {
+                let f = (s - from) / d;
+                if f <= 1e-9 {
+                    return (k, false);
+                }
+                let mut q = vec![0.0; self.dof];
+                space.interpolate(self.point(k), self.point(k + 1), f, &mut q);
+                let t = self.depart[k] + f * (self.arrive[k + 1] - self.depart[k]);
+                self.configs.splice((k + 1) * self.dof..(k + 1) * self.dof, q);
+                self.nodes.insert(k + 1, NO_NODE);
+                self.arrive.insert(k + 1, t);
+                self.depart.insert(k + 1, t);
+                self.keep.insert(k + 1, false);
+                return (k + 1, true);
+            }
+            from += d;
+        }
+        (self.len() - 1, false)
+    }
+
     fn length(&self, space: &crate::space::ConfigSpace) -> f64 {
         (0..self.len().saturating_sub(1)).map(|k| space.distance(self.point(k), self.point(k + 1))).sum()
     }
@@ -177,6 +210,9 @@ impl Problem<'_> {
             }
             w = self.pruned(w, &mut st, &mut dy).subdivided_again(&self.rm.checker.space, pieces);
         }
+        if pieces > 1 {
+            shortcuts += self.random_chords(&certified, &mut w, &mut st, &mut dy);
+        }
         let smoothing = Smoothing { length_before: plan.cost, arrival_before, shortcuts, checks: st.checks + dy.checks, time_s: t0.elapsed().as_secs_f64() };
         if shortcuts == 0 {
             return Plan { smoothing: Some(smoothing), ..plan };
@@ -184,6 +220,34 @@ impl Problem<'_> {
         let w = self.pruned(w, &mut st, &mut dy);
         let cost = w.length(&self.rm.checker.space);
         Plan { cost, smoothing: Some(smoothing), configs: Some(w.configs), nodes: w.nodes, arrive: w.arrive, depart: w.depart, ..plan }
+    }
+
+    /// Chords between two points drawn at random along the smoothed plan (uniformly by length;
+    /// the stream is fixed, so a plan always smooths the same way). The greedy passes' chords
+    /// start and end at points of the cut edges; chords from anywhere cut the corners they
+    /// leave further (1-2 points of length on the arms' plans). Says how many were adopted.
+    fn random_chords(&self, certified: &Checker, w: &mut Draft, st: &mut Scratch, dy: &mut DynScratch) -> usize {
+        let space = &self.rm.checker.space;
+        let mut rng = crate::rng::Rng::new(RANDOM_CHORDS as u64, w.len() as u64);
+        let mut adopted = 0;
+        for _ in 0..RANDOM_CHORDS {
+            if st.checks + dy.checks > SMOOTHING_CHECKS {
+                break;
+            }
+            let total = w.length(space);
+            let (x, y) = (rng.uniform() * total, rng.uniform() * total);
+            let mut c = w.clone();
+            let (mut j, _) = c.point_at(space, x.max(y));
+            let (i, inserted) = c.point_at(space, x.min(y));
+            if inserted && i <= j {
+                j += 1;
+            }
+            if j >= i + 2 && self.shortcut(certified, &mut c, i, j, st, dy) {
+                *w = c;
+                adopted += 1;
+            }
+        }
+        adopted
     }
 
     /// Replace points i+1 .. j-1 by the chord i -> j when it keeps the guarantees (see the

@@ -1,0 +1,121 @@
+"""Arguments at the public entry points (a hostile round of 2026-12-23, each finding with the
+test that reproduces it): relative files of a scene file's moving bodies, JSON beyond the
+parser's limits, malformed `ignore_pairs`, objects of the wrong type where a scene, robot,
+roadmap or bounds is expected, strings and booleans where numbers are, and a start time that
+no plan can span named as what it is."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+import morseplan as mp
+from morseplan.errors import ConfigError, ObstacleError, QueryError, RobotError, SceneError
+
+CUBE_URDF = """<?xml version="1.0"?>
+<robot name="cubebot">
+  <link name="base"/>
+  <link name="slider"><collision><geometry><box size="2 2 2"/></geometry></collision></link>
+  <joint name="x" type="prismatic"><parent link="base"/><child link="slider"/><axis xyz="1 0 0"/><limit lower="-20" upper="20" velocity="1"/></joint>
+</robot>
+"""
+
+
+def _scene_file(folder, **extra) -> str:
+    doc = {
+        "format": "morseplan.scene/1",
+        "name": "relative",
+        "planar": True,
+        "bounds": {"lower": [-30, -30, -1], "upper": [30, 30, 1]},
+        "robot": {"kind": "planar_box", "size": [2, 2, 1]},
+        "query": {"start": [-20, -20, 0], "goal": [20, 20, 0]},
+        "defaults": {"samples": 300, "obstacle_range": [1, 2]},
+        "obstacles": [{"name": "w", "shape": "box", "size": [2, 30, 2], "xyz": [0, 0, 0]}],
+        **extra,
+    }
+    path = os.path.join(folder, "scene.json")
+    with open(path, "w") as fh:
+        json.dump(doc, fh)
+    return path
+
+
+def test_a_moving_bodys_relative_file_is_read_from_the_scene_files_folder(tmp_path, monkeypatch):
+    (tmp_path / "robots").mkdir()
+    (tmp_path / "robots" / "cube.urdf").write_text(CUBE_URDF)
+    path = _scene_file(str(tmp_path), moving_obstacles={"kind": "urdf", "file": "robots/cube.urdf"})
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    b = mp.scenes.from_file(path)
+    assert b.obstacle_robot is not None and b.obstacle_robot.name == "cubebot"
+
+
+def test_json_beyond_the_parsers_limits_is_a_scene_error(tmp_path):
+    path = tmp_path / "big.json"
+    path.write_text('{"format": "morseplan.scene/1", "name": ' + "9" * 5000 + "}")
+    with pytest.raises(SceneError, match="malformed JSON"):
+        mp.scenes.from_file(str(path))
+
+
+@pytest.mark.parametrize("bad, field", [([("link_a",)], "ignore_pairs[0]"), ("ab", "ignore_pairs"), ([("a", "b", "c")], "ignore_pairs[0]"), ([(1, 2)], "ignore_pairs[0]"), (5, "ignore_pairs")])
+def test_malformed_ignore_pairs_name_the_entry(bad, field):
+    with pytest.raises(RobotError) as e:
+        mp.Robot.from_urdf(mp.robots.data_file("arm.urdf"), ignore_pairs=bad)
+    assert e.value.field == field
+
+
+@pytest.fixture(scope="module")
+def small():
+    house = mp.scenes.load("house")
+    return house, mp.Roadmap.build(house.scene, house.robot, samples=200, seed=1)
+
+
+def test_objects_of_the_wrong_type_are_typed_errors(small, tmp_path):
+    house, rm = small
+    saved = str(tmp_path / "r.mprm")
+    rm.save(saved)
+    body = mp.MovingBody("a", house.robot, [[0, 0, 0], [10, 0, 0]], [0, 1])
+    cases = [
+        (lambda: mp.MovingObstacles(None, [body]), ObstacleError, "scene"),
+        (lambda: mp.Roadmap.load(saved, None, house.robot), SceneError, "scene"),
+        (lambda: mp.Roadmap.load(saved, house.scene, None), RobotError, "robot"),
+        (lambda: mp.Roadmap.build(None, house.robot, samples=10), SceneError, "scene"),
+        (lambda: mp.Roadmap.build(house.scene, "boxy", samples=10), RobotError, "robot"),
+        (lambda: mp.MovingObstacles.random(rm, 2, bounds=5), ObstacleError, "bounds"),
+        (lambda: mp.MovingObstacles.random(None, 2), ObstacleError, "roadmap"),
+    ]
+    for call, cls, field in cases:
+        with pytest.raises(cls) as e:
+            call()
+        assert e.value.field == field
+
+
+@pytest.mark.parametrize("weights", [["1", "2", "3"], [True, 1, 1]])
+def test_weights_are_real_numbers_only(small, weights):
+    house, _ = small
+    with pytest.raises(ConfigError) as e:
+        mp.Roadmap.build(house.scene, house.robot, samples=10, weights=weights)
+    assert e.value.field == "weights"
+
+
+@pytest.mark.parametrize("t", ["1", ["1"], [True], True, None])
+def test_path_times_are_real_numbers_only(small, t):
+    house, rm = small
+    p = mp.RecoveryPlanner(rm, house.start, house.goal).plan(mp.MovingObstacles(house.scene, []))
+    assert p.success
+    with pytest.raises(QueryError) as e:
+        p.path.at(t)
+    assert e.value.field == "t"
+    assert np.allclose(p.path.at([p.path.times[0]])[0], p.path.configs[:1])
+
+
+def test_a_start_time_no_plan_can_span_is_blamed_on_t0(small):
+    house, rm = small
+    planner = mp.RecoveryPlanner(rm, house.start, house.goal)
+    obstacles = mp.MovingObstacles.random(rm, 2, seed=1, avoid=house.start)
+    with pytest.raises(ConfigError) as e:
+        planner.online(obstacles, t0=1e300)
+    assert e.value.field == "t0" and "1e+300" in str(e.value)
