@@ -475,7 +475,7 @@ def _link_name_pairs(pairs: object) -> List[Tuple[str, str]]:
     if isinstance(pairs, (str, bytes)) or not hasattr(pairs, "__iter__"):
         raise field_error(RobotError, "ignore_pairs", pairs, "must be a sequence of (link name, link name) pairs")
     out = []
-    for k, p in enumerate(pairs):  # type: ignore[call-overload]
+    for k, p in enumerate(pairs):
         if isinstance(p, (str, bytes)) or not hasattr(p, "__len__") or len(p) != 2 or not all(isinstance(x, str) for x in p):
             raise field_error(RobotError, f"ignore_pairs[{k}]", p, "must be a pair of two link names (strings)")
         out.append((p[0], p[1]))
