@@ -460,7 +460,7 @@ mod tests {
                     continue;
                 }
                 found += 1;
-                let path = super::super::timed_configs(&rm, &r.ov, &r.plan.nodes, &r.plan.arrive, &r.plan.depart).unwrap();
+                let path = super::super::executor::timed_configs(&rm, &r.ov, &r.plan.nodes, &r.plan.arrive, &r.plan.depart).unwrap();
                 assert!((path.start_time() - t).abs() < 1e-9, "{planner:?} starts at {} not {t}", path.start_time());
                 assert!(rm.checker.space.distance(path.waypoint(0), &here) < 1e-9);
                 assert_eq!(path.waypoint(path.len() - 1), &q.ov.goal[..]);

@@ -3,4 +3,5 @@
 
 pub mod complex;
 pub mod kdtree;
+pub mod overlay;
 pub mod search;

@@ -12,6 +12,10 @@
 //! with the edges) before the roadmap is assembled. Any failure is a typed error saying what is
 //! wrong; nothing half-read is ever returned. Writes go to a temporary file in the target's
 //! folder, renamed into place.
+//!
+//! One file (about 750 lines before its tests) on purpose: the writer and the checked reader
+//! of each section sit side by side, so that an encoding and its decoding are read and changed
+//! together (apart, formats drift).
 
 use super::fingerprint::dof_code;
 use super::hash::xxh64;

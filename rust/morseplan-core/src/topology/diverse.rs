@@ -1,5 +1,10 @@
 //! Topologically diverse paths (paper, Definition 3) and their ranking (Definitions 4-6).
 //!
+//! One file (about 800 lines before its tests) on purpose: the two candidate sources, the
+//! queue that merges them cheapest first and the two rules that keep or defer a candidate
+//! share one candidate type, one search workspace and one budget; split by part, each part
+//! would reach into the others' internals.
+//!
 //! The signature of a path is the sequence of critical points whose FC sets it visits
 //! (consecutive repeats collapsed). Candidates come from two sources and are taken cheapest
 //! first:
