@@ -1,11 +1,13 @@
 //! Piece against piece, as solids: overlap, separation by a margin, and the box tests behind
 //! them.
 
+use super::mesh_solid::MeshSolid;
 use super::{Iso, Piece, Solid, V3};
 use nalgebra::Translation3;
+use parry3d_f64::bounding_volume::BoundingVolume;
 use parry3d_f64::query::details::{closest_points_support_map_support_map, intersection_test_support_map_support_map};
 use parry3d_f64::query::{ClosestPoints, QueryDispatcher};
-use parry3d_f64::shape::SupportMap;
+use parry3d_f64::shape::{SupportMap, Triangle};
 
 /// Does piece `a` at world pose `pa` overlap piece `b` at `pb`, as solids?
 /// Separating-axis test of two boxes (Gottschalk's OBB test, as in RAPID): B is placed in A's
@@ -173,11 +175,38 @@ pub fn pieces_separated_by(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso, margin: f64
         // Both convex: no piece can sit inside a hollow one.
         return matches!(closest_points_support_map_support_map(&pa.inv_mul(pb), sa, sb, margin), ClosestPoints::Disjoint);
     }
-    match parry3d_f64::query::closest_points(pa, a.solid.shape(), pb, b.solid.shape(), margin) {
-        Ok(ClosestPoints::Disjoint) => !one_inside_other(a, b, &pa.inv_mul(pb)),
-        Ok(_) => false,
-        Err(_) => false,
-    }
+    let pos12 = pa.inv_mul(pb);
+    let near = match (a.solid.mesh(), b.solid.mesh()) {
+        (Some(ma), _) => mesh_near(ma, b, &pos12, margin),
+        (None, Some(mb)) => mesh_near(mb, a, &pos12.inverse(), margin),
+        (None, None) => !matches!(parry3d_f64::query::closest_points(pa, a.solid.shape(), pb, b.solid.shape(), margin), Ok(ClosestPoints::Disjoint)),
+    };
+    !near && !one_inside_other(a, b, &pos12)
+}
+
+/// Is some triangle of `mesh` within `margin` of `other` (placed at `pos` in the mesh's frame)?
+/// Triangle by triangle, each near the other's box, with GJK: parry 0.25's closest points
+/// between a shape and a whole triangle mesh answer "disjoint" for a box 6 cm from a large
+/// open sheet (its best-first walk of the mesh's tree), which proved motions through the sheet
+/// free.
+fn mesh_near(mesh: &MeshSolid, other: &Piece, pos: &Iso, margin: f64) -> bool {
+    let within =
+        |pos: &Iso, tri: &Triangle, g: &dyn SupportMap| !matches!(closest_points_support_map_support_map(pos, tri, g, margin), ClosestPoints::Disjoint);
+    let reach = other.solid.shape().compute_aabb(pos).loosened(margin);
+    let found = mesh.mesh.bvh().intersect_aabb(&reach).any(|i| {
+        let tri = mesh.mesh.triangle(i);
+        match (other.solid.mesh(), other.support_map()) {
+            (None, Some(g)) => within(pos, &tri, g),
+            (Some(om), _) => {
+                // The other's triangles near this one, in the other's frame.
+                let near_tri = tri.local_aabb().transform_by(&pos.inverse()).loosened(margin);
+                let found = om.mesh.bvh().intersect_aabb(&near_tri).any(|j| within(pos, &tri, &om.mesh.triangle(j)));
+                found
+            }
+            (None, None) => true, // no support map: cannot be proven apart
+        }
+    });
+    found
 }
 
 #[cfg(test)]
@@ -209,6 +238,34 @@ mod tests {
         // The small L sits deep inside the big L's first arm.
         let pose = Iso::translation(-4.0, -4.0, -4.6);
         assert!(pieces_intersect(&link, &Iso::identity(), &obstacle, &pose));
+    }
+
+    /// A link near an open sheet (a mesh of two large triangles, no inside) is never proven
+    /// farther than a margin it is within: the reference is each triangle's own distance.
+    #[test]
+    fn open_sheets_are_never_proven_apart_within_the_margin() {
+        use crate::rng::Rng;
+        let v = vec![[0.0, -30.0, -2.0], [0.0, 30.0, -2.0], [0.0, 30.0, 2.0], [0.0, -30.0, 2.0]];
+        let f = vec![[0u32, 1, 2], [0, 2, 3]];
+        let sheet = Piece::from_mesh("m", &v, &f, Iso::identity()).unwrap().remove(0);
+        let tris: Vec<Triangle> = sheet.solid.mesh().unwrap().mesh.triangles().collect();
+        let links = [Piece::cuboid(V3::new(1.0, 0.5, 0.5), Iso::identity()).unwrap(), Piece::ball(0.3, Iso::identity()).unwrap()];
+        let mut rng = Rng::new(23, 12);
+        let (mut near, mut proven) = (0, 0);
+        for _ in 0..4000 {
+            let link = &links[rng.below(2)];
+            let pose = Iso::new(V3::new(rng.range(-2.0, 2.0), rng.range(-28.0, 28.0), rng.range(-1.5, 1.5)), V3::new(0.0, 0.0, rng.range(-3.2, 3.2)));
+            let margin = rng.range(0.001, 0.5);
+            let d = tris.iter().map(|t| parry3d_f64::query::distance(&pose, link.solid.shape(), &Iso::identity(), t).unwrap()).fold(f64::INFINITY, f64::min);
+            let apart = pieces_separated_by(link, &pose, &sheet, &Iso::identity(), margin);
+            if d <= margin {
+                near += 1;
+                assert!(!apart, "proven {margin} apart at distance {d}");
+            } else if apart {
+                proven += 1;
+            }
+        }
+        assert!(near > 100 && proven > 1000, "{near} near, {proven} proven apart");
     }
 
     #[test]
