@@ -40,16 +40,19 @@ def download_sdist(data: str) -> None:
     sdist's metadata, building its build dependencies (CMake among them) from source first."""
     import hashlib
     import re
+    import urllib.parse
     import urllib.request
 
     name, version = VAMP.split("==")
-    with urllib.request.urlopen(f"https://pypi.org/simple/{name}/", timeout=60) as r:
+    # pip's own index when one is configured (a mirror), else PyPI's.
+    index_url = os.environ.get("PIP_INDEX_URL", "https://pypi.org/simple").rstrip("/")
+    with urllib.request.urlopen(f"{index_url}/{name}/", timeout=60) as r:
         index = r.read().decode()
     filename = f"{name.replace('-', '_')}-{version}.tar.gz"
-    found = re.search(r'href="([^"#]+/' + re.escape(filename) + r')#sha256=([0-9a-f]{64})"', index)
+    found = re.search(r'href="([^"#]*' + re.escape(filename) + r')#sha256=([0-9a-f]{64})"', index)
     if found is None:
         raise SystemExit(f"{filename} is not on the package index")
-    with urllib.request.urlopen(found.group(1), timeout=600) as r:
+    with urllib.request.urlopen(urllib.parse.urljoin(f"{index_url}/{name}/", found.group(1)), timeout=600) as r:
         blob = r.read()
     if hashlib.sha256(blob).hexdigest() != found.group(2):
         raise SystemExit(f"{filename}: its SHA-256 is not the index's")

@@ -119,3 +119,83 @@ def test_a_start_time_no_plan_can_span_is_blamed_on_t0(small):
     with pytest.raises(ConfigError) as e:
         planner.online(obstacles, t0=1e300)
     assert e.value.field == "t0" and "1e+300" in str(e.value)
+
+
+def test_start_times_count_from_t0_and_are_blamed_only_when_they_are_the_cause(small):
+    house, rm = small
+    planner = mp.RecoveryPlanner(rm, house.start, house.goal)
+    obstacles = mp.MovingObstacles.random(rm, 2, seed=1, avoid=house.start)
+    # An epoch-stamped start time (a tracker's clock): the plan spans seconds, not 1.7e9 s.
+    epoch = 1.7e9
+    op = planner.online(obstacles, t0=epoch)
+    assert op.first.success and op.first.path.times[0] == pytest.approx(epoch)
+    for t0, speed in [(1.0, 1e-310), (5.0, 1e8), (-1.0, 1e-310)]:
+        with pytest.raises(ConfigError) as e:
+            planner.online(obstacles, t0=t0, speed=speed)
+        assert e.value.field == "speed", (t0, speed, str(e.value))
+
+
+def test_a_bad_ignore_pair_is_blamed_on_ignore_pairs_with_an_srdf_given():
+    for pairs in ([["link0", "nope"]], (p for p in [("link0", "nope")])):
+        with pytest.raises(RobotError) as e:
+            mp.Robot.from_urdf(mp.robots.data_file("arm.urdf"), srdf=mp.robots.data_file("arm.srdf"), ignore_pairs=pairs)
+        assert e.value.field == "ignore_pairs"
+
+
+def test_the_command_line_never_writes_over_a_file_its_scene_reads(tmp_path, capsys):
+    from morseplan import cli
+
+    cube = "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n"
+    cube += "f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n"
+    (tmp_path / "block.obj").write_text(cube)
+    path = _scene_file(str(tmp_path))
+    doc = json.loads(open(path).read())
+    doc["obstacles"] = [{"name": "block", "shape": "mesh", "file": "block.obj", "xyz": [0, 0, 0]}]
+    open(path, "w").write(json.dumps(doc))
+    for flag in ("--json", "--trace"):
+        assert cli.main(["run", path, "--samples", "50", flag, str(tmp_path / "block.obj")]) == 2
+        assert "is an input of this run" in capsys.readouterr().err
+        assert (tmp_path / "block.obj").read_text() == cube
+    assert cli.main(["build", path, "--samples", "50", "--out", str(tmp_path / "block.obj")]) == 2
+    assert (tmp_path / "block.obj").read_text() == cube
+
+
+def test_the_command_lines_acceleration_says_the_cores_reason():
+    import argparse
+
+    from morseplan import cli
+
+    for value, words in [("0", "must be > 0"), ("inf", "at least one DOF"), ("1,2", "one per DOF (3)"), ("x", "comma-separated numbers")]:
+        with pytest.raises(ConfigError) as e:
+            cli._acceleration_arg(argparse.Namespace(acceleration=value), 3)
+        assert e.value.field == "--acceleration" and words in str(e.value), str(e.value)
+
+
+def test_hand_edited_traces_are_typed_errors(small, tmp_path):
+    from morseplan.viewer import load_trace
+
+    house, rm = small
+    r = mp.RecoveryPlanner(rm, house.start, house.goal).plan(mp.MovingObstacles.random(rm, 2, seed=1, avoid=house.start))
+    good = tmp_path / "trace.json"
+    r.write_trace(str(good), stride=50)
+    base = json.loads(good.read_text())
+    edits = [
+        lambda d: d["frames"][0].__setitem__("t", "abc"),
+        lambda d: d["frames"][0].__setitem__("t", None),
+        lambda d: d.__setitem__("events", [{"kind": "wait"}]),
+        lambda d: d.__setitem__("bounds", {"lower": [0]}),
+        lambda d: d.__setitem__("paths", [1]),
+        lambda d: d.__setitem__("bodies", 5),
+    ]
+    for k, edit in enumerate(edits):
+        d = json.loads(json.dumps(base))
+        edit(d)
+        bad = tmp_path / f"edited{k}.json"
+        bad.write_text(json.dumps(d))
+        with pytest.raises(ConfigError) as e:
+            load_trace(str(bad))
+        assert e.value.field == "trace file"
+    (tmp_path / "big.json").write_text('{"format": ' + "9" * 5000 + "}")
+    with pytest.raises(ConfigError):
+        load_trace(str(tmp_path / "big.json"))
+    load_trace(str(good))

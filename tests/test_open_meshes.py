@@ -6,8 +6,8 @@ the sheet free and queries returned paths across it. Independent check: tests/in
 
 from __future__ import annotations
 
-import sys
 import os
+import sys
 
 import numpy as np
 import pytest

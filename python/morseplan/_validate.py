@@ -4,8 +4,11 @@ field and the value."""
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
-from typing import Any, List, Optional, Type
+import os
+from typing import Any, Iterator, List, Optional, Type
 
 import numpy as np
 import numpy.typing as npt
@@ -165,9 +168,33 @@ def missing_file_reason(path: str) -> Optional[str]:
     return input_file_reason(path)
 
 
+#: The files the loaders read while ``recording_inputs()`` is active (the command line keeps
+#: its outputs off every file a run reads: a scene file's meshes, URDF and SRDF included).
+_INPUTS: contextvars.ContextVar[Optional[List[str]]] = contextvars.ContextVar("morseplan_inputs", default=None)
+
+
+@contextlib.contextmanager
+def recording_inputs() -> Iterator[List[str]]:
+    """The list of files read (``note_input``) inside the block."""
+    seen: List[str] = []
+    token = _INPUTS.set(seen)
+    try:
+        yield seen
+    finally:
+        _INPUTS.reset(token)
+
+
+def note_input(path: str) -> None:
+    """Say that a loader reads `path` (kept only inside ``recording_inputs``)."""
+    seen = _INPUTS.get()
+    if seen is not None:
+        seen.append(os.fspath(path))
+
+
 def check_input_file(name: str, path: str, cls: Type[MorseplanError], max_bytes: Optional[int] = None) -> None:
     """A typed error naming the field and path unless `path` is a regular file within the size
     limit (input_file_reason): every loader calls it before opening a user's file."""
+    note_input(path)
     reason = input_file_reason(path, max_bytes)
     if reason is not None:
         raise field_error(cls, name, path, reason)

@@ -12,12 +12,12 @@ import argparse
 import os
 import sys
 import time
-from typing import List, NoReturn, Optional, Sequence
+from typing import Dict, List, NoReturn, Optional, Sequence
 
 from . import _core, scenes
 from ._core import PLAN_DEFAULTS
 from ._output import check_distinct, check_writable
-from ._validate import INPUT_LIMITS, as_float, as_int
+from ._validate import INPUT_LIMITS, as_float, as_int, recording_inputs
 from .errors import ConfigError, MorseplanError, OutputError, field_error, printable
 from .planner import PLANNERS
 from .roadmap import DIVERSITY, VALIDATIONS
@@ -179,10 +179,12 @@ def _acceleration_arg(args: argparse.Namespace, dof: int) -> Optional[List[float
         return None
     try:
         values = [float(x) for x in str(args.acceleration).split(",")]
-        return list(_core.check_acceleration(dof, values))
     except ValueError:
         raise field_error(ConfigError, "--acceleration", args.acceleration, "must be a number or comma-separated numbers, one per DOF (DOF units per second squared)") from None
+    try:
+        return list(_core.check_acceleration(dof, values))
     except ConfigError as err:
+        # The core's reason (a limit <= 0, none finite, the wrong count), for the flag.
         raise field_error(ConfigError, "--acceleration", args.acceleration, str(err)) from None
 
 
@@ -200,11 +202,20 @@ def _inputs(args: argparse.Namespace) -> List[Optional[str]]:
     return [scene, getattr(args, "robot", None), getattr(args, "query", None), getattr(args, "roadmap", None)]
 
 
+def _scene_arg_reading(args: argparse.Namespace, outputs: Dict[str, Optional[str]]):
+    """`_scene_arg`, then the outputs checked against every file it read (a scene file's
+    meshes, URDF and SRDF, a PMPL environment's meshes): never written over."""
+    with recording_inputs() as read:
+        loaded = _scene_arg(args)
+    check_distinct(outputs, read)
+    return loaded
+
+
 def cmd_build(args: argparse.Namespace) -> int:
     """Build a roadmap once and save it, for any number of later runs (--roadmap FILE)."""
     check_distinct({"--out": args.out}, _inputs(args))
     check_writable("--out", args.out)
-    name, scene, robot, _, _, samples = _scene_arg(args)
+    name, scene, robot, _, _, samples = _scene_arg_reading(args, {"--out": args.out})
     # The same build as 'run' makes (its --validation, --samples and --seed included).
     rm = build_roadmap(args, scene, robot, samples, progress=sys.stderr.isatty())
     rm.save(args.out)
@@ -256,7 +267,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     # The bodies move at the speed asked for (1.0 by default), not at the one the robot's
     # velocity limits leave it.
     obstacle_speed = (DEFAULT_SPEED if args.speed is None else args.speed) if args.obstacle_speed is None else as_float("--obstacle-speed", args.obstacle_speed, cls=ObstacleError)
-    name, scene, robot, start, goal, samples = _scene_arg(args)
+    name, scene, robot, start, goal, samples = _scene_arg_reading(args, outputs)
     acceleration = _acceleration_arg(args, robot.dof)
     if args.plot and not scene.planar:
         raise field_error(ConfigError, "--plot", args.plot, f"'{name}' is not a 2D scene: --plot pictures are drawn from above for planar scenes (--animate draws 3D scenes)")
@@ -420,7 +431,7 @@ def cmd_show(args: argparse.Namespace) -> int:
 
     check_distinct({"--topology": args.topology}, _inputs(args))
     check_writable("--topology", args.topology)
-    name, scene, robot, start, goal, samples = _scene_arg(args)
+    name, scene, robot, start, goal, samples = _scene_arg_reading(args, {"--topology": args.topology})
     if not scene.planar:
         raise field_error(ConfigError, "scene", name, "not a 2D scene: --topology pictures are drawn from above for planar scenes")
     rm = build_roadmap(args, scene, robot, samples)

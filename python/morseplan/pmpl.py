@@ -19,7 +19,7 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ._validate import missing_file_reason
+from ._validate import missing_file_reason, note_input
 from .errors import MorseplanError, QueryError, RobotError, SceneError
 from .geometry import Mesh, rotation_rpy
 
@@ -31,6 +31,7 @@ def _fail(cls: "type[MorseplanError]", path: str, line: Optional[int], text: str
 
 def _lines(path: str, cls: type) -> List[Tuple[int, str]]:
     """(line number, text) of the non-empty lines with comments removed."""
+    note_input(path)
     if missing_file_reason(path) is not None:
         raise _fail(cls, path, None, path, missing_file_reason(path) or "")
     try:
@@ -139,6 +140,7 @@ def read_obj(path: str, cls: type = SceneError) -> Mesh:
 
 
 def read_mesh(path: str, cls: type = SceneError) -> Mesh:
+    note_input(path)
     ext = os.path.splitext(path)[1].lower()
     if ext == ".g":
         return read_byu(path, cls)

@@ -457,12 +457,13 @@ class Robot:
             joints.append(Joint(j.name, index[j.parent], index[j.child], jtype, origin, axis, lower, upper, mimic=mimic, velocity=_urdf_velocity(j)))
         # Keep the URDF's joint order for DOFs, but parents must be placed before children:
         # the core sorts the tree itself.
-        pairs = _link_name_pairs(ignore_pairs) + (read_srdf_disabled_pairs(srdf) if srdf is not None else [])
+        given = _link_name_pairs(ignore_pairs)
+        pairs = given + (read_srdf_disabled_pairs(srdf) if srdf is not None else [])
         ignore = []
-        for a, b in pairs:
+        for k, (a, b) in enumerate(pairs):
             if a not in index or b not in index:
                 unknown = a if a not in index else b
-                raise field_error(RobotError, "srdf" if srdf is not None and (a, b) not in ignore_pairs else "ignore_pairs", (a, b), f"names a link that the URDF does not have: {unknown!r}")
+                raise field_error(RobotError, "ignore_pairs" if k < len(given) else "srdf", (a, b), f"names a link that the URDF does not have: {unknown!r}")
             ignore.append((index[a], index[b]))
         joints, held = _srdf.select(joints, order, srdf, group=group, locked=locked, group_state=group_state)
         robot = cls(model.name or os.path.basename(path), "fixed", links, joints, base_pose=base_pose, ignore_pairs=ignore, mesh_tolerance=mesh_tolerance)

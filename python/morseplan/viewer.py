@@ -16,7 +16,7 @@ from typing import Any, Dict, List, Optional
 import numpy as np
 
 from ._validate import input_file_reason
-from .errors import ConfigError, field_error
+from .errors import ConfigError, MorseplanError, field_error
 from .replay import Body, Event, Replay, matrices
 
 TRACE_FORMAT = "morseplan.trace/1"
@@ -44,6 +44,10 @@ def _read_json(path: str) -> Dict[str, Any]:
         with open(path, "r", encoding="utf-8") as fh:
             doc = json.load(fh)
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise _trace_error(path, f"malformed JSON: {e}") from None
+    except RecursionError:
+        raise _trace_error(path, "malformed JSON: nested too deeply") from None
+    except ValueError as e:  # json's own limits (an integer of more than 4,300 digits)
         raise _trace_error(path, f"malformed JSON: {e}") from None
     except OSError as e:
         raise _trace_error(path, f"could not be read: {e.strerror or e}") from None
@@ -86,6 +90,17 @@ def load_trace(path: str, max_frames: int = 600) -> Replay:
     """A trace file (docs/result-format.md) as a replay, keeping at most ``max_frames`` frames
     evenly spread over it."""
     doc = _read_json(path)
+    try:
+        return _replay(doc, path, max_frames)
+    except MorseplanError:
+        raise
+    except (ValueError, TypeError, KeyError, AttributeError, IndexError) as e:
+        # A trace edited by hand: a field of the wrong type or shape, or missing.
+        raise _trace_error(path, f"not a valid motion trace ({type(e).__name__}: {e})") from None
+
+
+def _replay(doc: Dict[str, Any], path: str, max_frames: int) -> Replay:
+    """The replay of a trace's document (load_trace)."""
     bodies = _bodies(doc, path)
     times, poses = _frames(doc, bodies, path, max_frames)
     pts = np.concatenate([b.vertices for b in bodies]) if bodies else np.zeros((1, 3))

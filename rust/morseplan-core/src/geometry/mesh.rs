@@ -52,6 +52,7 @@ impl CleanMesh {
             .collect();
         let scale = Aabb::from_points(welded.iter().copied()).extents().norm().max(1e-300);
         let min_area2 = (1e-12 * scale * scale).powi(2);
+        let given = faces.len();
         let faces: Vec<[u32; 3]> = faces
             .iter()
             .map(|f| [remap[f[0] as usize], remap[f[1] as usize], remap[f[2] as usize]])
@@ -61,7 +62,11 @@ impl CleanMesh {
             })
             .collect();
         if faces.is_empty() {
-            return Err(CoreError::scene(field, format!("{} triangles", vertices.len()), "mesh is degenerate: every triangle has zero area"));
+            return Err(CoreError::scene(
+                field,
+                format!("{given} triangles"),
+                "mesh is degenerate: no triangle has an area (all are zero, or the coordinates are too large to square)",
+            ));
         }
         Ok(CleanMesh { vertices: welded, faces })
     }

@@ -103,49 +103,62 @@ impl<'a> Problem<'a> {
         // Under acceleration limits the motions' ramps may be what stretches the horizon: they
         // are to blame when the horizon without them would be fine.
         let (base, ramps) = self.horizon_parts();
+        // Safe intervals run from the start time to the horizon: their steps count from t0.
+        let t0 = self.t0();
+        let span = horizon - t0;
         let fine = |h: f64| h.is_finite() && step.is_finite() && step > 0.0 && h / step <= MAX_TIME_STEPS;
-        let robot_field = if !fine(self.t0().abs()) && self.t0() != 0.0 {
-            // A start so late that a departure step is lost in its rounding.
+        // A start time so large that a departure step is lost in its rounding (1e300 s).
+        let rounding = step.is_finite() && step > 0.0 && t0.is_finite() && t0.abs() * f64::EPSILON > 1e-3 * step;
+        let robot_field = if rounding {
             "start_time"
         } else if self.params.horizon.is_some() {
             "horizon"
         } else if self.params.wait_step.is_some() {
             "wait_step"
-        } else if ramps > 0.0 && fine(base) {
+        } else if ramps > 0.0 && fine(base - t0) {
             "acceleration"
         } else {
             "speed"
         };
         let slowest = self.params.acceleration.as_deref().map_or(f64::NAN, |a| a.iter().copied().fold(f64::INFINITY, f64::min));
         let robot_value = short_number(match robot_field {
-            "start_time" => self.t0(),
+            "start_time" => t0,
             "horizon" => horizon,
             "wait_step" => step,
             "acceleration" => slowest,
             _ => self.params.speed,
         });
-        if !(horizon.is_finite() && step.is_finite() && step > 0.0) {
+        if rounding {
             return Err(CoreError::config(
                 robot_field,
                 robot_value,
-                format!("gives a planning horizon of {horizon:.3e} s with departures {step:.3e} s apart: both must be finite"),
+                format!("a start time of {t0:.3e} s cannot tell departures {step:.3e} s apart (64-bit times keep about 16 digits): count times from a nearer origin"),
             ));
         }
-        if horizon / step > MAX_TIME_STEPS {
+        if !(span.is_finite() && step.is_finite() && step > 0.0) {
             return Err(CoreError::config(
                 robot_field,
                 robot_value,
-                format!("gives a planning horizon of {horizon:.3e} s in departure steps of {step:.3e} s: {:.3e} steps, above the limit of {MAX_TIME_STEPS:.0e} (the robot's and the bodies' time scales are too far apart: bring the speeds closer, or give horizon / wait_step)", horizon / step),
+                format!("gives a planning horizon of {span:.3e} s with departures {step:.3e} s apart: both must be finite"),
             ));
         }
+        if span / step > MAX_TIME_STEPS {
+            return Err(CoreError::config(
+                robot_field,
+                robot_value,
+                format!("gives a planning horizon of {span:.3e} s in departure steps of {step:.3e} s: {:.3e} steps, above the limit of {MAX_TIME_STEPS:.0e} (the robot's and the bodies' time scales are too far apart: bring the speeds closer, or give horizon / wait_step)", span / step),
+            ));
+        }
+        // The cycles of a repeating body that the plan's window [t0, horizon] holds.
+        let window = span;
         for b in &self.obstacles.bodies {
             let span = b.traj.times.last().unwrap() - b.traj.times[0];
             let repeats = b.traj.repeat != crate::spacetime::trajectory::Repeat::Hold;
-            if repeats && span > 0.0 && horizon / span > MAX_BODY_CYCLES {
+            if repeats && span > 0.0 && window / span > MAX_BODY_CYCLES {
                 return Err(CoreError::obstacle(
                     format!("obstacles['{}'].times", b.name),
                     format!("{span:.3e} s"),
-                    format!("one trajectory takes {span:.3e} s: the planning horizon of {horizon:.3e} s would hold {:.3e} of its cycles, above the limit of {MAX_BODY_CYCLES:.0e} (the body is far faster than the robot: bring the speeds closer)", horizon / span),
+                    format!("one trajectory takes {span:.3e} s: the planning horizon of {window:.3e} s would hold {:.3e} of its cycles, above the limit of {MAX_BODY_CYCLES:.0e} (the body is far faster than the robot: bring the speeds closer)", window / span),
                 ));
             }
         }
