@@ -199,3 +199,16 @@ def test_hand_edited_traces_are_typed_errors(small, tmp_path):
     with pytest.raises(ConfigError):
         load_trace(str(tmp_path / "big.json"))
     load_trace(str(good))
+
+
+def test_constant_velocity_names_the_argument_at_fault(small):
+    _, rm = small
+    obstacles = mp.MovingObstacles.random(rm, 2, seed=1)
+    now = [np.asarray(c) for c in obstacles.configs_at(0.5)]
+    before = [c - 0.01 for c in now]
+    for kw, field in [({"horizon": 1e-300}, "horizon"), ({"dt": 5e-324}, "dt")]:
+        args = {"dt": 0.1, "horizon": 2.0, **kw}
+        with pytest.raises(ObstacleError) as e:
+            obstacles.constant_velocity(0.5, now, before, **args)
+        assert e.value.field == field, str(e.value)
+    assert len(obstacles.constant_velocity(0.5, now, before, 0.1, 2.0)) == 2

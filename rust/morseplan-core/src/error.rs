@@ -74,3 +74,12 @@ pub fn require_positive(field: &str, value: f64) -> Result<()> {
         Err(CoreError::config(field, value, "must be a finite number > 0"))
     }
 }
+
+/// A number as a user reads it: plain when moderate, in exponent form when huge or tiny.
+pub(crate) fn short_number(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
+        format!("{x:.3e}")
+    } else {
+        format!("{x}")
+    }
+}

@@ -12,7 +12,7 @@
 //! simulation (`run::execute`) is a loop over this API.
 
 use super::{Executor, Recovery};
-use crate::error::{CoreError, Result};
+use crate::error::{short_number, CoreError, Result};
 use crate::planning::query::Query;
 use crate::planning::{Plan, PlanParams, Planner, Strategy};
 use crate::roadmap::Roadmap;
@@ -369,6 +369,28 @@ pub fn prepare_predictions(given: &Obstacles, t: f64, horizon: Option<f64>, marg
 pub fn constant_velocity(g: &MovingBody, c_last: &[f64], c: &[f64], dt: f64, t: f64, horizon: f64) -> Result<MovingBody> {
     let space = &g.space;
     let rate: Vec<f64> = (0..c.len()).map(|k| space.diff(k, c_last[k], c[k]) / dt).collect();
+    // Said of the argument at fault, not of the prediction it would make.
+    if t + horizon <= t {
+        return Err(CoreError::obstacle(
+            "horizon",
+            short_number(horizon),
+            format!("is lost in the rounding of t = {t} (t + horizon == t): give a longer horizon"),
+        ));
+    }
+    if let Some(k) = rate.iter().position(|r| !r.is_finite()) {
+        return Err(CoreError::obstacle(
+            "dt",
+            short_number(dt),
+            format!("gives body '{}' a velocity that is not a finite number (DOF {k}): give the seconds between the two observations", g.name),
+        ));
+    }
+    if let Some(k) = (0..c.len()).find(|&k| !(c[k] + rate[k] * horizon).is_finite()) {
+        return Err(CoreError::obstacle(
+            "horizon",
+            short_number(horizon),
+            format!("predicts body '{}' at a position that is not a finite number (DOF {k}): give a shorter horizon", g.name),
+        ));
+    }
     // Waypoints a quarter turn apart at most: the trajectory turns the short way between two,
     // so a body spinning more than half a turn over the horizon keeps its sense of rotation.
     let turn = rate.iter().map(|r| (r * horizon).abs()).fold(0.0, f64::max);
@@ -376,7 +398,7 @@ pub fn constant_velocity(g: &MovingBody, c_last: &[f64], c: &[f64], dt: f64, t: 
     let mut configs = Vec::with_capacity((pieces + 1) * c.len());
     let mut times = Vec::with_capacity(pieces + 1);
     for j in 0..=pieces {
-        let tau = horizon * j as f64 / pieces as f64;
+        let tau = horizon * (j as f64 / pieces as f64);
         configs.extend(c.iter().zip(&rate).map(|(x, r)| x + r * tau));
         times.push(t + tau);
     }

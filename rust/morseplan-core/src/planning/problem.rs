@@ -2,7 +2,7 @@
 //! horizon and its limits, and the fallback.
 
 use super::{Plan, PlanParams, Strategy, Tried};
-use crate::error::{CoreError, Result};
+use crate::error::{short_number, CoreError, Result};
 use crate::graph::search::{Overlay, QueryGraph, SearchWs};
 use crate::roadmap::Roadmap;
 use crate::spacetime::{DynScratch, Obstacles};
@@ -249,14 +249,5 @@ impl<'a> Problem<'a> {
             p.reason = format!("{why}, and the space-time search failed: {}", p.reason);
         }
         p
-    }
-}
-
-/// A number as a user reads it: plain when moderate, in exponent form when huge or tiny.
-fn short_number(x: f64) -> String {
-    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
-        format!("{x:.3e}")
-    } else {
-        format!("{x}")
     }
 }
