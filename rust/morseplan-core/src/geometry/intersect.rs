@@ -190,22 +190,22 @@ pub fn pieces_separated_by(a: &Piece, pa: &Iso, b: &Piece, pb: &Iso, margin: f64
 /// open sheet (its best-first walk of the mesh's tree), which proved motions through the sheet
 /// free.
 fn mesh_near(mesh: &MeshSolid, other: &Piece, pos: &Iso, margin: f64) -> bool {
-    let within =
-        |pos: &Iso, tri: &Triangle, g: &dyn SupportMap| !matches!(closest_points_support_map_support_map(pos, tri, g, margin), ClosestPoints::Disjoint);
+    let within = |tri: &Triangle, g: &dyn SupportMap| !matches!(closest_points_support_map_support_map(pos, tri, g, margin), ClosestPoints::Disjoint);
     let reach = other.solid.shape().compute_aabb(pos).loosened(margin);
-    let found = mesh.mesh.bvh().intersect_aabb(&reach).any(|i| {
-        let tri = mesh.mesh.triangle(i);
-        match (other.solid.mesh(), other.support_map()) {
-            (None, Some(g)) => within(pos, &tri, g),
-            (Some(om), _) => {
-                // The other's triangles near this one, in the other's frame.
-                let near_tri = tri.local_aabb().transform_by(&pos.inverse()).loosened(margin);
-                let found = om.mesh.bvh().intersect_aabb(&near_tri).any(|j| within(pos, &tri, &om.mesh.triangle(j)));
-                found
-            }
-            (None, None) => true, // no support map: cannot be proven apart
+    let mut near = mesh.mesh.bvh().intersect_aabb(&reach).map(|i| mesh.mesh.triangle(i));
+    let found = match (other.solid.mesh(), other.support_map()) {
+        (None, Some(g)) => near.any(|tri| within(&tri, g)),
+        (Some(om), _) => {
+            // Each near triangle against the other's triangles near it (in the other's frame).
+            let to_other = pos.inverse();
+            near.any(|tri| {
+                let around = tri.local_aabb().transform_by(&to_other).loosened(margin);
+                let hit = om.mesh.bvh().intersect_aabb(&around).any(|j| within(&tri, &om.mesh.triangle(j)));
+                hit
+            })
         }
-    });
+        (None, None) => near.next().is_some(), // no support map: cannot be proven apart
+    };
     found
 }
 
