@@ -133,7 +133,10 @@ def test_bad_settings_are_typed_errors_naming_the_field(problem, kwargs, cls, fi
     with pytest.raises(cls) as e:
         mp.Execution(planner, obstacles, **kwargs)
     assert e.value.field == field
-    assert field in str(e.value) and repr(next(iter(kwargs.values()))) in str(e.value)
+    given = next(iter(kwargs.values()))
+    shown = str(e.value).split(f"{field} = ", 1)[1].split(":", 1)[0].strip("'\"")
+    # The value as given (a number as the core writes it: -1.0 may read -1).
+    assert shown == str(given) or (isinstance(given, float) and (math.isnan(given) and shown.lower() == "nan" or float(shown) == given)), str(e.value)
 
 
 def test_the_cli_executes_and_writes_the_executed_trace(tmp_path, capsys):

@@ -673,9 +673,9 @@ def test_query_arguments_are_typed(plane_result):
         mp.RecoveryPlanner(rm, [1, 1, 0], [9, 9, 0], ranking=3)
     assert e.value.field == "ranking"
     with pytest.raises(ConfigError) as e:
-        rm.diverse_paths([1, 1, 0], [9, 9, 0], k=3, min_classes=2**63)
+        rm.diverse_paths([1, 1, 0], [9, 9, 0], k=3, min_classes=2**64)
     assert e.value.field == "min_classes"
-    assert rm.diverse_paths([1, 1, 0], [9, 9, 0], k=3, min_classes=2**63 - 1), "the core's largest count is accepted"
+    assert rm.diverse_paths([1, 1, 0], [9, 9, 0], k=3, min_classes=2**64 - 1), "the core's largest count is accepted"
     with pytest.raises(QueryError, match="sequence of numbers") as e:
         rm.query(None, [9, 9, 0])
     assert e.value.field == "start"

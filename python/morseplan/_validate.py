@@ -1,6 +1,11 @@
 """Checks of user arguments that Python sees before the core does: integers (any size, never
-an OverflowError), positive floats, configurations. Each failure is a typed error naming the
-field and the value."""
+an OverflowError), numbers, configurations. Each failure is a typed error naming the field and
+the value.
+
+The rule (docs/decisions.md, "One owner for each rule"): an argument the core takes is only
+*coerced* here (``as_int`` to the range of the core's integer type, ``as_number`` to a float);
+its value is judged by the core's ``validate``, which names the field. The value checks here
+(``as_float``'s "> 0", ``lo`` above the type's) are for what Python itself uses."""
 
 from __future__ import annotations
 
@@ -31,7 +36,7 @@ def as_int(name: str, v: object, lo: int = 0, hi: int = U64_MAX, cls: Type[Morse
     return x
 
 
-def as_opt_int(name: str, v: object, lo: int = 1, hi: int = U64_MAX, cls: Type[MorseplanError] = ConfigError) -> Optional[int]:
+def as_opt_int(name: str, v: object, lo: int = 0, hi: int = U64_MAX, cls: Type[MorseplanError] = ConfigError) -> Optional[int]:
     return None if v is None else as_int(name, v, lo, hi, cls)
 
 
@@ -46,6 +51,21 @@ def as_float(name: str, v: object, *, positive: bool = True, cls: Type[Morseplan
     if not math.isfinite(f) or (positive and f <= 0):
         raise field_error(cls, name, v, "must be a finite number > 0" if positive else "must be a finite number")
     return f
+
+
+def as_number(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> float:
+    """`v` as the float the core takes (bools and non-numbers refused); its value is the
+    core's to judge."""
+    if isinstance(v, bool):
+        raise field_error(cls, name, v, "must be a number")
+    try:
+        return float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError, OverflowError):
+        raise field_error(cls, name, v, "must be a number") from None
+
+
+def as_opt_number(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> Optional[float]:
+    return None if v is None else as_number(name, v, cls)
 
 
 def as_opt_float(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> Optional[float]:

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import _core
 from ._core import LIMIT_DEFAULTS
-from ._validate import INPUT_LIMITS, as_bool, as_float, as_int, check_memory
+from ._validate import INPUT_LIMITS, as_bool, as_float, as_int, as_opt_number, check_memory
 from .errors import ConfigError, ObstacleError, field_error
 from .obstacles import MovingBody, MovingObstacles
 from .path import Path
@@ -152,7 +152,7 @@ class Execution:
         self.strategy = _choice("strategy", strategy, STRATEGIES)
         self.predictor = _choice("predictor", predictor, PREDICTORS)
         self.control_period = as_float("control_period", control_period)
-        self.horizon = None if horizon is None else as_float("horizon", horizon)
+        self.horizon = as_opt_number("horizon", horizon)
         self.max_time = as_float("max_time", max_time)
         # Loops and allocations that max_time and control_period drive, checked before any
         # of them starts: the control loop's steps, the true bodies' trajectories.
@@ -168,11 +168,11 @@ class Execution:
         self.speed_choice = planner._speed(speed, velocity_scale, timing)
         self.speed = float(self.speed_choice["speed"])
         self.wait = as_bool("wait", wait)
-        self.margin = None if margin is None else as_float("margin", margin, positive=False)
-        if self.margin is not None and self.margin < 0:
-            raise field_error(ConfigError, "margin", margin, "must be a finite number >= 0")
-        self.recovery_expansions = as_int("recovery_expansions", recovery_expansions, lo=1)
-        self.recovery_checks = as_int("recovery_checks", recovery_checks, lo=1)
+        self.margin = as_opt_number("margin", margin)
+        self.recovery_expansions = as_int("recovery_expansions", recovery_expansions)
+        self.recovery_checks = as_int("recovery_checks", recovery_checks)
+        # Said now, not when run() starts.
+        planner._q.check_execution(self.strategy, self.predictor, self.control_period, self.horizon, self.max_time, self.margin, self.recovery_expansions, self.recovery_checks)
         self._truth: Optional[MovingObstacles] = None
 
     @property
@@ -206,76 +206,76 @@ class Execution:
             self.recovery_checks,
         )
         rm = self.planner.roadmap
-        configs = np.asarray(d["configs"])
+        configs = np.asarray(d.configs)
         length = float("nan")
         if len(configs) > 1:
             _, arc = rm._core.densify(np.ascontiguousarray(configs, dtype=np.float64))
             length = float(arc[-1])
         elif len(configs) == 1:
             length = 0.0
-        times, departures = np.asarray(d["times"]), np.asarray(d["departures"])
+        times, departures = np.asarray(d.times), np.asarray(d.departures)
         executed = len(configs) > 0
-        path = rm._own(Path(configs, length, -np.ones(len(configs), dtype=np.int64), success=executed, reason=d["reason"], times=times, departures=departures))
-        initial = d["initial"]
-        recoveries = [
+        path = rm._own(Path(configs, length, -np.ones(len(configs), dtype=np.int64), success=executed, reason=d.reason, times=times, departures=departures))
+        initial = d.initial
+        recoveries: List[Dict[str, Any]] = [
             {
-                "t": r["t"],
-                "strategy": r["strategy"],
+                "t": r.t,
+                "strategy": r.strategy,
                 "planner": self.strategy,
-                "source": r["source"],
-                "time_s": r["time_s"],
-                "collision_checks": r["collision_checks"],
-                "arrival_time_s": r["arrival_time_s"] if math.isfinite(r["arrival_time_s"]) else None,
-                "reason": r["reason"],
+                "source": r.source,
+                "time_s": r.time_s,
+                "collision_checks": r.collision_checks,
+                "arrival_time_s": r.arrival_time_s if math.isfinite(r.arrival_time_s) else None,
+                "reason": r.reason,
             }
-            for r in d["recoveries"]
+            for r in d.recoveries
         ]
-        rtimes = [r["time_s"] for r in recoveries]
+        rtimes = [r.time_s for r in d.recoveries]
         execution: Dict[str, Any] = {
-            "success": bool(d["success"]),
-            "arrived": bool(d["arrived"]),
-            "reason": d["reason"],
+            "success": bool(d.success),
+            "arrived": bool(d.arrived),
+            "reason": d.reason,
             "deviation": self.deviation,
             "seed": self.seed,
             "strategy": self.strategy,
             "predictor": self.predictor,
             "control_period": self.control_period,
-            "horizon": d["horizon"],
-            "margin": d["margin"],
-            "collisions": len(d["contacts"]),
-            "contacts": list(d["contacts"]),
+            "horizon": d.horizon,
+            "margin": d.margin,
+            "collisions": len(d.contacts),
+            "contacts": [{"body": c.body, "t0": c.t0, "t1": c.t1} for c in d.contacts],
             "recoveries": recoveries,
             "recovery_time_s": {"median": percentile(rtimes, 50) if rtimes else None, "p99": percentile(rtimes, 99) if rtimes else None, "max": max(rtimes) if rtimes else None},
-            "arrival_time_s": d["arrival_time_s"] if math.isfinite(d["arrival_time_s"]) else None,
-            "planned_arrival_time_s": float(initial["times"][-1]) if initial["success"] else None,
-            "initial_strategy": initial["strategy"],
-            "initial_time_s": initial["repair_time_s"],
-            "steps": d["steps"],
-            "check_time_s": d["check_time_s"],
+            "arrival_time_s": d.arrival_time_s if math.isfinite(d.arrival_time_s) else None,
+            "planned_arrival_time_s": float(initial.times[-1]) if initial.success else None,
+            "initial_strategy": initial.strategy,
+            "initial_time_s": initial.repair_time_s,
+            "steps": d.steps,
+            "check_time_s": d.check_time_s,
         }
         metrics = {
-            "query_time_s": initial["query_time_s"],
-            "prepare_time_s": initial["prepare_time_s"],
-            "repair_time_s": initial["repair_time_s"],
+            "query_time_s": initial.query_time_s,
+            "prepare_time_s": initial.prepare_time_s,
+            "repair_time_s": initial.repair_time_s,
             "build_time_s": rm.build_time_s,
             "length": length,
             "original_length": float("nan"),
             "max_deflection": 0.0,
-            "collision_checks": initial["collision_checks"] + sum(r["collision_checks"] for r in recoveries),
-            "paths_tried": initial["paths_tried"],
-            "expansions": initial["expansions"],
+            "collision_checks": initial.collision_checks + sum(r.collision_checks for r in d.recoveries),
+            "paths_tried": initial.paths_tried,
+            "expansions": initial.expansions,
             "obstacles": len(self.obstacles),
             "wait": self.wait,
-            "arrival_time_s": d["arrival_time_s"],
+            "arrival_time_s": d.arrival_time_s,
             "wait_time_s": path.wait_time_s if executed else 0.0,
             **self.speed_choice,
             "peak_joint_speed": peak_joint_speed(configs, times, departures, rm.space["kinds"]) if executed else [],
         }
         return Result(
-            success=bool(d["success"]),
-            strategy=initial["strategy"],
-            planner=initial["planner"],
-            reason=d["reason"],
+            success=bool(d.success),
+            strategy=initial.strategy,
+            planner=initial.planner,
+            reason=d.reason,
             path=path,
             original=None,
             diverse=self.planner.diverse,

@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._core import LIMIT_DEFAULTS
-from ._validate import INPUT_LIMITS, as_float, as_int, as_real_array, as_vector, check_memory, check_name, require_instance
+from ._validate import INPUT_LIMITS, as_float, as_int, as_number, as_real_array, as_vector, check_memory, check_name, require_instance
 from .errors import ConfigError, ObstacleError, QueryError, field_error
 from .robot import Robot
 from .scene import Scene
@@ -104,9 +104,9 @@ class MovingObstacles:
         if n > INPUT_LIMITS["max_moving_obstacles"]:  # a limit: a ConfigError, as all limits
             raise field_error(ConfigError, "obstacles", count, f"above the limit of {INPUT_LIMITS['max_moving_obstacles']:,} moving obstacles (INPUT_LIMITS['max_moving_obstacles'])")
         seed_ = as_int("seed", seed)
-        steps_ = as_int("steps", steps, lo=1, cls=ObstacleError)
-        prm_n = as_int("prm_samples", prm_samples, lo=1, cls=ObstacleError)
-        speed_ = as_float("speed", speed, cls=ObstacleError)
+        steps_ = as_int("steps", steps, cls=ObstacleError)
+        prm_n = as_int("prm_samples", prm_samples, cls=ObstacleError)
+        speed_ = as_number("speed", speed, cls=ObstacleError)
         body = body or roadmap.robot
         if not isinstance(body, Robot):
             raise field_error(ObstacleError, "body", body, "must be a morseplan Robot")
@@ -130,9 +130,7 @@ class MovingObstacles:
         rows = []
         for name, v in (("now", now), ("before", before)):
             rows.append([as_real_array(f"{name}[{i}]", c, ObstacleError, "a configuration of numbers").reshape(-1).tolist() for i, c in enumerate(_per_body(name, v, n))])
-        core = self._core.constant_velocity(
-            as_float("t", t, positive=False, cls=ObstacleError), rows[0], rows[1], as_float("dt", dt, cls=ObstacleError), as_float("horizon", horizon, cls=ObstacleError)
-        )
+        core = self._core.constant_velocity(as_number("t", t, cls=ObstacleError), rows[0], rows[1], as_number("dt", dt, cls=ObstacleError), as_number("horizon", horizon, cls=ObstacleError))
         bodies = [MovingBody(b.name, b.robot, w, ts, rep) for b, (w, ts, rep) in zip(self.bodies, core.trajectories())]
         return MovingObstacles(self.scene, bodies, _core_obj=core)
 

@@ -22,7 +22,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._types import Metrics
-from ._validate import as_bool, as_float, as_int, as_opt_float
+from ._validate import as_bool, as_float, as_int, as_number, as_opt_number
 from .errors import ConfigError, ObstacleError, field_error
 from .execution import percentile
 from .failure import diagnose
@@ -81,21 +81,19 @@ class OnlinePlanner:
         self.planner = planner
         self.strategy = strategy
         self.wait = as_bool("wait", wait)
-        self.horizon = as_opt_float("horizon", horizon)
-        self.margin = as_float("margin", margin, positive=False)
-        if self.margin < 0:
-            raise field_error(ConfigError, "margin", margin, "must be a finite number >= 0 (seconds)")
+        self.horizon = as_opt_number("horizon", horizon)
+        self.margin = as_number("margin", margin)
         self.speed_choice = planner._speed(speed, velocity_scale, timing)
         self.speed = float(self.speed_choice["speed"])
         self.updates = 0
         self._last_q: Optional[np.ndarray] = None
         #: Seconds each update took (the core's own measure, GIL released).
         self.latencies_s: List[float] = []
-        tol = None if tolerance is None else as_float("tolerance", tolerance, positive=False)
-        start = as_float("t0", t0, positive=False)
-        budgets = (as_int("recovery_expansions", recovery_expansions, lo=1), as_int("recovery_checks", recovery_checks, lo=1))
+        tol = as_opt_number("tolerance", tolerance)
+        start = as_number("t0", t0)
+        budgets = (as_int("recovery_expansions", recovery_expansions), as_int("recovery_checks", recovery_checks))
         try:
-            self._core, first = planner._q.online(obstacles._core, strategy, self.speed, self.wait, start, tol, *budgets)
+            self._core, first = planner._q.online(obstacles._core, strategy, self.speed, self.wait, start, tol, *budgets, self.horizon, self.margin)
         except ConfigError as e:
             if e.field != "start_time":
                 raise

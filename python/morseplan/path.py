@@ -9,6 +9,7 @@ from typing import Any, Dict, List, Optional, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
+from . import _core
 from ._validate import as_real_array
 from .errors import ConfigError, QueryError, field_error
 
@@ -100,7 +101,7 @@ class Path:
         qs = np.ascontiguousarray(qs, dtype=np.float64)
         ts = np.asarray(ts, dtype=np.float64)
         dq = np.diff(qs, axis=0)
-        wrap = np.array([k == "angle-wrap" for k in self.sampler.space()["kinds"]], dtype=bool)
+        wrap = np.array([k == "angle-wrap" for k in self.sampler.space().kinds], dtype=bool)
         if wrap.any():
             # The core's wrap_diff: b - a brought into [-pi, pi).
             d = dq[:, wrap]
@@ -227,16 +228,25 @@ class Path:
         return cls(np.zeros((0, dof)), float("inf"), success=False, reason=reason)
 
     @classmethod
-    def from_core(cls, d: dict) -> "Path":
-        if not d.get("success", True):
-            return cls.failed(0, d.get("reason", ""))
+    def from_core(cls, p: "_core.StaticPath | _core.DiverseRoute") -> "Path":
+        """The Path of the core's static or diverse path."""
+        if isinstance(p, _core.StaticPath) and not p.success:
+            return cls.failed(int(np.asarray(p.configs).shape[1]), p.reason)
+        scores: Dict[str, float] = {}
+        signature: Tuple[int, ...] = ()
+        homotopy: Optional[Tuple[int, ...]] = None
+        if isinstance(p, _core.DiverseRoute):
+            r = p.rank_scores
+            scores = {"length": r.length, "visibility": r.visibility, "expansiveness": r.expansiveness, "vertices": r.vertices}
+            signature = tuple(int(c) for c in p.signature)
+            homotopy = None if p.homotopy is None else tuple(int(w) for w in p.homotopy)
         return cls(
-            configs=np.asarray(d["configs"]),
-            length=float(d["length"]),
-            vertices=np.asarray(d["vertices"], dtype=np.int64),
-            signature=tuple(int(c) for c in d.get("signature", ())),
-            homotopy=None if d.get("homotopy") is None else tuple(int(w) for w in d["homotopy"]),
-            rank_scores=dict(d.get("rank_scores", {})),
+            configs=np.asarray(p.configs),
+            length=float(p.length),
+            vertices=np.asarray(p.vertices, dtype=np.int64),
+            signature=signature,
+            homotopy=homotopy,
+            rank_scores=scores,
         )
 
     def __len__(self) -> int:

@@ -4,20 +4,20 @@ baseline) and full space-time replanning."""
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, List, Optional, cast
+from typing import TYPE_CHECKING, Any, List, Optional
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._types import Metrics, Tried
-from ._validate import as_bool, as_float, as_int, as_opt_float, as_real_array, check_name
+from ._types import Metrics
+from ._validate import as_bool, as_float, as_int, as_number, as_opt_number, as_real_array, check_name
 from .errors import ConfigError, ObstacleError, field_error
 from .failure import GOAL_WINDOW, diagnose, goal_blocked
 from .obstacles import MovingObstacles
 from .path import Path
 from .result import Result, obstacle_points_2d, winding
-from .roadmap import DIVERSE, DIVERSITY, Roadmap, _budget, _count, as_config
+from .roadmap import DIVERSE, DIVERSITY, Roadmap, as_config
 from .timing import as_timing, as_velocity_scale, choose_speed, peak_joint_speed
 
 if TYPE_CHECKING:
@@ -53,21 +53,17 @@ class RecoveryPlanner:
         if not isinstance(roadmap, Roadmap):
             raise field_error(ConfigError, "roadmap", type(roadmap).__name__, "must be a morseplan Roadmap")
         roadmap.require_topology("RecoveryPlanner's diverse paths (every planner: t2, t1 and replan start from them)")
-        kk = as_int("k", k, lo=1)
+        kk = as_int("k", k)
         if diversity not in DIVERSITY:
             raise field_error(ConfigError, "diversity", diversity, f"unknown diversity (valid: {', '.join(DIVERSITY)})")
         self.roadmap = roadmap
         self.start = np.asarray(as_config(start, "start", roadmap.dof))
         self.goal = np.asarray(as_config(goal, "goal", roadmap.dof))
         self.diversity = diversity
-        tol = as_float("tolerance", tolerance, positive=False)
+        tol = as_number("tolerance", tolerance)
         ranking = check_name("ranking", ranking, "ranking", ConfigError)
-        self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), kk, ranking, tol, diversity, _budget(budget), _count("min_classes", min_classes))
-        info = self._q.diverse_info()
-        self.diverse = [
-            roadmap._own(Path(np.asarray(c), float(i["length"]), signature=tuple(i["signature"]), homotopy=None if i["homotopy"] is None else tuple(i["homotopy"])))
-            for c, i in zip(self._q.diverse_configs(), info)
-        ]
+        self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), kk, ranking, tol, diversity, as_number("budget", budget), as_int("min_classes", min_classes))
+        self.diverse = [roadmap._own(Path.from_core(d)) for d in self._q.diverse()]
 
     @property
     def prepare_time_s(self) -> float:
@@ -152,15 +148,15 @@ class RecoveryPlanner:
             planner,
             eff,
             as_bool("fallback", fallback),
-            as_int("labels_per_node", labels_per_node, lo=1, hi=255),
-            as_int("max_expansions", max_expansions, lo=1),
+            as_int("labels_per_node", labels_per_node),
+            as_int("max_expansions", max_expansions),
             as_bool("early_stop", early_stop),
-            as_int("deflect_labels", deflect_labels, lo=1, hi=255),
-            as_int("deflect_budget", deflect_budget, lo=1),
+            as_int("deflect_labels", deflect_labels),
+            as_int("deflect_budget", deflect_budget),
             as_bool("wait", wait),
-            as_opt_float("horizon", horizon),
-            as_opt_float("wait_step", wait_step),
-            as_effort(improve_effort),
+            as_opt_number("horizon", horizon),
+            as_opt_number("wait_step", wait_step),
+            as_number("improve_effort", improve_effort),
             as_bool("smooth", smooth),
             _acceleration(acceleration),
         )
@@ -175,60 +171,61 @@ class RecoveryPlanner:
 
         return OnlinePlanner(self, obstacles, **kwargs)
 
-    def _result(self, d: "dict[str, Any]", obstacles: MovingObstacles, planner: str, chosen: "dict[str, Any]", wait: bool, t0: float, acceleration: Optional[List[float]] = None) -> Result:
-        """The Result of a core plan dict (QueryCore.plan's) of a plan leaving the start at
-        `t0` (its motions rest to rest under `acceleration` when given), its metrics computed
+    def _result(self, d: _core.PlanOutcome, obstacles: MovingObstacles, planner: str, chosen: "dict[str, Any]", wait: bool, t0: float, acceleration: Optional[List[float]] = None) -> Result:
+        """The Result of a core plan (QueryCore.plan's) of a plan leaving the start at `t0`
+        (its motions rest to rest under `acceleration` when given), its metrics computed
         here."""
         rm = self.roadmap
         eff = chosen["speed"]
         acc = None if acceleration is None else np.asarray(acceleration if len(acceleration) == rm.dof else acceleration * rm.dof, dtype=np.float64)
         path = rm._own(
             Path(
-                np.asarray(d["configs"]),
-                float(d["length"]),
-                np.asarray(d["vertices"]),
-                success=d["success"],
-                reason=d["reason"],
-                times=np.asarray(d["times"]),
-                departures=np.asarray(d["departures"]),
+                np.asarray(d.configs),
+                float(d.length),
+                np.asarray(d.vertices),
+                success=d.success,
+                reason=d.reason,
+                times=np.asarray(d.times),
+                departures=np.asarray(d.departures),
                 acceleration=acc,
             )
         )
-        peaks = _motion_peaks(rm, path) if d["success"] else ([], [])
-        original = self.diverse[d["original"]] if d["original"] is not None else None
-        strategy = d["strategy"]
-        failure = None if d["success"] else diagnose(rm, self.start, self.goal, d["reason"], self._q.static_failure)
+        peaks = _motion_peaks(rm, path) if d.success else ([], [])
+        original = self.diverse[d.original] if d.original is not None else None
+        strategy = d.strategy
+        failure = None if d.success else diagnose(rm, self.start, self.goal, d.reason, self._q.static_failure)
         if failure is not None and failure["cause"] in ("no_path", "budget"):
             first, spans = self._q.goal_occupied(obstacles._core, t0, eff, GOAL_WINDOW)
-            failure = goal_blocked(first, spans, d["reason"]) or failure
+            failure = goal_blocked(first, spans, d.reason) or failure
+        sm = d.smoothing
         metrics: Metrics = {
-            "query_time_s": d["query_time_s"],
-            "prepare_time_s": d["prepare_time_s"],
-            "repair_time_s": d["repair_time_s"],
+            "query_time_s": d.query_time_s,
+            "prepare_time_s": d.prepare_time_s,
+            "repair_time_s": d.repair_time_s,
             "build_time_s": rm.build_time_s,
-            "length": d["length"],
-            "original_length": d["original_length"] if d["original_length"] is not None else float("nan"),
-            "max_deflection": d["max_deflection"],
-            "collision_checks": d["collision_checks"],
-            "paths_tried": d["paths_tried"],
-            "expansions": d["expansions"],
+            "length": d.length,
+            "original_length": d.original_length if d.original_length is not None else float("nan"),
+            "max_deflection": d.max_deflection,
+            "collision_checks": d.collision_checks,
+            "paths_tried": d.paths_tried,
+            "expansions": d.expansions,
             "obstacles": len(obstacles),
             "wait": wait,
-            "arrival_time_s": float(path.times[-1]) if d["success"] and path.times is not None else float("nan"),
-            "wait_time_s": path.wait_time_s if d["success"] else 0.0,
+            "arrival_time_s": float(path.times[-1]) if d.success and path.times is not None else float("nan"),
+            "wait_time_s": path.wait_time_s if d.success else 0.0,
             "speed": eff,
             "speed_requested": chosen["speed_requested"],
             "timing": chosen["timing"],
             "speed_limited_by": chosen["speed_limited_by"],
             "velocity_scale": chosen["velocity_scale"],
             "velocity_limits": chosen["velocity_limits"],
-            "peak_joint_speed": peaks[0] if acc is not None else (peak_joint_speed(path.configs, path.times, path.departures, rm.space["kinds"]) if d["success"] else []),
+            "peak_joint_speed": peaks[0] if acc is not None else (peak_joint_speed(path.configs, path.times, path.departures, rm.space["kinds"]) if d.success else []),
             "acceleration_limits": None if acc is None else [float(a) if math.isfinite(a) else None for a in acc],
             "peak_joint_acceleration": peaks[1] if acc is not None else [],
-            "smoothing": d.get("smoothing"),
-            "smoothing_time_s": d.get("smoothing_time_s", 0.0),
+            "smoothing": None if sm is None else {"length_before": sm.length_before, "arrival_before": sm.arrival_before, "shortcuts": sm.shortcuts, "collision_checks": sm.collision_checks},
+            "smoothing_time_s": d.smoothing_time_s,
         }
-        if rm.scene.planar and d["success"]:
+        if rm.scene.planar and d.success:
             pts = obstacle_points_2d(rm.scene)
             xy = path.configs[:, :2]
             metrics["winding_numbers"] = {name: round(winding(xy, p), 6) for name, p in pts}
@@ -237,14 +234,14 @@ class RecoveryPlanner:
                 loop = np.vstack([xy, oxy[::-1]])
                 metrics["winding_change"] = {name: int(round(winding(np.vstack([loop, loop[:1]]), p))) for name, p in pts}
         return Result(
-            success=bool(d["success"]),
+            success=bool(d.success),
             strategy=strategy,
             planner=planner,
-            reason=d["reason"],
+            reason=d.reason,
             path=path,
             original=original,
             diverse=self.diverse,
-            tried=[cast(Tried, dict(t)) for t in d["tried"]],
+            tried=[{"index": t.index, "valid": t.valid, "deflected_length": t.deflected_length, "density": t.density} for t in d.tried],
             metrics=metrics,
             speed=eff,
             scene=rm.scene,
@@ -289,16 +286,3 @@ def plan(
     """One-shot planning: RecoveryPlanner(roadmap, start, goal, k).plan(obstacles, planner,
     speed=speed, **kwargs) (``velocity_scale`` and ``timing`` among them)."""
     return RecoveryPlanner(roadmap, start, goal, k).plan(obstacles, planner, speed=speed, **kwargs)
-
-
-def as_effort(v: object) -> float:
-    """`improve_effort`: a number >= 0, infinity allowed."""
-    if isinstance(v, bool):
-        raise field_error(ConfigError, "improve_effort", v, "must be a number >= 0 (inf: unbounded)")
-    try:
-        f = float(v)  # type: ignore[arg-type]
-    except (TypeError, ValueError, OverflowError):
-        raise field_error(ConfigError, "improve_effort", v, "must be a number >= 0 (inf: unbounded)") from None
-    if math.isnan(f) or f < 0:
-        raise field_error(ConfigError, "improve_effort", v, "must be a number >= 0 (inf: unbounded)")
-    return f

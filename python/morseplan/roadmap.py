@@ -14,7 +14,7 @@ import numpy.typing as npt
 from . import _core
 from ._output import check_output_path
 from ._types import BuildStats, SpaceInfo
-from ._validate import as_bool, as_float, as_int, as_opt_float, as_opt_int, as_path, as_real_array, check_input_file, check_name, require_instance
+from ._validate import as_bool, as_int, as_number, as_opt_int, as_opt_number, as_path, as_real_array, check_input_file, check_name, require_instance
 from .errors import ConfigError, OutputError, QueryError, RoadmapFileError, RobotError, SceneError, field_error
 from .path import Path
 from .robot import Robot
@@ -41,27 +41,21 @@ VALIDATIONS = tuple(_core.VALIDATIONS)
 DIVERSITY = ("homotopy", "signature")
 
 
-def _budget(v: object) -> float:
-    """A length budget (a multiple of the shortest length): a finite number >= 1."""
-    if isinstance(v, bool):
-        raise field_error(ConfigError, "budget", v, "must be a number >= 1")
-    try:
-        f = float(v)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise field_error(ConfigError, "budget", v, "must be a number >= 1") from None
-    if not np.isfinite(f) or f < 1.0:
-        raise field_error(ConfigError, "budget", v, "must be a finite number >= 1 (a multiple of the shortest length)")
-    return f
-
-
-#: The largest value of the core's signed 64-bit counts (min_classes).
-I64_MAX = 2**63 - 1
-
-
-def _count(name: str, v: object) -> int:
-    """An integer in [0, 2**63 - 1] (the core takes a signed 64-bit count), or a ConfigError
-    naming the field."""
-    return as_int(name, v, lo=0, hi=I64_MAX)
+def _params(p: _core.RoadmapParams) -> Dict[str, Any]:
+    """``Roadmap.params``: the build parameters as given (None where the default was used)."""
+    return {
+        "samples": p.samples,
+        "seed": p.seed,
+        "radius": p.radius,
+        "neighbours": p.neighbours,
+        "omega": p.omega,
+        "critical_radius": p.critical_radius,
+        "obstacle_points": p.obstacle_points,
+        "segment_length": p.segment_length,
+        "topology": p.topology,
+        "resolution": p.resolution,
+        "weights": p.weights,
+    }
 
 
 def _build_with_progress(kwargs: Dict[str, Any]) -> _core.RoadmapCore:
@@ -186,22 +180,16 @@ class Roadmap:
         within a fraction of a second (KeyboardInterrupt)."""
         require_instance("scene", scene, Scene, "a morseplan Scene", SceneError)
         require_instance("robot", robot, Robot, "a morseplan Robot", RobotError)
-        n = as_int("samples", samples, lo=1)
-        if neighbours is not None:
-            # The radius is the median distance to the k-th nearest neighbour: among n samples
-            # there are n - 1 (a larger k gave radius 0 and a roadmap without edges).
-            k = as_int("neighbours", neighbours, lo=1)
-            if k > n - 1:
-                raise field_error(ConfigError, "neighbours", neighbours, f"must be at most samples - 1 = {n - 1}: the radius is the median distance to the k-th nearest of the other samples")
+        n = as_int("samples", samples)
         params: Dict[str, Any] = dict(
             samples=n,
             seed=as_int("seed", seed),
-            radius=as_opt_float("radius", radius),
+            radius=as_opt_number("radius", radius),
             neighbours=as_opt_int("neighbours", neighbours),
-            omega=as_opt_float("omega", omega),
-            critical_radius=as_opt_float("critical_radius", critical_radius),
+            omega=as_opt_number("omega", omega),
+            critical_radius=as_opt_number("critical_radius", critical_radius),
             obstacle_points=as_opt_int("obstacle_points", obstacle_points),
-            segment_length=as_opt_float("segment_length", segment_length),
+            segment_length=as_opt_number("segment_length", segment_length),
             topology=as_bool("topology", topology),
             validation=check_name("validation", validation, "validation", ConfigError),
             max_memory_bytes=as_opt_int("max_memory_bytes", max_memory_bytes),
@@ -211,7 +199,7 @@ class Roadmap:
         if resolution is not None:
             if isinstance(resolution, (str, bytes)) or not hasattr(resolution, "__len__") or len(resolution) != 2:
                 raise field_error(ConfigError, "resolution", resolution, "must be (position step, angle step)")
-            res = (as_float("resolution[0]", resolution[0]), as_float("resolution[1]", resolution[1]))
+            res = (as_number("resolution[0]", resolution[0]), as_number("resolution[1]", resolution[1]))
         w = None
         if weights is not None:
             w = [float(x) for x in as_real_array("weights", weights, ConfigError, "numbers").reshape(-1)]
@@ -220,7 +208,7 @@ class Roadmap:
         keys = ("seed", "radius", "neighbours", "topology", "omega", "critical_radius", "obstacle_points", "segment_length", "validation", "max_memory_bytes", "max_steps_per_edge")
         kwargs: Dict[str, Any] = dict(scene=scene.core(), robot=robot.core(), samples=n, resolution=res, weights=w, **{k: params[k] for k in keys})
         core = _build_with_progress(kwargs) if as_bool("progress", progress) else _core.RoadmapCore.build(**kwargs)
-        return cls(core, scene, robot, dict(core.params()))
+        return cls(core, scene, robot, _params(core.params()))
 
     def require_topology(self, what: str) -> None:
         """ConfigError, before any work, when the roadmap was built with ``topology=False``:
@@ -262,7 +250,7 @@ class Roadmap:
         if os.path.exists(path):
             check_input_file("roadmap", path, RoadmapFileError, max_bytes=int(_core.LIMIT_DEFAULTS["max_memory_bytes"]))
         core, _meta = _core.RoadmapCore.load(path, scene.core(), robot.core())
-        params = dict(core.params())
+        params = _params(core.params())
         rm = cls(core, scene, robot, params)
         rm.source = os.fspath(path)
         rm.load_time_s = time.perf_counter() - t0
@@ -305,16 +293,30 @@ class Roadmap:
     def build_stats(self) -> BuildStats:
         """Timings (sampling, complex, obstacle points, Morse + critical points, regions, total)
         and counts of the build."""
-        return cast(BuildStats, dict(self._core.stats()))
+        s = self._core.stats()
+        return {
+            "sampling_s": s.sampling_s,
+            "complex_s": s.complex_s,
+            "obstacle_points_s": s.obstacle_points_s,
+            "morse_s": s.morse_s,
+            "regions_s": s.regions_s,
+            "build_time_s": s.build_time_s,
+            "sample_attempts": s.sample_attempts,
+            "candidate_edges": s.candidate_edges,
+            "collision_checks": s.collision_checks,
+            "radius": s.radius,
+            "radius_auto": s.radius_auto,
+        }
 
     @property
     def build_time_s(self) -> float:
-        return float(self._core.stats()["build_time_s"])
+        return float(self._core.stats().build_time_s)
 
     @property
     def space(self) -> SpaceInfo:
         """The configuration space: DOF kinds, bounds, metric weights and resolution."""
-        return cast(SpaceInfo, dict(self._core.space()))
+        s = self._core.space()
+        return {"kinds": list(s.kinds), "lower": list(s.lower), "upper": list(s.upper), "weights": list(s.weights), "resolution": list(s.resolution)}
 
     def num_triangles(self) -> int:
         return self._core.num_triangles()
@@ -376,7 +378,7 @@ class Roadmap:
         cannot be found is a Path with ``success=False`` and a reason; a bad or colliding
         start/goal raises QueryError."""
         d = self._core.query(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof))
-        return self._own(Path.from_core(d) if d["success"] else Path.failed(self.dof, d["reason"]))
+        return self._own(Path.from_core(d))
 
     def diverse_paths(
         self,
@@ -407,14 +409,16 @@ class Roadmap:
         for). An empty list when start and goal cannot be joined. Ctrl-C stops it
         (KeyboardInterrupt)."""
         self.require_topology("diverse paths")
-        kk = as_int("k", k, lo=1)
+        kk = as_int("k", k)
         ms = as_opt_int("max_searches", max_searches)
-        tol = as_float("tolerance", tolerance, positive=False)
+        tol = as_number("tolerance", tolerance)
         if diversity not in DIVERSITY:
             raise field_error(ConfigError, "diversity", diversity, f"unknown diversity (valid: {', '.join(DIVERSITY)})")
         ranking = check_name("ranking", ranking, "ranking", ConfigError)
-        d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), kk, ranking, tol, ms, diversity, _budget(budget), _count("min_classes", min_classes))
-        return [self._own(Path.from_core(p)) for p in d["paths"]]
+        d = self._core.diverse_paths(
+            as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), kk, ranking, tol, ms, diversity, as_number("budget", budget), as_int("min_classes", min_classes)
+        )
+        return [self._own(Path.from_core(p)) for p in d.paths]
 
     def homotopy_points(self) -> Optional[np.ndarray]:
         """The points (m, 2) in the plane of a planar robot's (x, y) around which

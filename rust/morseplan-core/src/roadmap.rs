@@ -74,8 +74,16 @@ impl BuildParams {
                 require_positive(name, v)?;
             }
         }
-        if self.neighbours == Some(0) {
-            return Err(CoreError::config("neighbours", 0, "must be > 0"));
+        match self.neighbours {
+            Some(0) => return Err(CoreError::config("neighbours", 0, "must be > 0")),
+            // The radius is the median distance to the k-th nearest neighbour: among n samples
+            // there are n - 1 (a larger k gave radius 0 and a roadmap without edges).
+            Some(k) if k > self.samples - 1 => {
+                let why =
+                    format!("must be at most samples - 1 = {}: the radius is the median distance to the k-th nearest of the other samples", self.samples - 1);
+                return Err(CoreError::config("neighbours", k, why));
+            }
+            _ => {}
         }
         if self.obstacle_points == Some(0) {
             return Err(CoreError::config("obstacle_points", 0, "must be > 0"));

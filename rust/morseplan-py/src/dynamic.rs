@@ -3,6 +3,7 @@
 use crate::convert::{array2, iso_to_xyzq};
 use crate::errors::{field_error, guard, interruptible, IntoPyResult};
 use crate::online::OnlineCore;
+use crate::results::{DiverseRoute, ExecutionOutcome, PlanOutcome};
 use crate::roadmap::RoadmapCore;
 use crate::scene::{RobotCore, SceneCore};
 use morseplan_core::execution::online::Online;
@@ -10,7 +11,7 @@ use morseplan_core::execution::run::{deviated, execute, ExecParams, Predictor, R
 use morseplan_core::geometry::Iso;
 use morseplan_core::limits::Limits;
 use morseplan_core::planning::query::Query;
-use morseplan_core::planning::{max_deflection, Plan, PlanParams, Planner, Strategy, SMOOTH_BY_DEFAULT, WAIT_BY_DEFAULT};
+use morseplan_core::planning::{PlanParams, Planner, SMOOTH_BY_DEFAULT, WAIT_BY_DEFAULT};
 use morseplan_core::progress::Cancel;
 use morseplan_core::roadmap::Roadmap;
 use morseplan_core::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
@@ -21,7 +22,6 @@ use morseplan_core::topology::diverse::DiverseParams;
 use morseplan_core::ErrorKind;
 use numpy::{PyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
 use std::sync::Arc;
 
 /// A body given by timed waypoints: (name, robot, waypoints (n, dof), times (n,), repeat).
@@ -172,12 +172,7 @@ impl ObstaclesCore {
                 return Err(field_error(py, ErrorKind::Obstacle, name, v, &format!("needs one configuration per body ({n})")));
             }
         }
-        for (name, v) in [("t", t), ("dt", dt), ("horizon", horizon)] {
-            let ok = v.is_finite() && (name == "t" || v > 0.0);
-            if !ok {
-                return Err(field_error(py, ErrorKind::Obstacle, name, v, if name == "t" { "must be a finite time" } else { "must be a finite number > 0" }));
-            }
-        }
+        morseplan_core::execution::online::check_observation_times(t, dt, horizon).py(py)?;
         let mut bodies = Vec::with_capacity(n);
         for (i, b) in self.obstacles.bodies.iter().enumerate() {
             // Where a tracker sees a body is not bounded by the scene (people walk in).
@@ -273,32 +268,18 @@ impl QueryCore {
         self.q.no_path.as_ref().map_or("", |w| w.message())
     }
     /// Waypoints (n, dof) of each ranked diverse path.
-    fn diverse_configs<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, numpy::PyArray2<f64>>>> {
-        let dof = self.rm.complex.dof;
-        self.q.diverse.iter().map(|d| array2(py, self.rm.path_configs(&self.q.ov, &d.path), dof)).collect()
-    }
-    fn diverse_info<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-        self.q
-            .diverse
-            .iter()
-            .map(|d| {
-                let x = PyDict::new(py);
-                x.set_item("length", d.path.cost)?;
-                x.set_item("signature", d.signature.clone())?;
-                x.set_item("lower_bound", d.lower_bound)?;
-                x.set_item("homotopy", d.homotopy.clone())?;
-                Ok(x)
-            })
-            .collect()
+    /// The query's ranked diverse paths.
+    fn diverse(&self, py: Python<'_>) -> PyResult<Vec<DiverseRoute>> {
+        self.q.diverse.iter().map(|d| DiverseRoute::new(py, &self.rm, &self.q.ov, d)).collect()
     }
 
     /// Plan among moving obstacles: planner "t2" (Algorithms 1 and 2), "t1" (traffic density
     /// baseline) or "replan" (space-time search over the whole roadmap).
     #[pyo3(signature = (obstacles, planner=None, speed=None, fallback=None, labels_per_node=None, max_expansions=None, early_stop=None, deflect_labels=None, deflect_budget=None, wait=None, horizon=None, wait_step=None, improve_effort=None, smooth=None, acceleration=None))]
     #[allow(clippy::too_many_arguments)]
-    fn plan<'py>(
+    fn plan(
         &self,
-        py: Python<'py>,
+        py: Python<'_>,
         obstacles: &ObstaclesCore,
         planner: Option<&str>,
         speed: Option<f64>,
@@ -314,7 +295,7 @@ impl QueryCore {
         improve_effort: Option<f64>,
         smooth: Option<bool>,
         acceleration: Option<Vec<f64>>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    ) -> PyResult<PlanOutcome> {
         let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
         self.same_scene(py, obstacles)?;
         let mut params = plan_params(py, speed, fallback, labels_per_node, max_expansions, early_stop, deflect_labels, deflect_budget)?;
@@ -328,7 +309,7 @@ impl QueryCore {
         let obs = obstacles.obstacles.clone();
         guard(py, || {
             let (plan, elapsed) = interruptible(py, &params.cancel, || self.q.plan(&self.rm, &obs, kind, &params))?.py(py)?;
-            self.plan_dict(py, &plan, elapsed, kind)
+            PlanOutcome::new(py, &self.rm, &self.q, &plan, elapsed, kind)
         })
     }
 
@@ -351,12 +332,13 @@ impl QueryCore {
     /// An online planner for this query (`execution::online`): plans from the start at time
     /// `t0` against `obstacles` with `planner` ("t2" or "replan"; full budgets for this first
     /// plan), then re-recovers within `recovery_expansions` and `recovery_checks` at each
-    /// update. Returns the planner and the first plan (as `plan` gives it).
-    #[pyo3(signature = (obstacles, planner=None, speed=None, wait=None, t0=0.0, tolerance=None, recovery_expansions=None, recovery_checks=None))]
+    /// update. `horizon` and `margin`, which the updates take, are checked here. Returns the
+    /// planner and the first plan (as `plan` gives it).
+    #[pyo3(signature = (obstacles, planner=None, speed=None, wait=None, t0=0.0, tolerance=None, recovery_expansions=None, recovery_checks=None, horizon=None, margin=None))]
     #[allow(clippy::too_many_arguments)]
-    fn online<'py>(
+    fn online(
         &self,
-        py: Python<'py>,
+        py: Python<'_>,
         obstacles: &ObstaclesCore,
         planner: Option<&str>,
         speed: Option<f64>,
@@ -365,18 +347,16 @@ impl QueryCore {
         tolerance: Option<f64>,
         recovery_expansions: Option<u64>,
         recovery_checks: Option<u64>,
-    ) -> PyResult<(OnlineCore, Bound<'py, PyDict>)> {
+        horizon: Option<f64>,
+        margin: Option<f64>,
+    ) -> PyResult<(OnlineCore, PlanOutcome)> {
         self.same_scene(py, obstacles)?;
+        // The updates take these; said now rather than at the first update.
+        morseplan_core::execution::online::check_prediction_params(horizon, margin.unwrap_or(0.0)).py(py)?;
         let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
         let mut params = plan_params(py, speed, None, None, None, None, None, None)?;
         params.wait = wait.unwrap_or(WAIT_BY_DEFAULT);
-        let d = ExecParams::default();
-        let rec = ExecParams {
-            recovery_expansions: recovery_expansions.map_or(d.recovery_expansions, |n| usize::try_from(n).unwrap_or(usize::MAX)),
-            recovery_checks: recovery_checks.unwrap_or(d.recovery_checks),
-            ..d
-        };
-        rec.check().py(py)?;
+        let rec = exec_params(py, None, None, None, None, None, None, recovery_expansions, recovery_checks)?;
         let recovery = PlanParams {
             max_expansions: rec.recovery_expansions,
             max_checks: rec.recovery_checks,
@@ -388,9 +368,28 @@ impl QueryCore {
         let cancel = params.cancel.clone();
         guard(py, || {
             let ((plan, elapsed), online) = interruptible(py, &cancel, move || online.start(t0, &obs, &params).map(|r| (r, online)))?.py(py)?;
-            let first = self.plan_dict(py, &plan, elapsed, kind)?;
+            let first = PlanOutcome::new(py, &self.rm, &self.q, &plan, elapsed, kind)?;
             Ok((OnlineCore { online, scene_id: self.scene_id, dof: self.rm.complex.dof }, first))
         })
+    }
+
+    /// Check the settings of a closed-loop execution (as `execute` takes them) before it runs:
+    /// ConfigError naming the one at fault.
+    #[pyo3(signature = (strategy=None, predictor=None, control_period=None, horizon=None, max_time=None, margin=None, recovery_expansions=None, recovery_checks=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn check_execution(
+        &self,
+        py: Python<'_>,
+        strategy: Option<&str>,
+        predictor: Option<&str>,
+        control_period: Option<f64>,
+        horizon: Option<f64>,
+        max_time: Option<f64>,
+        margin: Option<f64>,
+        recovery_expansions: Option<u64>,
+        recovery_checks: Option<u64>,
+    ) -> PyResult<()> {
+        exec_params(py, strategy, predictor, control_period, horizon, max_time, margin, recovery_expansions, recovery_checks).map(|_| ())
     }
 
     /// Execute the query in closed loop (`execution::run`): plan once against `obstacles` (the
@@ -401,9 +400,9 @@ impl QueryCore {
     /// longer valid. The whole loop runs in the core, without the GIL.
     #[pyo3(signature = (obstacles, truth, strategy=None, predictor=None, control_period=None, horizon=None, max_time=None, speed=None, wait=None, margin=None, recovery_expansions=None, recovery_checks=None))]
     #[allow(clippy::too_many_arguments)]
-    fn execute<'py>(
+    fn execute(
         &self,
-        py: Python<'py>,
+        py: Python<'_>,
         obstacles: &ObstaclesCore,
         truth: &ObstaclesCore,
         strategy: Option<&str>,
@@ -416,71 +415,49 @@ impl QueryCore {
         margin: Option<f64>,
         recovery_expansions: Option<u64>,
         recovery_checks: Option<u64>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    ) -> PyResult<ExecutionOutcome> {
         for o in [obstacles, truth] {
             self.same_scene(py, o)?;
         }
-        let d = ExecParams::default();
-        let ep = ExecParams {
-            control_period: control_period.unwrap_or(d.control_period),
-            horizon,
-            predictor: predictor.map_or(Ok(d.predictor), Predictor::parse).py(py)?,
-            replanning: strategy.map_or(Ok(d.replanning), Replanning::parse).py(py)?,
-            max_time,
-            margin,
-            recovery_expansions: recovery_expansions.map_or(d.recovery_expansions, |n| usize::try_from(n).unwrap_or(usize::MAX)),
-            recovery_checks: recovery_checks.unwrap_or(d.recovery_checks),
-        };
-        ep.check().py(py)?;
+        let ep = exec_params(py, strategy, predictor, control_period, horizon, max_time, margin, recovery_expansions, recovery_checks)?;
         let mut params = plan_params(py, speed, None, None, None, None, None, None)?;
-        params.wait = wait.unwrap_or(true);
+        params.wait = wait.unwrap_or(WAIT_BY_DEFAULT);
         let (given, real) = (obstacles.obstacles.clone(), truth.obstacles.clone());
         let (rm, q) = (self.rm.clone(), self.q.clone());
         guard(py, || {
             let out = interruptible(py, &params.cancel, || execute(&rm, &q, &given, &real, &params, &ep))?.py(py)?;
-            let dof = rm.complex.dof;
-            let x = PyDict::new(py);
-            x.set_item("success", out.success)?;
-            x.set_item("arrived", out.arrived)?;
-            x.set_item("reason", out.reason.clone())?;
-            x.set_item("strategy", ep.replanning.name())?;
-            x.set_item("predictor", ep.predictor.name())?;
-            x.set_item("control_period", ep.control_period)?;
-            x.set_item("horizon", ep.horizon())?;
-            x.set_item("margin", ep.margin())?;
-            x.set_item("initial", self.plan_dict(py, &out.initial, out.initial_time_s, ep.replanning.planner())?)?;
-            let e = &out.executed;
-            x.set_item("configs", array2(py, e.configs.clone(), dof)?)?;
-            x.set_item("times", PyArray1::from_vec(py, e.arrive.clone()))?;
-            x.set_item("departures", PyArray1::from_vec(py, e.depart.clone()))?;
-            let recs = PyList::empty(py);
-            for r in &out.recoveries {
-                let y = PyDict::new(py);
-                y.set_item("t", r.t)?;
-                y.set_item("strategy", r.strategy.name())?;
-                y.set_item("source", r.source.name())?;
-                y.set_item("time_s", r.time_s)?;
-                y.set_item("collision_checks", r.checks)?;
-                y.set_item("arrival_time_s", r.arrival)?;
-                y.set_item("reason", r.reason.clone())?;
-                recs.append(y)?;
-            }
-            x.set_item("recoveries", recs)?;
-            let contacts = PyList::empty(py);
-            for c in &out.contacts {
-                let y = PyDict::new(py);
-                y.set_item("body", c.body.map(|b| real.bodies[b].name.clone()))?;
-                y.set_item("t0", c.t0)?;
-                y.set_item("t1", c.t1)?;
-                contacts.append(y)?;
-            }
-            x.set_item("contacts", contacts)?;
-            x.set_item("arrival_time_s", out.arrival)?;
-            x.set_item("steps", out.steps)?;
-            x.set_item("check_time_s", out.check_time_s)?;
-            Ok(x)
+            ExecutionOutcome::new(py, &rm, &q, &ep, &real, out)
         })
     }
+}
+
+/// Execution settings from optional arguments (the core's defaults for the others), checked
+/// by the core (`ExecParams::check`).
+#[allow(clippy::too_many_arguments)]
+fn exec_params(
+    py: Python<'_>,
+    strategy: Option<&str>,
+    predictor: Option<&str>,
+    control_period: Option<f64>,
+    horizon: Option<f64>,
+    max_time: Option<f64>,
+    margin: Option<f64>,
+    recovery_expansions: Option<u64>,
+    recovery_checks: Option<u64>,
+) -> PyResult<ExecParams> {
+    let d = ExecParams::default();
+    let ep = ExecParams {
+        control_period: control_period.unwrap_or(d.control_period),
+        horizon,
+        predictor: predictor.map_or(Ok(d.predictor), Predictor::parse).py(py)?,
+        replanning: strategy.map_or(Ok(d.replanning), Replanning::parse).py(py)?,
+        max_time,
+        margin,
+        recovery_expansions: recovery_expansions.map_or(d.recovery_expansions, |n| usize::try_from(n).unwrap_or(usize::MAX)),
+        recovery_checks: recovery_checks.unwrap_or(d.recovery_checks),
+    };
+    ep.check().py(py)?;
+    Ok(ep)
 }
 
 /// Planning parameters from optional arguments (the core's defaults for the others), checked
@@ -520,69 +497,5 @@ impl QueryCore {
             return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's: draw them on this roadmap (MovingObstacles.random(roadmap, ...)) or on its scene"));
         }
         Ok(())
-    }
-
-    fn plan_dict<'py>(&self, py: Python<'py>, plan: &Plan, elapsed: f64, kind: Planner) -> PyResult<Bound<'py, PyDict>> {
-        let dof = self.rm.complex.dof;
-        let d = PyDict::new(py);
-        let success = plan.strategy != Strategy::Failed;
-        d.set_item("success", success)?;
-        d.set_item("strategy", plan.strategy.name())?;
-        d.set_item("planner", kind.name())?;
-        d.set_item("reason", plan.reason.clone())?;
-        let configs: Vec<f64> = match (&plan.configs, success) {
-            (_, false) => vec![],
-            (Some(c), true) => c.clone(),
-            (None, true) => {
-                self.rm.path_configs(&self.q.ov, &morseplan_core::graph::search::GraphPath { nodes: plan.nodes.clone(), edges: vec![], cost: plan.cost })
-            }
-        };
-        d.set_item("configs", array2(py, configs.clone(), dof)?)?;
-        d.set_item("times", PyArray1::from_vec(py, plan.arrive.clone()))?;
-        d.set_item("departures", PyArray1::from_vec(py, plan.depart.clone()))?;
-        let vertices: Vec<i64> = plan.nodes.iter().map(|&v| if (v as usize) < self.q.ov.n { v as i64 } else { -1 }).collect();
-        d.set_item("vertices", PyArray1::from_vec(py, vertices))?;
-        d.set_item("length", if success { plan.cost } else { f64::NAN })?;
-        d.set_item("original", plan.original)?;
-        let original_configs = plan.original.map(|i| self.rm.path_configs(&self.q.ov, &self.q.diverse[i].path));
-        d.set_item("original_length", plan.original.map(|i| self.q.diverse[i].path.cost))?;
-        let deflection = match (&original_configs, plan.strategy) {
-            (Some(o), Strategy::Deflected | Strategy::Waited) => max_deflection(&self.rm.checker.space, o, &configs),
-            // A smoothed direct plan leaves its diverse path too.
-            (Some(o), Strategy::Direct) if plan.smoothing.is_some() => max_deflection(&self.rm.checker.space, o, &configs),
-            _ => 0.0,
-        };
-        d.set_item("max_deflection", deflection)?;
-        let tried = PyList::empty(py);
-        for t in &plan.tried {
-            let x = PyDict::new(py);
-            x.set_item("index", t.index)?;
-            x.set_item("valid", t.valid)?;
-            x.set_item("deflected_length", t.deflected_cost)?;
-            x.set_item("density", t.density)?;
-            tried.append(x)?;
-        }
-        d.set_item("tried", tried)?;
-        d.set_item("paths_tried", plan.tried.len())?;
-        d.set_item("collision_checks", plan.checks)?;
-        d.set_item("expansions", plan.expansions)?;
-        d.set_item("repair_time_s", elapsed)?;
-        let smoothing = match &plan.smoothing {
-            Some(sm) => {
-                let x = PyDict::new(py);
-                x.set_item("length_before", sm.length_before)?;
-                x.set_item("arrival_before", sm.arrival_before)?;
-                x.set_item("shortcuts", sm.shortcuts)?;
-                x.set_item("collision_checks", sm.checks)?;
-                Some(x)
-            }
-            None => None,
-        };
-        d.set_item("smoothing", smoothing)?;
-        d.set_item("smoothing_time_s", plan.smoothing.as_ref().map_or(0.0, |sm| sm.time_s))?;
-        d.set_item("prepare_time_s", self.q.prepare_s)?;
-        // The paper's query time: diverse paths (not needed by the replanner) plus planning.
-        d.set_item("query_time_s", elapsed + if kind == Planner::Replan { 0.0 } else { self.q.prepare_s })?;
-        Ok(d)
     }
 }

@@ -5,6 +5,7 @@ mod convert;
 mod dynamic;
 mod errors;
 mod online;
+mod results;
 mod roadmap;
 mod scene;
 
@@ -20,8 +21,6 @@ use morseplan_core::ErrorKind;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-/// The canonical name of `name` among the core's names of `kind` ("planner", "repeat", "base",
-/// "joint", "ranking", "validation"), aliases included; the typed error of the core's own parser otherwise.
 /// The folder of the on-disk model cache (convex pieces of meshes, sphere covers), or None
 /// when it is off (`MORSEPLAN_CACHE_DIR` empty or "off"; read once, at import).
 #[pyfunction]
@@ -37,6 +36,8 @@ fn check_acceleration(py: Python<'_>, dof: usize, values: Vec<f64>) -> PyResult<
     morseplan_core::timing::check_acceleration(dof, &values).map(|a| a.to_vec()).py(py)
 }
 
+/// The canonical name of `name` among the core's names of `kind` ("planner", "repeat", "base",
+/// "joint", "ranking", "validation"), aliases included; the typed error of the core's own parser otherwise.
 #[pyfunction]
 fn canonical_name(py: Python<'_>, kind: &str, name: &str) -> PyResult<&'static str> {
     use errors::IntoPyResult;
@@ -144,6 +145,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(canonical_name, m)?)?;
     m.add_function(wrap_pyfunction!(model_cache_dir, m)?)?;
     m.add_function(wrap_pyfunction!(check_acceleration, m)?)?;
+    results::add_classes(m)?;
     add_names_and_defaults(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

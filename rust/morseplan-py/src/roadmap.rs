@@ -2,19 +2,18 @@
 
 use crate::convert::{array2, array2_u32};
 use crate::errors::{field_error, guard, interruptible, IntoPyResult};
+use crate::results::{DiverseRoutes, RoadmapMeta, RoadmapParams, RoadmapSpace, RoadmapStats, StaticPath};
 use crate::scene::{RobotCore, SceneCore};
 use morseplan_core::collision::{Checker, ValidationMode};
-use morseplan_core::graph::search::{GraphPath, Overlay, SearchWs, NONE};
+use morseplan_core::graph::search::{SearchWs, NONE};
 use morseplan_core::limits::Limits;
 use morseplan_core::persist;
 use morseplan_core::progress::{Cancel, Progress};
 use morseplan_core::roadmap::{config_space, BuildParams, Roadmap};
-use morseplan_core::space::DofKind;
-use morseplan_core::topology::diverse::{DiverseParams, Diversity, Ranking, SEARCHES_PER_PATH};
+use morseplan_core::topology::diverse::{DiverseParams, Diversity, Ranking};
 use morseplan_core::ErrorKind;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 use std::sync::{Arc, Mutex};
 
 /// Configurations at resolution along a path and the arc length at each, for Python.
@@ -71,16 +70,6 @@ impl RoadmapCore {
         out
     }
 
-    pub fn path_dict<'py>(&self, py: Python<'py>, ov: &Overlay, path: &GraphPath) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        let dof = self.rm.complex.dof;
-        d.set_item("configs", array2(py, self.rm.path_configs(ov, path), dof)?)?;
-        let nodes: Vec<i64> = path.nodes.iter().map(|&v| if (v as usize) < ov.n { v as i64 } else { -1 }).collect();
-        d.set_item("vertices", PyArray1::from_vec(py, nodes))?;
-        d.set_item("length", path.cost)?;
-        Ok(d)
-    }
-
     /// The flat values of an (n, dof) array of waypoints (QueryError naming `waypoints`
     /// otherwise).
     fn waypoints(&self, py: Python<'_>, waypoints: &numpy::PyReadonlyArray2<f64>) -> PyResult<Vec<f64>> {
@@ -125,11 +114,6 @@ impl RoadmapCore {
         max_steps_per_edge: Option<u64>,
     ) -> PyResult<RoadmapCore> {
         let mode = ValidationMode::parse(validation.unwrap_or(ValidationMode::ALL[0].name())).py(py)?;
-        for (name, v) in [("samples", Some(samples)), ("neighbours", neighbours), ("obstacle_points", obstacle_points)] {
-            if v == Some(0) {
-                return Err(field_error(py, ErrorKind::Config, name, 0, "must be > 0"));
-            }
-        }
         let world = scene.world.clone();
         let model = robot.robot.clone();
         let space = config_space(&world, &model, resolution, weights.as_deref()).py(py)?;
@@ -170,32 +154,15 @@ impl RoadmapCore {
 
     /// Read a roadmap file built for `scene` and `robot`: (roadmap, {scene, robot, creator}).
     #[staticmethod]
-    fn load<'py>(py: Python<'py>, path: std::path::PathBuf, scene: &SceneCore, robot: &RobotCore) -> PyResult<(RoadmapCore, Bound<'py, PyDict>)> {
+    fn load(py: Python<'_>, path: std::path::PathBuf, scene: &SceneCore, robot: &RobotCore) -> PyResult<(RoadmapCore, RoadmapMeta)> {
         let (world, model) = (scene.world.clone(), robot.robot.clone());
         let (rm, meta) = guard(py, || py.detach(|| persist::load(&path, world, model)).py(py))?;
-        let d = PyDict::new(py);
-        d.set_item("scene", meta.scene)?;
-        d.set_item("robot", meta.robot)?;
-        d.set_item("creator", meta.creator)?;
-        Ok((RoadmapCore::new(Arc::new(rm), scene.obstacle_fingerprint), d))
+        Ok((RoadmapCore::new(Arc::new(rm), scene.obstacle_fingerprint), meta.into()))
     }
 
     /// The build parameters (as given: None where the default was used).
-    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let p = &self.rm.params;
-        let d = PyDict::new(py);
-        d.set_item("samples", p.samples)?;
-        d.set_item("seed", p.seed)?;
-        d.set_item("radius", p.radius)?;
-        d.set_item("neighbours", p.neighbours)?;
-        d.set_item("omega", p.omega)?;
-        d.set_item("critical_radius", p.critical_radius)?;
-        d.set_item("obstacle_points", p.obstacle_points)?;
-        d.set_item("segment_length", p.segment_length)?;
-        d.set_item("topology", p.topology)?;
-        d.set_item("resolution", p.resolution)?;
-        d.set_item("weights", p.weights.clone())?;
-        Ok(d)
+    fn params(&self) -> RoadmapParams {
+        (&self.rm.params).into()
     }
 
     /// Fingerprints of the scene, robot and configuration space the roadmap was built for.
@@ -258,40 +225,12 @@ impl RoadmapCore {
         PyArray1::from_vec(py, self.rm.complex.component.clone())
     }
     /// Configuration space: kinds ("linear", "angle", "angle-wrap"), bounds, weights, resolution.
-    fn space<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let s = &self.rm.checker.space;
-        let d = PyDict::new(py);
-        let kinds: Vec<&str> = s
-            .kinds
-            .iter()
-            .map(|k| match k {
-                DofKind::Linear => "linear",
-                DofKind::Angular { wrap: false } => "angle",
-                DofKind::Angular { wrap: true } => "angle-wrap",
-            })
-            .collect();
-        d.set_item("kinds", kinds)?;
-        d.set_item("lower", s.lower.clone())?;
-        d.set_item("upper", s.upper.clone())?;
-        d.set_item("weights", s.weights.clone())?;
-        d.set_item("resolution", s.resolution.clone())?;
-        Ok(d)
+    fn space(&self) -> RoadmapSpace {
+        (&self.rm.checker.space).into()
     }
-    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let st = &self.rm.stats;
-        let d = PyDict::new(py);
-        d.set_item("sampling_s", st.sampling_s)?;
-        d.set_item("complex_s", st.complex_s)?;
-        d.set_item("obstacle_points_s", st.obstacle_points_s)?;
-        d.set_item("morse_s", st.morse_s)?;
-        d.set_item("regions_s", st.regions_s)?;
-        d.set_item("build_time_s", st.total_s)?;
-        d.set_item("sample_attempts", st.attempts)?;
-        d.set_item("candidate_edges", st.candidates)?;
-        d.set_item("collision_checks", st.collision_checks)?;
-        d.set_item("radius", st.radius)?;
-        d.set_item("radius_auto", st.radius_auto)?;
-        Ok(d)
+    /// Timings and counts of the build.
+    fn stats(&self) -> RoadmapStats {
+        (&self.rm.stats).into()
     }
 
     /// The first motion between consecutive roadmap vertices of `vertices` (ids; -1 for a
@@ -423,42 +362,26 @@ impl RoadmapCore {
         morseplan_core::replay::motion_peaks(&self.rm.checker.space, &flat, &arrive, &depart, acceleration.as_deref()).py(py)
     }
 
-    /// Shortest static path: {success, reason, configs, vertices, length}.
-    fn query<'py>(&self, py: Python<'py>, start: Vec<f64>, goal: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
+    /// Shortest static path (success False and a reason when there is none).
+    fn query(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>) -> PyResult<StaticPath> {
         guard(py, || {
             let rm = self.rm.clone();
             let cancel = morseplan_core::progress::Cancel::new();
             let found = interruptible(py, &cancel, || self.with_ws(|ws| rm.query(&start, &goal, Some(&cancel), ws)))?.py(py)?;
             match found {
-                Ok((path, configs)) => {
-                    let d = PyDict::new(py);
-                    let n = rm.complex.num_vertices();
-                    d.set_item("configs", array2(py, configs, rm.complex.dof)?)?;
-                    let nodes: Vec<i64> = path.nodes.iter().map(|&v| if (v as usize) < n { v as i64 } else { -1 }).collect();
-                    d.set_item("vertices", PyArray1::from_vec(py, nodes))?;
-                    d.set_item("length", path.cost)?;
-                    d.set_item("success", true)?;
-                    d.set_item("reason", "")?;
-                    Ok(d)
-                }
-                Err(why) => {
-                    let d = PyDict::new(py);
-                    d.set_item("success", false)?;
-                    d.set_item("reason", why.message())?;
-                    Ok(d)
-                }
+                Ok((path, configs)) => StaticPath::found(py, rm.complex.num_vertices(), &path, configs, rm.complex.dof),
+                Err(why) => StaticPath::failed(py, why.message().to_string(), rm.complex.dof),
             }
         })
     }
 
-    /// Ranked diverse paths: a list of dicts with configs, vertices, length, signature,
-    /// homotopy (winding numbers, planar robots; None otherwise), rank_scores; plus the number
-    /// of searches, what the class search found, and the failure reason if none.
+    /// Ranked diverse paths, the number of searches, what the class search found, and the
+    /// reason when there are none.
     #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, max_searches=None, diversity="homotopy", budget=None, min_classes=None))]
     #[allow(clippy::too_many_arguments)]
-    fn diverse_paths<'py>(
+    fn diverse_paths(
         &self,
-        py: Python<'py>,
+        py: Python<'_>,
         start: Vec<f64>,
         goal: Vec<f64>,
         k: Option<u64>,
@@ -467,15 +390,9 @@ impl RoadmapCore {
         max_searches: Option<u64>,
         diversity: &str,
         budget: Option<f64>,
-        min_classes: Option<i64>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let mut p = diverse_params(py, k, ranking, tolerance, diversity, budget, min_classes)?;
-        if let Some(m) = max_searches {
-            if m == 0 {
-                return Err(field_error(py, ErrorKind::Config, "max_searches", 0, "must be > 0"));
-            }
-            p.max_searches = m as usize;
-        }
+        min_classes: Option<u64>,
+    ) -> PyResult<DiverseRoutes> {
+        let p = diverse_params(py, k, ranking, tolerance, max_searches, diversity, budget, min_classes)?;
         let cancel = p.cancel.clone();
         guard(py, || {
             let rm = self.rm.clone();
@@ -486,45 +403,10 @@ impl RoadmapCore {
                 Ok((ov, set))
             })?;
             let (ov, set) = found.py(py)?;
-            let out = PyDict::new(py);
-            let set = match set {
-                Ok(set) => set,
-                Err(why) => {
-                    out.set_item("paths", Vec::<Bound<PyDict>>::new())?;
-                    out.set_item("searches", 0)?;
-                    out.set_item("classes", py.None())?;
-                    out.set_item("reason", why.message())?;
-                    return Ok(out);
-                }
-            };
-            let mut list = Vec::new();
-            for dp in &set.paths {
-                let d = self.path_dict(py, &ov, &dp.path)?;
-                d.set_item("signature", dp.signature.clone())?;
-                d.set_item("blocked", dp.blocked.clone())?;
-                d.set_item("homotopy", dp.homotopy.clone())?;
-                let s = PyDict::new(py);
-                s.set_item("length", dp.scores.length)?;
-                s.set_item("visibility", dp.scores.visibility)?;
-                s.set_item("expansiveness", dp.scores.expansiveness)?;
-                s.set_item("vertices", dp.scores.vertices)?;
-                d.set_item("rank_scores", s)?;
-                list.push(d);
+            match set {
+                Ok(set) => DiverseRoutes::new(py, &rm, &ov, &set),
+                Err(why) => Ok(DiverseRoutes::none(why.message().to_string())),
             }
-            out.set_item("paths", list)?;
-            out.set_item("searches", set.searches)?;
-            match &set.classes {
-                Some(c) => {
-                    let d = PyDict::new(py);
-                    d.set_item("found", c.found)?;
-                    d.set_item("exhausted", c.exhausted)?;
-                    d.set_item("settled", c.settled)?;
-                    out.set_item("classes", d)?;
-                }
-                None => out.set_item("classes", py.None())?,
-            }
-            out.set_item("reason", "")?;
-            Ok(out)
         })
     }
 
@@ -541,9 +423,9 @@ impl RoadmapCore {
         tolerance: Option<f64>,
         diversity: &str,
         budget: Option<f64>,
-        min_classes: Option<i64>,
+        min_classes: Option<u64>,
     ) -> PyResult<crate::dynamic::QueryCore> {
-        let p = diverse_params(py, k, ranking, tolerance, diversity, budget, min_classes)?;
+        let p = diverse_params(py, k, ranking, tolerance, None, diversity, budget, min_classes)?;
         self.prepare(py, start, goal, p)
     }
 
@@ -607,31 +489,25 @@ impl RoadmapCore {
 }
 
 /// Diverse-path parameters from Python's arguments (the core's defaults for those not given),
-/// checked: k > 0, known names, budget >= 1, min_classes >= 0.
+/// checked by the core (`DiverseParams::validate`).
 #[allow(clippy::too_many_arguments)]
 fn diverse_params(
     py: Python<'_>,
     k: Option<u64>,
     ranking: Option<&str>,
     tolerance: Option<f64>,
+    max_searches: Option<u64>,
     diversity: &str,
     budget: Option<f64>,
-    min_classes: Option<i64>,
+    min_classes: Option<u64>,
 ) -> PyResult<DiverseParams> {
-    let k = k.map_or(morseplan_core::topology::diverse::DEFAULT_K, |k| k as usize);
-    if k == 0 {
-        return Err(field_error(py, ErrorKind::Config, "k", 0, "must be > 0"));
-    }
-    let mut p = DiverseParams::new(k);
-    let min_classes = min_classes.unwrap_or(p.min_classes as i64);
-    if min_classes < 0 {
-        return Err(field_error(py, ErrorKind::Config, "min_classes", min_classes, "must be >= 0"));
-    }
-    p.max_searches = k.saturating_mul(SEARCHES_PER_PATH);
+    let count = |v: u64| usize::try_from(v).unwrap_or(usize::MAX);
+    let mut p = DiverseParams::new(k.map_or(morseplan_core::topology::diverse::DEFAULT_K, count));
+    p.max_searches = max_searches.map_or(p.max_searches, count);
     p.ranking = Ranking::parse(ranking.unwrap_or(Ranking::NAMES[0]), tolerance.unwrap_or(Ranking::DEFAULT_TOLERANCE)).py(py)?;
     p.diversity = Diversity::parse(diversity).py(py)?;
     p.budget = budget.unwrap_or(p.budget);
-    p.min_classes = min_classes as usize;
+    p.min_classes = min_classes.map_or(p.min_classes, count);
     p.validate().py(py)?;
     p.cancel = Cancel::new();
     Ok(p)

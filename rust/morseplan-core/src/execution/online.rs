@@ -348,12 +348,7 @@ pub const DEFAULT_MARGIN: f64 = 0.2;
 /// t + `horizon` (when given: the planners ignore it after), and, with a `margin` > 0, the
 /// cautious set (`margin_copies`). Errors name `horizon` or `margin`.
 pub fn prepare_predictions(given: &Obstacles, t: f64, horizon: Option<f64>, margin: f64) -> Result<(Obstacles, Option<Obstacles>)> {
-    if let Some(h) = horizon {
-        crate::error::require_positive("horizon", h)?;
-    }
-    if !(margin.is_finite() && margin >= 0.0) {
-        return Err(CoreError::config("margin", margin, "must be a finite number >= 0 (seconds)"));
-    }
+    check_prediction_params(horizon, margin)?;
     let bodies = given.bodies.iter().map(|b| {
         let until = horizon.map_or(b.until, |h| b.until.min(t + h));
         b.clone().known_until(until)
@@ -363,10 +358,37 @@ pub fn prepare_predictions(given: &Obstacles, t: f64, horizon: Option<f64>, marg
     Ok((predicted, cautious))
 }
 
+/// How an update takes its predictions: known up to `horizon` seconds ahead (> 0 when
+/// given), each also `margin` seconds late and early (>= 0).
+pub fn check_prediction_params(horizon: Option<f64>, margin: f64) -> Result<()> {
+    if let Some(h) = horizon {
+        crate::error::require_positive("horizon", h)?;
+    }
+    if !(margin.is_finite() && margin >= 0.0) {
+        return Err(CoreError::config("margin", margin, "must be a finite number >= 0 (seconds)"));
+    }
+    Ok(())
+}
+
+/// The times of two observations and a prediction's horizon: `t` a finite time, `dt` and
+/// `horizon` finite numbers > 0 (ObstacleError naming the one at fault).
+pub fn check_observation_times(t: f64, dt: f64, horizon: f64) -> Result<()> {
+    if !t.is_finite() {
+        return Err(CoreError::obstacle("t", short_number(t), "must be a finite time"));
+    }
+    for (name, v) in [("dt", dt), ("horizon", horizon)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(CoreError::obstacle(name, short_number(v), "must be a finite number > 0"));
+        }
+    }
+    Ok(())
+}
+
 /// Body `g` predicted from two observations, `c_last` then `c` `dt` seconds later at time t:
 /// the velocity between them held for `horizon` seconds (angles by their shortest turn),
 /// known over those seconds only.
 pub fn constant_velocity(g: &MovingBody, c_last: &[f64], c: &[f64], dt: f64, t: f64, horizon: f64) -> Result<MovingBody> {
+    check_observation_times(t, dt, horizon)?;
     let space = &g.space;
     let rate: Vec<f64> = (0..c.len()).map(|k| space.diff(k, c_last[k], c[k]) / dt).collect();
     // Said of the argument at fault, not of the prediction it would make.

@@ -46,7 +46,19 @@ impl Local {
     }
 }
 
+/// The roadmap vertex id of each node of a query graph over `n` roadmap vertices, -1 for the
+/// nodes beyond them (see `Overlay::roadmap_ids`).
+pub fn roadmap_ids(n: usize, nodes: &[u32]) -> Vec<i64> {
+    nodes.iter().map(|&v| if (v as usize) < n { i64::from(v) } else { -1 }).collect()
+}
+
 impl Overlay {
+    /// The roadmap vertex id of each query-graph node, -1 for the nodes the query added (its
+    /// start and goal, a local tree's nodes) and for points off the graph (a shortcut's).
+    pub fn roadmap_ids(&self, nodes: &[u32]) -> Vec<i64> {
+        roadmap_ids(self.n, nodes)
+    }
+
     pub fn new(cx: &Complex, start: Vec<f64>, goal: Vec<f64>, start_links: Vec<(u32, f64)>, goal_links: Vec<(u32, f64)>, direct: Option<f64>) -> Self {
         let n = cx.num_vertices();
         let mut start_of = vec![NONE; n];

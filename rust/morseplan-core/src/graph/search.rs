@@ -6,7 +6,7 @@ use crate::space::ConfigSpace;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 
-pub use super::overlay::{Local, Overlay, QueryGraph};
+pub use super::overlay::{roadmap_ids, Local, Overlay, QueryGraph};
 
 pub const NONE: u32 = u32::MAX;
 

@@ -15,6 +15,7 @@ mod plan;
 mod problem;
 pub mod query;
 mod replan;
+mod report;
 pub mod sipp;
 pub mod smooth;
 mod t1;
@@ -26,6 +27,7 @@ pub use hausdorff::{directed_hausdorff, max_deflection};
 pub use params::{PlanParams, Planner, SMOOTH_BY_DEFAULT, WAIT_BY_DEFAULT};
 pub use plan::{Plan, Strategy, Timed, Tried};
 pub use problem::{Problem, MAX_BODY_CYCLES, MAX_TIME_STEPS};
+pub use report::PlanReport;
 
 /// Configurations per path on which T1 estimates traffic density.
 pub const TRAFFIC_SAMPLES: usize = 400;

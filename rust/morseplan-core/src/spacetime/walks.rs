@@ -83,8 +83,10 @@ pub struct RandomObstacles {
 impl RandomObstacles {
     /// Memory of the walks: per waypoint a configuration, a time and a segment box.
     fn check(&self, dof: usize) -> Result<()> {
-        if self.steps == 0 || self.prm_samples == 0 {
-            return Err(CoreError::obstacle("steps/prm_samples", format!("{}/{}", self.steps, self.prm_samples), "must be > 0"));
+        for (name, v) in [("steps", self.steps), ("prm_samples", self.prm_samples)] {
+            if v == 0 {
+                return Err(CoreError::obstacle(name, 0, "must be > 0"));
+            }
         }
         if !(self.speed.is_finite() && self.speed > 0.0) {
             return Err(CoreError::obstacle("speed", self.speed, "must be a finite number > 0"));

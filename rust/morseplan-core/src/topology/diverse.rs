@@ -183,6 +183,9 @@ impl DiverseParams {
         if self.k == 0 {
             return Err(CoreError::config("k", 0, "must be > 0"));
         }
+        if self.max_searches == 0 {
+            return Err(CoreError::config("max_searches", 0, "must be > 0"));
+        }
         if !(self.budget.is_finite() && self.budget >= 1.0) {
             return Err(CoreError::config("budget", self.budget, "must be a finite number >= 1 (a multiple of the shortest length)"));
         }

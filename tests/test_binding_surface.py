@@ -1,0 +1,79 @@
+"""The boundary speaks in types (issue #23): the bindings hand back read-only result objects
+(`rust/morseplan-py/src/results.rs`), not dicts, and their stubs name every field with no
+`Any` (stubtest checks the stubs against the module in .ci/run)."""
+
+from __future__ import annotations
+
+import os
+import re
+
+import numpy as np
+import pytest
+
+import morseplan as mp
+from morseplan import _core
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BINDINGS = os.path.join(ROOT, "rust", "morseplan-py", "src")
+STUB = os.path.join(ROOT, "python", "morseplan", "_core.pyi")
+
+
+def _sources():
+    if not os.path.isdir(BINDINGS):
+        pytest.skip(f"the bindings' sources are not at {BINDINGS}")
+    return {name: open(os.path.join(BINDINGS, name), encoding="utf-8").read() for name in sorted(os.listdir(BINDINGS)) if name.endswith(".rs")}
+
+
+def test_only_the_defaults_tables_are_dicts():
+    """A dict is built in one place: the core's exported names and defaults (lib.rs)."""
+    for name, text in _sources().items():
+        if name == "lib.rs":
+            text = re.sub(r"fn add_names_and_defaults.*?\n}\n", "", text, flags=re.S)
+            text = re.sub(r"^use .*$", "", text, flags=re.M)
+        assert "PyDict" not in text and "set_item" not in text, f"{name} builds a dict outside the defaults tables"
+
+
+def test_the_stub_has_no_any():
+    text = open(STUB, encoding="utf-8").read()
+    assert not re.search(r"\bAny\b", text), "the stubs type every field"
+
+
+def _readable(obj):
+    """Every public field of a result object, read; setting one is refused (frozen)."""
+    names = [n for n in dir(type(obj)) if not n.startswith("_")]
+    assert names, f"{type(obj).__name__} has no fields"
+    for n in names:
+        getattr(obj, n)
+    with pytest.raises(AttributeError):
+        setattr(obj, names[0], None)
+    return names
+
+
+def test_results_are_typed_read_only_objects(house, house_roadmap):
+    core = house_roadmap._core
+    static = core.query(list(house.start), list(house.goal))
+    assert isinstance(static, _core.StaticPath) and static.success and static.vertices.dtype == np.int64
+    _readable(static)
+    for obj, cls in ((core.stats(), _core.RoadmapStats), (core.params(), _core.RoadmapParams), (core.space(), _core.RoadmapSpace)):
+        assert isinstance(obj, cls)
+        _readable(obj)
+    routes = core.diverse_paths(list(house.start), list(house.goal), 3)
+    assert isinstance(routes, _core.DiverseRoutes) and routes.paths and routes.reason == ""
+    assert all(isinstance(p, _core.DiverseRoute) and isinstance(p.rank_scores, _core.RankScores) for p in routes.paths)
+    _readable(routes.paths[0])
+    planner = mp.RecoveryPlanner(house_roadmap, house.start, house.goal, k=3)
+    obstacles = mp.MovingObstacles.random(house_roadmap, 3, seed=2)
+    plan = planner._q.plan(obstacles._core)
+    assert isinstance(plan, _core.PlanOutcome) and all(isinstance(t, _core.TriedPath) for t in plan.tried)
+    _readable(plan)
+    assert plan.query_time_s >= plan.repair_time_s
+
+
+def test_a_failed_static_query_is_typed_too():
+    scene = mp.scenes.load("house")
+    rm = mp.Roadmap.build(scene.scene, scene.robot, samples=30, seed=1, topology=False)
+    # A goal in a different component than the start, or none: either way a typed answer.
+    out = rm._core.query(list(scene.start), list(scene.goal))
+    assert isinstance(out, _core.StaticPath)
+    if not out.success:
+        assert out.reason and np.isnan(out.length) and out.configs.shape == (0, rm.dof)
