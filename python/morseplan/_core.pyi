@@ -27,6 +27,7 @@ __all__ = [
     "RoadmapMeta",
     "BASES",
     "BASE_ALIASES",
+    "BUILD_DEFAULTS",
     "DEFAULT_SAMPLES",
     "DIVERSE_DEFAULTS",
     "EXECUTION_DEFAULTS",
@@ -76,6 +77,11 @@ class _PlanDefaults(TypedDict):
     improve_effort: float
     smooth: bool
 
+class _BuildDefaults(TypedDict):
+    samples: int
+    topology: bool
+    validation: str
+
 class _DiverseDefaults(TypedDict):
     k: int
     ranking: str
@@ -115,6 +121,7 @@ BASE_ALIASES: Dict[str, str]
 JOINT_TYPES: Tuple[str, ...]
 RANKINGS: Tuple[str, ...]
 VALIDATIONS: Tuple[str, ...]
+BUILD_DEFAULTS: _BuildDefaults
 PLAN_DEFAULTS: _PlanDefaults
 DIVERSE_DEFAULTS: _DiverseDefaults
 OBSTACLE_DEFAULTS: _ObstacleDefaults
@@ -216,7 +223,7 @@ class RoadmapCore:
         neighbours: Optional[int] = None,
         resolution: Optional[Tuple[float, float]] = None,
         weights: Optional[Sequence[float]] = None,
-        topology: bool = True,
+        topology: Optional[bool] = None,
         omega: Optional[float] = None,
         critical_radius: Optional[float] = None,
         obstacle_points: Optional[int] = None,

@@ -20,7 +20,7 @@ from ._output import check_distinct, check_writable
 from ._validate import INPUT_LIMITS, as_float, as_int, recording_inputs
 from .errors import ConfigError, MorseplanError, OutputError, field_error, printable
 from .planner import PLANNERS
-from .roadmap import DIVERSITY, VALIDATIONS
+from .roadmap import BUILD, DIVERSE, DIVERSITY, VALIDATIONS
 from .timing import TIMINGS
 
 EXIT_PLANNED, EXIT_NO_PATH, EXIT_INPUT, EXIT_OUTPUT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -468,7 +468,7 @@ def parser() -> _Parser:
         sp.add_argument("--samples", type=int, default=None, help="roadmap samples (default: the scene's)")
         sp.add_argument("--seed", type=int, default=1)
         if diverse:
-            sp.add_argument("-k", type=int, default=10, help="number of diverse paths")
+            sp.add_argument("-k", type=int, default=DIVERSE["k"], help="number of diverse paths")
             sp.add_argument(
                 "--diversity",
                 choices=list(DIVERSITY),
@@ -478,7 +478,7 @@ def parser() -> _Parser:
         sp.add_argument(
             "--validation",
             choices=list(VALIDATIONS),
-            default=VALIDATIONS[0],
+            default=BUILD["validation"],
             help="certified: every motion proven collision-free over its whole continuum (default); resolution: every configuration at the resolution valid (the paper's rule)",
         )
 

@@ -19,7 +19,7 @@ from ._validate import INPUT_LIMITS, as_bool, as_float, as_int, as_opt_number, c
 from .errors import ConfigError, ObstacleError, field_error
 from .obstacles import MovingBody, MovingObstacles
 from .path import Path
-from .planner import RecoveryPlanner
+from .planner import PLAN, RecoveryPlanner
 from .result import Result
 from .timing import peak_joint_speed
 
@@ -128,7 +128,7 @@ class Execution:
         speed: Optional[float] = None,
         velocity_scale: float = 1.0,
         timing: Optional[str] = None,
-        wait: bool = True,
+        wait: bool = PLAN["wait"],
         margin: Optional[float] = None,
         recovery_expansions: int = EXECUTION["recovery_expansions"],
         recovery_checks: int = EXECUTION["recovery_checks"],

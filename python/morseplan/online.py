@@ -33,6 +33,7 @@ from .roadmap import as_config
 from .timing import peak_joint_speed
 
 ONLINE = _core.ONLINE_DEFAULTS
+PLAN = _core.PLAN_DEFAULTS
 #: What an update did: "kept" (the plan in hand is still valid), "recovered" (a new plan from
 #: the robot's state), "failed" (no valid plan within the budget: none handed out), "arrived".
 ANSWERS = ("kept", "recovered", "failed", "arrived")
@@ -53,11 +54,11 @@ class OnlinePlanner:
         obstacles: MovingObstacles,
         *,
         t0: float = 0.0,
-        strategy: str = "t2",
+        strategy: str = ONLINE["strategies"][0],
         speed: Optional[float] = None,
         velocity_scale: float = 1.0,
         timing: Optional[str] = None,
-        wait: bool = True,
+        wait: bool = PLAN["wait"],
         horizon: Optional[float] = None,
         margin: float = ONLINE["margin"],
         tolerance: Optional[float] = None,

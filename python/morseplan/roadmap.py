@@ -21,6 +21,7 @@ from .robot import Robot
 from .scene import Scene
 
 DIVERSE = _core.DIVERSE_DEFAULTS
+BUILD = _core.BUILD_DEFAULTS
 LIMITS = _core.LIMIT_DEFAULTS
 
 
@@ -145,20 +146,20 @@ class Roadmap:
         cls,
         scene: Scene,
         robot: Robot,
-        samples: int = _core.DEFAULT_SAMPLES,
+        samples: int = BUILD["samples"],
         seed: int = 0,
         radius: Optional[float] = None,
         *,
         neighbours: Optional[int] = None,
         resolution: Optional[Tuple[float, float]] = None,
         weights: Optional[npt.ArrayLike] = None,
-        topology: bool = True,
+        topology: bool = BUILD["topology"],
         omega: Optional[float] = None,
         critical_radius: Optional[float] = None,
         obstacle_points: Optional[int] = None,
         segment_length: Optional[float] = None,
         progress: bool = False,
-        validation: str = VALIDATIONS[0],
+        validation: str = BUILD["validation"],
         max_memory_bytes: Optional[int] = None,
         max_steps_per_edge: Optional[int] = None,
     ) -> Roadmap:

@@ -124,6 +124,12 @@ fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("EXECUTION_STRATEGIES", PyTuple::new(py, Replanning::ALL.map(|r| r.name()))?)?;
     m.add("PREDICTORS", PyTuple::new(py, Predictor::ALL.map(|p| p.name()))?)?;
     m.add("DEFAULT_SAMPLES", morseplan_core::roadmap::DEFAULT_SAMPLES)?;
+    let b = morseplan_core::roadmap::BuildParams::new(morseplan_core::roadmap::DEFAULT_SAMPLES, 0);
+    let build = PyDict::new(py);
+    build.set_item("samples", b.samples)?;
+    build.set_item("topology", b.topology)?;
+    build.set_item("validation", ValidationMode::ALL[0].name())?;
+    m.add("BUILD_DEFAULTS", build)?;
     Ok(())
 }
 

@@ -92,7 +92,7 @@ impl RoadmapCore {
     /// overrides the metric weights.
     #[staticmethod]
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (scene, robot, samples, seed, radius=None, neighbours=None, resolution=None, weights=None, topology=true, omega=None, critical_radius=None, obstacle_points=None, segment_length=None, progress=None, validation=None, max_memory_bytes=None, max_steps_per_edge=None))]
+    #[pyo3(signature = (scene, robot, samples, seed, radius=None, neighbours=None, resolution=None, weights=None, topology=None, omega=None, critical_radius=None, obstacle_points=None, segment_length=None, progress=None, validation=None, max_memory_bytes=None, max_steps_per_edge=None))]
     fn build(
         py: Python<'_>,
         scene: &SceneCore,
@@ -103,7 +103,7 @@ impl RoadmapCore {
         neighbours: Option<u64>,
         resolution: Option<(f64, f64)>,
         weights: Option<Vec<f64>>,
-        topology: bool,
+        topology: Option<bool>,
         omega: Option<f64>,
         critical_radius: Option<f64>,
         obstacle_points: Option<u64>,
@@ -121,7 +121,7 @@ impl RoadmapCore {
         let mut p = BuildParams::new(samples as usize, seed);
         p.radius = radius;
         p.neighbours = neighbours.map(|k| k as usize);
-        p.topology = topology;
+        p.topology = topology.unwrap_or(p.topology);
         p.omega = omega;
         p.critical_radius = critical_radius;
         p.obstacle_points = obstacle_points.map(|m| m as usize);
