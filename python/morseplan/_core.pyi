@@ -30,6 +30,7 @@ __all__ = [
     "BUILD_DEFAULTS",
     "DEFAULT_SAMPLES",
     "DIVERSE_DEFAULTS",
+    "DIVERSITIES",
     "EXECUTION_DEFAULTS",
     "EXECUTION_STRATEGIES",
     "ONLINE_DEFAULTS",
@@ -121,6 +122,7 @@ BASE_ALIASES: Dict[str, str]
 JOINT_TYPES: Tuple[str, ...]
 RANKINGS: Tuple[str, ...]
 VALIDATIONS: Tuple[str, ...]
+DIVERSITIES: Tuple[str, ...]
 BUILD_DEFAULTS: _BuildDefaults
 PLAN_DEFAULTS: _PlanDefaults
 DIVERSE_DEFAULTS: _DiverseDefaults
@@ -275,7 +277,7 @@ class RoadmapCore:
         k: Optional[int] = None,
         ranking: Optional[str] = None,
         tolerance: Optional[float] = None,
-        diversity: str = "homotopy",
+        diversity: Optional[str] = None,
         budget: Optional[float] = None,
         min_classes: Optional[int] = None,
     ) -> QueryCore: ...
@@ -287,7 +289,7 @@ class RoadmapCore:
         ranking: Optional[str] = None,
         tolerance: Optional[float] = None,
         max_searches: Optional[int] = None,
-        diversity: str = "homotopy",
+        diversity: Optional[str] = None,
         budget: Optional[float] = None,
         min_classes: Optional[int] = None,
     ) -> DiverseRoutes: ...

@@ -228,7 +228,8 @@ def check_memory(name: str, value: object, estimate: int, limit: int, what: str,
 
 
 def check_name(kind: str, name: Any, field: str, cls: Type[MorseplanError]) -> str:
-    """The canonical name of a planner, repeat mode, base, joint type or ranking, decided by the
+    """The canonical name of a planner, repeat mode, base, joint type, ranking, validation rule
+    or diversity rule, decided by the
     core's own parser (aliases included); a typed error naming `field` otherwise."""
     from . import _core
 

@@ -172,7 +172,16 @@ class Execution:
         self.recovery_expansions = as_int("recovery_expansions", recovery_expansions)
         self.recovery_checks = as_int("recovery_checks", recovery_checks)
         # Said now, not when run() starts.
-        planner._q.check_execution(self.strategy, self.predictor, self.control_period, self.horizon, self.max_time, self.margin, self.recovery_expansions, self.recovery_checks)
+        planner._q.check_execution(
+            strategy=self.strategy,
+            predictor=self.predictor,
+            control_period=self.control_period,
+            horizon=self.horizon,
+            max_time=self.max_time,
+            margin=self.margin,
+            recovery_expansions=self.recovery_expansions,
+            recovery_checks=self.recovery_checks,
+        )
         self._truth: Optional[MovingObstacles] = None
 
     @property
@@ -194,16 +203,16 @@ class Execution:
         d = self.planner._q.execute(
             self.obstacles._core,
             truth._core,
-            self.strategy,
-            self.predictor,
-            self.control_period,
-            self.horizon,
-            self.max_time,
-            self.speed,
-            self.wait,
-            self.margin,
-            self.recovery_expansions,
-            self.recovery_checks,
+            strategy=self.strategy,
+            predictor=self.predictor,
+            control_period=self.control_period,
+            horizon=self.horizon,
+            max_time=self.max_time,
+            speed=self.speed,
+            wait=self.wait,
+            margin=self.margin,
+            recovery_expansions=self.recovery_expansions,
+            recovery_checks=self.recovery_checks,
         )
         rm = self.planner.roadmap
         configs = np.asarray(d.configs)

@@ -115,7 +115,7 @@ class MovingObstacles:
         if bounds is not None and (isinstance(bounds, (str, bytes)) or not hasattr(bounds, "__len__") or len(bounds) != 2):
             raise field_error(ObstacleError, "bounds", bounds, "must be (lower, upper): two points of 3 coordinates")
         world = roadmap.scene if bounds is None else roadmap.scene.with_bounds(*bounds)
-        core = _core.ObstaclesCore.random(world.core(), body.core(), n, seed_, speed_, steps_, prm, prm_n, avoid_q, roadmap._core)
+        core = _core.ObstaclesCore.random(world.core(), body.core(), n, seed_, speed=speed_, steps=steps_, prm=prm, prm_samples=prm_n, avoid=avoid_q, robot=roadmap._core)
         bodies = [MovingBody(name, body, w, t, rep) for name, (w, t, rep) in zip(core.names(), core.trajectories())]
         return cls(roadmap.scene, bodies, _core_obj=core)
 

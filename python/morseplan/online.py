@@ -94,7 +94,18 @@ class OnlinePlanner:
         start = as_number("t0", t0)
         budgets = (as_int("recovery_expansions", recovery_expansions), as_int("recovery_checks", recovery_checks))
         try:
-            self._core, first = planner._q.online(obstacles._core, strategy, self.speed, self.wait, start, tol, *budgets, self.horizon, self.margin)
+            self._core, first = planner._q.online(
+                obstacles._core,
+                planner=strategy,
+                speed=self.speed,
+                wait=self.wait,
+                t0=start,
+                tolerance=tol,
+                recovery_expansions=budgets[0],
+                recovery_checks=budgets[1],
+                horizon=self.horizon,
+                margin=self.margin,
+            )
         except ConfigError as e:
             if e.field != "start_time":
                 raise

@@ -54,15 +54,16 @@ class RecoveryPlanner:
             raise field_error(ConfigError, "roadmap", type(roadmap).__name__, "must be a morseplan Roadmap")
         roadmap.require_topology("RecoveryPlanner's diverse paths (every planner: t2, t1 and replan start from them)")
         kk = as_int("k", k)
-        if diversity not in DIVERSITY:
-            raise field_error(ConfigError, "diversity", diversity, f"unknown diversity (valid: {', '.join(DIVERSITY)})")
+        diversity = check_name("diversity", diversity, "diversity", ConfigError)
         self.roadmap = roadmap
         self.start = np.asarray(as_config(start, "start", roadmap.dof))
         self.goal = np.asarray(as_config(goal, "goal", roadmap.dof))
         self.diversity = diversity
         tol = as_number("tolerance", tolerance)
         ranking = check_name("ranking", ranking, "ranking", ConfigError)
-        self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), kk, ranking, tol, diversity, as_number("budget", budget), as_int("min_classes", min_classes))
+        self._q = roadmap._core.prepare_query(
+            self.start.tolist(), self.goal.tolist(), k=kk, ranking=ranking, tolerance=tol, diversity=diversity, budget=as_number("budget", budget), min_classes=as_int("min_classes", min_classes)
+        )
         self.diverse = [roadmap._own(Path.from_core(d)) for d in self._q.diverse()]
 
     @property
@@ -145,20 +146,20 @@ class RecoveryPlanner:
         eff = chosen["speed"]
         d = self._q.plan(
             obstacles._core,
-            planner,
-            eff,
-            as_bool("fallback", fallback),
-            as_int("labels_per_node", labels_per_node),
-            as_int("max_expansions", max_expansions),
-            as_bool("early_stop", early_stop),
-            as_int("deflect_labels", deflect_labels),
-            as_int("deflect_budget", deflect_budget),
-            as_bool("wait", wait),
-            as_opt_number("horizon", horizon),
-            as_opt_number("wait_step", wait_step),
-            as_number("improve_effort", improve_effort),
-            as_bool("smooth", smooth),
-            _acceleration(acceleration),
+            planner=planner,
+            speed=eff,
+            fallback=as_bool("fallback", fallback),
+            labels_per_node=as_int("labels_per_node", labels_per_node),
+            max_expansions=as_int("max_expansions", max_expansions),
+            early_stop=as_bool("early_stop", early_stop),
+            deflect_labels=as_int("deflect_labels", deflect_labels),
+            deflect_budget=as_int("deflect_budget", deflect_budget),
+            wait=as_bool("wait", wait),
+            horizon=as_opt_number("horizon", horizon),
+            wait_step=as_opt_number("wait_step", wait_step),
+            improve_effort=as_number("improve_effort", improve_effort),
+            smooth=as_bool("smooth", smooth),
+            acceleration=_acceleration(acceleration),
         )
         return self._result(d, obstacles, planner, chosen, bool(wait), 0.0, _acceleration(acceleration))
 

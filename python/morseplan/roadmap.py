@@ -39,7 +39,7 @@ VALIDATIONS = tuple(_core.VALIDATIONS)
 
 
 #: Diversity rules of diverse paths, the default first (see Roadmap.diverse_paths).
-DIVERSITY = ("homotopy", "signature")
+DIVERSITY = tuple(_core.DIVERSITIES)
 
 
 def _params(p: _core.RoadmapParams) -> Dict[str, Any]:
@@ -413,11 +413,18 @@ class Roadmap:
         kk = as_int("k", k)
         ms = as_opt_int("max_searches", max_searches)
         tol = as_number("tolerance", tolerance)
-        if diversity not in DIVERSITY:
-            raise field_error(ConfigError, "diversity", diversity, f"unknown diversity (valid: {', '.join(DIVERSITY)})")
+        diversity = check_name("diversity", diversity, "diversity", ConfigError)
         ranking = check_name("ranking", ranking, "ranking", ConfigError)
         d = self._core.diverse_paths(
-            as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), kk, ranking, tol, ms, diversity, as_number("budget", budget), as_int("min_classes", min_classes)
+            as_config(start, "start", self.dof),
+            as_config(goal, "goal", self.dof),
+            k=kk,
+            ranking=ranking,
+            tolerance=tol,
+            max_searches=ms,
+            diversity=diversity,
+            budget=as_number("budget", budget),
+            min_classes=as_int("min_classes", min_classes),
         )
         return [self._own(Path.from_core(p)) for p in d.paths]
 

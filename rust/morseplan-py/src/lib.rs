@@ -16,7 +16,7 @@ use morseplan_core::planning::{PlanParams, Planner};
 use morseplan_core::robot::{BaseKind, JointKind};
 use morseplan_core::spacetime::walks::RandomObstacles;
 use morseplan_core::spacetime::Repeat;
-use morseplan_core::topology::diverse::{Ranking, DEFAULT_K, SEARCHES_PER_PATH};
+use morseplan_core::topology::diverse::{Diversity, Ranking, DEFAULT_K, SEARCHES_PER_PATH};
 use morseplan_core::ErrorKind;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -37,7 +37,7 @@ fn check_acceleration(py: Python<'_>, dof: usize, values: Vec<f64>) -> PyResult<
 }
 
 /// The canonical name of `name` among the core's names of `kind` ("planner", "repeat", "base",
-/// "joint", "ranking", "validation"), aliases included; the typed error of the core's own parser otherwise.
+/// "joint", "ranking", "validation", "diversity"), aliases included; the typed error of the core's own parser otherwise.
 #[pyfunction]
 fn canonical_name(py: Python<'_>, kind: &str, name: &str) -> PyResult<&'static str> {
     use errors::IntoPyResult;
@@ -48,7 +48,8 @@ fn canonical_name(py: Python<'_>, kind: &str, name: &str) -> PyResult<&'static s
         "joint" => Ok(JointKind::parse(name).py(py)?.name()),
         "ranking" => Ok(Ranking::parse(name, 0.0).py(py)?.name()),
         "validation" => Ok(ValidationMode::parse(name).py(py)?.name()),
-        _ => Err(errors::field_error(py, ErrorKind::Config, "kind", kind, "valid: planner, repeat, base, joint, ranking, validation")),
+        "diversity" => Ok(Diversity::parse(name).py(py)?.name()),
+        _ => Err(errors::field_error(py, ErrorKind::Config, "kind", kind, "valid: planner, repeat, base, joint, ranking, validation, diversity")),
     }
 }
 
@@ -75,6 +76,7 @@ fn add_names_and_defaults(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("JOINT_TYPES", PyTuple::new(py, JointKind::ALL.map(|j| j.name()))?)?;
     m.add("RANKINGS", PyTuple::new(py, Ranking::NAMES)?)?;
     m.add("VALIDATIONS", PyTuple::new(py, ValidationMode::ALL.map(|v| v.name()))?)?;
+    m.add("DIVERSITIES", PyTuple::new(py, Diversity::ALL.map(|d| d.name()))?)?;
     let d = PlanParams::default();
     let plan = PyDict::new(py);
     plan.set_item("planner", Planner::ALL[0].name())?;

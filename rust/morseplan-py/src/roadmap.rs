@@ -377,7 +377,7 @@ impl RoadmapCore {
 
     /// Ranked diverse paths, the number of searches, what the class search found, and the
     /// reason when there are none.
-    #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, max_searches=None, diversity="homotopy", budget=None, min_classes=None))]
+    #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, max_searches=None, diversity=None, budget=None, min_classes=None))]
     #[allow(clippy::too_many_arguments)]
     fn diverse_paths(
         &self,
@@ -388,7 +388,7 @@ impl RoadmapCore {
         ranking: Option<&str>,
         tolerance: Option<f64>,
         max_searches: Option<u64>,
-        diversity: &str,
+        diversity: Option<&str>,
         budget: Option<f64>,
         min_classes: Option<u64>,
     ) -> PyResult<DiverseRoutes> {
@@ -411,7 +411,7 @@ impl RoadmapCore {
     }
 
     /// Connect a query and compute its ranked diverse paths (the static part of planning).
-    #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, diversity="homotopy", budget=None, min_classes=None))]
+    #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, diversity=None, budget=None, min_classes=None))]
     #[allow(clippy::too_many_arguments)]
     fn prepare_query(
         &self,
@@ -421,7 +421,7 @@ impl RoadmapCore {
         k: Option<u64>,
         ranking: Option<&str>,
         tolerance: Option<f64>,
-        diversity: &str,
+        diversity: Option<&str>,
         budget: Option<f64>,
         min_classes: Option<u64>,
     ) -> PyResult<crate::dynamic::QueryCore> {
@@ -497,7 +497,7 @@ fn diverse_params(
     ranking: Option<&str>,
     tolerance: Option<f64>,
     max_searches: Option<u64>,
-    diversity: &str,
+    diversity: Option<&str>,
     budget: Option<f64>,
     min_classes: Option<u64>,
 ) -> PyResult<DiverseParams> {
@@ -505,7 +505,7 @@ fn diverse_params(
     let mut p = DiverseParams::new(k.map_or(morseplan_core::topology::diverse::DEFAULT_K, count));
     p.max_searches = max_searches.map_or(p.max_searches, count);
     p.ranking = Ranking::parse(ranking.unwrap_or(Ranking::NAMES[0]), tolerance.unwrap_or(Ranking::DEFAULT_TOLERANCE)).py(py)?;
-    p.diversity = Diversity::parse(diversity).py(py)?;
+    p.diversity = diversity.map_or(Ok(p.diversity), Diversity::parse).py(py)?;
     p.budget = budget.unwrap_or(p.budget);
     p.min_classes = min_classes.map_or(p.min_classes, count);
     p.validate().py(py)?;
