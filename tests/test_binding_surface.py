@@ -57,16 +57,34 @@ def test_results_are_typed_read_only_objects(house, house_roadmap):
     for obj, cls in ((core.stats(), _core.RoadmapStats), (core.params(), _core.RoadmapParams), (core.space(), _core.RoadmapSpace)):
         assert isinstance(obj, cls)
         _readable(obj)
-    routes = core.diverse_paths(list(house.start), list(house.goal), 3)
+    routes = core.diverse_paths(list(house.start), list(house.goal), _core.DiverseSettings(k=3))
     assert isinstance(routes, _core.DiverseRoutes) and routes.paths and routes.reason == ""
     assert all(isinstance(p, _core.DiverseRoute) and isinstance(p.rank_scores, _core.RankScores) for p in routes.paths)
     _readable(routes.paths[0])
     planner = mp.RecoveryPlanner(house_roadmap, house.start, house.goal, k=3)
     obstacles = mp.MovingObstacles.random(house_roadmap, 3, seed=2)
-    plan = planner._q.plan(obstacles._core)
+    plan = planner._q.plan(obstacles._core, "t2", _core.PlanSettings(speed=1.0))
     assert isinstance(plan, _core.PlanOutcome) and all(isinstance(t, _core.TriedPath) for t in plan.tried)
     _readable(plan)
     assert plan.query_time_s >= plan.repair_time_s
+
+
+def test_settings_are_checked_by_the_core_when_made():
+    """A bad setting is refused where it is given, by the core's own validate, naming it."""
+    for cls, kwargs, field in (
+        (_core.PlanSettings, {"labels_per_node": 256}, "labels_per_node"),
+        (_core.PlanSettings, {"speed": 0.0}, "speed"),
+        (_core.PlanSettings, {"acceleration": [1.0, -1.0]}, "acceleration[1]"),
+        (_core.ExecutionSettings, {"control_period": float("nan")}, "control_period"),
+        (_core.ExecutionSettings, {"strategy": "t1"}, "strategy"),
+        (_core.DiverseSettings, {"budget": 0.5}, "budget"),
+        (_core.DiverseSettings, {"k": 0}, "k"),
+    ):
+        with pytest.raises(mp.ConfigError) as e:
+            cls(**kwargs)
+        assert e.value.field == field, (cls.__name__, kwargs, str(e.value))
+    with pytest.raises(TypeError):
+        _core.PlanSettings(1.0)  # keywords only: no positions to confuse
 
 
 def test_a_failed_static_query_is_typed_too():

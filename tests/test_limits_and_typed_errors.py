@@ -286,7 +286,7 @@ def test_builders_build_once():
 def test_max_searches_zero_is_refused_not_clamped(small, house):
     rm = small[0]
     with pytest.raises(ConfigError) as e:
-        rm._core.diverse_paths(list(house.start), list(house.goal), 3, "paper", 0.02, 0)
+        mp._core.DiverseSettings(k=3, max_searches=0)
     assert e.value.field == "max_searches"
     with pytest.raises(ConfigError):
         rm.diverse_paths(house.start, house.goal, 3, max_searches=0)

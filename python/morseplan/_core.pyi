@@ -31,6 +31,9 @@ __all__ = [
     "DEFAULT_SAMPLES",
     "DIVERSE_DEFAULTS",
     "DIVERSITIES",
+    "DiverseSettings",
+    "ExecutionSettings",
+    "PlanSettings",
     "EXECUTION_DEFAULTS",
     "EXECUTION_STRATEGIES",
     "ONLINE_DEFAULTS",
@@ -270,29 +273,8 @@ class RoadmapCore:
     def sample_motion(self, waypoints: _F64, arrive: Sequence[float], depart: Sequence[float], acceleration: Optional[Sequence[float]], at: Sequence[float]) -> Tuple[_F64, _F64]: ...
     def motion_peaks(self, waypoints: _F64, arrive: Sequence[float], depart: Sequence[float], acceleration: Optional[Sequence[float]]) -> Tuple[List[float], List[float]]: ...
     def query(self, start: Sequence[float], goal: Sequence[float]) -> StaticPath: ...
-    def prepare_query(
-        self,
-        start: Sequence[float],
-        goal: Sequence[float],
-        k: Optional[int] = None,
-        ranking: Optional[str] = None,
-        tolerance: Optional[float] = None,
-        diversity: Optional[str] = None,
-        budget: Optional[float] = None,
-        min_classes: Optional[int] = None,
-    ) -> QueryCore: ...
-    def diverse_paths(
-        self,
-        start: Sequence[float],
-        goal: Sequence[float],
-        k: Optional[int] = None,
-        ranking: Optional[str] = None,
-        tolerance: Optional[float] = None,
-        max_searches: Optional[int] = None,
-        diversity: Optional[str] = None,
-        budget: Optional[float] = None,
-        min_classes: Optional[int] = None,
-    ) -> DiverseRoutes: ...
+    def prepare_query(self, start: Sequence[float], goal: Sequence[float], settings: Optional[DiverseSettings] = None) -> QueryCore: ...
+    def diverse_paths(self, start: Sequence[float], goal: Sequence[float], settings: Optional[DiverseSettings] = None) -> DiverseRoutes: ...
     def homotopy_points(self) -> Optional[_F64]: ...
     def has_topology(self) -> bool: ...
     def obstacle_points(self) -> _F64: ...
@@ -349,61 +331,17 @@ class QueryCore:
     @property
     def static_failure(self) -> str: ...
     def diverse(self) -> List[DiverseRoute]: ...
-    def plan(
-        self,
-        obstacles: ObstaclesCore,
-        planner: Optional[str] = None,
-        speed: Optional[float] = None,
-        fallback: Optional[bool] = None,
-        labels_per_node: Optional[int] = None,
-        max_expansions: Optional[int] = None,
-        early_stop: Optional[bool] = None,
-        deflect_labels: Optional[int] = None,
-        deflect_budget: Optional[int] = None,
-        wait: Optional[bool] = None,
-        horizon: Optional[float] = None,
-        wait_step: Optional[float] = None,
-        improve_effort: Optional[float] = None,
-        smooth: Optional[bool] = None,
-        acceleration: Optional[Sequence[float]] = None,
-    ) -> PlanOutcome: ...
-    def execute(
-        self,
-        obstacles: ObstaclesCore,
-        truth: ObstaclesCore,
-        strategy: Optional[str] = None,
-        predictor: Optional[str] = None,
-        control_period: Optional[float] = None,
-        horizon: Optional[float] = None,
-        max_time: Optional[float] = None,
-        speed: Optional[float] = None,
-        wait: Optional[bool] = None,
-        margin: Optional[float] = None,
-        recovery_expansions: Optional[int] = None,
-        recovery_checks: Optional[int] = None,
-    ) -> ExecutionOutcome: ...
-    def check_execution(
-        self,
-        strategy: Optional[str] = None,
-        predictor: Optional[str] = None,
-        control_period: Optional[float] = None,
-        horizon: Optional[float] = None,
-        max_time: Optional[float] = None,
-        margin: Optional[float] = None,
-        recovery_expansions: Optional[int] = None,
-        recovery_checks: Optional[int] = None,
-    ) -> None: ...
+    def plan(self, obstacles: ObstaclesCore, planner: Optional[str] = None, settings: Optional[PlanSettings] = None) -> PlanOutcome: ...
+    def execute(self, obstacles: ObstaclesCore, truth: ObstaclesCore, execution: Optional[ExecutionSettings] = None, settings: Optional[PlanSettings] = None) -> ExecutionOutcome: ...
     def goal_occupied(self, obstacles: ObstaclesCore, t0: float, speed: float, window: float) -> Tuple[Optional[float], List[Tuple[float, float, Optional[str]]]]: ...
     def online(
         self,
         obstacles: ObstaclesCore,
         planner: Optional[str] = None,
-        speed: Optional[float] = None,
-        wait: Optional[bool] = None,
+        settings: Optional[PlanSettings] = None,
+        recovery: Optional[ExecutionSettings] = None,
         t0: float = 0.0,
         tolerance: Optional[float] = None,
-        recovery_expansions: Optional[int] = None,
-        recovery_checks: Optional[int] = None,
         horizon: Optional[float] = None,
         margin: Optional[float] = None,
     ) -> Tuple[OnlineCore, PlanOutcome]: ...
@@ -448,6 +386,63 @@ class OnlineUpdate:
     def departures(self) -> _F64: ...
     @property
     def vertices(self) -> npt.NDArray[np.int64]: ...
+
+# ----- settings (checked by the core when made; rust/morseplan-py/src/settings.rs)
+
+@final
+class PlanSettings:
+    """How a plan among moving obstacles is made (the core's PlanParams)."""
+
+    def __new__(
+        cls,
+        *,
+        speed: Optional[float] = None,
+        fallback: Optional[bool] = None,
+        labels_per_node: Optional[int] = None,
+        max_expansions: Optional[int] = None,
+        early_stop: Optional[bool] = None,
+        deflect_labels: Optional[int] = None,
+        deflect_budget: Optional[int] = None,
+        wait: Optional[bool] = None,
+        horizon: Optional[float] = None,
+        wait_step: Optional[float] = None,
+        improve_effort: Optional[float] = None,
+        smooth: Optional[bool] = None,
+        acceleration: Optional[Sequence[float]] = None,
+    ) -> PlanSettings: ...
+
+@final
+class ExecutionSettings:
+    """How a closed-loop execution runs and re-recovers (the core's ExecParams)."""
+
+    def __new__(
+        cls,
+        *,
+        strategy: Optional[str] = None,
+        predictor: Optional[str] = None,
+        control_period: Optional[float] = None,
+        horizon: Optional[float] = None,
+        max_time: Optional[float] = None,
+        margin: Optional[float] = None,
+        recovery_expansions: Optional[int] = None,
+        recovery_checks: Optional[int] = None,
+    ) -> ExecutionSettings: ...
+
+@final
+class DiverseSettings:
+    """How a query's diverse paths are found and ranked (the core's DiverseParams)."""
+
+    def __new__(
+        cls,
+        *,
+        k: Optional[int] = None,
+        ranking: Optional[str] = None,
+        tolerance: Optional[float] = None,
+        max_searches: Optional[int] = None,
+        diversity: Optional[str] = None,
+        budget: Optional[float] = None,
+        min_classes: Optional[int] = None,
+    ) -> DiverseSettings: ...
 
 # ----- results (read-only; rust/morseplan-py/src/results.rs)
 

@@ -171,8 +171,8 @@ class Execution:
         self.margin = as_opt_number("margin", margin)
         self.recovery_expansions = as_int("recovery_expansions", recovery_expansions)
         self.recovery_checks = as_int("recovery_checks", recovery_checks)
-        # Said now, not when run() starts.
-        planner._q.check_execution(
+        # Checked by the core now, not when run() starts.
+        self._settings = _core.ExecutionSettings(
             strategy=self.strategy,
             predictor=self.predictor,
             control_period=self.control_period,
@@ -200,20 +200,7 @@ class Execution:
         holds success, collisions with the true bodies, the re-recoveries and the arrival
         (docs/result-format.md)."""
         truth = self.truth
-        d = self.planner._q.execute(
-            self.obstacles._core,
-            truth._core,
-            strategy=self.strategy,
-            predictor=self.predictor,
-            control_period=self.control_period,
-            horizon=self.horizon,
-            max_time=self.max_time,
-            speed=self.speed,
-            wait=self.wait,
-            margin=self.margin,
-            recovery_expansions=self.recovery_expansions,
-            recovery_checks=self.recovery_checks,
-        )
+        d = self.planner._q.execute(self.obstacles._core, truth._core, self._settings, _core.PlanSettings(speed=self.speed, wait=self.wait))
         rm = self.planner.roadmap
         configs = np.asarray(d.configs)
         length = float("nan")

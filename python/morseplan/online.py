@@ -96,13 +96,11 @@ class OnlinePlanner:
         try:
             self._core, first = planner._q.online(
                 obstacles._core,
-                planner=strategy,
-                speed=self.speed,
-                wait=self.wait,
+                strategy,
+                _core.PlanSettings(speed=self.speed, wait=self.wait),
+                _core.ExecutionSettings(recovery_expansions=budgets[0], recovery_checks=budgets[1]),
                 t0=start,
                 tolerance=tol,
-                recovery_expansions=budgets[0],
-                recovery_checks=budgets[1],
                 horizon=self.horizon,
                 margin=self.margin,
             )

@@ -61,9 +61,8 @@ class RecoveryPlanner:
         self.diversity = diversity
         tol = as_number("tolerance", tolerance)
         ranking = check_name("ranking", ranking, "ranking", ConfigError)
-        self._q = roadmap._core.prepare_query(
-            self.start.tolist(), self.goal.tolist(), k=kk, ranking=ranking, tolerance=tol, diversity=diversity, budget=as_number("budget", budget), min_classes=as_int("min_classes", min_classes)
-        )
+        settings = _core.DiverseSettings(k=kk, ranking=ranking, tolerance=tol, diversity=diversity, budget=as_number("budget", budget), min_classes=as_int("min_classes", min_classes))
+        self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), settings)
         self.diverse = [roadmap._own(Path.from_core(d)) for d in self._q.diverse()]
 
     @property
@@ -144,9 +143,7 @@ class RecoveryPlanner:
             raise field_error(ObstacleError, "obstacles", type(obstacles).__name__, "must be a MovingObstacles")
         chosen = self._speed(speed, velocity_scale, timing)
         eff = chosen["speed"]
-        d = self._q.plan(
-            obstacles._core,
-            planner=planner,
+        settings = _core.PlanSettings(
             speed=eff,
             fallback=as_bool("fallback", fallback),
             labels_per_node=as_int("labels_per_node", labels_per_node),
@@ -161,6 +158,7 @@ class RecoveryPlanner:
             smooth=as_bool("smooth", smooth),
             acceleration=_acceleration(acceleration),
         )
+        d = self._q.plan(obstacles._core, planner, settings)
         return self._result(d, obstacles, planner, chosen, bool(wait), 0.0, _acceleration(acceleration))
 
     def online(self, obstacles: MovingObstacles, **kwargs: Any) -> "OnlinePlanner":

@@ -415,17 +415,8 @@ class Roadmap:
         tol = as_number("tolerance", tolerance)
         diversity = check_name("diversity", diversity, "diversity", ConfigError)
         ranking = check_name("ranking", ranking, "ranking", ConfigError)
-        d = self._core.diverse_paths(
-            as_config(start, "start", self.dof),
-            as_config(goal, "goal", self.dof),
-            k=kk,
-            ranking=ranking,
-            tolerance=tol,
-            max_searches=ms,
-            diversity=diversity,
-            budget=as_number("budget", budget),
-            min_classes=as_int("min_classes", min_classes),
-        )
+        settings = _core.DiverseSettings(k=kk, ranking=ranking, tolerance=tol, max_searches=ms, diversity=diversity, budget=as_number("budget", budget), min_classes=as_int("min_classes", min_classes))
+        d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), settings)
         return [self._own(Path.from_core(p)) for p in d.paths]
 
     def homotopy_points(self) -> Optional[np.ndarray]:

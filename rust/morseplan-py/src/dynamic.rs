@@ -6,8 +6,9 @@ use crate::online::OnlineCore;
 use crate::results::{DiverseRoute, ExecutionOutcome, PlanOutcome};
 use crate::roadmap::RoadmapCore;
 use crate::scene::{RobotCore, SceneCore};
+use crate::settings::{ExecutionSettings, PlanSettings};
 use morseplan_core::execution::online::Online;
-use morseplan_core::execution::run::{deviated, execute, ExecParams, Predictor, Replanning};
+use morseplan_core::execution::run::{deviated, execute, ExecParams};
 use morseplan_core::geometry::Iso;
 use morseplan_core::limits::Limits;
 use morseplan_core::planning::query::Query;
@@ -267,45 +268,18 @@ impl QueryCore {
     fn static_failure(&self) -> &'static str {
         self.q.no_path.as_ref().map_or("", |w| w.message())
     }
-    /// Waypoints (n, dof) of each ranked diverse path.
     /// The query's ranked diverse paths.
     fn diverse(&self, py: Python<'_>) -> PyResult<Vec<DiverseRoute>> {
         self.q.diverse.iter().map(|d| DiverseRoute::new(py, &self.rm, &self.q.ov, d)).collect()
     }
 
     /// Plan among moving obstacles: planner "t2" (Algorithms 1 and 2), "t1" (traffic density
-    /// baseline) or "replan" (space-time search over the whole roadmap).
-    #[pyo3(signature = (obstacles, planner=None, speed=None, fallback=None, labels_per_node=None, max_expansions=None, early_stop=None, deflect_labels=None, deflect_budget=None, wait=None, horizon=None, wait_step=None, improve_effort=None, smooth=None, acceleration=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn plan(
-        &self,
-        py: Python<'_>,
-        obstacles: &ObstaclesCore,
-        planner: Option<&str>,
-        speed: Option<f64>,
-        fallback: Option<bool>,
-        labels_per_node: Option<u64>,
-        max_expansions: Option<u64>,
-        early_stop: Option<bool>,
-        deflect_labels: Option<u64>,
-        deflect_budget: Option<u64>,
-        wait: Option<bool>,
-        horizon: Option<f64>,
-        wait_step: Option<f64>,
-        improve_effort: Option<f64>,
-        smooth: Option<bool>,
-        acceleration: Option<Vec<f64>>,
-    ) -> PyResult<PlanOutcome> {
+    /// baseline) or "replan" (space-time search over the whole roadmap), as `settings` say.
+    #[pyo3(signature = (obstacles, planner=None, settings=None))]
+    fn plan(&self, py: Python<'_>, obstacles: &ObstaclesCore, planner: Option<&str>, settings: Option<&PlanSettings>) -> PyResult<PlanOutcome> {
         let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
         self.same_scene(py, obstacles)?;
-        let mut params = plan_params(py, speed, fallback, labels_per_node, max_expansions, early_stop, deflect_labels, deflect_budget)?;
-        params.wait = wait.unwrap_or(WAIT_BY_DEFAULT);
-        params.smooth = smooth.unwrap_or(SMOOTH_BY_DEFAULT);
-        params.horizon = horizon;
-        params.wait_step = wait_step;
-        params.acceleration = acceleration.map(|a| morseplan_core::timing::check_acceleration(self.rm.complex.dof, &a)).transpose().py(py)?;
-        params.improve_effort = improve_effort.unwrap_or(params.improve_effort);
-        params.validate().py(py)?;
+        let params = self.params(py, settings)?;
         let obs = obstacles.obstacles.clone();
         guard(py, || {
             let (plan, elapsed) = interruptible(py, &params.cancel, || self.q.plan(&self.rm, &obs, kind, &params))?.py(py)?;
@@ -330,23 +304,21 @@ impl QueryCore {
     }
 
     /// An online planner for this query (`execution::online`): plans from the start at time
-    /// `t0` against `obstacles` with `planner` ("t2" or "replan"; full budgets for this first
-    /// plan), then re-recovers within `recovery_expansions` and `recovery_checks` at each
+    /// `t0` against `obstacles` with `planner` ("t2" or "replan") as `settings` say (full
+    /// budgets for this first plan), then re-recovers within the budgets of `recovery` at each
     /// update. `horizon` and `margin`, which the updates take, are checked here. Returns the
     /// planner and the first plan (as `plan` gives it).
-    #[pyo3(signature = (obstacles, planner=None, speed=None, wait=None, t0=0.0, tolerance=None, recovery_expansions=None, recovery_checks=None, horizon=None, margin=None))]
+    #[pyo3(signature = (obstacles, planner=None, settings=None, recovery=None, t0=0.0, tolerance=None, horizon=None, margin=None))]
     #[allow(clippy::too_many_arguments)]
     fn online(
         &self,
         py: Python<'_>,
         obstacles: &ObstaclesCore,
         planner: Option<&str>,
-        speed: Option<f64>,
-        wait: Option<bool>,
+        settings: Option<&PlanSettings>,
+        recovery: Option<&ExecutionSettings>,
         t0: f64,
         tolerance: Option<f64>,
-        recovery_expansions: Option<u64>,
-        recovery_checks: Option<u64>,
         horizon: Option<f64>,
         margin: Option<f64>,
     ) -> PyResult<(OnlineCore, PlanOutcome)> {
@@ -354,9 +326,8 @@ impl QueryCore {
         // The updates take these; said now rather than at the first update.
         morseplan_core::execution::online::check_prediction_params(horizon, margin.unwrap_or(0.0)).py(py)?;
         let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
-        let mut params = plan_params(py, speed, None, None, None, None, None, None)?;
-        params.wait = wait.unwrap_or(WAIT_BY_DEFAULT);
-        let rec = exec_params(py, None, None, None, None, None, None, recovery_expansions, recovery_checks)?;
+        let params = self.params(py, settings)?;
+        let rec = recovery.map_or_else(ExecParams::default, |r| r.params.clone());
         let recovery = PlanParams {
             max_expansions: rec.recovery_expansions,
             max_checks: rec.recovery_checks,
@@ -373,55 +344,26 @@ impl QueryCore {
         })
     }
 
-    /// Check the settings of a closed-loop execution (as `execute` takes them) before it runs:
-    /// ConfigError naming the one at fault.
-    #[pyo3(signature = (strategy=None, predictor=None, control_period=None, horizon=None, max_time=None, margin=None, recovery_expansions=None, recovery_checks=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn check_execution(
-        &self,
-        py: Python<'_>,
-        strategy: Option<&str>,
-        predictor: Option<&str>,
-        control_period: Option<f64>,
-        horizon: Option<f64>,
-        max_time: Option<f64>,
-        margin: Option<f64>,
-        recovery_expansions: Option<u64>,
-        recovery_checks: Option<u64>,
-    ) -> PyResult<()> {
-        exec_params(py, strategy, predictor, control_period, horizon, max_time, margin, recovery_expansions, recovery_checks).map(|_| ())
-    }
-
-    /// Execute the query in closed loop (`execution::run`): plan once against `obstacles` (the
-    /// given trajectories) with the strategy's planner, then follow the plan among `truth`
-    /// (the same bodies as they really move), observing them every `control_period` seconds,
-    /// predicting them with `predictor` over `horizon` seconds, and re-recovering from the
-    /// current state with `strategy` ("t2", "replan" or "none") when the rest of the plan is no
-    /// longer valid. The whole loop runs in the core, without the GIL.
-    #[pyo3(signature = (obstacles, truth, strategy=None, predictor=None, control_period=None, horizon=None, max_time=None, speed=None, wait=None, margin=None, recovery_expansions=None, recovery_checks=None))]
-    #[allow(clippy::too_many_arguments)]
+    /// Execute the query in closed loop (`execution::run`) as `execution` says: plan once
+    /// against `obstacles` (the given trajectories) with the strategy's planner as `settings`
+    /// say, then follow the plan among `truth` (the same bodies as they really move),
+    /// observing them every control period, predicting them over the horizon, and
+    /// re-recovering from the current state with the strategy ("t2", "replan" or "none") when
+    /// the rest of the plan is no longer valid. The whole loop runs in the core, without the GIL.
+    #[pyo3(signature = (obstacles, truth, execution=None, settings=None))]
     fn execute(
         &self,
         py: Python<'_>,
         obstacles: &ObstaclesCore,
         truth: &ObstaclesCore,
-        strategy: Option<&str>,
-        predictor: Option<&str>,
-        control_period: Option<f64>,
-        horizon: Option<f64>,
-        max_time: Option<f64>,
-        speed: Option<f64>,
-        wait: Option<bool>,
-        margin: Option<f64>,
-        recovery_expansions: Option<u64>,
-        recovery_checks: Option<u64>,
+        execution: Option<&ExecutionSettings>,
+        settings: Option<&PlanSettings>,
     ) -> PyResult<ExecutionOutcome> {
         for o in [obstacles, truth] {
             self.same_scene(py, o)?;
         }
-        let ep = exec_params(py, strategy, predictor, control_period, horizon, max_time, margin, recovery_expansions, recovery_checks)?;
-        let mut params = plan_params(py, speed, None, None, None, None, None, None)?;
-        params.wait = wait.unwrap_or(WAIT_BY_DEFAULT);
+        let ep = execution.map_or_else(ExecParams::default, |e| e.params.clone());
+        let params = self.params(py, settings)?;
         let (given, real) = (obstacles.obstacles.clone(), truth.obstacles.clone());
         let (rm, q) = (self.rm.clone(), self.q.clone());
         guard(py, || {
@@ -431,66 +373,15 @@ impl QueryCore {
     }
 }
 
-/// Execution settings from optional arguments (the core's defaults for the others), checked
-/// by the core (`ExecParams::check`).
-#[allow(clippy::too_many_arguments)]
-fn exec_params(
-    py: Python<'_>,
-    strategy: Option<&str>,
-    predictor: Option<&str>,
-    control_period: Option<f64>,
-    horizon: Option<f64>,
-    max_time: Option<f64>,
-    margin: Option<f64>,
-    recovery_expansions: Option<u64>,
-    recovery_checks: Option<u64>,
-) -> PyResult<ExecParams> {
-    let d = ExecParams::default();
-    let ep = ExecParams {
-        control_period: control_period.unwrap_or(d.control_period),
-        horizon,
-        predictor: predictor.map_or(Ok(d.predictor), Predictor::parse).py(py)?,
-        replanning: strategy.map_or(Ok(d.replanning), Replanning::parse).py(py)?,
-        max_time,
-        margin,
-        recovery_expansions: recovery_expansions.map_or(d.recovery_expansions, |n| usize::try_from(n).unwrap_or(usize::MAX)),
-        recovery_checks: recovery_checks.unwrap_or(d.recovery_checks),
-    };
-    ep.check().py(py)?;
-    Ok(ep)
-}
-
-/// Planning parameters from optional arguments (the core's defaults for the others), checked
-/// by the core (`PlanParams::validate`).
-#[allow(clippy::too_many_arguments)]
-fn plan_params(
-    py: Python<'_>,
-    speed: Option<f64>,
-    fallback: Option<bool>,
-    labels_per_node: Option<u64>,
-    max_expansions: Option<u64>,
-    early_stop: Option<bool>,
-    deflect_labels: Option<u64>,
-    deflect_budget: Option<u64>,
-) -> PyResult<PlanParams> {
-    let d = PlanParams::default();
-    let count = |v: Option<u64>, default: usize| v.map_or(default, |x| usize::try_from(x).unwrap_or(usize::MAX));
-    let p = PlanParams {
-        speed: speed.unwrap_or(d.speed),
-        fallback: fallback.unwrap_or(d.fallback),
-        labels_per_node: count(labels_per_node, d.labels_per_node),
-        max_expansions: count(max_expansions, d.max_expansions),
-        deflect_labels: count(deflect_labels, d.deflect_labels),
-        deflect_budget: count(deflect_budget, d.deflect_budget),
-        early_stop: early_stop.unwrap_or(d.early_stop),
-        cancel: Cancel::new(),
-        ..d
-    };
-    p.validate().py(py)?;
-    Ok(p)
-}
-
 impl QueryCore {
+    /// The plan parameters of `settings` (the core's defaults when None) for one call.
+    fn params(&self, py: Python<'_>, settings: Option<&PlanSettings>) -> PyResult<PlanParams> {
+        match settings {
+            Some(s) => s.for_call(self.rm.complex.dof).py(py),
+            None => Ok(PlanParams { wait: WAIT_BY_DEFAULT, smooth: SMOOTH_BY_DEFAULT, cancel: Cancel::new(), ..PlanParams::default() }),
+        }
+    }
+
     /// ObstacleError unless the bodies move in this roadmap's static scene.
     fn same_scene(&self, py: Python<'_>, obstacles: &ObstaclesCore) -> PyResult<()> {
         if obstacles.scene_id != self.scene_id {

@@ -8,6 +8,7 @@ mod online;
 mod results;
 mod roadmap;
 mod scene;
+mod settings;
 
 use morseplan_core::collision::ValidationMode;
 use morseplan_core::execution::run::{ExecParams, Predictor, Replanning};
@@ -154,6 +155,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model_cache_dir, m)?)?;
     m.add_function(wrap_pyfunction!(check_acceleration, m)?)?;
     results::add_classes(m)?;
+    m.add_class::<settings::PlanSettings>()?;
+    m.add_class::<settings::ExecutionSettings>()?;
+    m.add_class::<settings::DiverseSettings>()?;
     add_names_and_defaults(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

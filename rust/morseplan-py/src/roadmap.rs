@@ -4,13 +4,14 @@ use crate::convert::{array2, array2_u32};
 use crate::errors::{field_error, guard, interruptible, IntoPyResult};
 use crate::results::{DiverseRoutes, RoadmapMeta, RoadmapParams, RoadmapSpace, RoadmapStats, StaticPath};
 use crate::scene::{RobotCore, SceneCore};
+use crate::settings::DiverseSettings;
 use morseplan_core::collision::{Checker, ValidationMode};
 use morseplan_core::graph::search::{SearchWs, NONE};
 use morseplan_core::limits::Limits;
 use morseplan_core::persist;
 use morseplan_core::progress::{Cancel, Progress};
 use morseplan_core::roadmap::{config_space, BuildParams, Roadmap};
-use morseplan_core::topology::diverse::{DiverseParams, Diversity, Ranking};
+use morseplan_core::topology::diverse::DiverseParams;
 use morseplan_core::ErrorKind;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -375,24 +376,11 @@ impl RoadmapCore {
         })
     }
 
-    /// Ranked diverse paths, the number of searches, what the class search found, and the
-    /// reason when there are none.
-    #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, max_searches=None, diversity=None, budget=None, min_classes=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn diverse_paths(
-        &self,
-        py: Python<'_>,
-        start: Vec<f64>,
-        goal: Vec<f64>,
-        k: Option<u64>,
-        ranking: Option<&str>,
-        tolerance: Option<f64>,
-        max_searches: Option<u64>,
-        diversity: Option<&str>,
-        budget: Option<f64>,
-        min_classes: Option<u64>,
-    ) -> PyResult<DiverseRoutes> {
-        let p = diverse_params(py, k, ranking, tolerance, max_searches, diversity, budget, min_classes)?;
+    /// Ranked diverse paths as `settings` say, the number of searches, what the class search
+    /// found, and the reason when there are none.
+    #[pyo3(signature = (start, goal, settings=None))]
+    fn diverse_paths(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, settings: Option<&DiverseSettings>) -> PyResult<DiverseRoutes> {
+        let p = diverse_params(settings);
         let cancel = p.cancel.clone();
         guard(py, || {
             let rm = self.rm.clone();
@@ -410,23 +398,11 @@ impl RoadmapCore {
         })
     }
 
-    /// Connect a query and compute its ranked diverse paths (the static part of planning).
-    #[pyo3(signature = (start, goal, k=None, ranking=None, tolerance=None, diversity=None, budget=None, min_classes=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn prepare_query(
-        &self,
-        py: Python<'_>,
-        start: Vec<f64>,
-        goal: Vec<f64>,
-        k: Option<u64>,
-        ranking: Option<&str>,
-        tolerance: Option<f64>,
-        diversity: Option<&str>,
-        budget: Option<f64>,
-        min_classes: Option<u64>,
-    ) -> PyResult<crate::dynamic::QueryCore> {
-        let p = diverse_params(py, k, ranking, tolerance, None, diversity, budget, min_classes)?;
-        self.prepare(py, start, goal, p)
+    /// Connect a query and compute its ranked diverse paths as `settings` say (the static
+    /// part of planning).
+    #[pyo3(signature = (start, goal, settings=None))]
+    fn prepare_query(&self, py: Python<'_>, start: Vec<f64>, goal: Vec<f64>, settings: Option<&DiverseSettings>) -> PyResult<crate::dynamic::QueryCore> {
+        self.prepare(py, start, goal, diverse_params(settings))
     }
 
     /// The winding-number label points (m, 2) of a planar robot, in the plane of its (x, y)
@@ -488,27 +464,7 @@ impl RoadmapCore {
     }
 }
 
-/// Diverse-path parameters from Python's arguments (the core's defaults for those not given),
-/// checked by the core (`DiverseParams::validate`).
-#[allow(clippy::too_many_arguments)]
-fn diverse_params(
-    py: Python<'_>,
-    k: Option<u64>,
-    ranking: Option<&str>,
-    tolerance: Option<f64>,
-    max_searches: Option<u64>,
-    diversity: Option<&str>,
-    budget: Option<f64>,
-    min_classes: Option<u64>,
-) -> PyResult<DiverseParams> {
-    let count = |v: u64| usize::try_from(v).unwrap_or(usize::MAX);
-    let mut p = DiverseParams::new(k.map_or(morseplan_core::topology::diverse::DEFAULT_K, count));
-    p.max_searches = max_searches.map_or(p.max_searches, count);
-    p.ranking = Ranking::parse(ranking.unwrap_or(Ranking::NAMES[0]), tolerance.unwrap_or(Ranking::DEFAULT_TOLERANCE)).py(py)?;
-    p.diversity = diversity.map_or(Ok(p.diversity), Diversity::parse).py(py)?;
-    p.budget = budget.unwrap_or(p.budget);
-    p.min_classes = min_classes.map_or(p.min_classes, count);
-    p.validate().py(py)?;
-    p.cancel = Cancel::new();
-    Ok(p)
+/// The diverse-path parameters of `settings` (the core's defaults when None) for one call.
+fn diverse_params(settings: Option<&DiverseSettings>) -> DiverseParams {
+    settings.map_or_else(|| DiverseParams::new(morseplan_core::topology::diverse::DEFAULT_K), DiverseSettings::for_call)
 }
