@@ -1,15 +1,14 @@
 """Why a plan failed, as a cause a user can act on (``Result.failure``; docs/result-format.md).
 
-Everything here is decided from what Python sees: the core's failure message (its wording is
-fixed in the core: the start hit by a body, the static query's failures, the searches'
-budgets), the static query's own verdict (``QueryCore.static_failure``), the roadmap's
-components and the plan's counts, and, for a plan that found no path, when the bodies occupy
-the goal (``QueryCore.goal_occupied``: the goal's unsafe intervals from the earliest arrival
-on, with the body there)."""
+The cause is the core's (``planning::Failure``: the start blocked by a body, the robot in
+collision, start or goal not joined to the roadmap, a search's budget, no path, an online
+back-off); this module adds what a user can do about it, the roadmap's components near the
+endpoints when they are disconnected, and, for a plan that found no path, when the bodies
+occupy the goal (``QueryCore.goal_occupied``: the goal's unsafe intervals from the earliest
+arrival on, with the body there)."""
 
 from __future__ import annotations
 
-import re
 from typing import Any, Dict, Optional
 
 import numpy as np
@@ -27,13 +26,6 @@ CAUSES = (
     "in_collision",  # online: the robot's configuration is in collision with the static scene
     "unknown",  # a failure message this module does not know
 )
-
-_START_HIT = re.compile(r"the start is hit by moving obstacle '(?P<body>.*)' at t = (?P<t>[-+0-9.eE]+|inf|NaN)")
-_STATIC = {
-    "the start could not be joined to the roadmap by a valid edge": "start_not_connected",
-    "the goal could not be joined to the roadmap by a valid edge": "goal_not_connected",
-    "start and goal are in different connected components of the roadmap": "disconnected",
-}
 
 #: The neighbours of an endpoint whose components ``disconnected`` reports (the core joins an
 #: endpoint to the vertices within the radius and its 16 nearest, by valid edges).
@@ -66,36 +58,33 @@ def goal_blocked(first: Optional[float], spans: list, reason: str) -> Optional[D
     )
 
 
-def diagnose(roadmap: Any, start: np.ndarray, goal: np.ndarray, reason: str, static_failure: str) -> Dict[str, Any]:
-    """The ``failure`` dict of a failed plan on `roadmap` from `start` to `goal`, given the
-    core's `reason` and the static query's verdict `static_failure` ("" when start and goal
-    are joined in the roadmap)."""
+def diagnose(roadmap: Any, reason: str, cause: Optional[str], body: Optional[str] = None, time: Optional[float] = None, start: Any = None, goal: Any = None) -> Dict[str, Any]:
+    """The ``failure`` dict of a failed plan on `roadmap` from `start` to `goal`: the core's
+    `cause` (a name of CAUSES; None is "unknown") and its `reason`, the body at fault and
+    when where there is one, and what a user can do about it."""
     n = int(roadmap._core.num_vertices)
     more = f"raise `samples` (now {n} vertices) or the connection radius so that the roadmap reaches further"
-    m = _START_HIT.search(reason)
-    if m:
-        t = float(m.group("t"))
-        return failure(
-            "start_blocked", f"moving body '{m.group('body')}' overlaps the robot at its start at t = {t:g} s: no planner can move it; start elsewhere or later, or move that body", m.group("body"), t
-        )
-    if "is in collision with the static scene" in reason:
-        return failure("in_collision", f"{reason}: the robot is where no plan can start (inside a static obstacle); check its reported configuration and the scene")
-    if "the next is tried in" in reason:
-        return failure("blocked", f"{reason}: a re-recovery is tried after a back-off (the situation has to change for it to succeed); stop the robot or keep it clear meanwhile")
-    static = _STATIC.get(static_failure)
-    if static == "start_not_connected":
-        return failure(static, f"{static_failure}: the start is in a narrow or cluttered place of the static scene; {more}")
-    if static == "goal_not_connected":
-        return failure(static, f"{static_failure}: the goal is in a narrow or cluttered place of the static scene; {more}")
-    if static == "disconnected":
-        return failure(static, f"{static_failure} ({_components(roadmap, start, goal)}); {more}")
-    if "budget exhausted" in reason:
-        return failure("budget", f"{reason}: raise `max_expansions` (the search's budget)")
-    if "no space-time path" in reason or "no diverse path" in reason:
+    if cause == "start_blocked":
+        t = float("nan") if time is None else float(time)
+        return failure(cause, f"moving body '{body}' overlaps the robot at its start at t = {t:g} s: no planner can move it; start elsewhere or later, or move that body", body, t)
+    if cause == "in_collision":
+        return failure(cause, f"{reason}: the robot is where no plan can start (inside a static obstacle); check its reported configuration and the scene")
+    if cause == "blocked":
+        return failure(cause, f"{reason}: a re-recovery is tried after a back-off (the situation has to change for it to succeed); stop the robot or keep it clear meanwhile")
+    if cause == "start_not_connected":
+        return failure(cause, f"{reason}: the start is in a narrow or cluttered place of the static scene; {more}")
+    if cause == "goal_not_connected":
+        return failure(cause, f"{reason}: the goal is in a narrow or cluttered place of the static scene; {more}")
+    if cause == "disconnected":
+        where = "" if start is None or goal is None else f" ({_components(roadmap, start, goal)})"
+        return failure(cause, f"{reason}{where}; {more}")
+    if cause == "budget":
+        return failure(cause, f"{reason}: raise `max_expansions` (the search's budget)")
+    if cause == "no_path":
         hint = "raise `horizon` or `max_expansions`, allow waiting (wait=True), or plan with fewer or slower bodies"
         if "fallback disabled" in reason:
             hint = "enable the space-time search (fallback=True), " + hint
-        return failure("no_path", f"{reason}: {hint}")
+        return failure(cause, f"{reason}: {hint}")
     return failure("unknown", reason)
 
 

@@ -172,7 +172,7 @@ class OnlinePlanner:
             **self.speed_choice,  # type: ignore[typeddict-item]
             "peak_joint_speed": peak_joint_speed(path.configs, path.times, path.departures, rm.space["kinds"]) if ok and len(configs) > 1 else [],
         }
-        failure = None if ok else diagnose(rm, self._where(u), self.planner.goal, u.reason, "")
+        failure = None if ok else diagnose(rm, u.reason, u.failure, u.failure_body, u.failure_time, self._where(u), self.planner.goal)
         return Result(
             success=ok,
             strategy=strategy if ok else "failed",

@@ -192,7 +192,7 @@ class RecoveryPlanner:
         peaks = _motion_peaks(rm, path) if d.success else ([], [])
         original = self.diverse[d.original] if d.original is not None else None
         strategy = d.strategy
-        failure = None if d.success else diagnose(rm, self.start, self.goal, d.reason, self._q.static_failure)
+        failure = None if d.success else diagnose(rm, d.reason, d.failure, d.failure_body, d.failure_time, self.start, self.goal)
         if failure is not None and failure["cause"] in ("no_path", "budget"):
             first, spans = self._q.goal_occupied(obstacles._core, t0, eff, GOAL_WINDOW)
             failure = goal_blocked(first, spans, d.reason) or failure

@@ -226,7 +226,7 @@ impl EdgeProof {
 }
 
 /// Why a query found no path (a result, not an error).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum NoPath {
     StartNotConnected,
     GoalNotConnected,

@@ -4,6 +4,7 @@
 use crate::convert::array2;
 use crate::dynamic::ObstaclesCore;
 use crate::errors::{field_error, guard, IntoPyResult};
+use crate::results::failure_fields;
 use morseplan_core::execution::online::{prepare_predictions, Answer, Online, Predicted, Update};
 use morseplan_core::ErrorKind;
 use numpy::{PyArray1, PyArray2};
@@ -28,6 +29,11 @@ pub struct OnlineUpdate {
     /// The robot's distance from its plan, when beyond the tolerance.
     off_plan: Option<f64>,
     reason: String,
+    /// Why the update failed, a name of `morseplan.failure.CAUSES` (None when it did not).
+    failure: Option<&'static str>,
+    /// The moving body at fault and when, where there is one (a start blocked).
+    failure_body: Option<String>,
+    failure_time: Option<f64>,
     /// The re-recovery's strategy ("direct", "deflected", "fallback", "failed"), None if none ran.
     strategy: Option<&'static str>,
     /// Where the re-recovery's path came from ("remainder", "diverse 2", "search", "none").
@@ -45,7 +51,9 @@ pub struct OnlineUpdate {
 }
 
 impl OnlineCore {
+    /// What update `u` tells Python.
     fn answer(&self, py: Python<'_>, u: Update) -> PyResult<OnlineUpdate> {
+        let (failure, failure_body, failure_time) = failure_fields(u.failure.as_ref());
         // A failed update hands out no plan: the one in hand is blocked.
         let rest = if u.answer == Answer::Failed { None } else { self.online.remainder() };
         let (configs, times, departures, vertices) = match rest {
@@ -59,6 +67,9 @@ impl OnlineCore {
             conflict_t: u.conflict,
             off_plan: u.off_plan,
             reason: u.reason.clone(),
+            failure,
+            failure_body,
+            failure_time,
             strategy: r.map(|r| r.strategy.name()),
             source: r.map(|r| r.source.name()),
             recovery_time_s: r.map_or(0.0, |r| r.time_s),

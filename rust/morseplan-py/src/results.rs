@@ -7,7 +7,7 @@ use crate::convert::array2;
 use morseplan_core::execution::run::{ExecParams, Outcome};
 use morseplan_core::graph::search::{roadmap_ids, GraphPath, Overlay};
 use morseplan_core::planning::query::Query;
-use morseplan_core::planning::{Plan, Planner};
+use morseplan_core::planning::{Failure, Plan, Planner};
 use morseplan_core::roadmap::{BuildParams, BuildStats, Roadmap};
 use morseplan_core::space::{ConfigSpace, DofKind};
 use morseplan_core::spacetime::Obstacles;
@@ -29,6 +29,12 @@ fn ids(py: Python<'_>, v: Vec<i64>) -> Ids {
 
 fn configs(py: Python<'_>, v: Vec<f64>, dof: usize) -> PyResult<Configs> {
     Ok(array2(py, v, dof)?.unbind())
+}
+
+/// A failure's cause name, and the name of the body at fault and when, where there is one.
+pub fn failure_fields(f: Option<&Failure>) -> (Option<&'static str>, Option<String>, Option<f64>) {
+    let at_fault = f.and_then(Failure::body_and_time);
+    (f.map(Failure::name), at_fault.map(|(b, _)| b.to_string()), at_fault.map(|(_, t)| t))
 }
 
 /// The shortest static path of a query (`RoadmapCore.query`).
@@ -169,6 +175,11 @@ pub struct PlanOutcome {
     strategy: &'static str,
     planner: &'static str,
     reason: String,
+    /// Why it failed, a name of `morseplan.failure.CAUSES` (None on success).
+    failure: Option<&'static str>,
+    /// The moving body at fault and when, where there is one (a start blocked).
+    failure_body: Option<String>,
+    failure_time: Option<f64>,
     configs: Configs,
     /// Arrival and departure time at each waypoint (they differ where the robot waits).
     times: F64s,
@@ -191,8 +202,10 @@ pub struct PlanOutcome {
 }
 
 impl PlanOutcome {
+    /// `plan`, which `planner` made on `q` in `elapsed` seconds.
     pub fn new(py: Python<'_>, rm: &Roadmap, q: &Query, plan: &Plan, elapsed: f64, planner: Planner) -> PyResult<Self> {
         let r = q.report(rm, plan, elapsed, planner);
+        let (failure, failure_body, failure_time) = failure_fields(plan.failure.as_ref());
         let tried = plan
             .tried
             .iter()
@@ -219,6 +232,9 @@ impl PlanOutcome {
             strategy: plan.strategy.name(),
             planner: planner.name(),
             reason: plan.reason.clone(),
+            failure,
+            failure_body,
+            failure_time,
             configs: configs(py, r.configs, rm.complex.dof)?,
             times: f64s(py, plan.arrive.clone()),
             departures: f64s(py, plan.depart.clone()),
@@ -292,6 +308,7 @@ pub struct ExecutionOutcome {
 }
 
 impl ExecutionOutcome {
+    /// The outcome of executing `q` among `truth`.
     pub fn new(py: Python<'_>, rm: &Roadmap, q: &Query, ep: &ExecParams, truth: &Obstacles, out: Outcome) -> PyResult<Self> {
         let initial = Py::new(py, PlanOutcome::new(py, rm, q, &out.initial, out.initial_time_s, ep.replanning.planner())?)?;
         let recoveries = out

@@ -7,7 +7,7 @@ use super::timed::{Contact, TimedPath, Where};
 use crate::error::{CoreError, Result};
 use crate::graph::search::{Overlay, QueryGraph};
 use crate::planning::query::Query;
-use crate::planning::{Plan, PlanParams, Planner, Strategy};
+use crate::planning::{Failure, Plan, PlanParams, Planner, Strategy};
 use crate::roadmap::Roadmap;
 use crate::spacetime::Obstacles;
 use std::sync::Arc;
@@ -20,6 +20,8 @@ pub struct Recovery {
     pub strategy: Strategy,
     pub source: Source,
     pub reason: String,
+    /// Why it failed (None when it did not).
+    pub failure: Option<Failure>,
     /// Seconds the re-recovery took (joining the state to the roadmap and planning).
     pub time_s: f64,
     pub checks: u64,
@@ -231,6 +233,7 @@ fn adoptable(rm: &Roadmap, r: &Resumed, t: f64) -> (Option<TimedPath>, Recovery)
         strategy: p.strategy,
         source: r.source,
         reason: p.reason.clone(),
+        failure: p.failure.clone(),
         time_s: r.elapsed,
         checks: p.checks,
         arrival: f64::NAN,
@@ -251,6 +254,7 @@ fn adoptable(rm: &Roadmap, r: &Resumed, t: f64) -> (Option<TimedPath>, Recovery)
     };
     rec.strategy = Strategy::Failed;
     rec.reason = why;
+    rec.failure = Some(Failure::Error);
     (None, rec)
 }
 

@@ -14,7 +14,7 @@
 use super::{Executor, Recovery};
 use crate::error::{short_number, CoreError, Result};
 use crate::planning::query::Query;
-use crate::planning::{Plan, PlanParams, Planner, Strategy};
+use crate::planning::{Failure, Plan, PlanParams, Planner, Strategy};
 use crate::roadmap::Roadmap;
 use crate::spacetime::{MovingBody, Obstacles, Repeat, Trajectory};
 use std::sync::Arc;
@@ -75,6 +75,8 @@ pub struct Update {
     /// The re-recovery this update ran, if any.
     pub recovery: Option<Recovery>,
     pub reason: String,
+    /// Why the update failed (None when it did not).
+    pub failure: Option<Failure>,
     /// Seconds spent checking the plan in hand against the predictions.
     pub check_s: f64,
     /// Seconds the whole update took.
@@ -194,7 +196,8 @@ impl Online {
         }
         self.last_t = t;
         self.updates += 1;
-        let mut u = Update { answer: Answer::Kept, t, conflict: None, off_plan: None, recovery: None, reason: String::new(), check_s: 0.0, time_s: 0.0 };
+        let mut u =
+            Update { answer: Answer::Kept, t, conflict: None, off_plan: None, recovery: None, reason: String::new(), failure: None, check_s: 0.0, time_s: 0.0 };
         match self.ex.as_mut() {
             None => self.recover_without_plan(t, q, pred, &mut u),
             Some(ex) => {
@@ -207,6 +210,7 @@ impl Online {
                         self.recover(pred, &mut u, Some(q));
                     } else {
                         u.answer = Answer::Failed;
+                        u.failure = Some(Failure::BackingOff);
                         u.reason = format!(
                             "the robot is {d} away from its plan; the last re-recovery failed, the next is tried in {} update(s)",
                             self.next_try + 1 - self.updates
@@ -227,6 +231,7 @@ impl Online {
                             self.recover(pred, &mut u, None);
                         } else {
                             u.answer = Answer::Failed;
+                            u.failure = Some(Failure::BackingOff);
                             u.reason = format!(
                                 "the plan meets a predicted body at t = {c}; the last re-recovery failed, the next is tried in {} update(s)",
                                 self.next_try + 1 - self.updates
@@ -262,6 +267,7 @@ impl Online {
     fn recover_without_plan(&mut self, t: f64, q: Option<&[f64]>, pred: &Predicted, u: &mut Update) {
         if self.updates <= self.next_try {
             u.answer = Answer::Failed;
+            u.failure = Some(Failure::BackingOff);
             u.reason = format!("no plan; the last attempt failed, the next is tried in {} update(s)", self.next_try + 1 - self.updates);
             return;
         }
@@ -292,7 +298,7 @@ impl Online {
         let c0 = Instant::now();
         let plan = match self.query.plan(&self.rm, obstacles, self.planner, &params) {
             Ok((p, _)) => p,
-            Err(e) => Plan::failed(e.to_string()),
+            Err(e) => Plan::failed(Failure::Error, e.to_string()),
         };
         let ex = if plan.strategy == Strategy::Failed { None } else { Executor::new(self.rm.clone(), self.query.clone(), &plan).ok() };
         let arrival = ex.as_ref().map_or(f64::NAN, |e| e.arrival());
@@ -303,6 +309,7 @@ impl Online {
             strategy: plan.strategy,
             source,
             reason: plan.reason.clone(),
+            failure: plan.failure.clone(),
             time_s: c0.elapsed().as_secs_f64(),
             checks: plan.checks,
             arrival,
@@ -319,6 +326,7 @@ impl Online {
             self.next_try = self.updates + self.backoff - 1;
             u.answer = Answer::Failed;
             u.reason = r.reason.clone();
+            u.failure = r.failure.clone();
         } else {
             (self.backoff, self.failures) = (0, 0);
             u.answer = Answer::Recovered;
@@ -669,7 +677,7 @@ mod tests {
         let (rm, online, bodies) = planners(6, 1).pop().unwrap();
         let query = online.query.clone();
         let mut fresh = Online::new(rm.clone(), query.clone(), Planner::T2, waiting(), None).unwrap();
-        let failed = Plan::failed("the start was hit");
+        let failed = Plan::failed(Failure::NoPath, "the start was hit");
         fresh.follow(&failed).unwrap();
         assert!(fresh.executor().is_none());
         let u = fresh.update(1.5, None, &predicted(&bodies)).unwrap();

@@ -21,7 +21,7 @@ use super::timed::{TimedPath, Where};
 use crate::graph::search::{GraphPath, Overlay, QueryGraph, SearchWs};
 use crate::planning::query::Query;
 use crate::planning::sipp::Intervals;
-use crate::planning::{Plan, PlanParams, Planner, Problem, Strategy, Timed, Tried};
+use crate::planning::{Failure, Plan, PlanParams, Planner, Problem, Strategy, Timed, Tried};
 use crate::roadmap::Roadmap;
 use crate::spacetime::Obstacles;
 use crate::topology::diverse::DiversePath;
@@ -158,7 +158,7 @@ pub fn resume_at(rm: &Roadmap, query: &Query, st: Option<&State>, q: &[f64], t: 
             rm.complex.dof,
             Vec::new(),
         );
-        let plan = Plan::failed(format!("the robot's configuration at t = {t} is in collision with the static scene"));
+        let plan = Plan::failed(Failure::InCollision, format!("the robot's configuration at t = {t} is in collision with the static scene"));
         return Resumed { ov, plan, source: Source::None, elapsed: t0.elapsed().as_secs_f64() };
     }
     let joined = join_config(rm, query, st, q, t);

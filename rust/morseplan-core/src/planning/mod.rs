@@ -25,7 +25,7 @@ pub(crate) mod tests;
 
 pub use hausdorff::{directed_hausdorff, max_deflection};
 pub use params::{PlanParams, Planner, SMOOTH_BY_DEFAULT, WAIT_BY_DEFAULT};
-pub use plan::{Plan, Strategy, Timed, Tried};
+pub use plan::{Failure, Plan, Strategy, Timed, Tried};
 pub use problem::{Problem, MAX_BODY_CYCLES, MAX_TIME_STEPS};
 pub use report::PlanReport;
 

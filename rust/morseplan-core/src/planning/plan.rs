@@ -3,6 +3,7 @@
 
 use super::smooth;
 use crate::graph::search::QueryGraph;
+use crate::roadmap::NoPath;
 use crate::timing::Timing;
 
 /// A path through the roadmap with its timing: the robot arrives at `nodes[k]` at `arrive[k]`
@@ -89,6 +90,53 @@ impl Strategy {
     }
 }
 
+/// Why a plan failed, for a program to act on (the plan's `reason` says it for a person, and
+/// its wording may change).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Failure {
+    /// A moving body (its name) overlaps the robot where it stands at the start time `t`: no
+    /// planner can move it.
+    StartBlocked { body: String, t: f64 },
+    /// The robot's configuration is in collision with the static scene.
+    InCollision,
+    /// Start and goal cannot be joined in the static roadmap.
+    NotJoined(NoPath),
+    /// A search ran out of its expansion or collision-check budget.
+    Budget,
+    /// No path among the bodies was found (within the horizon; for the waiting search, possibly
+    /// within its validation budget).
+    NoPath,
+    /// Online: a re-recovery failed lately and the next is tried after a back-off.
+    BackingOff,
+    /// The planner stopped on an error (its reason says which).
+    Error,
+}
+
+impl Failure {
+    /// The cause's name, as `morseplan.failure.CAUSES` lists them.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Failure::StartBlocked { .. } => "start_blocked",
+            Failure::InCollision => "in_collision",
+            Failure::NotJoined(NoPath::StartNotConnected) => "start_not_connected",
+            Failure::NotJoined(NoPath::GoalNotConnected) => "goal_not_connected",
+            Failure::NotJoined(NoPath::Disconnected) => "disconnected",
+            Failure::Budget => "budget",
+            Failure::NoPath => "no_path",
+            Failure::BackingOff => "blocked",
+            Failure::Error => "unknown",
+        }
+    }
+
+    /// The body at fault and when, where there is one.
+    pub fn body_and_time(&self) -> Option<(&str, f64)> {
+        match self {
+            Failure::StartBlocked { body, t } => Some((body, *t)),
+            _ => None,
+        }
+    }
+}
+
 /// What happened to one diverse path.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tried {
@@ -105,6 +153,8 @@ pub struct Tried {
 pub struct Plan {
     pub strategy: Strategy,
     pub reason: String,
+    /// Why it failed (None when it did not).
+    pub failure: Option<Failure>,
     /// Solution as query-graph nodes (see search::Overlay) and its cost (length).
     pub nodes: Vec<u32>,
     pub cost: f64,
@@ -124,10 +174,11 @@ pub struct Plan {
 }
 
 impl Plan {
-    pub(crate) fn failed(reason: impl Into<String>) -> Self {
+    pub(crate) fn failed(failure: Failure, reason: impl Into<String>) -> Self {
         Plan {
             strategy: Strategy::Failed,
             reason: reason.into(),
+            failure: Some(failure),
             nodes: vec![],
             cost: f64::INFINITY,
             arrive: vec![],
@@ -146,6 +197,7 @@ impl Plan {
         Plan {
             strategy,
             reason: String::new(),
+            failure: None,
             cost: path.length,
             nodes: path.nodes,
             arrive: path.arrive,

@@ -1,7 +1,7 @@
 //! The planner's view of one query among moving obstacles: validation, timing, the planning
 //! horizon and its limits, and the fallback.
 
-use super::{Plan, PlanParams, Strategy, Tried};
+use super::{Failure, Plan, PlanParams, Strategy, Tried};
 use crate::error::{short_number, CoreError, Result};
 use crate::graph::search::{Overlay, QueryGraph, SearchWs};
 use crate::roadmap::Roadmap;
@@ -229,14 +229,17 @@ impl<'a> Problem<'a> {
     /// can move.
     pub(crate) fn start_blocked(&self, s: &mut DynScratch) -> Option<Plan> {
         let b = self.obstacles.hits_any(&self.rm.checker, &self.ov.start, self.t0(), s)?;
-        let mut p = Plan::failed(format!("the start is hit by moving obstacle '{}' at t = {}", self.obstacles.bodies[b].name, self.t0()));
+        let mut p = Plan::failed(
+            Failure::StartBlocked { body: self.obstacles.bodies[b].name.clone(), t: self.t0() },
+            format!("the start is hit by moving obstacle '{}' at t = {}", self.obstacles.bodies[b].name, self.t0()),
+        );
         p.checks = s.checks;
         Some(p)
     }
 
     pub(crate) fn fallback(&self, tried: Vec<Tried>, why: &str, s: &mut DynScratch, ws: &mut SearchWs) -> Plan {
         if !self.params.fallback {
-            let mut p = Plan::failed(format!("{why} (fallback disabled)"));
+            let mut p = Plan::failed(Failure::NoPath, format!("{why} (fallback disabled)"));
             p.tried = tried;
             p.checks = s.checks;
             p.expansions = self.expanded.get();

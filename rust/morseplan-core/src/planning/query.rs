@@ -1,7 +1,7 @@
 //! One query on a roadmap, prepared once (the start and goal joined to the roadmap, the ranked
 //! diverse paths) and then planned against any number of obstacle situations.
 
-use super::{Plan, PlanParams, Planner, Problem, Strategy};
+use super::{Failure, Plan, PlanParams, Planner, Problem, Strategy};
 use crate::error::Result;
 use crate::graph::search::{Overlay, SearchWs};
 use crate::roadmap::{NoPath, Roadmap};
@@ -51,13 +51,13 @@ impl Query {
         let mut ws = SearchWs::default();
         let t0 = Instant::now();
         let plan = match (&self.no_path, planner) {
-            (Some(why), Planner::T2 | Planner::T1) => Plan::failed(why.message()),
+            (Some(why), Planner::T2 | Planner::T1) => Plan::failed(Failure::NotJoined(*why), why.message()),
             (_, Planner::T2) if params.wait => problem.recover_waiting(&self.diverse, &mut ws),
             (_, Planner::T2) => problem.recover(&self.diverse, &mut ws),
             (_, Planner::T1) => problem.t1(&self.diverse, &mut ws),
             (_, Planner::Replan) => problem.replan(&mut ws),
         };
-        let plan = self.label_waits(plan);
+        let plan = self.blame_the_roadmap(self.label_waits(plan));
         let plan = if params.smooth { problem.smooth_plan(plan) } else { plan };
         params.cancel.check()?;
         Ok((plan, t0.elapsed().as_secs_f64()))
@@ -78,6 +78,15 @@ impl Query {
         let goal = &self.ov.goal;
         let spans = obstacles.unsafe_times(&rm.checker, goal, from, to, &mut s);
         spans.into_iter().map(|(a, b)| (a, b, obstacles.hits_any(&rm.checker, goal, 0.5 * (a + b), &mut s))).collect()
+    }
+
+    /// A plan that found no path where start and goal cannot be joined in the static roadmap
+    /// failed for that reason (the space-time search of "replan" meets it as "no path").
+    fn blame_the_roadmap(&self, mut plan: Plan) -> Plan {
+        if let (Some(why), Some(Failure::NoPath | Failure::Budget)) = (self.no_path, &plan.failure) {
+            plan.failure = Some(Failure::NotJoined(why));
+        }
+        plan
     }
 
     /// A repair that keeps its diverse path's nodes exactly and only waits on them is

@@ -1,7 +1,7 @@
 //! The default planner: a space-time search over the whole roadmap (also "replan from scratch").
 
 use super::sipp::{Intervals, Search};
-use super::{Plan, Problem, Strategy, Timed};
+use super::{Failure, Plan, Problem, Strategy, Timed};
 use crate::graph::search::{BitSet, SearchWs};
 use crate::spacetime::DynScratch;
 use std::collections::BinaryHeap;
@@ -28,8 +28,8 @@ impl Problem<'_> {
         }
         match self.uniform_search(s) {
             Ok(path) => Plan::found(Strategy::Fallback, path, None, vec![], s.checks, self.expanded.get()),
-            Err(why) => {
-                let mut p = Plan::failed(why);
+            Err((failure, why)) => {
+                let mut p = Plan::failed(failure, why);
                 p.checks = s.checks;
                 p.expansions = self.expanded.get();
                 p
@@ -39,7 +39,7 @@ impl Problem<'_> {
 
     /// The space-time search of a robot that never waits (see `space_time_search`): the path,
     /// or why there is none.
-    pub(crate) fn uniform_search(&self, s: &mut DynScratch) -> Result<Timed, &'static str> {
+    pub(crate) fn uniform_search(&self, s: &mut DynScratch) -> Result<Timed, (Failure, &'static str)> {
         let g = self.graph();
         let space = &self.rm.checker.space;
         let (timing, speed) = (self.params.timing(), self.params.speed);
@@ -107,11 +107,11 @@ impl Problem<'_> {
             });
         }
         Err(if expansions as usize > self.params.max_expansions {
-            "expansion budget exhausted"
+            (Failure::Budget, "expansion budget exhausted")
         } else if s.checks > self.params.max_checks {
-            "collision-check budget exhausted"
+            (Failure::Budget, "collision-check budget exhausted")
         } else {
-            "no space-time path exists in the roadmap"
+            (Failure::NoPath, "no space-time path exists in the roadmap")
         })
     }
 
@@ -145,7 +145,10 @@ impl Problem<'_> {
         match self.sipp(&q, &mut intervals, s, &mut |_, _| true) {
             Some(path) => Plan::found(Strategy::Fallback, path, None, vec![], s.checks, self.expanded.get()),
             None => {
-                let mut p = Plan::failed("no space-time path exists in the roadmap within the horizon, even waiting (or the validation budget ran out)");
+                let mut p = Plan::failed(
+                    Failure::NoPath,
+                    "no space-time path exists in the roadmap within the horizon, even waiting (or the validation budget ran out)",
+                );
                 p.checks = s.checks;
                 p
             }

@@ -82,6 +82,7 @@ mod tests {
                 let (plan, elapsed) = q.plan(rm, obstacles, planner, &params).unwrap();
                 let r = q.report(rm, &plan, elapsed, planner);
                 assert_eq!(r.success, plan.strategy != Strategy::Failed);
+                assert_eq!(plan.failure.is_none(), r.success, "a failed plan says why, a found one does not: {:?}", plan.failure);
                 assert_eq!(r.vertices.len(), plan.nodes.len());
                 for (&id, &v) in r.vertices.iter().zip(&plan.nodes) {
                     assert_eq!(id < 0, v as usize >= rm.complex.num_vertices(), "node {v} reported as {id}");
