@@ -74,7 +74,6 @@ def test_settings_are_checked_by_the_core_when_made():
     for cls, kwargs, field in (
         (_core.PlanSettings, {"labels_per_node": 256}, "labels_per_node"),
         (_core.PlanSettings, {"speed": 0.0}, "speed"),
-        (_core.PlanSettings, {"acceleration": [1.0, -1.0]}, "acceleration[1]"),
         (_core.ExecutionSettings, {"control_period": float("nan")}, "control_period"),
         (_core.ExecutionSettings, {"strategy": "t1"}, "strategy"),
         (_core.DiverseSettings, {"budget": 0.5}, "budget"),
@@ -87,11 +86,41 @@ def test_settings_are_checked_by_the_core_when_made():
         _core.PlanSettings(1.0)  # keywords only: no positions to confuse
 
 
+def test_errors_of_the_core_name_the_argument_and_its_value_as_given(house, house_roadmap):
+    """What the core judges is blamed on the argument the user gave, with the value as given
+    and a short message; a rule a value breaks is told once, by the core."""
+    planner = mp.RecoveryPlanner(house_roadmap, house.start, house.goal, k=3)
+    obstacles = mp.MovingObstacles.random(house_roadmap, 2, seed=1)
+    cases = [
+        (lambda: mp.RecoveryPlanner(house_roadmap, house.start, house.goal, k=0), "k", 0),
+        (lambda: mp.RecoveryPlanner(house_roadmap, house.start, house.goal, budget=1e-300), "budget", 1e-300),
+        (lambda: house_roadmap.diverse_paths(house.start, house.goal, 3, ranking="vertex_count", tolerance=float("nan")), "tolerance", None),
+        (lambda: planner.plan(obstacles, horizon=-1e-300), "horizon", -1e-300),
+        (lambda: planner.plan(obstacles, labels_per_node=256), "labels_per_node", 256),
+        (lambda: planner.plan(obstacles, acceleration=[]), "acceleration", None),
+        (lambda: mp.OnlinePlanner(planner, obstacles, t0=float("nan")), "t0", None),
+        (lambda: mp.OnlinePlanner(planner, obstacles, strategy="t1"), "strategy", "t1"),
+        (lambda: mp.OnlinePlanner(planner, obstacles, margin=-1e-300), "margin", -1e-300),
+        (lambda: mp.Execution(planner, obstacles, recovery_checks=0), "recovery_checks", 0),
+        (lambda: mp.MovingObstacles.random(house_roadmap, 2, seed=1, steps=0), "steps", 0),
+    ]
+    for call, field, value in cases:
+        with pytest.raises(mp.MorseplanError) as e:
+            call()
+        assert e.value.field == field, (field, str(e.value))
+        if value is not None:
+            assert e.value.value == value and type(e.value.value) is type(value), (field, e.value.value)
+        assert len(str(e.value)) < 200, str(e.value)
+    with pytest.raises(mp.ConfigError) as e:
+        planner.plan(obstacles, labels_per_node=2**64)
+    assert "<=" not in str(e.value), "the type's range is not told as the rule"
+
+
 def test_a_failed_static_query_is_typed_too():
-    scene = mp.scenes.load("house")
-    rm = mp.Roadmap.build(scene.scene, scene.robot, samples=30, seed=1, topology=False)
-    # A goal in a different component than the start, or none: either way a typed answer.
-    out = rm._core.query(list(scene.start), list(scene.goal))
-    assert isinstance(out, _core.StaticPath)
-    if not out.success:
-        assert out.reason and np.isnan(out.length) and out.configs.shape == (0, rm.dof)
+    """A wall across a plane keeps its two sides apart: the core says why, with no path."""
+    scene = mp.Scene(lower=[-60, -40, -1], upper=[60, 40, 1])
+    scene.add_box("wall", [2, 90, 4], np.eye(4))
+    rm = mp.Roadmap.build(scene, mp.Robot.planar_box([1.0, 1.0, 1.0]), samples=200, seed=1, topology=False)
+    out = rm._core.query([-50.0, 30.0, 0.0], [50.0, 30.0, 0.0])
+    assert isinstance(out, _core.StaticPath) and not out.success
+    assert out.reason and np.isnan(out.length) and out.configs.shape == (0, rm.dof) and len(out.vertices) == 0

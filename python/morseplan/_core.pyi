@@ -28,7 +28,6 @@ __all__ = [
     "BASES",
     "BASE_ALIASES",
     "BUILD_DEFAULTS",
-    "DEFAULT_SAMPLES",
     "DIVERSE_DEFAULTS",
     "DIVERSITIES",
     "DiverseSettings",
@@ -112,6 +111,7 @@ class _ExecutionDefaults(TypedDict):
 
 class _OnlineDefaults(TypedDict):
     margin: float
+    constant_velocity_horizon: float
     recovery_expansions: int
     recovery_checks: int
     strategies: Tuple[str, ...]
@@ -135,7 +135,6 @@ EXECUTION_DEFAULTS: _ExecutionDefaults
 ONLINE_DEFAULTS: _OnlineDefaults
 EXECUTION_STRATEGIES: Tuple[str, ...]
 PREDICTORS: Tuple[str, ...]
-DEFAULT_SAMPLES: int
 
 def model_cache_dir() -> Optional[str]: ...
 def check_acceleration(dof: int, values: Sequence[float]) -> List[float]: ...
@@ -339,16 +338,17 @@ class QueryCore:
         obstacles: ObstaclesCore,
         planner: Optional[str] = None,
         settings: Optional[PlanSettings] = None,
-        recovery: Optional[ExecutionSettings] = None,
         t0: float = 0.0,
         tolerance: Optional[float] = None,
+        recovery_expansions: Optional[int] = None,
+        recovery_checks: Optional[int] = None,
         horizon: Optional[float] = None,
         margin: Optional[float] = None,
     ) -> Tuple[OnlineCore, PlanOutcome]: ...
 
 @final
 class OnlineCore:
-    def update(self, t: float, q: Optional[Sequence[float]], predictions: ObstaclesCore, horizon: Optional[float] = None, margin: float = 0.0) -> OnlineUpdate: ...
+    def update(self, t: float, q: Optional[Sequence[float]], predictions: ObstaclesCore) -> OnlineUpdate: ...
     @property
     def tolerance(self) -> float: ...
 

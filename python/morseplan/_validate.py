@@ -2,7 +2,8 @@
 an OverflowError), numbers, configurations. Each failure is a typed error naming the field and
 the value.
 
-The rule (docs/decisions.md, "One owner for each rule"): an argument the core takes is only
+The rule (docs/decisions.md, "Typed results across the boundary; Python coerces, the core
+judges"): an argument the core takes is only
 *coerced* here (``as_int`` to the range of the core's integer type, ``as_number`` to a float);
 its value is judged by the core's ``validate``, which names the field. The value checks here
 (``as_float``'s "> 0", ``lo`` above the type's) are for what Python itself uses."""
@@ -29,10 +30,13 @@ def as_int(name: str, v: object, lo: int = 0, hi: int = U64_MAX, cls: Type[Morse
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
         raise field_error(cls, name, v, "must be an integer")
     x = int(v)
+    if (lo, hi) == (0, U64_MAX) and not 0 <= x <= hi:
+        # The range of the core's type, not a rule of the value: the core states that.
+        raise field_error(cls, name, v, "must be a non-negative integer that fits in 64 bits")
     if x < lo:
         raise field_error(cls, name, v, f"must be an integer >= {lo}")
     if x > hi:
-        raise field_error(cls, name, v, f"must be an integer <= {hi}" + (" (a 64-bit unsigned integer)" if hi == U64_MAX else ""))
+        raise field_error(cls, name, v, f"must be an integer <= {hi}")
     return x
 
 
@@ -53,6 +57,18 @@ def as_float(name: str, v: object, *, positive: bool = True, cls: Type[Morseplan
     return f
 
 
+@contextlib.contextmanager
+def as_given(**values: object) -> Iterator[None]:
+    """Errors the core raises inside this block about one of `values` (by field name) carry
+    the value as the user gave it, not as the core wrote it in its message."""
+    try:
+        yield
+    except MorseplanError as e:
+        if e.field in values:
+            e.value = values[e.field]
+        raise
+
+
 def as_number(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> float:
     """`v` as the float the core takes (bools and non-numbers refused); its value is the
     core's to judge."""
@@ -66,10 +82,6 @@ def as_number(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> 
 
 def as_opt_number(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> Optional[float]:
     return None if v is None else as_number(name, v, cls)
-
-
-def as_opt_float(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> Optional[float]:
-    return None if v is None else as_float(name, v, cls=cls)
 
 
 def as_bool(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> bool:

@@ -497,7 +497,12 @@ def parser() -> _Parser:
         metavar="X",
         help="T2 with waiting looks for an earlier arrival than its repair without waiting with at most X times the collision checks that repair took (default %(default)s; inf: unbounded; 0: none)",
     )
-    run.add_argument("--speed", type=float, default=None, help="robot speed (metric units per second; default 1.0, or for a robot with joint velocity limits the fastest speed that keeps them)")
+    run.add_argument(
+        "--speed",
+        type=float,
+        default=None,
+        help=f"robot speed (metric units per second; default {PLAN_DEFAULTS['speed']:g}, or for a robot with joint velocity limits the fastest speed that keeps them)",
+    )
     run.add_argument("--velocity-scale", type=float, default=1.0, metavar="S", help="keep every joint within S times its velocity limit, S in (0, 1] (default 1)")
     run.add_argument(
         "--timing",
@@ -521,7 +526,11 @@ def parser() -> _Parser:
         help="execute the plan in closed loop among bodies that deviate from their trajectories by D >= 0 (speeds off by up to D, pauses, detours; docs/execution.md), re-recovering when the rest of the plan becomes invalid",
     )
     run.add_argument(
-        "--control-period", type=float, default=None, metavar="S", help="seconds between two observations of the bodies in closed-loop execution (default 0.1; implies --deviation 0 when given alone)"
+        "--control-period",
+        type=float,
+        default=None,
+        metavar="S",
+        help=f"seconds between two observations of the bodies in closed-loop execution (default {_core.EXECUTION_DEFAULTS['control_period']:g}; implies --deviation 0 when given alone)",
     )
     run.add_argument("--no-replan", action="store_true", help="in closed-loop execution, follow the first plan whatever happens (the baseline)")
     run.add_argument("--json", metavar="FILE", type=_path_arg, help="write the result (docs/result-format.md)")

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import _core
 from ._core import LIMIT_DEFAULTS
-from ._validate import INPUT_LIMITS, as_bool, as_float, as_int, as_opt_number, check_memory
+from ._validate import INPUT_LIMITS, as_bool, as_float, as_given, as_int, as_opt_number, check_memory
 from .errors import ConfigError, ObstacleError, field_error
 from .obstacles import MovingBody, MovingObstacles
 from .path import Path
@@ -72,9 +72,10 @@ def truth_bytes(bodies: List[MovingBody], deviation: float, max_time: float) -> 
     return total
 
 
-def _choice(name: str, v: object, choices: "tuple[str, ...]") -> str:
-    if not isinstance(v, str) or v not in choices:
-        raise field_error(ConfigError, name, v, f"must be one of {', '.join(choices)}")
+def _name(field: str, v: object, choices: "tuple[str, ...]") -> str:
+    """`v` as the name the core takes (which the core judges, naming `field`)."""
+    if not isinstance(v, str):
+        raise field_error(ConfigError, field, v, f"must be one of {', '.join(choices)} (a string)")
     return v
 
 
@@ -149,8 +150,8 @@ class Execution:
         self.obstacles = obstacles
         self.deviation = d
         self.seed = as_int("seed", seed)
-        self.strategy = _choice("strategy", strategy, STRATEGIES)
-        self.predictor = _choice("predictor", predictor, PREDICTORS)
+        self.strategy = _name("strategy", strategy, STRATEGIES)
+        self.predictor = _name("predictor", predictor, PREDICTORS)
         self.control_period = as_float("control_period", control_period)
         self.horizon = as_opt_number("horizon", horizon)
         self.max_time = as_float("max_time", max_time)
@@ -172,16 +173,26 @@ class Execution:
         self.recovery_expansions = as_int("recovery_expansions", recovery_expansions)
         self.recovery_checks = as_int("recovery_checks", recovery_checks)
         # Checked by the core now, not when run() starts.
-        self._settings = _core.ExecutionSettings(
-            strategy=self.strategy,
-            predictor=self.predictor,
-            control_period=self.control_period,
-            horizon=self.horizon,
-            max_time=self.max_time,
-            margin=self.margin,
-            recovery_expansions=self.recovery_expansions,
-            recovery_checks=self.recovery_checks,
-        )
+        with as_given(
+            strategy=strategy,
+            predictor=predictor,
+            control_period=control_period,
+            horizon=horizon,
+            max_time=max_time,
+            margin=margin,
+            recovery_expansions=recovery_expansions,
+            recovery_checks=recovery_checks,
+        ):
+            self._settings = _core.ExecutionSettings(
+                strategy=self.strategy,
+                predictor=self.predictor,
+                control_period=self.control_period,
+                horizon=self.horizon,
+                max_time=self.max_time,
+                margin=self.margin,
+                recovery_expansions=self.recovery_expansions,
+                recovery_checks=self.recovery_checks,
+            )
         self._truth: Optional[MovingObstacles] = None
 
     @property

@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._core import LIMIT_DEFAULTS
-from ._validate import INPUT_LIMITS, as_float, as_int, as_number, as_real_array, as_vector, check_memory, check_name, require_instance
+from ._validate import INPUT_LIMITS, as_float, as_given, as_int, as_number, as_real_array, as_vector, check_memory, check_name, require_instance
 from .errors import ConfigError, ObstacleError, QueryError, field_error
 from .robot import Robot
 from .scene import Scene
@@ -115,11 +115,12 @@ class MovingObstacles:
         if bounds is not None and (isinstance(bounds, (str, bytes)) or not hasattr(bounds, "__len__") or len(bounds) != 2):
             raise field_error(ObstacleError, "bounds", bounds, "must be (lower, upper): two points of 3 coordinates")
         world = roadmap.scene if bounds is None else roadmap.scene.with_bounds(*bounds)
-        core = _core.ObstaclesCore.random(world.core(), body.core(), n, seed_, speed=speed_, steps=steps_, prm=prm, prm_samples=prm_n, avoid=avoid_q, robot=roadmap._core)
+        with as_given(speed=speed, steps=steps, prm_samples=prm_samples):
+            core = _core.ObstaclesCore.random(world.core(), body.core(), n, seed_, speed=speed_, steps=steps_, prm=prm, prm_samples=prm_n, avoid=avoid_q, robot=roadmap._core)
         bodies = [MovingBody(name, body, w, t, rep) for name, (w, t, rep) in zip(core.names(), core.trajectories())]
         return cls(roadmap.scene, bodies, _core_obj=core)
 
-    def constant_velocity(self, t: float, now: npt.ArrayLike, before: npt.ArrayLike, dt: float, horizon: float = 2.0) -> "MovingObstacles":
+    def constant_velocity(self, t: float, now: npt.ArrayLike, before: npt.ArrayLike, dt: float, horizon: float = _core.ONLINE_DEFAULTS["constant_velocity_horizon"]) -> "MovingObstacles":
         """Predictions of these bodies from a tracker's last two observations: `before` (one
         configuration per body, in order), then `now` `dt` seconds later at time `t`; each body
         goes on at the velocity between them (angles the short way round) for `horizon`
@@ -130,7 +131,8 @@ class MovingObstacles:
         rows = []
         for name, v in (("now", now), ("before", before)):
             rows.append([as_real_array(f"{name}[{i}]", c, ObstacleError, "a configuration of numbers").reshape(-1).tolist() for i, c in enumerate(_per_body(name, v, n))])
-        core = self._core.constant_velocity(as_number("t", t, cls=ObstacleError), rows[0], rows[1], as_number("dt", dt, cls=ObstacleError), as_number("horizon", horizon, cls=ObstacleError))
+        with as_given(t=t, dt=dt, horizon=horizon):
+            core = self._core.constant_velocity(as_number("t", t, cls=ObstacleError), rows[0], rows[1], as_number("dt", dt, cls=ObstacleError), as_number("horizon", horizon, cls=ObstacleError))
         bodies = [MovingBody(b.name, b.robot, w, ts, rep) for b, (w, ts, rep) in zip(self.bodies, core.trajectories())]
         return MovingObstacles(self.scene, bodies, _core_obj=core)
 

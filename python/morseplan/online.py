@@ -22,7 +22,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._types import Metrics
-from ._validate import as_bool, as_float, as_int, as_number, as_opt_number
+from ._validate import as_bool, as_given, as_int, as_number, as_opt_number, check_name
 from .errors import ConfigError, ObstacleError, field_error
 from .execution import percentile
 from .failure import diagnose
@@ -77,8 +77,7 @@ class OnlinePlanner:
             raise field_error(ConfigError, "planner", type(planner).__name__, "must be a RecoveryPlanner")
         if not isinstance(obstacles, MovingObstacles):
             raise field_error(ObstacleError, "obstacles", type(obstacles).__name__, "must be a MovingObstacles")
-        if strategy not in ONLINE["strategies"]:
-            raise field_error(ConfigError, "strategy", strategy, f"must be one of {', '.join(ONLINE['strategies'])}")
+        strategy = check_name("planner", strategy, "strategy", ConfigError)
         self.planner = planner
         self.strategy = strategy
         self.wait = as_bool("wait", wait)
@@ -94,21 +93,24 @@ class OnlinePlanner:
         start = as_number("t0", t0)
         budgets = (as_int("recovery_expansions", recovery_expansions), as_int("recovery_checks", recovery_checks))
         try:
-            self._core, first = planner._q.online(
-                obstacles._core,
-                strategy,
-                _core.PlanSettings(speed=self.speed, wait=self.wait),
-                _core.ExecutionSettings(recovery_expansions=budgets[0], recovery_checks=budgets[1]),
-                t0=start,
-                tolerance=tol,
-                horizon=self.horizon,
-                margin=self.margin,
-            )
+            with as_given(tolerance=tolerance, recovery_expansions=recovery_expansions, recovery_checks=recovery_checks, horizon=horizon, margin=margin):
+                self._core, first = planner._q.online(
+                    obstacles._core,
+                    strategy,
+                    _core.PlanSettings(speed=self.speed, wait=self.wait),
+                    t0=start,
+                    tolerance=tol,
+                    recovery_expansions=budgets[0],
+                    recovery_checks=budgets[1],
+                    horizon=self.horizon,
+                    margin=self.margin,
+                )
         except ConfigError as e:
-            if e.field != "start_time":
+            # The core's names for the start time and the planner; this API says t0 and strategy.
+            renamed = {"start_time": ("t0", t0), "t": ("t0", t0), "planner": ("strategy", strategy)}.get(e.field or "")
+            if renamed is None:
                 raise
-            # The core's name for the start time; this API calls it t0.
-            raise field_error(ConfigError, "t0", t0, str(e).split(": ", 1)[-1]) from None
+            raise field_error(ConfigError, renamed[0], renamed[1], str(e).split(": ", 1)[-1]) from None
         #: The first plan (from the start at t0, against `obstacles`), as RecoveryPlanner.plan.
         self.first: Result = planner._result(first, obstacles, strategy, self.speed_choice, self.wait, start)
 
@@ -125,10 +127,11 @@ class OnlinePlanner:
         if not isinstance(predictions, MovingObstacles):
             raise field_error(ObstacleError, "predictions", type(predictions).__name__, "must be a MovingObstacles")
         rm = self.planner.roadmap
-        tt = as_float("t", t, positive=False)
+        tt = as_number("t", t)
         qq = None if q is None else as_config(q, "q", rm.dof)
         self._last_q = None if qq is None else np.asarray(qq)
-        u = self._core.update(tt, qq, predictions._core, self.horizon, self.margin)
+        with as_given(t=t):
+            u = self._core.update(tt, qq, predictions._core)
         self.updates += 1
         self.latencies_s.append(u.time_s)
         return self._result(u, predictions)

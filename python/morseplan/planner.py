@@ -11,7 +11,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._types import Metrics
-from ._validate import as_bool, as_float, as_int, as_number, as_opt_number, as_real_array, check_name
+from ._validate import as_bool, as_float, as_given, as_int, as_number, as_opt_number, as_real_array, check_name
 from .errors import ConfigError, ObstacleError, field_error
 from .failure import GOAL_WINDOW, diagnose, goal_blocked
 from .obstacles import MovingObstacles
@@ -61,7 +61,8 @@ class RecoveryPlanner:
         self.diversity = diversity
         tol = as_number("tolerance", tolerance)
         ranking = check_name("ranking", ranking, "ranking", ConfigError)
-        settings = _core.DiverseSettings(k=kk, ranking=ranking, tolerance=tol, diversity=diversity, budget=as_number("budget", budget), min_classes=as_int("min_classes", min_classes))
+        with as_given(k=k, tolerance=tolerance, budget=budget, min_classes=min_classes):
+            settings = _core.DiverseSettings(k=kk, ranking=ranking, tolerance=tol, diversity=diversity, budget=as_number("budget", budget), min_classes=as_int("min_classes", min_classes))
         self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), settings)
         self.diverse = [roadmap._own(Path.from_core(d)) for d in self._q.diverse()]
 
@@ -143,8 +144,42 @@ class RecoveryPlanner:
             raise field_error(ObstacleError, "obstacles", type(obstacles).__name__, "must be a MovingObstacles")
         chosen = self._speed(speed, velocity_scale, timing)
         eff = chosen["speed"]
-        settings = _core.PlanSettings(
-            speed=eff,
+        given = dict(
+            labels_per_node=labels_per_node,
+            max_expansions=max_expansions,
+            deflect_labels=deflect_labels,
+            deflect_budget=deflect_budget,
+            horizon=horizon,
+            wait_step=wait_step,
+            improve_effort=improve_effort,
+        )
+        with as_given(**given):
+            d = self._q.plan(
+                obstacles._core,
+                planner,
+                self._settings(eff, fallback, labels_per_node, max_expansions, early_stop, deflect_labels, deflect_budget, wait, horizon, wait_step, improve_effort, smooth, acceleration),
+            )
+        return self._result(d, obstacles, planner, chosen, bool(wait), 0.0, _acceleration(acceleration))
+
+    @staticmethod
+    def _settings(
+        speed: float,
+        fallback: object,
+        labels_per_node: object,
+        max_expansions: object,
+        early_stop: object,
+        deflect_labels: object,
+        deflect_budget: object,
+        wait: object,
+        horizon: object,
+        wait_step: object,
+        improve_effort: object,
+        smooth: object,
+        acceleration: object,
+    ) -> _core.PlanSettings:
+        """The plan's settings as the core takes them (each argument coerced; the core judges)."""
+        return _core.PlanSettings(
+            speed=speed,
             fallback=as_bool("fallback", fallback),
             labels_per_node=as_int("labels_per_node", labels_per_node),
             max_expansions=as_int("max_expansions", max_expansions),
@@ -158,8 +193,6 @@ class RecoveryPlanner:
             smooth=as_bool("smooth", smooth),
             acceleration=_acceleration(acceleration),
         )
-        d = self._q.plan(obstacles._core, planner, settings)
-        return self._result(d, obstacles, planner, chosen, bool(wait), 0.0, _acceleration(acceleration))
 
     def online(self, obstacles: MovingObstacles, **kwargs: Any) -> "OnlinePlanner":
         """An online planner for this query (morseplan.OnlinePlanner: its keywords, e.g.

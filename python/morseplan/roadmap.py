@@ -14,7 +14,7 @@ import numpy.typing as npt
 from . import _core
 from ._output import check_output_path
 from ._types import BuildStats, SpaceInfo
-from ._validate import as_bool, as_int, as_number, as_opt_int, as_opt_number, as_path, as_real_array, check_input_file, check_name, require_instance
+from ._validate import as_bool, as_given, as_int, as_number, as_opt_int, as_opt_number, as_path, as_real_array, check_input_file, check_name, require_instance
 from .errors import ConfigError, OutputError, QueryError, RoadmapFileError, RobotError, SceneError, field_error
 from .path import Path
 from .robot import Robot
@@ -208,7 +208,19 @@ class Roadmap:
                 raise field_error(ConfigError, "weights", w, f"needs {robot.dof} values")
         keys = ("seed", "radius", "neighbours", "topology", "omega", "critical_radius", "obstacle_points", "segment_length", "validation", "max_memory_bytes", "max_steps_per_edge")
         kwargs: Dict[str, Any] = dict(scene=scene.core(), robot=robot.core(), samples=n, resolution=res, weights=w, **{k: params[k] for k in keys})
-        core = _build_with_progress(kwargs) if as_bool("progress", progress) else _core.RoadmapCore.build(**kwargs)
+        given = dict(
+            samples=samples,
+            radius=radius,
+            neighbours=neighbours,
+            omega=omega,
+            critical_radius=critical_radius,
+            obstacle_points=obstacle_points,
+            segment_length=segment_length,
+            max_memory_bytes=max_memory_bytes,
+            max_steps_per_edge=max_steps_per_edge,
+        )
+        with as_given(**given):
+            core = _build_with_progress(kwargs) if as_bool("progress", progress) else _core.RoadmapCore.build(**kwargs)
         return cls(core, scene, robot, _params(core.params()))
 
     def require_topology(self, what: str) -> None:
@@ -415,7 +427,10 @@ class Roadmap:
         tol = as_number("tolerance", tolerance)
         diversity = check_name("diversity", diversity, "diversity", ConfigError)
         ranking = check_name("ranking", ranking, "ranking", ConfigError)
-        settings = _core.DiverseSettings(k=kk, ranking=ranking, tolerance=tol, max_searches=ms, diversity=diversity, budget=as_number("budget", budget), min_classes=as_int("min_classes", min_classes))
+        with as_given(k=k, tolerance=tolerance, max_searches=max_searches, budget=budget, min_classes=min_classes):
+            settings = _core.DiverseSettings(
+                k=kk, ranking=ranking, tolerance=tol, max_searches=ms, diversity=diversity, budget=as_number("budget", budget), min_classes=as_int("min_classes", min_classes)
+            )
         d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), settings)
         return [self._own(Path.from_core(p)) for p in d.paths]
 

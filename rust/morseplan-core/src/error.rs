@@ -71,7 +71,7 @@ pub fn require_positive(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(CoreError::config(field, value, "must be a finite number > 0"))
+        Err(CoreError::config(field, short_number(value), "must be a finite number > 0"))
     }
 }
 

@@ -6,13 +6,13 @@ use crate::online::OnlineCore;
 use crate::results::{DiverseRoute, ExecutionOutcome, PlanOutcome};
 use crate::roadmap::RoadmapCore;
 use crate::scene::{RobotCore, SceneCore};
-use crate::settings::{ExecutionSettings, PlanSettings};
+use crate::settings::{api_defaults, ExecutionSettings, PlanSettings};
 use morseplan_core::execution::online::Online;
 use morseplan_core::execution::run::{deviated, execute, ExecParams};
 use morseplan_core::geometry::Iso;
 use morseplan_core::limits::Limits;
 use morseplan_core::planning::query::Query;
-use morseplan_core::planning::{PlanParams, Planner, SMOOTH_BY_DEFAULT, WAIT_BY_DEFAULT};
+use morseplan_core::planning::{PlanParams, Planner};
 use morseplan_core::progress::Cancel;
 use morseplan_core::roadmap::Roadmap;
 use morseplan_core::robot::{default_position_resolution, RobotModel, DEFAULT_ANGULAR_RESOLUTION};
@@ -305,10 +305,11 @@ impl QueryCore {
 
     /// An online planner for this query (`execution::online`): plans from the start at time
     /// `t0` against `obstacles` with `planner` ("t2" or "replan") as `settings` say (full
-    /// budgets for this first plan), then re-recovers within the budgets of `recovery` at each
-    /// update. `horizon` and `margin`, which the updates take, are checked here. Returns the
-    /// planner and the first plan (as `plan` gives it).
-    #[pyo3(signature = (obstacles, planner=None, settings=None, recovery=None, t0=0.0, tolerance=None, horizon=None, margin=None))]
+    /// budgets for this first plan), then re-recovers within `recovery_expansions` and
+    /// `recovery_checks` at each update, taking each update's predictions as known up to
+    /// `horizon` seconds ahead and also `margin` seconds late and early. Returns the planner and
+    /// the first plan (as `plan` gives it).
+    #[pyo3(signature = (obstacles, planner=None, settings=None, t0=0.0, tolerance=None, recovery_expansions=None, recovery_checks=None, horizon=None, margin=None))]
     #[allow(clippy::too_many_arguments)]
     fn online(
         &self,
@@ -316,18 +317,25 @@ impl QueryCore {
         obstacles: &ObstaclesCore,
         planner: Option<&str>,
         settings: Option<&PlanSettings>,
-        recovery: Option<&ExecutionSettings>,
         t0: f64,
         tolerance: Option<f64>,
+        recovery_expansions: Option<u64>,
+        recovery_checks: Option<u64>,
         horizon: Option<f64>,
         margin: Option<f64>,
     ) -> PyResult<(OnlineCore, PlanOutcome)> {
         self.same_scene(py, obstacles)?;
-        // The updates take these; said now rather than at the first update.
-        morseplan_core::execution::online::check_prediction_params(horizon, margin.unwrap_or(0.0)).py(py)?;
+        let margin = margin.unwrap_or(morseplan_core::execution::online::DEFAULT_MARGIN);
+        morseplan_core::execution::online::check_prediction_params(horizon, margin).py(py)?;
         let kind = Planner::parse(planner.unwrap_or(Planner::ALL[0].name())).py(py)?;
         let params = self.params(py, settings)?;
-        let rec = recovery.map_or_else(ExecParams::default, |r| r.params.clone());
+        let d = ExecParams::default();
+        let rec = ExecParams {
+            recovery_expansions: recovery_expansions.map_or(d.recovery_expansions, |n| usize::try_from(n).unwrap_or(usize::MAX)),
+            recovery_checks: recovery_checks.unwrap_or(d.recovery_checks),
+            ..d
+        };
+        rec.check().py(py)?;
         let recovery = PlanParams {
             max_expansions: rec.recovery_expansions,
             max_checks: rec.recovery_checks,
@@ -340,7 +348,7 @@ impl QueryCore {
         guard(py, || {
             let ((plan, elapsed), online) = interruptible(py, &cancel, move || online.start(t0, &obs, &params).map(|r| (r, online)))?.py(py)?;
             let first = PlanOutcome::new(py, &self.rm, &self.q, &plan, elapsed, kind)?;
-            Ok((OnlineCore { online, scene_id: self.scene_id, dof: self.rm.complex.dof }, first))
+            Ok((OnlineCore { online, scene_id: self.scene_id, dof: self.rm.complex.dof, horizon, margin }, first))
         })
     }
 
@@ -378,7 +386,7 @@ impl QueryCore {
     fn params(&self, py: Python<'_>, settings: Option<&PlanSettings>) -> PyResult<PlanParams> {
         match settings {
             Some(s) => s.for_call(self.rm.complex.dof).py(py),
-            None => Ok(PlanParams { wait: WAIT_BY_DEFAULT, smooth: SMOOTH_BY_DEFAULT, cancel: Cancel::new(), ..PlanParams::default() }),
+            None => Ok(PlanParams { cancel: Cancel::new(), ..api_defaults() }),
         }
     }
 

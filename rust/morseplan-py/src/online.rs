@@ -16,6 +16,10 @@ pub struct OnlineCore {
     pub(crate) online: Online,
     pub(crate) scene_id: u64,
     pub(crate) dof: usize,
+    /// How each update takes its predictions: known up to this many seconds ahead (None: as
+    /// given), and each also `margin` seconds late and early.
+    pub(crate) horizon: Option<f64>,
+    pub(crate) margin: f64,
 }
 
 /// What one update did, and the plan from the robot's state.
@@ -88,19 +92,12 @@ impl OnlineCore {
 #[pymethods]
 impl OnlineCore {
     /// One update (`execution::online::Online::update`): the robot at time `t` at `q` (None:
-    /// where its plan has it), the bodies predicted as `predictions` (known up to t +
-    /// `horizon` when given), each also `margin` seconds late and early for a new plan to keep
-    /// clear of when it can. The GIL is released while it runs.
-    #[pyo3(signature = (t, q, predictions, horizon=None, margin=0.0))]
-    fn update(
-        &mut self,
-        py: Python<'_>,
-        t: f64,
-        q: Option<Vec<f64>>,
-        predictions: &ObstaclesCore,
-        horizon: Option<f64>,
-        margin: f64,
-    ) -> PyResult<OnlineUpdate> {
+    /// where its plan has it), the bodies predicted as `predictions` (known up to t + the
+    /// planner's horizon when it has one), each also the planner's margin late and early for a
+    /// new plan to keep clear of when it can. The GIL is released while it runs.
+    #[pyo3(signature = (t, q, predictions))]
+    fn update(&mut self, py: Python<'_>, t: f64, q: Option<Vec<f64>>, predictions: &ObstaclesCore) -> PyResult<OnlineUpdate> {
+        let (horizon, margin) = (self.horizon, self.margin);
         if predictions.scene_id != self.scene_id {
             return Err(field_error(
                 py,

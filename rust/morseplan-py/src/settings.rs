@@ -14,12 +14,18 @@ fn count(v: u64) -> usize {
     usize::try_from(v).unwrap_or(usize::MAX)
 }
 
+/// The plan parameters the Python API plans with when not told: the core's, waiting and
+/// smoothing as the API's defaults say.
+pub fn api_defaults() -> PlanParams {
+    PlanParams { wait: WAIT_BY_DEFAULT, smooth: SMOOTH_BY_DEFAULT, ..PlanParams::default() }
+}
+
 /// How a plan among moving obstacles is made (`planning::PlanParams`).
 #[pyclass(module = "morseplan._core", frozen)]
 pub struct PlanSettings {
     params: PlanParams,
-    /// As given: one limit for every DOF or one per DOF (expanded to the robot's DOFs when a
-    /// query plans with it).
+    /// As given: one limit for every DOF or one per DOF (checked and expanded to the robot's
+    /// DOFs when a query plans with it).
     acceleration: Option<Vec<f64>>,
 }
 
@@ -55,7 +61,7 @@ impl PlanSettings {
         smooth: Option<bool>,
         acceleration: Option<Vec<f64>>,
     ) -> PyResult<Self> {
-        let d = PlanParams::default();
+        let d = api_defaults();
         let params = PlanParams {
             speed: speed.unwrap_or(d.speed),
             fallback: fallback.unwrap_or(d.fallback),
@@ -64,17 +70,14 @@ impl PlanSettings {
             early_stop: early_stop.unwrap_or(d.early_stop),
             deflect_labels: deflect_labels.map_or(d.deflect_labels, count),
             deflect_budget: deflect_budget.map_or(d.deflect_budget, count),
-            wait: wait.unwrap_or(WAIT_BY_DEFAULT),
+            wait: wait.unwrap_or(d.wait),
             horizon,
             wait_step,
             improve_effort: improve_effort.unwrap_or(d.improve_effort),
-            smooth: smooth.unwrap_or(SMOOTH_BY_DEFAULT),
+            smooth: smooth.unwrap_or(d.smooth),
             ..d
         };
-        if let Some(a) = &acceleration {
-            // The values now; their count against the robot's DOFs when a query plans.
-            morseplan_core::timing::check_acceleration(a.len(), a).py(py)?;
-        }
+        // Acceleration limits are judged with the robot's DOF count, when a query plans.
         params.validate().py(py)?;
         Ok(PlanSettings { params, acceleration })
     }

@@ -27,6 +27,8 @@ pub enum ValidationMode {
 }
 
 impl ValidationMode {
+    /// Every rule, the one the Python API builds with by default first (`Checker::new` keeps
+    /// the paper's, for the core's own callers).
     pub const ALL: [ValidationMode; 2] = [ValidationMode::Certified, ValidationMode::Resolution];
 
     pub fn name(self) -> &'static str {

@@ -125,15 +125,18 @@ pub struct Online {
 }
 
 impl Online {
+    /// The planners it re-recovers with, its default first.
+    pub const PLANNERS: [Planner; 2] = [Planner::T2, Planner::Replan];
+
     /// An online planner for `query` re-recovering with `planner` (T2 or Replan) and `params`;
     /// `tolerance` (>= 0, None: `default_tolerance`) is how far from its plan the robot may be
     /// found and still be taken to follow it. It has no plan yet: see `start` and `follow`.
     pub fn new(rm: Arc<Roadmap>, query: Arc<Query>, planner: Planner, params: PlanParams, tolerance: Option<f64>) -> Result<Self> {
         let tolerance = tolerance.unwrap_or_else(|| default_tolerance(&rm));
         if !(tolerance.is_finite() && tolerance >= 0.0) {
-            return Err(CoreError::config("tolerance", tolerance, "must be a finite number >= 0"));
+            return Err(CoreError::config("tolerance", short_number(tolerance), "must be a finite number >= 0"));
         }
-        if planner == Planner::T1 {
+        if !Self::PLANNERS.contains(&planner) {
             return Err(CoreError::config("planner", planner.name(), "the online planner re-recovers with t2 or replan"));
         }
         Ok(Online { rm, query, ex: None, planner, params, tolerance, last_t: f64::NEG_INFINITY, updates: 0, backoff: 0, next_try: 0, failures: 0 })
@@ -177,7 +180,7 @@ impl Online {
     /// A time an update may be given: finite, not before the last update's.
     pub fn check_time(&self, t: f64) -> Result<()> {
         if !t.is_finite() {
-            return Err(CoreError::config("t", t, "must be a finite time (seconds)"));
+            return Err(CoreError::config("t", short_number(t), "must be a finite time (seconds)"));
         }
         if t < self.last_t {
             return Err(CoreError::config("t", t, format!("time never goes back: the last update was at t = {}", self.last_t)));
@@ -373,7 +376,7 @@ pub fn check_prediction_params(horizon: Option<f64>, margin: f64) -> Result<()> 
         crate::error::require_positive("horizon", h)?;
     }
     if !(margin.is_finite() && margin >= 0.0) {
-        return Err(CoreError::config("margin", margin, "must be a finite number >= 0 (seconds)"));
+        return Err(CoreError::config("margin", short_number(margin), "must be a finite number >= 0 (seconds)"));
     }
     Ok(())
 }

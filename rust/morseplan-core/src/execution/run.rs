@@ -150,7 +150,7 @@ impl ExecParams {
         }
         if let Some(m) = self.margin {
             if !(m.is_finite() && m >= 0.0) {
-                return Err(CoreError::config("margin", m, "must be a finite number >= 0"));
+                return Err(CoreError::config("margin", crate::error::short_number(m), "must be a finite number >= 0"));
             }
         }
         Ok(())

@@ -95,7 +95,7 @@ impl PlanParams {
             }
         }
         if self.improve_effort.is_nan() || self.improve_effort < 0.0 {
-            return Err(CoreError::config("improve_effort", self.improve_effort, "must be a number >= 0 (inf: unbounded)"));
+            return Err(CoreError::config("improve_effort", crate::error::short_number(self.improve_effort), "must be a number >= 0 (inf: unbounded)"));
         }
         if let Some(acc) = &self.acceleration {
             crate::timing::check_acceleration(acc.len(), acc)?;

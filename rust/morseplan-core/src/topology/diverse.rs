@@ -97,13 +97,12 @@ impl Ranking {
     }
 
     pub fn parse(name: &str, tolerance: f64) -> crate::error::Result<Self> {
+        // Judged whatever the ranking: a bad value is a mistake even where it is not used.
+        if !(tolerance.is_finite() && tolerance >= 0.0) {
+            return Err(crate::error::CoreError::config("tolerance", crate::error::short_number(tolerance), "must be finite and >= 0"));
+        }
         match name {
-            "paper" => {
-                if !(tolerance.is_finite() && tolerance >= 0.0) {
-                    return Err(crate::error::CoreError::config("tolerance", tolerance, "must be finite and >= 0"));
-                }
-                Ok(Ranking::Paper { tolerance })
-            }
+            "paper" => Ok(Ranking::Paper { tolerance }),
             "vertex_count" => Ok(Ranking::VertexCount),
             _ => Err(crate::error::CoreError::config("ranking", name, format!("unknown ranking (valid: {})", Self::NAMES.join(", ")))),
         }
@@ -187,7 +186,11 @@ impl DiverseParams {
             return Err(CoreError::config("max_searches", 0, "must be > 0"));
         }
         if !(self.budget.is_finite() && self.budget >= 1.0) {
-            return Err(CoreError::config("budget", self.budget, "must be a finite number >= 1 (a multiple of the shortest length)"));
+            return Err(CoreError::config(
+                "budget",
+                crate::error::short_number(self.budget),
+                "must be a finite number >= 1 (a multiple of the shortest length)",
+            ));
         }
         Ok(())
     }
