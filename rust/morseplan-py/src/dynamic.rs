@@ -1,7 +1,7 @@
 //! Moving obstacles and recovery planning from Python.
 
 use crate::convert::{array2, iso_to_xyzq};
-use crate::errors::{field_error, guard, interruptible, IntoPyResult};
+use crate::errors::{field_error, guard, interruptible, same_scene, IntoPyResult};
 use crate::online::OnlineCore;
 use crate::results::{DiverseRoute, ExecutionOutcome, PlanOutcome};
 use crate::roadmap::RoadmapCore;
@@ -146,15 +146,7 @@ impl ObstaclesCore {
     /// (speed factors, pauses, detours; seeded by `seed`) over world times [0, until], detours
     /// kept clear of the roadmap's static scene. Trajectories of timed waypoints, held at the end.
     fn deviated(&self, py: Python<'_>, roadmap: &RoadmapCore, deviation: f64, seed: u64, until: f64) -> PyResult<ObstaclesCore> {
-        if roadmap.scene_id != self.scene_id {
-            return Err(field_error(
-                py,
-                ErrorKind::Obstacle,
-                "obstacles",
-                "drawn for another scene",
-                "the moving obstacles were made for a different static scene than this roadmap's",
-            ));
-        }
+        same_scene(py, "obstacles", roadmap.scene_id, self.scene_id)?;
         let (rm, given) = (roadmap.rm.clone(), self.obstacles.clone());
         guard(py, || {
             let truth = py.detach(|| deviated(&rm, &given, deviation, seed, until)).py(py)?;
@@ -262,11 +254,6 @@ impl QueryCore {
     #[getter]
     fn num_paths(&self) -> usize {
         self.q.diverse.len()
-    }
-    /// Why no path exists in the static roadmap (empty when one does).
-    #[getter]
-    fn static_failure(&self) -> &'static str {
-        self.q.no_path.as_ref().map_or("", |w| w.message())
     }
     /// The query's ranked diverse paths.
     fn diverse(&self, py: Python<'_>) -> PyResult<Vec<DiverseRoute>> {
@@ -392,9 +379,6 @@ impl QueryCore {
 
     /// ObstacleError unless the bodies move in this roadmap's static scene.
     fn same_scene(&self, py: Python<'_>, obstacles: &ObstaclesCore) -> PyResult<()> {
-        if obstacles.scene_id != self.scene_id {
-            return Err(field_error(py, ErrorKind::Obstacle, "obstacles", "drawn for another scene", "the moving obstacles were made for a different static scene than this roadmap's: draw them on this roadmap (MovingObstacles.random(roadmap, ...)) or on its scene"));
-        }
-        Ok(())
+        same_scene(py, "obstacles", self.scene_id, obstacles.scene_id)
     }
 }

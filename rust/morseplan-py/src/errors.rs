@@ -37,6 +37,16 @@ pub fn to_py(py: Python<'_>, e: CoreError) -> PyErr {
 }
 
 /// An error about one field, raised from the bindings' own input checks.
+/// ObstacleError on `field` unless what it holds was made in the static scene of fingerprint
+/// `ours` (`SceneCore::obstacle_fingerprint`).
+pub fn same_scene(py: Python<'_>, field: &str, ours: u64, theirs: u64) -> PyResult<()> {
+    if ours == theirs {
+        return Ok(());
+    }
+    let why = "made for a different static scene than this roadmap's: draw the moving obstacles on this roadmap (MovingObstacles.random(roadmap, ...)) or on its scene";
+    Err(field_error(py, ErrorKind::Obstacle, field, "drawn for another scene", why))
+}
+
 pub fn field_error(py: Python<'_>, kind: ErrorKind, field: &str, value: impl ToString, reason: &str) -> PyErr {
     to_py(py, CoreError::new(kind, field, value, reason))
 }

@@ -3,10 +3,9 @@
 
 use crate::convert::array2;
 use crate::dynamic::ObstaclesCore;
-use crate::errors::{field_error, guard, IntoPyResult};
+use crate::errors::{guard, same_scene, IntoPyResult};
 use crate::results::failure_fields;
 use morseplan_core::execution::online::{prepare_predictions, Answer, Online, Predicted, Update};
-use morseplan_core::ErrorKind;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
@@ -98,15 +97,7 @@ impl OnlineCore {
     #[pyo3(signature = (t, q, predictions))]
     fn update(&mut self, py: Python<'_>, t: f64, q: Option<Vec<f64>>, predictions: &ObstaclesCore) -> PyResult<OnlineUpdate> {
         let (horizon, margin) = (self.horizon, self.margin);
-        if predictions.scene_id != self.scene_id {
-            return Err(field_error(
-                py,
-                ErrorKind::Obstacle,
-                "predictions",
-                "drawn for another scene",
-                "the predicted bodies were made for a different static scene than this roadmap's",
-            ));
-        }
+        same_scene(py, "predictions", self.scene_id, predictions.scene_id)?;
         let given = predictions.obstacles.clone();
         let online = &mut self.online;
         let u = guard(py, || {

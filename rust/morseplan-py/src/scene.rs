@@ -11,8 +11,6 @@ use nalgebra::{Point3, Unit};
 use numpy::{PyArrayMethods, PyReadonlyArray2};
 use parry3d_f64::bounding_volume::Aabb;
 use pyo3::prelude::*;
-use std::collections::hash_map::DefaultHasher;
-use std::hash::{Hash, Hasher};
 use std::sync::Arc;
 
 fn primitive(py: Python<'_>, kind: ErrorKind, field: &str, shape: &str, dims: &[f64], pose: Iso) -> PyResult<Piece> {
@@ -54,20 +52,7 @@ fn primitive(py: Python<'_>, kind: ErrorKind, field: &str, shape: &str, dims: &[
 pub struct SceneBuilder {
     bounds: Aabb,
     obstacles: Vec<(String, Iso, Vec<Piece>)>,
-    /// Hash of every obstacle given (names, shapes, dimensions, mesh data, poses): the scene's
-    /// fingerprint, which moving obstacles and roadmaps compare.
-    hasher: DefaultHasher,
     built: bool,
-}
-
-fn hash_floats(h: &mut DefaultHasher, xs: impl IntoIterator<Item = f64>) {
-    for x in xs {
-        x.to_bits().hash(h);
-    }
-}
-
-fn hash_pose(h: &mut DefaultHasher, pose: &PyReadonlyArray2<f64>) {
-    hash_floats(h, pose.as_array().iter().copied());
 }
 
 #[pymethods]
@@ -79,7 +64,7 @@ impl SceneBuilder {
         if (0..3).any(|k| lo[k] > hi[k]) {
             return Err(field_error(py, ErrorKind::Scene, "bounds", format!("{lower:?} .. {upper:?}"), "lower must be <= upper on every axis"));
         }
-        Ok(SceneBuilder { bounds: Aabb::new(Point3::from(lo), Point3::from(hi)), obstacles: Vec::new(), hasher: DefaultHasher::new(), built: false })
+        Ok(SceneBuilder { bounds: Aabb::new(Point3::from(lo), Point3::from(hi)), obstacles: Vec::new(), built: false })
     }
 
     /// Add a primitive obstacle: shape in {box (size x, y, z), sphere (r), cylinder (r, length),
@@ -89,9 +74,6 @@ impl SceneBuilder {
         let field = format!("obstacle '{name}'");
         let iso = iso_from(py, ErrorKind::Scene, &format!("{field}.pose"), &pose)?;
         let piece = primitive(py, ErrorKind::Scene, &field, shape, &dims, Iso::identity())?;
-        (&name, shape).hash(&mut self.hasher);
-        hash_floats(&mut self.hasher, dims.iter().copied());
-        hash_pose(&mut self.hasher, &pose);
         self.obstacles.push((name, iso, vec![piece]));
         Ok(())
     }
@@ -109,10 +91,6 @@ impl SceneBuilder {
         let iso = iso_from(py, ErrorKind::Scene, &format!("{field}.pose"), &pose)?;
         let (v, f) = mesh_arrays(py, ErrorKind::Scene, &field, &vertices, &faces)?;
         let pieces = guard(py, || Piece::from_mesh(&field, &v, &f, Iso::identity()).py(py))?;
-        (&name, "mesh").hash(&mut self.hasher);
-        hash_floats(&mut self.hasher, v.iter().flatten().copied());
-        f.hash(&mut self.hasher);
-        hash_pose(&mut self.hasher, &pose);
         self.obstacles.push((name, iso, pieces));
         Ok(())
     }
@@ -122,7 +100,8 @@ impl SceneBuilder {
         self.built = true;
         let obstacles = std::mem::take(&mut self.obstacles);
         let count = obstacles.len();
-        Ok(SceneCore { world: Arc::new(World::new(self.bounds, obstacles)), count, obstacle_fingerprint: self.hasher.finish() })
+        let world = Arc::new(World::new(self.bounds, obstacles));
+        Ok(SceneCore { obstacle_fingerprint: world.obstacles_fingerprint(), world, count })
     }
 }
 

@@ -85,13 +85,27 @@ impl World {
         let mut h = Xxh64::new();
         h.update(b"morseplan.world/1");
         aabb(&mut h, &self.bounds);
+        self.hash_obstacles(&mut h);
+        h.finish()
+    }
+
+    /// Fingerprint of the obstacles alone, whatever the bounds: the static scene that moving
+    /// bodies and roadmaps must share (bodies may be drawn within other bounds of the same
+    /// obstacles).
+    pub fn obstacles_fingerprint(&self) -> u64 {
+        let mut h = Xxh64::new();
+        h.update(b"morseplan.obstacles/1");
+        self.hash_obstacles(&mut h);
+        h.finish()
+    }
+
+    fn hash_obstacles(&self, h: &mut Xxh64) {
         h.u64(self.pieces.len() as u64);
         for ((p, wp), &owner) in self.pieces.iter().zip(&self.poses).zip(&self.owner) {
             h.u64(owner as u64);
-            piece(&mut h, p);
-            pose(&mut h, wp);
+            piece(h, p);
+            pose(h, wp);
         }
-        h.finish()
     }
 }
 
