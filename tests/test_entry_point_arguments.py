@@ -212,3 +212,74 @@ def test_constant_velocity_names_the_argument_at_fault(small):
             obstacles.constant_velocity(0.5, now, before, **args)
         assert e.value.field == field, str(e.value)
     assert len(obstacles.constant_velocity(0.5, now, before, 0.1, 2.0)) == 2
+
+
+# A third hostile round (2026-12-24), after the core took over the value checks.
+
+
+def test_a_body_segment_too_long_to_check_is_refused_not_planned_forever(small):
+    """A waypoint at 1e20 made every check near the body bisect without end (a hang that
+    Ctrl-C could not stop); it is refused like a roadmap edge beyond max_steps_per_edge."""
+    s, rm = small
+    with pytest.raises(ObstacleError) as e:
+        mp.MovingObstacles(s.scene, [mp.MovingBody("far", s.robot, [[0, -60, 0], [1e20, -60, 0]], [0, 10])])
+    assert e.value.field == "obstacle 'far'.waypoints[1]"
+    still = mp.MovingObstacles.random(rm, 1, seed=1)
+    with pytest.raises(ObstacleError) as e:
+        still.constant_velocity(0.0, [[1.0, 0.0, 0.0]], [[0.0, 0.0, 0.0]], 0.1, horizon=1e9)
+    assert e.value.field == "horizon"
+
+
+def test_bodies_of_the_wrong_type_are_typed_errors(small):
+    s, _ = small
+    for bodies, field in ((None, "bodies"), (3, "bodies"), ("ab", "bodies"), ([None], "bodies[0]"), ([3], "bodies[0]")):
+        with pytest.raises(ObstacleError) as e:
+            mp.MovingObstacles(s.scene, bodies)
+        assert e.value.field == field
+
+
+def test_numbers_are_not_read_from_strings_or_numpy_booleans(small):
+    s, rm = small
+    planner = mp.RecoveryPlanner(rm, s.start, s.goal, k=2)
+    obstacles = mp.MovingObstacles.random(rm, 1, seed=1)
+    for kwargs in ({"speed": "3"}, {"horizon": b"3"}, {"improve_effort": np.True_}):
+        with pytest.raises(ConfigError) as e:
+            planner.plan(obstacles, **kwargs)
+        assert e.value.field == next(iter(kwargs)) and e.value.value is next(iter(kwargs.values()))
+    with pytest.raises(ObstacleError) as e:
+        mp.MovingObstacles.random(rm, 1, seed=1, body=0)
+    assert e.value.field == "body", "a falsy body is not taken for 'none given'"
+
+
+def test_an_executions_speed_is_judged_when_it_is_made(small):
+    s, rm = small
+    planner = mp.RecoveryPlanner(rm, s.start, s.goal, k=2)
+    obstacles = mp.MovingObstacles.random(rm, 1, seed=1)
+    with pytest.raises(ConfigError) as e:
+        mp.Execution(planner, obstacles, speed=1e300)
+    assert e.value.field == "speed" and e.value.value == 1e300
+
+
+def test_entries_of_sequences_carry_the_value_given(small):
+    s, rm = small
+    planner = mp.RecoveryPlanner(rm, s.start, s.goal, k=2)
+    with pytest.raises(ConfigError) as e:
+        planner.plan(mp.MovingObstacles.random(rm, 1, seed=1), acceleration=[1.0, -1.0, 1.0])
+    assert e.value.field == "acceleration[1]" and e.value.value == -1.0
+    with pytest.raises(QueryError) as e:
+        rm.query([float("nan"), 0.0, 0.0], s.goal)
+    assert e.value.field == "start[0]" and np.isnan(e.value.value)
+    with pytest.raises(QueryError) as e:
+        rm.query([1e300, 0.0, 0.0], s.goal)
+    assert len(str(e.value)) < 120, str(e.value)
+
+
+def test_an_online_update_says_the_goal_is_held_as_a_plan_does(small):
+    s, rm = small
+    planner = mp.RecoveryPlanner(rm, s.start, s.goal, k=2)
+    sitter = mp.MovingObstacles(s.scene, [mp.MovingBody("sitter", s.robot, [list(s.goal)], [0.0])])
+    planned = planner.plan(sitter)
+    online = planner.online(mp.MovingObstacles(s.scene, []))
+    updated = online.update(0.5, None, sitter)
+    for r in (planned, updated):
+        assert not r.success and r.failure["cause"] == "goal_blocked" and r.failure["body"] == "sitter"

@@ -14,6 +14,7 @@ import contextlib
 import contextvars
 import math
 import os
+import re
 from typing import Any, Iterator, List, Optional, Type
 
 import numpy as np
@@ -46,7 +47,7 @@ def as_opt_int(name: str, v: object, lo: int = 0, hi: int = U64_MAX, cls: Type[M
 
 def as_float(name: str, v: object, *, positive: bool = True, cls: Type[MorseplanError] = ConfigError) -> float:
     """A finite float (> 0 when `positive`)."""
-    if isinstance(v, bool):
+    if _not_a_number(v):
         raise field_error(cls, name, v, "must be a number")
     try:
         f = float(v)  # type: ignore[arg-type]
@@ -64,15 +65,27 @@ def as_given(**values: object) -> Iterator[None]:
     try:
         yield
     except MorseplanError as e:
-        if e.field in values:
-            e.value = values[e.field]
+        field = e.field or ""
+        m = re.fullmatch(r"(\w+)\[(\d+)\]", field)
+        if field in values:
+            e.value = values[field]
+        elif m and m.group(1) in values:
+            # An entry of a sequence the user gave (acceleration[1], start[0]).
+            with contextlib.suppress(TypeError, IndexError, KeyError):
+                e.value = values[m.group(1)][int(m.group(2))]  # type: ignore[index]
         raise
 
 
+def _not_a_number(v: object) -> bool:
+    """Values `float()` would read as numbers but a user does not mean as one: booleans
+    (numpy's too), strings, bytes."""
+    return isinstance(v, (bool, np.bool_, str, bytes))
+
+
 def as_number(name: str, v: object, cls: Type[MorseplanError] = ConfigError) -> float:
-    """`v` as the float the core takes (bools and non-numbers refused); its value is the
-    core's to judge."""
-    if isinstance(v, bool):
+    """`v` as the float the core takes (booleans, strings and non-numbers refused); its value
+    is the core's to judge."""
+    if _not_a_number(v):
         raise field_error(cls, name, v, "must be a number")
     try:
         return float(v)  # type: ignore[arg-type]

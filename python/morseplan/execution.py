@@ -169,6 +169,9 @@ class Execution:
         self.speed_choice = planner._speed(speed, velocity_scale, timing)
         self.speed = float(self.speed_choice["speed"])
         self.wait = as_bool("wait", wait)
+        with as_given(**({} if speed is None else {"speed": speed})):
+            self._plan_settings = _core.PlanSettings(speed=self.speed, wait=self.wait)
+            planner._q.check(obstacles._core, self._plan_settings)
         self.margin = as_opt_number("margin", margin)
         self.recovery_expansions = as_int("recovery_expansions", recovery_expansions)
         self.recovery_checks = as_int("recovery_checks", recovery_checks)
@@ -211,7 +214,7 @@ class Execution:
         holds success, collisions with the true bodies, the re-recoveries and the arrival
         (docs/result-format.md)."""
         truth = self.truth
-        d = self.planner._q.execute(self.obstacles._core, truth._core, self._settings, _core.PlanSettings(speed=self.speed, wait=self.wait))
+        d = self.planner._q.execute(self.obstacles._core, truth._core, self._settings, self._plan_settings)
         rm = self.planner.roadmap
         configs = np.asarray(d.configs)
         length = float("nan")

@@ -44,7 +44,12 @@ class MovingObstacles:
     def __init__(self, scene: Scene, bodies: Sequence[MovingBody], *, _core_obj: Optional[_core.ObstaclesCore] = None) -> None:
         require_instance("scene", scene, Scene, "a morseplan Scene", ObstacleError)
         self.scene = scene
+        if isinstance(bodies, (str, bytes)) or not hasattr(bodies, "__iter__"):
+            raise field_error(ObstacleError, "bodies", bodies, "must be a list of MovingBody")
         self.bodies = list(bodies)
+        for i, b in enumerate(self.bodies):
+            if not isinstance(b, MovingBody):
+                raise field_error(ObstacleError, f"bodies[{i}]", b, "must be a MovingBody")
         for b in self.bodies:
             # The core's parser decides (aliases included); the body keeps the canonical name.
             b.repeat = check_name("repeat", b.repeat, f"obstacle '{b.name}'.repeat", ObstacleError)
@@ -107,7 +112,7 @@ class MovingObstacles:
         steps_ = as_int("steps", steps, cls=ObstacleError)
         prm_n = as_int("prm_samples", prm_samples, cls=ObstacleError)
         speed_ = as_number("speed", speed, cls=ObstacleError)
-        body = body or roadmap.robot
+        body = roadmap.robot if body is None else body
         if not isinstance(body, Robot):
             raise field_error(ObstacleError, "body", body, "must be a morseplan Robot")
         prm = roadmap._core if body is roadmap.robot and bounds is None else None

@@ -25,7 +25,7 @@ from ._types import Metrics
 from ._validate import as_bool, as_given, as_int, as_number, as_opt_number, check_name
 from .errors import ConfigError, ObstacleError, field_error
 from .execution import percentile
-from .failure import diagnose
+from .failure import GOAL_WINDOW, diagnose, goal_blocked
 from .obstacles import MovingObstacles
 from .path import Path
 from .result import Result
@@ -176,6 +176,10 @@ class OnlinePlanner:
             "peak_joint_speed": peak_joint_speed(path.configs, path.times, path.departures, rm.space["kinds"]) if ok and len(configs) > 1 else [],
         }
         failure = None if ok else diagnose(rm, u.reason, u.failure, u.failure_body, u.failure_time, self._where(u), self.planner.goal)
+        if failure is not None and failure["cause"] in ("no_path", "budget"):
+            # As RecoveryPlanner.plan says it: bodies that hold the goal for good.
+            first, spans = self.planner._q.goal_occupied(predictions._core, u.t, self.speed, GOAL_WINDOW)
+            failure = goal_blocked(first, spans, u.reason) or failure
         return Result(
             success=ok,
             strategy=strategy if ok else "failed",

@@ -63,7 +63,8 @@ class RecoveryPlanner:
         ranking = check_name("ranking", ranking, "ranking", ConfigError)
         with as_given(k=k, tolerance=tolerance, budget=budget, min_classes=min_classes):
             settings = _core.DiverseSettings(k=kk, ranking=ranking, tolerance=tol, diversity=diversity, budget=as_number("budget", budget), min_classes=as_int("min_classes", min_classes))
-        self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), settings)
+        with as_given(start=start, goal=goal):
+            self._q = roadmap._core.prepare_query(self.start.tolist(), self.goal.tolist(), settings)
         self.diverse = [roadmap._own(Path.from_core(d)) for d in self._q.diverse()]
 
     @property
@@ -152,6 +153,8 @@ class RecoveryPlanner:
             horizon=horizon,
             wait_step=wait_step,
             improve_effort=improve_effort,
+            acceleration=acceleration,
+            **({} if speed is None else {"speed": speed}),
         )
         with as_given(**given):
             d = self._q.plan(

@@ -390,7 +390,8 @@ class Roadmap:
         its nodes are waypoints with vertex -1, and the roadmap is not changed. A path that
         cannot be found is a Path with ``success=False`` and a reason; a bad or colliding
         start/goal raises QueryError."""
-        d = self._core.query(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof))
+        with as_given(start=start, goal=goal):
+            d = self._core.query(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof))
         return self._own(Path.from_core(d))
 
     def diverse_paths(
@@ -431,7 +432,8 @@ class Roadmap:
             settings = _core.DiverseSettings(
                 k=kk, ranking=ranking, tolerance=tol, max_searches=ms, diversity=diversity, budget=as_number("budget", budget), min_classes=as_int("min_classes", min_classes)
             )
-        d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), settings)
+        with as_given(start=start, goal=goal):
+            d = self._core.diverse_paths(as_config(start, "start", self.dof), as_config(goal, "goal", self.dof), settings)
         return [self._own(Path.from_core(p)) for p in d.paths]
 
     def homotopy_points(self) -> Optional[np.ndarray]:

@@ -5,7 +5,7 @@
 //! and interpolation use the shortest angular difference, and values are never renormalised,
 //! so a user's start and goal appear in a path exactly as given.
 
-use crate::error::{fmt_config, CoreError, Result};
+use crate::error::{fmt_config, short_number, CoreError, Result};
 use crate::rng::Rng;
 use std::f64::consts::{PI, TAU};
 
@@ -121,7 +121,11 @@ impl ConfigSpace {
             if !self.kinds[i].wraps() {
                 let tol = 1e-9 * (1.0 + self.upper[i].abs().max(self.lower[i].abs()));
                 if x < self.lower[i] - tol || x > self.upper[i] + tol {
-                    return Err(CoreError::query(format!("{field}[{i}]"), x, format!("outside the bounds [{}, {}]", self.lower[i], self.upper[i])));
+                    return Err(CoreError::query(
+                        format!("{field}[{i}]"),
+                        short_number(x),
+                        format!("outside the bounds [{}, {}]", short_number(self.lower[i]), short_number(self.upper[i])),
+                    ));
                 }
             }
         }

@@ -274,6 +274,15 @@ impl QueryCore {
         })
     }
 
+    /// The error `plan` would give with `settings` among `obstacles`, without planning (None:
+    /// it would plan).
+    #[pyo3(signature = (obstacles, settings=None))]
+    fn check(&self, py: Python<'_>, obstacles: &ObstaclesCore, settings: Option<&PlanSettings>) -> PyResult<()> {
+        self.same_scene(py, obstacles)?;
+        let params = self.params(py, settings)?;
+        self.q.check(&self.rm, &obstacles.obstacles, &params).py(py)
+    }
+
     /// The earliest the robot could reach the goal leaving at `t0` at `speed` (None: no
     /// static path), and when bodies of `obstacles` occupy the goal in the `window` seconds
     /// from then: (from, to, name of a body there) per interval (failure cause "goal_blocked").

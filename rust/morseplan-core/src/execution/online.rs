@@ -183,7 +183,7 @@ impl Online {
             return Err(CoreError::config("t", short_number(t), "must be a finite time (seconds)"));
         }
         if t < self.last_t {
-            return Err(CoreError::config("t", t, format!("time never goes back: the last update was at t = {}", self.last_t)));
+            return Err(CoreError::config("t", short_number(t), format!("time never goes back: the last update was at t = {}", short_number(self.last_t))));
         }
         Ok(())
     }
@@ -428,6 +428,17 @@ pub fn constant_velocity(g: &MovingBody, c_last: &[f64], c: &[f64], dt: f64, t: 
     // so a body spinning more than half a turn over the horizon keeps its sense of rotation.
     let turn = rate.iter().map(|r| (r * horizon).abs()).fold(0.0, f64::max);
     let pieces = ((turn / std::f64::consts::FRAC_PI_2).ceil() as usize).clamp(1, MAX_PREDICTION_PIECES);
+    // The body's own limit on a segment (`MovingBody::new`), said of the horizon that makes it.
+    let end: Vec<f64> = (0..c.len()).map(|k| c[k] + rate[k] * horizon).collect();
+    let steps = (0..c.len()).map(|k| (end[k] - c[k]).abs() / space.resolution[k]).fold(0.0, f64::max);
+    let limit = crate::limits::Limits::default().max_steps_per_edge;
+    if steps / pieces as f64 > limit as f64 {
+        return Err(CoreError::obstacle(
+            "horizon",
+            short_number(horizon),
+            format!("carries body '{}' {} resolution steps at its velocity, too far to check: give a shorter horizon", g.name, short_number(steps)),
+        ));
+    }
     let mut configs = Vec::with_capacity((pieces + 1) * c.len());
     let mut times = Vec::with_capacity(pieces + 1);
     for j in 0..=pieces {

@@ -345,7 +345,7 @@ pub fn execute(rm: &Arc<Roadmap>, query: &Arc<Query>, given: &Obstacles, truth: 
     while !online.arrived() {
         params.cancel.check()?;
         if t > max_time {
-            reason = format!("not at the goal by t = {max_time} s (max_time)");
+            reason = format!("not at the goal by t = {} s (max_time)", crate::error::short_number(max_time));
             break;
         }
         if ep.replanning != Replanning::None {

@@ -39,15 +39,10 @@ impl Query {
     /// Plan among `obstacles` with `planner`; returns the plan and the seconds it took, or the
     /// "interrupted" error when `params.cancel` was set during the call.
     pub fn plan(&self, rm: &Roadmap, obstacles: &Obstacles, planner: Planner, params: &PlanParams) -> Result<(Plan, f64)> {
-        params.validate()?;
-        if let Some(acc) = &params.acceleration {
-            crate::timing::check_acceleration(rm.complex.dof, acc)?;
-        }
         // "Replan from scratch" computes its own heuristic: it does not get the goal tree that
         // diverse-path generation left behind.
         let to_goal = (!self.to_goal.is_empty() && planner != Planner::Replan).then_some(&self.to_goal[..]);
-        let problem = Problem { rm, ov: &self.ov, obstacles, params, to_goal, expanded: Default::default(), horizon_memo: Default::default() };
-        problem.check_time_scales()?;
+        let problem = self.checked_problem(rm, obstacles, params, to_goal)?;
         let mut ws = SearchWs::default();
         let t0 = Instant::now();
         let plan = match (&self.no_path, planner) {
@@ -61,6 +56,22 @@ impl Query {
         let plan = if params.smooth { problem.smooth_plan(plan) } else { plan };
         params.cancel.check()?;
         Ok((plan, t0.elapsed().as_secs_f64()))
+    }
+
+    /// Would `params` plan among `obstacles` (their values, and the time scales they make with
+    /// the bodies' times)? The error `plan` would give, without planning.
+    pub fn check(&self, rm: &Roadmap, obstacles: &Obstacles, params: &PlanParams) -> Result<()> {
+        self.checked_problem(rm, obstacles, params, None).map(|_| ())
+    }
+
+    fn checked_problem<'a>(&'a self, rm: &'a Roadmap, obstacles: &'a Obstacles, params: &'a PlanParams, to_goal: Option<&'a [f64]>) -> Result<Problem<'a>> {
+        params.validate()?;
+        if let Some(acc) = &params.acceleration {
+            crate::timing::check_acceleration(rm.complex.dof, acc)?;
+        }
+        let problem = Problem { rm, ov: &self.ov, obstacles, params, to_goal, expanded: Default::default(), horizon_memo: Default::default() };
+        problem.check_time_scales()?;
+        Ok(problem)
     }
 
     /// The earliest the robot could reach the goal leaving its start at t0 at `speed` (the

@@ -36,6 +36,22 @@ impl MovingBody {
         if traj.dof != model.dof() {
             return Err(CoreError::obstacle(format!("obstacle '{name}'.waypoints"), traj.dof, format!("the body has {} DOF", model.dof())));
         }
+        // A segment too long to check at the body's resolution would make every check near it
+        // bisect without end (a waypoint at 1e20 hung the planners); the roadmap's edges have
+        // the same limit.
+        let limits = crate::limits::Limits::default();
+        for k in 1..traj.num_waypoints() {
+            if !limits.motion_allowed(&space, traj.waypoint(k - 1), traj.waypoint(k)) {
+                return Err(CoreError::obstacle(
+                    format!("obstacle '{name}'.waypoints[{k}]"),
+                    format!("{:?}", traj.waypoint(k).iter().map(|&x| crate::error::short_number(x)).collect::<Vec<_>>()),
+                    format!(
+                        "is more than {} resolution steps from the waypoint before it: too far to check the motion between them",
+                        limits.max_steps_per_edge
+                    ),
+                ));
+            }
+        }
         let nl = model.links.len();
         let mut link_speed = vec![0.0; nl];
         let mut seg_boxes = Vec::new();
