@@ -283,3 +283,16 @@ def test_an_online_update_says_the_goal_is_held_as_a_plan_does(small):
     updated = online.update(0.5, None, sitter)
     for r in (planned, updated):
         assert not r.success and r.failure["cause"] == "goal_blocked" and r.failure["body"] == "sitter"
+
+
+def test_a_tiny_metric_weight_does_not_stall_the_obstacle_sampling():
+    """A weight of 1e-20 on the planar robot's angle made each UOBPRM segment span 1e20
+    radians, and the walk along it never ended; the segment now stops at the space's reach in
+    each DOF (in a subprocess, so that a regression fails instead of hanging the suite)."""
+    import subprocess
+    import sys
+
+    code = "import morseplan as mp; s = mp.scenes.load('house'); rm = mp.Roadmap.build(s.scene, s.robot, samples=60, seed=1, weights=[1, 1, 1e-20]); print(rm.num_vertices)"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (os.path.dirname(os.path.dirname(mp.__file__)), os.environ.get("PYTHONPATH", "")) if p))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
+    assert out.returncode == 0 and int(out.stdout.strip()) > 0, out.stderr

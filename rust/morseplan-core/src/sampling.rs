@@ -136,7 +136,11 @@ fn one_segment(checker: &Checker, rng: &mut Rng, length: f64, s: &mut Scratch, f
     let mut dir: Vec<f64> = (0..dof).map(|_| rng.normal()).collect();
     let norm = dir.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-300);
     for (i, d) in dir.iter_mut().enumerate() {
-        *d = *d / norm * 0.5 * length / space.weights[i];
+        // No further than the space reaches in that DOF: the part outside is dropped below,
+        // and a tiny weight would otherwise make a segment of 1e20 radians whose samples no
+        // walk could count.
+        let reach = if space.kinds[i].wraps() { std::f64::consts::PI } else { space.upper[i] - space.lower[i] };
+        *d = (*d / norm * 0.5 * length / space.weights[i]).clamp(-reach, reach);
     }
     let a: Vec<f64> = (0..dof).map(|i| centre[i] - dir[i]).collect();
     let b: Vec<f64> = (0..dof).map(|i| centre[i] + dir[i]).collect();
