@@ -265,7 +265,7 @@ fn resume_joined(rm: &Roadmap, query: &Query, joined: Joined, obstacles: &Obstac
     let to_goal = distances(&rm.complex, query, &ov);
     let params = PlanParams { start_time: t, ..params.clone() };
     let heuristic = (!to_goal.is_empty() && planner != Planner::Replan).then_some(&to_goal[..]);
-    let problem = Problem { rm, ov: &ov, obstacles, params: &params, to_goal: heuristic, expanded: Default::default(), horizon_memo: Default::default() };
+    let problem = Problem::new(rm, &ov, obstacles, &params, heuristic);
     let mut ws = SearchWs::default();
     let (plan, source) = match planner {
         Planner::Replan => {

@@ -7,7 +7,8 @@ use crate::graph::search::{Overlay, QueryGraph, SearchWs};
 use crate::roadmap::Roadmap;
 use crate::spacetime::{DynScratch, Obstacles};
 use crate::timing::Profile;
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
+use std::collections::HashMap;
 
 /// Departure steps a plan's horizon may hold (see `Problem::check_time_scales`).
 pub const MAX_TIME_STEPS: f64 = 1e8;
@@ -27,9 +28,16 @@ pub struct Problem<'a> {
     pub expanded: Cell<u64>,
     /// `horizon()`, once computed (the safe-interval lookups ask for it at every step).
     pub horizon_memo: Cell<Option<f64>>,
+    /// Space-time verdicts of the motions validated so far, keyed by (from node, to node, bits
+    /// of the departure time, start tested), see `edge_free_from`.
+    verdicts: RefCell<HashMap<(u32, u32, u64, bool), bool>>,
 }
 
 impl<'a> Problem<'a> {
+    pub fn new(rm: &'a Roadmap, ov: &'a Overlay, obstacles: &'a Obstacles, params: &'a PlanParams, to_goal: Option<&'a [f64]>) -> Self {
+        Problem { rm, ov, obstacles, params, to_goal, expanded: Cell::new(0), horizon_memo: Cell::new(None), verdicts: RefCell::new(HashMap::new()) }
+    }
+
     pub(crate) fn graph(&self) -> QueryGraph<'a> {
         QueryGraph::new(&self.rm.complex, self.ov)
     }
@@ -42,7 +50,7 @@ impl<'a> Problem<'a> {
     /// Space-time validation of a node sequence leaving its first node at time t0: the first
     /// invalid segment, if any.
     pub(crate) fn invalid_segment(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> Option<usize> {
-        self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.timing(), true, s)
+        self.first_invalid_edge(nodes, t0, true, s)
     }
 
     /// `valid` for a node sequence whose first node the robot has been found safe at, at `t0`:
@@ -50,7 +58,41 @@ impl<'a> Problem<'a> {
     /// of the edge that reached it, validated at that arrival time (these searches never
     /// wait). Testing it again would repeat a check whose answer is known.
     pub(crate) fn valid_from_reached(&self, nodes: &[u32], t0: f64, s: &mut DynScratch) -> bool {
-        self.obstacles.first_invalid_segment(&self.rm.checker, &self.configs(nodes), t0, self.params.timing(), false, s).is_none()
+        self.first_invalid_edge(nodes, t0, false, s).is_none()
+    }
+
+    /// The first edge of `nodes` on which the robot, leaving at t0 and moving without waiting
+    /// by the plan's timing, meets a body; the first node at t0 tested only with
+    /// `include_start`.
+    fn first_invalid_edge(&self, nodes: &[u32], t0: f64, include_start: bool, s: &mut DynScratch) -> Option<usize> {
+        let g = self.graph();
+        let timing = self.params.timing();
+        let mut t = t0;
+        for (k, w) in nodes.windows(2).enumerate() {
+            let motion = timing.profile(&self.rm.checker.space, g.config(w[0]), g.config(w[1]));
+            if !self.edge_free_from(w[0], w[1], t, motion, include_start && k == 0, s) {
+                return Some(k);
+            }
+            t += motion.dur();
+        }
+        None
+    }
+
+    /// Is the motion u -> v, leaving at time t and timed by `motion`, free of every body (u at
+    /// t tested only with `include_start`)? Each (motion, departure) is validated once per
+    /// plan: the failing deflections of one plan search the same regions from the same start,
+    /// reaching the same nodes at the same times, and a segment's search re-validates the
+    /// edges the whole path's validation passed. The answer is a function of the key alone, so
+    /// the memo changes no answer, only its cost.
+    fn edge_free_from(&self, u: u32, v: u32, t: f64, motion: Profile, include_start: bool, s: &mut DynScratch) -> bool {
+        let key = (u, v, t.to_bits(), include_start);
+        if let Some(&free) = self.verdicts.borrow().get(&key) {
+            return free;
+        }
+        let g = self.graph();
+        let free = self.obstacles.edge_valid(&self.rm.checker, g.config(u), g.config(v), t, motion, include_start, s);
+        self.verdicts.borrow_mut().insert(key, free);
+        free
     }
 
     /// Seconds the robot takes along `nodes` without waiting; `cost` is their length (uniform

@@ -69,7 +69,7 @@ impl Query {
         if let Some(acc) = &params.acceleration {
             crate::timing::check_acceleration(rm.complex.dof, acc)?;
         }
-        let problem = Problem { rm, ov: &self.ov, obstacles, params, to_goal, expanded: Default::default(), horizon_memo: Default::default() };
+        let problem = Problem::new(rm, &self.ov, obstacles, params, to_goal);
         problem.check_time_scales()?;
         Ok(problem)
     }

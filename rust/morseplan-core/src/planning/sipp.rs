@@ -537,7 +537,7 @@ mod tests {
         let ov = rm.overlay(&[-8.0, 0.0, 0.0], &[8.0, 1.0, 0.0]).unwrap();
         let params = PlanParams { wait: true, horizon: Some(50.0), wait_window: Some(3.0), ..Default::default() };
         let p =
-            Problem { rm: &rm, ov: &ov, obstacles: &obstacles, params: &params, to_goal: None, expanded: Default::default(), horizon_memo: Default::default() };
+            Problem::new(&rm, &ov, &obstacles, &params, None);
         let mut s = obstacles.scratch(&rm.checker);
         let mut iv = super::Intervals::default();
         let mut cut = 0;
@@ -582,15 +582,7 @@ mod tests {
                 max_expansions: 1_000_000,
                 ..Default::default()
             };
-            let p = Problem {
-                rm: &rm,
-                ov: &ov,
-                obstacles: &obstacles,
-                params: &params,
-                to_goal: None,
-                expanded: Default::default(),
-                horizon_memo: Default::default(),
-            };
+            let p = Problem::new(&rm, &ov, &obstacles, &params, None);
             let plan = p.replan(&mut SearchWs::default());
             let lattice = lattice_search(&p, dt, horizon);
             match (plan.strategy, lattice) {
