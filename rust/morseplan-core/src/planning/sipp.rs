@@ -536,8 +536,7 @@ mod tests {
         let obstacles = bodies(&rm, &mut rng, 4);
         let ov = rm.overlay(&[-8.0, 0.0, 0.0], &[8.0, 1.0, 0.0]).unwrap();
         let params = PlanParams { wait: true, horizon: Some(50.0), wait_window: Some(3.0), ..Default::default() };
-        let p =
-            Problem::new(&rm, &ov, &obstacles, &params, None);
+        let p = Problem::new(&rm, &ov, &obstacles, &params, None);
         let mut s = obstacles.scratch(&rm.checker);
         let mut iv = super::Intervals::default();
         let mut cut = 0;

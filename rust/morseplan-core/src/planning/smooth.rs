@@ -16,9 +16,13 @@
 //!   when that meets a body and the robot may wait, a wait at the chord's end until the plan's
 //!   own departure from there (shorter, as soon). A robot that never waits gets no wait.
 //!
-//! After the greedy passes, chords between points drawn at random along the plan (a fixed
-//! stream) cut the corners the greedy chords leave. Points of the cut edges that no chord uses
-//! are dropped again. Every motion is at the robot's
+//! After the greedy passes come partial shortcuts, which straighten some joints only between
+//! two points (the others keep their motion: a chord through all joints meets the obstacle a
+//! corner sits against, one joint at a time often does not): each joint over the whole plan,
+//! its halves and its quarters; then rounds of chords and partial shortcuts between points
+//! drawn at random along the plan (a fixed stream), each kind opening corners for the other.
+//! A partial shortcut is a polyline held to every rule a chord is held to, motion by motion.
+//! Points of the cut edges that no chord uses are dropped again. Every motion is at the robot's
 //! speed, so a speed chosen within the joint velocity limits stays within them. Under
 //! acceleration limits every motion is rest to rest (`timing`): the edges are not cut (a point
 //! inside an edge would be a stop), chords join waypoints (no random ones), and each motion keeps or shortens
@@ -53,8 +57,13 @@ pub const PASSES: usize = 3;
 /// The node id of a smoothed plan's waypoint that is no roadmap node.
 pub const NO_NODE: u32 = u32::MAX;
 
-/// Chords between random points tried after the greedy passes, at most.
-pub const RANDOM_CHORDS: usize = 60;
+/// Chords between random points tried after the greedy passes in each round, at most.
+pub const RANDOM_CHORDS: usize = 20;
+/// Partial shortcuts (one joint straightened between random points) tried after those in
+/// each round.
+pub const PARTIAL_SHORTCUTS: usize = 20;
+/// Rounds of random chords and partial shortcuts.
+pub const SHORTCUT_ROUNDS: usize = 3;
 
 /// The timed points being smoothed.
 #[derive(Clone)]
@@ -104,18 +113,48 @@ impl Draft {
         self.keep.push(keep);
     }
 
-    /// Points i+1 .. j-1 replaced by the chord i -> j; the points from j on timed as given.
-    fn splice(&mut self, i: usize, j: usize, arrive: Vec<f64>, depart: Vec<f64>) {
+    /// Points i+1 .. j-1 replaced by `inner` (flat configurations, passed at `inner_times`,
+    /// none for a chord); the points from j on timed as given.
+    fn splice(&mut self, i: usize, j: usize, inner: &[f64], inner_times: &[f64], arrive: Vec<f64>, depart: Vec<f64>) {
         let dof = self.dof;
-        self.configs.drain((i + 1) * dof..j * dof);
-        self.nodes.drain(i + 1..j);
-        self.keep.drain(i + 1..j);
+        let m = inner_times.len();
+        self.configs.splice((i + 1) * dof..j * dof, inner.iter().copied());
+        self.nodes.splice(i + 1..j, std::iter::repeat_n(NO_NODE, m));
+        self.keep.splice(i + 1..j, std::iter::repeat_n(true, m));
         self.arrive.truncate(i + 1);
         self.depart.truncate(i + 1);
+        self.arrive.extend_from_slice(inner_times);
+        self.depart.extend_from_slice(inner_times);
         self.arrive.extend(arrive);
         self.depart.extend(depart);
         self.keep[i] = true;
-        self.keep[i + 1] = true;
+        self.keep[i + m + 1] = true;
+    }
+
+    /// Points i ..= j with the joints in `joints` (bit d for joint d) moved onto the straight
+    /// line between their values at i and j, in proportion to the length along the points,
+    /// the other joints as they are (a partial shortcut: it straightens some joints' motion
+    /// where a chord through all of them would meet an obstacle). Flat configurations, i and
+    /// j included.
+    fn joints_straightened(&self, space: &crate::space::ConfigSpace, i: usize, j: usize, joints: u64) -> Vec<f64> {
+        let steps: Vec<f64> = (i..j).map(|k| space.distance(self.point(k), self.point(k + 1))).collect();
+        let total: f64 = steps.iter().sum();
+        let mut out = Vec::with_capacity((j - i + 1) * self.dof);
+        let mut line = vec![0.0; self.dof];
+        let mut along = 0.0;
+        for k in i..=j {
+            let f = if total > 0.0 { (along / total).clamp(0.0, 1.0) } else { 0.0 };
+            space.interpolate(self.point(i), self.point(j), f, &mut line);
+            let start = out.len();
+            out.extend_from_slice(self.point(k));
+            for d in (0..self.dof.min(64)).filter(|d| joints >> d & 1 == 1) {
+                out[start + d] = line[d];
+            }
+            if k < j {
+                along += steps[k - i];
+            }
+        }
+        out
     }
 
     /// The same points with every segment cut into `pieces` pieces again (the new points not
@@ -211,7 +250,12 @@ impl Problem<'_> {
             w = self.pruned(w, &mut st, &mut dy).subdivided_again(&self.rm.checker.space, pieces);
         }
         if pieces > 1 {
-            shortcuts += self.random_chords(&certified, &mut w, &mut st, &mut dy);
+            // Each kind opens corners for the other: chords and partial shortcuts in turn.
+            shortcuts += self.joints_straightened_in_halves(&certified, &mut w, &mut st, &mut dy);
+            for round in 0..SHORTCUT_ROUNDS {
+                shortcuts += self.random_chords(&certified, &mut w, round, &mut st, &mut dy);
+                shortcuts += self.partial_shortcuts(&certified, &mut w, round, &mut st, &mut dy);
+            }
         }
         let smoothing = Smoothing { length_before: plan.cost, arrival_before, shortcuts, checks: st.checks + dy.checks, time_s: t0.elapsed().as_secs_f64() };
         if shortcuts == 0 {
@@ -226,9 +270,9 @@ impl Problem<'_> {
     /// the stream is fixed, so a plan always smooths the same way). The greedy passes' chords
     /// start and end at points of the cut edges; chords from anywhere cut the corners they
     /// leave further (1-2 points of length on the arms' plans). Says how many were adopted.
-    fn random_chords(&self, certified: &Checker, w: &mut Draft, st: &mut Scratch, dy: &mut DynScratch) -> usize {
+    fn random_chords(&self, certified: &Checker, w: &mut Draft, round: usize, st: &mut Scratch, dy: &mut DynScratch) -> usize {
         let space = &self.rm.checker.space;
-        let mut rng = crate::rng::Rng::new(RANDOM_CHORDS as u64, w.len() as u64);
+        let mut rng = crate::rng::Rng::new(RANDOM_CHORDS as u64 + round as u64, w.len() as u64);
         let mut adopted = 0;
         for _ in 0..RANDOM_CHORDS {
             if st.checks + dy.checks > SMOOTHING_CHECKS {
@@ -253,46 +297,143 @@ impl Problem<'_> {
     /// Replace points i+1 .. j-1 by the chord i -> j when it keeps the guarantees (see the
     /// module); says whether it did.
     fn shortcut(&self, certified: &Checker, w: &mut Draft, i: usize, j: usize, st: &mut Scratch, dy: &mut DynScratch) -> bool {
+        let chord = [w.point(i), w.point(j)].concat();
+        self.replace(certified, w, i, j, &chord, st, dy)
+    }
+
+    /// Replace points i ..= j by the polyline `by` (flat configurations, its first and last
+    /// points those of i and j) when it is shorter and keeps the guarantees (see the module):
+    /// each of its motions statically valid (certified) and free of the bodies at the robot's
+    /// speed, deformable onto the part it replaces, and the rest of the plan valid at its new
+    /// times (or after a wait at j). Says whether it did.
+    #[allow(clippy::too_many_arguments)]
+    fn replace(&self, certified: &Checker, w: &mut Draft, i: usize, j: usize, by: &[f64], st: &mut Scratch, dy: &mut DynScratch) -> bool {
         let space = &self.rm.checker.space;
-        let (a, b) = (w.point(i).to_vec(), w.point(j).to_vec());
-        let chord = space.distance(&a, &b);
+        let dof = w.dof;
+        let pts: Vec<&[f64]> = by.chunks(dof).collect();
+        let length: f64 = pts.windows(2).map(|p| space.distance(p[0], p[1])).sum();
         let skipped: f64 = (i..j).map(|k| space.distance(w.point(k), w.point(k + 1))).sum();
-        if chord >= skipped * (1.0 - 1e-6) {
+        if length >= skipped * (1.0 - 1e-6) {
             return false; // nothing to gain
         }
         let checker = &self.rm.checker;
-        let motion = self.params.timing().profile(space, &a, &b);
-        let (leave, dur) = (w.depart[i], motion.dur());
-        // Cheapest first: the chord alone, statically then among the bodies; then the region
-        // it sweeps (many motions); then the new timing of the rest.
-        if !self.rm.params.limits.motion_allowed(space, &a, &b) || !certified.motion_valid(&a, &b, false, st) {
+        let timing = self.params.timing();
+        // Cheapest first: the motions alone, statically then among the bodies; then the region
+        // they sweep (many motions); then the new timing of the rest.
+        if !pts.windows(2).all(|p| self.rm.params.limits.motion_allowed(space, p[0], p[1]) && certified.motion_valid(p[0], p[1], false, st)) {
             return false;
         }
-        if !self.obstacles.edge_valid(certified, &a, &b, leave, motion, false, dy) {
-            return false;
+        let mut times = vec![w.depart[i]];
+        for p in pts.windows(2) {
+            let (t, motion) = (*times.last().unwrap(), timing.profile(space, p[0], p[1]));
+            if !self.obstacles.edge_valid(certified, p[0], p[1], t, motion, false, dy) {
+                return false;
+            }
+            times.push(t + motion.dur());
         }
         let mut seen = std::mem::take(&mut w.seen);
-        let same_class = self.polyline_block(&w.points(i, j), &[&a, &b], &mut seen, st).is_none();
+        let same_class = self.polyline_block(&w.points(i, j), &pts, &mut seen, st).is_none();
         w.seen = seen;
         if !same_class {
             return false;
         }
-        let gain = w.arrive[j] - (leave + dur);
-        // The rest that much earlier; else (a robot that may wait) a wait at b until the plan's
-        // own departure from there.
+        let reached = *times.last().unwrap();
+        let gain = w.arrive[j] - reached;
+        // The rest that much earlier; else (a robot that may wait) a wait at the end until the
+        // plan's own departure from there.
         let earlier: (Vec<f64>, Vec<f64>) = (w.arrive[j..].iter().map(|t| t - gain).collect(), w.depart[j..].iter().map(|t| t - gain).collect());
         let (arrive, depart) = if self.tail_valid(w, j, &earlier.0, &earlier.1, dy) {
             earlier
-        } else if self.params.wait && self.obstacles.unsafe_times(checker, &b, leave + dur, w.depart[j], dy).is_empty() {
-            // Wait at b for the plan's own departure from there: the rest keeps its times.
+        } else if self.params.wait && self.obstacles.unsafe_times(checker, pts[pts.len() - 1], reached, w.depart[j], dy).is_empty() {
+            // Wait at the end for the plan's own departure from there: the rest keeps its times.
             let mut arrive = w.arrive[j..].to_vec();
-            arrive[0] = leave + dur;
+            arrive[0] = reached;
             (arrive, w.depart[j..].to_vec())
         } else {
             return false;
         };
-        w.splice(i, j, arrive, depart);
+        let inner = &by[dof..by.len() - dof];
+        w.splice(i, j, inner, &times[1..times.len() - 1], arrive, depart);
         true
+    }
+
+    /// Each joint straightened over the whole plan, then over each half, then each quarter
+    /// (`joints_straightened`): a joint that goes up and comes back down along the plan
+    /// gains most from the longest straightening that stays valid. Says how many were
+    /// adopted.
+    fn joints_straightened_in_halves(&self, certified: &Checker, w: &mut Draft, st: &mut Scratch, dy: &mut DynScratch) -> usize {
+        let space = &self.rm.checker.space;
+        let mut adopted = 0;
+        for level in 0..3u32 {
+            let parts = 1usize << level;
+            for part in 0..parts {
+                for d in 0..w.dof.min(64) {
+                    if st.checks + dy.checks > SMOOTHING_CHECKS {
+                        return adopted;
+                    }
+                    let total = w.length(space);
+                    let (x, y) = (total * part as f64 / parts as f64, total * (part + 1) as f64 / parts as f64);
+                    let mut c = w.clone();
+                    let (mut j, _) = c.point_at(space, y);
+                    let (i, inserted) = c.point_at(space, x);
+                    if inserted && i <= j {
+                        j += 1;
+                    }
+                    if j < i + 2 {
+                        continue;
+                    }
+                    let by = c.joints_straightened(space, i, j, 1 << d);
+                    if self.replace(certified, &mut c, i, j, &by, st, dy) {
+                        *w = c;
+                        adopted += 1;
+                    }
+                }
+            }
+        }
+        adopted
+    }
+
+    /// Partial shortcuts: for points drawn at random along the plan (as `random_chords`) and a
+    /// joint drawn at random, that joint straightened between them (`joints_straightened`)
+    /// when it keeps the guarantees. Chords leave corners where the obstacle blocks the straight
+    /// line in all joints at once; one joint at a time can still be taken straight there (an
+    /// arm's shoulder turning steadily while the elbow avoids the shelf). Says how many were
+    /// adopted.
+    fn partial_shortcuts(&self, certified: &Checker, w: &mut Draft, round: usize, st: &mut Scratch, dy: &mut DynScratch) -> usize {
+        let space = &self.rm.checker.space;
+        let mut rng = crate::rng::Rng::new(1000 + PARTIAL_SHORTCUTS as u64 + round as u64, w.len() as u64);
+        let mut adopted = 0;
+        for _ in 0..PARTIAL_SHORTCUTS {
+            if st.checks + dy.checks > SMOOTHING_CHECKS {
+                break;
+            }
+            let total = w.length(space);
+            let (x, y) = (rng.uniform() * total, rng.uniform() * total);
+            // A joint, or (every other draw) a random half of them.
+            let joints = if rng.below(2) == 0 {
+                1u64 << rng.below(w.dof.min(64))
+            } else {
+                (0..w.dof.min(64)).filter(|_| rng.below(2) == 1).fold(0u64, |m, d| m | 1 << d)
+            };
+            if joints == 0 {
+                continue;
+            }
+            let mut c = w.clone();
+            let (mut j, _) = c.point_at(space, x.max(y));
+            let (i, inserted) = c.point_at(space, x.min(y));
+            if inserted && i <= j {
+                j += 1;
+            }
+            if j < i + 2 {
+                continue;
+            }
+            let by = c.joints_straightened(space, i, j, joints);
+            if self.replace(certified, &mut c, i, j, &by, st, dy) {
+                *w = c;
+                adopted += 1;
+            }
+        }
+        adopted
     }
 
     /// Without the points no chord uses where the motion through them is valid as one: they lie
@@ -386,9 +527,10 @@ mod tests {
         plan.configs.clone().unwrap_or_else(|| plan.nodes.iter().flat_map(|&v| g.config(v).to_vec()).collect())
     }
 
-    /// Smoothed plans are never longer nor later than the plan, follow a subsequence of its
-    /// waypoints at the robot's speed, are free of the bodies (brute force) and deformable
-    /// onto the plan (its homotopy class); most are shorter.
+    /// Smoothed plans are never longer nor later than the plan, keep only nodes of it (their
+    /// other waypoints are points of chords and partial shortcuts), move at the robot's speed,
+    /// are free of the bodies (brute force) and deformable onto the plan (its homotopy class);
+    /// most are shorter.
     #[test]
     fn smoothing_shortens_and_keeps_the_guarantees() {
         let mut rng = Rng::new(12, 3);
