@@ -746,6 +746,19 @@ def test_a_long_max_time_is_checked_against_the_memory_limit(small_problem):
     assert e.value.field == "max_time" and "max_memory_bytes = 4,294,967,296" in str(e.value)
 
 
+def test_a_huge_deviation_is_blamed_for_the_memory_it_needs(small_problem):
+    """Execution(deviation=1e300) was refused naming max_time, which the user had left at its
+    default: a body deviating by D runs up to 1 + D times its speed, so the deviation is named
+    when a deviation of 1 would fit."""
+    planner, obstacles = small_problem
+    with pytest.raises(ConfigError) as e:
+        mp.Execution(planner, obstacles, deviation=1e300)
+    assert e.value.field == "deviation" and e.value.value == 1e300 and "max_memory_bytes" in str(e.value), str(e.value)
+    with pytest.raises(ConfigError) as e:
+        mp.Execution(planner, obstacles, deviation=0.3, max_time=1e10, control_period=1e4)
+    assert e.value.field == "max_time"
+
+
 def test_the_truth_estimate_bounds_the_real_trajectories(small_problem):
     from morseplan.execution import truth_bytes
 

@@ -159,12 +159,16 @@ class Execution:
         # of them starts: the control loop's steps, the true bodies' trajectories.
         check_control_steps("control_period", self.control_period, self.max_time)
         limit = as_int("max_memory_bytes", max_memory_bytes, lo=1)
+        need = truth_bytes(obstacles.bodies, d, self.max_time)
+        # A body deviating by D runs up to 1 + D times its speed: through that many more pieces
+        # of its trajectory. Blamed on the deviation when a deviation of 1 would fit.
+        blame = ("deviation", deviation) if d > 1 and need > limit and truth_bytes(obstacles.bodies, 1.0, self.max_time) <= limit else ("max_time", self.max_time)
         check_memory(
-            "max_time",
-            self.max_time,
-            truth_bytes(obstacles.bodies, d, self.max_time),
+            blame[0],
+            blame[1],
+            need,
             limit,
-            "the true bodies' trajectories over max_time: per body, 3 waypoints of (DOF + 1) x 8 bytes per piece of its trajectory it runs through",
+            "the true bodies' trajectories over max_time at the deviation (a body runs up to 1 + deviation times its speed): per body, 3 waypoints of (DOF + 1) x 8 bytes per piece of its trajectory it runs through",
         )
         self.speed_choice = planner._speed(speed, velocity_scale, timing)
         self.speed = float(self.speed_choice["speed"])
