@@ -208,15 +208,21 @@ def main() -> None:
     print(stable)
     if args.out:
         os.makedirs(args.out, exist_ok=True)
-        with open(os.path.join(args.out, "online.csv"), "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
-            w.writeheader()
-            w.writerows(rows)
-        with open(os.path.join(args.out, "smoothing.csv"), "w", newline="") as fh:
-            keys = list(dict.fromkeys(k for r in srows for k in r))
-            w = csv.DictWriter(fh, fieldnames=keys)
-            w.writeheader()
-            w.writerows(srows)
+        # Only what this run measured: a run of the smoothing alone (--cases "") keeps the
+        # online rows of the last run that made them, and the other way round.
+        if rows:
+            with open(os.path.join(args.out, "online.csv"), "w", newline="") as fh:
+                w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
+                w.writeheader()
+                w.writerows(rows)
+        if srows:
+            with open(os.path.join(args.out, "smoothing.csv"), "w", newline="") as fh:
+                keys = list(dict.fromkeys(k for r in srows for k in r))
+                w = csv.DictWriter(fh, fieldnames=keys)
+                w.writeheader()
+                w.writerows(srows)
+        if not (rows and srows):
+            return  # online.md holds both tables: written by a run that makes both
         with open(os.path.join(args.out, "online.md"), "w") as fh:
             fh.write(
                 f"Online planner, {args.seconds:g} s runs at 10 Hz, D = {args.deviation}, seeds 1-{args.seeds} ({machine()}).\n\n{table}\n\n"
