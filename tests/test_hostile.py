@@ -749,11 +749,20 @@ def test_a_long_max_time_is_checked_against_the_memory_limit(small_problem):
 def test_a_huge_deviation_is_blamed_for_the_memory_it_needs(small_problem):
     """Execution(deviation=1e300) was refused naming max_time, which the user had left at its
     default: a body deviating by D runs up to 1 + D times its speed, so the deviation is named
-    when a deviation of 1 would fit."""
+    when the given trajectories would fit (whatever the deviation, 3 or 1e300)."""
+    from morseplan.execution import truth_bytes
+
     planner, obstacles = small_problem
     with pytest.raises(ConfigError) as e:
         mp.Execution(planner, obstacles, deviation=1e300)
     assert e.value.field == "deviation" and e.value.value == 1e300 and "max_memory_bytes" in str(e.value), str(e.value)
+    # A limit between the given trajectories' size and a deviation of 1's.
+    at0, at1 = truth_bytes(obstacles.bodies, 0.0, 600.0), truth_bytes(obstacles.bodies, 1.0, 600.0)
+    assert at0 < at1
+    for d in (3.0, 1e300):
+        with pytest.raises(ConfigError) as e:
+            mp.Execution(planner, obstacles, deviation=d, max_memory_bytes=(at0 + at1) // 2)
+        assert e.value.field == "deviation" and e.value.value == d, str(e.value)
     with pytest.raises(ConfigError) as e:
         mp.Execution(planner, obstacles, deviation=0.3, max_time=1e10, control_period=1e4)
     assert e.value.field == "max_time"

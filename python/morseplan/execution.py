@@ -108,11 +108,13 @@ class Execution:
     Before anything runs, ``max_time / control_period`` must be at most
     ``INPUT_LIMITS["max_control_steps"]`` (10**7) control steps, and the true bodies'
     trajectories over ``max_time`` must fit in ``max_memory_bytes`` (default
-    ``_core.LIMIT_DEFAULTS``; estimated by ``truth_bytes``): ConfigError otherwise. The
+    ``_core.LIMIT_DEFAULTS``; estimated by ``truth_bytes``): ConfigError otherwise, naming
+    ``deviation`` when the given trajectories would fit (a body deviating by D runs up to
+    1 + D times its speed), else ``max_time``. The
     robot's speed is chosen as in RecoveryPlanner.plan from ``speed``, ``velocity_scale`` and
     ``timing`` (its joint velocity limits hold by default) and is the same for the first plan,
     every re-recovery and the executed motion. Bad values are ConfigError (ObstacleError for
-    ``deviation``) naming the field and the value."""
+    a ``deviation`` that is not a number >= 0) naming the field and the value."""
 
     def __init__(
         self,
@@ -161,8 +163,8 @@ class Execution:
         limit = as_int("max_memory_bytes", max_memory_bytes, lo=1)
         need = truth_bytes(obstacles.bodies, d, self.max_time)
         # A body deviating by D runs up to 1 + D times its speed: through that many more pieces
-        # of its trajectory. Blamed on the deviation when a deviation of 1 would fit.
-        blame = ("deviation", deviation) if d > 1 and need > limit and truth_bytes(obstacles.bodies, 1.0, self.max_time) <= limit else ("max_time", self.max_time)
+        # of its trajectory. Blamed on the deviation when the given trajectories would fit.
+        blame = ("deviation", deviation) if d > 0 and need > limit and truth_bytes(obstacles.bodies, 0.0, self.max_time) <= limit else ("max_time", self.max_time)
         check_memory(
             blame[0],
             blame[1],

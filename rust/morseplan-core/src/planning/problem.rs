@@ -28,9 +28,10 @@ pub struct Problem<'a> {
     pub expanded: Cell<u64>,
     /// `horizon()`, once computed (the safe-interval lookups ask for it at every step).
     pub horizon_memo: Cell<Option<f64>>,
-    /// Space-time verdicts of the motions validated so far, keyed by (from node, to node, bits
-    /// of the departure time, start tested), see `edge_free_from`.
-    verdicts: RefCell<HashMap<(u32, u32, u64, bool), bool>>,
+    /// Space-time verdicts of the motions validated so far, with the checks each cost, keyed
+    /// by (from node, to node, bits of the departure time, start tested): see
+    /// `edge_free_from`. At most one entry per validation the plan's budgets allow.
+    verdicts: RefCell<HashMap<(u32, u32, u64, bool), (bool, u64)>>,
 }
 
 impl<'a> Problem<'a> {
@@ -82,16 +83,21 @@ impl<'a> Problem<'a> {
     /// t tested only with `include_start`)? Each (motion, departure) is validated once per
     /// plan: the failing deflections of one plan search the same regions from the same start,
     /// reaching the same nodes at the same times, and a segment's search re-validates the
-    /// edges the whole path's validation passed. The answer is a function of the key alone, so
-    /// the memo changes no answer, only its cost.
+    /// edges the whole path's validation passed. The answer is a function of the key alone;
+    /// and a verdict found in the memo is charged the checks it cost (`s.checks`, `s.edges`),
+    /// because the planners' budgets are counted in checks (T2's improvement budget is a
+    /// share of the checks its first pass made): the memo saves time, never changes a plan.
     fn edge_free_from(&self, u: u32, v: u32, t: f64, motion: Profile, include_start: bool, s: &mut DynScratch) -> bool {
         let key = (u, v, t.to_bits(), include_start);
-        if let Some(&free) = self.verdicts.borrow().get(&key) {
+        if let Some(&(free, checks)) = self.verdicts.borrow().get(&key) {
+            s.checks += checks;
+            s.edges += 1;
             return free;
         }
         let g = self.graph();
+        let before = s.checks;
         let free = self.obstacles.edge_valid(&self.rm.checker, g.config(u), g.config(v), t, motion, include_start, s);
-        self.verdicts.borrow_mut().insert(key, free);
+        self.verdicts.borrow_mut().insert(key, (free, s.checks - before));
         free
     }
 
