@@ -302,3 +302,41 @@ impl<'a> Problem<'a> {
         p
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planning::tests::random_problems;
+    use crate::rng::Rng;
+
+    /// A memoised verdict is the fresh validation's, and costs the budgets what the fresh one
+    /// did (the planners' budgets are counted in checks: a free hit would change plans).
+    #[test]
+    fn memoised_verdicts_answer_and_charge_as_fresh_ones() {
+        let mut rng = Rng::new(31, 2);
+        let mut blocked = 0;
+        random_problems(&mut rng, 1, 4, (3, 4), |rm, q, obstacles, rng| {
+            let params = PlanParams::default();
+            let p = Problem::new(rm, &q.ov, obstacles, &params, None);
+            let fresh = Problem::new(rm, &q.ov, obstacles, &params, None);
+            let mut s = obstacles.scratch(&rm.checker);
+            for dp in &q.diverse {
+                let t = rng.range(0.0, 10.0);
+                for start_tested in [false, true] {
+                    let check = |p: &Problem, s: &mut DynScratch| {
+                        let (c0, e0) = (s.checks, s.edges);
+                        let r = if start_tested { p.invalid_segment(&dp.path.nodes, t, s) } else { p.first_invalid_edge(&dp.path.nodes, t, false, s) };
+                        (r, s.checks - c0, s.edges - e0)
+                    };
+                    let first = check(&p, &mut s);
+                    let again = check(&p, &mut s);
+                    let other = check(&fresh, &mut s);
+                    assert_eq!(first, again, "a memoised verdict answers and costs as its validation did");
+                    assert_eq!(first, other, "as a fresh problem's validation");
+                    blocked += first.0.is_some() as usize;
+                }
+            }
+        });
+        assert!(blocked > 3, "the test needs blocked paths, got {blocked}");
+    }
+}
