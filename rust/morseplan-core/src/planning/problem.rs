@@ -15,6 +15,9 @@ pub const MAX_TIME_STEPS: f64 = 1e8;
 /// Cycles of one body a plan's horizon may hold.
 pub const MAX_BODY_CYCLES: f64 = 1e6;
 
+/// (from node, to node, departure time's bits, start tested) -> (free, checks it cost).
+type Verdicts = HashMap<(u32, u32, u64, bool), (bool, u64)>;
+
 /// The planner's view of one query among moving obstacles.
 pub struct Problem<'a> {
     pub rm: &'a Roadmap,
@@ -31,7 +34,7 @@ pub struct Problem<'a> {
     /// Space-time verdicts of the motions validated so far, with the checks each cost, keyed
     /// by (from node, to node, bits of the departure time, start tested): see
     /// `edge_free_from`. At most one entry per validation the plan's budgets allow.
-    verdicts: RefCell<HashMap<(u32, u32, u64, bool), (bool, u64)>>,
+    verdicts: RefCell<Verdicts>,
 }
 
 impl<'a> Problem<'a> {
