@@ -59,8 +59,8 @@ pub const NO_NODE: u32 = u32::MAX;
 
 /// Chords between random points tried after the greedy passes in each round, at most.
 pub const RANDOM_CHORDS: usize = 20;
-/// Partial shortcuts (one joint straightened between random points) tried after those in
-/// each round.
+/// Partial shortcuts (one joint, or a random half of them, straightened between random
+/// points) tried after those in each round.
 pub const PARTIAL_SHORTCUTS: usize = 20;
 /// Rounds of random chords and partial shortcuts.
 pub const SHORTCUT_ROUNDS: usize = 3;
