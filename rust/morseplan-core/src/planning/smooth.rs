@@ -203,6 +203,18 @@ impl Draft {
         (self.len() - 1, false)
     }
 
+    /// A copy with points at lengths `lo` <= `hi` along it (inserted where there are none), and
+    /// their indices; None when fewer than one point lies between them (nothing to replace).
+    fn with_points_at(&self, space: &crate::space::ConfigSpace, lo: f64, hi: f64) -> Option<(Draft, usize, usize)> {
+        let mut c = self.clone();
+        let (mut j, _) = c.point_at(space, hi);
+        let (i, inserted) = c.point_at(space, lo);
+        if inserted && i <= j {
+            j += 1;
+        }
+        (j >= i + 2).then_some((c, i, j))
+    }
+
     fn length(&self, space: &crate::space::ConfigSpace) -> f64 {
         (0..self.len().saturating_sub(1)).map(|k| space.distance(self.point(k), self.point(k + 1))).sum()
     }
@@ -280,13 +292,8 @@ impl Problem<'_> {
             }
             let total = w.length(space);
             let (x, y) = (rng.uniform() * total, rng.uniform() * total);
-            let mut c = w.clone();
-            let (mut j, _) = c.point_at(space, x.max(y));
-            let (i, inserted) = c.point_at(space, x.min(y));
-            if inserted && i <= j {
-                j += 1;
-            }
-            if j >= i + 2 && self.shortcut(certified, &mut c, i, j, st, dy) {
+            let Some((mut c, i, j)) = w.with_points_at(space, x.min(y), x.max(y)) else { continue };
+            if self.shortcut(certified, &mut c, i, j, st, dy) {
                 *w = c;
                 adopted += 1;
             }
@@ -373,15 +380,7 @@ impl Problem<'_> {
                     }
                     let total = w.length(space);
                     let (x, y) = (total * part as f64 / parts as f64, total * (part + 1) as f64 / parts as f64);
-                    let mut c = w.clone();
-                    let (mut j, _) = c.point_at(space, y);
-                    let (i, inserted) = c.point_at(space, x);
-                    if inserted && i <= j {
-                        j += 1;
-                    }
-                    if j < i + 2 {
-                        continue;
-                    }
+                    let Some((mut c, i, j)) = w.with_points_at(space, x, y) else { continue };
                     let by = c.joints_straightened(space, i, j, 1 << d);
                     if self.replace(certified, &mut c, i, j, &by, st, dy) {
                         *w = c;
@@ -418,15 +417,7 @@ impl Problem<'_> {
             if joints == 0 {
                 continue;
             }
-            let mut c = w.clone();
-            let (mut j, _) = c.point_at(space, x.max(y));
-            let (i, inserted) = c.point_at(space, x.min(y));
-            if inserted && i <= j {
-                j += 1;
-            }
-            if j < i + 2 {
-                continue;
-            }
+            let Some((mut c, i, j)) = w.with_points_at(space, x.min(y), x.max(y)) else { continue };
             let by = c.joints_straightened(space, i, j, joints);
             if self.replace(certified, &mut c, i, j, &by, st, dy) {
                 *w = c;
